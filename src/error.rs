@@ -1,0 +1,68 @@
+//! Typed errors. Every variant carries the values a user needs to act on it.
+
+use std::path::PathBuf;
+
+/// Everything that can go wrong in `slap`. Outcomes of planning that are not failures of
+/// the program (an iteration limit, no collision-free candidate) are statuses on the plan,
+/// not errors.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// A scenario file is malformed or inconsistent.
+    #[error("{}: `{key}`: {message}", file.display())]
+    Scenario {
+        /// The scenario file.
+        file: PathBuf,
+        /// The offending key, dotted (`belief.initial[1].std`), or `<file>` for syntax errors.
+        key: String,
+        /// What is wrong with it.
+        message: String,
+    },
+    /// The goal cannot be reached within the horizon under saturation.
+    #[error(
+        "goal unreachable: it is {distance:.4} m away but at most {reach:.4} m can be covered \
+         in K = {horizon} steps of dt = {dt} s at {max_speed} m/s"
+    )]
+    GoalUnreachable {
+        /// Planar distance from the MAP estimate to the goal (m).
+        distance: f64,
+        /// `K·dt·v_max` (m).
+        reach: f64,
+        /// Horizon `K`.
+        horizon: usize,
+        /// Time step (s).
+        dt: f64,
+        /// Largest planar speed under saturation (m/s).
+        max_speed: f64,
+    },
+    /// Inputs to a library call that do not fit together (sizes, signs, finiteness).
+    #[error("invalid input: {0}")]
+    InvalidInput(String),
+    /// A NaN or infinity appeared in a computed quantity.
+    #[error("numerical failure: {quantity} is not finite ({value}) at step {step}")]
+    NonFinite {
+        /// Which quantity (`"planned cost"`, `"particle weight"`, …).
+        quantity: String,
+        /// Closed-loop step (or horizon step) where it appeared.
+        step: usize,
+        /// The offending value.
+        value: f64,
+    },
+    /// Degenerate obstacle geometry.
+    #[error(transparent)]
+    Geometry(#[from] crate::geometry::GeometryError),
+    /// The optimiser itself failed (not merely stopped early).
+    #[error("solver failure: {0}")]
+    Solver(String),
+    /// Reading or writing a file failed.
+    #[error("{}: {source}", path.display())]
+    Io {
+        /// The file or directory.
+        path: PathBuf,
+        /// The underlying error.
+        #[source]
+        source: std::io::Error,
+    },
+}
+
+/// `Result` with [`Error`].
+pub type Result<T, E = Error> = std::result::Result<T, E>;

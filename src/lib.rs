@@ -1,0 +1,28 @@
+//! # slap — Non-Gaussian SLAP
+//!
+//! Simultaneous localization and planning under non-Gaussian uncertainty, after
+//! Rafieisakhaei, Chakravorty and Kumar. A robot starts from a particle belief and plans, at
+//! every control step (receding horizon), the controls `u_{t'..t'+K−1}` that minimise
+//!
+//! ```text
+//! J(u) = Σ_{t=t'+1}^{t'+K} [ λ_I·tr(W(x̂_t) S_t) + u_{t−1}ᵀ V u_{t−1} + cost_obst(x̂_{t−1}, x̂_t) ]
+//! s.t.   x̂_{t+1} = f(x̂_t, u_t),   x̂_{t'+K} = x_g,   u_t ∈ U (saturation)
+//! ```
+//!
+//! where `S_t` is the second moment of the particle deviations propagated along the nominal
+//! trajectory and `W = Hᵀ R H` the observation-space weight of the paper's Lemma 1: the plan
+//! compresses the bundle of predicted observation particles (it visits landmarks) while it
+//! reaches the goal with little effort.
+//!
+//! Modules mirror the method: [`model`] (motion and sensing), [`belief`] (particles and the
+//! filter), [`planner`] (the optimisation problem and its solver), [`sim`] (the closed loop),
+//! [`scenario`] (files validated into runtime types) and [`output`] (JSON and plots).
+
+#![forbid(unsafe_code)]
+#![warn(missing_docs)]
+
+pub mod error;
+pub mod geometry;
+pub mod model;
+
+pub use error::{Error, Result};

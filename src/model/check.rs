@@ -1,0 +1,86 @@
+//! Finite-difference conformance checks for models and sensors.
+//!
+//! Any [`MotionModel`] or [`Sensor`] — shipped or user-defined — can be held against central
+//! differences with these functions; each returns the largest absolute entry-wise error,
+//! scaled by `max(1, |entry|)`.
+
+use super::{MotionModel, Sensor};
+use nalgebra::DMatrix;
+
+const H: f64 = 1e-6;
+
+fn rel_err(analytic: f64, numeric: f64) -> f64 {
+    (analytic - numeric).abs() / analytic.abs().max(1.0)
+}
+
+/// Largest error of `A = ∂f/∂x` and `B = ∂f/∂u` against central differences at `(x, u)`.
+/// Angle components of `f` are compared through [`MotionModel::difference`].
+pub fn check_motion_jacobians<M: MotionModel + ?Sized>(m: &M, x: &[f64], u: &[f64], dt: f64) -> f64 {
+    let (nx, nu) = (m.state_dim(), m.control_dim());
+    let mut a = DMatrix::zeros(nx, nx);
+    let mut b = DMatrix::zeros(nx, nu);
+    m.jacobians(x, u, dt, &mut a, &mut b);
+    let mut fp = vec![0.0; nx];
+    let mut fm = vec![0.0; nx];
+    let mut diff = vec![0.0; nx];
+    let mut worst: f64 = 0.0;
+    for k in 0..nx {
+        let (mut xp, mut xm) = (x.to_vec(), x.to_vec());
+        xp[k] += H;
+        xm[k] -= H;
+        m.step(&xp, u, dt, &mut fp);
+        m.step(&xm, u, dt, &mut fm);
+        m.difference(&fp, &fm, &mut diff);
+        for i in 0..nx {
+            worst = worst.max(rel_err(a[(i, k)], diff[i] / (2.0 * H)));
+        }
+    }
+    for k in 0..nu {
+        let (mut up, mut um) = (u.to_vec(), u.to_vec());
+        up[k] += H;
+        um[k] -= H;
+        m.step(x, &up, dt, &mut fp);
+        m.step(x, &um, dt, &mut fm);
+        m.difference(&fp, &fm, &mut diff);
+        for i in 0..nx {
+            worst = worst.max(rel_err(b[(i, k)], diff[i] / (2.0 * H)));
+        }
+    }
+    worst
+}
+
+/// Largest error of `H = ∂h/∂x` against central differences at `x` (residuals wrapped).
+pub fn check_sensor_jacobian<S: Sensor + ?Sized>(s: &S, x: &[f64]) -> f64 {
+    let (nz, nx) = (s.dim_z(), x.len());
+    let mut h = DMatrix::zeros(nz, nx);
+    s.jacobian(x, &mut h);
+    let (mut zp, mut zm, mut r) = (vec![0.0; nz], vec![0.0; nz], vec![0.0; nz]);
+    let mut worst: f64 = 0.0;
+    for k in 0..nx {
+        let (mut xp, mut xm) = (x.to_vec(), x.to_vec());
+        xp[k] += H;
+        xm[k] -= H;
+        s.observe(&xp, &mut zp);
+        s.observe(&xm, &mut zm);
+        s.residual(&zp, &zm, &mut r);
+        for i in 0..nz {
+            worst = worst.max(rel_err(h[(i, k)], r[i] / (2.0 * H)));
+        }
+    }
+    worst
+}
+
+/// Largest error of the information-cost gradient against central differences.
+pub fn check_info_gradient<S: Sensor + ?Sized>(s: &S, x: &[f64], m: &DMatrix<f64>) -> f64 {
+    let mut g = vec![0.0; x.len()];
+    s.info_cost(x, m, Some(&mut g));
+    let mut worst: f64 = 0.0;
+    for k in 0..x.len() {
+        let (mut xp, mut xm) = (x.to_vec(), x.to_vec());
+        xp[k] += H;
+        xm[k] -= H;
+        let num = (s.info_cost(&xp, m, None) - s.info_cost(&xm, m, None)) / (2.0 * H);
+        worst = worst.max(rel_err(g[k], num));
+    }
+    worst
+}

@@ -1,0 +1,169 @@
+//! Mecanum base (KUKA youBot): `x = (p_x, p_y, θ)`, `u = (ω_FL, ω_FR, ω_RL, ω_RR)` wheel speeds.
+//!
+//! Body twist (SPEC §1, after Zakharov 2011 / the youBot base driver):
+//!
+//! ```text
+//! v_b = (r/4)·[[ 1, 1, 1, 1],
+//!              [−1, 1, 1,−1],
+//!              [−k, k,−k, k]]·u,      k = 1/(l_x + l_y)
+//! f(x, u) = x + [Rot(θ)·(v_bx, v_by); v_bω]·dt
+//! ```
+//!
+//! Sign convention: a positive wheel speed drives that wheel's contact point forward (+x of
+//! the body). With all four wheels positive the base drives forward; `(−,+,+,−)` strafes left
+//! (+y); `(−,+,−,+)` turns counter-clockwise. Real drivers flip individual wheels; map them to
+//! this convention before use.
+
+use super::{MotionModel, Saturation};
+use nalgebra::DMatrix;
+
+/// Geometry of a mecanum base.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MecanumGeometry {
+    /// Wheel radius `r` (m). youBot: 0.0475.
+    pub wheel_radius: f64,
+    /// Half wheel-base `l_x` (m), centre to axle. youBot: 0.235.
+    pub half_length: f64,
+    /// Half track `l_y` (m), centre to wheel. youBot: 0.15.
+    pub half_width: f64,
+}
+
+impl MecanumGeometry {
+    /// The KUKA youBot base (constants of the youBot base driver's configuration).
+    pub const YOUBOT: MecanumGeometry =
+        MecanumGeometry { wheel_radius: 0.0475, half_length: 0.235, half_width: 0.15 };
+
+    /// The 3×4 matrix `(r/4)·M` mapping wheel speeds to the body twist `(v_x, v_y, ω)`.
+    pub fn twist_matrix(&self) -> [[f64; 4]; 3] {
+        let q = self.wheel_radius / 4.0;
+        let k = 1.0 / (self.half_length + self.half_width);
+        [
+            [q, q, q, q],
+            [-q, q, q, -q],
+            [-q * k, q * k, -q * k, q * k],
+        ]
+    }
+
+    /// Body twist `(v_x, v_y, ω)` for wheel speeds `u`.
+    pub fn twist(&self, u: &[f64]) -> [f64; 3] {
+        let m = self.twist_matrix();
+        let mut v = [0.0; 3];
+        for (vi, row) in v.iter_mut().zip(m.iter()) {
+            *vi = row.iter().zip(u).map(|(a, b)| a * b).sum();
+        }
+        v
+    }
+}
+
+/// Mecanum base with exact (heading-dependent) kinematics; the paper's constant `B` is this
+/// model with `θ` frozen, and the planner linearises it as in the paper's eq. (2).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Mecanum {
+    /// Wheel radius and base dimensions.
+    pub geometry: MecanumGeometry,
+    /// Process noise standard deviation of `(p_x, p_y, θ)` (m/√s, m/√s, rad/√s).
+    pub process_noise: [f64; 3],
+    /// Wheel speed bound `|ω_j| ≤ ω_max` (rad/s).
+    pub omega_max: f64,
+}
+
+impl MotionModel for Mecanum {
+    fn name(&self) -> &str {
+        "mecanum"
+    }
+    fn state_dim(&self) -> usize {
+        3
+    }
+    fn control_dim(&self) -> usize {
+        4
+    }
+    fn noise_dim(&self) -> usize {
+        3
+    }
+    fn step(&self, x: &[f64], u: &[f64], dt: f64, next: &mut [f64]) {
+        let v = self.geometry.twist(u);
+        let (s, c) = x[2].sin_cos();
+        next[0] = x[0] + (c * v[0] - s * v[1]) * dt;
+        next[1] = x[1] + (s * v[0] + c * v[1]) * dt;
+        next[2] = super::wrap_angle(x[2] + v[2] * dt);
+    }
+    fn jacobians(&self, x: &[f64], u: &[f64], dt: f64, a: &mut DMatrix<f64>, b: &mut DMatrix<f64>) {
+        let v = self.geometry.twist(u);
+        let m = self.geometry.twist_matrix();
+        let (s, c) = x[2].sin_cos();
+        a.fill_with_identity();
+        a[(0, 2)] = (-s * v[0] - c * v[1]) * dt;
+        a[(1, 2)] = (c * v[0] - s * v[1]) * dt;
+        for j in 0..4 {
+            b[(0, j)] = (c * m[0][j] - s * m[1][j]) * dt;
+            b[(1, j)] = (s * m[0][j] + c * m[1][j]) * dt;
+            b[(2, j)] = m[2][j] * dt;
+        }
+    }
+    fn noise_gain(&self, _x: &[f64], g: &mut DMatrix<f64>) {
+        g.fill(0.0);
+        for i in 0..3 {
+            g[(i, i)] = self.process_noise[i];
+        }
+    }
+    fn saturation(&self) -> Saturation {
+        Saturation::Box { limit: self.omega_max }
+    }
+    /// The planar speed is largest at a vertex of the wheel-speed box; the largest over all
+    /// vertices is `r·ω_max` (all wheels forward, or the strafe pattern).
+    fn max_planar_speed(&self) -> Option<f64> {
+        Some(self.geometry.wheel_radius * self.omega_max)
+    }
+    fn heading_index(&self) -> Option<usize> {
+        Some(2)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::check::check_motion_jacobians;
+
+    fn youbot() -> Mecanum {
+        Mecanum { geometry: MecanumGeometry::YOUBOT, process_noise: [0.01; 3], omega_max: 10.0 }
+    }
+
+    #[test]
+    fn jacobians_match_finite_differences() {
+        let m = youbot();
+        for (x, u) in [
+            ([0.3, -1.2, 0.4], [1.0, -2.0, 3.0, 0.5]),
+            ([0.0, 0.0, -2.9], [5.0, 5.0, -5.0, 2.0]),
+            ([1.0, 2.0, 1.6], [-1.0, 0.0, 0.0, 4.0]),
+        ] {
+            let err = check_motion_jacobians(&m, &x, &u, 0.1);
+            assert!(err < 1e-8, "max Jacobian error {err} at {x:?} {u:?}");
+        }
+    }
+
+    #[test]
+    fn sign_convention() {
+        let g = MecanumGeometry::YOUBOT;
+        let fwd = g.twist(&[1.0; 4]);
+        assert!((fwd[0] - g.wheel_radius).abs() < 1e-15 && fwd[1].abs() < 1e-15 && fwd[2].abs() < 1e-15);
+        let left = g.twist(&[-1.0, 1.0, 1.0, -1.0]);
+        assert!(left[0].abs() < 1e-15 && (left[1] - g.wheel_radius).abs() < 1e-15);
+        let ccw = g.twist(&[-1.0, 1.0, -1.0, 1.0]);
+        assert!(ccw[2] > 0.0 && ccw[0].abs() < 1e-15 && ccw[1].abs() < 1e-15);
+    }
+
+    #[test]
+    fn max_speed_is_attained_and_not_exceeded_at_box_vertices() {
+        let m = youbot();
+        let vmax = m.max_planar_speed().unwrap();
+        let mut best: f64 = 0.0;
+        for bits in 0..16u32 {
+            let u: Vec<f64> = (0..4)
+                .map(|j| if bits >> j & 1 == 1 { m.omega_max } else { -m.omega_max })
+                .collect();
+            let v = m.geometry.twist(&u);
+            best = best.max(v[0].hypot(v[1]));
+        }
+        assert!((best - vmax).abs() < 1e-12, "{best} vs {vmax}");
+    }
+}

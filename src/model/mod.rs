@@ -1,0 +1,192 @@
+//! Robot motion models and sensors (SPEC §1).
+//!
+//! Process: `x_{t+1} = f(x_t, u_t) + G(x_t) w_t √dt`, `w_t ~ N(0, I)`.
+//! Observation: `z_t = h(x_t) + v_t`, `v_t ~ N(0, Σ_v(x_t))`.
+//!
+//! A model gives `f`, its exact Jacobians `A = ∂f/∂x`, `B = ∂f/∂u` and the noise gain `G`;
+//! a sensor gives `h`, `H = ∂h/∂x`, the noise and the information weight of the paper's
+//! Lemma 1. [`check`] holds any implementation against central finite differences, so a
+//! user-defined model is tested the same way as the shipped ones.
+//!
+//! Convention shared by every model: the first two state components are the planar
+//! position `(p_x, p_y)` (goal test, obstacles, plots), and a heading, if the model has one,
+//! is reported by [`MotionModel::heading_index`].
+
+pub mod check;
+mod holonomic;
+mod mecanum;
+mod range_bearing;
+
+pub use holonomic::Holonomic2d;
+pub use mecanum::{Mecanum, MecanumGeometry};
+pub use range_bearing::{InfoAggregation, Landmark, NoiseGrowth, RangeBearing};
+
+use nalgebra::DMatrix;
+
+/// Per-step control bound (saturation), enforced by the planner as a projection.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum Saturation {
+    /// `‖u_t‖₂ ≤ radius` (point robot velocity).
+    Ball {
+        /// Largest control norm, in control units (m/s for the point robot).
+        radius: f64,
+    },
+    /// `|u_{t,j}| ≤ limit` for every component (mecanum wheel speeds, rad/s).
+    Box {
+        /// Largest absolute value of each component.
+        limit: f64,
+    },
+}
+
+impl Saturation {
+    /// Projects one control onto the set, in place.
+    pub fn project(&self, u: &mut [f64]) {
+        match *self {
+            Saturation::Ball { radius } => {
+                let n = u.iter().map(|v| v * v).sum::<f64>().sqrt();
+                if n > radius {
+                    let s = radius / n;
+                    u.iter_mut().for_each(|v| *v *= s);
+                }
+            }
+            Saturation::Box { limit } => u.iter_mut().for_each(|v| *v = v.clamp(-limit, limit)),
+        }
+    }
+
+    /// How far one control lies outside the set (0 inside).
+    pub fn violation(&self, u: &[f64]) -> f64 {
+        match *self {
+            Saturation::Ball { radius } => {
+                (u.iter().map(|v| v * v).sum::<f64>().sqrt() - radius).max(0.0)
+            }
+            Saturation::Box { limit } => u
+                .iter()
+                .map(|v| (v.abs() - limit).max(0.0))
+                .fold(0.0, f64::max),
+        }
+    }
+}
+
+/// A discrete-time robot motion model `x_{t+1} = f(x_t, u_t) + G(x_t) w_t √dt`.
+///
+/// Required: sizes, `f`, its exact Jacobians, the noise gain and the saturation. Provided:
+/// heading/angle handling for models without a heading.
+///
+/// Implementations must be pure functions of their arguments (no interior state), so plans
+/// and filters can call them from any thread.
+pub trait MotionModel: Send + Sync {
+    /// Short name used in outputs, e.g. `"holonomic2d"`.
+    fn name(&self) -> &str;
+    /// `n_x`.
+    fn state_dim(&self) -> usize;
+    /// `n_u`.
+    fn control_dim(&self) -> usize;
+    /// Dimension of the process noise `w_t` (columns of `G`).
+    fn noise_dim(&self) -> usize;
+    /// Noiseless step `next = f(x, u)` over `dt` seconds.
+    fn step(&self, x: &[f64], u: &[f64], dt: f64, next: &mut [f64]);
+    /// Exact Jacobians `a = ∂f/∂x` (`n_x × n_x`) and `b = ∂f/∂u` (`n_x × n_u`) at `(x, u)`.
+    fn jacobians(&self, x: &[f64], u: &[f64], dt: f64, a: &mut DMatrix<f64>, b: &mut DMatrix<f64>);
+    /// Noise gain `G(x)` (`n_x × noise_dim`); the step adds `G w √dt`.
+    fn noise_gain(&self, x: &[f64], g: &mut DMatrix<f64>);
+    /// The per-step control bound.
+    fn saturation(&self) -> Saturation;
+    /// An upper bound on the planar speed `‖ṗ‖` (m/s) under saturation, used to reject an
+    /// unreachable goal before solving. `None` when the model cannot bound it.
+    fn max_planar_speed(&self) -> Option<f64>;
+    /// Index of the heading component, if the state has one (angles are wrapped there).
+    fn heading_index(&self) -> Option<usize> {
+        None
+    }
+    /// Wraps angle components into (−π, π] after a step or a noise draw.
+    fn normalize(&self, x: &mut [f64]) {
+        if let Some(i) = self.heading_index() {
+            x[i] = wrap_angle(x[i]);
+        }
+    }
+    /// `out = a − b`, with angle components wrapped.
+    fn difference(&self, a: &[f64], b: &[f64], out: &mut [f64]) {
+        for ((o, x), y) in out.iter_mut().zip(a).zip(b) {
+            *o = x - y;
+        }
+        if let Some(i) = self.heading_index() {
+            out[i] = wrap_angle(out[i]);
+        }
+    }
+}
+
+/// A sensor `z = h(x) + v`, `v ~ N(0, diag(σ²(x)))`, and the information weight of the
+/// planning cost.
+///
+/// The planner only needs [`Sensor::info_cost`]: `cost_info(x) = tr(W(x) S)` with
+/// `W = Hᵀ R H` (SPEC §3) and its exact gradient in `x`.
+pub trait Sensor: Send + Sync {
+    /// Dimension of `z` (all readings, visible or not).
+    fn dim_z(&self) -> usize;
+    /// Noiseless reading `z = h(x)`.
+    fn observe(&self, x: &[f64], z: &mut [f64]);
+    /// Observation Jacobian `H = ∂h/∂x` (`dim_z × n_x`).
+    fn jacobian(&self, x: &[f64], h: &mut DMatrix<f64>);
+    /// Standard deviation of each reading's noise at `x`.
+    fn noise_std(&self, x: &[f64], std: &mut [f64]);
+    /// Which readings exist at the true state `x` (e.g. within `max_range`).
+    fn visible(&self, x: &[f64], mask: &mut [bool]) {
+        let _ = x;
+        mask.iter_mut().for_each(|m| *m = true);
+    }
+    /// `out = z − ẑ` with angular components wrapped into (−π, π].
+    fn residual(&self, z: &[f64], zhat: &[f64], out: &mut [f64]) {
+        for ((o, a), b) in out.iter_mut().zip(z).zip(zhat) {
+            *o = a - b;
+        }
+    }
+    /// Information cost `tr(W(x) S)` at the MAP state `x` for the deviation second moment
+    /// `S` (`n_x × n_x`), and, when `grad` is given, its gradient in `x` added into `grad`.
+    fn info_cost(&self, x: &[f64], s: &DMatrix<f64>, grad: Option<&mut [f64]>) -> f64;
+}
+
+/// Wraps an angle into (−π, π].
+pub fn wrap_angle(a: f64) -> f64 {
+    use std::f64::consts::PI;
+    if a > -PI && a <= PI {
+        return a;
+    }
+    let mut r = (a + PI).rem_euclid(2.0 * PI) - PI;
+    if r <= -PI {
+        r += 2.0 * PI;
+    }
+    r
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::f64::consts::PI;
+
+    #[test]
+    fn wrap_angle_range() {
+        for k in -20..=20 {
+            let a = 0.37 + k as f64 * 2.0 * PI;
+            assert!((wrap_angle(a) - 0.37).abs() < 1e-9, "{a}");
+        }
+        assert_eq!(wrap_angle(PI), PI);
+        assert!((wrap_angle(-PI) - PI).abs() < 1e-15);
+        assert!((wrap_angle(3.0 * PI) - PI).abs() < 1e-12);
+    }
+
+    #[test]
+    fn saturation_projection() {
+        let b = Saturation::Ball { radius: 1.0 };
+        let mut u = [3.0, 4.0];
+        b.project(&mut u);
+        assert!((u[0] - 0.6).abs() < 1e-15 && (u[1] - 0.8).abs() < 1e-15);
+        assert!(b.violation(&u) < 1e-15);
+        assert!((b.violation(&[3.0, 4.0]) - 4.0).abs() < 1e-15);
+        let bx = Saturation::Box { limit: 2.0 };
+        let mut w = [3.0, -5.0, 1.0, 0.0];
+        bx.project(&mut w);
+        assert_eq!(w, [2.0, -2.0, 1.0, 0.0]);
+        assert_eq!(bx.violation(&[3.0, -5.0]), 3.0);
+    }
+}

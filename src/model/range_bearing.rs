@@ -1,0 +1,308 @@
+//! Range-bearing landmark sensor with distance-dependent ("light-dark") noise (SPEC §1) and
+//! the information weight of the paper's Lemma 1 (SPEC §3).
+//!
+//! For landmark `L_j` with `d_j = ‖p − L_j‖`:
+//! `h_j(x) = (d_j, wrap(atan2(L_jy − p_y, L_jx − p_x) − θ))` (`θ = 0` without a heading), and
+//! `σ²(x) = σ_0² + κ d_j²` per component, separate constants for range and bearing.
+//!
+//! Information weight `W = Hᵀ R H` with `R = d²` for a range component and `R = d⁴` for a
+//! bearing component: then `√R·H` is affine in the position (Lemma 1), and the rows
+//! `g_r = √R_r H_r = (p − L, 0)`, `g_b = √R_b H_b = (L_y − p_y, p_x − L_x, −d²)` give
+//! `tr(W S) = g_rᵀ S g_r + g_bᵀ S g_b`. In 2-D `g_r g_rᵀ + g_b g_bᵀ = d² I`: for the point robot
+//! the term is `tr(S)·Σ_j ‖x − L_j‖²` — only the spread of the particle cloud matters, not its
+//! shape, and several landmarks pull toward their centroid. [`InfoAggregation::Softmin`] is an
+//! optional extension (not the paper's, not convex) where the nearest landmark dominates.
+
+use super::{wrap_angle, Sensor};
+use nalgebra::DMatrix;
+
+/// Noise standard deviation that grows with distance: `σ² = σ_0² + κ·d²`.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct NoiseGrowth {
+    /// Noise at zero distance, `σ_0` (m for range, rad for bearing).
+    pub sigma0: f64,
+    /// Growth of the variance with squared distance, `κ` (1/m² · unit²).
+    pub kappa: f64,
+}
+
+impl NoiseGrowth {
+    /// `σ(d) = sqrt(σ_0² + κ d²)`.
+    pub fn std_at(&self, d: f64) -> f64 {
+        (self.sigma0 * self.sigma0 + self.kappa * d * d).sqrt()
+    }
+}
+
+/// A landmark position (m).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Landmark {
+    /// `(x, y)` in metres.
+    pub position: [f64; 2],
+}
+
+/// How the information cost combines landmarks.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, Default)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum InfoAggregation {
+    /// The paper's form: the sum over landmarks (convex for the point robot).
+    #[default]
+    Sum,
+    /// Smooth minimum `−τ ln Σ_j exp(−c_j/τ)`: one near landmark suffices. Not convex.
+    Softmin {
+        /// Temperature `τ` in cost units (smaller is closer to the hard minimum).
+        temperature: f64,
+    },
+}
+
+/// Range and bearing to every landmark; readings are ordered `(d_0, β_0, d_1, β_1, …)`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RangeBearing {
+    /// Landmarks, in reading order.
+    pub landmarks: Vec<Landmark>,
+    /// Range noise.
+    pub range: NoiseGrowth,
+    /// Bearing noise.
+    pub bearing: NoiseGrowth,
+    /// Landmarks farther than this give nothing (m); `None` is unlimited. The planner's
+    /// information cost ignores it (it would make the cost discontinuous).
+    pub max_range: Option<f64>,
+    /// Index of the heading in the state, if any (bearing is measured relative to it).
+    pub heading_index: Option<usize>,
+    /// Landmark aggregation of the information cost.
+    pub aggregation: InfoAggregation,
+}
+
+/// Below this distance (m) to a landmark, bearing and range derivatives are ill-defined;
+/// the sensor clamps the distance used in `H` and the noise to it.
+const MIN_DISTANCE: f64 = 1e-9;
+
+impl RangeBearing {
+    fn offset(&self, x: &[f64], j: usize) -> (f64, f64, f64) {
+        let l = self.landmarks[j].position;
+        let dx = l[0] - x[0];
+        let dy = l[1] - x[1];
+        (dx, dy, dx.hypot(dy))
+    }
+
+    /// Information cost of one landmark `c_j = g_rᵀ S g_r + g_bᵀ S g_b` and its gradient.
+    fn landmark_cost(&self, x: &[f64], s: &DMatrix<f64>, j: usize, grad: &mut [f64]) -> f64 {
+        let n = x.len();
+        let (dx, dy, d) = self.offset(x, j);
+        // g_r = (p − L, 0), g_b = (dy, −dx, −d²) with dx = L_x − p_x, dy = L_y − p_y.
+        let mut gr = [0.0; 8];
+        let mut gb = [0.0; 8];
+        gr[0] = -dx;
+        gr[1] = -dy;
+        gb[0] = dy;
+        gb[1] = -dx;
+        if let Some(h) = self.heading_index {
+            gb[h] = -d * d;
+        }
+        let mut sgr = [0.0; 8];
+        let mut sgb = [0.0; 8];
+        for r in 0..n {
+            for c in 0..n {
+                sgr[r] += s[(r, c)] * gr[c];
+                sgb[r] += s[(r, c)] * gb[c];
+            }
+        }
+        let cost: f64 = (0..n).map(|i| gr[i] * sgr[i] + gb[i] * sgb[i]).sum();
+        // ∇c = 2 (∂g_r/∂x)ᵀ S g_r + 2 (∂g_b/∂x)ᵀ S g_b.
+        // ∂g_r/∂p = I; ∂g_b/∂p_x = (0, 1, 2dx), ∂g_b/∂p_y = (−1, 0, 2dy).
+        grad[0] += 2.0 * (sgr[0] + sgb[1]);
+        grad[1] += 2.0 * (sgr[1] - sgb[0]);
+        if let Some(h) = self.heading_index {
+            grad[0] += 2.0 * 2.0 * dx * sgb[h];
+            grad[1] += 2.0 * 2.0 * dy * sgb[h];
+        }
+        cost
+    }
+}
+
+impl Sensor for RangeBearing {
+    fn dim_z(&self) -> usize {
+        2 * self.landmarks.len()
+    }
+
+    fn observe(&self, x: &[f64], z: &mut [f64]) {
+        let th = self.heading_index.map_or(0.0, |h| x[h]);
+        for j in 0..self.landmarks.len() {
+            let (dx, dy, d) = self.offset(x, j);
+            z[2 * j] = d;
+            z[2 * j + 1] = wrap_angle(dy.atan2(dx) - th);
+        }
+    }
+
+    fn jacobian(&self, x: &[f64], h: &mut DMatrix<f64>) {
+        h.fill(0.0);
+        for j in 0..self.landmarks.len() {
+            let (dx, dy, d) = self.offset(x, j);
+            let d = d.max(MIN_DISTANCE);
+            h[(2 * j, 0)] = -dx / d;
+            h[(2 * j, 1)] = -dy / d;
+            h[(2 * j + 1, 0)] = dy / (d * d);
+            h[(2 * j + 1, 1)] = -dx / (d * d);
+            if let Some(k) = self.heading_index {
+                h[(2 * j + 1, k)] = -1.0;
+            }
+        }
+    }
+
+    fn noise_std(&self, x: &[f64], std: &mut [f64]) {
+        for j in 0..self.landmarks.len() {
+            let (_, _, d) = self.offset(x, j);
+            std[2 * j] = self.range.std_at(d);
+            std[2 * j + 1] = self.bearing.std_at(d);
+        }
+    }
+
+    fn visible(&self, x: &[f64], mask: &mut [bool]) {
+        for j in 0..self.landmarks.len() {
+            let (_, _, d) = self.offset(x, j);
+            let v = self.max_range.is_none_or(|r| d <= r);
+            mask[2 * j] = v;
+            mask[2 * j + 1] = v;
+        }
+    }
+
+    fn residual(&self, z: &[f64], zhat: &[f64], out: &mut [f64]) {
+        for j in 0..self.landmarks.len() {
+            out[2 * j] = z[2 * j] - zhat[2 * j];
+            out[2 * j + 1] = wrap_angle(z[2 * j + 1] - zhat[2 * j + 1]);
+        }
+    }
+
+    fn info_cost(&self, x: &[f64], s: &DMatrix<f64>, grad: Option<&mut [f64]>) -> f64 {
+        let n = x.len();
+        let mut g = [0.0; 8];
+        match self.aggregation {
+            InfoAggregation::Sum => {
+                let mut total = 0.0;
+                for j in 0..self.landmarks.len() {
+                    total += self.landmark_cost(x, s, j, &mut g);
+                }
+                if let Some(out) = grad {
+                    out.iter_mut().zip(&g[..n]).for_each(|(o, v)| *o += v);
+                }
+                total
+            }
+            InfoAggregation::Softmin { temperature: tau } => {
+                // softmin(c) = c_min − τ ln Σ exp(−(c_j − c_min)/τ); ∇ = Σ softmax_j ∇c_j.
+                let nl = self.landmarks.len();
+                let mut costs = Vec::with_capacity(nl);
+                let mut grads = Vec::with_capacity(nl);
+                for j in 0..nl {
+                    let mut gj = [0.0; 8];
+                    costs.push(self.landmark_cost(x, s, j, &mut gj));
+                    grads.push(gj);
+                }
+                let cmin = costs.iter().copied().fold(f64::INFINITY, f64::min);
+                let weights: Vec<f64> = costs.iter().map(|c| (-(c - cmin) / tau).exp()).collect();
+                let z: f64 = weights.iter().sum();
+                if let Some(out) = grad {
+                    for (w, gj) in weights.iter().zip(&grads) {
+                        for i in 0..n {
+                            out[i] += w / z * gj[i];
+                        }
+                    }
+                }
+                cmin - tau * z.ln()
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::check::{check_info_gradient, check_sensor_jacobian};
+
+    fn sensor(heading: Option<usize>, aggregation: InfoAggregation) -> RangeBearing {
+        RangeBearing {
+            landmarks: vec![Landmark { position: [2.6, 0.2] }, Landmark { position: [1.8, -0.8] }],
+            range: NoiseGrowth { sigma0: 0.01, kappa: 0.05 },
+            bearing: NoiseGrowth { sigma0: 0.01, kappa: 0.05 },
+            max_range: None,
+            heading_index: heading,
+            aggregation,
+        }
+    }
+
+    #[test]
+    fn observation_jacobian_matches_finite_differences() {
+        let s = sensor(None, InfoAggregation::Sum);
+        assert!(check_sensor_jacobian(&s, &[0.3, 0.4]) < 1e-7);
+        let s = sensor(Some(2), InfoAggregation::Sum);
+        assert!(check_sensor_jacobian(&s, &[0.3, 0.4, 0.7]) < 1e-7);
+    }
+
+    #[test]
+    fn point_robot_weight_is_d_squared_identity() {
+        // tr(W S) = tr(S) Σ_j d_j² for the point robot (SPEC §3).
+        let s = sensor(None, InfoAggregation::Sum);
+        let m = DMatrix::from_row_slice(2, 2, &[0.13, -0.07, -0.07, 0.08]);
+        let x = [0.4, 0.9];
+        let c = s.info_cost(&x, &m, None);
+        let d2: f64 = s
+            .landmarks
+            .iter()
+            .map(|l| (x[0] - l.position[0]).powi(2) + (x[1] - l.position[1]).powi(2))
+            .sum();
+        assert!((c - m.trace() * d2).abs() < 1e-12);
+    }
+
+    #[test]
+    fn weight_equals_h_transpose_r_h() {
+        // The closed form above against W = Hᵀ R H built from the Jacobian.
+        let s = sensor(Some(2), InfoAggregation::Sum);
+        let x = [0.4, 0.9, -0.3];
+        let mut h = DMatrix::zeros(4, 3);
+        s.jacobian(&x, &mut h);
+        let mut r = DMatrix::zeros(4, 4);
+        for j in 0..2 {
+            let (_, _, d) = s.offset(&x, j);
+            r[(2 * j, 2 * j)] = d * d;
+            r[(2 * j + 1, 2 * j + 1)] = d.powi(4);
+        }
+        let w = h.transpose() * r * &h;
+        let m = DMatrix::from_row_slice(3, 3, &[0.13, -0.07, 0.01, -0.07, 0.08, 0.02, 0.01, 0.02, 0.05]);
+        let expected = (w * &m).trace();
+        assert!((s.info_cost(&x, &m, None) - expected).abs() < 1e-10 * expected.abs());
+    }
+
+    #[test]
+    fn info_gradient_matches_finite_differences() {
+        let m2 = DMatrix::from_row_slice(2, 2, &[0.13, -0.07, -0.07, 0.08]);
+        let m3 = DMatrix::from_row_slice(3, 3, &[0.13, -0.07, 0.01, -0.07, 0.08, 0.02, 0.01, 0.02, 0.05]);
+        for agg in [InfoAggregation::Sum, InfoAggregation::Softmin { temperature: 0.05 }] {
+            assert!(check_info_gradient(&sensor(None, agg), &[0.3, 0.4], &m2) < 1e-6);
+            assert!(check_info_gradient(&sensor(Some(2), agg), &[0.3, 0.4, 1.0], &m3) < 1e-6);
+        }
+    }
+
+    #[test]
+    fn softmin_approaches_nearest_landmark() {
+        let m = DMatrix::from_row_slice(2, 2, &[0.1, 0.0, 0.0, 0.1]);
+        let x = [2.5, 0.2];
+        let s = sensor(None, InfoAggregation::Softmin { temperature: 1e-4 });
+        let near = 0.2 * (0.1f64 * 0.1);
+        assert!((s.info_cost(&x, &m, None) - near).abs() < 1e-6);
+    }
+
+    #[test]
+    fn bearing_residual_wraps() {
+        let s = sensor(None, InfoAggregation::Sum);
+        let mut r = [0.0; 4];
+        s.residual(&[1.0, 3.1, 1.0, -3.1], &[1.0, -3.1, 1.0, 3.1], &mut r);
+        assert!((r[1] - (6.2 - 2.0 * std::f64::consts::PI)).abs() < 1e-12);
+        assert!((r[3] + (6.2 - 2.0 * std::f64::consts::PI)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn max_range_hides_far_landmarks() {
+        let mut s = sensor(None, InfoAggregation::Sum);
+        s.max_range = Some(1.0);
+        let mut mask = [false; 4];
+        s.visible(&[3.0, 0.5], &mut mask);
+        assert_eq!(mask, [true, true, false, false]);
+    }
+}
