@@ -1,5 +1,9 @@
 //! Obstacle geometry (SPEC §4): MVEE, polygon inflation, ellipse axes, segment tests.
 
+mod ellipse;
+
+pub use ellipse::{Axes, Ellipse};
+
 /// Degenerate or invalid obstacle geometry; every variant names the obstacle.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum GeometryError {
