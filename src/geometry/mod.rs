@@ -8,7 +8,9 @@ pub use ellipse::{Axes, Ellipse};
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum GeometryError {
     /// Too few affinely independent points for an ellipse.
-    #[error("obstacle `{obstacle}`: needs at least {needed} affinely independent points, got {got}")]
+    #[error(
+        "obstacle `{obstacle}`: needs at least {needed} affinely independent points, got {got}"
+    )]
     Degenerate {
         /// Obstacle name.
         obstacle: String,

@@ -15,7 +15,12 @@ fn rel_err(analytic: f64, numeric: f64) -> f64 {
 
 /// Largest error of `A = ∂f/∂x` and `B = ∂f/∂u` against central differences at `(x, u)`.
 /// Angle components of `f` are compared through [`MotionModel::difference`].
-pub fn check_motion_jacobians<M: MotionModel + ?Sized>(m: &M, x: &[f64], u: &[f64], dt: f64) -> f64 {
+pub fn check_motion_jacobians<M: MotionModel + ?Sized>(
+    m: &M,
+    x: &[f64],
+    u: &[f64],
+    dt: f64,
+) -> f64 {
     let (nx, nu) = (m.state_dim(), m.control_dim());
     let mut a = DMatrix::zeros(nx, nx);
     let mut b = DMatrix::zeros(nx, nu);

@@ -29,7 +29,14 @@ impl MotionModel for Holonomic2d {
         next[0] = x[0] + u[0] * dt;
         next[1] = x[1] + u[1] * dt;
     }
-    fn jacobians(&self, _x: &[f64], _u: &[f64], dt: f64, a: &mut DMatrix<f64>, b: &mut DMatrix<f64>) {
+    fn jacobians(
+        &self,
+        _x: &[f64],
+        _u: &[f64],
+        dt: f64,
+        a: &mut DMatrix<f64>,
+        b: &mut DMatrix<f64>,
+    ) {
         a.fill_with_identity();
         b.fill(0.0);
         b[(0, 0)] = dt;
@@ -55,14 +62,20 @@ mod tests {
 
     #[test]
     fn jacobians_match_finite_differences() {
-        let m = Holonomic2d { process_noise: [0.02, 0.02], u_max: 1.0 };
+        let m = Holonomic2d {
+            process_noise: [0.02, 0.02],
+            u_max: 1.0,
+        };
         let err = check_motion_jacobians(&m, &[0.3, -1.2], &[0.5, -0.7], 0.1);
         assert!(err < 1e-9, "max Jacobian error {err}");
     }
 
     #[test]
     fn step_is_euler() {
-        let m = Holonomic2d { process_noise: [0.0, 0.0], u_max: 1.0 };
+        let m = Holonomic2d {
+            process_noise: [0.0, 0.0],
+            u_max: 1.0,
+        };
         let mut n = [0.0; 2];
         m.step(&[1.0, 2.0], &[0.5, -1.0], 0.2, &mut n);
         assert_eq!(n, [1.1, 1.8]);

@@ -30,18 +30,17 @@ pub struct MecanumGeometry {
 
 impl MecanumGeometry {
     /// The KUKA youBot base (constants of the youBot base driver's configuration).
-    pub const YOUBOT: MecanumGeometry =
-        MecanumGeometry { wheel_radius: 0.0475, half_length: 0.235, half_width: 0.15 };
+    pub const YOUBOT: MecanumGeometry = MecanumGeometry {
+        wheel_radius: 0.0475,
+        half_length: 0.235,
+        half_width: 0.15,
+    };
 
     /// The 3×4 matrix `(r/4)·M` mapping wheel speeds to the body twist `(v_x, v_y, ω)`.
     pub fn twist_matrix(&self) -> [[f64; 4]; 3] {
         let q = self.wheel_radius / 4.0;
         let k = 1.0 / (self.half_length + self.half_width);
-        [
-            [q, q, q, q],
-            [-q, q, q, -q],
-            [-q * k, q * k, -q * k, q * k],
-        ]
+        [[q, q, q, q], [-q, q, q, -q], [-q * k, q * k, -q * k, q * k]]
     }
 
     /// Body twist `(v_x, v_y, ω)` for wheel speeds `u`.
@@ -107,7 +106,9 @@ impl MotionModel for Mecanum {
         }
     }
     fn saturation(&self) -> Saturation {
-        Saturation::Box { limit: self.omega_max }
+        Saturation::Box {
+            limit: self.omega_max,
+        }
     }
     /// The planar speed is largest at a vertex of the wheel-speed box; the largest over all
     /// vertices is `r·ω_max` (all wheels forward, or the strafe pattern).
@@ -125,7 +126,11 @@ mod tests {
     use crate::model::check::check_motion_jacobians;
 
     fn youbot() -> Mecanum {
-        Mecanum { geometry: MecanumGeometry::YOUBOT, process_noise: [0.01; 3], omega_max: 10.0 }
+        Mecanum {
+            geometry: MecanumGeometry::YOUBOT,
+            process_noise: [0.01; 3],
+            omega_max: 10.0,
+        }
     }
 
     #[test]
@@ -145,7 +150,9 @@ mod tests {
     fn sign_convention() {
         let g = MecanumGeometry::YOUBOT;
         let fwd = g.twist(&[1.0; 4]);
-        assert!((fwd[0] - g.wheel_radius).abs() < 1e-15 && fwd[1].abs() < 1e-15 && fwd[2].abs() < 1e-15);
+        assert!(
+            (fwd[0] - g.wheel_radius).abs() < 1e-15 && fwd[1].abs() < 1e-15 && fwd[2].abs() < 1e-15
+        );
         let left = g.twist(&[-1.0, 1.0, 1.0, -1.0]);
         assert!(left[0].abs() < 1e-15 && (left[1] - g.wheel_radius).abs() < 1e-15);
         let ccw = g.twist(&[-1.0, 1.0, -1.0, 1.0]);
@@ -159,7 +166,13 @@ mod tests {
         let mut best: f64 = 0.0;
         for bits in 0..16u32 {
             let u: Vec<f64> = (0..4)
-                .map(|j| if bits >> j & 1 == 1 { m.omega_max } else { -m.omega_max })
+                .map(|j| {
+                    if bits >> j & 1 == 1 {
+                        m.omega_max
+                    } else {
+                        -m.omega_max
+                    }
+                })
                 .collect();
             let v = m.geometry.twist(&u);
             best = best.max(v[0].hypot(v[1]));

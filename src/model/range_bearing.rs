@@ -218,9 +218,22 @@ mod tests {
 
     fn sensor(heading: Option<usize>, aggregation: InfoAggregation) -> RangeBearing {
         RangeBearing {
-            landmarks: vec![Landmark { position: [2.6, 0.2] }, Landmark { position: [1.8, -0.8] }],
-            range: NoiseGrowth { sigma0: 0.01, kappa: 0.05 },
-            bearing: NoiseGrowth { sigma0: 0.01, kappa: 0.05 },
+            landmarks: vec![
+                Landmark {
+                    position: [2.6, 0.2],
+                },
+                Landmark {
+                    position: [1.8, -0.8],
+                },
+            ],
+            range: NoiseGrowth {
+                sigma0: 0.01,
+                kappa: 0.05,
+            },
+            bearing: NoiseGrowth {
+                sigma0: 0.01,
+                kappa: 0.05,
+            },
             max_range: None,
             heading_index: heading,
             aggregation,
@@ -264,7 +277,11 @@ mod tests {
             r[(2 * j + 1, 2 * j + 1)] = d.powi(4);
         }
         let w = h.transpose() * r * &h;
-        let m = DMatrix::from_row_slice(3, 3, &[0.13, -0.07, 0.01, -0.07, 0.08, 0.02, 0.01, 0.02, 0.05]);
+        let m = DMatrix::from_row_slice(
+            3,
+            3,
+            &[0.13, -0.07, 0.01, -0.07, 0.08, 0.02, 0.01, 0.02, 0.05],
+        );
         let expected = (w * &m).trace();
         assert!((s.info_cost(&x, &m, None) - expected).abs() < 1e-10 * expected.abs());
     }
@@ -272,8 +289,15 @@ mod tests {
     #[test]
     fn info_gradient_matches_finite_differences() {
         let m2 = DMatrix::from_row_slice(2, 2, &[0.13, -0.07, -0.07, 0.08]);
-        let m3 = DMatrix::from_row_slice(3, 3, &[0.13, -0.07, 0.01, -0.07, 0.08, 0.02, 0.01, 0.02, 0.05]);
-        for agg in [InfoAggregation::Sum, InfoAggregation::Softmin { temperature: 0.05 }] {
+        let m3 = DMatrix::from_row_slice(
+            3,
+            3,
+            &[0.13, -0.07, 0.01, -0.07, 0.08, 0.02, 0.01, 0.02, 0.05],
+        );
+        for agg in [
+            InfoAggregation::Sum,
+            InfoAggregation::Softmin { temperature: 0.05 },
+        ] {
             assert!(check_info_gradient(&sensor(None, agg), &[0.3, 0.4], &m2) < 1e-6);
             assert!(check_info_gradient(&sensor(Some(2), agg), &[0.3, 0.4, 1.0], &m3) < 1e-6);
         }

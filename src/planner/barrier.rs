@@ -1,0 +1,241 @@
+//! The obstacle barrier function (the paper's OBF) and its line integral (SPEC §3).
+//!
+//! ```text
+//! Φ(x) = M Σ_i [ exp(−r_i(x)^q) + w_axis Σ_{k=0}^{m} ( ‖x − a_ik‖⁻² + ‖x − b_ik‖⁻² ) ]
+//! r_i(x) = (x − c_i)ᵀ P_i (x − c_i)
+//! a_ik = (k/m) ζ¹_i + (1 − k/m) ζ²_i,   b_ik = (k/m) ξ¹_i + (1 − k/m) ξ²_i
+//! cost_obst(x_a, x_b) = (ℓ/n_s) Σ_{s=1}^{n_s} Φ(x_a + ((s − ½)/n_s)(x_b − x_a)),
+//! ℓ = sqrt(‖x_b − x_a‖² + ε²)
+//! ```
+//!
+//! The exponential term fills the ellipse; the inverse-square "infinity points" on the major
+//! and minor axes make crossing the ellipse's core expensive. The barrier is soft: a path can
+//! still cross an ellipse between axis points at finite cost, so plans are checked against the
+//! ellipses afterwards (see [`crate::planner`]).
+
+use crate::geometry::Ellipse;
+use nalgebra::{Matrix2, Vector2};
+
+/// Barrier constants (SPEC §3). Units: `M` in cost units per metre of path, the rest are
+/// dimensionless except `eps` (m).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct BarrierSettings {
+    /// Overall weight `M`.
+    pub weight: f64,
+    /// Exponent `q` of the filled-ellipse term `exp(−r^q)` (≥ 1).
+    pub q: f64,
+    /// Number of axis segments `m`: `m + 1` points on each axis.
+    pub axis_points: usize,
+    /// Midpoint-rule samples `n_s` per segment.
+    pub line_samples: usize,
+    /// Regulariser `ε` of the segment length (m), keeps the cost smooth at zero length.
+    pub eps: f64,
+    /// Weight of the inverse-square axis term, inside `M`.
+    pub axis_weight: f64,
+}
+
+impl Default for BarrierSettings {
+    fn default() -> Self {
+        Self {
+            weight: 1.0,
+            q: 2.0,
+            axis_points: 10,
+            line_samples: 4,
+            eps: 1e-6,
+            axis_weight: 1.0,
+        }
+    }
+}
+
+/// One ellipse prepared for the barrier: `c`, `P` and the `2(m + 1)` axis points.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BarrierEllipse {
+    /// The ellipse.
+    pub ellipse: Ellipse,
+    /// Axis points `a_ik` then `b_ik`.
+    pub axis_points: Vec<Vector2<f64>>,
+}
+
+impl BarrierEllipse {
+    /// Prepares `e` with `m + 1` points on each axis.
+    pub fn new(e: Ellipse, m: usize) -> Self {
+        let ax = e.axes();
+        let mut pts = Vec::with_capacity(2 * (m + 1));
+        for (p1, p2) in [(ax.zeta[0], ax.zeta[1]), (ax.xi[0], ax.xi[1])] {
+            for k in 0..=m {
+                let s = if m == 0 { 0.5 } else { k as f64 / m as f64 };
+                pts.push(p1 * s + p2 * (1.0 - s));
+            }
+        }
+        Self {
+            ellipse: e,
+            axis_points: pts,
+        }
+    }
+}
+
+/// `Φ(x)` and, optionally, `∇Φ(x)` added into `grad`.
+pub fn phi(
+    x: &Vector2<f64>,
+    ellipses: &[BarrierEllipse],
+    s: &BarrierSettings,
+    grad: Option<&mut Vector2<f64>>,
+) -> f64 {
+    let mut val = 0.0;
+    let mut g = Vector2::zeros();
+    for be in ellipses {
+        let d = x - be.ellipse.center;
+        let pd: Vector2<f64> = be.ellipse.p * d;
+        let r = d.dot(&pd).max(0.0);
+        let rq = r.powf(s.q);
+        let ex = (-rq).exp();
+        val += ex;
+        // d/dx exp(−r^q) = −exp(−r^q)·q·r^{q−1}·2Pd
+        if r > 0.0 {
+            g -= pd * (2.0 * ex * s.q * rq / r);
+        }
+        for a in &be.axis_points {
+            let v = x - a;
+            let n2 = v.norm_squared();
+            val += s.axis_weight / n2;
+            // d/dx ‖v‖⁻² = −2 v / ‖v‖⁴
+            g -= v * (2.0 * s.axis_weight / (n2 * n2));
+        }
+    }
+    if let Some(out) = grad {
+        *out += g * s.weight;
+    }
+    val * s.weight
+}
+
+/// Segment cost `cost_obst(x_a, x_b)` by the midpoint rule; gradients in `x_a` and `x_b` are
+/// added into `ga`, `gb` when given.
+pub fn segment_cost(
+    xa: &Vector2<f64>,
+    xb: &Vector2<f64>,
+    ellipses: &[BarrierEllipse],
+    s: &BarrierSettings,
+    grads: Option<(&mut Vector2<f64>, &mut Vector2<f64>)>,
+) -> f64 {
+    if ellipses.is_empty() {
+        return 0.0;
+    }
+    let delta = xb - xa;
+    let ell = (delta.norm_squared() + s.eps * s.eps).sqrt();
+    let ns = s.line_samples.max(1);
+    let w = ell / ns as f64;
+    let mut sum_phi = 0.0;
+    match grads {
+        None => {
+            for k in 0..ns {
+                let tau = (k as f64 + 0.5) / ns as f64;
+                sum_phi += phi(&(xa + delta * tau), ellipses, s, None);
+            }
+            w * sum_phi
+        }
+        Some((ga, gb)) => {
+            let mut sa = Vector2::zeros();
+            let mut sb = Vector2::zeros();
+            for k in 0..ns {
+                let tau = (k as f64 + 0.5) / ns as f64;
+                let mut gp = Vector2::zeros();
+                sum_phi += phi(&(xa + delta * tau), ellipses, s, Some(&mut gp));
+                sa += gp * (1.0 - tau);
+                sb += gp * tau;
+            }
+            // ∂ℓ/∂x_b = Δ/ℓ = −∂ℓ/∂x_a
+            let dl = delta / ell * (sum_phi / ns as f64);
+            *ga += sa * w - dl;
+            *gb += sb * w + dl;
+            w * sum_phi
+        }
+    }
+}
+
+/// Rotation `Rot(θ)` and its derivative, for ball centres `p + Rot(θ)(offset, 0)`.
+pub(crate) fn rot_and_derivative(theta: f64) -> (Matrix2<f64>, Matrix2<f64>) {
+    let (s, c) = theta.sin_cos();
+    (Matrix2::new(c, -s, s, c), Matrix2::new(-s, -c, c, -s))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn ellipses() -> Vec<BarrierEllipse> {
+        let e1 = Ellipse::new(Vector2::new(1.3, 2.6), Matrix2::new(2.3, 0.97, 0.97, 2.5));
+        let e2 = Ellipse::new(Vector2::new(2.0, 2.0), Matrix2::new(2.1, 0.85, 0.85, 2.3));
+        vec![BarrierEllipse::new(e1, 10), BarrierEllipse::new(e2, 10)]
+    }
+
+    #[test]
+    fn phi_gradient_matches_finite_differences_including_near_the_ellipse() {
+        let es = ellipses();
+        let s = BarrierSettings::default();
+        for x in [
+            Vector2::new(0.3, 0.2),
+            Vector2::new(1.9, 1.2),
+            Vector2::new(1.33, 2.61),
+            Vector2::new(2.2, 2.6),
+        ] {
+            let mut g = Vector2::zeros();
+            phi(&x, &es, &s, Some(&mut g));
+            for k in 0..2 {
+                let h = 1e-7;
+                let mut xp = x;
+                let mut xm = x;
+                xp[k] += h;
+                xm[k] -= h;
+                let num = (phi(&xp, &es, &s, None) - phi(&xm, &es, &s, None)) / (2.0 * h);
+                assert!(
+                    (g[k] - num).abs() <= 1e-5 * num.abs().max(1.0),
+                    "{x:?} {k}: {} vs {num}",
+                    g[k]
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn segment_gradient_matches_finite_differences() {
+        let es = ellipses();
+        let s = BarrierSettings {
+            q: 1.5,
+            ..Default::default()
+        };
+        let xa = Vector2::new(0.9, 1.5);
+        let xb = Vector2::new(1.1, 1.75);
+        let mut ga = Vector2::zeros();
+        let mut gb = Vector2::zeros();
+        segment_cost(&xa, &xb, &es, &s, Some((&mut ga, &mut gb)));
+        let h = 1e-7;
+        for k in 0..4 {
+            let (mut ap, mut am, mut bp, mut bm) = (xa, xa, xb, xb);
+            if k < 2 {
+                ap[k] += h;
+                am[k] -= h;
+            } else {
+                bp[k - 2] += h;
+                bm[k - 2] -= h;
+            }
+            let num = (segment_cost(&ap, &bp, &es, &s, None)
+                - segment_cost(&am, &bm, &es, &s, None))
+                / (2.0 * h);
+            let ana = if k < 2 { ga[k] } else { gb[k - 2] };
+            assert!(
+                (ana - num).abs() <= 1e-6 * num.abs().max(1.0),
+                "{k}: {ana} vs {num}"
+            );
+        }
+    }
+
+    #[test]
+    fn axis_points_lie_on_the_axes() {
+        let be = &ellipses()[0];
+        assert_eq!(be.axis_points.len(), 22);
+        let ax = be.ellipse.axes();
+        assert!((be.axis_points[0] - ax.zeta[1]).norm() < 1e-12);
+        assert!((be.axis_points[10] - ax.zeta[0]).norm() < 1e-12);
+        assert!((be.axis_points[16] - be.ellipse.center).norm() < 1e-12);
+    }
+}

@@ -1,0 +1,398 @@
+//! The planning problem of SPEC §3 (the paper's Problems 2–4) and its cost with the exact
+//! gradient by an adjoint (backward) pass, O(K).
+//!
+//! ```text
+//! J(u) = Σ_{t=1}^{K} [ λ_I·tr(W(x̂_t) S_t) + u_{t−1}ᵀ V u_{t−1} + cost_obst(x̂_{t−1}, x̂_t, t−1) ]
+//! x̂_{t+1} = f(x̂_t, u_t),   x̂_K = x_g (goal components),   u_t ∈ U
+//! ```
+//!
+//! Ensemble of deviations (the paper's eq. (5)): with `Ã_{t} = A_{t−1}···A_0` along the
+//! nominal trajectory, `e^i_t = √w^i·Ã_t (x^i_0 − x̂_0)` and
+//! `Σ_i e^iᵀ W e^i = tr(W S_t)`, `S_t = Ã_t S_0 Ã_tᵀ`, `S_0 = Σ_i w^i (x^i − x̂)(x^i − x̂)ᵀ`:
+//! the particles enter once, in O(N n²).
+
+use super::barrier::{rot_and_derivative, segment_cost, BarrierEllipse, BarrierSettings};
+use crate::model::{MotionModel, Sensor};
+use crate::{Error, Result};
+use nalgebra::{DMatrix, Vector2};
+
+/// A ball of the robot's body, centred at `p + Rot(θ)·(offset, 0)` (after CHOMP).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct BodyBall {
+    /// Offset along the body's long axis (m); 0 for a point robot.
+    pub offset: f64,
+    /// Radius (m); the barrier uses ellipses of polygons inflated by it.
+    pub radius: f64,
+}
+
+/// The cost split into its terms.
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
+pub struct CostBreakdown {
+    /// `J`.
+    pub total: f64,
+    /// `λ_I Σ_t tr(W(x̂_t) S_t)`.
+    pub info: f64,
+    /// `Σ_t u_tᵀ V u_t`.
+    pub effort: f64,
+    /// `Σ_t cost_obst(x̂_{t−1}, x̂_t, t−1)`.
+    pub obstacle: f64,
+}
+
+/// One instance of the planning problem, borrowed from the caller's model and sensor.
+pub struct Problem<'a> {
+    /// Motion model `f`.
+    pub model: &'a dyn MotionModel,
+    /// Sensor giving the information weight.
+    pub sensor: &'a dyn Sensor,
+    /// Time step (s).
+    pub dt: f64,
+    /// Horizon `K`.
+    pub horizon: usize,
+    /// MAP estimate `x̂_{t'}`.
+    pub x0: Vec<f64>,
+    /// Goal: the first `goal.len()` state components at `t' + K`.
+    pub goal: Vec<f64>,
+    /// `λ_I`.
+    pub info_weight: f64,
+    /// Diagonal of `V` (length `n_u`).
+    pub effort_weight: Vec<f64>,
+    /// `S_t` for `t = 1..K` (length `K`).
+    pub moments: Vec<DMatrix<f64>>,
+    /// The body balls the barrier acts on (one ball at offset 0 for a point robot).
+    pub balls: Vec<BodyBall>,
+    /// Barrier ellipses `[ball][t][i]` for horizon step `t = 0..K−1`; a single frame
+    /// (`[ball][0]`) means static obstacles. Empty means no obstacles.
+    pub obstacles: Vec<Vec<Vec<BarrierEllipse>>>,
+    /// Barrier constants.
+    pub barrier: BarrierSettings,
+}
+
+impl<'a> Problem<'a> {
+    /// `n_x`.
+    pub fn nx(&self) -> usize {
+        self.model.state_dim()
+    }
+    /// `n_u`.
+    pub fn nu(&self) -> usize {
+        self.model.control_dim()
+    }
+    /// Number of decision variables `K·n_u`.
+    pub fn n_decision(&self) -> usize {
+        self.horizon * self.nu()
+    }
+
+    /// Checks sizes and finiteness, and that the goal is reachable under saturation.
+    ///
+    /// # Errors
+    /// [`Error::InvalidInput`] on inconsistent sizes or non-finite numbers;
+    /// [`Error::GoalUnreachable`] when `‖p_g − p̂‖ > K·dt·v_max`.
+    pub fn validate(&self) -> Result<()> {
+        let (nx, nu) = (self.nx(), self.nu());
+        let bad = |m: String| Err(Error::InvalidInput(m));
+        if self.horizon == 0 {
+            return bad("horizon K must be at least 1".into());
+        }
+        if !(self.dt.is_finite() && self.dt > 0.0) {
+            return bad(format!("dt must be positive and finite, got {}", self.dt));
+        }
+        if self.x0.len() != nx || self.x0.iter().any(|v| !v.is_finite()) {
+            return bad(format!(
+                "x0 must have {nx} finite components, got {:?}",
+                self.x0
+            ));
+        }
+        if self.goal.len() < 2 || self.goal.len() > nx || self.goal.iter().any(|v| !v.is_finite()) {
+            return bad(format!(
+                "goal must have 2..={nx} finite components, got {:?}",
+                self.goal
+            ));
+        }
+        if self.effort_weight.len() != nu
+            || self
+                .effort_weight
+                .iter()
+                .any(|v| !(v.is_finite() && *v > 0.0))
+        {
+            return bad(format!(
+                "effort weight V must have {nu} positive entries, got {:?}",
+                self.effort_weight
+            ));
+        }
+        if !(self.info_weight.is_finite() && self.info_weight >= 0.0) {
+            return bad(format!(
+                "info weight must be finite and ≥ 0, got {}",
+                self.info_weight
+            ));
+        }
+        if self.moments.len() != self.horizon || self.moments.iter().any(|s| s.shape() != (nx, nx))
+        {
+            return bad(format!(
+                "need {} moment matrices S_t of size {nx}×{nx}",
+                self.horizon
+            ));
+        }
+        if self.balls.is_empty() {
+            return bad("the body needs at least one ball".into());
+        }
+        if !self.obstacles.is_empty() && self.obstacles.len() != self.balls.len() {
+            return bad("obstacle frames must be given per body ball".into());
+        }
+        if self.model.heading_index().is_none() && self.balls.iter().any(|b| b.offset != 0.0) {
+            return bad("ball offsets need a model with a heading".into());
+        }
+        if let Some(vmax) = self.model.max_planar_speed() {
+            let distance = (self.goal[0] - self.x0[0]).hypot(self.goal[1] - self.x0[1]);
+            let reach = self.horizon as f64 * self.dt * vmax;
+            if distance > reach * (1.0 + 1e-12) {
+                return Err(Error::GoalUnreachable {
+                    distance,
+                    reach,
+                    horizon: self.horizon,
+                    dt: self.dt,
+                    max_speed: vmax,
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Propagates `S_0` along a nominal control sequence: `S_t = A_{t−1} S_{t−1} A_{t−1}ᵀ`,
+    /// returning `S_1..S_K`.
+    pub fn propagate_moments(
+        model: &dyn MotionModel,
+        x0: &[f64],
+        s0: &DMatrix<f64>,
+        nominal: &[f64],
+        dt: f64,
+    ) -> Vec<DMatrix<f64>> {
+        let (nx, nu) = (model.state_dim(), model.control_dim());
+        let k = nominal.len() / nu;
+        let mut a = DMatrix::zeros(nx, nx);
+        let mut b = DMatrix::zeros(nx, nu);
+        let mut x = x0.to_vec();
+        let mut next = vec![0.0; nx];
+        let mut s = s0.clone();
+        let mut out = Vec::with_capacity(k);
+        for t in 0..k {
+            let u = &nominal[t * nu..(t + 1) * nu];
+            model.jacobians(&x, u, dt, &mut a, &mut b);
+            s = &a * &s * a.transpose();
+            out.push(s.clone());
+            model.step(&x, u, dt, &mut next);
+            std::mem::swap(&mut x, &mut next);
+        }
+        out
+    }
+}
+
+/// Reusable buffers for rollouts, Jacobians and the adjoint pass (allocated once per
+/// problem size, reused every evaluation). Holds `(K + 1)·n_x` states, `K` Jacobian pairs
+/// and `2(K + 1)·n_x` adjoint entries.
+#[derive(Debug, Clone)]
+pub struct Workspace {
+    nx: usize,
+    nu: usize,
+    horizon: usize,
+    /// Rolled-out states `x̂_0..x̂_K`, flat.
+    pub xs: Vec<f64>,
+    a: Vec<DMatrix<f64>>,
+    b: Vec<DMatrix<f64>>,
+    gx: Vec<f64>,
+    lam: Vec<f64>,
+    scratch: Vec<f64>,
+}
+
+impl Workspace {
+    /// Buffers for `n_x`, `n_u`, `K`.
+    pub fn new(nx: usize, nu: usize, horizon: usize) -> Self {
+        Self {
+            nx,
+            nu,
+            horizon,
+            xs: vec![0.0; (horizon + 1) * nx],
+            a: vec![DMatrix::zeros(nx, nx); horizon],
+            b: vec![DMatrix::zeros(nx, nu); horizon],
+            gx: vec![0.0; (horizon + 1) * nx],
+            lam: vec![0.0; nx],
+            scratch: vec![0.0; nx],
+        }
+    }
+
+    /// Whether this workspace fits a problem.
+    pub fn fits(&self, p: &Problem) -> bool {
+        self.nx == p.nx() && self.nu == p.nu() && self.horizon == p.horizon
+    }
+
+    /// State `t` of the last rollout.
+    pub fn state(&self, t: usize) -> &[f64] {
+        &self.xs[t * self.nx..(t + 1) * self.nx]
+    }
+}
+
+/// Rolls `u` out from `x̂_0`; with `jacobians`, also stores `A_t`, `B_t`.
+pub fn rollout(p: &Problem, u: &[f64], ws: &mut Workspace, jacobians: bool) {
+    let (nx, nu) = (p.nx(), p.nu());
+    ws.xs[..nx].copy_from_slice(&p.x0);
+    for t in 0..p.horizon {
+        let ut = &u[t * nu..(t + 1) * nu];
+        let (head, tail) = ws.xs.split_at_mut((t + 1) * nx);
+        let x = &head[t * nx..];
+        p.model.step(x, ut, p.dt, &mut tail[..nx]);
+        if jacobians {
+            p.model.jacobians(x, ut, p.dt, &mut ws.a[t], &mut ws.b[t]);
+        }
+    }
+}
+
+/// Ball centre `p + Rot(θ)(offset, 0)` and its derivative in `θ` (zero without heading).
+fn ball_centre(p: &Problem, x: &[f64], ball: &BodyBall) -> (Vector2<f64>, Vector2<f64>) {
+    let pos = Vector2::new(x[0], x[1]);
+    match p.model.heading_index() {
+        Some(h) if ball.offset != 0.0 => {
+            let (r, dr) = rot_and_derivative(x[h]);
+            let o = Vector2::new(ball.offset, 0.0);
+            (pos + r * o, dr * o)
+        }
+        _ => (pos, Vector2::zeros()),
+    }
+}
+
+fn frame<'b>(frames: &'b [Vec<BarrierEllipse>], t: usize) -> &'b [BarrierEllipse] {
+    &frames[t.min(frames.len().saturating_sub(1))]
+}
+
+/// Cost `J(u)` split into terms; with `grad`, the exact gradient `∂J/∂u` by the adjoint pass
+///
+/// ```text
+/// λ_K = ∂ℓ/∂x_K,   λ_t = ∂ℓ/∂x_t + A_tᵀ λ_{t+1},   ∂J/∂u_t = 2 V u_t + B_tᵀ λ_{t+1}
+/// ```
+pub fn evaluate(
+    p: &Problem,
+    u: &[f64],
+    ws: &mut Workspace,
+    grad: Option<&mut [f64]>,
+) -> CostBreakdown {
+    let (nx, nu, k) = (p.nx(), p.nu(), p.horizon);
+    let want_grad = grad.is_some();
+    rollout(p, u, ws, want_grad);
+    let mut c = CostBreakdown::default();
+    if want_grad {
+        ws.gx.iter_mut().for_each(|g| *g = 0.0);
+    }
+    // Effort.
+    for t in 0..k {
+        for j in 0..nu {
+            let v = u[t * nu + j];
+            c.effort += p.effort_weight[j] * v * v;
+        }
+    }
+    // Information, t = 1..K.
+    if p.info_weight > 0.0 {
+        for t in 1..=k {
+            let x = &ws.xs[t * nx..(t + 1) * nx];
+            let val = if want_grad {
+                ws.scratch.iter_mut().for_each(|v| *v = 0.0);
+                let val = p
+                    .sensor
+                    .info_cost(x, &p.moments[t - 1], Some(&mut ws.scratch));
+                for i in 0..nx {
+                    ws.gx[t * nx + i] += p.info_weight * ws.scratch[i];
+                }
+                val
+            } else {
+                p.sensor.info_cost(x, &p.moments[t - 1], None)
+            };
+            c.info += p.info_weight * val;
+        }
+    }
+    // Obstacles, segment (x̂_{t−1}, x̂_t) against the frame of time t−1.
+    for (bi, ball) in p.balls.iter().enumerate() {
+        let Some(frames) = p.obstacles.get(bi) else {
+            continue;
+        };
+        if frames.is_empty() {
+            continue;
+        }
+        for t in 1..=k {
+            let es = frame(frames, t - 1);
+            if es.is_empty() {
+                continue;
+            }
+            let (ca, dca) = ball_centre(p, &ws.xs[(t - 1) * nx..t * nx], ball);
+            let (cb, dcb) = ball_centre(p, &ws.xs[t * nx..(t + 1) * nx], ball);
+            if want_grad {
+                let mut ga = Vector2::zeros();
+                let mut gb = Vector2::zeros();
+                c.obstacle += segment_cost(&ca, &cb, es, &p.barrier, Some((&mut ga, &mut gb)));
+                for (tt, g, dc) in [(t - 1, ga, dca), (t, gb, dcb)] {
+                    let gx = &mut ws.gx[tt * nx..(tt + 1) * nx];
+                    gx[0] += g[0];
+                    gx[1] += g[1];
+                    if let Some(h) = p.model.heading_index() {
+                        gx[h] += g.dot(&dc);
+                    }
+                }
+            } else {
+                c.obstacle += segment_cost(&ca, &cb, es, &p.barrier, None);
+            }
+        }
+    }
+    c.total = c.info + c.effort + c.obstacle;
+    if let Some(grad) = grad {
+        // Backward pass.
+        ws.lam.copy_from_slice(&ws.gx[k * nx..(k + 1) * nx]);
+        for t in (0..k).rev() {
+            for j in 0..nu {
+                let mut s = 2.0 * p.effort_weight[j] * u[t * nu + j];
+                for i in 0..nx {
+                    s += ws.b[t][(i, j)] * ws.lam[i];
+                }
+                grad[t * nu + j] = s;
+            }
+            if t > 0 {
+                for j in 0..nx {
+                    let mut s = ws.gx[t * nx + j];
+                    for i in 0..nx {
+                        s += ws.a[t][(i, j)] * ws.lam[i];
+                    }
+                    ws.scratch[j] = s;
+                }
+                std::mem::swap(&mut ws.lam, &mut ws.scratch);
+            }
+        }
+    }
+    c
+}
+
+/// Terminal residual `F1(u) = x̂_K[goal components] − x_g` (heading wrapped) into `out`.
+pub fn terminal_residual(p: &Problem, u: &[f64], ws: &mut Workspace, out: &mut [f64]) {
+    rollout(p, u, ws, false);
+    terminal_from_rollout(p, ws, out);
+}
+
+fn terminal_from_rollout(p: &Problem, ws: &Workspace, out: &mut [f64]) {
+    let xk = ws.state(p.horizon);
+    for (i, o) in out.iter_mut().enumerate() {
+        *o = xk[i] - p.goal[i];
+        if Some(i) == p.model.heading_index() {
+            *o = crate::model::wrap_angle(*o);
+        }
+    }
+}
+
+/// Vector–Jacobian product `JF1(u)ᵀ d` into `out` (adjoint pass without stage costs).
+pub fn terminal_vjp(p: &Problem, u: &[f64], d: &[f64], ws: &mut Workspace, out: &mut [f64]) {
+    let (nx, nu, k) = (p.nx(), p.nu(), p.horizon);
+    rollout(p, u, ws, true);
+    ws.lam.iter_mut().for_each(|l| *l = 0.0);
+    ws.lam[..d.len()].copy_from_slice(d);
+    for t in (0..k).rev() {
+        for j in 0..nu {
+            out[t * nu + j] = (0..nx).map(|i| ws.b[t][(i, j)] * ws.lam[i]).sum();
+        }
+        for j in 0..nx {
+            ws.scratch[j] = (0..nx).map(|i| ws.a[t][(i, j)] * ws.lam[i]).sum();
+        }
+        std::mem::swap(&mut ws.lam, &mut ws.scratch);
+    }
+}

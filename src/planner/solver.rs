@@ -1,0 +1,337 @@
+//! The optimiser: OpEn's augmented Lagrangian (ALM) around PANOC, with the terminal equality
+//! `F1(u) = x̂_K − x_g ∈ {0}` in the ALM and the saturation as the set PANOC projects onto,
+//! followed by a Gauss–Newton polish of the terminal constraint.
+//!
+//! Cost, gradient, `F1` and `JF1ᵀ d` are the exact functions of [`super::problem`]; no finite
+//! differences are used in the solver.
+
+use super::problem::{evaluate, terminal_residual, terminal_vjp, Problem, Workspace};
+use crate::model::Saturation;
+use crate::{Error, Result};
+use nalgebra::{DMatrix, DVector};
+use optimization_engine::alm::{
+    AlmCache, AlmFactory, AlmOptimizer, AlmProblem, NO_JACOBIAN_MAPPING, NO_MAPPING,
+};
+use optimization_engine::constraints::{Ball2, CartesianProduct, Constraint, Rectangle, Zero};
+use optimization_engine::core::ExitStatus;
+use optimization_engine::panoc::PANOCCache;
+use optimization_engine::{FunctionCallResult, SolverError};
+use std::cell::RefCell;
+use std::time::{Duration, Instant};
+
+/// Optimiser settings.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct SolverSettings {
+    /// Inner (PANOC) tolerance on the fixed-point residual.
+    pub tolerance: f64,
+    /// Tolerance on the terminal constraint in the ALM, `‖F1(u)‖` (state units).
+    pub constraint_tolerance: f64,
+    /// Largest number of ALM outer iterations.
+    pub max_outer_iterations: usize,
+    /// Largest number of PANOC iterations per outer iteration.
+    pub max_inner_iterations: usize,
+    /// L-BFGS memory.
+    pub lbfgs_memory: usize,
+    /// Initial ALM penalty.
+    pub initial_penalty: f64,
+    /// Factor by which the penalty grows when the constraint does not decrease enough.
+    pub penalty_update_factor: f64,
+    /// Wall-clock limit per solve (ms); `None` for no limit.
+    pub max_time_ms: Option<f64>,
+}
+
+impl Default for SolverSettings {
+    fn default() -> Self {
+        Self {
+            tolerance: 1e-8,
+            constraint_tolerance: 1e-9,
+            max_outer_iterations: 60,
+            max_inner_iterations: 3000,
+            lbfgs_memory: 10,
+            initial_penalty: 10.0,
+            penalty_update_factor: 5.0,
+            max_time_ms: None,
+        }
+    }
+}
+
+/// How a solve ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SolveStatus {
+    /// All tolerances met.
+    Converged,
+    /// Stopped by an iteration limit.
+    IterationLimit,
+    /// Stopped by the time limit.
+    TimeLimit,
+}
+
+/// What a solve reports.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct SolveReport {
+    /// Exit status.
+    pub status: SolveStatus,
+    /// ALM outer iterations.
+    pub outer_iterations: usize,
+    /// PANOC iterations, all outer iterations together.
+    pub inner_iterations: usize,
+    /// Wall-clock time of the solve including the polish (ms).
+    pub solve_time_ms: f64,
+    /// Lagrange multipliers of the terminal constraint (for warm starts).
+    pub multipliers: Vec<f64>,
+    /// `‖x̂_K − x_g‖` over the goal components after the polish.
+    pub terminal_residual: f64,
+    /// Largest saturation violation over all steps.
+    pub max_saturation_violation: f64,
+}
+
+/// Reusable solver memory: OpEn's ALM cache sized for `K·n_u` variables.
+pub struct SolverCache {
+    n: usize,
+    n1: usize,
+    alm: AlmCache,
+}
+
+impl SolverCache {
+    /// Cache for `n` decision variables and `n1` terminal constraints.
+    pub fn new(n: usize, n1: usize, settings: &SolverSettings) -> Self {
+        let panoc = PANOCCache::new(n, settings.tolerance, settings.lbfgs_memory);
+        Self {
+            n,
+            n1,
+            alm: AlmCache::new(panoc, n1, 0),
+        }
+    }
+    /// Whether it fits a problem of these sizes.
+    pub fn fits(&self, n: usize, n1: usize) -> bool {
+        self.n == n && self.n1 == n1
+    }
+}
+
+fn solver_error(e: SolverError) -> Error {
+    match e {
+        SolverError::NotFiniteComputation(what) => Error::NonFinite {
+            quantity: format!("planner {what}"),
+            step: 0,
+            value: f64::NAN,
+        },
+        other => Error::Solver(other.to_string()),
+    }
+}
+
+/// Solves `p` from the initial guess in `u` (overwritten by the solution), with initial
+/// multipliers `y0` (length = goal components).
+///
+/// # Errors
+/// [`Error::NonFinite`] if a cost or gradient evaluation is not finite, [`Error::Solver`]
+/// for other optimiser failures.
+pub fn solve(
+    p: &Problem,
+    u: &mut [f64],
+    y0: &[f64],
+    settings: &SolverSettings,
+    cache: &mut SolverCache,
+    ws: &mut Workspace,
+) -> Result<SolveReport> {
+    let start = Instant::now();
+    let n = p.n_decision();
+    let nu = p.nu();
+    let sat = p.model.saturation();
+    for t in 0..p.horizon {
+        sat.project(&mut u[t * nu..(t + 1) * nu]);
+    }
+    let (lo, hi);
+    let report = match sat {
+        Saturation::Ball { radius } => {
+            let mut set = CartesianProduct::new_with_capacity(p.horizon);
+            for t in 0..p.horizon {
+                set = set.add_constraint((t + 1) * nu, Ball2::new(None, radius));
+            }
+            solve_with(p, u, y0, settings, cache, ws, set)?
+        }
+        Saturation::Box { limit } => {
+            lo = vec![-limit; n];
+            hi = vec![limit; n];
+            solve_with(
+                p,
+                u,
+                y0,
+                settings,
+                cache,
+                ws,
+                Rectangle::new(Some(&lo), Some(&hi)),
+            )?
+        }
+    };
+    let (status, outer, inner, multipliers) = report;
+    let terminal = polish_terminal(p, u, ws);
+    let max_sat = (0..p.horizon)
+        .map(|t| sat.violation(&u[t * nu..(t + 1) * nu]))
+        .fold(0.0, f64::max);
+    Ok(SolveReport {
+        status,
+        outer_iterations: outer,
+        inner_iterations: inner,
+        solve_time_ms: start.elapsed().as_secs_f64() * 1e3,
+        multipliers,
+        terminal_residual: terminal,
+        max_saturation_violation: max_sat,
+    })
+}
+
+type RawReport = (SolveStatus, usize, usize, Vec<f64>);
+
+fn solve_with<C: Constraint>(
+    p: &Problem,
+    u: &mut [f64],
+    y0: &[f64],
+    settings: &SolverSettings,
+    cache: &mut SolverCache,
+    ws: &mut Workspace,
+    bounds: C,
+) -> Result<RawReport> {
+    let n1 = p.goal.len();
+    let wsc = RefCell::new(std::mem::replace(ws, Workspace::new(0, 0, 0)));
+    let f = |u: &[f64], cost: &mut f64| -> FunctionCallResult {
+        *cost = evaluate(p, u, &mut wsc.borrow_mut(), None).total;
+        if cost.is_finite() {
+            Ok(())
+        } else {
+            Err(SolverError::NotFiniteComputation("cost"))
+        }
+    };
+    let df = |u: &[f64], grad: &mut [f64]| -> FunctionCallResult {
+        evaluate(p, u, &mut wsc.borrow_mut(), Some(grad));
+        if grad.iter().all(|g| g.is_finite()) {
+            Ok(())
+        } else {
+            Err(SolverError::NotFiniteComputation("gradient"))
+        }
+    };
+    let f1 = |u: &[f64], out: &mut [f64]| -> FunctionCallResult {
+        terminal_residual(p, u, &mut wsc.borrow_mut(), out);
+        Ok(())
+    };
+    let jf1t = |u: &[f64], d: &[f64], out: &mut [f64]| -> FunctionCallResult {
+        terminal_vjp(p, u, d, &mut wsc.borrow_mut(), out);
+        Ok(())
+    };
+    let factory = AlmFactory::new(
+        f,
+        df,
+        Some(f1),
+        Some(jf1t),
+        NO_MAPPING,
+        NO_JACOBIAN_MAPPING,
+        Some(Zero::new()),
+        0,
+    );
+    let problem = AlmProblem::new(
+        bounds,
+        Some(Zero::new()),
+        Some(Ball2::new(None, 1e12)),
+        |u: &[f64], xi: &[f64], c: &mut f64| factory.psi(u, xi, c),
+        |u: &[f64], xi: &[f64], g: &mut [f64]| factory.d_psi(u, xi, g),
+        Some(f1),
+        NO_MAPPING,
+        n1,
+        0,
+    );
+    let mut opt = AlmOptimizer::new(&mut cache.alm, problem)
+        .with_delta_tolerance(settings.constraint_tolerance)
+        .with_epsilon_tolerance(settings.tolerance)
+        .with_max_outer_iterations(settings.max_outer_iterations)
+        .with_max_inner_iterations(settings.max_inner_iterations)
+        .with_initial_inner_tolerance(1e-3_f64.max(settings.tolerance))
+        .with_inner_tolerance_update_factor(0.1)
+        .with_initial_penalty(settings.initial_penalty)
+        .with_penalty_update_factor(settings.penalty_update_factor)
+        .with_initial_lagrange_multipliers(y0);
+    if let Some(ms) = settings.max_time_ms {
+        opt = opt.with_max_duration(Duration::from_secs_f64(ms.max(0.0) / 1e3));
+    }
+    let result = opt.solve(u);
+    *ws = wsc.into_inner();
+    let r = result.map_err(solver_error)?;
+    let status = match r.exit_status() {
+        ExitStatus::Converged => SolveStatus::Converged,
+        ExitStatus::NotConvergedIterations => SolveStatus::IterationLimit,
+        ExitStatus::NotConvergedOutOfTime => SolveStatus::TimeLimit,
+    };
+    let y = r
+        .lagrange_multipliers()
+        .clone()
+        .unwrap_or_else(|| vec![0.0; n1]);
+    Ok((
+        status,
+        r.num_outer_iterations(),
+        r.num_inner_iterations(),
+        y,
+    ))
+}
+
+/// Gauss–Newton polish of the terminal equality: `Δu = −Jᵀ(J Jᵀ)⁻¹ F1` over the controls
+/// that are not at their saturation bound, then projection. Accepted only while the residual
+/// decreases; returns the final `‖F1‖`. Changes the cost by O(‖F1‖) only.
+fn polish_terminal(p: &Problem, u: &mut [f64], ws: &mut Workspace) -> f64 {
+    let n1 = p.goal.len();
+    let n = p.n_decision();
+    let nu = p.nu();
+    let sat = p.model.saturation();
+    let mut r = vec![0.0; n1];
+    terminal_residual(p, u, ws, &mut r);
+    let mut norm = r.iter().map(|v| v * v).sum::<f64>().sqrt();
+    let mut jrow = vec![0.0; n];
+    let mut d = vec![0.0; n1];
+    for _ in 0..4 {
+        if norm < 1e-13 {
+            break;
+        }
+        // Free coordinates: strictly inside the saturation set.
+        let free: Vec<bool> = (0..n)
+            .map(|i| {
+                let t = i / nu;
+                let ut = &u[t * nu..(t + 1) * nu];
+                match sat {
+                    Saturation::Ball { radius } => {
+                        ut.iter().map(|v| v * v).sum::<f64>().sqrt() < radius * (1.0 - 1e-9)
+                    }
+                    Saturation::Box { limit } => u[i].abs() < limit * (1.0 - 1e-9),
+                }
+            })
+            .collect();
+        let mut j = DMatrix::zeros(n1, n);
+        for row in 0..n1 {
+            d.iter_mut().for_each(|v| *v = 0.0);
+            d[row] = 1.0;
+            terminal_vjp(p, u, &d, ws, &mut jrow);
+            for c in 0..n {
+                if free[c] {
+                    j[(row, c)] = jrow[c];
+                }
+            }
+        }
+        let jjt = &j * j.transpose();
+        let Some(chol) = jjt.cholesky() else { break };
+        let lam = chol.solve(&DVector::from_column_slice(&r));
+        let du = j.transpose() * lam;
+        let mut trial = u.to_vec();
+        for (t, dv) in trial.iter_mut().zip(du.iter()) {
+            *t -= dv;
+        }
+        for t in 0..p.horizon {
+            sat.project(&mut trial[t * nu..(t + 1) * nu]);
+        }
+        let mut rt = vec![0.0; n1];
+        terminal_residual(p, &trial, ws, &mut rt);
+        let nt = rt.iter().map(|v| v * v).sum::<f64>().sqrt();
+        if !(nt < norm) {
+            break;
+        }
+        u.copy_from_slice(&trial);
+        r = rt;
+        norm = nt;
+    }
+    norm
+}
