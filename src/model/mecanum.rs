@@ -147,6 +147,23 @@ mod tests {
     }
 
     #[test]
+    fn control_toward_is_exact_inverse_kinematics() {
+        let m = youbot();
+        let x = [0.2, -0.1, 0.7];
+        let target = [0.23, -0.08, 0.71];
+        let mut u = [0.0; 4];
+        m.control_toward(&x, &target, 0.1, &mut u);
+        let mut next = [0.0; 3];
+        m.step(&x, &u, 0.1, &mut next);
+        for i in 0..3 {
+            assert!(
+                (next[i] - target[i]).abs() < 1e-12,
+                "{next:?} vs {target:?}"
+            );
+        }
+    }
+
+    #[test]
     fn sign_convention() {
         let g = MecanumGeometry::YOUBOT;
         let fwd = g.twist(&[1.0; 4]);

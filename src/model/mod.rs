@@ -105,6 +105,30 @@ pub trait MotionModel: Send + Sync {
             x[i] = wrap_angle(x[i]);
         }
     }
+    /// A control that moves `x` to `target` in one step, as nearly as the model allows
+    /// (least squares), before saturation.
+    ///
+    /// Provided for models affine in `u` (both shipped models are): one Gauss–Newton step from
+    /// `u = 0`, `u = B⁺·(target − f(x, 0))`, exact when `B` has full row rank. Override it for
+    /// models that are not affine in the control.
+    fn control_toward(&self, x: &[f64], target: &[f64], dt: f64, u: &mut [f64]) {
+        let (nx, nu) = (self.state_dim(), self.control_dim());
+        let zero = vec![0.0; nu];
+        let mut f0 = vec![0.0; nx];
+        self.step(x, &zero, dt, &mut f0);
+        let mut r = vec![0.0; nx];
+        self.difference(target, &f0, &mut r);
+        let mut a = DMatrix::zeros(nx, nx);
+        let mut b = DMatrix::zeros(nx, nu);
+        self.jacobians(x, &zero, dt, &mut a, &mut b);
+        let sol = b
+            .pseudo_inverse(1e-12)
+            .map(|bp| bp * nalgebra::DVector::from_column_slice(&r));
+        match sol {
+            Ok(v) => u.copy_from_slice(v.as_slice()),
+            Err(_) => u.iter_mut().for_each(|v| *v = 0.0),
+        }
+    }
     /// `out = a − b`, with angle components wrapped.
     fn difference(&self, a: &[f64], b: &[f64], out: &mut [f64]) {
         for ((o, x), y) in out.iter_mut().zip(a).zip(b) {

@@ -1,9 +1,16 @@
 //! The planner (SPEC §3): the optimisation problem, its cost terms, the solver.
 
 pub mod barrier;
+pub mod plan;
 pub mod problem;
+pub mod settings;
 pub mod solver;
 
 pub use barrier::{BarrierEllipse, BarrierSettings};
+pub use plan::{
+    controls_along_path, resample_polyline, Candidate, InitialPath, Plan, PlanRequest, PlanStatus,
+    Planner,
+};
 pub use problem::{evaluate, BodyBall, CostBreakdown, Problem, Workspace};
+pub use settings::{HorizonMode, PlannerSettings};
 pub use solver::{solve, SolveReport, SolveStatus, SolverCache, SolverSettings};
