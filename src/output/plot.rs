@@ -1,0 +1,199 @@
+//! Scenario plots (SVG): landmarks, goal region, particles at a few times, the true and
+//! estimated paths, planned trajectories. Reads records only.
+
+use crate::sim::RunRecord;
+use crate::{Error, Result};
+use plotters::prelude::*;
+use std::path::Path;
+
+/// A planar path to draw.
+pub struct PathLayer<'a> {
+    /// Points (m).
+    pub points: Vec<[f64; 2]>,
+    /// Colour.
+    pub color: RGBColor,
+    /// Dashed (drawn as dots) or solid.
+    pub dashed: bool,
+    /// Legend label.
+    pub label: &'a str,
+}
+
+/// Everything a scenario figure shows.
+pub struct Figure<'a> {
+    /// Title.
+    pub title: String,
+    /// Landmarks.
+    pub landmarks: Vec<[f64; 2]>,
+    /// Goal centre and radius.
+    pub goal: ([f64; 2], f64),
+    /// Particle snapshots `(label, points)`.
+    pub particles: Vec<(String, Vec<[f64; 2]>)>,
+    /// Paths.
+    pub paths: Vec<PathLayer<'a>>,
+    /// Obstacle polygons.
+    pub polygons: Vec<Vec<[f64; 2]>>,
+    /// Ellipse outlines (sampled).
+    pub ellipses: Vec<Vec<[f64; 2]>>,
+    /// Robot bodies to draw (outline polygons, e.g. youBot rectangles with a heading line).
+    pub bodies: Vec<Vec<[f64; 2]>>,
+}
+
+const SNAPSHOT_COLORS: [RGBColor; 4] = [RGBColor(120, 120, 200), RGBColor(90, 170, 90), RGBColor(230, 150, 40), RGBColor(200, 60, 160)];
+
+fn plot_err(path: &Path, e: impl std::fmt::Display) -> Error {
+    Error::Io { path: path.to_path_buf(), source: std::io::Error::other(e.to_string()) }
+}
+
+fn bounds(fig: &Figure) -> (f64, f64, f64, f64) {
+    let mut pts: Vec<[f64; 2]> = fig.landmarks.clone();
+    pts.push([fig.goal.0[0] - fig.goal.1, fig.goal.0[1] - fig.goal.1]);
+    pts.push([fig.goal.0[0] + fig.goal.1, fig.goal.0[1] + fig.goal.1]);
+    for (_, p) in &fig.particles {
+        pts.extend(p);
+    }
+    for p in &fig.paths {
+        pts.extend(&p.points);
+    }
+    for p in fig.polygons.iter().chain(&fig.ellipses).chain(&fig.bodies) {
+        pts.extend(p);
+    }
+    let pts: Vec<[f64; 2]> = pts.into_iter().filter(|p| p[0].is_finite() && p[1].is_finite()).collect();
+    let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+    for p in &pts {
+        x0 = x0.min(p[0]);
+        x1 = x1.max(p[0]);
+        y0 = y0.min(p[1]);
+        y1 = y1.max(p[1]);
+    }
+    if !x0.is_finite() {
+        return (-1.0, 1.0, -1.0, 1.0);
+    }
+    // Equal aspect: square box around the data with a margin.
+    let span = (x1 - x0).max(y1 - y0).max(1e-3) * 1.1;
+    let (cx, cy) = ((x0 + x1) / 2.0, (y0 + y1) / 2.0);
+    (cx - span / 2.0, cx + span / 2.0, cy - span / 2.0, cy + span / 2.0)
+}
+
+/// Draws `fig` into an SVG file at `path`.
+///
+/// # Errors
+/// [`Error::Io`] if drawing or writing fails.
+pub fn draw_svg(fig: &Figure, path: &Path) -> Result<()> {
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (800, 800)).into_drawing_area();
+        draw(fig, &root).map_err(|e| plot_err(path, e))?;
+        root.present().map_err(|e| plot_err(path, e))?;
+    }
+    super::write_atomic(path, svg.as_bytes())
+}
+
+fn draw<DB: DrawingBackend>(fig: &Figure, root: &DrawingArea<DB, plotters::coord::Shift>) -> std::result::Result<(), Box<dyn std::error::Error + '_>>
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE)?;
+    let (x0, x1, y0, y1) = bounds(fig);
+    let mut chart = ChartBuilder::on(root)
+        .caption(&fig.title, ("sans-serif", 22))
+        .margin(15)
+        .x_label_area_size(35)
+        .y_label_area_size(45)
+        .build_cartesian_2d(x0..x1, y0..y1)?;
+    chart.configure_mesh().x_desc("x [m]").y_desc("y [m]").light_line_style(WHITE.mix(0.0)).draw()?;
+    for poly in &fig.polygons {
+        let pts: Vec<(f64, f64)> = poly.iter().map(|p| (p[0], p[1])).collect();
+        chart.draw_series(std::iter::once(Polygon::new(pts.clone(), RGBColor(90, 90, 90).mix(0.6).filled())))?;
+    }
+    for e in &fig.ellipses {
+        let mut pts: Vec<(f64, f64)> = e.iter().map(|p| (p[0], p[1])).collect();
+        if let Some(first) = pts.first().copied() {
+            pts.push(first);
+        }
+        chart.draw_series(std::iter::once(PathElement::new(pts, RGBColor(200, 40, 40).stroke_width(1))))?;
+    }
+    // Goal region.
+    let (g, r) = fig.goal;
+    let circle: Vec<(f64, f64)> = (0..=64).map(|k| {
+        let a = k as f64 / 64.0 * std::f64::consts::TAU;
+        (g[0] + r * a.cos(), g[1] + r * a.sin())
+    }).collect();
+    chart
+        .draw_series(std::iter::once(Polygon::new(circle.clone(), GREEN.mix(0.25).filled())))?
+        .label("goal region")
+        .legend(|(x, y)| Rectangle::new([(x, y - 5), (x + 12, y + 5)], GREEN.mix(0.4).filled()));
+    chart.draw_series(std::iter::once(PathElement::new(circle, GREEN.stroke_width(2))))?;
+    for (i, (label, pts)) in fig.particles.iter().enumerate() {
+        let c = SNAPSHOT_COLORS[i % SNAPSHOT_COLORS.len()];
+        chart
+            .draw_series(pts.iter().map(|p| Circle::new((p[0], p[1]), 2, c.mix(0.5).filled())))?
+            .label(label.as_str())
+            .legend(move |(x, y)| Circle::new((x + 6, y), 4, c.filled()));
+    }
+    for layer in &fig.paths {
+        let pts: Vec<(f64, f64)> = layer.points.iter().map(|p| (p[0], p[1])).collect();
+        let c = layer.color;
+        if layer.dashed {
+            chart
+                .draw_series(DashedLineSeries::new(pts, 6, 4, c.stroke_width(2)))?
+                .label(layer.label)
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 12, y)], c.stroke_width(2)));
+        } else {
+            chart
+                .draw_series(LineSeries::new(pts, c.stroke_width(2)))?
+                .label(layer.label)
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 12, y)], c.stroke_width(2)));
+        }
+    }
+    for b in &fig.bodies {
+        let pts: Vec<(f64, f64)> = b.iter().map(|p| (p[0], p[1])).collect();
+        chart.draw_series(std::iter::once(PathElement::new(pts, BLACK.stroke_width(1))))?;
+    }
+    chart
+        .draw_series(fig.landmarks.iter().map(|l| TriangleMarker::new((l[0], l[1]), 9, RGBColor(200, 0, 0).filled())))?
+        .label("landmarks")
+        .legend(|(x, y)| TriangleMarker::new((x + 6, y), 6, RGBColor(200, 0, 0).filled()));
+    chart.configure_series_labels().background_style(WHITE.mix(0.85)).border_style(BLACK).position(SeriesLabelPosition::UpperLeft).draw()?;
+    Ok(())
+}
+
+/// The standard figure of a run: particles at the start, ⅓, ⅔ and the end, the true path,
+/// the estimated path and the first plan.
+pub fn run_figure(run: &RunRecord) -> Figure<'static> {
+    let n = run.steps.len();
+    let picks: Vec<usize> = if n <= 1 { vec![0] } else { vec![0, n / 3, 2 * n / 3, n - 1] };
+    let mut picks_dedup = picks.clone();
+    picks_dedup.dedup();
+    let particles = picks_dedup
+        .iter()
+        .map(|&i| {
+            let s = &run.steps[i];
+            (format!("particles t = {:.1} s", s.time), s.particles.iter().map(|p| [p[0], p[1]]).collect())
+        })
+        .collect();
+    let xy = |v: &Vec<f64>| [v[0], v[1]];
+    let mut paths = vec![];
+    if let Some(p) = run.steps.first().and_then(|s| s.plan.as_ref()) {
+        paths.push(PathLayer { points: p.trajectory.iter().map(xy).collect(), color: RGBColor(150, 150, 150), dashed: true, label: "first plan" });
+    }
+    paths.push(PathLayer { points: run.steps.iter().map(|s| xy(&s.estimate)).collect(), color: RGBColor(30, 100, 220), dashed: false, label: "estimate (MAP)" });
+    paths.push(PathLayer { points: run.steps.iter().map(|s| xy(&s.true_state)).collect(), color: BLACK, dashed: false, label: "true path" });
+    let s = &run.summary;
+    Figure {
+        title: format!(
+            "{} (seed {}): {} in {} steps, final error {:.3} m",
+            run.scenario,
+            run.seed,
+            if s.success { "success" } else { "no success" },
+            s.steps,
+            s.final_error
+        ),
+        landmarks: run.world.landmarks.clone(),
+        goal: ([run.world.goal[0], run.world.goal[1]], run.world.goal_radius),
+        particles,
+        paths,
+        polygons: vec![],
+        ellipses: vec![],
+        bodies: vec![],
+    }
+}

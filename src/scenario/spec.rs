@@ -1,0 +1,304 @@
+//! The scenario file as written by a user (TOML, `deny_unknown_fields`). These types are
+//! user data; [`super::validate`] turns them into runtime types. Keys are documented in
+//! `docs/scenario-format.md`.
+
+use serde::Deserialize;
+
+/// A whole scenario file.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScenarioSpec {
+    /// Scenario name (used in outputs).
+    pub name: String,
+    /// Master seed; every random stream of a run derives from it.
+    #[serde(default = "default_seed")]
+    pub seed: u64,
+    /// Control period (s).
+    pub dt: f64,
+    /// Largest number of closed-loop steps.
+    pub max_steps: usize,
+    /// The robot.
+    pub robot: RobotSpec,
+    /// Initial belief and filter.
+    pub belief: BeliefSpec,
+    /// Goal region and stopping test.
+    pub goal: GoalSpec,
+    /// Range-bearing sensor noise.
+    pub sensor: SensorSpec,
+    /// Landmarks.
+    #[serde(default)]
+    pub landmarks: Vec<LandmarkSpec>,
+    /// Obstacles (polygons).
+    #[serde(default)]
+    pub obstacles: Vec<ObstacleSpec>,
+    /// Planner.
+    pub planner: PlannerSpec,
+    /// What a run record keeps.
+    #[serde(default)]
+    pub output: OutputSpec,
+}
+
+fn default_seed() -> u64 {
+    1
+}
+
+/// `[robot]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RobotSpec {
+    /// `"holonomic2d"` or `"mecanum"`.
+    pub model: ModelKind,
+    /// True initial state.
+    pub start: Vec<f64>,
+    /// Process noise σ_w: one number for every component, or one per component.
+    pub process_noise: Scalar,
+    /// Point robot: speed bound (m/s).
+    pub u_max: Option<f64>,
+    /// Point robot: body radius (m), for the barrier and collisions. Default 0.
+    pub radius: Option<f64>,
+    /// Mecanum: wheel-speed bound (rad/s).
+    pub omega_max: Option<f64>,
+    /// Mecanum: wheel radius (m).
+    pub wheel_radius: Option<f64>,
+    /// Mecanum: half wheel-base l_x (m).
+    pub half_length: Option<f64>,
+    /// Mecanum: half track l_y (m).
+    pub half_width: Option<f64>,
+    /// Mecanum: body balls for the barrier.
+    pub balls: Option<Vec<BallSpec>>,
+    /// Mecanum: the true rectangular footprint `[length, width]` (m) used for collisions.
+    pub footprint: Option<[f64; 2]>,
+}
+
+/// A number or a list of numbers.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(untagged)]
+pub enum Scalar {
+    /// One value for every component.
+    One(f64),
+    /// One value per component.
+    Each(Vec<f64>),
+}
+
+/// `{ offset = .., radius = .. }`.
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BallSpec {
+    /// Offset along the body axis (m).
+    pub offset: f64,
+    /// Radius (m).
+    pub radius: f64,
+}
+
+/// `[belief]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BeliefSpec {
+    /// Number of particles N.
+    pub particles: usize,
+    /// Mixture components (one = a single Gaussian or box).
+    pub initial: Vec<ComponentSpec>,
+    /// Resample when ESS < threshold·N. Default 0.5.
+    pub resample_threshold: Option<f64>,
+    /// `"map"` (default, KDE mode) or `"mean"`.
+    pub estimator: Option<EstimatorKind>,
+}
+
+/// `[[belief.initial]]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ComponentSpec {
+    /// Mixture weight; weights sum to 1.
+    #[serde(default = "one")]
+    pub weight: f64,
+    /// `"gaussian"` (default) or `"uniform"`.
+    #[serde(default)]
+    pub kind: ComponentKindSpec,
+    /// Gaussian mean.
+    pub mean: Option<Vec<f64>>,
+    /// Gaussian standard deviation per component.
+    pub std: Option<Vec<f64>>,
+    /// Uniform lower corner.
+    pub low: Option<Vec<f64>>,
+    /// Uniform upper corner.
+    pub high: Option<Vec<f64>>,
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+/// `[goal]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GoalSpec {
+    /// Goal state (the first components of the state; 2 = position only).
+    pub state: Vec<f64>,
+    /// Goal region radius r (m).
+    pub radius: f64,
+    /// Stop when P(‖p − p_g‖ ≤ r) exceeds this.
+    pub probability: f64,
+}
+
+/// `[sensor]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SensorSpec {
+    /// Range noise growth.
+    pub range: NoiseSpec,
+    /// Bearing noise growth.
+    pub bearing: NoiseSpec,
+    /// Landmarks beyond this give nothing (m).
+    pub max_range: Option<f64>,
+    /// `"sum"` (default, the paper's) or `"softmin"`.
+    #[serde(default)]
+    pub info_aggregation: AggregationKind,
+    /// Softmin temperature τ (cost units). Default 0.1.
+    pub softmin_temperature: Option<f64>,
+}
+
+/// `{ sigma0 = .., kappa = .. }`.
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NoiseSpec {
+    /// σ_0.
+    pub sigma0: f64,
+    /// κ.
+    pub kappa: f64,
+}
+
+/// `[[landmarks]]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LandmarkSpec {
+    /// `[x, y]` (m).
+    pub position: [f64; 2],
+}
+
+/// `[[obstacles]]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObstacleSpec {
+    /// Optional name (default `obstacle_<i>`).
+    pub name: Option<String>,
+    /// Vertices `[[x, y], …]` (m).
+    pub polygon: Vec<[f64; 2]>,
+}
+
+/// `[planner]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlannerSpec {
+    /// Horizon K (steps).
+    pub horizon: usize,
+    /// K_min of the shrinking mode.
+    pub min_horizon: Option<usize>,
+    /// `"shrinking"` (default) or `"receding"`.
+    #[serde(default)]
+    pub horizon_mode: crate::planner::HorizonMode,
+    /// λ_I.
+    pub info_weight: f64,
+    /// Diagonal of V.
+    pub effort_weight: Vec<f64>,
+    /// Homotopy classes k.
+    pub homotopy_classes: Option<usize>,
+    /// Class-switch hysteresis factor (≤ 1).
+    pub hysteresis: Option<f64>,
+    /// Terminal tolerance.
+    pub goal_tolerance: Option<f64>,
+    /// Barrier constants.
+    pub barrier: Option<BarrierSpec>,
+    /// Solver settings.
+    pub solver: Option<SolverSpec>,
+}
+
+/// `[planner.barrier]`.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BarrierSpec {
+    /// M.
+    #[serde(rename = "M")]
+    pub m: Option<f64>,
+    /// q.
+    pub q: Option<f64>,
+    /// m (axis segments).
+    pub axis_points: Option<usize>,
+    /// n_s.
+    pub line_samples: Option<usize>,
+    /// ε (m).
+    pub eps: Option<f64>,
+    /// Weight of the axis term.
+    pub axis_weight: Option<f64>,
+    /// Inflation polygon vertex count k (≥ 8).
+    pub inflate_k: Option<usize>,
+    /// MVEE tolerance.
+    pub mvee_tolerance: Option<f64>,
+}
+
+/// `[planner.solver]`.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SolverSpec {
+    /// Inner tolerance.
+    pub tolerance: Option<f64>,
+    /// Terminal constraint tolerance in the ALM.
+    pub constraint_tolerance: Option<f64>,
+    /// ALM outer iterations.
+    pub max_outer_iterations: Option<usize>,
+    /// PANOC iterations per outer iteration.
+    pub max_inner_iterations: Option<usize>,
+    /// L-BFGS memory.
+    pub lbfgs_memory: Option<usize>,
+    /// Time limit per solve (ms).
+    pub max_time_ms: Option<f64>,
+}
+
+/// `[output]`.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OutputSpec {
+    /// Particles kept per step in the run record (evenly strided). Default 200.
+    pub max_particles: Option<usize>,
+}
+
+/// `robot.model`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ModelKind {
+    /// Point robot.
+    Holonomic2d,
+    /// Mecanum base (KUKA youBot).
+    Mecanum,
+}
+
+/// `belief.estimator`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum EstimatorKind {
+    /// Particle of highest kernel density.
+    Map,
+    /// Weighted mean.
+    Mean,
+}
+
+/// `belief.initial[].kind`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ComponentKindSpec {
+    /// Gaussian with `mean`, `std`.
+    #[default]
+    Gaussian,
+    /// Uniform box with `low`, `high`.
+    Uniform,
+}
+
+/// `sensor.info_aggregation`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AggregationKind {
+    /// Sum over landmarks (the paper's).
+    #[default]
+    Sum,
+    /// Smooth minimum.
+    Softmin,
+}

@@ -1,0 +1,396 @@
+//! Value checks of a parsed scenario and its conversion into runtime types.
+
+use super::spec::{
+    AggregationKind, ComponentKindSpec, EstimatorKind, ModelKind, NoiseSpec, Scalar, ScenarioSpec,
+};
+use super::{BeliefConfig, Footprint, Goal, Robot, Scenario};
+use crate::belief::{Component, ComponentKind, Estimator, FilterSettings, InitialBelief};
+use crate::model::{
+    Holonomic2d, InfoAggregation, Landmark, Mecanum, MecanumGeometry, MotionModel, NoiseGrowth,
+    RangeBearing,
+};
+use crate::planner::{BarrierSettings, BodyBall, PlannerSettings, SolverSettings};
+use crate::{Error, Result};
+use std::path::Path;
+use std::sync::Arc;
+
+/// Largest particle count accepted (memory and time); raise it in code if needed.
+pub const MAX_PARTICLES: usize = 200_000;
+/// Largest horizon accepted (steps).
+pub const MAX_HORIZON: usize = 5_000;
+/// Largest closed-loop step count accepted.
+pub const MAX_STEPS: usize = 100_000;
+/// Largest number of landmarks accepted.
+pub const MAX_LANDMARKS: usize = 1_000;
+
+struct Check<'a> {
+    file: &'a Path,
+}
+
+impl Check<'_> {
+    fn fail<T>(&self, key: impl Into<String>, message: impl Into<String>) -> Result<T> {
+        Err(Error::Scenario { file: self.file.to_path_buf(), key: key.into(), message: message.into() })
+    }
+    fn finite(&self, key: &str, v: f64) -> Result<f64> {
+        if v.is_finite() {
+            Ok(v)
+        } else {
+            self.fail(key, format!("must be a finite number, got {v}"))
+        }
+    }
+    fn positive(&self, key: &str, v: f64) -> Result<f64> {
+        self.finite(key, v)?;
+        if v > 0.0 {
+            Ok(v)
+        } else {
+            self.fail(key, format!("must be positive, got {v}"))
+        }
+    }
+    fn non_negative(&self, key: &str, v: f64) -> Result<f64> {
+        self.finite(key, v)?;
+        if v >= 0.0 {
+            Ok(v)
+        } else {
+            self.fail(key, format!("must be ≥ 0, got {v}"))
+        }
+    }
+    fn vector(&self, key: &str, v: &[f64], len: usize) -> Result<Vec<f64>> {
+        if v.len() != len {
+            return self.fail(key, format!("must have {len} entries, got {}", v.len()));
+        }
+        for (i, x) in v.iter().enumerate() {
+            self.finite(&format!("{key}[{i}]"), *x)?;
+        }
+        Ok(v.to_vec())
+    }
+    fn count(&self, key: &str, v: usize, min: usize, max: usize) -> Result<usize> {
+        if v < min {
+            return self.fail(key, format!("must be at least {min}, got {v}"));
+        }
+        if v > max {
+            return self.fail(key, format!("{v} exceeds the limit {max} (a resource bound; raise the constant in slap::scenario if you need more)"));
+        }
+        Ok(v)
+    }
+    fn noise(&self, key: &str, n: &NoiseSpec) -> Result<NoiseGrowth> {
+        Ok(NoiseGrowth {
+            sigma0: self.positive(&format!("{key}.sigma0"), n.sigma0)?,
+            kappa: self.non_negative(&format!("{key}.kappa"), n.kappa)?,
+        })
+    }
+}
+
+/// Checks every value of `spec` and builds the runtime [`Scenario`].
+///
+/// # Errors
+/// [`Error::Scenario`] naming `file`, the dotted key and the problem.
+pub fn validate(spec: &ScenarioSpec, file: &Path) -> Result<Scenario> {
+    let c = Check { file };
+    let dt = c.positive("dt", spec.dt)?;
+    let max_steps = c.count("max_steps", spec.max_steps, 1, MAX_STEPS)?;
+    if spec.name.trim().is_empty() {
+        return c.fail("name", "must not be empty");
+    }
+
+    // Robot.
+    let r = &spec.robot;
+    let nx = match r.model {
+        ModelKind::Holonomic2d => 2,
+        ModelKind::Mecanum => 3,
+    };
+    let start = c.vector("robot.start", &r.start, nx)?;
+    let noise: Vec<f64> = match &r.process_noise {
+        Scalar::One(v) => vec![c.non_negative("robot.process_noise", *v)?; nx],
+        Scalar::Each(v) => {
+            let v = c.vector("robot.process_noise", v, nx)?;
+            for (i, x) in v.iter().enumerate() {
+                c.non_negative(&format!("robot.process_noise[{i}]"), *x)?;
+            }
+            v
+        }
+    };
+    let (model, balls, footprint): (Arc<dyn MotionModel>, Vec<BodyBall>, Footprint) = match r.model {
+        ModelKind::Holonomic2d => {
+            for (key, present) in [
+                ("omega_max", r.omega_max.is_some()),
+                ("wheel_radius", r.wheel_radius.is_some()),
+                ("half_length", r.half_length.is_some()),
+                ("half_width", r.half_width.is_some()),
+                ("balls", r.balls.is_some()),
+                ("footprint", r.footprint.is_some()),
+            ] {
+                if present {
+                    return c.fail(format!("robot.{key}"), "only applies to model = \"mecanum\"");
+                }
+            }
+            let Some(u_max) = r.u_max else {
+                return c.fail("robot.u_max", "missing: the speed bound (m/s) of the point robot");
+            };
+            let u_max = c.positive("robot.u_max", u_max)?;
+            let radius = c.non_negative("robot.radius", r.radius.unwrap_or(0.0))?;
+            (
+                Arc::new(Holonomic2d { process_noise: [noise[0], noise[1]], u_max }),
+                vec![BodyBall { offset: 0.0, radius }],
+                Footprint::Disc { radius },
+            )
+        }
+        ModelKind::Mecanum => {
+            for (key, present) in [("u_max", r.u_max.is_some()), ("radius", r.radius.is_some())] {
+                if present {
+                    return c.fail(format!("robot.{key}"), "only applies to model = \"holonomic2d\"");
+                }
+            }
+            let y = MecanumGeometry::YOUBOT;
+            let geometry = MecanumGeometry {
+                wheel_radius: c.positive("robot.wheel_radius", r.wheel_radius.unwrap_or(y.wheel_radius))?,
+                half_length: c.positive("robot.half_length", r.half_length.unwrap_or(y.half_length))?,
+                half_width: c.positive("robot.half_width", r.half_width.unwrap_or(y.half_width))?,
+            };
+            let Some(omega_max) = r.omega_max else {
+                return c.fail("robot.omega_max", "missing: the wheel-speed bound (rad/s) of the mecanum base");
+            };
+            let omega_max = c.positive("robot.omega_max", omega_max)?;
+            let [length, width] = r.footprint.unwrap_or([0.58, 0.38]);
+            let length = c.positive("robot.footprint[0]", length)?;
+            let width = c.positive("robot.footprint[1]", width)?;
+            let balls = match &r.balls {
+                Some(b) if b.is_empty() => return c.fail("robot.balls", "must list at least one ball"),
+                Some(b) => {
+                    let mut out = Vec::with_capacity(b.len());
+                    for (i, ball) in b.iter().enumerate() {
+                        out.push(BodyBall {
+                            offset: c.finite(&format!("robot.balls[{i}].offset"), ball.offset)?,
+                            radius: c.positive(&format!("robot.balls[{i}].radius"), ball.radius)?,
+                        });
+                    }
+                    out
+                }
+                // Two balls on the long axis that together cover the footprint.
+                None => {
+                    let off = length / 4.0;
+                    let rad = off.hypot(width / 2.0);
+                    vec![BodyBall { offset: off, radius: rad }, BodyBall { offset: -off, radius: rad }]
+                }
+            };
+            (
+                Arc::new(Mecanum { geometry, process_noise: [noise[0], noise[1], noise[2]], omega_max }),
+                balls,
+                Footprint::Rectangle { length, width },
+            )
+        }
+    };
+    let nu = model.control_dim();
+
+    // Belief.
+    let b = &spec.belief;
+    let particles = c.count("belief.particles", b.particles, 1, MAX_PARTICLES)?;
+    if b.initial.is_empty() {
+        return c.fail("belief.initial", "needs at least one component");
+    }
+    let mut components = Vec::with_capacity(b.initial.len());
+    for (i, comp) in b.initial.iter().enumerate() {
+        let key = |f: &str| format!("belief.initial[{i}].{f}");
+        let weight = c.positive(&key("weight"), comp.weight)?;
+        let kind = match comp.kind {
+            ComponentKindSpec::Gaussian => {
+                for (f, present) in [("low", comp.low.is_some()), ("high", comp.high.is_some())] {
+                    if present {
+                        return c.fail(key(f), "only applies to kind = \"uniform\"");
+                    }
+                }
+                let (Some(mean), Some(std)) = (&comp.mean, &comp.std) else {
+                    let f = if comp.mean.is_none() { "mean" } else { "std" };
+                    return c.fail(key(f), "missing: a Gaussian component needs `mean` and `std`");
+                };
+                let mean = c.vector(&key("mean"), mean, nx)?;
+                let std = c.vector(&key("std"), std, nx)?;
+                for (j, s) in std.iter().enumerate() {
+                    c.positive(&format!("{}[{j}]", key("std")), *s)?;
+                }
+                ComponentKind::Gaussian { mean, std }
+            }
+            ComponentKindSpec::Uniform => {
+                for (f, present) in [("mean", comp.mean.is_some()), ("std", comp.std.is_some())] {
+                    if present {
+                        return c.fail(key(f), "only applies to kind = \"gaussian\"");
+                    }
+                }
+                let (Some(low), Some(high)) = (&comp.low, &comp.high) else {
+                    let f = if comp.low.is_none() { "low" } else { "high" };
+                    return c.fail(key(f), "missing: a uniform component needs `low` and `high`");
+                };
+                let low = c.vector(&key("low"), low, nx)?;
+                let high = c.vector(&key("high"), high, nx)?;
+                for j in 0..nx {
+                    if low[j] >= high[j] {
+                        return c.fail(key("high"), format!("entry {j} ({}) must exceed low ({})", high[j], low[j]));
+                    }
+                }
+                ComponentKind::Uniform { low, high }
+            }
+        };
+        components.push(Component { weight, kind });
+    }
+    let wsum: f64 = components.iter().map(|c| c.weight).sum();
+    if (wsum - 1.0).abs() > 1e-9 {
+        return c.fail("belief.initial", format!("component weights must sum to 1, they sum to {wsum}"));
+    }
+    let initial = InitialBelief { components };
+    if let Err(e) = initial.validate(nx) {
+        return c.fail("belief.initial", e.to_string());
+    }
+    let resample_threshold = b.resample_threshold.unwrap_or(0.5);
+    c.finite("belief.resample_threshold", resample_threshold)?;
+    if !(0.0..=1.0).contains(&resample_threshold) {
+        return c.fail("belief.resample_threshold", format!("must lie in [0, 1], got {resample_threshold}"));
+    }
+    let estimator = match b.estimator {
+        None | Some(EstimatorKind::Map) => Estimator::Map,
+        Some(EstimatorKind::Mean) => Estimator::Mean,
+    };
+
+    // Goal.
+    let g = &spec.goal;
+    if g.state.len() < 2 || g.state.len() > nx {
+        return c.fail("goal.state", format!("must have 2..={nx} entries (position, optionally heading), got {}", g.state.len()));
+    }
+    let goal_state = c.vector("goal.state", &g.state, g.state.len())?;
+    let radius = c.positive("goal.radius", g.radius)?;
+    let probability = c.finite("goal.probability", g.probability)?;
+    if !(probability > 0.0 && probability < 1.0) {
+        return c.fail("goal.probability", format!("must lie strictly between 0 and 1, got {probability}"));
+    }
+
+    // Sensor and landmarks.
+    let s = &spec.sensor;
+    c.count("landmarks", spec.landmarks.len(), 0, MAX_LANDMARKS)?;
+    let mut landmarks = Vec::with_capacity(spec.landmarks.len());
+    for (i, l) in spec.landmarks.iter().enumerate() {
+        let p = c.vector(&format!("landmarks[{i}].position"), &l.position, 2)?;
+        landmarks.push(Landmark { position: [p[0], p[1]] });
+    }
+    let max_range = match s.max_range {
+        Some(v) => Some(c.positive("sensor.max_range", v)?),
+        None => None,
+    };
+    let aggregation = match s.info_aggregation {
+        AggregationKind::Sum => {
+            if s.softmin_temperature.is_some() {
+                return c.fail("sensor.softmin_temperature", "only applies to info_aggregation = \"softmin\"");
+            }
+            InfoAggregation::Sum
+        }
+        AggregationKind::Softmin => InfoAggregation::Softmin {
+            temperature: c.positive("sensor.softmin_temperature", s.softmin_temperature.unwrap_or(0.1))?,
+        },
+    };
+    let sensor = RangeBearing {
+        landmarks,
+        range: c.noise("sensor.range", &s.range)?,
+        bearing: c.noise("sensor.bearing", &s.bearing)?,
+        max_range,
+        heading_index: model.heading_index(),
+        aggregation,
+    };
+
+    // Planner.
+    let p = &spec.planner;
+    let mut planner = PlannerSettings::new(nu);
+    planner.horizon = c.count("planner.horizon", p.horizon, 1, MAX_HORIZON)?;
+    planner.min_horizon = c.count("planner.min_horizon", p.min_horizon.unwrap_or(planner.min_horizon.min(planner.horizon)), 1, planner.horizon)?;
+    planner.horizon_mode = p.horizon_mode;
+    planner.info_weight = c.non_negative("planner.info_weight", p.info_weight)?;
+    planner.effort_weight = c.vector("planner.effort_weight", &p.effort_weight, nu)?;
+    for (i, v) in planner.effort_weight.iter().enumerate() {
+        c.positive(&format!("planner.effort_weight[{i}]"), *v)?;
+    }
+    if let Some(k) = p.homotopy_classes {
+        planner.homotopy_classes = c.count("planner.homotopy_classes", k, 1, 32)?;
+    }
+    if let Some(h) = p.hysteresis {
+        let h = c.positive("planner.hysteresis", h)?;
+        if h > 1.0 {
+            return c.fail("planner.hysteresis", format!("must lie in (0, 1], got {h}"));
+        }
+        planner.hysteresis = h;
+    }
+    if let Some(t) = p.goal_tolerance {
+        planner.goal_tolerance = c.positive("planner.goal_tolerance", t)?;
+    }
+    let bs = p.barrier.clone().unwrap_or_default();
+    let d = BarrierSettings::default();
+    planner.barrier = BarrierSettings {
+        weight: c.non_negative("planner.barrier.M", bs.m.unwrap_or(d.weight))?,
+        q: {
+            let q = c.finite("planner.barrier.q", bs.q.unwrap_or(d.q))?;
+            if q < 1.0 {
+                return c.fail("planner.barrier.q", format!("must be ≥ 1, got {q}"));
+            }
+            q
+        },
+        axis_points: c.count("planner.barrier.axis_points", bs.axis_points.unwrap_or(d.axis_points), 1, 1000)?,
+        line_samples: c.count("planner.barrier.line_samples", bs.line_samples.unwrap_or(d.line_samples), 1, 1000)?,
+        eps: c.positive("planner.barrier.eps", bs.eps.unwrap_or(d.eps))?,
+        axis_weight: c.non_negative("planner.barrier.axis_weight", bs.axis_weight.unwrap_or(d.axis_weight))?,
+    };
+    let ss = p.solver.clone().unwrap_or_default();
+    let sd = SolverSettings::default();
+    planner.solver = SolverSettings {
+        tolerance: c.positive("planner.solver.tolerance", ss.tolerance.unwrap_or(sd.tolerance))?,
+        constraint_tolerance: c.positive("planner.solver.constraint_tolerance", ss.constraint_tolerance.unwrap_or(sd.constraint_tolerance))?,
+        max_outer_iterations: c.count("planner.solver.max_outer_iterations", ss.max_outer_iterations.unwrap_or(sd.max_outer_iterations), 1, 10_000)?,
+        max_inner_iterations: c.count("planner.solver.max_inner_iterations", ss.max_inner_iterations.unwrap_or(sd.max_inner_iterations), 1, 1_000_000)?,
+        lbfgs_memory: c.count("planner.solver.lbfgs_memory", ss.lbfgs_memory.unwrap_or(sd.lbfgs_memory), 1, 100)?,
+        max_time_ms: match ss.max_time_ms {
+            Some(v) => Some(c.positive("planner.solver.max_time_ms", v)?),
+            None => None,
+        },
+        ..sd
+    };
+
+    // The goal must be reachable from every component of the prior within K steps.
+    if let Some(vmax) = model.max_planar_speed() {
+        let reach = planner.horizon as f64 * dt * vmax;
+        let centres: Vec<(String, [f64; 2])> = initial
+            .components
+            .iter()
+            .enumerate()
+            .map(|(i, comp)| {
+                let p = match &comp.kind {
+                    ComponentKind::Gaussian { mean, .. } => [mean[0], mean[1]],
+                    ComponentKind::Uniform { low, high } => [(low[0] + high[0]) / 2.0, (low[1] + high[1]) / 2.0],
+                };
+                (format!("belief.initial[{i}]"), p)
+            })
+            .chain(std::iter::once(("robot.start".to_string(), [start[0], start[1]])))
+            .collect();
+        for (what, p) in centres {
+            let distance = (goal_state[0] - p[0]).hypot(goal_state[1] - p[1]);
+            if distance > reach {
+                return c.fail(
+                    "planner.horizon",
+                    format!(
+                        "goal out of reach: {what} is {distance:.3} m from the goal but K·dt·v_max = {} · {dt} · {vmax} = {reach:.3} m; raise planner.horizon or the speed bound",
+                        planner.horizon
+                    ),
+                );
+            }
+        }
+    }
+
+    let max_output_particles = c.count("output.max_particles", spec.output.max_particles.unwrap_or(200), 1, MAX_PARTICLES)?;
+
+    Ok(Scenario {
+        name: spec.name.clone(),
+        source: file.to_path_buf(),
+        seed: spec.seed,
+        dt,
+        max_steps,
+        robot: Robot { model, start, balls, footprint },
+        belief: BeliefConfig { particles, initial, filter: FilterSettings { resample_threshold }, estimator },
+        goal: Goal { state: goal_state, radius, probability },
+        sensor,
+        planner,
+        max_output_particles,
+    })
+}

@@ -1,0 +1,7 @@
+//! Simulation: the true system, the closed loop, run records (SPEC §5–6).
+
+pub mod record;
+mod run;
+
+pub use record::{RunRecord, RunSummary, StepPlan, StepRecord, StopReason, TimeStats};
+pub use run::{run, sense, true_step};

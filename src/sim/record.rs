@@ -1,0 +1,172 @@
+//! Run records (SPEC §6): what a closed-loop run reports, per step and per run. Output
+//! writers read these and never reach back into the algorithms.
+
+use crate::planner::{CostBreakdown, PlanStatus};
+use serde::Serialize;
+
+/// One closed-loop step `t`: the belief and state at `t`, the plan made there, the control
+/// applied, and what the filter did with the next reading.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct StepRecord {
+    /// Step index `t`.
+    pub step: usize,
+    /// Time `t·dt` (s).
+    pub time: f64,
+    /// True state `x_t`.
+    pub true_state: Vec<f64>,
+    /// Point estimate `x̂_t` (MAP or mean, per the scenario).
+    pub estimate: Vec<f64>,
+    /// Particles of `b_t`, at most `max_particles`, every `⌈N / max⌉`-th particle.
+    pub particles: Vec<Vec<f64>>,
+    /// Trace of the position covariance of `b_t` (m²).
+    pub position_variance: f64,
+    /// Goal probability `P(b_t, r, x_g)`.
+    pub goal_probability: f64,
+    /// The plan made at `t` (absent on the final record).
+    pub plan: Option<StepPlan>,
+    /// Control `u_t` applied (absent on the final record).
+    pub control: Option<Vec<f64>>,
+    /// Whether the true body met an obstacle on the way from `x_t` to `x_{t+1}`.
+    pub collision: bool,
+    /// Filter diagnostics of the update with `u_t`, `z_{t+1}`.
+    pub filter: Option<FilterRecord>,
+    /// Notable events (horizon extended, depletion, fallback, …).
+    pub events: Vec<String>,
+}
+
+/// The plan part of a step record.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct StepPlan {
+    /// Horizon `K` used.
+    pub horizon: usize,
+    /// Outcome.
+    pub status: PlanStatus,
+    /// Planned MAP trajectory `x̂_t..x̂_{t+K}`.
+    pub trajectory: Vec<Vec<f64>>,
+    /// Cost terms of the chosen plan.
+    pub cost: CostBreakdown,
+    /// Label of the chosen candidate.
+    pub chosen: String,
+    /// Number of candidates optimised.
+    pub candidates: usize,
+    /// Solver iterations (inner, all outer iterations) of the chosen candidate.
+    pub iterations: usize,
+    /// Wall-clock time of the whole plan (ms).
+    pub plan_time_ms: f64,
+    /// Terminal residual of the chosen plan.
+    pub terminal_residual: f64,
+}
+
+/// Filter diagnostics.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct FilterRecord {
+    /// ESS after reweighting, before resampling.
+    pub ess: f64,
+    /// Whether it resampled.
+    pub resampled: bool,
+    /// Whether every likelihood underflowed.
+    pub depleted: bool,
+}
+
+/// Why a run stopped.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum StopReason {
+    /// The goal probability exceeded the threshold.
+    GoalProbabilityReached,
+    /// `max_steps` were used up.
+    MaxSteps,
+    /// The planner failed; the message says why.
+    PlannerError {
+        /// The error.
+        message: String,
+    },
+}
+
+/// Order statistics of plan times (ms).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Default)]
+pub struct TimeStats {
+    /// Median.
+    pub median: f64,
+    /// 95th percentile (nearest rank).
+    pub p95: f64,
+    /// Maximum.
+    pub max: f64,
+}
+
+impl TimeStats {
+    /// Statistics of `v` (zeros when empty).
+    pub fn of(v: &[f64]) -> Self {
+        if v.is_empty() {
+            return Self::default();
+        }
+        let mut s = v.to_vec();
+        s.sort_by(f64::total_cmp);
+        let rank = |q: f64| s[((q * s.len() as f64).ceil() as usize).clamp(1, s.len()) - 1];
+        let median = if s.len() % 2 == 1 { s[s.len() / 2] } else { 0.5 * (s[s.len() / 2 - 1] + s[s.len() / 2]) };
+        Self { median, p95: rank(0.95), max: s[s.len() - 1] }
+    }
+}
+
+/// Per-run summary.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RunSummary {
+    /// Stopped by the goal test with the true position inside the goal region.
+    pub success: bool,
+    /// Why it stopped.
+    pub stop_reason: StopReason,
+    /// Controls applied.
+    pub steps: usize,
+    /// Steps whose motion met an obstacle.
+    pub collisions: usize,
+    /// `‖p_true − p̂‖` at the end (m).
+    pub final_error: f64,
+    /// Whether the true final position is inside the goal region.
+    pub final_in_goal: bool,
+    /// Goal probability at the end.
+    pub final_goal_probability: f64,
+    /// True path length (m).
+    pub path_length: f64,
+    /// `Σ_t u_tᵀ V u_t` of the applied controls.
+    pub effort: f64,
+    /// Plan times (ms).
+    pub plan_time_ms: TimeStats,
+    /// Steps at which the filter was depleted.
+    pub depletions: usize,
+    /// Steps whose plan was not `converged`.
+    pub unconverged_plans: usize,
+}
+
+/// What the plots need of the world (static geometry), recorded with the run.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct WorldRecord {
+    /// Landmarks `[x, y]`.
+    pub landmarks: Vec<[f64; 2]>,
+    /// Goal state.
+    pub goal: Vec<f64>,
+    /// Goal radius (m).
+    pub goal_radius: f64,
+    /// The true footprint.
+    pub footprint: crate::scenario::Footprint,
+}
+
+/// A whole run.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RunRecord {
+    /// Scenario name.
+    pub scenario: String,
+    /// Model name.
+    pub model: String,
+    /// Seed of this run.
+    pub seed: u64,
+    /// Control period (s).
+    pub dt: f64,
+    /// `slap` version.
+    pub version: String,
+    /// Summary.
+    pub summary: RunSummary,
+    /// World geometry.
+    pub world: WorldRecord,
+    /// Per-step records, the last one without plan or control.
+    pub steps: Vec<StepRecord>,
+}

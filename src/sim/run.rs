@@ -1,0 +1,268 @@
+//! The closed loop (SPEC §5, the paper's Algorithm 1):
+//!
+//! ```text
+//! while P(b_t, r, x_g) ≤ w_th and t < T_max:
+//!     u_t ← π(b_t, obstacles over the horizon, K, x_g)     # first control of the plan
+//!     x_{t+1} = f(x_t, u_t) + G w_t √dt;  z_{t+1} = h(x_{t+1}) + v_{t+1}
+//!     b_{t+1} ← τ(b_t, u_t, z_{t+1})
+//! ```
+//!
+//! Random streams: one ChaCha8 generator per purpose, all from the run's seed
+//! (`set_stream`: 0 prior, 1 process noise, 2 sensor noise, 3 filter), so the same scenario
+//! and seed give the same run bit for bit, and changing e.g. the particle count does not
+//! change the true system's noise.
+
+use super::record::{FilterRecord, RunRecord, RunSummary, StepPlan, StepRecord, StopReason, TimeStats, WorldRecord};
+use crate::belief::{estimate, ParticleFilter, Particles};
+use crate::model::{MotionModel, Sensor};
+use crate::planner::{PlanRequest, PlanStatus, Planner};
+use crate::scenario::Scenario;
+use crate::{Error, Result};
+use nalgebra::DMatrix;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, StandardNormal};
+
+/// Random stream indices of a run.
+const STREAM_PRIOR: u64 = 0;
+const STREAM_PROCESS: u64 = 1;
+const STREAM_SENSOR: u64 = 2;
+const STREAM_FILTER: u64 = 3;
+
+fn stream(seed: u64, s: u64) -> ChaCha8Rng {
+    let mut r = ChaCha8Rng::seed_from_u64(seed);
+    r.set_stream(s);
+    r
+}
+
+/// One step of the simulated true system: `x' = f(x, u) + G(x) w √dt`.
+pub fn true_step(model: &dyn MotionModel, x: &[f64], u: &[f64], dt: f64, rng: &mut ChaCha8Rng) -> Vec<f64> {
+    let (nx, nw) = (model.state_dim(), model.noise_dim());
+    let mut next = vec![0.0; nx];
+    model.step(x, u, dt, &mut next);
+    let mut g = DMatrix::zeros(nx, nw);
+    model.noise_gain(x, &mut g);
+    let w: Vec<f64> = (0..nw).map(|_| StandardNormal.sample(rng)).collect();
+    for (r, v) in next.iter_mut().enumerate() {
+        *v += dt.sqrt() * (0..nw).map(|k| g[(r, k)] * w[k]).sum::<f64>();
+    }
+    model.normalize(&mut next);
+    next
+}
+
+/// A simulated reading at the true state: `z = h(x) + v`, `v ~ N(0, diag σ²(x))`, and which
+/// readings exist (`max_range`). Bearings are wrapped.
+pub fn sense(sensor: &dyn Sensor, x: &[f64], rng: &mut ChaCha8Rng) -> (Vec<f64>, Vec<bool>) {
+    let nz = sensor.dim_z();
+    let mut z = vec![0.0; nz];
+    sensor.observe(x, &mut z);
+    let mut std = vec![0.0; nz];
+    sensor.noise_std(x, &mut std);
+    let mut mask = vec![true; nz];
+    sensor.visible(x, &mut mask);
+    for (v, s) in z.iter_mut().zip(&std) {
+        let e: f64 = StandardNormal.sample(rng);
+        *v += s * e;
+    }
+    // `residual(z, 0)` wraps the angular components and leaves the others as they are.
+    let zero = vec![0.0; nz];
+    let mut wrapped = vec![0.0; nz];
+    sensor.residual(&z, &zero, &mut wrapped);
+    (wrapped, mask)
+}
+
+fn subsample(p: &Particles, max: usize) -> Vec<Vec<f64>> {
+    let stride = p.len().div_ceil(max.max(1)).max(1);
+    (0..p.len()).step_by(stride).map(|i| p.state(i).to_vec()).collect()
+}
+
+fn position_variance(p: &Particles, model: &dyn MotionModel) -> f64 {
+    let c = p.covariance(model);
+    c[(0, 0)] + c[(1, 1)]
+}
+
+/// Smallest horizon that can reach the goal from `x` under saturation (with 10% slack).
+fn needed_horizon(model: &dyn MotionModel, x: &[f64], goal: &[f64], dt: f64) -> usize {
+    match model.max_planar_speed() {
+        Some(v) if v > 0.0 => {
+            let d = (goal[0] - x[0]).hypot(goal[1] - x[1]);
+            ((d / (v * dt)) * 1.1).ceil() as usize + 1
+        }
+        _ => 1,
+    }
+}
+
+/// Runs the closed loop of `scenario` with `seed`.
+///
+/// Planner failures inside the loop end the run with [`StopReason::PlannerError`] and keep
+/// the record so far; a plan that finds no collision-free candidate makes the robot stop
+/// (zero control) for that step, recorded as an event.
+///
+/// # Errors
+/// Only for failures before the loop starts (sampling the prior, filter settings).
+pub fn run(scenario: &Scenario, seed: u64) -> Result<RunRecord> {
+    let model = scenario.robot.model.as_ref();
+    let sensor = &scenario.sensor;
+    let dt = scenario.dt;
+    let nu = model.control_dim();
+    let mut rng_prior = stream(seed, STREAM_PRIOR);
+    let mut rng_process = stream(seed, STREAM_PROCESS);
+    let mut rng_sensor = stream(seed, STREAM_SENSOR);
+    let mut rng_filter = stream(seed, STREAM_FILTER);
+    let mut particles = scenario.belief.initial.sample(scenario.belief.particles, &mut rng_prior)?;
+    let filter = ParticleFilter::new(scenario.belief.filter)?;
+    let mut planner = Planner::new(scenario.planner.clone());
+    let goal = &scenario.goal;
+    let goal_xy = [goal.state[0], goal.state[1]];
+    let mut x = scenario.robot.start.clone();
+    let mut steps: Vec<StepRecord> = Vec::new();
+    let mut plan_times = Vec::new();
+    let (mut effort, mut path_length, mut collisions, mut depletions, mut unconverged) = (0.0, 0.0, 0, 0, 0);
+    let mut stop = StopReason::MaxSteps;
+    let mut t = 0;
+    loop {
+        let x_hat = estimate(&particles, model, scenario.belief.estimator);
+        let p_goal = particles.goal_probability(goal_xy, goal.radius);
+        let mut rec = StepRecord {
+            step: t,
+            time: t as f64 * dt,
+            true_state: x.clone(),
+            estimate: x_hat.clone(),
+            particles: subsample(&particles, scenario.max_output_particles),
+            position_variance: position_variance(&particles, model),
+            goal_probability: p_goal,
+            plan: None,
+            control: None,
+            collision: false,
+            filter: None,
+            events: Vec::new(),
+        };
+        if x_hat.iter().any(|v| !v.is_finite()) {
+            stop = StopReason::PlannerError { message: Error::NonFinite { quantity: "state estimate".into(), step: t, value: f64::NAN }.to_string() };
+            steps.push(rec);
+            break;
+        }
+        if p_goal > goal.probability {
+            stop = StopReason::GoalProbabilityReached;
+            steps.push(rec);
+            break;
+        }
+        if t >= scenario.max_steps {
+            steps.push(rec);
+            break;
+        }
+        // Plan.
+        let s0 = particles.second_moment_about(&x_hat, model);
+        let mut k = scenario.planner.horizon_at(t);
+        let need = needed_horizon(model, &x_hat, &goal.state, dt);
+        if need > k {
+            rec.events.push(format!("horizon extended from {k} to {need}: the estimate moved out of reach"));
+            k = need;
+        }
+        let req = PlanRequest {
+            model,
+            sensor,
+            dt,
+            horizon: k,
+            x_hat: &x_hat,
+            s0: &s0,
+            goal: &goal.state,
+            balls: &scenario.robot.balls,
+            obstacles: &[],
+            paths: &[],
+        };
+        let plan = match planner.plan(&req) {
+            Ok(p) => p,
+            Err(e) => {
+                stop = StopReason::PlannerError { message: format!("step {t}: {e}") };
+                steps.push(rec);
+                break;
+            }
+        };
+        plan_times.push(plan.plan_time_ms);
+        let best = plan.best();
+        let u: Vec<f64> = match plan.status {
+            PlanStatus::NoCollisionFreePlan => {
+                rec.events.push("no collision-free plan: safe fallback, zero control".into());
+                planner.reset();
+                vec![0.0; nu]
+            }
+            _ => plan.first_control().to_vec(),
+        };
+        if plan.status != PlanStatus::Converged {
+            unconverged += 1;
+            rec.events.push(format!("plan status {:?}", plan.status));
+        }
+        rec.plan = Some(StepPlan {
+            horizon: k,
+            status: plan.status,
+            trajectory: best.trajectory.clone(),
+            cost: best.cost,
+            chosen: best.label.clone(),
+            candidates: plan.candidates.len(),
+            iterations: best.solve.inner_iterations,
+            plan_time_ms: plan.plan_time_ms,
+            terminal_residual: best.solve.terminal_residual,
+        });
+        effort += u.iter().zip(&scenario.planner.effort_weight).map(|(v, w)| w * v * v).sum::<f64>();
+        // Apply, observe, filter.
+        let x_next = true_step(model, &x, &u, dt, &mut rng_process);
+        path_length += (x_next[0] - x[0]).hypot(x_next[1] - x[1]);
+        let (z, mask) = sense(sensor, &x_next, &mut rng_sensor);
+        match filter.update(&mut particles, model, sensor, &u, dt, &z, &mask, &mut rng_filter) {
+            Ok(rep) => {
+                if rep.depleted {
+                    depletions += 1;
+                    rec.events.push("filter depleted: every likelihood underflowed, predicted particles kept".into());
+                }
+                rec.filter = Some(FilterRecord { ess: rep.ess_before_resample, resampled: rep.resampled, depleted: rep.depleted });
+            }
+            Err(e) => {
+                stop = StopReason::PlannerError { message: format!("step {t}: filter: {e}") };
+                rec.control = Some(u);
+                steps.push(rec);
+                x = x_next;
+                break;
+            }
+        }
+        if rec.collision {
+            collisions += 1;
+        }
+        rec.control = Some(u);
+        steps.push(rec);
+        x = x_next;
+        t += 1;
+    }
+    let last = steps.last().ok_or_else(|| Error::InvalidInput("empty run".into()))?;
+    let final_error = (last.true_state[0] - last.estimate[0]).hypot(last.true_state[1] - last.estimate[1]);
+    let final_in_goal = (x[0] - goal_xy[0]).hypot(x[1] - goal_xy[1]) <= goal.radius;
+    let summary = RunSummary {
+        success: stop == StopReason::GoalProbabilityReached && final_in_goal,
+        steps: t,
+        collisions,
+        final_error,
+        final_in_goal,
+        final_goal_probability: last.goal_probability,
+        path_length,
+        effort,
+        plan_time_ms: TimeStats::of(&plan_times),
+        depletions,
+        unconverged_plans: unconverged,
+        stop_reason: stop,
+    };
+    Ok(RunRecord {
+        scenario: scenario.name.clone(),
+        model: model.name().to_string(),
+        seed,
+        dt,
+        version: env!("CARGO_PKG_VERSION").to_string(),
+        summary,
+        world: WorldRecord {
+            landmarks: sensor.landmarks.iter().map(|l| l.position).collect(),
+            goal: goal.state.clone(),
+            goal_radius: goal.radius,
+            footprint: scenario.robot.footprint,
+        },
+        steps,
+    })
+}
