@@ -24,5 +24,6 @@
 pub mod error;
 pub mod geometry;
 pub mod model;
+pub mod planner;
 
 pub use error::{Error, Result};

@@ -1,0 +1,313 @@
+//! Homotopy classes among static ellipse obstacles (SPEC §3).
+//!
+//! A pipeline that returns data:
+//!
+//! 1. [`VisibilityGraph::build`] — nodes on slightly inflated ellipse boundaries plus start
+//!    and goal, edges that meet no ellipse;
+//! 2. Yen's k shortest loopless paths (Yen 1971) on that graph, with more paths than classes
+//!    wanted, since most of Yen's paths are near-duplicates of one class;
+//! 3. dedupe by the invariant [`winding_angles`] (the per-obstacle form of the H-signature of
+//!    Bhattacharya, Kumar and Likhachev), keeping the shortest path of each class.
+//!
+//! [`explore`] runs the three steps; [`resample`] turns a returned path into `K` equal
+//! arc-length steps for an initial control sequence. The maths, the references and the
+//! deviations from the paper are in `docs/homotopy.md`.
+//!
+//! ```
+//! use nalgebra::{Matrix2, Vector2};
+//! use slap::geometry::Ellipse;
+//! use slap::planner::homotopy::{explore, HomotopySettings};
+//!
+//! let disc = Ellipse::new(Vector2::new(2.0, 0.0), Matrix2::identity());
+//! let paths = explore([0.0, 0.0], [4.0, 0.0], &[disc], &HomotopySettings::default())?;
+//! assert_eq!(paths.len(), 2); // above and below the disc
+//! assert!(paths[0].length <= paths[1].length);
+//! # Ok::<(), slap::planner::homotopy::HomotopyError>(())
+//! ```
+
+mod resample;
+mod signature;
+mod visibility;
+
+use std::f64::consts::TAU;
+
+use nalgebra::Vector2;
+use ordered_float::OrderedFloat;
+use pathfinding::directed::yen::yen;
+
+use crate::geometry::Ellipse;
+
+pub use resample::resample;
+pub use signature::{same_class, winding_angles, DEFAULT_SIGNATURE_TOLERANCE};
+pub use visibility::VisibilityGraph;
+
+/// Settings of the homotopy explorer. Defaults in [`HomotopySettings::default`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct HomotopySettings {
+    /// `k`: the most classes to return (count, ≥ 1). Default 3.
+    pub classes: usize,
+    /// Visibility nodes per ellipse (count). Default 16. With the margin it must satisfy
+    /// `(1 + margin)·cos(π/n) > 1`, so that neighbouring nodes of one ellipse see each other.
+    pub nodes_per_ellipse: usize,
+    /// Relative inflation of the node ellipses (dimensionless, > 0): nodes lie on the ellipse
+    /// scaled by `1 + margin` about its centre. Default 0.15.
+    pub margin: f64,
+    /// Tolerance of [`same_class`] on each winding angle (rad, in `(0, π)`). Default 1.0.
+    pub signature_tolerance: f64,
+    /// Budget of Yen paths (count, ≥ `classes`): Yen is run with `4k, 8k, …` paths up to this
+    /// cap until `k` distinct classes are found or the graph has no more paths. Default 256.
+    pub max_yen_paths: usize,
+}
+
+impl Default for HomotopySettings {
+    fn default() -> Self {
+        Self {
+            classes: 3,
+            nodes_per_ellipse: 16,
+            margin: 0.15,
+            signature_tolerance: DEFAULT_SIGNATURE_TOLERANCE,
+            max_yen_paths: 256,
+        }
+    }
+}
+
+impl HomotopySettings {
+    /// Checks every field against its documented range.
+    ///
+    /// # Errors
+    /// [`HomotopyError::InvalidSettings`] naming the first offending field.
+    pub fn validate(&self) -> Result<(), HomotopyError> {
+        let invalid = |field: &'static str, reason: String| {
+            Err(HomotopyError::InvalidSettings { field, reason })
+        };
+        if self.classes == 0 {
+            return invalid("classes", "must be at least 1".into());
+        }
+        if !(self.margin.is_finite() && self.margin > 0.0) {
+            return invalid(
+                "margin",
+                format!("must be finite and > 0, got {}", self.margin),
+            );
+        }
+        let n = self.nodes_per_ellipse;
+        if n < 3 || (1.0 + self.margin) * (std::f64::consts::PI / n as f64).cos() <= 1.0 {
+            return invalid(
+                "nodes_per_ellipse",
+                format!(
+                    "{n} nodes with margin {}: neighbouring nodes would not see each other, \
+                     need (1 + margin)·cos(π/n) > 1",
+                    self.margin
+                ),
+            );
+        }
+        let tol = self.signature_tolerance;
+        if !(tol > 0.0 && tol < std::f64::consts::PI) {
+            return invalid(
+                "signature_tolerance",
+                format!("must lie in (0, π) rad, got {tol}"),
+            );
+        }
+        if self.max_yen_paths < self.classes {
+            return invalid(
+                "max_yen_paths",
+                format!(
+                    "must be at least classes = {}, got {}",
+                    self.classes, self.max_yen_paths
+                ),
+            );
+        }
+        Ok(())
+    }
+}
+
+/// The shortest path found in one homotopy class.
+#[derive(Debug, Clone, PartialEq)]
+pub struct HomotopyPath {
+    /// Polyline from start to goal (m); every segment meets no ellipse.
+    pub points: Vec<[f64; 2]>,
+    /// Euclidean length of the polyline (m).
+    pub length: f64,
+    /// Winding angle about each ellipse centre, in the order of the ellipses (rad); see
+    /// [`winding_angles`].
+    pub signature: Vec<f64>,
+}
+
+/// Why [`explore`] could not return paths.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum HomotopyError {
+    /// The start lies inside or on an ellipse.
+    #[error("start ({}, {}) lies inside ellipse {index} (r = (x − c)ᵀP(x − c) = {value:.6} ≤ 1)", point[0], point[1])]
+    StartInsideObstacle {
+        /// The start (m).
+        point: [f64; 2],
+        /// Index of the ellipse in the input slice.
+        index: usize,
+        /// `r(start)` for that ellipse (≤ 1).
+        value: f64,
+    },
+    /// The goal lies inside or on an ellipse.
+    #[error("goal ({}, {}) lies inside ellipse {index} (r = (x − c)ᵀP(x − c) = {value:.6} ≤ 1)", point[0], point[1])]
+    GoalInsideObstacle {
+        /// The goal (m).
+        point: [f64; 2],
+        /// Index of the ellipse in the input slice.
+        index: usize,
+        /// `r(goal)` for that ellipse (≤ 1).
+        value: f64,
+    },
+    /// The start or the goal is not finite.
+    #[error("{what} ({}, {}) is not finite", point[0], point[1])]
+    NonFinite {
+        /// `"start"` or `"goal"`.
+        what: &'static str,
+        /// The offending point.
+        point: [f64; 2],
+    },
+    /// The visibility graph does not connect start and goal: one of them is walled in.
+    #[error(
+        "no collision-free path from start to goal among {ellipses} ellipses \
+         ({nodes} visibility nodes, {edges} edges): one of them is walled in"
+    )]
+    NoPath {
+        /// Number of obstacle ellipses.
+        ellipses: usize,
+        /// Nodes of the visibility graph.
+        nodes: usize,
+        /// Edges of the visibility graph.
+        edges: usize,
+    },
+    /// A settings field is out of range.
+    #[error("homotopy settings: `{field}` {reason}")]
+    InvalidSettings {
+        /// The field name.
+        field: &'static str,
+        /// What is wrong with it.
+        reason: String,
+    },
+}
+
+/// Up to `settings.classes` shortest paths from `start` to `goal` (m) in distinct homotopy
+/// classes among `ellipses`, shortest first.
+///
+/// Yen's algorithm is run on the [`VisibilityGraph`] with `k' = 4k, 8k, …` paths, capped at
+/// `settings.max_yen_paths`, until `k` distinct classes are found or the graph has no more
+/// loopless paths; each Yen path is compared by [`same_class`] with the classes kept so far,
+/// and since Yen returns paths by increasing length the first of each class is its shortest.
+/// Fewer than `k` paths come back when fewer classes exist or the budget runs out.
+///
+/// A path that winds a full turn or more (`|w| ≥ 2π`) about some ellipse centre is dropped:
+/// it loops around an obstacle, which no useful initial guess does. Without this rule the
+/// number of classes is infinite even for one obstacle (one more loop each).
+///
+/// # Errors
+/// [`HomotopyError::InvalidSettings`], [`HomotopyError::NonFinite`],
+/// [`HomotopyError::StartInsideObstacle`] / [`HomotopyError::GoalInsideObstacle`] (naming the
+/// first ellipse that contains the point), and [`HomotopyError::NoPath`] when the graph does not
+/// connect start and goal.
+pub fn explore(
+    start: [f64; 2],
+    goal: [f64; 2],
+    ellipses: &[Ellipse],
+    settings: &HomotopySettings,
+) -> Result<Vec<HomotopyPath>, HomotopyError> {
+    settings.validate()?;
+    for (what, point) in [("start", start), ("goal", goal)] {
+        if !point.iter().all(|v| v.is_finite()) {
+            return Err(HomotopyError::NonFinite { what, point });
+        }
+        let inside = ellipses
+            .iter()
+            .enumerate()
+            .map(|(index, e)| (index, e.value(&Vector2::from(point))))
+            .find(|&(_, value)| value <= 1.0);
+        if let Some((index, value)) = inside {
+            return Err(if what == "start" {
+                HomotopyError::StartInsideObstacle {
+                    point,
+                    index,
+                    value,
+                }
+            } else {
+                HomotopyError::GoalInsideObstacle {
+                    point,
+                    index,
+                    value,
+                }
+            });
+        }
+    }
+
+    let graph = VisibilityGraph::build(
+        start,
+        goal,
+        ellipses,
+        settings.nodes_per_ellipse,
+        settings.margin,
+    );
+    let centres: Vec<[f64; 2]> = ellipses.iter().map(|e| [e.center.x, e.center.y]).collect();
+    let k = settings.classes;
+    let mut budget = k.saturating_mul(4).min(settings.max_yen_paths);
+    loop {
+        let found = yen(
+            &VisibilityGraph::START,
+            |&n| {
+                graph
+                    .neighbours(n)
+                    .iter()
+                    .map(|&(m, c)| (m, OrderedFloat(c)))
+            },
+            |&n| n == VisibilityGraph::GOAL,
+            budget,
+        );
+        if found.is_empty() {
+            return Err(HomotopyError::NoPath {
+                ellipses: ellipses.len(),
+                nodes: graph.nodes().len(),
+                edges: graph.edge_count(),
+            });
+        }
+        let exhausted = found.len() < budget;
+        let classes = distinct_classes(&graph, &centres, &found, settings);
+        if classes.len() >= k || exhausted || budget >= settings.max_yen_paths {
+            return Ok(classes);
+        }
+        budget = budget.saturating_mul(2).min(settings.max_yen_paths);
+    }
+}
+
+/// The shortest path of each distinct class among Yen's `found` paths (sorted by length), at
+/// most `settings.classes` of them, skipping paths that loop around an obstacle.
+fn distinct_classes(
+    graph: &VisibilityGraph,
+    centres: &[[f64; 2]],
+    found: &[(Vec<usize>, OrderedFloat<f64>)],
+    settings: &HomotopySettings,
+) -> Vec<HomotopyPath> {
+    let mut classes: Vec<HomotopyPath> = Vec::new();
+    for (nodes, _) in found {
+        let points: Vec<[f64; 2]> = nodes.iter().map(|&i| graph.nodes()[i]).collect();
+        let signature = winding_angles(&points, centres);
+        if signature.iter().any(|w| w.abs() >= TAU) {
+            continue;
+        }
+        if classes
+            .iter()
+            .any(|c| same_class(&c.signature, &signature, settings.signature_tolerance))
+        {
+            continue;
+        }
+        let length = points
+            .windows(2)
+            .map(|w| (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]))
+            .sum();
+        classes.push(HomotopyPath {
+            points,
+            length,
+            signature,
+        });
+        if classes.len() == settings.classes {
+            break;
+        }
+    }
+    classes
+}

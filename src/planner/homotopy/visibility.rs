@@ -1,0 +1,167 @@
+//! Visibility graph over obstacle ellipses (SPEC §3, homotopy classes).
+//!
+//! Nodes are the start, the goal and `nodes_per_ellipse` points on each ellipse scaled by
+//! `1 + margin` about its centre. Two nodes are joined when the closed straight segment between
+//! them meets **no** original (unscaled) ellipse — the node's own ellipse included. The paper
+//! skips the node's own ellipse, which lets a chord between two nodes of one ellipse cut
+//! through that ellipse; this graph checks every ellipse, so every edge is collision-free.
+
+use nalgebra::Vector2;
+
+use crate::geometry::Ellipse;
+
+/// A visibility graph: node positions and an undirected adjacency with Euclidean costs.
+///
+/// Node [`VisibilityGraph::START`] is the start, [`VisibilityGraph::GOAL`] the goal; the other
+/// nodes lie on inflated ellipse boundaries. Boundary nodes that fall inside (or on) any
+/// original ellipse are dropped, so every node is in free space.
+#[derive(Debug, Clone, PartialEq)]
+pub struct VisibilityGraph {
+    nodes: Vec<[f64; 2]>,
+    adjacency: Vec<Vec<(usize, f64)>>,
+}
+
+/// Precomputed data for the segment test against one ellipse: a bounding circle for a cheap
+/// rejection before the exact quadratic test.
+struct Blocker {
+    ellipse: Ellipse,
+    radius: f64,
+}
+
+impl Blocker {
+    fn new(ellipse: &Ellipse) -> Self {
+        Self {
+            ellipse: *ellipse,
+            radius: ellipse.axes().semi_major,
+        }
+    }
+
+    /// Does the closed segment `a→b` meet the closed ellipse?
+    fn blocks(&self, a: &Vector2<f64>, b: &Vector2<f64>) -> bool {
+        let d = b - a;
+        let len2 = d.norm_squared();
+        let s = if len2 > 0.0 {
+            ((self.ellipse.center - a).dot(&d) / len2).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        let closest = a + d * s;
+        if (closest - self.ellipse.center).norm() > self.radius * (1.0 + 1e-9) {
+            return false;
+        }
+        self.ellipse.segment_intersects(a, b)
+    }
+}
+
+impl VisibilityGraph {
+    /// Index of the start node.
+    pub const START: usize = 0;
+    /// Index of the goal node.
+    pub const GOAL: usize = 1;
+
+    /// Builds the graph.
+    ///
+    /// * `start`, `goal` — positions (m); the caller checks that they are in free space.
+    /// * `ellipses` — the obstacles `{x : (x − c)ᵀ P (x − c) ≤ 1}`.
+    /// * `nodes_per_ellipse` — boundary nodes per ellipse, equally spaced in the ellipse's
+    ///   parameter angle (so equally spaced in angle after mapping the ellipse to a circle).
+    /// * `margin` — the boundary is the ellipse scaled by `1 + margin` (dimensionless).
+    ///
+    /// Cost O(n² m) for `n` nodes and `m` ellipses, with a bounding-circle rejection before
+    /// each exact segment test.
+    pub fn build(
+        start: [f64; 2],
+        goal: [f64; 2],
+        ellipses: &[Ellipse],
+        nodes_per_ellipse: usize,
+        margin: f64,
+    ) -> Self {
+        let blockers: Vec<Blocker> = ellipses.iter().map(Blocker::new).collect();
+        let scale = 1.0 + margin;
+        let mut points: Vec<Vector2<f64>> = vec![Vector2::from(start), Vector2::from(goal)];
+        for ellipse in ellipses {
+            for j in 0..nodes_per_ellipse {
+                let phi = std::f64::consts::TAU * j as f64 / nodes_per_ellipse as f64;
+                let p = ellipse.boundary_point(phi, scale);
+                let free =
+                    p.iter().all(|v| v.is_finite()) && ellipses.iter().all(|e| e.value(&p) > 1.0);
+                if free {
+                    points.push(p);
+                }
+            }
+        }
+        let mut adjacency = vec![Vec::new(); points.len()];
+        for i in 0..points.len() {
+            for j in (i + 1)..points.len() {
+                let (a, b) = (&points[i], &points[j]);
+                if blockers.iter().any(|blocker| blocker.blocks(a, b)) {
+                    continue;
+                }
+                let cost = (b - a).norm();
+                adjacency[i].push((j, cost));
+                adjacency[j].push((i, cost));
+            }
+        }
+        Self {
+            nodes: points.iter().map(|p| [p.x, p.y]).collect(),
+            adjacency,
+        }
+    }
+
+    /// Node positions (m), indexed as in [`VisibilityGraph::neighbours`].
+    pub fn nodes(&self) -> &[[f64; 2]] {
+        &self.nodes
+    }
+
+    /// Neighbours of node `i` with the edge length (m); empty for an unknown index.
+    pub fn neighbours(&self, i: usize) -> &[(usize, f64)] {
+        self.adjacency.get(i).map_or(&[], Vec::as_slice)
+    }
+
+    /// Number of undirected edges.
+    pub fn edge_count(&self) -> usize {
+        self.adjacency.iter().map(Vec::len).sum::<usize>() / 2
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::Matrix2;
+
+    #[test]
+    fn every_edge_is_collision_free_and_own_ellipse_is_checked() {
+        let e = Ellipse::new(Vector2::new(0.0, 0.0), Matrix2::new(1.0, 0.0, 0.0, 4.0));
+        let g = VisibilityGraph::build([-3.0, 0.0], [3.0, 0.0], &[e], 16, 0.15);
+        assert_eq!(g.nodes().len(), 18);
+        // The direct segment crosses the ellipse.
+        assert!(g
+            .neighbours(VisibilityGraph::START)
+            .iter()
+            .all(|&(j, _)| j != VisibilityGraph::GOAL));
+        // Opposite boundary nodes (a chord through the own ellipse) are not joined.
+        let opposite = 2 + 8;
+        assert!(g.neighbours(2).iter().all(|&(j, _)| j != opposite));
+        // Adjacent boundary nodes are joined.
+        assert!(g.neighbours(2).iter().any(|&(j, _)| j == 3));
+        for i in 0..g.nodes().len() {
+            for &(j, c) in g.neighbours(i) {
+                let (a, b) = (Vector2::from(g.nodes()[i]), Vector2::from(g.nodes()[j]));
+                assert!(!e.segment_intersects(&a, &b));
+                assert!(((b - a).norm() - c).abs() < 1e-12);
+            }
+        }
+    }
+
+    #[test]
+    fn nodes_inside_another_ellipse_are_dropped() {
+        let a = Ellipse::new(Vector2::new(0.0, 0.0), Matrix2::identity());
+        let b = Ellipse::new(Vector2::new(1.0, 0.0), Matrix2::identity());
+        let g = VisibilityGraph::build([-5.0, 0.0], [5.0, 0.0], &[a, b], 16, 0.15);
+        assert!(g.nodes().len() < 2 + 32);
+        for p in g.nodes() {
+            let p = Vector2::from(*p);
+            assert!(a.value(&p) > 1.0 && b.value(&p) > 1.0);
+        }
+    }
+}
