@@ -39,7 +39,7 @@ use crate::geometry::Ellipse;
 
 pub use resample::resample;
 pub use signature::{same_class, winding_angles, DEFAULT_SIGNATURE_TOLERANCE};
-pub use visibility::VisibilityGraph;
+pub use visibility::{VisibilityEdges, VisibilityGraph};
 
 /// Settings of the homotopy explorer. Defaults in [`HomotopySettings::default`].
 #[derive(Debug, Clone, PartialEq)]
@@ -54,6 +54,8 @@ pub struct HomotopySettings {
     pub margin: f64,
     /// Tolerance of [`same_class`] on each winding angle (rad, in `(0, π)`). Default 1.0.
     pub signature_tolerance: f64,
+    /// Which visible segments become graph edges. Default [`VisibilityEdges::Tangent`].
+    pub edges: VisibilityEdges,
     /// Budget of Yen paths (count, ≥ `classes`): Yen is run with `4k, 8k, …` paths up to this
     /// cap until `k` distinct classes are found or the graph has no more paths. Default 256.
     pub max_yen_paths: usize,
@@ -66,6 +68,7 @@ impl Default for HomotopySettings {
             nodes_per_ellipse: 16,
             margin: 0.15,
             signature_tolerance: DEFAULT_SIGNATURE_TOLERANCE,
+            edges: VisibilityEdges::Tangent,
             max_yen_paths: 256,
         }
     }
@@ -203,7 +206,8 @@ pub enum HomotopyError {
 /// [`HomotopyError::InvalidSettings`], [`HomotopyError::NonFinite`],
 /// [`HomotopyError::StartInsideObstacle`] / [`HomotopyError::GoalInsideObstacle`] (naming the
 /// first ellipse that contains the point), and [`HomotopyError::NoPath`] when the graph does not
-/// connect start and goal.
+/// connect start and goal. With [`VisibilityEdges::Tangent`] the full graph is tried before
+/// reporting [`HomotopyError::NoPath`].
 pub fn explore(
     start: [f64; 2],
     goal: [f64; 2],
@@ -237,14 +241,42 @@ pub fn explore(
         }
     }
 
-    let graph = VisibilityGraph::build(
-        start,
-        goal,
-        ellipses,
-        settings.nodes_per_ellipse,
-        settings.margin,
-    );
     let centres: Vec<[f64; 2]> = ellipses.iter().map(|e| [e.center.x, e.center.y]).collect();
+    let build = |edges| {
+        VisibilityGraph::build(
+            start,
+            goal,
+            ellipses,
+            settings.nodes_per_ellipse,
+            settings.margin,
+            edges,
+        )
+    };
+    let mut graph = build(settings.edges);
+    let mut classes = search(&graph, &centres, settings);
+    if classes.is_empty() && settings.edges == VisibilityEdges::Tangent {
+        // The tangent graph can in principle miss a connection that the full graph has
+        // (a gap whose ring edges are blocked); only call it walled in if both agree.
+        graph = build(VisibilityEdges::All);
+        classes = search(&graph, &centres, settings);
+    }
+    if classes.is_empty() {
+        return Err(HomotopyError::NoPath {
+            ellipses: ellipses.len(),
+            nodes: graph.nodes().len(),
+            edges: graph.edge_count(),
+        });
+    }
+    Ok(classes)
+}
+
+/// Yen with a growing number of paths (`4k, 8k, …` up to the cap) until `k` classes are
+/// found or the graph is exhausted. Empty when the graph does not connect start and goal.
+fn search(
+    graph: &VisibilityGraph,
+    centres: &[[f64; 2]],
+    settings: &HomotopySettings,
+) -> Vec<HomotopyPath> {
     let k = settings.classes;
     let mut budget = k.saturating_mul(4).min(settings.max_yen_paths);
     loop {
@@ -259,17 +291,10 @@ pub fn explore(
             |&n| n == VisibilityGraph::GOAL,
             budget,
         );
-        if found.is_empty() {
-            return Err(HomotopyError::NoPath {
-                ellipses: ellipses.len(),
-                nodes: graph.nodes().len(),
-                edges: graph.edge_count(),
-            });
-        }
         let exhausted = found.len() < budget;
-        let classes = distinct_classes(&graph, &centres, &found, settings);
+        let classes = distinct_classes(graph, centres, &found, settings);
         if classes.len() >= k || exhausted || budget >= settings.max_yen_paths {
-            return Ok(classes);
+            return classes;
         }
         budget = budget.saturating_mul(2).min(settings.max_yen_paths);
     }

@@ -21,6 +21,30 @@ pub struct VisibilityGraph {
     adjacency: Vec<Vec<(usize, f64)>>,
 }
 
+/// Which visible segments become edges.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum VisibilityEdges {
+    /// Every visible segment: the plain visibility graph. `O(n²)` edges, and Yen's
+    /// algorithm drowns in near-duplicate paths of one class (measured: 256 paths, one class,
+    /// 10 s among 50 obstacles).
+    All,
+    /// Only visible segments that are tangent at each boundary end (the reduced visibility
+    /// graph): at a boundary node, both neighbours of the node on its own ellipse's node ring
+    /// lie on one side of the segment's line (or on it). Ring edges between neighbours are
+    /// always tangent. Shortest paths around the convex node polygons use only such segments
+    /// (Lozano-Pérez and Wesley 1979; Latombe 1991, ch. 4), so this keeps one taut path per
+    /// class and drops the chords and zig-zags that make near-duplicates.
+    #[default]
+    Tangent,
+}
+
+/// Where a node comes from: the start/goal, or node `slot` of ellipse `ellipse`'s ring.
+#[derive(Clone, Copy)]
+enum Origin {
+    Endpoint,
+    Ring { ellipse: usize, slot: usize },
+}
+
 /// Precomputed data for the segment test against one ellipse: a bounding circle for a cheap
 /// rejection before the exact quadratic test.
 struct Blocker {
@@ -66,6 +90,7 @@ impl VisibilityGraph {
     /// * `nodes_per_ellipse` — boundary nodes per ellipse, equally spaced in the ellipse's
     ///   parameter angle (so equally spaced in angle after mapping the ellipse to a circle).
     /// * `margin` — the boundary is the ellipse scaled by `1 + margin` (dimensionless).
+    /// * `edges` — all visible segments or only the tangent ones, see [`VisibilityEdges`].
     ///
     /// Cost O(n² m) for `n` nodes and `m` ellipses, with a bounding-circle rejection before
     /// each exact segment test.
@@ -75,29 +100,59 @@ impl VisibilityGraph {
         ellipses: &[Ellipse],
         nodes_per_ellipse: usize,
         margin: f64,
+        edges: VisibilityEdges,
     ) -> Self {
         let blockers: Vec<Blocker> = ellipses.iter().map(Blocker::new).collect();
         let scale = 1.0 + margin;
+        let rings: Vec<Vec<Vector2<f64>>> = ellipses
+            .iter()
+            .map(|e| {
+                (0..nodes_per_ellipse)
+                    .map(|j| {
+                        e.boundary_point(
+                            std::f64::consts::TAU * j as f64 / nodes_per_ellipse as f64,
+                            scale,
+                        )
+                    })
+                    .collect()
+            })
+            .collect();
         let mut points: Vec<Vector2<f64>> = vec![Vector2::from(start), Vector2::from(goal)];
-        for ellipse in ellipses {
-            for j in 0..nodes_per_ellipse {
-                let phi = std::f64::consts::TAU * j as f64 / nodes_per_ellipse as f64;
-                let p = ellipse.boundary_point(phi, scale);
+        let mut origins = vec![Origin::Endpoint; 2];
+        for (ellipse, ring) in rings.iter().enumerate() {
+            for (slot, p) in ring.iter().enumerate() {
                 let free =
-                    p.iter().all(|v| v.is_finite()) && ellipses.iter().all(|e| e.value(&p) > 1.0);
+                    p.iter().all(|v| v.is_finite()) && ellipses.iter().all(|e| e.value(p) > 1.0);
                 if free {
-                    points.push(p);
+                    points.push(*p);
+                    origins.push(Origin::Ring { ellipse, slot });
                 }
             }
         }
+        // Is the line through `at` in direction `d` a supporting line of `at`'s node ring?
+        let tangent_at = |origin: Origin, at: &Vector2<f64>, d: &Vector2<f64>| match origin {
+            Origin::Endpoint => true,
+            Origin::Ring { ellipse, slot } => {
+                let ring = &rings[ellipse];
+                let n = ring.len();
+                let side = |q: &Vector2<f64>| d.perp(&(q - at));
+                side(&ring[(slot + n - 1) % n]) * side(&ring[(slot + 1) % n]) >= 0.0
+            }
+        };
         let mut adjacency = vec![Vec::new(); points.len()];
         for i in 0..points.len() {
             for j in (i + 1)..points.len() {
                 let (a, b) = (&points[i], &points[j]);
+                let d = b - a;
+                if edges == VisibilityEdges::Tangent
+                    && !(tangent_at(origins[i], a, &d) && tangent_at(origins[j], b, &d))
+                {
+                    continue;
+                }
                 if blockers.iter().any(|blocker| blocker.blocks(a, b)) {
                     continue;
                 }
-                let cost = (b - a).norm();
+                let cost = d.norm();
                 adjacency[i].push((j, cost));
                 adjacency[j].push((i, cost));
             }
@@ -132,7 +187,14 @@ mod tests {
     #[test]
     fn every_edge_is_collision_free_and_own_ellipse_is_checked() {
         let e = Ellipse::new(Vector2::new(0.0, 0.0), Matrix2::new(1.0, 0.0, 0.0, 4.0));
-        let g = VisibilityGraph::build([-3.0, 0.0], [3.0, 0.0], &[e], 16, 0.15);
+        let g = VisibilityGraph::build(
+            [-3.0, 0.0],
+            [3.0, 0.0],
+            &[e],
+            16,
+            0.15,
+            VisibilityEdges::All,
+        );
         assert_eq!(g.nodes().len(), 18);
         // The direct segment crosses the ellipse.
         assert!(g
@@ -157,7 +219,14 @@ mod tests {
     fn nodes_inside_another_ellipse_are_dropped() {
         let a = Ellipse::new(Vector2::new(0.0, 0.0), Matrix2::identity());
         let b = Ellipse::new(Vector2::new(1.0, 0.0), Matrix2::identity());
-        let g = VisibilityGraph::build([-5.0, 0.0], [5.0, 0.0], &[a, b], 16, 0.15);
+        let g = VisibilityGraph::build(
+            [-5.0, 0.0],
+            [5.0, 0.0],
+            &[a, b],
+            16,
+            0.15,
+            VisibilityEdges::Tangent,
+        );
         assert!(g.nodes().len() < 2 + 32);
         for p in g.nodes() {
             let p = Vector2::from(*p);
