@@ -3,7 +3,8 @@
 //! A pipeline that returns data:
 //!
 //! 1. [`VisibilityGraph::build`] — nodes on slightly inflated ellipse boundaries plus start
-//!    and goal, edges that meet no ellipse;
+//!    and goal, edges that meet no ellipse (by default only those tangent to the node rings,
+//!    see [`VisibilityEdges`]);
 //! 2. Yen's k shortest loopless paths (Yen 1971) on that graph, with more paths than classes
 //!    wanted, since most of Yen's paths are near-duplicates of one class;
 //! 3. dedupe by the invariant [`winding_angles`] (the per-obstacle form of the H-signature of
