@@ -21,9 +21,14 @@
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
 
+pub mod app;
+pub mod belief;
 pub mod error;
 pub mod geometry;
 pub mod model;
+pub mod output;
 pub mod planner;
+pub mod scenario;
+pub mod sim;
 
 pub use error::{Error, Result};

@@ -142,7 +142,7 @@ pub fn controls_along_path(
     dt: f64,
 ) -> Vec<f64> {
     let (nx, nu) = (model.state_dim(), model.control_dim());
-    let pts = resample_polyline(path, horizon);
+    let pts = super::homotopy::resample(path, horizon);
     let sat = model.saturation();
     let mut u = vec![0.0; horizon * nu];
     let mut x = x0.to_vec();
@@ -169,39 +169,6 @@ pub fn controls_along_path(
         std::mem::swap(&mut x, &mut next);
     }
     u
-}
-
-/// Arc-length resampling of a polyline into `steps + 1` equally spaced points (first and
-/// last points kept exactly).
-pub fn resample_polyline(path: &[[f64; 2]], steps: usize) -> Vec<[f64; 2]> {
-    let n = path.len();
-    if n == 0 {
-        return vec![];
-    }
-    let mut cum = vec![0.0; n];
-    for i in 1..n {
-        cum[i] = cum[i - 1] + (path[i][0] - path[i - 1][0]).hypot(path[i][1] - path[i - 1][1]);
-    }
-    let total = cum[n - 1];
-    let mut out = Vec::with_capacity(steps + 1);
-    let mut seg = 0;
-    for k in 0..=steps {
-        if k == steps || total == 0.0 {
-            out.push(if k == steps { path[n - 1] } else { path[0] });
-            continue;
-        }
-        let s = total * k as f64 / steps as f64;
-        while seg + 1 < n - 1 && cum[seg + 1] < s {
-            seg += 1;
-        }
-        let len = cum[seg + 1] - cum[seg];
-        let a = if len > 0.0 { (s - cum[seg]) / len } else { 0.0 };
-        out.push([
-            path[seg][0] + a * (path[seg + 1][0] - path[seg][0]),
-            path[seg][1] + a * (path[seg + 1][1] - path[seg][1]),
-        ]);
-    }
-    out
 }
 
 fn rows(flat: &[f64], width: usize) -> Vec<Vec<f64>> {
@@ -462,20 +429,6 @@ mod tests {
             heading_index: heading,
             aggregation: InfoAggregation::Sum,
         }
-    }
-
-    #[test]
-    fn resample_is_equally_spaced_with_exact_endpoints() {
-        let pts = resample_polyline(&[[0.0, 0.0], [3.0, 0.0], [3.0, 4.0]], 7);
-        assert_eq!(pts.len(), 8);
-        assert_eq!(pts[0], [0.0, 0.0]);
-        assert_eq!(pts[7], [3.0, 4.0]);
-        for w in pts.windows(2) {
-            let d = (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]);
-            // Chords shorter than 1 only across the corner.
-            assert!(d <= 1.0 + 1e-12);
-        }
-        assert!((pts[3][0] - 3.0).abs() < 1e-12 && pts[3][1].abs() < 1e-12);
     }
 
     #[test]
