@@ -21,6 +21,7 @@
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
 
+pub mod belief;
 pub mod error;
 pub mod geometry;
 pub mod model;

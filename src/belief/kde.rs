@@ -1,0 +1,478 @@
+//! MAP estimate `x̂ = argmax b(x)` as the particle of highest weighted kernel density
+//! estimate (SPEC §2): Gaussian kernel, Silverman's bandwidth (Silverman 1986, eq. 4.14),
+//! evaluated exactly (O(N²)) or on a grid (linear binning and separable convolution,
+//! O(N·2^{n_x} + G)).
+
+use super::Particles;
+use crate::model::MotionModel;
+
+/// Largest `N` evaluated exactly by [`KdeEvaluation::for_len`]; above it the binned
+/// evaluation is used.
+pub const EXACT_KDE_MAX_PARTICLES: usize = 2048;
+
+/// Cells per bandwidth of the binned grid along each axis (grid spacing `δ = h/4`) unless
+/// the cell budget forces a coarser grid.
+const CELLS_PER_BANDWIDTH: f64 = 4.0;
+/// Largest number of grid cells `G` (2¹⁸: 512² in 2-D, 64³ in 3-D).
+const GRID_CELL_BUDGET: usize = 1 << 18;
+/// The kernel is truncated at this many bandwidths (its tail beyond is `< e^{−8}`).
+const KERNEL_CUTOFF: f64 = 4.0;
+/// Exact evaluation skips pairs whose kernel value `exp(−q/2)` is below `e^{−40}`.
+const EXACT_SKIP_Q: f64 = 80.0;
+
+/// How [`kde_map_index`] evaluates the density at the particles.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum KdeEvaluation {
+    /// Every pair of particles, O(N²): the reference.
+    Exact,
+    /// Linear binning on a grid, separable Gaussian convolution, multilinear interpolation
+    /// back to the particles: O(N·2^{n_x} + G·taps). Densities agree with the exact ones to
+    /// about 1% (grid spacing `h/4`; the effective bandwidth is `≈ √(h² + δ²/3)`).
+    Binned,
+}
+
+impl KdeEvaluation {
+    /// [`KdeEvaluation::Exact`] for `n ≤` [`EXACT_KDE_MAX_PARTICLES`], else
+    /// [`KdeEvaluation::Binned`].
+    pub fn for_len(n: usize) -> Self {
+        if n <= EXACT_KDE_MAX_PARTICLES {
+            Self::Exact
+        } else {
+            Self::Binned
+        }
+    }
+}
+
+/// Silverman's rule-of-thumb bandwidth per state component,
+/// `h_d = σ_d·(4/((n_x + 2)·N_eff))^{1/(n_x+4)}` with `σ_d` the weighted standard deviation
+/// (angles about their circular mean) and `N_eff` the effective sample size. In state units.
+///
+/// # Panics
+/// If `model.state_dim() ≠ particles.dim()`.
+pub fn silverman_bandwidth(particles: &Particles, model: &dyn MotionModel) -> Vec<f64> {
+    let cov = particles.covariance(model);
+    let n = particles.dim() as f64;
+    let factor = (4.0 / ((n + 2.0) * particles.ess())).powf(1.0 / (n + 4.0));
+    (0..particles.dim())
+        .map(|d| cov[(d, d)].max(0.0).sqrt() * factor)
+        .collect()
+}
+
+/// The MAP estimate: the state of the particle of highest weighted KDE, evaluated by
+/// [`KdeEvaluation::for_len`].
+///
+/// # Panics
+/// If `model.state_dim() ≠ particles.dim()`.
+pub fn map_estimate(particles: &Particles, model: &dyn MotionModel) -> Vec<f64> {
+    let i = kde_map_index(particles, model, KdeEvaluation::for_len(particles.len()));
+    particles.state(i).to_vec()
+}
+
+/// Index of the positive-weight particle with the highest weighted kernel density
+/// `b̂(x^j) ∝ Σ_i w^i exp(−½ Σ_d ((x^j − x^i)_d / h_d)²)` (Silverman bandwidths, differences
+/// by [`MotionModel::difference`]); the first one on ties. A component without spread
+/// (`h_d = 0`) is left out of the kernel.
+///
+/// # Panics
+/// If `model.state_dim() ≠ particles.dim()`.
+pub fn kde_map_index(
+    particles: &Particles,
+    model: &dyn MotionModel,
+    evaluation: KdeEvaluation,
+) -> usize {
+    let h = silverman_bandwidth(particles, model);
+    let density = match evaluation {
+        KdeEvaluation::Exact => exact_densities(particles, model, &h),
+        KdeEvaluation::Binned => binned_densities(particles, model, &h),
+    };
+    let mut best = None::<(usize, f64)>;
+    for (i, (&d, &w)) in density.iter().zip(particles.weights()).enumerate() {
+        if w > 0.0 && best.is_none_or(|(_, b)| d > b) {
+            best = Some((i, d));
+        }
+    }
+    best.map_or(0, |(i, _)| i)
+}
+
+/// Unnormalised density at every particle, all pairs (each pair visited once).
+fn exact_densities(particles: &Particles, model: &dyn MotionModel, h: &[f64]) -> Vec<f64> {
+    let n = particles.len();
+    let inv_h: Vec<f64> = h
+        .iter()
+        .map(|&v| if v > 0.0 { 1.0 / v } else { 0.0 })
+        .collect();
+    let w = particles.weights();
+    let mut density = w.to_vec();
+    let mut d = vec![0.0; particles.dim()];
+    for j in 0..n {
+        let xj = particles.state(j);
+        let mut own = 0.0;
+        for i in j + 1..n {
+            model.difference(xj, particles.state(i), &mut d);
+            let q: f64 = d.iter().zip(&inv_h).map(|(a, b)| (a * b) * (a * b)).sum();
+            if q < EXACT_SKIP_Q {
+                let k = (-0.5 * q).exp();
+                own += w[i] * k;
+                density[i] += w[j] * k;
+            }
+        }
+        density[j] += own;
+    }
+    density
+}
+
+/// A regular grid over the particle cloud in bandwidth units, row-major.
+struct Grid {
+    /// State components with a positive bandwidth.
+    axes: Vec<usize>,
+    /// Lower edge per axis (bandwidth units, relative to the mean).
+    low: Vec<f64>,
+    /// Spacing per axis (bandwidth units).
+    spacing: Vec<f64>,
+    /// Cells per axis (≥ 2).
+    size: Vec<usize>,
+    /// Row-major strides.
+    stride: Vec<usize>,
+}
+
+impl Grid {
+    fn new(axes: Vec<usize>, low: Vec<f64>, high: &[f64]) -> Self {
+        let na = axes.len();
+        let mut size: Vec<usize> = low
+            .iter()
+            .zip(high)
+            .map(|(l, h)| ((h - l) * CELLS_PER_BANDWIDTH).ceil() as usize + 1)
+            .map(|g| g.max(2))
+            .collect();
+        let total: f64 = size.iter().map(|&g| g as f64).product();
+        if total > GRID_CELL_BUDGET as f64 {
+            let shrink = (GRID_CELL_BUDGET as f64 / total).powf(1.0 / na as f64);
+            size.iter_mut()
+                .for_each(|g| *g = ((*g as f64 * shrink).floor() as usize).max(2));
+        }
+        let spacing = low
+            .iter()
+            .zip(high)
+            .zip(&size)
+            .map(|((l, h), &g)| (h - l) / (g - 1) as f64);
+        let mut stride = vec![1; na];
+        for k in (0..na.saturating_sub(1)).rev() {
+            stride[k] = stride[k + 1] * size[k + 1];
+        }
+        Self {
+            spacing: spacing.collect(),
+            axes,
+            low,
+            size,
+            stride,
+        }
+    }
+
+    fn cells(&self) -> usize {
+        self.size.iter().product()
+    }
+
+    /// Lower corner cell (flat index) of the point `s` and its fractional offsets.
+    fn locate(&self, s: &[f64], frac: &mut [f64]) -> usize {
+        let mut base = 0;
+        for k in 0..self.axes.len() {
+            let t = ((s[k] - self.low[k]) / self.spacing[k]).max(0.0);
+            let i0 = (t.floor() as usize).min(self.size[k] - 2);
+            frac[k] = (t - i0 as f64).min(1.0);
+            base += i0 * self.stride[k];
+        }
+        base
+    }
+
+    /// Calls `f(flat index, multilinear weight)` for the `2^{n_a}` corners around a point.
+    fn for_corners(&self, base: usize, frac: &[f64], mut f: impl FnMut(usize, f64)) {
+        for c in 0..1usize << self.axes.len() {
+            let (mut idx, mut wgt) = (base, 1.0);
+            for (k, fk) in frac.iter().enumerate() {
+                if c >> k & 1 == 1 {
+                    idx += self.stride[k];
+                    wgt *= fk;
+                } else {
+                    wgt *= 1.0 - fk;
+                }
+            }
+            f(idx, wgt);
+        }
+    }
+
+    /// Convolves `values` along every axis with the Gaussian kernel (unit bandwidth),
+    /// truncated at [`KERNEL_CUTOFF`].
+    fn smooth(&self, values: &mut [f64]) {
+        let mut line = Vec::new();
+        for k in 0..self.axes.len() {
+            let (g, stride, delta) = (self.size[k], self.stride[k], self.spacing[k]);
+            let taps = ((KERNEL_CUTOFF / delta).ceil() as usize).min(g - 1);
+            let kernel: Vec<f64> = (0..=taps)
+                .map(|m| (-0.5 * (m as f64 * delta).powi(2)).exp())
+                .collect();
+            for start in (0..values.len()).filter(|s| (s / stride) % g == 0) {
+                line.clear();
+                line.extend((0..g).map(|m| values[start + m * stride]));
+                for m in 0..g {
+                    let lo = m.saturating_sub(taps);
+                    let hi = (m + taps).min(g - 1);
+                    let v: f64 = (lo..=hi).map(|t| kernel[t.abs_diff(m)] * line[t]).sum();
+                    values[start + m * stride] = v;
+                }
+            }
+        }
+    }
+}
+
+/// Unnormalised density at every particle from the binned estimate.
+fn binned_densities(particles: &Particles, model: &dyn MotionModel, h: &[f64]) -> Vec<f64> {
+    let n = particles.len();
+    let axes: Vec<usize> = (0..h.len()).filter(|&d| h[d] > 0.0).collect();
+    let na = axes.len();
+    if na == 0 {
+        return vec![1.0; n];
+    }
+    // Coordinates relative to the (circular) mean in bandwidth units: angles unwrap around
+    // the mean, so a heading cloud that straddles ±π stays contiguous.
+    let mean = particles.mean(model);
+    let mut d = vec![0.0; particles.dim()];
+    let mut coords = Vec::with_capacity(n * na);
+    for i in 0..n {
+        model.difference(particles.state(i), &mean, &mut d);
+        coords.extend(axes.iter().map(|&a| d[a] / h[a]));
+    }
+    let mut low = vec![f64::INFINITY; na];
+    let mut high = vec![f64::NEG_INFINITY; na];
+    for s in coords.chunks_exact(na) {
+        for k in 0..na {
+            low[k] = low[k].min(s[k]);
+            high[k] = high[k].max(s[k]);
+        }
+    }
+    for (l, h) in low.iter().zip(high.iter_mut()) {
+        *h = h.max(*l + 1.0 / CELLS_PER_BANDWIDTH);
+    }
+    let grid = Grid::new(axes, low, &high);
+    let mut values = vec![0.0; grid.cells()];
+    let mut frac = vec![0.0; na];
+    for (s, &w) in coords.chunks_exact(na).zip(particles.weights()) {
+        if w > 0.0 {
+            let base = grid.locate(s, &mut frac);
+            grid.for_corners(base, &frac, |idx, c| values[idx] += w * c);
+        }
+    }
+    grid.smooth(&mut values);
+    coords
+        .chunks_exact(na)
+        .map(|s| {
+            let base = grid.locate(s, &mut frac);
+            let mut v = 0.0;
+            grid.for_corners(base, &frac, |idx, c| v += c * values[idx]);
+            v
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::{Holonomic2d, Mecanum, MecanumGeometry, Saturation};
+    use nalgebra::DMatrix;
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+    use rand_distr::{Distribution, StandardNormal};
+    use std::f64::consts::PI;
+    use std::time::Instant;
+
+    /// `x' = x + u dt` on the line, noiseless.
+    struct Line;
+
+    impl MotionModel for Line {
+        fn name(&self) -> &str {
+            "line"
+        }
+        fn state_dim(&self) -> usize {
+            1
+        }
+        fn control_dim(&self) -> usize {
+            1
+        }
+        fn noise_dim(&self) -> usize {
+            1
+        }
+        fn step(&self, x: &[f64], u: &[f64], dt: f64, next: &mut [f64]) {
+            next[0] = x[0] + u[0] * dt;
+        }
+        fn jacobians(
+            &self,
+            _: &[f64],
+            _: &[f64],
+            dt: f64,
+            a: &mut DMatrix<f64>,
+            b: &mut DMatrix<f64>,
+        ) {
+            a.fill(1.0);
+            b.fill(dt);
+        }
+        fn noise_gain(&self, _: &[f64], g: &mut DMatrix<f64>) {
+            g.fill(0.0);
+        }
+        fn saturation(&self) -> Saturation {
+            Saturation::Box { limit: 1.0 }
+        }
+        fn max_planar_speed(&self) -> Option<f64> {
+            None
+        }
+    }
+
+    fn point() -> Holonomic2d {
+        Holonomic2d {
+            process_noise: [0.0, 0.0],
+            u_max: 1.0,
+        }
+    }
+
+    /// Two Gaussian blobs at (−2, 0) and (2, 0.5), std 0.3, with `n` particles each; the
+    /// left blob's particles weigh `heavy` times more.
+    fn bimodal(n: usize, heavy: f64, seed: u64) -> Particles {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let mut states = Vec::new();
+        let mut weights = Vec::new();
+        for (c, w) in [([-2.0, 0.0], heavy), ([2.0, 0.5], 1.0)] {
+            for _ in 0..n {
+                for m in c {
+                    let e: f64 = StandardNormal.sample(&mut rng);
+                    states.push(m + 0.3 * e);
+                }
+                weights.push(w);
+            }
+        }
+        Particles::new(2, states, weights).unwrap()
+    }
+
+    #[test]
+    fn silverman_bandwidth_formula() {
+        // Two equal-weight points at ±1: σ = 1, N_eff = 2, n_x = 1.
+        let p = Particles::uniform_weights(1, vec![-1.0, 1.0]).unwrap();
+        let h = silverman_bandwidth(&p, &Line);
+        assert_eq!(kde_map_index(&p, &Line, KdeEvaluation::Exact), 0);
+        assert!((h[0] - (4.0f64 / 6.0).powf(0.2)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn map_is_in_heavier_mode_mean_between() {
+        for evaluation in [KdeEvaluation::Exact, KdeEvaluation::Binned] {
+            let p = bimodal(1500, 2.0, 1);
+            let x = p.state(kde_map_index(&p, &point(), evaluation)).to_vec();
+            assert!(
+                (x[0] + 2.0).abs() < 0.3 && x[1].abs() < 0.3,
+                "{evaluation:?}: {x:?}"
+            );
+            let mean = p.mean(&point());
+            assert!(mean[0] > -1.0 && mean[0] < 0.0, "{mean:?}");
+        }
+        // Unweighted but more particles on the right: the right mode wins.
+        let mut p = bimodal(1000, 1.0, 2);
+        let extra = bimodal(400, 1.0, 3);
+        let mut states = p.states().to_vec();
+        states.extend_from_slice(&extra.states()[2 * 400..]);
+        p = Particles::uniform_weights(2, states).unwrap();
+        assert!(map_estimate(&p, &point())[0] > 1.0);
+    }
+
+    #[test]
+    fn binned_and_exact_pick_the_same_mode() {
+        // The binned density at its pick is within 2% of the exact maximum, and both
+        // picks lie in the same blob, within a bandwidth-scale distance.
+        let p = bimodal(2000, 1.3, 4);
+        let m = point();
+        let exact = exact_densities(&p, &m, &silverman_bandwidth(&p, &m));
+        let binned = binned_densities(&p, &m, &silverman_bandwidth(&p, &m));
+        let ie = kde_map_index(&p, &m, KdeEvaluation::Exact);
+        let ib = kde_map_index(&p, &m, KdeEvaluation::Binned);
+        assert!(
+            exact[ib] >= 0.98 * exact[ie],
+            "{} vs {}",
+            exact[ib],
+            exact[ie]
+        );
+        let (a, b) = (p.state(ie), p.state(ib));
+        assert!((a[0] - b[0]).hypot(a[1] - b[1]) < 0.15, "{a:?} vs {b:?}");
+        // Pointwise agreement where the density matters (above 10% of the peak).
+        let peak = exact[ie];
+        for (e, b) in exact.iter().zip(&binned) {
+            if *e > 0.1 * peak {
+                assert!((e - b).abs() < 0.03 * e, "{e} vs {b}");
+            }
+        }
+    }
+
+    #[test]
+    fn heading_kde_wraps_around_pi() {
+        // A heading cloud straddling ±π plus a sparse cluster at 0: the MAP heading is near π.
+        let m = Mecanum {
+            geometry: MecanumGeometry::YOUBOT,
+            process_noise: [0.0; 3],
+            omega_max: 10.0,
+        };
+        let mut rng = ChaCha8Rng::seed_from_u64(9);
+        let mut states = Vec::new();
+        for i in 0..3000 {
+            let e: f64 = StandardNormal.sample(&mut rng);
+            let th = if i % 3 == 0 {
+                0.3 * e
+            } else {
+                crate::model::wrap_angle(PI + 0.1 * e)
+            };
+            states.extend([0.0, 0.0, th]);
+        }
+        let p = Particles::uniform_weights(3, states).unwrap();
+        for evaluation in [KdeEvaluation::Exact, KdeEvaluation::Binned] {
+            let th = p.state(kde_map_index(&p, &m, evaluation))[2];
+            assert!(th.abs() > PI - 0.15, "{evaluation:?}: {th}");
+        }
+    }
+
+    #[test]
+    fn single_particle_and_degenerate_spread() {
+        let p = Particles::uniform_weights(2, vec![1.0, 2.0]).unwrap();
+        assert_eq!(map_estimate(&p, &point()), vec![1.0, 2.0]);
+        let p = Particles::new(2, vec![5.0, 0.0, 1.0, 0.0, 1.0, 0.0], vec![0.0, 1.0, 1.0]).unwrap();
+        for evaluation in [KdeEvaluation::Exact, KdeEvaluation::Binned] {
+            assert_eq!(kde_map_index(&p, &point(), evaluation), 1);
+        }
+    }
+
+    #[test]
+    fn binned_map_timing() {
+        // Prints release-mode timings; asserts only correctness (timing varies by host).
+        let n = 50_000;
+        let p = bimodal(n, 1.5, 7);
+        let m = point();
+        let t = Instant::now();
+        let x = map_estimate(&p, &m);
+        let binned = t.elapsed();
+        assert!((x[0] + 2.0).abs() < 0.3, "{x:?}");
+        let small = bimodal(1024, 1.5, 8);
+        let t = Instant::now();
+        kde_map_index(&small, &m, KdeEvaluation::Exact);
+        let exact = t.elapsed();
+        let mec = Mecanum {
+            geometry: MecanumGeometry::YOUBOT,
+            process_noise: [0.0; 3],
+            omega_max: 10.0,
+        };
+        let mut rng = ChaCha8Rng::seed_from_u64(10);
+        let states3: Vec<f64> = (0..2 * n * 3)
+            .map(|_| StandardNormal.sample(&mut rng))
+            .collect();
+        let p3 = Particles::uniform_weights(3, states3).unwrap();
+        let t = Instant::now();
+        map_estimate(&p3, &mec);
+        let binned3 = t.elapsed();
+        println!(
+            "MAP timing: binned N=1e5 n_x=2 {binned:?}; binned N=1e5 n_x=3 {binned3:?}; \
+             exact N=2048 n_x=2 {exact:?}"
+        );
+    }
+}

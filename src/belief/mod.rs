@@ -1,0 +1,32 @@
+//! Particle beliefs and the filter `τ` (SPEC §2); the maths is in `docs/belief.md`.
+//!
+//! - [`Particles`]: the weighted set `{x^i, w^i}` with its moments, ESS and goal probability.
+//! - [`InitialBelief`]: Gaussian / mixture / uniform-box priors, sampled reproducibly.
+//! - The filter as named steps on log-weights (after ParticleFilters.jl): [`predict`],
+//!   [`reweight`], [`resample_systematic`], composed by [`ParticleFilter::update`] with
+//!   typed diagnostics ([`FilterReport`]: ESS, resampling, depletion, log evidence).
+//! - Point estimates: [`Estimator`] and [`estimate`]; the MAP is the particle of highest
+//!   kernel density ([`map_estimate`]).
+//!
+//! Every stochastic function takes its `rng` as an argument; with a seeded
+//! `rand_chacha::ChaCha8Rng` the results are bit-identical from run to run.
+
+mod estimator;
+mod filter;
+mod initial;
+mod kde;
+mod particles;
+mod predict;
+mod resample;
+mod reweight;
+
+pub use estimator::{estimate, Estimator};
+pub use filter::{FilterReport, FilterSettings, ParticleFilter};
+pub use initial::{Component, ComponentKind, InitialBelief};
+pub use kde::{
+    kde_map_index, map_estimate, silverman_bandwidth, KdeEvaluation, EXACT_KDE_MAX_PARTICLES,
+};
+pub use particles::Particles;
+pub use predict::predict;
+pub use resample::resample_systematic;
+pub use reweight::{log_sum_exp, reweight, ReweightReport, DEPLETION_CHI2};
