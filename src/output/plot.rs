@@ -88,7 +88,7 @@ pub fn draw_svg(fig: &Figure, path: &Path) -> Result<()> {
     super::write_atomic(path, svg.as_bytes())
 }
 
-fn draw<DB: DrawingBackend>(fig: &Figure, root: &DrawingArea<DB, plotters::coord::Shift>) -> std::result::Result<(), Box<dyn std::error::Error + '_>>
+fn draw<DB: DrawingBackend>(fig: &Figure, root: &DrawingArea<DB, plotters::coord::Shift>) -> std::result::Result<(), Box<dyn std::error::Error>>
 where
     DB::ErrorType: 'static,
 {
