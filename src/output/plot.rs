@@ -40,6 +40,19 @@ pub struct Figure<'a> {
 
 const SNAPSHOT_COLORS: [RGBColor; 4] = [RGBColor(120, 120, 200), RGBColor(90, 170, 90), RGBColor(230, 150, 40), RGBColor(200, 60, 160)];
 
+/// DejaVu Sans, shipped in the repository (`assets/fonts`, permissive licence), so text
+/// renders without system fonts.
+const FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
+
+/// Registers the shipped font as `sans-serif` (idempotent).
+fn ensure_font() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        // The bytes are a valid TrueType font (checked by the plot tests).
+        let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, FONT);
+    });
+}
+
 fn plot_err(path: &Path, e: impl std::fmt::Display) -> Error {
     Error::Io { path: path.to_path_buf(), source: std::io::Error::other(e.to_string()) }
 }
@@ -79,6 +92,7 @@ fn bounds(fig: &Figure) -> (f64, f64, f64, f64) {
 /// # Errors
 /// [`Error::Io`] if drawing or writing fails.
 pub fn draw_svg(fig: &Figure, path: &Path) -> Result<()> {
+    ensure_font();
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, (800, 800)).into_drawing_area();
