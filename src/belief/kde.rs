@@ -10,11 +10,11 @@ use crate::model::MotionModel;
 /// evaluation is used.
 pub const EXACT_KDE_MAX_PARTICLES: usize = 2048;
 
-/// Cells per bandwidth of the binned grid along each axis (grid spacing `δ = h/4`) unless
+/// Cells per bandwidth of the binned grid along each axis (grid spacing `δ = h/3`) unless
 /// the cell budget forces a coarser grid.
-const CELLS_PER_BANDWIDTH: f64 = 4.0;
-/// Largest number of grid cells `G` (2¹⁸: 512² in 2-D, 64³ in 3-D).
-const GRID_CELL_BUDGET: usize = 1 << 18;
+const CELLS_PER_BANDWIDTH: f64 = 3.0;
+/// Largest number of grid cells `G` (2¹⁷ ≈ 362² in 2-D, 50³ in 3-D; 1 MiB of f64).
+const GRID_CELL_BUDGET: usize = 1 << 17;
 /// The kernel is truncated at this many bandwidths (its tail beyond is `< e^{−8}`).
 const KERNEL_CUTOFF: f64 = 4.0;
 /// Exact evaluation skips pairs whose kernel value `exp(−q/2)` is below `e^{−40}`.
@@ -26,8 +26,9 @@ pub enum KdeEvaluation {
     /// Every pair of particles, O(N²): the reference.
     Exact,
     /// Linear binning on a grid, separable Gaussian convolution, multilinear interpolation
-    /// back to the particles: O(N·2^{n_x} + G·taps). Densities agree with the exact ones to
-    /// about 1% (grid spacing `h/4`; the effective bandwidth is `≈ √(h² + δ²/3)`).
+    /// back to the particles: O(N·2^{n_x} + G·taps). Grid spacing `δ ≤ h/3` (coarser only
+    /// when the 2¹⁷-cell budget binds); the grid kernel is narrowed by the binning smear
+    /// (`δ²/3` of variance), so densities agree with the exact ones to about 1%.
     Binned,
 }
 
@@ -50,7 +51,12 @@ impl KdeEvaluation {
 /// # Panics
 /// If `model.state_dim() ≠ particles.dim()`.
 pub fn silverman_bandwidth(particles: &Particles, model: &dyn MotionModel) -> Vec<f64> {
-    let cov = particles.covariance(model);
+    bandwidth_about(particles, model, &particles.mean(model))
+}
+
+/// Silverman bandwidths with the spread measured about `mean` (the weighted mean).
+fn bandwidth_about(particles: &Particles, model: &dyn MotionModel, mean: &[f64]) -> Vec<f64> {
+    let cov = particles.second_moment_about(mean, model);
     let n = particles.dim() as f64;
     let factor = (4.0 / ((n + 2.0) * particles.ess())).powf(1.0 / (n + 4.0));
     (0..particles.dim())
@@ -80,10 +86,11 @@ pub fn kde_map_index(
     model: &dyn MotionModel,
     evaluation: KdeEvaluation,
 ) -> usize {
-    let h = silverman_bandwidth(particles, model);
+    let mean = particles.mean(model);
+    let h = bandwidth_about(particles, model, &mean);
     let density = match evaluation {
         KdeEvaluation::Exact => exact_densities(particles, model, &h),
-        KdeEvaluation::Binned => binned_densities(particles, model, &h),
+        KdeEvaluation::Binned => binned_densities(particles, model, &h, &mean),
     };
     let mut best = None::<(usize, f64)>;
     for (i, (&d, &w)) in density.iter().zip(particles.weights()).enumerate() {
@@ -129,6 +136,8 @@ struct Grid {
     low: Vec<f64>,
     /// Spacing per axis (bandwidth units).
     spacing: Vec<f64>,
+    /// `1/spacing`.
+    inv_spacing: Vec<f64>,
     /// Cells per axis (≥ 2).
     size: Vec<usize>,
     /// Row-major strides.
@@ -150,17 +159,20 @@ impl Grid {
             size.iter_mut()
                 .for_each(|g| *g = ((*g as f64 * shrink).floor() as usize).max(2));
         }
-        let spacing = low
+        let spacing: Vec<f64> = low
             .iter()
             .zip(high)
             .zip(&size)
-            .map(|((l, h), &g)| (h - l) / (g - 1) as f64);
+            .map(|((l, h), &g)| (h - l) / (g - 1) as f64)
+            .collect();
+        let inv_spacing = spacing.iter().map(|d| 1.0 / d).collect();
         let mut stride = vec![1; na];
         for k in (0..na.saturating_sub(1)).rev() {
             stride[k] = stride[k + 1] * size[k + 1];
         }
         Self {
-            spacing: spacing.collect(),
+            spacing,
+            inv_spacing,
             axes,
             low,
             size,
@@ -176,8 +188,9 @@ impl Grid {
     fn locate(&self, s: &[f64], frac: &mut [f64]) -> usize {
         let mut base = 0;
         for k in 0..self.axes.len() {
-            let t = ((s[k] - self.low[k]) / self.spacing[k]).max(0.0);
-            let i0 = (t.floor() as usize).min(self.size[k] - 2);
+            // t ≥ 0, so the cast truncates to ⌊t⌋ (and saturates far outside the grid).
+            let t = ((s[k] - self.low[k]) * self.inv_spacing[k]).max(0.0);
+            let i0 = (t as usize).min(self.size[k] - 2);
             frac[k] = (t - i0 as f64).min(1.0);
             base += i0 * self.stride[k];
         }
@@ -200,32 +213,68 @@ impl Grid {
         }
     }
 
-    /// Convolves `values` along every axis with the Gaussian kernel (unit bandwidth),
-    /// truncated at [`KERNEL_CUTOFF`].
+    /// Convolves `values` along every axis with the Gaussian kernel (unit bandwidth, less
+    /// the binning smear), truncated at [`KERNEL_CUTOFF`] of its standard deviation. Along the last axis each non-empty cell is scattered
+    /// into its neighbours; along the others whole contiguous rows are scaled and added, so
+    /// every inner loop is a unit-stride axpy the compiler vectorises.
     fn smooth(&self, values: &mut [f64]) {
-        let mut line = Vec::new();
+        let mut scratch = Vec::new();
         for k in 0..self.axes.len() {
             let (g, stride, delta) = (self.size[k], self.stride[k], self.spacing[k]);
-            let taps = ((KERNEL_CUTOFF / delta).ceil() as usize).min(g - 1);
-            let kernel: Vec<f64> = (0..=taps)
-                .map(|m| (-0.5 * (m as f64 * delta).powi(2)).exp())
+            // Linear binning and multilinear interpolation each smear a point over a
+            // triangle of variance δ²/6; the grid kernel's variance is reduced by the sum
+            // (down to a floor of ¼) so the overall kernel keeps variance ≈ h² = 1.
+            let var = (1.0 - delta * delta / 3.0).max(0.25);
+            let taps = ((KERNEL_CUTOFF * var.sqrt() / delta).ceil() as usize).min(g - 1);
+            // Symmetric kernel on offsets −taps..=taps, scaled by 1/√var so its mass stays
+            // that of the unit kernel exp(−x²/2).
+            let scale = 1.0 / var.sqrt();
+            let kernel: Vec<f64> = (0..=2 * taps)
+                .map(|m| scale * (-0.5 * ((m as f64 - taps as f64) * delta).powi(2) / var).exp())
                 .collect();
-            for start in (0..values.len()).filter(|s| (s / stride) % g == 0) {
-                line.clear();
-                line.extend((0..g).map(|m| values[start + m * stride]));
+            scratch.clear();
+            scratch.resize(g * stride, 0.0);
+            for chunk in values.chunks_exact_mut(g * stride) {
+                scratch.fill(0.0);
                 for m in 0..g {
-                    let lo = m.saturating_sub(taps);
-                    let hi = (m + taps).min(g - 1);
-                    let v: f64 = (lo..=hi).map(|t| kernel[t.abs_diff(m)] * line[t]).sum();
-                    values[start + m * stride] = v;
+                    let (lo, hi) = (m.saturating_sub(taps), (m + taps).min(g - 1));
+                    if stride == 1 {
+                        let v = chunk[m];
+                        if v != 0.0 {
+                            axpy(
+                                &mut scratch[lo..=hi],
+                                &kernel[taps + lo - m..=taps + hi - m],
+                                v,
+                            );
+                        }
+                    } else {
+                        let src = &chunk[m * stride..(m + 1) * stride];
+                        for t in lo..=hi {
+                            let dst = &mut scratch[t * stride..(t + 1) * stride];
+                            axpy(dst, src, kernel[taps + t - m]);
+                        }
+                    }
                 }
+                chunk.copy_from_slice(&scratch);
             }
         }
     }
 }
 
+/// `dst += a·src`.
+fn axpy(dst: &mut [f64], src: &[f64], a: f64) {
+    for (d, s) in dst.iter_mut().zip(src) {
+        *d += a * s;
+    }
+}
+
 /// Unnormalised density at every particle from the binned estimate.
-fn binned_densities(particles: &Particles, model: &dyn MotionModel, h: &[f64]) -> Vec<f64> {
+fn binned_densities(
+    particles: &Particles,
+    model: &dyn MotionModel,
+    h: &[f64],
+    mean: &[f64],
+) -> Vec<f64> {
     let n = particles.len();
     let axes: Vec<usize> = (0..h.len()).filter(|&d| h[d] > 0.0).collect();
     let na = axes.len();
@@ -234,11 +283,10 @@ fn binned_densities(particles: &Particles, model: &dyn MotionModel, h: &[f64]) -
     }
     // Coordinates relative to the (circular) mean in bandwidth units: angles unwrap around
     // the mean, so a heading cloud that straddles ±π stays contiguous.
-    let mean = particles.mean(model);
     let mut d = vec![0.0; particles.dim()];
     let mut coords = Vec::with_capacity(n * na);
     for i in 0..n {
-        model.difference(particles.state(i), &mean, &mut d);
+        model.difference(particles.state(i), mean, &mut d);
         coords.extend(axes.iter().map(|&a| d[a] / h[a]));
     }
     let mut low = vec![f64::INFINITY; na];
@@ -253,21 +301,31 @@ fn binned_densities(particles: &Particles, model: &dyn MotionModel, h: &[f64]) -
         *h = h.max(*l + 1.0 / CELLS_PER_BANDWIDTH);
     }
     let grid = Grid::new(axes, low, &high);
-    let mut values = vec![0.0; grid.cells()];
+    // Locate every particle once: lower corner cells, then fractional offsets (reusing
+    // `coords`), shared by binning and interpolation.
     let mut frac = vec![0.0; na];
-    for (s, &w) in coords.chunks_exact(na).zip(particles.weights()) {
+    let mut bases = Vec::with_capacity(n);
+    for s in coords.chunks_exact_mut(na) {
+        bases.push(grid.locate(s, &mut frac));
+        s.copy_from_slice(&frac);
+    }
+    let mut values = vec![0.0; grid.cells()];
+    for ((&base, f), &w) in bases
+        .iter()
+        .zip(coords.chunks_exact(na))
+        .zip(particles.weights())
+    {
         if w > 0.0 {
-            let base = grid.locate(s, &mut frac);
-            grid.for_corners(base, &frac, |idx, c| values[idx] += w * c);
+            grid.for_corners(base, f, |idx, c| values[idx] += w * c);
         }
     }
     grid.smooth(&mut values);
-    coords
-        .chunks_exact(na)
-        .map(|s| {
-            let base = grid.locate(s, &mut frac);
+    bases
+        .iter()
+        .zip(coords.chunks_exact(na))
+        .map(|(&base, f)| {
             let mut v = 0.0;
-            grid.for_corners(base, &frac, |idx, c| v += c * values[idx]);
+            grid.for_corners(base, f, |idx, c| v += c * values[idx]);
             v
         })
         .collect()
@@ -387,7 +445,7 @@ mod tests {
         let p = bimodal(2000, 1.3, 4);
         let m = point();
         let exact = exact_densities(&p, &m, &silverman_bandwidth(&p, &m));
-        let binned = binned_densities(&p, &m, &silverman_bandwidth(&p, &m));
+        let binned = binned_densities(&p, &m, &silverman_bandwidth(&p, &m), &p.mean(&m));
         let ie = kde_map_index(&p, &m, KdeEvaluation::Exact);
         let ib = kde_map_index(&p, &m, KdeEvaluation::Binned);
         assert!(
@@ -400,11 +458,14 @@ mod tests {
         assert!((a[0] - b[0]).hypot(a[1] - b[1]) < 0.15, "{a:?} vs {b:?}");
         // Pointwise agreement where the density matters (above 10% of the peak).
         let peak = exact[ie];
+        let mut worst: f64 = 0.0;
         for (e, b) in exact.iter().zip(&binned) {
             if *e > 0.1 * peak {
-                assert!((e - b).abs() < 0.03 * e, "{e} vs {b}");
+                worst = worst.max((e - b).abs() / e);
             }
         }
+        println!("binned vs exact KDE: worst relative error above 10% of the peak {worst:.2e}");
+        assert!(worst < 0.02, "{worst}");
     }
 
     #[test]
@@ -449,14 +510,24 @@ mod tests {
         let n = 50_000;
         let p = bimodal(n, 1.5, 7);
         let m = point();
-        let t = Instant::now();
+        let best_of = |f: &dyn Fn()| {
+            (0..5)
+                .map(|_| {
+                    let t = Instant::now();
+                    f();
+                    t.elapsed()
+                })
+                .min()
+        };
         let x = map_estimate(&p, &m);
-        let binned = t.elapsed();
+        let binned = best_of(&|| {
+            std::hint::black_box(map_estimate(&p, &m));
+        });
         assert!((x[0] + 2.0).abs() < 0.3, "{x:?}");
         let small = bimodal(1024, 1.5, 8);
-        let t = Instant::now();
-        kde_map_index(&small, &m, KdeEvaluation::Exact);
-        let exact = t.elapsed();
+        let exact = best_of(&|| {
+            std::hint::black_box(kde_map_index(&small, &m, KdeEvaluation::Exact));
+        });
         let mec = Mecanum {
             geometry: MecanumGeometry::YOUBOT,
             process_noise: [0.0; 3],
@@ -467,12 +538,12 @@ mod tests {
             .map(|_| StandardNormal.sample(&mut rng))
             .collect();
         let p3 = Particles::uniform_weights(3, states3).unwrap();
-        let t = Instant::now();
-        map_estimate(&p3, &mec);
-        let binned3 = t.elapsed();
+        let binned3 = best_of(&|| {
+            std::hint::black_box(map_estimate(&p3, &mec));
+        });
         println!(
-            "MAP timing: binned N=1e5 n_x=2 {binned:?}; binned N=1e5 n_x=3 {binned3:?}; \
-             exact N=2048 n_x=2 {exact:?}"
+            "MAP timing (best of 5): binned N=1e5 n_x=2 {binned:?}; \
+             binned N=1e5 n_x=3 {binned3:?}; exact N=2048 n_x=2 {exact:?}"
         );
     }
 }
