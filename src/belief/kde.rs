@@ -518,6 +518,7 @@ mod tests {
                     t.elapsed()
                 })
                 .min()
+                .unwrap_or_default()
         };
         let x = map_estimate(&p, &m);
         let binned = best_of(&|| {
