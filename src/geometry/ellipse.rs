@@ -27,7 +27,10 @@ pub struct Axes {
 impl Ellipse {
     /// Builds an ellipse; `p` is symmetrised.
     pub fn new(center: Vector2<f64>, p: Matrix2<f64>) -> Self {
-        Self { center, p: (p + p.transpose()) * 0.5 }
+        Self {
+            center,
+            p: (p + p.transpose()) * 0.5,
+        }
     }
 
     /// `r(x) = (x − c)ᵀ P (x − c)`: below 1 inside, 1 on the boundary.
@@ -40,7 +43,11 @@ impl Ellipse {
     pub fn axes(&self) -> Axes {
         let eig = self.p.symmetric_eigen();
         // Smaller eigenvalue ↔ longer semi-axis.
-        let (imaj, imin) = if eig.eigenvalues[0] <= eig.eigenvalues[1] { (0, 1) } else { (1, 0) };
+        let (imaj, imin) = if eig.eigenvalues[0] <= eig.eigenvalues[1] {
+            (0, 1)
+        } else {
+            (1, 0)
+        };
         let a = 1.0 / eig.eigenvalues[imaj].sqrt();
         let b = 1.0 / eig.eigenvalues[imin].sqrt();
         let vmaj: Vector2<f64> = eig.eigenvectors.column(imaj).into();
@@ -55,7 +62,10 @@ impl Ellipse {
 
     /// The same ellipse scaled about its centre by `s` (semi-axes × `s`).
     pub fn scaled(&self, s: f64) -> Self {
-        Self { center: self.center, p: self.p / (s * s) }
+        Self {
+            center: self.center,
+            p: self.p / (s * s),
+        }
     }
 
     /// Boundary point at parameter angle `phi` of the ellipse scaled by `s`.
@@ -88,7 +98,11 @@ impl Ellipse {
         let qa = d.dot(&(self.p * d));
         let qb = 2.0 * e.dot(&(self.p * d));
         let qc = e.dot(&(self.p * e));
-        let s = if qa > 0.0 { (-qb / (2.0 * qa)).clamp(0.0, 1.0) } else { 0.0 };
+        let s = if qa > 0.0 {
+            (-qb / (2.0 * qa)).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
         (qa * s * s + qb * s + qc).min(qc).min(qa + qb + qc)
     }
 }
@@ -99,7 +113,10 @@ mod tests {
 
     #[test]
     fn axes_of_axis_aligned_ellipse() {
-        let e = Ellipse::new(Vector2::new(1.0, 2.0), Matrix2::new(1.0 / 4.0, 0.0, 0.0, 1.0));
+        let e = Ellipse::new(
+            Vector2::new(1.0, 2.0),
+            Matrix2::new(1.0 / 4.0, 0.0, 0.0, 1.0),
+        );
         let ax = e.axes();
         assert!((ax.semi_major - 2.0).abs() < 1e-12 && (ax.semi_minor - 1.0).abs() < 1e-12);
         for p in ax.zeta.iter().chain(ax.xi.iter()) {
