@@ -275,9 +275,12 @@ fn rescale_to_enclose(e: Ellipse, points: &[[f64; 2]]) -> Ellipse {
         center: e.center,
         p: e.p / max_value(&e),
     };
-    // Division can round up by an ulp or two; shrink P by ulps until nothing exceeds 1.
+    // The division and the evaluation round; shrink P by a margin that doubles from two ulps
+    // until nothing exceeds 1 (one pass in practice, at most ~52 in any case).
+    let mut margin = 2.0 * f64::EPSILON;
     while max_value(&out) > 1.0 {
-        out.p *= 1.0 - f64::EPSILON;
+        out.p *= 1.0 - margin;
+        margin *= 2.0;
     }
     out
 }
