@@ -49,7 +49,8 @@ pub struct MveeResult {
 ///
 /// Then `c = μ`, `P = Σ⁻¹ / 2`, and `P` is divided by `max_i (x_i − c)ᵀP(x_i − c)` over *all*
 /// input points, so the largest value is 1 and none exceeds it. Since `ε₊ ≤ tol`, the volume
-/// of the result is within a factor `(1 + tol)^{3/2}` of the minimum (Todd & Yıldırım 2007).
+/// of the result is within a factor of about `(1 + tol)^{3/2}` of the minimum (Todd & Yıldırım
+/// 2007).
 ///
 /// Note that `tol` bounds the optimality gap `ε₊`, not the weight change `‖Δu‖` that
 /// Moshtagh's MATLAB code tests; `docs/geometry.md` compares the two.
