@@ -15,23 +15,37 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 fn out_dir(out: Option<&Path>, sc: &Scenario) -> PathBuf {
-    out.map(Path::to_path_buf).unwrap_or_else(|| PathBuf::from("out").join(&sc.name))
+    out.map(Path::to_path_buf)
+        .unwrap_or_else(|| PathBuf::from("out").join(&sc.name))
 }
 
 /// One-screen summary of a run.
 pub fn summarize(run: &RunRecord) -> String {
     let s = &run.summary;
     let mut t = String::new();
-    let _ = writeln!(t, "scenario {} (model {}, seed {})", run.scenario, run.model, run.seed);
+    let _ = writeln!(
+        t,
+        "scenario {} (model {}, seed {})",
+        run.scenario, run.model, run.seed
+    );
     let _ = writeln!(t, "  success          {}", s.success);
     let _ = writeln!(t, "  stop reason      {:?}", s.stop_reason);
-    let _ = writeln!(t, "  steps            {} ({:.1} s)", s.steps, s.steps as f64 * run.dt);
+    let _ = writeln!(
+        t,
+        "  steps            {} ({:.1} s)",
+        s.steps,
+        s.steps as f64 * run.dt
+    );
     let _ = writeln!(t, "  goal probability {:.3}", s.final_goal_probability);
     let _ = writeln!(t, "  final error      {:.4} m", s.final_error);
     let _ = writeln!(t, "  path length      {:.3} m", s.path_length);
     let _ = writeln!(t, "  effort           {:.3}", s.effort);
     let _ = writeln!(t, "  collisions       {}", s.collisions);
-    let _ = write!(t, "  plan time        median {:.3} ms, p95 {:.3} ms, max {:.3} ms", s.plan_time_ms.median, s.plan_time_ms.p95, s.plan_time_ms.max);
+    let _ = write!(
+        t,
+        "  plan time        median {:.3} ms, p95 {:.3} ms, max {:.3} ms",
+        s.plan_time_ms.median, s.plan_time_ms.p95, s.plan_time_ms.max
+    );
     t
 }
 
@@ -45,7 +59,11 @@ pub fn run_command(file: &Path, seed: Option<u64>, out: Option<&Path>) -> Result
     let dir = out_dir(out, &sc);
     write_json(&dir.join("run.json"), &run)?;
     draw_svg(&run_figure(&run), &dir.join("run.svg"))?;
-    Ok(format!("{}\n  wrote {}/run.json, run.svg", summarize(&run), dir.display()))
+    Ok(format!(
+        "{}\n  wrote {}/run.json, run.svg",
+        summarize(&run),
+        dir.display()
+    ))
 }
 
 /// The solved problem instance in `plan.json`: everything needed to rebuild the problem.
@@ -86,14 +104,24 @@ struct PlanFile<'a> {
 }
 
 fn matrix_rows(m: &nalgebra::DMatrix<f64>) -> Vec<Vec<f64>> {
-    (0..m.nrows()).map(|r| (0..m.ncols()).map(|c| m[(r, c)]).collect()).collect()
+    (0..m.nrows())
+        .map(|r| (0..m.ncols()).map(|c| m[(r, c)]).collect())
+        .collect()
 }
 
 /// Makes the first plan of a scenario from its initial belief (seeded as in `run`).
 ///
 /// # Errors
 /// Sampling and planning errors.
-pub fn first_plan(sc: &Scenario, seed: u64) -> Result<(Plan, crate::belief::Particles, Vec<f64>, nalgebra::DMatrix<f64>)> {
+pub fn first_plan(
+    sc: &Scenario,
+    seed: u64,
+) -> Result<(
+    Plan,
+    crate::belief::Particles,
+    Vec<f64>,
+    nalgebra::DMatrix<f64>,
+)> {
     let model = sc.robot.model.as_ref();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     rng.set_stream(0);
@@ -154,7 +182,9 @@ pub fn plan_command(file: &Path, seed: Option<u64>, out: Option<&Path>) -> Resul
             info_aggregation: sc.sensor.aggregation,
             barrier: sc.planner.barrier,
             balls: &sc.robot.balls,
-            particles: (0..particles.len()).map(|i| particles.state(i).to_vec()).collect(),
+            particles: (0..particles.len())
+                .map(|i| particles.state(i).to_vec())
+                .collect(),
             weights: particles.weights(),
         },
     };
@@ -162,13 +192,31 @@ pub fn plan_command(file: &Path, seed: Option<u64>, out: Option<&Path>) -> Resul
     write_json(&dir.join("plan.json"), &pf)?;
     let xy = |v: &Vec<f64>| [v[0], v[1]];
     let fig = Figure {
-        title: format!("{}: plan, cost {:.3} (info {:.3}, effort {:.3}, obstacle {:.3})", sc.name, best.cost.total, best.cost.info, best.cost.effort, best.cost.obstacle),
+        title: format!(
+            "{}: plan, cost {:.3} (info {:.3}, effort {:.3}, obstacle {:.3})",
+            sc.name, best.cost.total, best.cost.info, best.cost.effort, best.cost.obstacle
+        ),
         landmarks: sc.sensor.landmarks.iter().map(|l| l.position).collect(),
         goal: ([sc.goal.state[0], sc.goal.state[1]], sc.goal.radius),
-        particles: vec![("initial particles".into(), (0..particles.len()).map(|i| xy(&particles.state(i).to_vec())).collect())],
+        particles: vec![(
+            "initial particles".into(),
+            (0..particles.len())
+                .map(|i| xy(&particles.state(i).to_vec()))
+                .collect(),
+        )],
         paths: vec![
-            PathLayer { points: best.initial_trajectory.iter().map(xy).collect(), color: RGBColor(150, 150, 150), dashed: true, label: "initial guess" },
-            PathLayer { points: best.trajectory.iter().map(xy).collect(), color: RGBColor(220, 120, 0), dashed: false, label: "planned MAP trajectory" },
+            PathLayer {
+                points: best.initial_trajectory.iter().map(xy).collect(),
+                color: RGBColor(150, 150, 150),
+                dashed: true,
+                label: "initial guess",
+            },
+            PathLayer {
+                points: best.trajectory.iter().map(xy).collect(),
+                color: RGBColor(220, 120, 0),
+                dashed: false,
+                label: "planned MAP trajectory",
+            },
         ],
         polygons: vec![],
         ellipses: vec![],
@@ -215,7 +263,10 @@ pub fn check_command(file: &Path) -> Result<String> {
 /// I/O errors listing the directory; a failing scenario is reported and the others still run,
 /// then the command fails.
 pub fn demo_command(scenarios: &Path, out: &Path) -> Result<String> {
-    let io = |source| Error::Io { path: scenarios.to_path_buf(), source };
+    let io = |source| Error::Io {
+        path: scenarios.to_path_buf(),
+        source,
+    };
     let mut files: Vec<PathBuf> = std::fs::read_dir(scenarios)
         .map_err(io)?
         .filter_map(|e| e.ok().map(|e| e.path()))
@@ -225,7 +276,10 @@ pub fn demo_command(scenarios: &Path, out: &Path) -> Result<String> {
     let mut text = String::new();
     let mut failures = Vec::new();
     for f in &files {
-        let stem = f.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+        let stem = f
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default();
         match run_command(f, None, Some(&out.join(&stem))) {
             Ok(s) => {
                 let _ = writeln!(text, "{s}");
@@ -237,8 +291,17 @@ pub fn demo_command(scenarios: &Path, out: &Path) -> Result<String> {
         }
     }
     if failures.is_empty() {
-        Ok(format!("{text}{} scenarios run, results under {}", files.len(), out.display()))
+        Ok(format!(
+            "{text}{} scenarios run, results under {}",
+            files.len(),
+            out.display()
+        ))
     } else {
-        Err(Error::InvalidInput(format!("{text}{} of {} scenarios failed: {}", failures.len(), files.len(), failures.join(", "))))
+        Err(Error::InvalidInput(format!(
+            "{text}{} of {} scenarios failed: {}",
+            failures.len(),
+            files.len(),
+            failures.join(", ")
+        )))
     }
 }

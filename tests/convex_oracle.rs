@@ -8,10 +8,14 @@
 #![allow(non_snake_case)]
 
 use clarabel::algebra::CscMatrix;
-use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
+use clarabel::solver::{
+    DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
+};
 use nalgebra::DMatrix;
 use slap::model::{Holonomic2d, InfoAggregation, Landmark, NoiseGrowth, RangeBearing};
-use slap::planner::{evaluate, solve, BarrierSettings, BodyBall, Problem, SolverCache, SolverSettings, Workspace};
+use slap::planner::{
+    evaluate, solve, BarrierSettings, BodyBall, Problem, SolverCache, SolverSettings, Workspace,
+};
 
 struct Case {
     k: usize,
@@ -51,7 +55,10 @@ fn clarabel_optimum(c: &Case) -> f64 {
     let n = 2 * c.k;
     let tr = c.s0[0] + c.s0[3];
     let nl = c.landmarks.len() as f64;
-    let lsum = c.landmarks.iter().fold([0.0, 0.0], |a, l| [a[0] + l[0], a[1] + l[1]]);
+    let lsum = c
+        .landmarks
+        .iter()
+        .fold([0.0, 0.0], |a, l| [a[0] + l[0], a[1] + l[1]]);
     let lsq: f64 = c.landmarks.iter().map(|l| l[0] * l[0] + l[1] * l[1]).sum();
     let mut P = DMatrix::zeros(n, n);
     let mut q = vec![0.0; n];
@@ -69,7 +76,10 @@ fn clarabel_optimum(c: &Case) -> f64 {
                 q[2 * a + d] += w * (2.0 * nl * c.dt * c.x0[d] - 2.0 * c.dt * lsum[d]);
             }
         }
-        constant += w * (nl * (c.x0[0] * c.x0[0] + c.x0[1] * c.x0[1]) - 2.0 * (c.x0[0] * lsum[0] + c.x0[1] * lsum[1]) + lsq);
+        constant += w
+            * (nl * (c.x0[0] * c.x0[0] + c.x0[1] * c.x0[1])
+                - 2.0 * (c.x0[0] * lsum[0] + c.x0[1] * lsum[1])
+                + lsq);
     }
     for t in 0..c.k {
         for d in 0..2 {
@@ -101,11 +111,21 @@ fn clarabel_optimum(c: &Case) -> f64 {
         .tol_feas(1e-12)
         .build()
         .unwrap();
-    let mut solver =
-        DefaultSolver::new(&dense_to_csc(&P, true), &q, &dense_to_csc(&A, false), &b, &cones, settings).unwrap();
+    let mut solver = DefaultSolver::new(
+        &dense_to_csc(&P, true),
+        &q,
+        &dense_to_csc(&A, false),
+        &b,
+        &cones,
+        settings,
+    )
+    .unwrap();
     solver.solve();
     assert!(
-        matches!(solver.solution.status, SolverStatus::Solved | SolverStatus::AlmostSolved),
+        matches!(
+            solver.solution.status,
+            SolverStatus::Solved | SolverStatus::AlmostSolved
+        ),
         "clarabel: {:?}",
         solver.solution.status
     );
@@ -113,10 +133,20 @@ fn clarabel_optimum(c: &Case) -> f64 {
 }
 
 fn slap_optimum(c: &Case) -> (f64, f64, f64) {
-    let model = Holonomic2d { process_noise: [0.0; 2], u_max: c.u_max };
-    let noise = NoiseGrowth { sigma0: 0.01, kappa: 0.0 };
+    let model = Holonomic2d {
+        process_noise: [0.0; 2],
+        u_max: c.u_max,
+    };
+    let noise = NoiseGrowth {
+        sigma0: 0.01,
+        kappa: 0.0,
+    };
     let sensor = RangeBearing {
-        landmarks: c.landmarks.iter().map(|l| Landmark { position: *l }).collect(),
+        landmarks: c
+            .landmarks
+            .iter()
+            .map(|l| Landmark { position: *l })
+            .collect(),
         range: noise,
         bearing: noise,
         max_range: None,
@@ -134,7 +164,10 @@ fn slap_optimum(c: &Case) -> (f64, f64, f64) {
         info_weight: c.lambda,
         effort_weight: c.v.to_vec(),
         moments: vec![s0; c.k],
-        balls: vec![BodyBall { offset: 0.0, radius: 0.0 }],
+        balls: vec![BodyBall {
+            offset: 0.0,
+            radius: 0.0,
+        }],
         obstacles: vec![],
         barrier: BarrierSettings::default(),
     };
@@ -149,7 +182,11 @@ fn slap_optimum(c: &Case) -> (f64, f64, f64) {
     let mut cache = SolverCache::new(2 * c.k, 2, &settings);
     let mut ws = Workspace::new(2, 2, c.k);
     let rep = solve(&p, &mut u, &[0.0, 0.0], &settings, &mut cache, &mut ws).unwrap();
-    (evaluate(&p, &u, &mut ws, None).total, rep.terminal_residual, rep.max_saturation_violation)
+    (
+        evaluate(&p, &u, &mut ws, None).total,
+        rep.terminal_residual,
+        rep.max_saturation_violation,
+    )
 }
 
 fn check(c: Case) {
@@ -157,8 +194,14 @@ fn check(c: Case) {
     let (ours, residual, sat) = slap_optimum(&c);
     let rel = (ours - reference) / reference.abs();
     eprintln!("slap {ours:.12} clarabel {reference:.12} rel {rel:e}");
-    assert!(rel.abs() < 1e-6, "slap {ours} vs clarabel {reference} (rel {rel:e})");
-    assert!(residual < 1e-8 && sat < 1e-8, "residual {residual}, saturation {sat}");
+    assert!(
+        rel.abs() < 1e-6,
+        "slap {ours} vs clarabel {reference} (rel {rel:e})"
+    );
+    assert!(
+        residual < 1e-8 && sat < 1e-8,
+        "residual {residual}, saturation {sat}"
+    );
 }
 
 #[test]

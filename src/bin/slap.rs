@@ -8,7 +8,11 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 #[derive(Parser)]
-#[command(name = "slap", version, about = "Non-Gaussian SLAP: localization and planning under non-Gaussian uncertainty")]
+#[command(
+    name = "slap",
+    version,
+    about = "Non-Gaussian SLAP: localization and planning under non-Gaussian uncertainty"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -56,7 +60,10 @@ enum Command {
 
 fn exit_code(e: &Error) -> u8 {
     match e {
-        Error::Scenario { .. } | Error::InvalidInput(_) | Error::GoalUnreachable { .. } | Error::Geometry(_) => 2,
+        Error::Scenario { .. }
+        | Error::InvalidInput(_)
+        | Error::GoalUnreachable { .. }
+        | Error::Geometry(_) => 2,
         _ => 1,
     }
 }
@@ -64,10 +71,16 @@ fn exit_code(e: &Error) -> u8 {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Run { file, seed, out } => app::run_command(&file, seed, out.as_deref()).map(|s| println!("{s}")),
-        Command::Plan { file, seed, out } => app::plan_command(&file, seed, out.as_deref()).map(|s| println!("{s}")),
+        Command::Run { file, seed, out } => {
+            app::run_command(&file, seed, out.as_deref()).map(|s| println!("{s}"))
+        }
+        Command::Plan { file, seed, out } => {
+            app::plan_command(&file, seed, out.as_deref()).map(|s| println!("{s}"))
+        }
         Command::Check { file } => app::check_command(&file).map(|s| println!("{s}")),
-        Command::Demo { scenarios, out } => app::demo_command(&scenarios, &out).map(|s| println!("{s}")),
+        Command::Demo { scenarios, out } => {
+            app::demo_command(&scenarios, &out).map(|s| println!("{s}"))
+        }
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

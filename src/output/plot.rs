@@ -38,7 +38,12 @@ pub struct Figure<'a> {
     pub bodies: Vec<Vec<[f64; 2]>>,
 }
 
-const SNAPSHOT_COLORS: [RGBColor; 4] = [RGBColor(120, 120, 200), RGBColor(90, 170, 90), RGBColor(230, 150, 40), RGBColor(200, 60, 160)];
+const SNAPSHOT_COLORS: [RGBColor; 4] = [
+    RGBColor(120, 120, 200),
+    RGBColor(90, 170, 90),
+    RGBColor(230, 150, 40),
+    RGBColor(200, 60, 160),
+];
 
 /// DejaVu Sans, shipped in the repository (`assets/fonts`, permissive licence), so text
 /// renders without system fonts.
@@ -54,7 +59,10 @@ fn ensure_font() {
 }
 
 fn plot_err(path: &Path, e: impl std::fmt::Display) -> Error {
-    Error::Io { path: path.to_path_buf(), source: std::io::Error::other(e.to_string()) }
+    Error::Io {
+        path: path.to_path_buf(),
+        source: std::io::Error::other(e.to_string()),
+    }
 }
 
 fn bounds(fig: &Figure) -> (f64, f64, f64, f64) {
@@ -70,8 +78,16 @@ fn bounds(fig: &Figure) -> (f64, f64, f64, f64) {
     for p in fig.polygons.iter().chain(&fig.ellipses).chain(&fig.bodies) {
         pts.extend(p);
     }
-    let pts: Vec<[f64; 2]> = pts.into_iter().filter(|p| p[0].is_finite() && p[1].is_finite()).collect();
-    let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+    let pts: Vec<[f64; 2]> = pts
+        .into_iter()
+        .filter(|p| p[0].is_finite() && p[1].is_finite())
+        .collect();
+    let (mut x0, mut x1, mut y0, mut y1) = (
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+    );
     for p in &pts {
         x0 = x0.min(p[0]);
         x1 = x1.max(p[0]);
@@ -84,7 +100,12 @@ fn bounds(fig: &Figure) -> (f64, f64, f64, f64) {
     // Equal aspect: square box around the data with a margin.
     let span = (x1 - x0).max(y1 - y0).max(1e-3) * 1.1;
     let (cx, cy) = ((x0 + x1) / 2.0, (y0 + y1) / 2.0);
-    (cx - span / 2.0, cx + span / 2.0, cy - span / 2.0, cy + span / 2.0)
+    (
+        cx - span / 2.0,
+        cx + span / 2.0,
+        cy - span / 2.0,
+        cy + span / 2.0,
+    )
 }
 
 /// Draws `fig` into an SVG file at `path`.
@@ -102,7 +123,10 @@ pub fn draw_svg(fig: &Figure, path: &Path) -> Result<()> {
     super::write_atomic(path, svg.as_bytes())
 }
 
-fn draw<DB: DrawingBackend>(fig: &Figure, root: &DrawingArea<DB, plotters::coord::Shift>) -> std::result::Result<(), Box<dyn std::error::Error>>
+fn draw<DB: DrawingBackend>(
+    fig: &Figure,
+    root: &DrawingArea<DB, plotters::coord::Shift>,
+) -> std::result::Result<(), Box<dyn std::error::Error>>
 where
     DB::ErrorType: 'static,
 {
@@ -114,33 +138,55 @@ where
         .x_label_area_size(35)
         .y_label_area_size(45)
         .build_cartesian_2d(x0..x1, y0..y1)?;
-    chart.configure_mesh().x_desc("x [m]").y_desc("y [m]").light_line_style(WHITE.mix(0.0)).draw()?;
+    chart
+        .configure_mesh()
+        .x_desc("x [m]")
+        .y_desc("y [m]")
+        .light_line_style(WHITE.mix(0.0))
+        .draw()?;
     for poly in &fig.polygons {
         let pts: Vec<(f64, f64)> = poly.iter().map(|p| (p[0], p[1])).collect();
-        chart.draw_series(std::iter::once(Polygon::new(pts.clone(), RGBColor(90, 90, 90).mix(0.6).filled())))?;
+        chart.draw_series(std::iter::once(Polygon::new(
+            pts.clone(),
+            RGBColor(90, 90, 90).mix(0.6).filled(),
+        )))?;
     }
     for e in &fig.ellipses {
         let mut pts: Vec<(f64, f64)> = e.iter().map(|p| (p[0], p[1])).collect();
         if let Some(first) = pts.first().copied() {
             pts.push(first);
         }
-        chart.draw_series(std::iter::once(PathElement::new(pts, RGBColor(200, 40, 40).stroke_width(1))))?;
+        chart.draw_series(std::iter::once(PathElement::new(
+            pts,
+            RGBColor(200, 40, 40).stroke_width(1),
+        )))?;
     }
     // Goal region.
     let (g, r) = fig.goal;
-    let circle: Vec<(f64, f64)> = (0..=64).map(|k| {
-        let a = k as f64 / 64.0 * std::f64::consts::TAU;
-        (g[0] + r * a.cos(), g[1] + r * a.sin())
-    }).collect();
+    let circle: Vec<(f64, f64)> = (0..=64)
+        .map(|k| {
+            let a = k as f64 / 64.0 * std::f64::consts::TAU;
+            (g[0] + r * a.cos(), g[1] + r * a.sin())
+        })
+        .collect();
     chart
-        .draw_series(std::iter::once(Polygon::new(circle.clone(), GREEN.mix(0.25).filled())))?
+        .draw_series(std::iter::once(Polygon::new(
+            circle.clone(),
+            GREEN.mix(0.25).filled(),
+        )))?
         .label("goal region")
         .legend(|(x, y)| Rectangle::new([(x, y - 5), (x + 12, y + 5)], GREEN.mix(0.4).filled()));
-    chart.draw_series(std::iter::once(PathElement::new(circle, GREEN.stroke_width(2))))?;
+    chart.draw_series(std::iter::once(PathElement::new(
+        circle,
+        GREEN.stroke_width(2),
+    )))?;
     for (i, (label, pts)) in fig.particles.iter().enumerate() {
         let c = SNAPSHOT_COLORS[i % SNAPSHOT_COLORS.len()];
         chart
-            .draw_series(pts.iter().map(|p| Circle::new((p[0], p[1]), 2, c.mix(0.5).filled())))?
+            .draw_series(
+                pts.iter()
+                    .map(|p| Circle::new((p[0], p[1]), 2, c.mix(0.5).filled())),
+            )?
             .label(label.as_str())
             .legend(move |(x, y)| Circle::new((x + 6, y), 4, c.filled()));
     }
@@ -151,23 +197,39 @@ where
             chart
                 .draw_series(DashedLineSeries::new(pts, 6, 4, c.stroke_width(2)))?
                 .label(layer.label)
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 12, y)], c.stroke_width(2)));
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 12, y)], c.stroke_width(2))
+                });
         } else {
             chart
                 .draw_series(LineSeries::new(pts, c.stroke_width(2)))?
                 .label(layer.label)
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 12, y)], c.stroke_width(2)));
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 12, y)], c.stroke_width(2))
+                });
         }
     }
     for b in &fig.bodies {
         let pts: Vec<(f64, f64)> = b.iter().map(|p| (p[0], p[1])).collect();
-        chart.draw_series(std::iter::once(PathElement::new(pts, BLACK.stroke_width(1))))?;
+        chart.draw_series(std::iter::once(PathElement::new(
+            pts,
+            BLACK.stroke_width(1),
+        )))?;
     }
     chart
-        .draw_series(fig.landmarks.iter().map(|l| TriangleMarker::new((l[0], l[1]), 9, RGBColor(200, 0, 0).filled())))?
+        .draw_series(
+            fig.landmarks
+                .iter()
+                .map(|l| TriangleMarker::new((l[0], l[1]), 9, RGBColor(200, 0, 0).filled())),
+        )?
         .label("landmarks")
         .legend(|(x, y)| TriangleMarker::new((x + 6, y), 6, RGBColor(200, 0, 0).filled()));
-    chart.configure_series_labels().background_style(WHITE.mix(0.85)).border_style(BLACK).position(SeriesLabelPosition::UpperLeft).draw()?;
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .position(SeriesLabelPosition::UpperLeft)
+        .draw()?;
     Ok(())
 }
 
@@ -175,23 +237,45 @@ where
 /// the estimated path and the first plan.
 pub fn run_figure(run: &RunRecord) -> Figure<'static> {
     let n = run.steps.len();
-    let picks: Vec<usize> = if n <= 1 { vec![0] } else { vec![0, n / 3, 2 * n / 3, n - 1] };
+    let picks: Vec<usize> = if n <= 1 {
+        vec![0]
+    } else {
+        vec![0, n / 3, 2 * n / 3, n - 1]
+    };
     let mut picks_dedup = picks.clone();
     picks_dedup.dedup();
     let particles = picks_dedup
         .iter()
         .map(|&i| {
             let s = &run.steps[i];
-            (format!("particles t = {:.1} s", s.time), s.particles.iter().map(|p| [p[0], p[1]]).collect())
+            (
+                format!("particles t = {:.1} s", s.time),
+                s.particles.iter().map(|p| [p[0], p[1]]).collect(),
+            )
         })
         .collect();
     let xy = |v: &Vec<f64>| [v[0], v[1]];
     let mut paths = vec![];
     if let Some(p) = run.steps.first().and_then(|s| s.plan.as_ref()) {
-        paths.push(PathLayer { points: p.trajectory.iter().map(xy).collect(), color: RGBColor(150, 150, 150), dashed: true, label: "first plan" });
+        paths.push(PathLayer {
+            points: p.trajectory.iter().map(xy).collect(),
+            color: RGBColor(150, 150, 150),
+            dashed: true,
+            label: "first plan",
+        });
     }
-    paths.push(PathLayer { points: run.steps.iter().map(|s| xy(&s.estimate)).collect(), color: RGBColor(30, 100, 220), dashed: false, label: "estimate (MAP)" });
-    paths.push(PathLayer { points: run.steps.iter().map(|s| xy(&s.true_state)).collect(), color: BLACK, dashed: false, label: "true path" });
+    paths.push(PathLayer {
+        points: run.steps.iter().map(|s| xy(&s.estimate)).collect(),
+        color: RGBColor(30, 100, 220),
+        dashed: false,
+        label: "estimate (MAP)",
+    });
+    paths.push(PathLayer {
+        points: run.steps.iter().map(|s| xy(&s.true_state)).collect(),
+        color: BLACK,
+        dashed: false,
+        label: "true path",
+    });
     let s = &run.summary;
     Figure {
         title: format!(
@@ -203,7 +287,10 @@ pub fn run_figure(run: &RunRecord) -> Figure<'static> {
             s.final_error
         ),
         landmarks: run.world.landmarks.clone(),
-        goal: ([run.world.goal[0], run.world.goal[1]], run.world.goal_radius),
+        goal: (
+            [run.world.goal[0], run.world.goal[1]],
+            run.world.goal_radius,
+        ),
         particles,
         paths,
         polygons: vec![],

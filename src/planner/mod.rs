@@ -9,7 +9,9 @@ pub mod settings;
 pub mod solver;
 
 pub use barrier::{BarrierEllipse, BarrierSettings};
-pub use plan::{controls_along_path, Candidate, InitialPath, Plan, PlanRequest, PlanStatus, Planner};
+pub use plan::{
+    controls_along_path, Candidate, InitialPath, Plan, PlanRequest, PlanStatus, Planner,
+};
 pub use problem::{evaluate, BodyBall, CostBreakdown, Problem, Workspace};
 pub use settings::{HorizonMode, PlannerSettings};
 pub use solver::{solve, SolveReport, SolveStatus, SolverCache, SolverSettings};

@@ -106,7 +106,10 @@ pub struct Goal {
 /// [`Error::Io`] if the file cannot be read; [`Error::Scenario`] naming the key for any
 /// syntax, type or value problem.
 pub fn load(path: &Path) -> Result<Scenario> {
-    let text = std::fs::read_to_string(path).map_err(|source| Error::Io { path: path.to_path_buf(), source })?;
+    let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
     from_toml(&text, path)
 }
 
@@ -125,7 +128,11 @@ pub fn from_toml(text: &str, path: &Path) -> Result<Scenario> {
 /// [`Error::Scenario`] with the dotted key of the offending entry (`<file>` for syntax
 /// errors) and the parser's message with line and column.
 pub fn parse(text: &str, path: &Path) -> Result<spec::ScenarioSpec> {
-    let err = |key: String, message: String| Error::Scenario { file: path.to_path_buf(), key, message };
+    let err = |key: String, message: String| Error::Scenario {
+        file: path.to_path_buf(),
+        key,
+        message,
+    };
     let locate = |e: &toml::de::Error| -> String {
         let msg = e.message().trim().to_string();
         match e.span() {
@@ -141,7 +148,11 @@ pub fn parse(text: &str, path: &Path) -> Result<spec::ScenarioSpec> {
     let de = toml::de::Deserializer::parse(text).map_err(|e| err("<file>".into(), locate(&e)))?;
     serde_path_to_error::deserialize(de).map_err(|e| {
         let key = e.path().to_string();
-        let key = if key == "." { "<root>".to_string() } else { key };
+        let key = if key == "." {
+            "<root>".to_string()
+        } else {
+            key
+        };
         err(key, locate(e.inner()))
     })
 }

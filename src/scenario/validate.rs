@@ -29,7 +29,11 @@ struct Check<'a> {
 
 impl Check<'_> {
     fn fail<T>(&self, key: impl Into<String>, message: impl Into<String>) -> Result<T> {
-        Err(Error::Scenario { file: self.file.to_path_buf(), key: key.into(), message: message.into() })
+        Err(Error::Scenario {
+            file: self.file.to_path_buf(),
+            key: key.into(),
+            message: message.into(),
+        })
     }
     fn finite(&self, key: &str, v: f64) -> Result<f64> {
         if v.is_finite() {
@@ -109,7 +113,8 @@ pub fn validate(spec: &ScenarioSpec, file: &Path) -> Result<Scenario> {
             v
         }
     };
-    let (model, balls, footprint): (Arc<dyn MotionModel>, Vec<BodyBall>, Footprint) = match r.model {
+    let (model, balls, footprint): (Arc<dyn MotionModel>, Vec<BodyBall>, Footprint) = match r.model
+    {
         ModelKind::Holonomic2d => {
             for (key, present) in [
                 ("omega_max", r.omega_max.is_some()),
@@ -120,41 +125,65 @@ pub fn validate(spec: &ScenarioSpec, file: &Path) -> Result<Scenario> {
                 ("footprint", r.footprint.is_some()),
             ] {
                 if present {
-                    return c.fail(format!("robot.{key}"), "only applies to model = \"mecanum\"");
+                    return c.fail(
+                        format!("robot.{key}"),
+                        "only applies to model = \"mecanum\"",
+                    );
                 }
             }
             let Some(u_max) = r.u_max else {
-                return c.fail("robot.u_max", "missing: the speed bound (m/s) of the point robot");
+                return c.fail(
+                    "robot.u_max",
+                    "missing: the speed bound (m/s) of the point robot",
+                );
             };
             let u_max = c.positive("robot.u_max", u_max)?;
             let radius = c.non_negative("robot.radius", r.radius.unwrap_or(0.0))?;
             (
-                Arc::new(Holonomic2d { process_noise: [noise[0], noise[1]], u_max }),
-                vec![BodyBall { offset: 0.0, radius }],
+                Arc::new(Holonomic2d {
+                    process_noise: [noise[0], noise[1]],
+                    u_max,
+                }),
+                vec![BodyBall {
+                    offset: 0.0,
+                    radius,
+                }],
                 Footprint::Disc { radius },
             )
         }
         ModelKind::Mecanum => {
             for (key, present) in [("u_max", r.u_max.is_some()), ("radius", r.radius.is_some())] {
                 if present {
-                    return c.fail(format!("robot.{key}"), "only applies to model = \"holonomic2d\"");
+                    return c.fail(
+                        format!("robot.{key}"),
+                        "only applies to model = \"holonomic2d\"",
+                    );
                 }
             }
             let y = MecanumGeometry::YOUBOT;
             let geometry = MecanumGeometry {
-                wheel_radius: c.positive("robot.wheel_radius", r.wheel_radius.unwrap_or(y.wheel_radius))?,
-                half_length: c.positive("robot.half_length", r.half_length.unwrap_or(y.half_length))?,
+                wheel_radius: c.positive(
+                    "robot.wheel_radius",
+                    r.wheel_radius.unwrap_or(y.wheel_radius),
+                )?,
+                half_length: c
+                    .positive("robot.half_length", r.half_length.unwrap_or(y.half_length))?,
                 half_width: c.positive("robot.half_width", r.half_width.unwrap_or(y.half_width))?,
             };
             let Some(omega_max) = r.omega_max else {
-                return c.fail("robot.omega_max", "missing: the wheel-speed bound (rad/s) of the mecanum base");
+                return c.fail(
+                    "robot.omega_max",
+                    "missing: the wheel-speed bound (rad/s) of the mecanum base",
+                );
             };
             let omega_max = c.positive("robot.omega_max", omega_max)?;
             let [length, width] = r.footprint.unwrap_or([0.58, 0.38]);
             let length = c.positive("robot.footprint[0]", length)?;
             let width = c.positive("robot.footprint[1]", width)?;
             let balls = match &r.balls {
-                Some(b) if b.is_empty() => return c.fail("robot.balls", "must list at least one ball"),
+                Some(b) if b.is_empty() => {
+                    return c.fail("robot.balls", "must list at least one ball")
+                }
                 Some(b) => {
                     let mut out = Vec::with_capacity(b.len());
                     for (i, ball) in b.iter().enumerate() {
@@ -169,11 +198,24 @@ pub fn validate(spec: &ScenarioSpec, file: &Path) -> Result<Scenario> {
                 None => {
                     let off = length / 4.0;
                     let rad = off.hypot(width / 2.0);
-                    vec![BodyBall { offset: off, radius: rad }, BodyBall { offset: -off, radius: rad }]
+                    vec![
+                        BodyBall {
+                            offset: off,
+                            radius: rad,
+                        },
+                        BodyBall {
+                            offset: -off,
+                            radius: rad,
+                        },
+                    ]
                 }
             };
             (
-                Arc::new(Mecanum { geometry, process_noise: [noise[0], noise[1], noise[2]], omega_max }),
+                Arc::new(Mecanum {
+                    geometry,
+                    process_noise: [noise[0], noise[1], noise[2]],
+                    omega_max,
+                }),
                 balls,
                 Footprint::Rectangle { length, width },
             )
@@ -200,7 +242,10 @@ pub fn validate(spec: &ScenarioSpec, file: &Path) -> Result<Scenario> {
                 }
                 let (Some(mean), Some(std)) = (&comp.mean, &comp.std) else {
                     let f = if comp.mean.is_none() { "mean" } else { "std" };
-                    return c.fail(key(f), "missing: a Gaussian component needs `mean` and `std`");
+                    return c.fail(
+                        key(f),
+                        "missing: a Gaussian component needs `mean` and `std`",
+                    );
                 };
                 let mean = c.vector(&key("mean"), mean, nx)?;
                 let std = c.vector(&key("std"), std, nx)?;
@@ -217,13 +262,19 @@ pub fn validate(spec: &ScenarioSpec, file: &Path) -> Result<Scenario> {
                 }
                 let (Some(low), Some(high)) = (&comp.low, &comp.high) else {
                     let f = if comp.low.is_none() { "low" } else { "high" };
-                    return c.fail(key(f), "missing: a uniform component needs `low` and `high`");
+                    return c.fail(
+                        key(f),
+                        "missing: a uniform component needs `low` and `high`",
+                    );
                 };
                 let low = c.vector(&key("low"), low, nx)?;
                 let high = c.vector(&key("high"), high, nx)?;
                 for j in 0..nx {
                     if low[j] >= high[j] {
-                        return c.fail(key("high"), format!("entry {j} ({}) must exceed low ({})", high[j], low[j]));
+                        return c.fail(
+                            key("high"),
+                            format!("entry {j} ({}) must exceed low ({})", high[j], low[j]),
+                        );
                     }
                 }
                 ComponentKind::Uniform { low, high }
@@ -233,7 +284,10 @@ pub fn validate(spec: &ScenarioSpec, file: &Path) -> Result<Scenario> {
     }
     let wsum: f64 = components.iter().map(|c| c.weight).sum();
     if (wsum - 1.0).abs() > 1e-9 {
-        return c.fail("belief.initial", format!("component weights must sum to 1, they sum to {wsum}"));
+        return c.fail(
+            "belief.initial",
+            format!("component weights must sum to 1, they sum to {wsum}"),
+        );
     }
     let initial = InitialBelief { components };
     if let Err(e) = initial.validate(nx) {
@@ -242,7 +296,10 @@ pub fn validate(spec: &ScenarioSpec, file: &Path) -> Result<Scenario> {
     let resample_threshold = b.resample_threshold.unwrap_or(0.5);
     c.finite("belief.resample_threshold", resample_threshold)?;
     if !(0.0..=1.0).contains(&resample_threshold) {
-        return c.fail("belief.resample_threshold", format!("must lie in [0, 1], got {resample_threshold}"));
+        return c.fail(
+            "belief.resample_threshold",
+            format!("must lie in [0, 1], got {resample_threshold}"),
+        );
     }
     let estimator = match b.estimator {
         None | Some(EstimatorKind::Map) => Estimator::Map,
@@ -252,13 +309,22 @@ pub fn validate(spec: &ScenarioSpec, file: &Path) -> Result<Scenario> {
     // Goal.
     let g = &spec.goal;
     if g.state.len() < 2 || g.state.len() > nx {
-        return c.fail("goal.state", format!("must have 2..={nx} entries (position, optionally heading), got {}", g.state.len()));
+        return c.fail(
+            "goal.state",
+            format!(
+                "must have 2..={nx} entries (position, optionally heading), got {}",
+                g.state.len()
+            ),
+        );
     }
     let goal_state = c.vector("goal.state", &g.state, g.state.len())?;
     let radius = c.positive("goal.radius", g.radius)?;
     let probability = c.finite("goal.probability", g.probability)?;
     if !(probability > 0.0 && probability < 1.0) {
-        return c.fail("goal.probability", format!("must lie strictly between 0 and 1, got {probability}"));
+        return c.fail(
+            "goal.probability",
+            format!("must lie strictly between 0 and 1, got {probability}"),
+        );
     }
 
     // Sensor and landmarks.
@@ -267,7 +333,9 @@ pub fn validate(spec: &ScenarioSpec, file: &Path) -> Result<Scenario> {
     let mut landmarks = Vec::with_capacity(spec.landmarks.len());
     for (i, l) in spec.landmarks.iter().enumerate() {
         let p = c.vector(&format!("landmarks[{i}].position"), &l.position, 2)?;
-        landmarks.push(Landmark { position: [p[0], p[1]] });
+        landmarks.push(Landmark {
+            position: [p[0], p[1]],
+        });
     }
     let max_range = match s.max_range {
         Some(v) => Some(c.positive("sensor.max_range", v)?),
@@ -276,12 +344,18 @@ pub fn validate(spec: &ScenarioSpec, file: &Path) -> Result<Scenario> {
     let aggregation = match s.info_aggregation {
         AggregationKind::Sum => {
             if s.softmin_temperature.is_some() {
-                return c.fail("sensor.softmin_temperature", "only applies to info_aggregation = \"softmin\"");
+                return c.fail(
+                    "sensor.softmin_temperature",
+                    "only applies to info_aggregation = \"softmin\"",
+                );
             }
             InfoAggregation::Sum
         }
         AggregationKind::Softmin => InfoAggregation::Softmin {
-            temperature: c.positive("sensor.softmin_temperature", s.softmin_temperature.unwrap_or(0.1))?,
+            temperature: c.positive(
+                "sensor.softmin_temperature",
+                s.softmin_temperature.unwrap_or(0.1),
+            )?,
         },
     };
     let sensor = RangeBearing {
@@ -297,7 +371,13 @@ pub fn validate(spec: &ScenarioSpec, file: &Path) -> Result<Scenario> {
     let p = &spec.planner;
     let mut planner = PlannerSettings::new(nu);
     planner.horizon = c.count("planner.horizon", p.horizon, 1, MAX_HORIZON)?;
-    planner.min_horizon = c.count("planner.min_horizon", p.min_horizon.unwrap_or(planner.min_horizon.min(planner.horizon)), 1, planner.horizon)?;
+    planner.min_horizon = c.count(
+        "planner.min_horizon",
+        p.min_horizon
+            .unwrap_or(planner.min_horizon.min(planner.horizon)),
+        1,
+        planner.horizon,
+    )?;
     planner.horizon_mode = p.horizon_mode;
     planner.info_weight = c.non_negative("planner.info_weight", p.info_weight)?;
     planner.effort_weight = c.vector("planner.effort_weight", &p.effort_weight, nu)?;
@@ -328,19 +408,53 @@ pub fn validate(spec: &ScenarioSpec, file: &Path) -> Result<Scenario> {
             }
             q
         },
-        axis_points: c.count("planner.barrier.axis_points", bs.axis_points.unwrap_or(d.axis_points), 1, 1000)?,
-        line_samples: c.count("planner.barrier.line_samples", bs.line_samples.unwrap_or(d.line_samples), 1, 1000)?,
+        axis_points: c.count(
+            "planner.barrier.axis_points",
+            bs.axis_points.unwrap_or(d.axis_points),
+            1,
+            1000,
+        )?,
+        line_samples: c.count(
+            "planner.barrier.line_samples",
+            bs.line_samples.unwrap_or(d.line_samples),
+            1,
+            1000,
+        )?,
         eps: c.positive("planner.barrier.eps", bs.eps.unwrap_or(d.eps))?,
-        axis_weight: c.non_negative("planner.barrier.axis_weight", bs.axis_weight.unwrap_or(d.axis_weight))?,
+        axis_weight: c.non_negative(
+            "planner.barrier.axis_weight",
+            bs.axis_weight.unwrap_or(d.axis_weight),
+        )?,
     };
     let ss = p.solver.clone().unwrap_or_default();
     let sd = SolverSettings::default();
     planner.solver = SolverSettings {
-        tolerance: c.positive("planner.solver.tolerance", ss.tolerance.unwrap_or(sd.tolerance))?,
-        constraint_tolerance: c.positive("planner.solver.constraint_tolerance", ss.constraint_tolerance.unwrap_or(sd.constraint_tolerance))?,
-        max_outer_iterations: c.count("planner.solver.max_outer_iterations", ss.max_outer_iterations.unwrap_or(sd.max_outer_iterations), 1, 10_000)?,
-        max_inner_iterations: c.count("planner.solver.max_inner_iterations", ss.max_inner_iterations.unwrap_or(sd.max_inner_iterations), 1, 1_000_000)?,
-        lbfgs_memory: c.count("planner.solver.lbfgs_memory", ss.lbfgs_memory.unwrap_or(sd.lbfgs_memory), 1, 100)?,
+        tolerance: c.positive(
+            "planner.solver.tolerance",
+            ss.tolerance.unwrap_or(sd.tolerance),
+        )?,
+        constraint_tolerance: c.positive(
+            "planner.solver.constraint_tolerance",
+            ss.constraint_tolerance.unwrap_or(sd.constraint_tolerance),
+        )?,
+        max_outer_iterations: c.count(
+            "planner.solver.max_outer_iterations",
+            ss.max_outer_iterations.unwrap_or(sd.max_outer_iterations),
+            1,
+            10_000,
+        )?,
+        max_inner_iterations: c.count(
+            "planner.solver.max_inner_iterations",
+            ss.max_inner_iterations.unwrap_or(sd.max_inner_iterations),
+            1,
+            1_000_000,
+        )?,
+        lbfgs_memory: c.count(
+            "planner.solver.lbfgs_memory",
+            ss.lbfgs_memory.unwrap_or(sd.lbfgs_memory),
+            1,
+            100,
+        )?,
         max_time_ms: match ss.max_time_ms {
             Some(v) => Some(c.positive("planner.solver.max_time_ms", v)?),
             None => None,
@@ -358,11 +472,16 @@ pub fn validate(spec: &ScenarioSpec, file: &Path) -> Result<Scenario> {
             .map(|(i, comp)| {
                 let p = match &comp.kind {
                     ComponentKind::Gaussian { mean, .. } => [mean[0], mean[1]],
-                    ComponentKind::Uniform { low, high } => [(low[0] + high[0]) / 2.0, (low[1] + high[1]) / 2.0],
+                    ComponentKind::Uniform { low, high } => {
+                        [(low[0] + high[0]) / 2.0, (low[1] + high[1]) / 2.0]
+                    }
                 };
                 (format!("belief.initial[{i}]"), p)
             })
-            .chain(std::iter::once(("robot.start".to_string(), [start[0], start[1]])))
+            .chain(std::iter::once((
+                "robot.start".to_string(),
+                [start[0], start[1]],
+            )))
             .collect();
         for (what, p) in centres {
             let distance = (goal_state[0] - p[0]).hypot(goal_state[1] - p[1]);
@@ -378,7 +497,12 @@ pub fn validate(spec: &ScenarioSpec, file: &Path) -> Result<Scenario> {
         }
     }
 
-    let max_output_particles = c.count("output.max_particles", spec.output.max_particles.unwrap_or(200), 1, MAX_PARTICLES)?;
+    let max_output_particles = c.count(
+        "output.max_particles",
+        spec.output.max_particles.unwrap_or(200),
+        1,
+        MAX_PARTICLES,
+    )?;
 
     Ok(Scenario {
         name: spec.name.clone(),
@@ -386,9 +510,23 @@ pub fn validate(spec: &ScenarioSpec, file: &Path) -> Result<Scenario> {
         seed: spec.seed,
         dt,
         max_steps,
-        robot: Robot { model, start, balls, footprint },
-        belief: BeliefConfig { particles, initial, filter: FilterSettings { resample_threshold }, estimator },
-        goal: Goal { state: goal_state, radius, probability },
+        robot: Robot {
+            model,
+            start,
+            balls,
+            footprint,
+        },
+        belief: BeliefConfig {
+            particles,
+            initial,
+            filter: FilterSettings { resample_threshold },
+            estimator,
+        },
+        goal: Goal {
+            state: goal_state,
+            radius,
+            probability,
+        },
         sensor,
         planner,
         max_output_particles,

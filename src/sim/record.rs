@@ -103,8 +103,16 @@ impl TimeStats {
         let mut s = v.to_vec();
         s.sort_by(f64::total_cmp);
         let rank = |q: f64| s[((q * s.len() as f64).ceil() as usize).clamp(1, s.len()) - 1];
-        let median = if s.len() % 2 == 1 { s[s.len() / 2] } else { 0.5 * (s[s.len() / 2 - 1] + s[s.len() / 2]) };
-        Self { median, p95: rank(0.95), max: s[s.len() - 1] }
+        let median = if s.len() % 2 == 1 {
+            s[s.len() / 2]
+        } else {
+            0.5 * (s[s.len() / 2 - 1] + s[s.len() / 2])
+        };
+        Self {
+            median,
+            p95: rank(0.95),
+            max: s[s.len() - 1],
+        }
     }
 }
 

@@ -12,7 +12,9 @@
 //! and seed give the same run bit for bit, and changing e.g. the particle count does not
 //! change the true system's noise.
 
-use super::record::{FilterRecord, RunRecord, RunSummary, StepPlan, StepRecord, StopReason, TimeStats, WorldRecord};
+use super::record::{
+    FilterRecord, RunRecord, RunSummary, StepPlan, StepRecord, StopReason, TimeStats, WorldRecord,
+};
 use crate::belief::{estimate, ParticleFilter, Particles};
 use crate::model::{MotionModel, Sensor};
 use crate::planner::{PlanRequest, PlanStatus, Planner};
@@ -36,7 +38,13 @@ fn stream(seed: u64, s: u64) -> ChaCha8Rng {
 }
 
 /// One step of the simulated true system: `x' = f(x, u) + G(x) w √dt`.
-pub fn true_step(model: &dyn MotionModel, x: &[f64], u: &[f64], dt: f64, rng: &mut ChaCha8Rng) -> Vec<f64> {
+pub fn true_step(
+    model: &dyn MotionModel,
+    x: &[f64],
+    u: &[f64],
+    dt: f64,
+    rng: &mut ChaCha8Rng,
+) -> Vec<f64> {
     let (nx, nw) = (model.state_dim(), model.noise_dim());
     let mut next = vec![0.0; nx];
     model.step(x, u, dt, &mut next);
@@ -73,7 +81,10 @@ pub fn sense(sensor: &dyn Sensor, x: &[f64], rng: &mut ChaCha8Rng) -> (Vec<f64>,
 
 fn subsample(p: &Particles, max: usize) -> Vec<Vec<f64>> {
     let stride = p.len().div_ceil(max.max(1)).max(1);
-    (0..p.len()).step_by(stride).map(|i| p.state(i).to_vec()).collect()
+    (0..p.len())
+        .step_by(stride)
+        .map(|i| p.state(i).to_vec())
+        .collect()
 }
 
 fn position_variance(p: &Particles, model: &dyn MotionModel) -> f64 {
@@ -109,7 +120,10 @@ pub fn run(scenario: &Scenario, seed: u64) -> Result<RunRecord> {
     let mut rng_process = stream(seed, STREAM_PROCESS);
     let mut rng_sensor = stream(seed, STREAM_SENSOR);
     let mut rng_filter = stream(seed, STREAM_FILTER);
-    let mut particles = scenario.belief.initial.sample(scenario.belief.particles, &mut rng_prior)?;
+    let mut particles = scenario
+        .belief
+        .initial
+        .sample(scenario.belief.particles, &mut rng_prior)?;
     let filter = ParticleFilter::new(scenario.belief.filter)?;
     let mut planner = Planner::new(scenario.planner.clone());
     let goal = &scenario.goal;
@@ -117,7 +131,8 @@ pub fn run(scenario: &Scenario, seed: u64) -> Result<RunRecord> {
     let mut x = scenario.robot.start.clone();
     let mut steps: Vec<StepRecord> = Vec::new();
     let mut plan_times = Vec::new();
-    let (mut effort, mut path_length, mut collisions, mut depletions, mut unconverged) = (0.0, 0.0, 0, 0, 0);
+    let (mut effort, mut path_length, mut collisions, mut depletions, mut unconverged) =
+        (0.0, 0.0, 0, 0, 0);
     let mut stop = StopReason::MaxSteps;
     let mut t = 0;
     loop {
@@ -138,7 +153,14 @@ pub fn run(scenario: &Scenario, seed: u64) -> Result<RunRecord> {
             events: Vec::new(),
         };
         if x_hat.iter().any(|v| !v.is_finite()) {
-            stop = StopReason::PlannerError { message: Error::NonFinite { quantity: "state estimate".into(), step: t, value: f64::NAN }.to_string() };
+            stop = StopReason::PlannerError {
+                message: Error::NonFinite {
+                    quantity: "state estimate".into(),
+                    step: t,
+                    value: f64::NAN,
+                }
+                .to_string(),
+            };
             steps.push(rec);
             break;
         }
@@ -156,7 +178,9 @@ pub fn run(scenario: &Scenario, seed: u64) -> Result<RunRecord> {
         let mut k = scenario.planner.horizon_at(t);
         let need = needed_horizon(model, &x_hat, &goal.state, dt);
         if need > k {
-            rec.events.push(format!("horizon extended from {k} to {need}: the estimate moved out of reach"));
+            rec.events.push(format!(
+                "horizon extended from {k} to {need}: the estimate moved out of reach"
+            ));
             k = need;
         }
         let req = PlanRequest {
@@ -174,7 +198,9 @@ pub fn run(scenario: &Scenario, seed: u64) -> Result<RunRecord> {
         let plan = match planner.plan(&req) {
             Ok(p) => p,
             Err(e) => {
-                stop = StopReason::PlannerError { message: format!("step {t}: {e}") };
+                stop = StopReason::PlannerError {
+                    message: format!("step {t}: {e}"),
+                };
                 steps.push(rec);
                 break;
             }
@@ -183,7 +209,8 @@ pub fn run(scenario: &Scenario, seed: u64) -> Result<RunRecord> {
         let best = plan.best();
         let u: Vec<f64> = match plan.status {
             PlanStatus::NoCollisionFreePlan => {
-                rec.events.push("no collision-free plan: safe fallback, zero control".into());
+                rec.events
+                    .push("no collision-free plan: safe fallback, zero control".into());
                 planner.reset();
                 vec![0.0; nu]
             }
@@ -204,21 +231,43 @@ pub fn run(scenario: &Scenario, seed: u64) -> Result<RunRecord> {
             plan_time_ms: plan.plan_time_ms,
             terminal_residual: best.solve.terminal_residual,
         });
-        effort += u.iter().zip(&scenario.planner.effort_weight).map(|(v, w)| w * v * v).sum::<f64>();
+        effort += u
+            .iter()
+            .zip(&scenario.planner.effort_weight)
+            .map(|(v, w)| w * v * v)
+            .sum::<f64>();
         // Apply, observe, filter.
         let x_next = true_step(model, &x, &u, dt, &mut rng_process);
         path_length += (x_next[0] - x[0]).hypot(x_next[1] - x[1]);
         let (z, mask) = sense(sensor, &x_next, &mut rng_sensor);
-        match filter.update(&mut particles, model, sensor, &u, dt, &z, &mask, &mut rng_filter) {
+        match filter.update(
+            &mut particles,
+            model,
+            sensor,
+            &u,
+            dt,
+            &z,
+            &mask,
+            &mut rng_filter,
+        ) {
             Ok(rep) => {
                 if rep.depleted {
                     depletions += 1;
-                    rec.events.push("filter depleted: every likelihood underflowed, predicted particles kept".into());
+                    rec.events.push(
+                        "filter depleted: every likelihood underflowed, predicted particles kept"
+                            .into(),
+                    );
                 }
-                rec.filter = Some(FilterRecord { ess: rep.ess_before_resample, resampled: rep.resampled, depleted: rep.depleted });
+                rec.filter = Some(FilterRecord {
+                    ess: rep.ess_before_resample,
+                    resampled: rep.resampled,
+                    depleted: rep.depleted,
+                });
             }
             Err(e) => {
-                stop = StopReason::PlannerError { message: format!("step {t}: filter: {e}") };
+                stop = StopReason::PlannerError {
+                    message: format!("step {t}: filter: {e}"),
+                };
                 rec.control = Some(u);
                 steps.push(rec);
                 x = x_next;
@@ -233,8 +282,11 @@ pub fn run(scenario: &Scenario, seed: u64) -> Result<RunRecord> {
         x = x_next;
         t += 1;
     }
-    let last = steps.last().ok_or_else(|| Error::InvalidInput("empty run".into()))?;
-    let final_error = (last.true_state[0] - last.estimate[0]).hypot(last.true_state[1] - last.estimate[1]);
+    let last = steps
+        .last()
+        .ok_or_else(|| Error::InvalidInput("empty run".into()))?;
+    let final_error =
+        (last.true_state[0] - last.estimate[0]).hypot(last.true_state[1] - last.estimate[1]);
     let final_in_goal = (x[0] - goal_xy[0]).hypot(x[1] - goal_xy[1]) <= goal.radius;
     let summary = RunSummary {
         success: stop == StopReason::GoalProbabilityReached && final_in_goal,
