@@ -2,9 +2,10 @@
 //! are testable without a process).
 
 use crate::belief::estimate;
-use crate::output::plot::{draw_svg, run_figure, Figure, PathLayer};
+use crate::output::plot::{bodies_along, draw_svg, run_figure, Figure, PathLayer};
+use crate::sim::record::EllipseRecord;
 use crate::output::write_json;
-use crate::planner::{Plan, PlanRequest, Planner};
+use crate::planner::{candidate_paths, Plan, PlanRequest, Planner};
 use crate::scenario::{self, Scenario};
 use crate::sim::{self, RunRecord};
 use crate::{Error, Result};
@@ -129,6 +130,12 @@ pub fn first_plan(
     let x_hat = estimate(&particles, model, sc.belief.estimator);
     let s0 = particles.second_moment_about(&x_hat, model);
     let mut planner = Planner::new(sc.planner.clone());
+    let (paths, _) = candidate_paths(
+        [x_hat[0], x_hat[1]],
+        [sc.goal.state[0], sc.goal.state[1]],
+        &sc.homotopy_ellipses,
+        sc.planner.homotopy_classes,
+    );
     let req = PlanRequest {
         model,
         sensor: &sc.sensor,
@@ -138,8 +145,8 @@ pub fn first_plan(
         s0: &s0,
         goal: &sc.goal.state,
         balls: &sc.robot.balls,
-        obstacles: &[],
-        paths: &[],
+        obstacles: &sc.barrier_frames,
+        paths: &paths,
     };
     let plan = planner.plan(&req)?;
     Ok((plan, particles, x_hat, s0))
@@ -191,6 +198,18 @@ pub fn plan_command(file: &Path, seed: Option<u64>, out: Option<&Path>) -> Resul
     let dir = out_dir(out, &sc);
     write_json(&dir.join("plan.json"), &pf)?;
     let xy = |v: &Vec<f64>| [v[0], v[1]];
+    let palette = [RGBColor(220, 120, 0), RGBColor(0, 150, 150), RGBColor(150, 60, 200), RGBColor(90, 160, 40)];
+    let mut paths = Vec::new();
+    for (i, c) in plan.candidates.iter().enumerate() {
+        let color = if i == plan.chosen { palette[0] } else { palette[1 + i % 3] };
+        paths.push(PathLayer { points: c.initial_trajectory.iter().map(xy).collect(), color, dashed: true, label: "initial guess" });
+        paths.push(PathLayer {
+            points: c.trajectory.iter().map(xy).collect(),
+            color,
+            dashed: false,
+            label: if i == plan.chosen { "planned (chosen)" } else { "planned (other class)" },
+        });
+    }
     let fig = Figure {
         title: format!(
             "{}: plan, cost {:.3} (info {:.3}, effort {:.3}, obstacle {:.3})",
@@ -200,27 +219,17 @@ pub fn plan_command(file: &Path, seed: Option<u64>, out: Option<&Path>) -> Resul
         goal: ([sc.goal.state[0], sc.goal.state[1]], sc.goal.radius),
         particles: vec![(
             "initial particles".into(),
-            (0..particles.len())
-                .map(|i| xy(&particles.state(i).to_vec()))
-                .collect(),
+            (0..particles.len()).map(|i| [particles.state(i)[0], particles.state(i)[1]]).collect(),
         )],
-        paths: vec![
-            PathLayer {
-                points: best.initial_trajectory.iter().map(xy).collect(),
-                color: RGBColor(150, 150, 150),
-                dashed: true,
-                label: "initial guess",
-            },
-            PathLayer {
-                points: best.trajectory.iter().map(xy).collect(),
-                color: RGBColor(220, 120, 0),
-                dashed: false,
-                label: "planned MAP trajectory",
-            },
-        ],
-        polygons: vec![],
-        ellipses: vec![],
-        bodies: vec![],
+        paths,
+        polygons: sc.world.obstacles.iter().map(|o| o.polygon.vertices().to_vec()).collect(),
+        ellipses: sc
+            .barrier_frames
+            .first()
+            .and_then(|f| f.first())
+            .map(|es| es.iter().map(|b| EllipseRecord::from(&b.ellipse).outline(96)).collect())
+            .unwrap_or_default(),
+        bodies: bodies_along(&sc.robot.footprint, &best.trajectory, (best.trajectory.len() / 8).max(1)),
     };
     draw_svg(&fig, &dir.join("plan.svg"))?;
     Ok(format!(

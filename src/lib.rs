@@ -30,5 +30,6 @@ pub mod output;
 pub mod planner;
 pub mod scenario;
 pub mod sim;
+pub mod world;
 
 pub use error::{Error, Result};

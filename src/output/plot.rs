@@ -1,6 +1,7 @@
 //! Scenario plots (SVG): landmarks, goal region, particles at a few times, the true and
 //! estimated paths, planned trajectories. Reads records only.
 
+use crate::scenario::Footprint;
 use crate::sim::RunRecord;
 use crate::{Error, Result};
 use plotters::prelude::*;
@@ -226,11 +227,41 @@ where
         .legend(|(x, y)| TriangleMarker::new((x + 6, y), 6, RGBColor(200, 0, 0).filled()));
     chart
         .configure_series_labels()
-        .background_style(WHITE.mix(0.85))
+        .background_style(WHITE.mix(0.6))
         .border_style(BLACK)
         .position(SeriesLabelPosition::UpperLeft)
         .draw()?;
     Ok(())
+}
+
+/// Outline of the footprint at state `x` for drawing: a rectangle and a line from the centre
+/// to the front (heading); a disc as a 24-gon; nothing for a point.
+pub fn body_outline(footprint: &Footprint, x: &[f64]) -> Vec<[f64; 2]> {
+    match *footprint {
+        Footprint::Rectangle { length, width } => {
+            let th = x.get(2).copied().unwrap_or(0.0);
+            let (s, c) = th.sin_cos();
+            let at = |a: f64, b: f64| [x[0] + c * a - s * b, x[1] + s * a + c * b];
+            let (l, w) = (length / 2.0, width / 2.0);
+            vec![at(l, w), at(-l, w), at(-l, -w), at(l, -w), at(l, w), at(l, 0.0), at(0.0, 0.0)]
+        }
+        Footprint::Disc { radius } if radius > 0.0 => (0..=24)
+            .map(|k| {
+                let a = k as f64 / 24.0 * std::f64::consts::TAU;
+                [x[0] + radius * a.cos(), x[1] + radius * a.sin()]
+            })
+            .collect(),
+        Footprint::Disc { .. } => vec![],
+    }
+}
+
+/// Every `stride`-th state of `traj` as body outlines.
+pub fn bodies_along(footprint: &Footprint, traj: &[Vec<f64>], stride: usize) -> Vec<Vec<[f64; 2]>> {
+    traj.iter()
+        .step_by(stride.max(1))
+        .map(|x| body_outline(footprint, x))
+        .filter(|b| !b.is_empty())
+        .collect()
 }
 
 /// The standard figure of a run: particles at the start, ⅓, ⅔ and the end, the true path,
@@ -293,8 +324,14 @@ pub fn run_figure(run: &RunRecord) -> Figure<'static> {
         ),
         particles,
         paths,
-        polygons: vec![],
-        ellipses: vec![],
-        bodies: vec![],
+        polygons: run.world.obstacles.iter().map(|o| o.polygon.clone()).collect(),
+        ellipses: run.world.barrier_ellipses.iter().map(|e| e.outline(96)).collect(),
+        bodies: match run.world.footprint {
+            Footprint::Rectangle { .. } => {
+                let traj: Vec<Vec<f64>> = run.steps.iter().map(|s| s.true_state.clone()).collect();
+                bodies_along(&run.world.footprint, &traj, (traj.len() / 8).max(1))
+            }
+            Footprint::Disc { .. } => vec![],
+        },
     }
 }

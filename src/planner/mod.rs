@@ -10,6 +10,7 @@ pub mod solver;
 
 pub use barrier::{BarrierEllipse, BarrierSettings};
 pub use plan::{
+    candidate_paths,
     controls_along_path, Candidate, InitialPath, Plan, PlanRequest, PlanStatus, Planner,
 };
 pub use problem::{evaluate, BodyBall, CostBreakdown, Problem, Workspace};

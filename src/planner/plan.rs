@@ -45,6 +45,30 @@ pub struct InitialPath {
     pub signature: Option<Vec<f64>>,
 }
 
+/// Initial paths in up to `classes` distinct homotopy classes from `start` to `goal` around
+/// `ellipses` (SPEC §3), shortest first. With no ellipses, the straight line. When the
+/// explorer cannot run (the start or goal lies inside an ellipse, or no path exists) the
+/// result is empty and the reason is returned, so the caller falls back to its warm start
+/// or the straight line and records why.
+pub fn candidate_paths(
+    start: [f64; 2],
+    goal: [f64; 2],
+    ellipses: &[crate::geometry::Ellipse],
+    classes: usize,
+) -> (Vec<InitialPath>, Option<String>) {
+    if ellipses.is_empty() {
+        return (vec![], None);
+    }
+    let settings = super::homotopy::HomotopySettings { classes: classes.max(1), ..Default::default() };
+    match super::homotopy::explore(start, goal, ellipses, &settings) {
+        Ok(paths) => (
+            paths.into_iter().map(|p| InitialPath { points: p.points, signature: Some(p.signature) }).collect(),
+            None,
+        ),
+        Err(e) => (vec![], Some(format!("homotopy explorer: {e}"))),
+    }
+}
+
 /// Outcome of a plan.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "snake_case")]

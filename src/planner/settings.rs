@@ -33,8 +33,11 @@ pub struct PlannerSettings {
     pub solver: SolverSettings,
     /// Terminal residual above which a plan counts as not reaching the goal (state units).
     pub goal_tolerance: f64,
-    /// Number of homotopy classes to optimise (`k`); 1 is the straight-line start only.
+    /// Number of homotopy classes to optimise (`k`) when there are obstacles.
     pub homotopy_classes: usize,
+    /// In the closed loop, the homotopy classes are explored again every this many steps
+    /// (and whenever the plan fails); in between only the warm start is optimised.
+    pub homotopy_every: usize,
     /// In the closed loop, switching to another homotopy class needs its cost to be below
     /// `hysteresis × cost of the current class` (≤ 1).
     pub hysteresis: f64,
@@ -53,6 +56,7 @@ impl PlannerSettings {
             solver: SolverSettings::default(),
             goal_tolerance: 1e-6,
             homotopy_classes: 3,
+            homotopy_every: 10,
             hysteresis: 0.9,
         }
     }

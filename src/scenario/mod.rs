@@ -6,9 +6,11 @@
 //! file, the dotted key and what is wrong. The format is documented key by key in
 //! `docs/scenario-format.md`.
 
+mod obstacles;
 pub mod spec;
 mod validate;
 
+pub use obstacles::MAX_OBSTACLES;
 pub use validate::validate;
 
 use crate::belief::{Estimator, FilterSettings, InitialBelief};
@@ -43,6 +45,12 @@ pub struct Scenario {
     pub planner: PlannerSettings,
     /// Particles kept per step in a run record.
     pub max_output_particles: usize,
+    /// Obstacles (true polygons).
+    pub world: crate::world::World,
+    /// Barrier ellipses `[ball][0][i]` (static obstacles), empty without obstacles.
+    pub barrier_frames: Vec<Vec<Vec<crate::planner::BarrierEllipse>>>,
+    /// Ellipses the homotopy explorer plans around.
+    pub homotopy_ellipses: Vec<crate::geometry::Ellipse>,
 }
 
 /// The robot: model, true start, body.

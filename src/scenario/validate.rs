@@ -504,6 +504,17 @@ pub fn validate(spec: &ScenarioSpec, file: &Path) -> Result<Scenario> {
         MAX_PARTICLES,
     )?;
 
+    let obstacles = super::obstacles::setup(
+        spec,
+        file,
+        model.as_ref(),
+        &balls,
+        &footprint,
+        &start,
+        &goal_state,
+        planner.barrier.axis_points,
+    )?;
+
     Ok(Scenario {
         name: spec.name.clone(),
         source: file.to_path_buf(),
@@ -530,5 +541,8 @@ pub fn validate(spec: &ScenarioSpec, file: &Path) -> Result<Scenario> {
         sensor,
         planner,
         max_output_particles,
+        world: obstacles.world,
+        barrier_frames: obstacles.barrier_frames,
+        homotopy_ellipses: obstacles.homotopy_ellipses,
     })
 }

@@ -156,6 +156,50 @@ pub struct WorldRecord {
     pub goal_radius: f64,
     /// The true footprint.
     pub footprint: crate::scenario::Footprint,
+    /// Obstacles: true polygon and the ellipse the homotopy explorer plans the centre around.
+    pub obstacles: Vec<ObstacleRecord>,
+    /// The barrier ellipses of the first body ball (what the planner avoids).
+    pub barrier_ellipses: Vec<EllipseRecord>,
+}
+
+/// An obstacle in a run record.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ObstacleRecord {
+    /// Name.
+    pub name: String,
+    /// True polygon `[[x, y], …]` (m).
+    pub polygon: Vec<[f64; 2]>,
+    /// Its ellipse.
+    pub ellipse: EllipseRecord,
+}
+
+/// An ellipse `{x : (x − c)ᵀ P (x − c) ≤ 1}` in a record.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct EllipseRecord {
+    /// Centre `c` (m).
+    pub center: [f64; 2],
+    /// `P` row-major (1/m²).
+    pub p: [[f64; 2]; 2],
+}
+
+impl From<&crate::geometry::Ellipse> for EllipseRecord {
+    fn from(e: &crate::geometry::Ellipse) -> Self {
+        Self { center: [e.center[0], e.center[1]], p: [[e.p[(0, 0)], e.p[(0, 1)]], [e.p[(1, 0)], e.p[(1, 1)]]] }
+    }
+}
+
+impl EllipseRecord {
+    /// `n` points on the boundary (for plots).
+    pub fn outline(&self, n: usize) -> Vec<[f64; 2]> {
+        let e = crate::geometry::Ellipse::new(
+            nalgebra::Vector2::new(self.center[0], self.center[1]),
+            nalgebra::Matrix2::new(self.p[0][0], self.p[0][1], self.p[1][0], self.p[1][1]),
+        );
+        (0..n).map(|k| {
+            let q = e.boundary_point(k as f64 / n as f64 * std::f64::consts::TAU, 1.0);
+            [q[0], q[1]]
+        }).collect()
+    }
 }
 
 /// A whole run.

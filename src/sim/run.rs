@@ -13,11 +13,12 @@
 //! change the true system's noise.
 
 use super::record::{
+    EllipseRecord, ObstacleRecord,
     FilterRecord, RunRecord, RunSummary, StepPlan, StepRecord, StopReason, TimeStats, WorldRecord,
 };
 use crate::belief::{estimate, ParticleFilter, Particles};
 use crate::model::{MotionModel, Sensor};
-use crate::planner::{PlanRequest, PlanStatus, Planner};
+use crate::planner::{candidate_paths, PlanRequest, PlanStatus, Planner};
 use crate::scenario::Scenario;
 use crate::{Error, Result};
 use nalgebra::DMatrix;
@@ -135,6 +136,7 @@ pub fn run(scenario: &Scenario, seed: u64) -> Result<RunRecord> {
         (0.0, 0.0, 0, 0, 0);
     let mut stop = StopReason::MaxSteps;
     let mut t = 0;
+    let mut last_failed = false;
     loop {
         let x_hat = estimate(&particles, model, scenario.belief.estimator);
         let p_goal = particles.goal_probability(goal_xy, goal.radius);
@@ -183,6 +185,18 @@ pub fn run(scenario: &Scenario, seed: u64) -> Result<RunRecord> {
             ));
             k = need;
         }
+        // Homotopy classes: explored at the start, every `homotopy_every` steps and after a
+        // failed plan; in between the warm start alone is optimised.
+        let explore = !scenario.homotopy_ellipses.is_empty() && (t % scenario.planner.homotopy_every.max(1) == 0 || last_failed);
+        let paths = if explore {
+            let (paths, why) = candidate_paths([x_hat[0], x_hat[1]], goal_xy, &scenario.homotopy_ellipses, scenario.planner.homotopy_classes);
+            if let Some(why) = why {
+                rec.events.push(why);
+            }
+            paths
+        } else {
+            vec![]
+        };
         let req = PlanRequest {
             model,
             sensor,
@@ -192,8 +206,8 @@ pub fn run(scenario: &Scenario, seed: u64) -> Result<RunRecord> {
             s0: &s0,
             goal: &goal.state,
             balls: &scenario.robot.balls,
-            obstacles: &[],
-            paths: &[],
+            obstacles: &scenario.barrier_frames,
+            paths: &paths,
         };
         let plan = match planner.plan(&req) {
             Ok(p) => p,
@@ -207,6 +221,7 @@ pub fn run(scenario: &Scenario, seed: u64) -> Result<RunRecord> {
         };
         plan_times.push(plan.plan_time_ms);
         let best = plan.best();
+        last_failed = matches!(plan.status, PlanStatus::NoCollisionFreePlan | PlanStatus::GoalNotReached);
         let u: Vec<f64> = match plan.status {
             PlanStatus::NoCollisionFreePlan => {
                 rec.events
@@ -238,6 +253,7 @@ pub fn run(scenario: &Scenario, seed: u64) -> Result<RunRecord> {
             .sum::<f64>();
         // Apply, observe, filter.
         let x_next = true_step(model, &x, &u, dt, &mut rng_process);
+        rec.collision = scenario.world.motion_collides(&scenario.robot.footprint, model, &x, &x_next);
         path_length += (x_next[0] - x[0]).hypot(x_next[1] - x[1]);
         let (z, mask) = sense(sensor, &x_next, &mut rng_sensor);
         match filter.update(
@@ -314,6 +330,19 @@ pub fn run(scenario: &Scenario, seed: u64) -> Result<RunRecord> {
             goal: goal.state.clone(),
             goal_radius: goal.radius,
             footprint: scenario.robot.footprint,
+            obstacles: scenario
+                .world
+                .obstacles
+                .iter()
+                .zip(scenario.homotopy_ellipses.iter())
+                .map(|(o, e)| ObstacleRecord { name: o.polygon.name().to_string(), polygon: o.polygon.vertices().to_vec(), ellipse: EllipseRecord::from(e) })
+                .collect(),
+            barrier_ellipses: scenario
+                .barrier_frames
+                .first()
+                .and_then(|f| f.first())
+                .map(|es| es.iter().map(|b| EllipseRecord::from(&b.ellipse)).collect())
+                .unwrap_or_default(),
         },
         steps,
     })
