@@ -3,10 +3,10 @@
 
 use crate::belief::estimate;
 use crate::output::plot::{bodies_along, draw_svg, run_figure, Figure, PathLayer};
-use crate::sim::record::EllipseRecord;
 use crate::output::write_json;
 use crate::planner::{candidate_paths, Plan, PlanRequest, Planner};
 use crate::scenario::{self, Scenario};
+use crate::sim::record::EllipseRecord;
 use crate::sim::{self, RunRecord};
 use crate::{Error, Result};
 use plotters::style::RGBColor;
@@ -198,16 +198,34 @@ pub fn plan_command(file: &Path, seed: Option<u64>, out: Option<&Path>) -> Resul
     let dir = out_dir(out, &sc);
     write_json(&dir.join("plan.json"), &pf)?;
     let xy = |v: &Vec<f64>| [v[0], v[1]];
-    let palette = [RGBColor(220, 120, 0), RGBColor(0, 150, 150), RGBColor(150, 60, 200), RGBColor(90, 160, 40)];
+    let palette = [
+        RGBColor(220, 120, 0),
+        RGBColor(0, 150, 150),
+        RGBColor(150, 60, 200),
+        RGBColor(90, 160, 40),
+    ];
     let mut paths = Vec::new();
     for (i, c) in plan.candidates.iter().enumerate() {
-        let color = if i == plan.chosen { palette[0] } else { palette[1 + i % 3] };
-        paths.push(PathLayer { points: c.initial_trajectory.iter().map(xy).collect(), color, dashed: true, label: "initial guess" });
+        let color = if i == plan.chosen {
+            palette[0]
+        } else {
+            palette[1 + i % 3]
+        };
+        paths.push(PathLayer {
+            points: c.initial_trajectory.iter().map(xy).collect(),
+            color,
+            dashed: true,
+            label: "initial guess",
+        });
         paths.push(PathLayer {
             points: c.trajectory.iter().map(xy).collect(),
             color,
             dashed: false,
-            label: if i == plan.chosen { "planned (chosen)" } else { "planned (other class)" },
+            label: if i == plan.chosen {
+                "planned (chosen)"
+            } else {
+                "planned (other class)"
+            },
         });
     }
     let fig = Figure {
@@ -219,17 +237,32 @@ pub fn plan_command(file: &Path, seed: Option<u64>, out: Option<&Path>) -> Resul
         goal: ([sc.goal.state[0], sc.goal.state[1]], sc.goal.radius),
         particles: vec![(
             "initial particles".into(),
-            (0..particles.len()).map(|i| [particles.state(i)[0], particles.state(i)[1]]).collect(),
+            (0..particles.len())
+                .map(|i| [particles.state(i)[0], particles.state(i)[1]])
+                .collect(),
         )],
         paths,
-        polygons: sc.world.obstacles.iter().map(|o| o.polygon.vertices().to_vec()).collect(),
+        polygons: sc
+            .world
+            .obstacles
+            .iter()
+            .map(|o| o.polygon.vertices().to_vec())
+            .collect(),
         ellipses: sc
             .barrier_frames
             .first()
             .and_then(|f| f.first())
-            .map(|es| es.iter().map(|b| EllipseRecord::from(&b.ellipse).outline(96)).collect())
+            .map(|es| {
+                es.iter()
+                    .map(|b| EllipseRecord::from(&b.ellipse).outline(96))
+                    .collect()
+            })
             .unwrap_or_default(),
-        bodies: bodies_along(&sc.robot.footprint, &best.trajectory, (best.trajectory.len() / 8).max(1)),
+        bodies: bodies_along(
+            &sc.robot.footprint,
+            &best.trajectory,
+            (best.trajectory.len() / 8).max(1),
+        ),
     };
     draw_svg(&fig, &dir.join("plan.svg"))?;
     Ok(format!(

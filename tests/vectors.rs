@@ -126,7 +126,7 @@ impl Instance {
             .as_array()
             .unwrap()
             .iter()
-            .flat_map(|r| v2(r))
+            .flat_map(v2)
             .collect()
     }
 }

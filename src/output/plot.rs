@@ -243,7 +243,15 @@ pub fn body_outline(footprint: &Footprint, x: &[f64]) -> Vec<[f64; 2]> {
             let (s, c) = th.sin_cos();
             let at = |a: f64, b: f64| [x[0] + c * a - s * b, x[1] + s * a + c * b];
             let (l, w) = (length / 2.0, width / 2.0);
-            vec![at(l, w), at(-l, w), at(-l, -w), at(l, -w), at(l, w), at(l, 0.0), at(0.0, 0.0)]
+            vec![
+                at(l, w),
+                at(-l, w),
+                at(-l, -w),
+                at(l, -w),
+                at(l, w),
+                at(l, 0.0),
+                at(0.0, 0.0),
+            ]
         }
         Footprint::Disc { radius } if radius > 0.0 => (0..=24)
             .map(|k| {
@@ -324,8 +332,18 @@ pub fn run_figure(run: &RunRecord) -> Figure<'static> {
         ),
         particles,
         paths,
-        polygons: run.world.obstacles.iter().map(|o| o.polygon.clone()).collect(),
-        ellipses: run.world.barrier_ellipses.iter().map(|e| e.outline(96)).collect(),
+        polygons: run
+            .world
+            .obstacles
+            .iter()
+            .map(|o| o.polygon.clone())
+            .collect(),
+        ellipses: run
+            .world
+            .barrier_ellipses
+            .iter()
+            .map(|e| e.outline(96))
+            .collect(),
         bodies: match run.world.footprint {
             Footprint::Rectangle { .. } => {
                 let traj: Vec<Vec<f64>> = run.steps.iter().map(|s| s.true_state.clone()).collect();

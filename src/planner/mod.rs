@@ -10,8 +10,8 @@ pub mod solver;
 
 pub use barrier::{BarrierEllipse, BarrierSettings};
 pub use plan::{
-    candidate_paths,
-    controls_along_path, Candidate, InitialPath, Plan, PlanRequest, PlanStatus, Planner,
+    candidate_paths, controls_along_path, Candidate, InitialPath, Plan, PlanRequest, PlanStatus,
+    Planner,
 };
 pub use problem::{evaluate, BodyBall, CostBreakdown, Problem, Workspace};
 pub use settings::{HorizonMode, PlannerSettings};

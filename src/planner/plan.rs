@@ -59,10 +59,19 @@ pub fn candidate_paths(
     if ellipses.is_empty() {
         return (vec![], None);
     }
-    let settings = super::homotopy::HomotopySettings { classes: classes.max(1), ..Default::default() };
+    let settings = super::homotopy::HomotopySettings {
+        classes: classes.max(1),
+        ..Default::default()
+    };
     match super::homotopy::explore(start, goal, ellipses, &settings) {
         Ok(paths) => (
-            paths.into_iter().map(|p| InitialPath { points: p.points, signature: Some(p.signature) }).collect(),
+            paths
+                .into_iter()
+                .map(|p| InitialPath {
+                    points: p.points,
+                    signature: Some(p.signature),
+                })
+                .collect(),
             None,
         ),
         Err(e) => (vec![], Some(format!("homotopy explorer: {e}"))),
@@ -137,6 +146,9 @@ impl Plan {
         &self.best().controls[0]
     }
 }
+
+/// An initial guess: label, controls, class signature, initial multipliers.
+type Guess = (String, Vec<f64>, Option<Vec<f64>>, Vec<f64>);
 
 struct WarmStart {
     controls: Vec<f64>,
@@ -281,7 +293,7 @@ impl Planner {
         let n1 = req.goal.len();
         let s = &self.settings;
         // Initial guesses.
-        let mut guesses: Vec<(String, Vec<f64>, Option<Vec<f64>>, Vec<f64>)> = Vec::new();
+        let mut guesses: Vec<Guess> = Vec::new();
         if let Some(w) = self.warm.take() {
             let mut u = vec![0.0; n];
             // Shift by one step; the tail is filled with zeros (slow down toward the goal).

@@ -2,8 +2,8 @@
 //! and the checks that the start and the goal are clear of them.
 
 use super::spec::ScenarioSpec;
-use crate::model::MotionModel;
 use crate::geometry::{Ellipse, Polygon, DEFAULT_INFLATE_K, DEFAULT_MVEE_TOL, MIN_INFLATE_K};
+use crate::model::MotionModel;
 use crate::planner::{BarrierEllipse, BodyBall};
 use crate::scenario::Footprint;
 use crate::world::{Obstacle, World};
@@ -21,6 +21,7 @@ pub(crate) struct ObstacleSetup {
     pub homotopy_ellipses: Vec<Ellipse>,
 }
 
+#[allow(clippy::too_many_arguments)] // the scenario pieces the obstacle checks need
 pub(crate) fn setup(
     spec: &ScenarioSpec,
     file: &Path,
@@ -31,35 +32,58 @@ pub(crate) fn setup(
     goal: &[f64],
     axis_points: usize,
 ) -> Result<ObstacleSetup> {
-    let fail = |key: String, message: String| Error::Scenario { file: file.to_path_buf(), key, message };
+    let fail = |key: String, message: String| Error::Scenario {
+        file: file.to_path_buf(),
+        key,
+        message,
+    };
     if spec.obstacles.len() > MAX_OBSTACLES {
         return Err(fail(
             "obstacles".into(),
-            format!("{} obstacles exceed the limit {MAX_OBSTACLES} (a resource bound)", spec.obstacles.len()),
+            format!(
+                "{} obstacles exceed the limit {MAX_OBSTACLES} (a resource bound)",
+                spec.obstacles.len()
+            ),
         ));
     }
     let b = spec.planner.barrier.clone().unwrap_or_default();
     let inflate_k = b.inflate_k.unwrap_or(DEFAULT_INFLATE_K);
     if !(MIN_INFLATE_K..=64).contains(&inflate_k) {
-        return Err(fail("planner.barrier.inflate_k".into(), format!("must lie in {MIN_INFLATE_K}..=64, got {inflate_k}")));
+        return Err(fail(
+            "planner.barrier.inflate_k".into(),
+            format!("must lie in {MIN_INFLATE_K}..=64, got {inflate_k}"),
+        ));
     }
     let mvee_tolerance = b.mvee_tolerance.unwrap_or(DEFAULT_MVEE_TOL);
     if !(mvee_tolerance.is_finite() && mvee_tolerance > 0.0 && mvee_tolerance < 1.0) {
-        return Err(fail("planner.barrier.mvee_tolerance".into(), format!("must lie in (0, 1), got {mvee_tolerance}")));
+        return Err(fail(
+            "planner.barrier.mvee_tolerance".into(),
+            format!("must lie in (0, 1), got {mvee_tolerance}"),
+        ));
     }
     let mut obstacles = Vec::with_capacity(spec.obstacles.len());
     for (i, o) in spec.obstacles.iter().enumerate() {
         let name = o.name.clone().unwrap_or_else(|| format!("obstacle_{i}"));
-        let polygon = Polygon::new(&name, o.polygon.clone()).map_err(|e| fail(format!("obstacles[{i}].polygon"), e.to_string()))?;
+        let polygon = Polygon::new(&name, o.polygon.clone())
+            .map_err(|e| fail(format!("obstacles[{i}].polygon"), e.to_string()))?;
         obstacles.push(Obstacle { polygon });
     }
-    let world = World { obstacles, inflate_k, mvee_tolerance };
+    let world = World {
+        obstacles,
+        inflate_k,
+        mvee_tolerance,
+    };
     let geometry_err = |e: crate::geometry::GeometryError| fail("obstacles".into(), e.to_string());
-    let barrier_frames = world.barrier_frames(balls, axis_points).map_err(geometry_err)?;
+    let barrier_frames = world
+        .barrier_frames(balls, axis_points)
+        .map_err(geometry_err)?;
     let homotopy_ellipses = world.homotopy_ellipses(balls).map_err(geometry_err)?;
     // The true start must be clear of every true polygon.
     if world.motion_collides(footprint, model, start, start) {
-        return Err(fail("robot.start".into(), format!("the robot's body at {start:?} overlaps an obstacle")));
+        return Err(fail(
+            "robot.start".into(),
+            format!("the robot's body at {start:?} overlaps an obstacle"),
+        ));
     }
     // The goal must be outside every barrier ellipse: the terminal constraint puts x̂_K there.
     let g = Vector2::new(goal[0], goal[1]);
@@ -77,5 +101,9 @@ pub(crate) fn setup(
             }
         }
     }
-    Ok(ObstacleSetup { world, barrier_frames, homotopy_ellipses })
+    Ok(ObstacleSetup {
+        world,
+        barrier_frames,
+        homotopy_ellipses,
+    })
 }

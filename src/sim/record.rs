@@ -184,7 +184,10 @@ pub struct EllipseRecord {
 
 impl From<&crate::geometry::Ellipse> for EllipseRecord {
     fn from(e: &crate::geometry::Ellipse) -> Self {
-        Self { center: [e.center[0], e.center[1]], p: [[e.p[(0, 0)], e.p[(0, 1)]], [e.p[(1, 0)], e.p[(1, 1)]]] }
+        Self {
+            center: [e.center[0], e.center[1]],
+            p: [[e.p[(0, 0)], e.p[(0, 1)]], [e.p[(1, 0)], e.p[(1, 1)]]],
+        }
     }
 }
 
@@ -195,10 +198,12 @@ impl EllipseRecord {
             nalgebra::Vector2::new(self.center[0], self.center[1]),
             nalgebra::Matrix2::new(self.p[0][0], self.p[0][1], self.p[1][0], self.p[1][1]),
         );
-        (0..n).map(|k| {
-            let q = e.boundary_point(k as f64 / n as f64 * std::f64::consts::TAU, 1.0);
-            [q[0], q[1]]
-        }).collect()
+        (0..n)
+            .map(|k| {
+                let q = e.boundary_point(k as f64 / n as f64 * std::f64::consts::TAU, 1.0);
+                [q[0], q[1]]
+            })
+            .collect()
     }
 }
 

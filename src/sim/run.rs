@@ -13,8 +13,8 @@
 //! change the true system's noise.
 
 use super::record::{
-    EllipseRecord, ObstacleRecord,
-    FilterRecord, RunRecord, RunSummary, StepPlan, StepRecord, StopReason, TimeStats, WorldRecord,
+    EllipseRecord, FilterRecord, ObstacleRecord, RunRecord, RunSummary, StepPlan, StepRecord,
+    StopReason, TimeStats, WorldRecord,
 };
 use crate::belief::{estimate, ParticleFilter, Particles};
 use crate::model::{MotionModel, Sensor};
@@ -187,9 +187,15 @@ pub fn run(scenario: &Scenario, seed: u64) -> Result<RunRecord> {
         }
         // Homotopy classes: explored at the start, every `homotopy_every` steps and after a
         // failed plan; in between the warm start alone is optimised.
-        let explore = !scenario.homotopy_ellipses.is_empty() && (t % scenario.planner.homotopy_every.max(1) == 0 || last_failed);
+        let explore = !scenario.homotopy_ellipses.is_empty()
+            && (t % scenario.planner.homotopy_every.max(1) == 0 || last_failed);
         let paths = if explore {
-            let (paths, why) = candidate_paths([x_hat[0], x_hat[1]], goal_xy, &scenario.homotopy_ellipses, scenario.planner.homotopy_classes);
+            let (paths, why) = candidate_paths(
+                [x_hat[0], x_hat[1]],
+                goal_xy,
+                &scenario.homotopy_ellipses,
+                scenario.planner.homotopy_classes,
+            );
             if let Some(why) = why {
                 rec.events.push(why);
             }
@@ -221,7 +227,10 @@ pub fn run(scenario: &Scenario, seed: u64) -> Result<RunRecord> {
         };
         plan_times.push(plan.plan_time_ms);
         let best = plan.best();
-        last_failed = matches!(plan.status, PlanStatus::NoCollisionFreePlan | PlanStatus::GoalNotReached);
+        last_failed = matches!(
+            plan.status,
+            PlanStatus::NoCollisionFreePlan | PlanStatus::GoalNotReached
+        );
         let u: Vec<f64> = match plan.status {
             PlanStatus::NoCollisionFreePlan => {
                 rec.events
@@ -253,7 +262,10 @@ pub fn run(scenario: &Scenario, seed: u64) -> Result<RunRecord> {
             .sum::<f64>();
         // Apply, observe, filter.
         let x_next = true_step(model, &x, &u, dt, &mut rng_process);
-        rec.collision = scenario.world.motion_collides(&scenario.robot.footprint, model, &x, &x_next);
+        rec.collision =
+            scenario
+                .world
+                .motion_collides(&scenario.robot.footprint, model, &x, &x_next);
         path_length += (x_next[0] - x[0]).hypot(x_next[1] - x[1]);
         let (z, mask) = sense(sensor, &x_next, &mut rng_sensor);
         match filter.update(
@@ -335,7 +347,11 @@ pub fn run(scenario: &Scenario, seed: u64) -> Result<RunRecord> {
                 .obstacles
                 .iter()
                 .zip(scenario.homotopy_ellipses.iter())
-                .map(|(o, e)| ObstacleRecord { name: o.polygon.name().to_string(), polygon: o.polygon.vertices().to_vec(), ellipse: EllipseRecord::from(e) })
+                .map(|(o, e)| ObstacleRecord {
+                    name: o.polygon.name().to_string(),
+                    polygon: o.polygon.vertices().to_vec(),
+                    ellipse: EllipseRecord::from(e),
+                })
                 .collect(),
             barrier_ellipses: scenario
                 .barrier_frames

@@ -31,7 +31,11 @@ pub const COLLISION_SUBSTEPS: usize = 10;
 impl World {
     /// No obstacles.
     pub fn empty() -> Self {
-        Self { obstacles: vec![], inflate_k: 8, mvee_tolerance: 1e-5 }
+        Self {
+            obstacles: vec![],
+            inflate_k: 8,
+            mvee_tolerance: 1e-5,
+        }
     }
 
     /// MVEE of every obstacle inflated by `radius` (m) (SPEC §4).
@@ -41,7 +45,10 @@ impl World {
     pub fn ellipses(&self, radius: f64) -> Result<Vec<Ellipse>, GeometryError> {
         self.obstacles
             .iter()
-            .map(|o| obstacle_ellipse(&o.polygon, radius, self.inflate_k, self.mvee_tolerance).map(|(e, _)| e))
+            .map(|o| {
+                obstacle_ellipse(&o.polygon, radius, self.inflate_k, self.mvee_tolerance)
+                    .map(|(e, _)| e)
+            })
             .collect()
     }
 
@@ -50,7 +57,11 @@ impl World {
     ///
     /// # Errors
     /// Degenerate geometry.
-    pub fn barrier_frames(&self, balls: &[BodyBall], axis_points: usize) -> Result<Vec<Vec<Vec<BarrierEllipse>>>, GeometryError> {
+    pub fn barrier_frames(
+        &self,
+        balls: &[BodyBall],
+        axis_points: usize,
+    ) -> Result<Vec<Vec<Vec<BarrierEllipse>>>, GeometryError> {
         if self.obstacles.is_empty() {
             return Ok(vec![]);
         }
@@ -58,7 +69,10 @@ impl World {
             .iter()
             .map(|b| {
                 let es = self.ellipses(b.radius)?;
-                Ok(vec![es.into_iter().map(|e| BarrierEllipse::new(e, axis_points)).collect()])
+                Ok(vec![es
+                    .into_iter()
+                    .map(|e| BarrierEllipse::new(e, axis_points))
+                    .collect()])
             })
             .collect()
     }
@@ -69,14 +83,20 @@ impl World {
     /// # Errors
     /// Degenerate geometry.
     pub fn homotopy_ellipses(&self, balls: &[BodyBall]) -> Result<Vec<Ellipse>, GeometryError> {
-        let r = balls.iter().map(|b| b.offset.abs() + b.radius).fold(0.0, f64::max);
+        let r = balls
+            .iter()
+            .map(|b| b.offset.abs() + b.radius)
+            .fold(0.0, f64::max);
         self.ellipses(r)
     }
 
     /// The true body at state `x` as a polygon (rectangle footprint) or a disc.
     fn body_hits(&self, footprint: &Footprint, model: &dyn MotionModel, x: &[f64]) -> bool {
         match *footprint {
-            Footprint::Disc { radius } => self.obstacles.iter().any(|o| o.polygon.distance_to([x[0], x[1]]) <= radius),
+            Footprint::Disc { radius } => self
+                .obstacles
+                .iter()
+                .any(|o| o.polygon.distance_to([x[0], x[1]]) <= radius),
             Footprint::Rectangle { length, width } => {
                 let th = model.heading_index().map_or(0.0, |h| x[h]);
                 let (s, c) = th.sin_cos();
@@ -88,10 +108,16 @@ impl World {
                     })
                     .collect();
                 match Polygon::new("robot body", corners) {
-                    Ok(body) => self.obstacles.iter().any(|o| o.polygon.intersects_polygon(&body)),
+                    Ok(body) => self
+                        .obstacles
+                        .iter()
+                        .any(|o| o.polygon.intersects_polygon(&body)),
                     // A degenerate body cannot occur for positive length and width; judge
                     // it by its centre then.
-                    Err(_) => self.obstacles.iter().any(|o| o.polygon.contains([x[0], x[1]])),
+                    Err(_) => self
+                        .obstacles
+                        .iter()
+                        .any(|o| o.polygon.contains([x[0], x[1]])),
                 }
             }
         }
@@ -100,13 +126,22 @@ impl World {
     /// Whether the true body meets a true polygon anywhere on the straight motion from `xa`
     /// to `xb` (judged at [`COLLISION_SUBSTEPS`] points, both ends included; a point robot's
     /// segment is tested exactly).
-    pub fn motion_collides(&self, footprint: &Footprint, model: &dyn MotionModel, xa: &[f64], xb: &[f64]) -> bool {
+    pub fn motion_collides(
+        &self,
+        footprint: &Footprint,
+        model: &dyn MotionModel,
+        xa: &[f64],
+        xb: &[f64],
+    ) -> bool {
         if self.obstacles.is_empty() {
             return false;
         }
         if let Footprint::Disc { radius } = *footprint {
             if radius == 0.0 {
-                return self.obstacles.iter().any(|o| o.polygon.segment_intersects([xa[0], xa[1]], [xb[0], xb[1]]));
+                return self
+                    .obstacles
+                    .iter()
+                    .any(|o| o.polygon.segment_intersects([xa[0], xa[1]], [xb[0], xb[1]]));
             }
         }
         (0..=COLLISION_SUBSTEPS).any(|s| {
@@ -127,28 +162,52 @@ mod tests {
 
     fn square() -> World {
         let p = Polygon::new("sq", vec![[1.0, 1.0], [2.0, 1.0], [2.0, 2.0], [1.0, 2.0]]).unwrap();
-        World { obstacles: vec![Obstacle { polygon: p }], inflate_k: 8, mvee_tolerance: 1e-7 }
+        World {
+            obstacles: vec![Obstacle { polygon: p }],
+            inflate_k: 8,
+            mvee_tolerance: 1e-7,
+        }
     }
 
     #[test]
     fn point_robot_segment_through_square_collides() {
         let w = square();
-        let m = Holonomic2d { process_noise: [0.0; 2], u_max: 1.0 };
+        let m = Holonomic2d {
+            process_noise: [0.0; 2],
+            u_max: 1.0,
+        };
         let fp = Footprint::Disc { radius: 0.0 };
         assert!(w.motion_collides(&fp, &m, &[0.5, 1.5], &[2.5, 1.5]));
         assert!(!w.motion_collides(&fp, &m, &[0.5, 0.5], &[2.5, 0.5]));
         // A disc of radius 0.6 reaches the square from y = 0.5.
-        assert!(w.motion_collides(&Footprint::Disc { radius: 0.6 }, &m, &[0.5, 0.5], &[2.5, 0.5]));
+        assert!(w.motion_collides(
+            &Footprint::Disc { radius: 0.6 },
+            &m,
+            &[0.5, 0.5],
+            &[2.5, 0.5]
+        ));
     }
 
     #[test]
     fn rectangle_body_turning_into_obstacle_collides() {
         let w = square();
-        let m = Mecanum { geometry: MecanumGeometry::YOUBOT, process_noise: [0.0; 3], omega_max: 10.0 };
-        let fp = Footprint::Rectangle { length: 1.2, width: 0.2 };
+        let m = Mecanum {
+            geometry: MecanumGeometry::YOUBOT,
+            process_noise: [0.0; 3],
+            omega_max: 10.0,
+        };
+        let fp = Footprint::Rectangle {
+            length: 1.2,
+            width: 0.2,
+        };
         // Centre at (1.5, 0.5): lying along x it is clear; turned upright it reaches y = 1.1.
         assert!(!w.motion_collides(&fp, &m, &[1.5, 0.5, 0.0], &[1.5, 0.5, 0.0]));
-        assert!(w.motion_collides(&fp, &m, &[1.5, 0.5, 0.0], &[1.5, 0.5, std::f64::consts::FRAC_PI_2]));
+        assert!(w.motion_collides(
+            &fp,
+            &m,
+            &[1.5, 0.5, 0.0],
+            &[1.5, 0.5, std::f64::consts::FRAC_PI_2]
+        ));
     }
 
     #[test]
