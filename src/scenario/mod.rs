@@ -9,7 +9,10 @@
 pub mod spec;
 mod validate;
 
-pub use validate::validate;
+pub use validate::{
+    validate, MAX_BARRIER_POINTS, MAX_HOMOTOPY_CLASSES, MAX_HORIZON, MAX_INNER_ITERATIONS,
+    MAX_LANDMARKS, MAX_LBFGS_MEMORY, MAX_OUTER_ITERATIONS, MAX_PARTICLES, MAX_STEPS,
+};
 
 use crate::belief::{Estimator, FilterSettings, InitialBelief};
 use crate::model::{MotionModel, RangeBearing};
@@ -104,11 +107,24 @@ pub struct Goal {
 ///
 /// # Errors
 /// [`Error::Io`] if the file cannot be read; [`Error::Scenario`] naming the key for any
-/// syntax, type or value problem.
+/// syntax, type or value problem, and with key `<file>` for a file that is not UTF-8 text.
 pub fn load(path: &Path) -> Result<Scenario> {
-    let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
+    let bytes = std::fs::read(path).map_err(|source| Error::Io {
         path: path.to_path_buf(),
         source,
+    })?;
+    let text = String::from_utf8(bytes).map_err(|e| {
+        let at = e.utf8_error().valid_up_to();
+        let bytes = e.as_bytes();
+        let line = bytes[..at].iter().filter(|&&b| b == b'\n').count() + 1;
+        Error::Scenario {
+            file: path.to_path_buf(),
+            key: "<file>".into(),
+            message: format!(
+                "not UTF-8 text: invalid byte 0x{:02x} at offset {at} (line {line}); a scenario is a TOML text file",
+                bytes.get(at).copied().unwrap_or_default()
+            ),
+        }
     })?;
     from_toml(&text, path)
 }
@@ -122,37 +138,203 @@ pub fn from_toml(text: &str, path: &Path) -> Result<Scenario> {
     validate(&spec, path)
 }
 
+/// Keys that must be tables. `serde` would also accept an array here and fill the fields in
+/// declaration order, so `[[robot]]` for `[robot]` gave a baffling message deep inside.
+const TABLES: &[&str] = &[
+    "robot",
+    "belief",
+    "goal",
+    "sensor",
+    "sensor.range",
+    "sensor.bearing",
+    "planner",
+    "planner.barrier",
+    "planner.solver",
+    "output",
+];
+
+/// Keys that must be arrays of tables (each element a table, for the same reason).
+const TABLE_ARRAYS: &[&str] = &["belief.initial", "landmarks", "obstacles", "robot.balls"];
+
+/// Fixed-size arrays of the spec (`[f64; 2]` fields): `toml` fills them from the first
+/// entries and silently drops any extra ones, so their lengths are checked here. Each entry is
+/// `(array of tables or "", key inside it or at the top, nested, meaning)`: with `nested`,
+/// the key holds a list of pairs (`obstacles[i].polygon[j]`).
+const PAIRS: &[(&str, &str, bool, &str)] = &[
+    ("landmarks", "position", false, "[x, y]"),
+    ("obstacles", "polygon", true, "[x, y]"),
+    ("", "robot.footprint", false, "[length, width]"),
+];
+
+/// Looks up a dotted key (no indices) in a table.
+fn lookup<'a>(root: &'a toml::Table, dotted: &str) -> Option<&'a toml::Value> {
+    let mut parts = dotted.split('.');
+    let mut v = root.get(parts.next()?)?;
+    for p in parts {
+        v = v.as_table()?.get(p)?;
+    }
+    Some(v)
+}
+
+/// Shape checks that the typed deserialisation does not make (see [`TABLES`],
+/// [`TABLE_ARRAYS`], [`PAIRS`]). Values of the wrong type are left to it.
+fn check_shapes(root: &toml::Table, fail: &dyn Fn(String, String) -> Error) -> Result<()> {
+    let found = |v: &toml::Value| match v {
+        toml::Value::Array(_) => "an array",
+        toml::Value::Table(_) => "a table",
+        _ => "a single value",
+    };
+    for &key in TABLES {
+        if let Some(v @ toml::Value::Array(_)) = lookup(root, key) {
+            return Err(fail(
+                key.to_string(),
+                format!(
+                    "invalid type: expected a table (`[{key}]` or `{{ … }}`), found {}",
+                    found(v)
+                ),
+            ));
+        }
+    }
+    for &key in TABLE_ARRAYS {
+        if let Some(toml::Value::Array(items)) = lookup(root, key) {
+            for (i, item) in items.iter().enumerate() {
+                if !item.is_table() {
+                    return Err(fail(
+                        format!("{key}[{i}]"),
+                        format!(
+                            "invalid type: expected a table (`[[{key}]]` or `{{ … }}`), found {}",
+                            found(item)
+                        ),
+                    ));
+                }
+            }
+        }
+    }
+    let pair = |key: String, v: &toml::Value, meaning: &str| -> Result<()> {
+        match v.as_array() {
+            Some(a) if a.len() != 2 => Err(fail(
+                key,
+                format!("must have 2 entries {meaning}, got {}", a.len()),
+            )),
+            _ => Ok(()),
+        }
+    };
+    for &(array, key, nested, meaning) in PAIRS {
+        let values: Vec<(String, &toml::Value)> = if array.is_empty() {
+            lookup(root, key)
+                .map(|v| (key.to_string(), v))
+                .into_iter()
+                .collect()
+        } else {
+            match lookup(root, array).and_then(toml::Value::as_array) {
+                Some(items) => items
+                    .iter()
+                    .enumerate()
+                    .filter_map(|(i, t)| {
+                        t.as_table()?
+                            .get(key)
+                            .map(|v| (format!("{array}[{i}].{key}"), v))
+                    })
+                    .collect(),
+                None => Vec::new(),
+            }
+        };
+        for (k, v) in values {
+            if nested {
+                for (j, p) in v.as_array().into_iter().flatten().enumerate() {
+                    pair(format!("{k}[{j}]"), p, meaning)?;
+                }
+            } else {
+                pair(k, v, meaning)?;
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The key a `serde` error is about: `path` is where the deserialiser stood, which for a
+/// missing field is the table that lacks it, so the field's name is appended.
+fn error_key(path: &str, message: &str) -> String {
+    let field = message
+        .strip_prefix("missing field `")
+        .and_then(|rest| rest.split('`').next());
+    match (path, field) {
+        (".", Some(f)) => f.to_string(),
+        (".", None) => "<root>".to_string(),
+        (p, Some(f)) => format!("{p}.{f}"),
+        (p, None) => p.to_string(),
+    }
+}
+
+/// Rewrites the few parser messages that speak of Rust types instead of the file.
+fn error_message(message: &str) -> String {
+    if message.starts_with("data did not match any variant of untagged enum Scalar") {
+        return "invalid type: expected a number or a list of numbers".to_string();
+    }
+    if message == "wanted string or table" {
+        return "invalid type: expected a name in quotes (see docs/scenario-format.md)".to_string();
+    }
+    // "expected struct NoiseSpec" names a Rust type; the file has tables.
+    match message.split_once("expected struct ") {
+        Some((head, rest)) => {
+            let tail = rest.trim_start_matches(|ch: char| ch.is_alphanumeric() || ch == '_');
+            format!("{head}expected a table{tail}")
+        }
+        None => message.to_string(),
+    }
+}
+
 /// Parses scenario text into the user-facing [`spec::ScenarioSpec`] (no value checks).
 ///
 /// # Errors
-/// [`Error::Scenario`] with the dotted key of the offending entry (`<file>` for syntax
-/// errors) and the parser's message with line and column.
+/// [`Error::Scenario`] with the dotted key of the offending entry (`belief.initial[1].std`;
+/// `<file>` for syntax errors) and the parser's message with line and column.
 pub fn parse(text: &str, path: &Path) -> Result<spec::ScenarioSpec> {
     let err = |key: String, message: String| Error::Scenario {
         file: path.to_path_buf(),
         key,
         message,
     };
-    let locate = |e: &toml::de::Error| -> String {
-        let msg = e.message().trim().to_string();
-        match e.span() {
+    let locate = |message: String, span: Option<std::ops::Range<usize>>| -> String {
+        match span {
             Some(span) => {
-                let before = &text[..span.start.min(text.len())];
+                // Spans are byte offsets; step back to a character boundary to be safe.
+                let mut at = span.start.min(text.len());
+                while !text.is_char_boundary(at) {
+                    at -= 1;
+                }
+                let before = &text[..at];
                 let line = before.matches('\n').count() + 1;
                 let col = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
-                format!("{msg} (line {line}, column {col})")
+                format!("{message} (line {line}, column {col})")
             }
-            None => msg,
+            None => message,
         }
     };
-    let de = toml::de::Deserializer::parse(text).map_err(|e| err("<file>".into(), locate(&e)))?;
-    serde_path_to_error::deserialize(de).map_err(|e| {
-        let key = e.path().to_string();
-        let key = if key == "." {
-            "<root>".to_string()
-        } else {
-            key
-        };
-        err(key, locate(e.inner()))
-    })
+    let syntax = |e: &toml::de::Error| {
+        let mut message = e.message().trim().to_string();
+        // The parser says "duplicate key" without the key; its span covers the key.
+        if message == "duplicate key" {
+            if let Some(name) = e.span().and_then(|r| text.get(r)) {
+                message = format!("duplicate key `{}`", name.trim());
+            }
+        }
+        err("<file>".into(), locate(message, e.span()))
+    };
+    let de = toml::de::Deserializer::parse(text).map_err(|e| syntax(&e))?;
+    // A value `toml::Value` cannot hold (an integer beyond i64) fails here; the typed pass
+    // below then names its key.
+    let table: Result<toml::Table, _> = text.parse();
+    if let Ok(table) = &table {
+        check_shapes(table, &err)?;
+    }
+    let spec = serde_path_to_error::deserialize(de).map_err(|e| {
+        let message = e.inner().message().trim();
+        let key = error_key(&e.path().to_string(), message);
+        err(key, locate(error_message(message), e.inner().span()))
+    })?;
+    match table {
+        Ok(_) => Ok(spec),
+        Err(e) => Err(syntax(&e)),
+    }
 }

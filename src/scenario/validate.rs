@@ -14,7 +14,8 @@ use crate::{Error, Result};
 use std::path::Path;
 use std::sync::Arc;
 
-/// Largest particle count accepted (memory and time); raise it in code if needed.
+/// Largest particle count accepted (memory and time); raise it in code if needed. Also
+/// bounds `output.max_particles`.
 pub const MAX_PARTICLES: usize = 200_000;
 /// Largest horizon accepted (steps).
 pub const MAX_HORIZON: usize = 5_000;
@@ -22,6 +23,19 @@ pub const MAX_HORIZON: usize = 5_000;
 pub const MAX_STEPS: usize = 100_000;
 /// Largest number of landmarks accepted.
 pub const MAX_LANDMARKS: usize = 1_000;
+/// Largest number of homotopy classes accepted (one optimisation each per plan).
+pub const MAX_HOMOTOPY_CLASSES: usize = 32;
+/// Largest `planner.barrier.axis_points` and `planner.barrier.line_samples` accepted.
+pub const MAX_BARRIER_POINTS: usize = 1_000;
+/// Largest `planner.solver.max_outer_iterations` accepted.
+pub const MAX_OUTER_ITERATIONS: usize = 10_000;
+/// Largest `planner.solver.max_inner_iterations` accepted.
+pub const MAX_INNER_ITERATIONS: usize = 1_000_000;
+/// Largest `planner.solver.lbfgs_memory` accepted.
+pub const MAX_LBFGS_MEMORY: usize = 100;
+
+/// A resource bound: its value and the name of its constant, for the message.
+type Limit = (usize, &'static str);
 
 struct Check<'a> {
     file: &'a Path,
@@ -67,12 +81,17 @@ impl Check<'_> {
         }
         Ok(v.to_vec())
     }
-    fn count(&self, key: &str, v: usize, min: usize, max: usize) -> Result<usize> {
+    fn count(&self, key: &str, v: usize, min: usize, (max, name): Limit) -> Result<usize> {
         if v < min {
             return self.fail(key, format!("must be at least {min}, got {v}"));
         }
         if v > max {
-            return self.fail(key, format!("{v} exceeds the limit {max} (a resource bound; raise the constant in slap::scenario if you need more)"));
+            return self.fail(
+                key,
+                format!(
+                    "{v} exceeds the limit {max} (a resource bound, slap::scenario::{name}; raise it in code if you need more)"
+                ),
+            );
         }
         Ok(v)
     }
@@ -91,7 +110,7 @@ impl Check<'_> {
 pub fn validate(spec: &ScenarioSpec, file: &Path) -> Result<Scenario> {
     let c = Check { file };
     let dt = c.positive("dt", spec.dt)?;
-    let max_steps = c.count("max_steps", spec.max_steps, 1, MAX_STEPS)?;
+    let max_steps = c.count("max_steps", spec.max_steps, 1, (MAX_STEPS, "MAX_STEPS"))?;
     if spec.name.trim().is_empty() {
         return c.fail("name", "must not be empty");
     }
@@ -225,7 +244,12 @@ pub fn validate(spec: &ScenarioSpec, file: &Path) -> Result<Scenario> {
 
     // Belief.
     let b = &spec.belief;
-    let particles = c.count("belief.particles", b.particles, 1, MAX_PARTICLES)?;
+    let particles = c.count(
+        "belief.particles",
+        b.particles,
+        1,
+        (MAX_PARTICLES, "MAX_PARTICLES"),
+    )?;
     if b.initial.is_empty() {
         return c.fail("belief.initial", "needs at least one component");
     }
@@ -272,8 +296,8 @@ pub fn validate(spec: &ScenarioSpec, file: &Path) -> Result<Scenario> {
                 for j in 0..nx {
                     if low[j] >= high[j] {
                         return c.fail(
-                            key("high"),
-                            format!("entry {j} ({}) must exceed low ({})", high[j], low[j]),
+                            format!("{}[{j}]", key("high")),
+                            format!("{} must exceed low[{j}] = {}", high[j], low[j]),
                         );
                     }
                 }
@@ -309,12 +333,14 @@ pub fn validate(spec: &ScenarioSpec, file: &Path) -> Result<Scenario> {
     // Goal.
     let g = &spec.goal;
     if g.state.len() < 2 || g.state.len() > nx {
+        let want = if nx == 2 {
+            "2 entries (the position)".to_string()
+        } else {
+            format!("2 to {nx} entries (the position, optionally the heading)")
+        };
         return c.fail(
             "goal.state",
-            format!(
-                "must have 2..={nx} entries (position, optionally heading), got {}",
-                g.state.len()
-            ),
+            format!("must have {want}, got {}", g.state.len()),
         );
     }
     let goal_state = c.vector("goal.state", &g.state, g.state.len())?;
@@ -329,7 +355,12 @@ pub fn validate(spec: &ScenarioSpec, file: &Path) -> Result<Scenario> {
 
     // Sensor and landmarks.
     let s = &spec.sensor;
-    c.count("landmarks", spec.landmarks.len(), 0, MAX_LANDMARKS)?;
+    c.count(
+        "landmarks",
+        spec.landmarks.len(),
+        0,
+        (MAX_LANDMARKS, "MAX_LANDMARKS"),
+    )?;
     let mut landmarks = Vec::with_capacity(spec.landmarks.len());
     for (i, l) in spec.landmarks.iter().enumerate() {
         let p = c.vector(&format!("landmarks[{i}].position"), &l.position, 2)?;
@@ -370,14 +401,31 @@ pub fn validate(spec: &ScenarioSpec, file: &Path) -> Result<Scenario> {
     // Planner.
     let p = &spec.planner;
     let mut planner = PlannerSettings::new(nu);
-    planner.horizon = c.count("planner.horizon", p.horizon, 1, MAX_HORIZON)?;
-    planner.min_horizon = c.count(
-        "planner.min_horizon",
-        p.min_horizon
-            .unwrap_or(planner.min_horizon.min(planner.horizon)),
+    planner.horizon = c.count(
+        "planner.horizon",
+        p.horizon,
         1,
-        planner.horizon,
+        (MAX_HORIZON, "MAX_HORIZON"),
     )?;
+    let min_horizon = p
+        .min_horizon
+        .unwrap_or(planner.min_horizon.min(planner.horizon));
+    if min_horizon < 1 {
+        return c.fail(
+            "planner.min_horizon",
+            format!("must be at least 1, got {min_horizon}"),
+        );
+    }
+    if min_horizon > planner.horizon {
+        return c.fail(
+            "planner.min_horizon",
+            format!(
+                "must not exceed planner.horizon = {}, got {min_horizon}",
+                planner.horizon
+            ),
+        );
+    }
+    planner.min_horizon = min_horizon;
     planner.horizon_mode = p.horizon_mode;
     planner.info_weight = c.non_negative("planner.info_weight", p.info_weight)?;
     planner.effort_weight = c.vector("planner.effort_weight", &p.effort_weight, nu)?;
@@ -385,7 +433,12 @@ pub fn validate(spec: &ScenarioSpec, file: &Path) -> Result<Scenario> {
         c.positive(&format!("planner.effort_weight[{i}]"), *v)?;
     }
     if let Some(k) = p.homotopy_classes {
-        planner.homotopy_classes = c.count("planner.homotopy_classes", k, 1, 32)?;
+        planner.homotopy_classes = c.count(
+            "planner.homotopy_classes",
+            k,
+            1,
+            (MAX_HOMOTOPY_CLASSES, "MAX_HOMOTOPY_CLASSES"),
+        )?;
     }
     if let Some(h) = p.hysteresis {
         let h = c.positive("planner.hysteresis", h)?;
@@ -412,13 +465,13 @@ pub fn validate(spec: &ScenarioSpec, file: &Path) -> Result<Scenario> {
             "planner.barrier.axis_points",
             bs.axis_points.unwrap_or(d.axis_points),
             1,
-            1000,
+            (MAX_BARRIER_POINTS, "MAX_BARRIER_POINTS"),
         )?,
         line_samples: c.count(
             "planner.barrier.line_samples",
             bs.line_samples.unwrap_or(d.line_samples),
             1,
-            1000,
+            (MAX_BARRIER_POINTS, "MAX_BARRIER_POINTS"),
         )?,
         eps: c.positive("planner.barrier.eps", bs.eps.unwrap_or(d.eps))?,
         axis_weight: c.non_negative(
@@ -441,19 +494,19 @@ pub fn validate(spec: &ScenarioSpec, file: &Path) -> Result<Scenario> {
             "planner.solver.max_outer_iterations",
             ss.max_outer_iterations.unwrap_or(sd.max_outer_iterations),
             1,
-            10_000,
+            (MAX_OUTER_ITERATIONS, "MAX_OUTER_ITERATIONS"),
         )?,
         max_inner_iterations: c.count(
             "planner.solver.max_inner_iterations",
             ss.max_inner_iterations.unwrap_or(sd.max_inner_iterations),
             1,
-            1_000_000,
+            (MAX_INNER_ITERATIONS, "MAX_INNER_ITERATIONS"),
         )?,
         lbfgs_memory: c.count(
             "planner.solver.lbfgs_memory",
             ss.lbfgs_memory.unwrap_or(sd.lbfgs_memory),
             1,
-            100,
+            (MAX_LBFGS_MEMORY, "MAX_LBFGS_MEMORY"),
         )?,
         max_time_ms: match ss.max_time_ms {
             Some(v) => Some(c.positive("planner.solver.max_time_ms", v)?),
@@ -489,7 +542,7 @@ pub fn validate(spec: &ScenarioSpec, file: &Path) -> Result<Scenario> {
                 return c.fail(
                     "planner.horizon",
                     format!(
-                        "goal out of reach: {what} is {distance:.3} m from the goal but K·dt·v_max = {} · {dt} · {vmax} = {reach:.3} m; raise planner.horizon or the speed bound",
+                        "goal out of reach: {what} is {distance:.3} m from the goal but K·dt·v_max = {} · {dt} s · {vmax:.4} m/s = {reach:.3} m; raise planner.horizon or the speed bound",
                         planner.horizon
                     ),
                 );
@@ -501,7 +554,7 @@ pub fn validate(spec: &ScenarioSpec, file: &Path) -> Result<Scenario> {
         "output.max_particles",
         spec.output.max_particles.unwrap_or(200),
         1,
-        MAX_PARTICLES,
+        (MAX_PARTICLES, "MAX_PARTICLES"),
     )?;
 
     Ok(Scenario {
