@@ -1755,6 +1755,24 @@ fn shipped_scenarios_are_valid() {
     }
 }
 
+/// The TOML blocks of docs/scenario-format.md: the first is the shipped convex.toml verbatim,
+/// the last is a complete scenario that must validate.
+#[test]
+fn documented_examples_match_and_validate() {
+    let doc = include_str!("../docs/scenario-format.md");
+    let blocks: Vec<&str> = doc
+        .split("```toml\n")
+        .skip(1)
+        .filter_map(|b| b.split("```").next())
+        .collect();
+    assert!(blocks.len() >= 2);
+    assert_eq!(blocks[0], CONVEX, "the worked example must be scenarios/convex.toml");
+    let full = blocks[blocks.len() - 1];
+    if let Err(e) = scenario::from_toml(full, Path::new("docs/scenario-format.md")) {
+        panic!("full example: {e}");
+    }
+}
+
 #[test]
 fn every_malformed_scenario_names_file_and_key() {
     let cases = all_cases();
