@@ -1766,7 +1766,10 @@ fn documented_examples_match_and_validate() {
         .filter_map(|b| b.split("```").next())
         .collect();
     assert!(blocks.len() >= 2);
-    assert_eq!(blocks[0], CONVEX, "the worked example must be scenarios/convex.toml");
+    assert_eq!(
+        blocks[0], CONVEX,
+        "the worked example must be scenarios/convex.toml"
+    );
     let full = blocks[blocks.len() - 1];
     if let Err(e) = scenario::from_toml(full, Path::new("docs/scenario-format.md")) {
         panic!("full example: {e}");
