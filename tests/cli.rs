@@ -67,7 +67,7 @@ fn bad_files_exit_2_with_one_error_line() {
         ),
         (
             "unknown_key.toml",
-            replace_once(CONVEX, "horizon = 40", "horizn = 40").into_bytes(),
+            replace_once(CONVEX, "horizon = 60", "horizn = 60").into_bytes(),
             "planner.horizn",
         ),
         (

@@ -748,7 +748,7 @@ fn unknown_keys(c: &mut Cases) {
     );
     c.push(
         "misspelt planner.horizon",
-        rep(CONVEX, "horizon = 40", "horizn = 40"),
+        rep(CONVEX, "horizon = 60", "horizn = 60"),
         "planner.horizn",
         u,
     );
@@ -1487,9 +1487,9 @@ fn bad_values(c: &mut Cases) {
     );
     c.push(
         "min_horizon above horizon",
-        set(CONVEX, PLANNER, "min_horizon", "50"),
+        set(CONVEX, PLANNER, "min_horizon", "70"),
         "planner.min_horizon",
-        "must not exceed planner.horizon = 40, got 50",
+        "must not exceed planner.horizon = 60, got 70",
     );
     c.push(
         "min_horizon zero",
