@@ -1,0 +1,76 @@
+//! The closed loop on the shipped convex scenario: success, reproducibility, and the effect
+//! of the information cost.
+
+use slap::scenario;
+use std::path::Path;
+
+fn convex() -> scenario::Scenario {
+    scenario::load(Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/scenarios/convex.toml"
+    )))
+    .unwrap()
+}
+
+#[test]
+fn convex_scenario_reaches_the_goal_on_several_seeds() {
+    let sc = convex();
+    for seed in [1, 2, 3] {
+        let run = slap::sim::run(&sc, seed).unwrap();
+        let s = &run.summary;
+        assert!(s.success, "seed {seed}: {s:?}");
+        assert_eq!(s.collisions, 0);
+        assert!(s.final_goal_probability > sc.goal.probability);
+        // Every applied control respects the saturation.
+        for st in &run.steps {
+            if let Some(u) = &st.control {
+                assert!(u[0].hypot(u[1]) <= 1.0 + 1e-12, "seed {seed}: {u:?}");
+            }
+        }
+    }
+}
+
+#[test]
+fn same_seed_same_run_bit_for_bit() {
+    let sc = convex();
+    let a = slap::sim::run(&sc, 11).unwrap();
+    let b = slap::sim::run(&sc, 11).unwrap();
+    // Plan times differ between runs; everything else must be identical.
+    let strip = |r: &slap::sim::RunRecord| {
+        let mut v = serde_json::to_value(r).unwrap();
+        v["summary"]["plan_time_ms"] = serde_json::Value::Null;
+        for s in v["steps"].as_array_mut().unwrap() {
+            if s["plan"].is_object() {
+                s["plan"]["plan_time_ms"] = serde_json::Value::Null;
+            }
+        }
+        v
+    };
+    assert_eq!(strip(&a), strip(&b));
+    let c = slap::sim::run(&sc, 12).unwrap();
+    assert_ne!(
+        strip(&a)["steps"][1]["true_state"],
+        strip(&c)["steps"][1]["true_state"]
+    );
+}
+
+#[test]
+fn information_cost_bends_the_path_toward_the_landmarks() {
+    // The landmarks lie below the start–goal diagonal: with the information cost the true
+    // path swings below it (x − y > 0.3 m somewhere); without, it stays near the diagonal.
+    let sc = convex();
+    let mut no_info = sc.clone();
+    no_info.planner.info_weight = 0.0;
+    let swing = |sc: &scenario::Scenario| {
+        let run = slap::sim::run(sc, 1).unwrap();
+        run.steps
+            .iter()
+            .map(|s| s.true_state[0] - s.true_state[1])
+            .fold(f64::NEG_INFINITY, f64::max)
+    };
+    let (with, without) = (swing(&sc), swing(&no_info));
+    assert!(
+        with > 0.3 && without < 0.15,
+        "with info {with}, without {without}"
+    );
+}
