@@ -24,7 +24,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 /// A validated scenario: everything a closed-loop run needs.
-#[derive(Clone)]
+#[derive(Clone, Debug)]
 pub struct Scenario {
     /// Name.
     pub name: String,
@@ -67,6 +67,17 @@ pub struct Robot {
     pub balls: Vec<BodyBall>,
     /// True footprint (collisions).
     pub footprint: Footprint,
+}
+
+impl std::fmt::Debug for Robot {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Robot")
+            .field("model", &self.model.name())
+            .field("start", &self.start)
+            .field("balls", &self.balls)
+            .field("footprint", &self.footprint)
+            .finish()
+    }
 }
 
 /// The true body used to judge collisions.
