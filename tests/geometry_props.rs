@@ -7,6 +7,7 @@ use std::f64::consts::PI;
 use geo::Intersects;
 use nalgebra::{Matrix2, Vector2};
 use proptest::prelude::*;
+use proptest::test_runner::RngSeed;
 use slap::geometry::{convex_hull, inflate, mvee, Ellipse, GeometryError, Polygon};
 
 /// Tight tolerance for comparisons against closed forms.
@@ -76,6 +77,13 @@ fn in_convex(hull: &[[f64; 2]], p: [f64; 2], slack: f64) -> bool {
 }
 
 proptest! {
+    // A fixed seed makes CI runs reproducible; failures found in the past are replayed first
+    // from `geometry_props.proptest-regressions` (checked in).
+    #![proptest_config(ProptestConfig {
+        rng_seed: RngSeed::Fixed(0x5eed_51a9),
+        ..ProptestConfig::default()
+    })]
+
     #[test]
     fn mvee_encloses_every_point_and_touches_one(pts in points(60), tol in prop::sample::select(vec![1e-3, 1e-5, 1e-8])) {
         let r = mvee("rand", &pts, tol);
@@ -84,7 +92,9 @@ proptest! {
         let m = max_value(&r.ellipse, &pts);
         prop_assert!(m <= 1.0, "max value {}", m);
         prop_assert!(m >= 1.0 - 1e-9, "max value {}", m);
-        prop_assert!(r.iterations < 2000, "{} iterations", r.iterations);
+        // Measured worst case over 40 000 random sets of 3–59 points per tolerance: 28
+        // iterations at 1e-3, 1e-5 and 1e-8 (mean 5–6); 200 leaves wide margin.
+        prop_assert!(r.iterations < 200, "{} iterations", r.iterations);
     }
 
     #[test]
@@ -213,8 +223,11 @@ proptest! {
         let sampled = (0..=N).map(|i| e.value(&(a + (b - a) * (i as f64 / N as f64)))).fold(f64::INFINITY, f64::min);
         let exact = e.segment_min_value(&a, &b);
         // The quadratic's curvature bounds how far the grid minimum can sit above the true one.
-        let slack = (b - a).dot(&(p * (b - a))) / (4.0 * (N * N) as f64) + 1e-12;
-        prop_assert!(exact <= sampled + 1e-12 && sampled <= exact + slack, "exact {} sampled {}", exact, sampled);
+        // Plus rounding: both sides evaluate a quadratic of size up to ~|P|·16², so the
+        // floating-point slack is relative (seen: 13 ulps at a value of 454).
+        let rounding = 1e-12 * exact.abs().max(1.0);
+        let slack = (b - a).dot(&(p * (b - a))) / (4.0 * (N * N) as f64) + rounding;
+        prop_assert!(exact <= sampled + rounding && sampled <= exact + slack, "exact {} sampled {}", exact, sampled);
         if sampled <= 1.0 { prop_assert!(e.segment_intersects(&a, &b)); }
         if e.segment_intersects(&a, &b) { prop_assert!(sampled <= 1.0 + slack); }
     }
