@@ -8,7 +8,7 @@ use super::settings::PlannerSettings;
 use super::solver::{solve, SolveReport, SolveStatus, SolverCache};
 use crate::model::{MotionModel, Sensor};
 use crate::{Error, Result};
-use nalgebra::{DMatrix, Vector2};
+use nalgebra::DMatrix;
 use std::time::Instant;
 
 /// What the policy is given at one control step.
@@ -211,54 +211,15 @@ fn rows(flat: &[f64], width: usize) -> Vec<Vec<f64>> {
     flat.chunks(width).map(|c| c.to_vec()).collect()
 }
 
-/// Sub-steps per horizon step for the dense obstacle check of a plan.
-const CHECK_SUBSTEPS: usize = 8;
-
 /// Whether the body balls' centres, interpolated densely along the trajectory, enter any
-/// barrier ellipse of the matching time frame (exact segment–ellipse tests between
-/// sub-samples).
+/// barrier ellipse of the matching time frame; see [`super::problem::trajectory_enters_obstacle`].
 pub fn enters_obstacle(
     model: &dyn MotionModel,
     traj: &[Vec<f64>],
     balls: &[BodyBall],
     obstacles: &[Vec<Vec<BarrierEllipse>>],
 ) -> bool {
-    let heading = model.heading_index();
-    let centre = |x: &[f64], off: f64| -> Vector2<f64> {
-        match heading {
-            Some(h) if off != 0.0 => {
-                let (s, c) = x[h].sin_cos();
-                Vector2::new(x[0] + c * off, x[1] + s * off)
-            }
-            _ => Vector2::new(x[0], x[1]),
-        }
-    };
-    for (bi, ball) in balls.iter().enumerate() {
-        let Some(frames) = obstacles.get(bi) else {
-            continue;
-        };
-        if frames.is_empty() {
-            continue;
-        }
-        for t in 1..traj.len() {
-            let es = &frames[(t - 1).min(frames.len() - 1)];
-            let (xa, xb) = (&traj[t - 1], &traj[t]);
-            let mut prev = centre(xa, ball.offset);
-            for s in 1..=CHECK_SUBSTEPS {
-                let a = s as f64 / CHECK_SUBSTEPS as f64;
-                let mut x: Vec<f64> = xa.iter().zip(xb).map(|(p, q)| p + a * (q - p)).collect();
-                if let Some(h) = heading {
-                    x[h] = xa[h] + a * crate::model::wrap_angle(xb[h] - xa[h]);
-                }
-                let cur = centre(&x, ball.offset);
-                if es.iter().any(|e| e.ellipse.segment_intersects(&prev, &cur)) {
-                    return true;
-                }
-                prev = cur;
-            }
-        }
-    }
-    false
+    super::problem::trajectory_enters_obstacle(model, &traj.concat(), balls, obstacles)
 }
 
 impl Planner {

@@ -261,6 +261,57 @@ fn frame(frames: &[Vec<BarrierEllipse>], t: usize) -> &[BarrierEllipse] {
     &frames[t.min(frames.len().saturating_sub(1))]
 }
 
+/// Sub-steps per horizon step for the dense obstacle check of a trajectory.
+pub const CHECK_SUBSTEPS: usize = 8;
+
+/// Whether the body balls' centres, interpolated at [`CHECK_SUBSTEPS`] points per step along
+/// the flat trajectory `xs` (`(K + 1)·n_x` states), enter any barrier ellipse of the matching
+/// time frame (exact segment–ellipse tests between sub-samples). Allocation-free.
+///
+/// The barrier is soft (SPEC §3): this is the hard check every optimised plan must pass, and
+/// the solvers use it to refuse steps that carry a collision-free iterate into an obstacle.
+pub fn trajectory_enters_obstacle(
+    model: &dyn MotionModel,
+    xs: &[f64],
+    balls: &[BodyBall],
+    obstacles: &[Vec<Vec<BarrierEllipse>>],
+) -> bool {
+    let nx = model.state_dim();
+    let heading = model.heading_index();
+    let steps = xs.len() / nx;
+    let centre = |x: &[f64], a: f64, y: &[f64], off: f64| -> Vector2<f64> {
+        let px = x[0] + a * (y[0] - x[0]);
+        let py = x[1] + a * (y[1] - x[1]);
+        match heading {
+            Some(h) if off != 0.0 => {
+                let th = x[h] + a * crate::model::wrap_angle(y[h] - x[h]);
+                let (s, c) = th.sin_cos();
+                Vector2::new(px + c * off, py + s * off)
+            }
+            _ => Vector2::new(px, py),
+        }
+    };
+    for (bi, ball) in balls.iter().enumerate() {
+        let Some(frames) = obstacles.get(bi) else { continue };
+        if frames.is_empty() {
+            continue;
+        }
+        for t in 1..steps {
+            let es = frame(frames, t - 1);
+            let (xa, xb) = (&xs[(t - 1) * nx..t * nx], &xs[t * nx..(t + 1) * nx]);
+            let mut prev = centre(xa, 0.0, xb, ball.offset);
+            for s in 1..=CHECK_SUBSTEPS {
+                let cur = centre(xa, s as f64 / CHECK_SUBSTEPS as f64, xb, ball.offset);
+                if es.iter().any(|e| e.ellipse.segment_intersects(&prev, &cur)) {
+                    return true;
+                }
+                prev = cur;
+            }
+        }
+    }
+    false
+}
+
 /// Cost `J(u)` split into terms; with `grad`, the exact gradient `∂J/∂u` by the adjoint pass
 ///
 /// ```text
