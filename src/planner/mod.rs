@@ -3,6 +3,7 @@
 
 pub mod barrier;
 pub mod homotopy;
+pub mod newton;
 pub mod plan;
 pub mod problem;
 pub mod settings;
@@ -12,6 +13,8 @@ pub use barrier::{BarrierEllipse, BarrierSettings};
 pub use plan::{
     controls_along_path, Candidate, InitialPath, Plan, PlanRequest, PlanStatus, Planner,
 };
-pub use problem::{evaluate, BodyBall, CostBreakdown, Problem, Workspace};
+pub use problem::{
+    evaluate, stage_derivatives, BodyBall, CostBreakdown, Problem, StageDerivatives, Workspace,
+};
 pub use settings::{HorizonMode, PlannerSettings};
-pub use solver::{solve, SolveReport, SolveStatus, SolverCache, SolverSettings};
+pub use solver::{solve, SolveReport, SolveStatus, SolverCache, SolverMethod, SolverSettings};

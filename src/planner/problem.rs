@@ -14,7 +14,7 @@
 use super::barrier::{rot_and_derivative, segment_cost, BarrierEllipse, BarrierSettings};
 use crate::model::{MotionModel, Sensor};
 use crate::{Error, Result};
-use nalgebra::{DMatrix, Vector2};
+use nalgebra::{DMatrix, Matrix2, Vector2};
 
 /// A ball of the robot's body, centred at `p + Rot(θ)·(offset, 0)` (after CHOMP).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
@@ -395,4 +395,327 @@ pub fn terminal_vjp(p: &Problem, u: &[f64], d: &[f64], ws: &mut Workspace, out: 
         }
         std::mem::swap(&mut ws.lam, &mut ws.scratch);
     }
+}
+
+impl Workspace {
+    /// `A_t = ∂f/∂x` at step `t` of the last rollout made with Jacobians.
+    pub fn jacobian_a(&self, t: usize) -> &DMatrix<f64> {
+        &self.a[t]
+    }
+    /// `B_t = ∂f/∂u` at step `t` of the last rollout made with Jacobians.
+    pub fn jacobian_b(&self, t: usize) -> &DMatrix<f64> {
+        &self.b[t]
+    }
+}
+
+/// Second-order stage data of the state terms of `J` (information and obstacles) along a
+/// rollout, for Newton / Riccati steps (see `docs/solver.md`). The effort `Σ u_tᵀ V u_t` is
+/// not included: its derivatives are `2 V u_t` and `2 V`.
+///
+/// With `ℓ(x_0..x_K) = Σ_t λ_I tr(W(x_t) S_t) + Σ_t cost_obst(x_{t−1}, x_t)`:
+/// `gx[t] = ∂ℓ/∂x_t`, `hxx[t] = ∂²ℓ/∂x_t²`, `hcross[t] = ∂²ℓ/∂x_t ∂x_{t+1}` (the only
+/// off-diagonal blocks, from the segment integrals). Holds `(K + 1)(n_x + n_x²) + K n_x²`
+/// floats and a few scratch vectors.
+#[derive(Debug, Clone)]
+pub struct StageDerivatives {
+    nx: usize,
+    horizon: usize,
+    /// `∂ℓ/∂x_t`, `t = 0..K`, flat (`(K + 1)·n_x`).
+    pub gx: Vec<f64>,
+    /// `∂²ℓ/∂x_t²`, `t = 0..K`, each `n_x × n_x` row-major.
+    pub hxx: Vec<f64>,
+    /// `∂²ℓ/∂x_t ∂x_{t+1}`, `t = 0..K−1`, each `n_x × n_x` row-major (rows: `x_t`).
+    pub hcross: Vec<f64>,
+    xp: Vec<f64>,
+    gp: Vec<f64>,
+    gm: Vec<f64>,
+}
+
+impl StageDerivatives {
+    /// Buffers for `n_x`, `K`.
+    pub fn new(nx: usize, horizon: usize) -> Self {
+        Self {
+            nx,
+            horizon,
+            gx: vec![0.0; (horizon + 1) * nx],
+            hxx: vec![0.0; (horizon + 1) * nx * nx],
+            hcross: vec![0.0; horizon * nx * nx],
+            xp: vec![0.0; nx],
+            gp: vec![0.0; nx],
+            gm: vec![0.0; nx],
+        }
+    }
+
+    /// Whether these buffers fit a problem.
+    pub fn fits(&self, p: &Problem) -> bool {
+        self.nx == p.nx() && self.horizon == p.horizon
+    }
+}
+
+/// `Φ(x)` with its gradient and Hessian added into `g`, `h` (same value as
+/// [`super::barrier::phi`]).
+///
+/// ```text
+/// ∇² exp(−r^q) = φ''(r)·∇r∇rᵀ + φ'(r)·2P,  ∇r = 2P(x − c),
+///   φ' = −q r^{q−1} e,  φ'' = e (q² r^{2q−2} − q(q−1) r^{q−2}),  e = exp(−r^q)
+/// ∇² ‖v‖⁻² = −2 I/‖v‖⁴ + 8 v vᵀ/‖v‖⁶,  v = x − a
+/// ```
+pub fn phi_hessian(
+    x: &Vector2<f64>,
+    ellipses: &[BarrierEllipse],
+    s: &BarrierSettings,
+    g: &mut Vector2<f64>,
+    h: &mut Matrix2<f64>,
+) -> f64 {
+    let mut val = 0.0;
+    let mut gl = Vector2::zeros();
+    let mut hl = Matrix2::zeros();
+    for be in ellipses {
+        let d = x - be.ellipse.center;
+        let pd: Vector2<f64> = be.ellipse.p * d;
+        let r = d.dot(&pd).max(0.0);
+        let rq = if s.q == 2.0 { r * r } else { r.powf(s.q) };
+        let ex = (-rq).exp();
+        val += ex;
+        let phi1 = if r > 0.0 {
+            -s.q * rq / r * ex
+        } else if s.q == 1.0 {
+            -ex
+        } else {
+            0.0
+        };
+        gl += pd * (2.0 * phi1);
+        hl += be.ellipse.p * (2.0 * phi1);
+        if r > 0.0 {
+            let phi2 = ex * (s.q * s.q * rq * rq - s.q * (s.q - 1.0) * rq) / (r * r);
+            hl += pd * pd.transpose() * (4.0 * phi2);
+        }
+        for a in &be.axis_points {
+            let v = x - a;
+            let n2 = v.norm_squared();
+            let inv = 1.0 / n2;
+            let w = s.axis_weight * inv;
+            val += w;
+            let w2 = w * inv;
+            gl -= v * (2.0 * w2);
+            let w3 = 8.0 * w2 * inv;
+            hl[(0, 0)] += w3 * v[0] * v[0] - 2.0 * w2;
+            hl[(1, 1)] += w3 * v[1] * v[1] - 2.0 * w2;
+            let off = w3 * v[0] * v[1];
+            hl[(0, 1)] += off;
+            hl[(1, 0)] += off;
+        }
+    }
+    *g += gl * s.weight;
+    *h += hl * s.weight;
+    val * s.weight
+}
+
+/// Second derivatives of one segment cost `C(x_a, x_b) = (ℓ/n_s) Σ_s Φ(y_s)`,
+/// `y_s = x_a + τ_s (x_b − x_a)`, `ℓ = sqrt(‖δ‖² + ε²)`, `δ = x_b − x_a`:
+///
+/// ```text
+/// ∇²C = (1/n_s) [ ℓ ∇²Σ + ℓ' ∇Σᵀ + ∇Σ ℓ'ᵀ + Σ ∇²ℓ ],   Σ = Σ_s Φ(y_s),
+/// ∇²Σ = Σ_s [(1−τ)², τ(1−τ); τ(1−τ), τ²] ⊗ ∇²Φ(y_s),
+/// ℓ' = (−δ/ℓ, δ/ℓ),   ∇²ℓ = [M, −M; −M, M],   M = (I − δδᵀ/ℓ²)/ℓ.
+/// ```
+///
+/// Returns the value and `(g_a, g_b, H_aa, H_ab, H_bb)`.
+pub fn segment_hessian(
+    xa: &Vector2<f64>,
+    xb: &Vector2<f64>,
+    ellipses: &[BarrierEllipse],
+    s: &BarrierSettings,
+) -> (f64, SegmentDerivatives) {
+    let mut out = SegmentDerivatives::default();
+    if ellipses.is_empty() {
+        return (0.0, out);
+    }
+    let delta = xb - xa;
+    let ell = (delta.norm_squared() + s.eps * s.eps).sqrt();
+    let ns = s.line_samples.max(1);
+    let nsf = ns as f64;
+    let mut sum = 0.0;
+    let (mut ga, mut gb) = (Vector2::zeros(), Vector2::zeros());
+    let (mut haa, mut hab, mut hbb) = (Matrix2::zeros(), Matrix2::zeros(), Matrix2::zeros());
+    for k in 0..ns {
+        let tau = (k as f64 + 0.5) / nsf;
+        let mut g = Vector2::zeros();
+        let mut h = Matrix2::zeros();
+        sum += phi_hessian(&(xa + delta * tau), ellipses, s, &mut g, &mut h);
+        ga += g * (1.0 - tau);
+        gb += g * tau;
+        haa += h * ((1.0 - tau) * (1.0 - tau));
+        hab += h * (tau * (1.0 - tau));
+        hbb += h * (tau * tau);
+    }
+    let dir = delta / ell;
+    let m = (Matrix2::identity() - dir * dir.transpose()) / ell;
+    let w = ell / nsf;
+    let sn = sum / nsf;
+    out.ga = ga * w - dir * sn;
+    out.gb = gb * w + dir * sn;
+    out.haa = (haa * ell - dir * ga.transpose() - ga * dir.transpose() + m * sum) / nsf;
+    out.hab = (hab * ell - dir * gb.transpose() + ga * dir.transpose() - m * sum) / nsf;
+    out.hbb = (hbb * ell + dir * gb.transpose() + gb * dir.transpose() + m * sum) / nsf;
+    (w * sum, out)
+}
+
+/// Gradient and Hessian blocks of one segment cost in its end points.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct SegmentDerivatives {
+    /// `∂C/∂x_a`.
+    pub ga: Vector2<f64>,
+    /// `∂C/∂x_b`.
+    pub gb: Vector2<f64>,
+    /// `∂²C/∂x_a²`.
+    pub haa: Matrix2<f64>,
+    /// `∂²C/∂x_a ∂x_b` (rows: `x_a`).
+    pub hab: Matrix2<f64>,
+    /// `∂²C/∂x_b²`.
+    pub hbb: Matrix2<f64>,
+}
+
+/// Relative step of the central differences of the information gradient (see
+/// [`stage_derivatives`]); for the quadratic information cost of the point robot the
+/// difference is exact up to rounding.
+const INFO_HESSIAN_STEP: f64 = 6e-6;
+
+/// Cost `J(u)` like [`evaluate`], and the stage derivatives of its state terms into `d`;
+/// rolls out with Jacobians, so `ws.jacobian_a(t)`, `ws.jacobian_b(t)` hold `A_t`, `B_t`.
+///
+/// Obstacle terms: exact analytic Hessians ([`segment_hessian`]), chained through the ball
+/// centre `c(x) = p + Rot(θ)o` with its curvature `∂²c/∂θ² = −Rot(θ)o`. Information term:
+/// exact gradient from [`Sensor::info_cost`]; its Hessian is the central difference of that
+/// exact gradient (the [`Sensor`] trait exposes no second derivative), which is exact up to
+/// rounding when the cost is quadratic (the point robot with the paper's `Sum`) and
+/// `O(h²)` otherwise. Only the Newton matrix uses it, never the gradient or the stopping test.
+pub fn stage_derivatives(
+    p: &Problem,
+    u: &[f64],
+    ws: &mut Workspace,
+    d: &mut StageDerivatives,
+) -> CostBreakdown {
+    let (nx, nu, k) = (p.nx(), p.nu(), p.horizon);
+    rollout(p, u, ws, true);
+    d.gx.iter_mut().for_each(|v| *v = 0.0);
+    d.hxx.iter_mut().for_each(|v| *v = 0.0);
+    d.hcross.iter_mut().for_each(|v| *v = 0.0);
+    let mut c = CostBreakdown::default();
+    for t in 0..k {
+        for j in 0..nu {
+            let v = u[t * nu + j];
+            c.effort += p.effort_weight[j] * v * v;
+        }
+    }
+    if p.info_weight > 0.0 {
+        let lam = p.info_weight;
+        for t in 1..=k {
+            let x = &ws.xs[t * nx..(t + 1) * nx];
+            let s = &p.moments[t - 1];
+            d.gp.iter_mut().for_each(|v| *v = 0.0);
+            c.info += lam * p.sensor.info_cost(x, s, Some(&mut d.gp));
+            for i in 0..nx {
+                d.gx[t * nx + i] += lam * d.gp[i];
+            }
+            let h = &mut d.hxx[t * nx * nx..(t + 1) * nx * nx];
+            for i in 0..nx {
+                let step = INFO_HESSIAN_STEP * x[i].abs().max(1.0);
+                d.xp.copy_from_slice(x);
+                d.xp[i] = x[i] + step;
+                d.gp.iter_mut().for_each(|v| *v = 0.0);
+                p.sensor.info_cost(&d.xp, s, Some(&mut d.gp));
+                d.xp[i] = x[i] - step;
+                d.gm.iter_mut().for_each(|v| *v = 0.0);
+                p.sensor.info_cost(&d.xp, s, Some(&mut d.gm));
+                for r in 0..nx {
+                    // Column i; symmetrised below.
+                    h[r * nx + i] += 0.5 * lam * (d.gp[r] - d.gm[r]) / (2.0 * step);
+                    h[i * nx + r] += 0.5 * lam * (d.gp[r] - d.gm[r]) / (2.0 * step);
+                }
+            }
+        }
+    }
+    let heading = p.model.heading_index();
+    for (bi, ball) in p.balls.iter().enumerate() {
+        let Some(frames) = p.obstacles.get(bi) else {
+            continue;
+        };
+        if frames.is_empty() {
+            continue;
+        }
+        for t in 1..=k {
+            let es = frame(frames, t - 1);
+            if es.is_empty() {
+                continue;
+            }
+            let xa = &ws.xs[(t - 1) * nx..t * nx];
+            let xb = &ws.xs[t * nx..(t + 1) * nx];
+            let (ca, dca) = ball_centre(p, xa, ball);
+            let (cb, dcb) = ball_centre(p, xb, ball);
+            let (val, sd) = segment_hessian(&ca, &cb, es, &p.barrier);
+            c.obstacle += val;
+            // Jacobian of a ball centre in x: columns 0, 1 the identity, column h = dc.
+            let jac = |dc: &Vector2<f64>, row: usize, col: usize| -> f64 {
+                if col < 2 {
+                    if row == col {
+                        1.0
+                    } else {
+                        0.0
+                    }
+                } else if Some(col) == heading {
+                    dc[row]
+                } else {
+                    0.0
+                }
+            };
+            let offset_curv = |x: &[f64], cpt: &Vector2<f64>, g: &Vector2<f64>| -> f64 {
+                // g · ∂²c/∂θ² = −g · (c − p)
+                -(g[0] * (cpt[0] - x[0]) + g[1] * (cpt[1] - x[1]))
+            };
+            let blocks = [
+                (t - 1, &sd.ga, &sd.haa, &dca, &ca, xa),
+                (t, &sd.gb, &sd.hbb, &dcb, &cb, xb),
+            ];
+            for (tt, g, hm, dc, cpt, x) in blocks {
+                let gx = &mut d.gx[tt * nx..(tt + 1) * nx];
+                gx[0] += g[0];
+                gx[1] += g[1];
+                if let Some(h) = heading {
+                    gx[h] += g.dot(dc);
+                }
+                let hx = &mut d.hxx[tt * nx * nx..(tt + 1) * nx * nx];
+                for i in 0..nx {
+                    for j in 0..nx {
+                        let mut s = 0.0;
+                        for a in 0..2 {
+                            for b in 0..2 {
+                                s += jac(dc, a, i) * hm[(a, b)] * jac(dc, b, j);
+                            }
+                        }
+                        hx[i * nx + j] += s;
+                    }
+                }
+                if let Some(h) = heading {
+                    if ball.offset != 0.0 {
+                        hx[h * nx + h] += offset_curv(x, cpt, g);
+                    }
+                }
+            }
+            let hc = &mut d.hcross[(t - 1) * nx * nx..t * nx * nx];
+            for i in 0..nx {
+                for j in 0..nx {
+                    let mut s = 0.0;
+                    for a in 0..2 {
+                        for b in 0..2 {
+                            s += jac(&dca, a, i) * sd.hab[(a, b)] * jac(&dcb, b, j);
+                        }
+                    }
+                    hc[i * nx + j] += s;
+                }
+            }
+        }
+    }
+    c.total = c.info + c.effort + c.obstacle;
+    c
 }

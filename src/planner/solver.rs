@@ -1,10 +1,14 @@
-//! The optimiser: OpEn's augmented Lagrangian (ALM) around PANOC, with the terminal equality
-//! `F1(u) = x̂_K − x_g ∈ {0}` in the ALM and the saturation as the set PANOC projects onto,
-//! followed by a Gauss–Newton polish of the terminal constraint.
+//! The optimiser behind [`solve`]: by default the structure-exploiting interior-point Newton
+//! method of [`super::newton`] (Riccati step, O(K) per iteration); as a fallback, and on
+//! request, OpEn's augmented Lagrangian (ALM) around PANOC, with the terminal equality
+//! `F1(u) = x̂_K − x_g ∈ {0}` in the ALM and the saturation as the set PANOC projects onto.
+//! Both are followed by a Gauss–Newton polish of the terminal constraint.
 //!
 //! Cost, gradient, `F1` and `JF1ᵀ d` are the exact functions of [`super::problem`]; no finite
-//! differences are used in the solver.
+//! differences enter a gradient or a stopping test (see `docs/solver.md` for the one
+//! differenced second derivative in the Newton matrix).
 
+use super::newton::{solve_newton, NewtonStatus, NewtonWorkspace};
 use super::problem::{evaluate, terminal_residual, terminal_vjp, Problem, Workspace};
 use crate::model::Saturation;
 use crate::{Error, Result};
@@ -19,9 +23,27 @@ use optimization_engine::{FunctionCallResult, SolverError};
 use std::cell::RefCell;
 use std::time::{Duration, Instant};
 
+/// Which optimiser [`solve`] runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SolverMethod {
+    /// Interior-point Newton with a Riccati step; falls back to [`SolverMethod::Panoc`] when
+    /// it does not converge within its iteration limit.
+    #[default]
+    Newton,
+    /// OpEn's ALM + PANOC (first order, L-BFGS).
+    Panoc,
+}
+
 /// Optimiser settings.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct SolverSettings {
+    /// Optimiser.
+    pub method: SolverMethod,
+    /// Largest number of Newton iterations before falling back to PANOC.
+    pub max_newton_iterations: usize,
+    /// Initial barrier parameter `μ_0` of the Newton method (cost units).
+    pub barrier_initial: f64,
     /// Inner (PANOC) tolerance on the fixed-point residual.
     pub tolerance: f64,
     /// Tolerance on the terminal constraint in the ALM, `‖F1(u)‖` (state units).
@@ -43,6 +65,9 @@ pub struct SolverSettings {
 impl Default for SolverSettings {
     fn default() -> Self {
         Self {
+            method: SolverMethod::Newton,
+            max_newton_iterations: 100,
+            barrier_initial: 0.1,
             tolerance: 1e-8,
             constraint_tolerance: 1e-9,
             max_outer_iterations: 60,
@@ -72,10 +97,17 @@ pub enum SolveStatus {
 pub struct SolveReport {
     /// Exit status.
     pub status: SolveStatus,
-    /// ALM outer iterations.
+    /// The optimiser that produced the result (PANOC after a Newton fallback).
+    pub method: SolverMethod,
+    /// Newton iterations spent before a fallback to PANOC (0 otherwise).
+    pub newton_iterations_before_fallback: usize,
+    /// ALM outer iterations (PANOC), or barrier parameters used (Newton).
     pub outer_iterations: usize,
-    /// PANOC iterations, all outer iterations together.
+    /// PANOC iterations, all outer iterations together, or Newton iterations.
     pub inner_iterations: usize,
+    /// Cost evaluations (Newton: stage-derivative evaluations plus line-search trials;
+    /// PANOC: not counted, 0).
+    pub evaluations: usize,
     /// Wall-clock time of the solve including the polish (ms).
     pub solve_time_ms: f64,
     /// Lagrange multipliers of the terminal constraint (for warm starts).
@@ -86,11 +118,13 @@ pub struct SolveReport {
     pub max_saturation_violation: f64,
 }
 
-/// Reusable solver memory: OpEn's ALM cache sized for `K·n_u` variables.
+/// Reusable solver memory: OpEn's ALM cache sized for `K·n_u` variables and the Newton
+/// workspace (allocated on the first Newton solve of a problem size).
 pub struct SolverCache {
     n: usize,
     n1: usize,
     alm: AlmCache,
+    newton: Option<NewtonWorkspace>,
 }
 
 impl SolverCache {
@@ -101,6 +135,7 @@ impl SolverCache {
             n,
             n1,
             alm: AlmCache::new(panoc, n1, 0),
+            newton: None,
         }
     }
     /// Whether it fits a problem of these sizes.
@@ -135,20 +170,108 @@ pub fn solve(
     ws: &mut Workspace,
 ) -> Result<SolveReport> {
     let start = Instant::now();
-    let n = p.n_decision();
     let nu = p.nu();
     let sat = p.model.saturation();
     for t in 0..p.horizon {
         sat.project(&mut u[t * nu..(t + 1) * nu]);
     }
+    let mut fallback_after = 0;
+    if settings.method == SolverMethod::Newton {
+        if !cache.newton.as_ref().is_some_and(|w| w.fits(p)) {
+            cache.newton = Some(NewtonWorkspace::new(p));
+        }
+        if let Some(nw) = cache.newton.as_mut() {
+            let guess = u.to_vec();
+            let out = solve_newton(p, u, y0, settings, nw, ws, start)?;
+            let status = match out.status {
+                NewtonStatus::Converged => Some(SolveStatus::Converged),
+                NewtonStatus::TimeLimit => Some(SolveStatus::TimeLimit),
+                NewtonStatus::IterationLimit | NewtonStatus::Failed => None,
+            };
+            if let Some(status) = status {
+                return Ok(finish(
+                    p,
+                    u,
+                    ws,
+                    start,
+                    status,
+                    SolverMethod::Newton,
+                    0,
+                    (out.barrier_updates, out.iterations, out.evaluations),
+                    out.multipliers,
+                ));
+            }
+            fallback_after = out.iterations;
+            u.copy_from_slice(&guess);
+        }
+    }
+    let (status, outer, inner, multipliers) = solve_panoc(p, u, y0, settings, cache, ws)?;
+    Ok(finish(
+        p,
+        u,
+        ws,
+        start,
+        status,
+        SolverMethod::Panoc,
+        fallback_after,
+        (outer, inner, 0),
+        multipliers,
+    ))
+}
+
+/// Polishes the terminal constraint and assembles the report.
+#[allow(clippy::too_many_arguments)]
+fn finish(
+    p: &Problem,
+    u: &mut [f64],
+    ws: &mut Workspace,
+    start: Instant,
+    status: SolveStatus,
+    method: SolverMethod,
+    newton_iterations_before_fallback: usize,
+    (outer, inner, evaluations): (usize, usize, usize),
+    multipliers: Vec<f64>,
+) -> SolveReport {
+    let nu = p.nu();
+    let sat = p.model.saturation();
+    let terminal = polish_terminal(p, u, ws);
+    let max_sat = (0..p.horizon)
+        .map(|t| sat.violation(&u[t * nu..(t + 1) * nu]))
+        .fold(0.0, f64::max);
+    SolveReport {
+        status,
+        method,
+        newton_iterations_before_fallback,
+        outer_iterations: outer,
+        inner_iterations: inner,
+        evaluations,
+        solve_time_ms: start.elapsed().as_secs_f64() * 1e3,
+        multipliers,
+        terminal_residual: terminal,
+        max_saturation_violation: max_sat,
+    }
+}
+
+/// ALM + PANOC from `u` (already projected onto the saturation set).
+fn solve_panoc(
+    p: &Problem,
+    u: &mut [f64],
+    y0: &[f64],
+    settings: &SolverSettings,
+    cache: &mut SolverCache,
+    ws: &mut Workspace,
+) -> Result<RawReport> {
+    let n = p.n_decision();
+    let sat = p.model.saturation();
     let (lo, hi);
-    let report = match sat {
+    match sat {
         Saturation::Ball { radius } => {
+            let nu = p.nu();
             let mut set = CartesianProduct::new_with_capacity(p.horizon);
             for t in 0..p.horizon {
                 set = set.add_constraint((t + 1) * nu, Ball2::new(None, radius));
             }
-            solve_with(p, u, y0, settings, cache, ws, set)?
+            solve_with(p, u, y0, settings, cache, ws, set)
         }
         Saturation::Box { limit } => {
             lo = vec![-limit; n];
@@ -161,23 +284,9 @@ pub fn solve(
                 cache,
                 ws,
                 Rectangle::new(Some(&lo), Some(&hi)),
-            )?
+            )
         }
-    };
-    let (status, outer, inner, multipliers) = report;
-    let terminal = polish_terminal(p, u, ws);
-    let max_sat = (0..p.horizon)
-        .map(|t| sat.violation(&u[t * nu..(t + 1) * nu]))
-        .fold(0.0, f64::max);
-    Ok(SolveReport {
-        status,
-        outer_iterations: outer,
-        inner_iterations: inner,
-        solve_time_ms: start.elapsed().as_secs_f64() * 1e3,
-        multipliers,
-        terminal_residual: terminal,
-        max_saturation_violation: max_sat,
-    })
+    }
 }
 
 type RawReport = (SolveStatus, usize, usize, Vec<f64>);
