@@ -33,7 +33,8 @@
 //! saturation set, so the returned plan satisfies it exactly.
 
 use super::problem::{
-    evaluate, stage_derivatives, terminal_residual, Problem, StageDerivatives, Workspace,
+    stage_derivatives, terminal_from_last_rollout, terminal_residual, Problem, StageDerivatives,
+    Workspace,
 };
 use crate::model::Saturation;
 use crate::{Error, Result};
@@ -96,6 +97,8 @@ pub(crate) struct NewtonWorkspace {
     n1: usize,
     mc: usize,
     sd: StageDerivatives,
+    sd_trial: StageDerivatives,
+    j_trial: f64,
     z: Vec<f64>,
     dz: Vec<f64>,
     slack: Vec<f64>,
@@ -145,6 +148,8 @@ impl NewtonWorkspace {
             n1,
             mc,
             sd: StageDerivatives::new(nx, k),
+            sd_trial: StageDerivatives::new(nx, k),
+            j_trial: 0.0,
             z: vec![0.0; k * mc],
             dz: vec![0.0; k * mc],
             slack: vec![0.0; k * mc],
@@ -581,8 +586,10 @@ fn non_finite(what: &str, value: f64) -> Error {
     }
 }
 
-/// Barrier merit `φ_μ(u) + ρ‖F1(u)‖₁`, or `None` outside the saturation interior or when
-/// the cost is not finite. Uses `nw.trial`, fills `nw.slack_trial`, `nw.resid_trial`.
+/// Barrier merit `φ_μ(u) + ρ‖F1(u)‖₁` at `nw.trial`, or `None` outside the saturation
+/// interior or when the cost is not finite. Fills `nw.slack_trial`, `nw.resid_trial` and the
+/// trial's stage derivatives `nw.sd_trial` (reused as the next iterate's when accepted, and
+/// the same arithmetic as the current iterate's merit).
 fn merit_at_trial(
     p: &Problem,
     ws: &mut Workspace,
@@ -603,11 +610,12 @@ fn merit_at_trial(
             log_sum += v.ln();
         }
     }
-    let j = evaluate(p, &nw.trial, ws, None).total;
+    let j = stage_derivatives(p, &nw.trial, ws, &mut nw.sd_trial).total;
     if !j.is_finite() {
         return None;
     }
-    terminal_residual(p, &nw.trial, ws, &mut nw.resid_trial);
+    nw.j_trial = j;
+    terminal_from_last_rollout(p, ws, &mut nw.resid_trial);
     let l1: f64 = nw.resid_trial.iter().map(|v| v.abs()).sum();
     Some(j - mu * log_sum + rho * l1)
 }
@@ -825,6 +833,9 @@ pub(crate) fn solve_newton(
             }
             if accepted {
                 u.copy_from_slice(&nw.trial);
+                std::mem::swap(&mut nw.sd, &mut nw.sd_trial);
+                std::mem::swap(&mut nw.resid, &mut nw.resid_trial);
+                j_cost = nw.j_trial;
                 nw.slack.copy_from_slice(&nw.slack_trial);
                 let az = alpha_z;
                 for ((z, dz), s) in nw.z.iter_mut().zip(&nw.dz).zip(&nw.slack) {
@@ -837,6 +848,9 @@ pub(crate) fn solve_newton(
                 reg_last = reg;
                 break;
             }
+            // Restore the Jacobians of the current iterate for the regularised retry.
+            stage_derivatives(p, u, ws, &mut nw.sd);
+            out.evaluations += 1;
             reg = next_reg(reg, reg_last);
         }
         if !accepted {
@@ -844,15 +858,7 @@ pub(crate) fn solve_newton(
             break;
         }
         out.iterations += 1;
-        j_cost = stage_derivatives(p, u, ws, &mut nw.sd).total;
-        out.evaluations += 1;
-        if !j_cost.is_finite() {
-            return Err(non_finite("cost", j_cost));
-        }
-        terminal_residual(p, u, ws, &mut nw.resid);
     }
-    // Leave the workspace's Jacobians and states at the final iterate.
-    stage_derivatives(p, u, ws, &mut nw.sd);
     out.multipliers = multipliers;
     Ok(out)
 }

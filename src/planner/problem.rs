@@ -370,6 +370,11 @@ pub fn terminal_residual(p: &Problem, u: &[f64], ws: &mut Workspace, out: &mut [
     terminal_from_rollout(p, ws, out);
 }
 
+/// Terminal residual `F1` of the last rollout held in `ws` (no new rollout).
+pub fn terminal_from_last_rollout(p: &Problem, ws: &Workspace, out: &mut [f64]) {
+    terminal_from_rollout(p, ws, out);
+}
+
 fn terminal_from_rollout(p: &Problem, ws: &Workspace, out: &mut [f64]) {
     let xk = ws.state(p.horizon);
     for (i, o) in out.iter_mut().enumerate() {

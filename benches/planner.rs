@@ -1,0 +1,222 @@
+//! Planner timings on the shared vectors (`../shared/vectors`, SPEC §3): one cost+gradient
+//! evaluation, one full solve (Newton, the default), a before/after table against PANOC, and
+//! a K-scaling sweep of the convex instance (K = 30…480 at the same path length and duration,
+//! `dt = 4 s / K`), printed as medians with iteration counts.
+//!
+//! Run: `cargo bench --bench planner`.
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use nalgebra::{DMatrix, Matrix2, Vector2};
+use serde_json::Value;
+use slap::geometry::Ellipse;
+use slap::model::{Holonomic2d, InfoAggregation, Landmark, NoiseGrowth, RangeBearing};
+use slap::planner::{
+    evaluate, solve, BarrierEllipse, BarrierSettings, BodyBall, Problem, SolveReport, SolverCache,
+    SolverMethod, SolverSettings, Workspace,
+};
+use std::hint::black_box;
+use std::time::Instant;
+
+/// One shared vector instance, owned.
+struct Vector {
+    model: Holonomic2d,
+    sensor: RangeBearing,
+    inst: Value,
+}
+
+fn num(v: &Value) -> f64 {
+    v.as_f64().unwrap_or(f64::NAN)
+}
+fn pair(v: &Value) -> [f64; 2] {
+    [num(&v[0]), num(&v[1])]
+}
+
+impl Vector {
+    fn load(name: &str) -> Self {
+        let path = format!(
+            "{}/../shared/vectors/{name}.instance.json",
+            env!("CARGO_MANIFEST_DIR")
+        );
+        let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path}: {e}"));
+        let inst: Value = serde_json::from_str(&text).expect("valid JSON");
+        let noise = NoiseGrowth {
+            sigma0: 0.01,
+            kappa: 0.0,
+        };
+        let landmarks = inst["landmarks"]
+            .as_array()
+            .expect("landmarks")
+            .iter()
+            .map(|l| Landmark { position: pair(l) })
+            .collect();
+        Self {
+            model: Holonomic2d {
+                process_noise: [0.0; 2],
+                u_max: num(&inst["u_max"]),
+            },
+            sensor: RangeBearing {
+                landmarks,
+                range: noise,
+                bearing: noise,
+                max_range: None,
+                heading_index: None,
+                aggregation: InfoAggregation::Sum,
+            },
+            inst,
+        }
+    }
+
+    /// The instance with horizon `k` and step `dt` (the file's when `None`).
+    fn problem(&self, k_dt: Option<(usize, f64)>) -> Problem<'_> {
+        let i = &self.inst;
+        let (k, dt) = k_dt.unwrap_or((i["K"].as_u64().expect("K") as usize, num(&i["dt"])));
+        let s = &i["S0"];
+        let s0 = DMatrix::from_row_slice(
+            2,
+            2,
+            &[num(&s[0][0]), num(&s[0][1]), num(&s[1][0]), num(&s[1][1])],
+        );
+        let b = &i["barrier"];
+        let barrier = BarrierSettings {
+            weight: num(&b["M"]),
+            q: num(&b["q"]),
+            axis_points: b["m"].as_u64().expect("m") as usize,
+            line_samples: b["n_s"].as_u64().expect("n_s") as usize,
+            eps: num(&b["eps"]),
+            axis_weight: num(&b["axis_weight"]),
+        };
+        let ellipses: Vec<BarrierEllipse> = i["ellipses"]
+            .as_array()
+            .expect("ellipses")
+            .iter()
+            .map(|e| {
+                let c = pair(&e["c"]);
+                let p = &e["P"];
+                let pm = Matrix2::new(num(&p[0][0]), num(&p[0][1]), num(&p[1][0]), num(&p[1][1]));
+                BarrierEllipse::new(
+                    Ellipse::new(Vector2::new(c[0], c[1]), pm),
+                    barrier.axis_points,
+                )
+            })
+            .collect();
+        Problem {
+            model: &self.model,
+            sensor: &self.sensor,
+            dt,
+            horizon: k,
+            x0: pair(&i["x0_hat"]).to_vec(),
+            goal: pair(&i["goal"]).to_vec(),
+            info_weight: num(&i["lambda_info"]),
+            effort_weight: pair(&i["V"]).to_vec(),
+            moments: vec![s0; k],
+            balls: vec![BodyBall {
+                offset: 0.0,
+                radius: 0.0,
+            }],
+            obstacles: if ellipses.is_empty() {
+                vec![]
+            } else {
+                vec![vec![ellipses]]
+            },
+            barrier,
+        }
+    }
+
+    fn u_init(&self) -> Vec<f64> {
+        self.inst["u_init"]
+            .as_array()
+            .expect("u_init")
+            .iter()
+            .flat_map(pair)
+            .collect()
+    }
+}
+
+/// Constant-speed straight line to the goal.
+fn straight(p: &Problem) -> Vec<f64> {
+    let t = p.horizon as f64 * p.dt;
+    let v = [(p.goal[0] - p.x0[0]) / t, (p.goal[1] - p.x0[1]) / t];
+    (0..p.horizon).flat_map(|_| v).collect()
+}
+
+fn run(p: &Problem, u0: &[f64], settings: &SolverSettings) -> (SolveReport, f64) {
+    let mut ws = Workspace::new(2, 2, p.horizon);
+    let mut cache = SolverCache::new(p.n_decision(), 2, settings);
+    let mut u = u0.to_vec();
+    let t = Instant::now();
+    let rep = solve(p, &mut u, &[0.0, 0.0], settings, &mut cache, &mut ws).expect("solve");
+    (rep, t.elapsed().as_secs_f64() * 1e3)
+}
+
+fn median_ms(
+    p: &Problem,
+    u0: &[f64],
+    settings: &SolverSettings,
+    reps: usize,
+) -> (SolveReport, f64) {
+    let mut times = Vec::with_capacity(reps);
+    let mut last = None;
+    for _ in 0..reps {
+        let (r, ms) = run(p, u0, settings);
+        times.push(ms);
+        last = Some(r);
+    }
+    times.sort_by(f64::total_cmp);
+    (last.expect("reps ≥ 1"), times[reps / 2])
+}
+
+fn bench_planner(c: &mut Criterion) {
+    let newton = SolverSettings::default();
+    let panoc = SolverSettings {
+        method: SolverMethod::Panoc,
+        ..SolverSettings::default()
+    };
+    println!("vector   method  median_ms  outer  inner  evaluations");
+    for name in ["convex", "static3"] {
+        let v = Vector::load(name);
+        let p = v.problem(None);
+        let u0 = v.u_init();
+        for (label, s, reps) in [("newton", &newton, 51), ("panoc", &panoc, 3)] {
+            let (r, ms) = median_ms(&p, &u0, s, reps);
+            println!(
+                "{name:8} {label:7} {ms:9.3}  {:5}  {:5}  {:11}",
+                r.outer_iterations, r.inner_iterations, r.evaluations
+            );
+        }
+        let mut ws = Workspace::new(2, 2, p.horizon);
+        let mut grad = vec![0.0; p.n_decision()];
+        c.bench_function(&format!("planner/{name}/cost_gradient"), |b| {
+            b.iter(|| evaluate(&p, black_box(&u0), &mut ws, Some(&mut grad)).total)
+        });
+        let mut cache = SolverCache::new(p.n_decision(), 2, &newton);
+        let mut u = u0.clone();
+        c.bench_function(&format!("planner/{name}/solve_newton"), |b| {
+            b.iter(|| {
+                u.copy_from_slice(&u0);
+                solve(&p, &mut u, &[0.0, 0.0], &newton, &mut cache, &mut ws).map(|r| r.status)
+            })
+        });
+    }
+    // K-scaling: the convex instance over the same 4 s, straight-line start.
+    let v = Vector::load("convex");
+    println!("K-scaling (convex, 4 s horizon, straight start)");
+    println!("    K  median_ms  us_per_iter  iterations  evaluations");
+    for k in [30, 60, 120, 240, 480] {
+        let p = v.problem(Some((k, 4.0 / k as f64)));
+        let u0 = straight(&p);
+        let (r, ms) = median_ms(&p, &u0, &newton, 51);
+        println!(
+            "{k:5}  {ms:9.4}  {:11.2}  {:10}  {:11}",
+            1e3 * ms / r.inner_iterations.max(1) as f64,
+            r.inner_iterations,
+            r.evaluations
+        );
+    }
+}
+
+criterion_group! {
+    name = benches;
+    config = Criterion::default().sample_size(30);
+    targets = bench_planner
+}
+criterion_main!(benches);
