@@ -49,6 +49,12 @@ const THETA_MU: f64 = 1.5;
 const TAU_MIN: f64 = 0.99;
 const KAPPA_SIGMA: f64 = 1e10;
 const S_MAX: f64 = 100.0;
+/// IPOPT's "acceptable level": stop when the scaled optimality error stays below
+/// `ACCEPTABLE_FACTOR × tolerance` (complementarity below `tolerance`, the terminal
+/// constraint met) for `ACCEPTABLE_ITERATIONS` consecutive iterations. Guards against the
+/// stall of the dual residual at `μ ≈ tolerance/10` with strongly active saturation.
+const ACCEPTABLE_FACTOR: f64 = 1e4;
+const ACCEPTABLE_ITERATIONS: usize = 5;
 /// Armijo constant.
 const ARMIJO: f64 = 1e-4;
 /// Smallest accepted step length.
@@ -682,6 +688,7 @@ pub(crate) fn solve_newton(
     };
     let mut rho = 1.0_f64;
     let mut reg_last = 0.0_f64;
+    let mut acceptable_run = 0;
     let mut j_cost = stage_derivatives(p, u, ws, &mut nw.sd).total;
     out.evaluations += 1;
     if !j_cost.is_finite() {
@@ -725,6 +732,14 @@ pub(crate) fn solve_newton(
         };
         let err = |mu: f64| (dual_inf / s_d).max(primal_inf).max(compl(mu) / s_c);
         if err(0.0) <= tol && primal_inf <= settings.constraint_tolerance {
+            out.status = NewtonStatus::Converged;
+            break;
+        }
+        let acceptable = err(0.0) <= ACCEPTABLE_FACTOR * tol
+            && compl(0.0) <= tol
+            && primal_inf <= settings.constraint_tolerance;
+        acceptable_run = if acceptable { acceptable_run + 1 } else { 0 };
+        if acceptable_run >= ACCEPTABLE_ITERATIONS {
             out.status = NewtonStatus::Converged;
             break;
         }
