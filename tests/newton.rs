@@ -89,9 +89,9 @@ fn newton_and_panoc_agree_on_random_convex_point_robot_instances() {
             u_max,
         };
         let sens = sensor(&landmarks, None);
-        let a = rng.random_range(0.02..0.3);
-        let b = rng.random_range(0.02..0.3);
-        let c = rng.random_range(-0.5..0.5) * (a * b as f64).sqrt();
+        let a: f64 = rng.random_range(0.02..0.3);
+        let b: f64 = rng.random_range(0.02..0.3);
+        let c = rng.random_range(-0.5..0.5) * (a * b).sqrt();
         let s0 = DMatrix::from_row_slice(2, 2, &[a, c, c, b]);
         let p = Problem {
             model: &model,

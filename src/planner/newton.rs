@@ -32,6 +32,9 @@
 //! with IPOPT's superlinear rule (Wächter & Biegler 2006). Iterates stay strictly inside the
 //! saturation set, so the returned plan satisfies it exactly.
 
+// Small dense kernels (n_x, n_u ≤ 4) index several arrays in one loop.
+#![allow(clippy::needless_range_loop)]
+
 use super::problem::{
     stage_derivatives, terminal_from_last_rollout, terminal_residual, Problem, StageDerivatives,
     Workspace,
@@ -276,7 +279,7 @@ fn cholesky(a: &mut [f64], n: usize) -> bool {
         for k in 0..j {
             d -= a[j * n + k] * a[j * n + k];
         }
-        if !(d > 0.0 && d.is_finite()) {
+        if d.is_nan() || d <= 0.0 || d.is_infinite() {
             return false;
         }
         let d = d.sqrt();
@@ -318,7 +321,7 @@ fn small_solve(m: &mut [f64], n: usize, b: &mut [f64]) -> bool {
         let piv = (c..n)
             .max_by(|&i, &j| m[i * n + c].abs().total_cmp(&m[j * n + c].abs()))
             .unwrap_or(c);
-        if !(m[piv * n + c].abs() > 1e-14 * scale) {
+        if m[piv * n + c].abs().is_nan() || m[piv * n + c].abs() <= 1e-14 * scale {
             return false;
         }
         if piv != c {
@@ -610,7 +613,7 @@ fn merit_at_trial(
         let s = &mut nw.slack_trial[t * mc..(t + 1) * mc];
         slacks(sat, &nw.trial[t * nu..(t + 1) * nu], s);
         for v in s.iter() {
-            if !(*v > 0.0) {
+            if v.is_nan() || *v <= 0.0 {
                 return None;
             }
             log_sum += v.ln();
@@ -828,7 +831,7 @@ pub(crate) fn solve_newton(
                 .map(|(g, d)| g * d)
                 .sum::<f64>()
                 - rho * l1;
-            if !(slope <= 0.0) {
+            if slope.is_nan() || slope > 0.0 {
                 reg = next_reg(reg, reg_last);
                 continue;
             }

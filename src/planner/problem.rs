@@ -257,7 +257,7 @@ fn ball_centre(p: &Problem, x: &[f64], ball: &BodyBall) -> (Vector2<f64>, Vector
     }
 }
 
-fn frame<'b>(frames: &'b [Vec<BarrierEllipse>], t: usize) -> &'b [BarrierEllipse] {
+fn frame(frames: &[Vec<BarrierEllipse>], t: usize) -> &[BarrierEllipse] {
     &frames[t.min(frames.len().saturating_sub(1))]
 }
 

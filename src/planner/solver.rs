@@ -435,7 +435,7 @@ fn polish_terminal(p: &Problem, u: &mut [f64], ws: &mut Workspace) -> f64 {
         let mut rt = vec![0.0; n1];
         terminal_residual(p, &trial, ws, &mut rt);
         let nt = rt.iter().map(|v| v * v).sum::<f64>().sqrt();
-        if !(nt < norm) {
+        if nt.is_nan() || nt >= norm {
             break;
         }
         u.copy_from_slice(&trial);
