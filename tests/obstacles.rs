@@ -73,7 +73,10 @@ fn self_intersecting_polygon_is_an_error_naming_the_obstacle() {
 #[test]
 fn degenerate_polygon_is_an_error() {
     let line = "[[obstacles]]\npolygon = [[1.0, 1.0], [2.0, 2.0], [3.0, 3.0]]\n";
-    assert_eq!(key_of(load(&scenario_text([3.0, 0.0], line, 30)).unwrap_err()), "obstacles[0].polygon");
+    assert_eq!(
+        key_of(load(&scenario_text([3.0, 0.0], line, 30)).unwrap_err()),
+        "obstacles[0].polygon"
+    );
 }
 
 #[test]
@@ -97,11 +100,18 @@ fn one_obstacle_gives_two_classes_on_opposite_sides() {
     assert_eq!(plan.candidates.len(), 2, "two homotopy classes");
     let side = |c: &slap::planner::Candidate| {
         // Signed lateral position where the path passes the obstacle (x = 1.5).
-        let t = c.trajectory.iter().min_by(|a, b| (a[0] - 1.5).abs().total_cmp(&(b[0] - 1.5).abs())).unwrap();
+        let t = c
+            .trajectory
+            .iter()
+            .min_by(|a, b| (a[0] - 1.5).abs().total_cmp(&(b[0] - 1.5).abs()))
+            .unwrap();
         t[1]
     };
     let (a, b) = (side(&plan.candidates[0]), side(&plan.candidates[1]));
-    assert!(a * b < 0.0 && a.abs() > 0.3 && b.abs() > 0.3, "sides {a} and {b}");
+    assert!(
+        a * b < 0.0 && a.abs() > 0.3 && b.abs() > 0.3,
+        "sides {a} and {b}"
+    );
     for c in &plan.candidates {
         assert!(!c.enters_obstacle, "{} enters an obstacle", c.label);
         assert!(c.solve.terminal_residual < 1e-8);
@@ -112,7 +122,13 @@ fn one_obstacle_gives_two_classes_on_opposite_sides() {
 #[test]
 fn walled_in_goal_is_a_clear_outcome_not_a_plan_through_a_wall() {
     // Four boxes enclose the goal at (3, 0).
-    let ring = [rect(2.2, -0.9, 3.8, -0.6), rect(2.2, 0.6, 3.8, 0.9), rect(2.2, -0.6, 2.5, 0.6), rect(3.5, -0.6, 3.8, 0.6)].concat();
+    let ring = [
+        rect(2.2, -0.9, 3.8, -0.6),
+        rect(2.2, 0.6, 3.8, 0.9),
+        rect(2.2, -0.6, 2.5, 0.6),
+        rect(3.5, -0.6, 3.8, 0.6),
+    ]
+    .concat();
     let sc = load(&scenario_text([3.0, 0.0], &ring, 30)).unwrap();
     let (plan, ..) = slap::app::first_plan(&sc, 1).unwrap();
     assert_eq!(plan.status, PlanStatus::NoCollisionFreePlan);
@@ -120,5 +136,8 @@ fn walled_in_goal_is_a_clear_outcome_not_a_plan_through_a_wall() {
     let run = slap::sim::run(&sc, 1).unwrap();
     assert!(!run.summary.success);
     assert_eq!(run.summary.collisions, 0);
-    assert!(run.steps.iter().any(|s| s.events.iter().any(|e| e.contains("no collision-free plan"))));
+    assert!(run.steps.iter().any(|s| s
+        .events
+        .iter()
+        .any(|e| e.contains("no collision-free plan"))));
 }

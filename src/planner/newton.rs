@@ -36,8 +36,8 @@
 #![allow(clippy::needless_range_loop)]
 
 use super::problem::{
-    stage_derivatives, terminal_from_last_rollout, terminal_residual, Problem, StageDerivatives,
-    Workspace,
+    stage_derivatives, terminal_from_last_rollout, terminal_residual, trajectory_enters_obstacle,
+    Problem, StageDerivatives, Workspace,
 };
 use crate::model::Saturation;
 use crate::{Error, Result};
@@ -596,7 +596,8 @@ fn non_finite(what: &str, value: f64) -> Error {
 }
 
 /// Barrier merit `φ_μ(u) + ρ‖F1(u)‖₁` at `nw.trial`, or `None` outside the saturation
-/// interior or when the cost is not finite. Fills `nw.slack_trial`, `nw.resid_trial` and the
+/// interior, when the cost is not finite, or (with `guard`) when the trial trajectory enters
+/// an obstacle ellipse. Fills `nw.slack_trial`, `nw.resid_trial` and the
 /// trial's stage derivatives `nw.sd_trial` (reused as the next iterate's when accepted, and
 /// the same arithmetic as the current iterate's merit).
 fn merit_at_trial(
@@ -605,6 +606,7 @@ fn merit_at_trial(
     nw: &mut NewtonWorkspace,
     mu: f64,
     rho: f64,
+    guard: bool,
 ) -> Option<f64> {
     let (nu, mc) = (nw.nu, nw.mc);
     let sat = p.model.saturation();
@@ -620,7 +622,9 @@ fn merit_at_trial(
         }
     }
     let j = stage_derivatives(p, &nw.trial, ws, &mut nw.sd_trial).total;
-    if !j.is_finite() {
+    if !j.is_finite()
+        || (guard && trajectory_enters_obstacle(p.model, &ws.xs, &p.balls, &p.obstacles))
+    {
         return None;
     }
     nw.j_trial = j;
@@ -697,6 +701,11 @@ pub(crate) fn solve_newton(
     if !j_cost.is_finite() {
         return Err(non_finite("cost", j_cost));
     }
+    // Homotopy guard: from a collision-free start, no accepted step may carry the trajectory
+    // into an ellipse (the barrier is soft; the paper keeps each plan in its initial class
+    // by a limited line-search step). `stage_derivatives` left the rollout in `ws.xs`.
+    let guard = !p.obstacles.is_empty()
+        && !trajectory_enters_obstacle(p.model, &ws.xs, &p.balls, &p.obstacles);
     terminal_residual(p, u, ws, &mut nw.resid);
     for _ in 0..settings.max_newton_iterations {
         if let Some(ms) = settings.max_time_ms {
@@ -841,7 +850,7 @@ pub(crate) fn solve_newton(
                     nw.trial[i] = u[i] + alpha * nw.step[i];
                 }
                 out.evaluations += 1;
-                if let Some(m) = merit_at_trial(p, ws, nw, mu, rho) {
+                if let Some(m) = merit_at_trial(p, ws, nw, mu, rho, guard) {
                     if m <= merit0 + ARMIJO * alpha * slope + 10.0 * f64::EPSILON * merit0.abs() {
                         accepted = true;
                         break;

@@ -292,7 +292,9 @@ pub fn trajectory_enters_obstacle(
         }
     };
     for (bi, ball) in balls.iter().enumerate() {
-        let Some(frames) = obstacles.get(bi) else { continue };
+        let Some(frames) = obstacles.get(bi) else {
+            continue;
+        };
         if frames.is_empty() {
             continue;
         }
@@ -780,14 +782,29 @@ pub fn stage_derivatives(
 mod tests {
     use super::*;
     use crate::geometry::Ellipse;
-    use crate::model::{Holonomic2d, InfoAggregation, Landmark, Mecanum, MecanumGeometry, NoiseGrowth, RangeBearing};
+    use crate::model::{
+        Holonomic2d, InfoAggregation, Landmark, Mecanum, MecanumGeometry, NoiseGrowth, RangeBearing,
+    };
     use nalgebra::{Matrix2, Vector2};
 
     fn sensor(heading: Option<usize>) -> RangeBearing {
         RangeBearing {
-            landmarks: vec![Landmark { position: [1.0, -0.5] }, Landmark { position: [0.2, 1.4] }],
-            range: NoiseGrowth { sigma0: 0.01, kappa: 0.05 },
-            bearing: NoiseGrowth { sigma0: 0.01, kappa: 0.05 },
+            landmarks: vec![
+                Landmark {
+                    position: [1.0, -0.5],
+                },
+                Landmark {
+                    position: [0.2, 1.4],
+                },
+            ],
+            range: NoiseGrowth {
+                sigma0: 0.01,
+                kappa: 0.05,
+            },
+            bearing: NoiseGrowth {
+                sigma0: 0.01,
+                kappa: 0.05,
+            },
             max_range: None,
             heading_index: heading,
             aggregation: InfoAggregation::Sum,
@@ -798,8 +815,17 @@ mod tests {
         // K distinct frames: the ellipse drifts and turns over the horizon.
         (0..k)
             .map(|t| {
-                let e = Ellipse::new(Vector2::new(0.9, 0.6), Matrix2::new(6.0, 1.0, 1.0, 4.0) / (radius_scale * radius_scale));
-                vec![BarrierEllipse::new(e.moved(Vector2::new(0.9 + 0.01 * t as f64, 0.6 - 0.005 * t as f64), 0.03 * t as f64), 10)]
+                let e = Ellipse::new(
+                    Vector2::new(0.9, 0.6),
+                    Matrix2::new(6.0, 1.0, 1.0, 4.0) / (radius_scale * radius_scale),
+                );
+                vec![BarrierEllipse::new(
+                    e.moved(
+                        Vector2::new(0.9 + 0.01 * t as f64, 0.6 - 0.005 * t as f64),
+                        0.03 * t as f64,
+                    ),
+                    10,
+                )]
             })
             .collect()
     }
@@ -814,7 +840,9 @@ mod tests {
             let (mut up, mut um) = (u.to_vec(), u.to_vec());
             up[i] += h;
             um[i] -= h;
-            let num = (evaluate(p, &up, &mut ws, None).total - evaluate(p, &um, &mut ws, None).total) / (2.0 * h);
+            let num = (evaluate(p, &up, &mut ws, None).total
+                - evaluate(p, &um, &mut ws, None).total)
+                / (2.0 * h);
             worst = worst.max((g[i] - num).abs() / num.abs().max(1.0));
         }
         worst
@@ -822,7 +850,10 @@ mod tests {
 
     #[test]
     fn point_robot_gradient_with_time_varying_obstacles_matches_finite_differences() {
-        let model = Holonomic2d { process_noise: [0.0; 2], u_max: 1.0 };
+        let model = Holonomic2d {
+            process_noise: [0.0; 2],
+            u_max: 1.0,
+        };
         let sens = sensor(None);
         let k = 12;
         let p = Problem {
@@ -835,22 +866,37 @@ mod tests {
             info_weight: 0.7,
             effort_weight: vec![1.0, 2.0],
             moments: vec![DMatrix::from_row_slice(2, 2, &[0.1, 0.02, 0.02, 0.05]); k],
-            balls: vec![BodyBall { offset: 0.0, radius: 0.1 }],
+            balls: vec![BodyBall {
+                offset: 0.0,
+                radius: 0.1,
+            }],
             obstacles: vec![frames(1.0, k)],
             barrier: BarrierSettings::default(),
         };
-        let u: Vec<f64> = (0..2 * k).map(|i| 0.4 + 0.3 * ((i as f64) * 0.7).sin()).collect();
+        let u: Vec<f64> = (0..2 * k)
+            .map(|i| 0.4 + 0.3 * ((i as f64) * 0.7).sin())
+            .collect();
         let err = fd_check(&p, &u);
         assert!(err < 1e-5, "relative gradient error {err}");
     }
 
     #[test]
     fn mecanum_two_ball_gradient_matches_finite_differences() {
-        let model = Mecanum { geometry: MecanumGeometry::YOUBOT, process_noise: [0.0; 3], omega_max: 12.0 };
+        let model = Mecanum {
+            geometry: MecanumGeometry::YOUBOT,
+            process_noise: [0.0; 3],
+            omega_max: 12.0,
+        };
         let sens = sensor(Some(2));
         let k = 10;
-        let s0 = DMatrix::from_row_slice(3, 3, &[0.05, 0.01, 0.0, 0.01, 0.04, 0.005, 0.0, 0.005, 0.02]);
-        let nominal: Vec<f64> = (0..4 * k).map(|i| 3.0 + 2.0 * ((i as f64) * 1.3).cos()).collect();
+        let s0 = DMatrix::from_row_slice(
+            3,
+            3,
+            &[0.05, 0.01, 0.0, 0.01, 0.04, 0.005, 0.0, 0.005, 0.02],
+        );
+        let nominal: Vec<f64> = (0..4 * k)
+            .map(|i| 3.0 + 2.0 * ((i as f64) * 1.3).cos())
+            .collect();
         let p = Problem {
             model: &model,
             sensor: &sens,
@@ -861,7 +907,16 @@ mod tests {
             info_weight: 0.5,
             effort_weight: vec![0.02; 4],
             moments: Problem::propagate_moments(&model, &[0.0, 0.1, 0.3], &s0, &nominal, 0.2),
-            balls: vec![BodyBall { offset: 0.145, radius: 0.24 }, BodyBall { offset: -0.145, radius: 0.24 }],
+            balls: vec![
+                BodyBall {
+                    offset: 0.145,
+                    radius: 0.24,
+                },
+                BodyBall {
+                    offset: -0.145,
+                    radius: 0.24,
+                },
+            ],
             obstacles: vec![frames(1.2, 1), frames(1.2, 1)],
             barrier: BarrierSettings::default(),
         };
@@ -871,7 +926,11 @@ mod tests {
 
     #[test]
     fn terminal_vjp_is_the_transposed_jacobian() {
-        let model = Mecanum { geometry: MecanumGeometry::YOUBOT, process_noise: [0.0; 3], omega_max: 12.0 };
+        let model = Mecanum {
+            geometry: MecanumGeometry::YOUBOT,
+            process_noise: [0.0; 3],
+            omega_max: 12.0,
+        };
         let sens = sensor(Some(2));
         let k = 6;
         let p = Problem {
@@ -884,7 +943,10 @@ mod tests {
             info_weight: 0.0,
             effort_weight: vec![1.0; 4],
             moments: vec![DMatrix::zeros(3, 3); k],
-            balls: vec![BodyBall { offset: 0.0, radius: 0.0 }],
+            balls: vec![BodyBall {
+                offset: 0.0,
+                radius: 0.0,
+            }],
             obstacles: vec![],
             barrier: BarrierSettings::default(),
         };

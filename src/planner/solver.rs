@@ -9,7 +9,10 @@
 //! differenced second derivative in the Newton matrix).
 
 use super::newton::{solve_newton, NewtonStatus, NewtonWorkspace};
-use super::problem::{evaluate, terminal_residual, terminal_vjp, Problem, Workspace};
+use super::problem::{
+    evaluate, rollout, terminal_residual, terminal_vjp, trajectory_enters_obstacle, Problem,
+    Workspace,
+};
 use crate::model::Saturation;
 use crate::{Error, Result};
 use nalgebra::{DMatrix, DVector};
@@ -291,6 +294,10 @@ fn solve_panoc(
 
 type RawReport = (SolveStatus, usize, usize, Vec<f64>);
 
+/// Cost added (PANOC path only) at points whose trajectory enters an obstacle ellipse when
+/// the start did not: far above any plan's cost, finite so OpEn keeps going.
+const CROSSING_PENALTY: f64 = 1e12;
+
 fn solve_with<C: Constraint>(
     p: &Problem,
     u: &mut [f64],
@@ -301,9 +308,19 @@ fn solve_with<C: Constraint>(
     bounds: C,
 ) -> Result<RawReport> {
     let n1 = p.goal.len();
+    // Homotopy guard (as in the Newton line search): from a collision-free start, a point
+    // whose trajectory enters an ellipse gets a prohibitive (finite) cost, so PANOC's line
+    // search refuses it.
+    rollout(p, u, ws, false);
+    let guard = !p.obstacles.is_empty()
+        && !trajectory_enters_obstacle(p.model, &ws.xs, &p.balls, &p.obstacles);
     let wsc = RefCell::new(std::mem::replace(ws, Workspace::new(0, 0, 0)));
     let f = |u: &[f64], cost: &mut f64| -> FunctionCallResult {
-        *cost = evaluate(p, u, &mut wsc.borrow_mut(), None).total;
+        let mut w = wsc.borrow_mut();
+        *cost = evaluate(p, u, &mut w, None).total;
+        if guard && trajectory_enters_obstacle(p.model, &w.xs, &p.balls, &p.obstacles) {
+            *cost += CROSSING_PENALTY;
+        }
         if cost.is_finite() {
             Ok(())
         } else {
