@@ -68,19 +68,24 @@ fn exit_code(e: &Error) -> u8 {
     }
 }
 
+/// Prints to stdout; a closed pipe (`slap run … | head`) is not an error worth a panic.
+fn say(text: &str) {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    let _ = writeln!(out, "{text}");
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Run { file, seed, out } => {
-            app::run_command(&file, seed, out.as_deref()).map(|s| println!("{s}"))
+            app::run_command(&file, seed, out.as_deref()).map(|s| say(&s))
         }
         Command::Plan { file, seed, out } => {
-            app::plan_command(&file, seed, out.as_deref()).map(|s| println!("{s}"))
+            app::plan_command(&file, seed, out.as_deref()).map(|s| say(&s))
         }
-        Command::Check { file } => app::check_command(&file).map(|s| println!("{s}")),
-        Command::Demo { scenarios, out } => {
-            app::demo_command(&scenarios, &out).map(|s| println!("{s}"))
-        }
+        Command::Check { file } => app::check_command(&file).map(|s| say(&s)),
+        Command::Demo { scenarios, out } => app::demo_command(&scenarios, &out).map(|s| say(&s)),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -63,6 +63,10 @@ pub struct SolverSettings {
     pub penalty_update_factor: f64,
     /// Wall-clock limit per solve (ms); `None` for no limit.
     pub max_time_ms: Option<f64>,
+    /// Wall-clock limit of the PANOC fallback after a failed Newton solve (ms); `None` for
+    /// no limit. Bounds the replan time of the closed loop: a candidate that Newton cannot
+    /// solve rarely wins, and an unbounded first-order solve can take seconds.
+    pub fallback_time_ms: Option<f64>,
 }
 
 impl Default for SolverSettings {
@@ -79,6 +83,7 @@ impl Default for SolverSettings {
             initial_penalty: 10.0,
             penalty_update_factor: 5.0,
             max_time_ms: None,
+            fallback_time_ms: Some(250.0),
         }
     }
 }
@@ -208,7 +213,14 @@ pub fn solve(
             u.copy_from_slice(&guess);
         }
     }
-    let (status, outer, inner, multipliers) = solve_panoc(p, u, y0, settings, cache, ws)?;
+    let mut fallback = *settings;
+    if let Some(f) = settings.fallback_time_ms {
+        let left = settings
+            .max_time_ms
+            .map_or(f, |m| (m - start.elapsed().as_secs_f64() * 1e3).min(f));
+        fallback.max_time_ms = Some(left.max(1.0));
+    }
+    let (status, outer, inner, multipliers) = solve_panoc(p, u, y0, &fallback, cache, ws)?;
     Ok(finish(
         p,
         u,

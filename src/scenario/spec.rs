@@ -251,6 +251,8 @@ pub struct SolverSpec {
     pub lbfgs_memory: Option<usize>,
     /// Time limit per solve (ms).
     pub max_time_ms: Option<f64>,
+    /// Time limit of the PANOC fallback after a failed Newton solve (ms). Default 250.
+    pub fallback_time_ms: Option<f64>,
 }
 
 /// `[output]`.

@@ -512,6 +512,10 @@ pub fn validate(spec: &ScenarioSpec, file: &Path) -> Result<Scenario> {
             Some(v) => Some(c.positive("planner.solver.max_time_ms", v)?),
             None => None,
         },
+        fallback_time_ms: match ss.fallback_time_ms {
+            Some(v) => Some(c.positive("planner.solver.fallback_time_ms", v)?),
+            None => sd.fallback_time_ms,
+        },
         ..sd
     };
 
