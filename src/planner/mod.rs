@@ -11,7 +11,7 @@ pub mod solver;
 
 pub use barrier::{BarrierEllipse, BarrierSettings};
 pub use plan::{
-    candidate_paths, controls_along_path, Candidate, InitialPath, Plan, PlanRequest, PlanStatus,
+    candidate_paths, select, controls_along_path, Candidate, InitialPath, Plan, PlanRequest, PlanStatus,
     Planner,
 };
 pub use problem::{

@@ -165,6 +165,36 @@ pub struct Planner {
     warm: Option<WarmStart>,
 }
 
+/// Picks the cheapest acceptable candidate (collision-free, terminal residual within
+/// `goal_tolerance`). A candidate whose optimised trajectory is in another homotopy class
+/// (`classes`: winding angles about the obstacle centres) than the warm start must cost less
+/// than `hysteresis ×` the warm start's cost to replace it; within one class the cheaper
+/// wins. `None` when no candidate is acceptable.
+pub fn select(candidates: &[Candidate], classes: &[Vec<f64>], hysteresis: f64, goal_tolerance: f64) -> Option<usize> {
+    let ok = |c: &Candidate| !c.enters_obstacle && c.solve.terminal_residual <= goal_tolerance;
+    let tol = super::homotopy::DEFAULT_SIGNATURE_TOLERANCE;
+    let mut best: Option<usize> = None;
+    for (i, c) in candidates.iter().enumerate() {
+        if !ok(c) {
+            continue;
+        }
+        best = match best {
+            None => Some(i),
+            Some(b) => {
+                let cb = &candidates[b];
+                let switching = cb.label == "warm_start" && !super::homotopy::same_class(&classes[i], &classes[b], tol);
+                let threshold = if switching { hysteresis } else { 1.0 };
+                if c.cost.total < threshold * cb.cost.total {
+                    Some(i)
+                } else {
+                    Some(b)
+                }
+            }
+        };
+    }
+    best
+}
+
 /// Turns a planar polyline into a control sequence of `K` steps: the path is resampled by
 /// arc length into `K + 1` points and each step's control moves the rolled-out state toward
 /// the next point ([`MotionModel::control_toward`]), then saturated. The heading target
@@ -338,29 +368,21 @@ impl Planner {
             });
             moments_of.push(problem.moments);
         }
-        // Selection.
-        let ok =
-            |c: &Candidate| !c.enters_obstacle && c.solve.terminal_residual <= s.goal_tolerance;
-        let mut best: Option<usize> = None;
-        for (i, c) in candidates.iter().enumerate() {
-            if !ok(c) {
-                continue;
-            }
-            match best {
-                None => best = Some(i),
-                Some(b) => {
-                    let cb = &candidates[b];
-                    let threshold = if cb.label == "warm_start" {
-                        s.hysteresis
-                    } else {
-                        1.0
-                    };
-                    if c.cost.total < threshold * cb.cost.total {
-                        best = Some(i);
-                    }
-                }
-            }
-        }
+        // Selection, by the class of each optimised trajectory about the obstacle centres.
+        let centres: Vec<[f64; 2]> = req
+            .obstacles
+            .first()
+            .and_then(|f| f.first())
+            .map(|es| es.iter().map(|e| [e.ellipse.center[0], e.ellipse.center[1]]).collect())
+            .unwrap_or_default();
+        let classes: Vec<Vec<f64>> = candidates
+            .iter()
+            .map(|c| {
+                let pts: Vec<[f64; 2]> = c.trajectory.iter().map(|x| [x[0], x[1]]).collect();
+                super::homotopy::winding_angles(&pts, &centres)
+            })
+            .collect();
+        let best = select(&candidates, &classes, s.hysteresis, s.goal_tolerance);
         let (chosen, status) = match best {
             Some(b) => {
                 let st = match candidates[b].solve.status {
@@ -426,6 +448,52 @@ mod tests {
             heading_index: heading,
             aggregation: InfoAggregation::Sum,
         }
+    }
+
+    fn candidate(label: &str, cost: f64, enters: bool) -> Candidate {
+        let rep = SolveReport {
+            status: SolveStatus::Converged,
+            method: crate::planner::solver::SolverMethod::Newton,
+            newton_iterations_before_fallback: 0,
+            outer_iterations: 1,
+            inner_iterations: 1,
+            evaluations: 1,
+            solve_time_ms: 0.0,
+            multipliers: vec![],
+            terminal_residual: 0.0,
+            max_saturation_violation: 0.0,
+        };
+        Candidate {
+            label: label.into(),
+            signature: None,
+            initial_controls: vec![],
+            initial_trajectory: vec![],
+            initial_cost: CostBreakdown::default(),
+            controls: vec![],
+            trajectory: vec![],
+            cost: CostBreakdown { total: cost, ..Default::default() },
+            solve: rep,
+            enters_obstacle: enters,
+        }
+    }
+
+    #[test]
+    fn selection_applies_hysteresis_only_across_classes() {
+        let left = vec![1.2];
+        let right = vec![-1.2];
+        let cands = [candidate("warm_start", 100.0, false), candidate("class_0", 95.0, false), candidate("class_1", 80.0, false)];
+        // Another class 5% cheaper does not beat the warm start at hysteresis 0.9 …
+        assert_eq!(select(&cands[..2], &[left.clone(), right.clone()], 0.9, 1e-6), Some(0));
+        // … 20% cheaper does.
+        assert_eq!(select(&[cands[0].clone(), cands[2].clone()], &[left.clone(), right.clone()], 0.9, 1e-6), Some(1));
+        // Within the warm start's own class the cheaper wins outright.
+        assert_eq!(select(&cands[..2], &[left.clone(), left.clone()], 0.9, 1e-6), Some(1));
+        // Colliding or goal-missing candidates never win; none acceptable gives None.
+        let bad = [candidate("class_0", 1.0, true), candidate("class_1", 2.0, true)];
+        assert_eq!(select(&bad, &[left.clone(), right.clone()], 0.9, 1e-6), None);
+        let mut far = candidate("class_0", 1.0, false);
+        far.solve.terminal_residual = 1e-3;
+        assert_eq!(select(&[far, cands[1].clone()], &[left, right], 0.9, 1e-6), Some(1));
     }
 
     #[test]
