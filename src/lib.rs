@@ -24,6 +24,7 @@
 pub mod app;
 pub mod belief;
 pub mod error;
+pub mod eval;
 pub mod geometry;
 pub mod model;
 pub mod output;

@@ -1,0 +1,692 @@
+//! Monte Carlo over closed-loop runs: seeds, shards, the streamed `runs.jsonl`, merging, and
+//! the aggregate summary. The contract is in `docs/evaluation.md`.
+
+use super::provenance::Provenance;
+use super::seed::run_seed;
+use super::stats::{MeanStats, Proportion};
+use crate::scenario::Scenario;
+use crate::sim::{self, RunSummary, TimeStats};
+use crate::{Error, Result};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::fmt::Write as _;
+use std::io::{IsTerminal, Write};
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use std::time::Instant;
+
+/// Name of the streamed per-run file in a Monte Carlo directory.
+pub const RUNS_FILE: &str = "runs.jsonl";
+
+/// The planner a Monte Carlo runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum PlannerChoice {
+    /// The scenario's planner as written (information cost included).
+    Slap,
+    /// The same planner with the information cost switched off (`info_weight = 0`).
+    NoInfo,
+}
+
+impl PlannerChoice {
+    /// The scenario this planner runs: `scenario` itself, or a copy with `λ_I = 0`.
+    pub fn apply(self, scenario: &Scenario) -> Scenario {
+        let mut sc = scenario.clone();
+        if self == Self::NoInfo {
+            sc.planner.info_weight = 0.0;
+        }
+        sc
+    }
+
+    /// The name used on the command line and in records (`slap`, `no-info`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Slap => "slap",
+            Self::NoInfo => "no-info",
+        }
+    }
+}
+
+impl std::fmt::Display for PlannerChoice {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for PlannerChoice {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        match s {
+            "slap" => Ok(Self::Slap),
+            "no-info" => Ok(Self::NoInfo),
+            _ => Err(format!(
+                "unknown planner `{s}` (expected `slap` or `no-info`)"
+            )),
+        }
+    }
+}
+
+/// Slice `index` of `count` disjoint slices of the run indices: run `i` belongs to it when
+/// `i mod count = index` (0-based).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Shard {
+    /// Which slice, `0 ≤ index < count`.
+    pub index: usize,
+    /// Number of slices, `≥ 1`.
+    pub count: usize,
+}
+
+impl Shard {
+    /// Whether run `run` belongs to this slice.
+    pub fn contains(self, run: usize) -> bool {
+        run % self.count == self.index
+    }
+}
+
+impl std::fmt::Display for Shard {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}/{}", self.index, self.count)
+    }
+}
+
+impl std::str::FromStr for Shard {
+    type Err = String;
+    /// Parses `I/M` with `0 ≤ I < M`.
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        let bad = || format!("shard `{s}`: expected I/M with 0 <= I < M, e.g. 0/2");
+        let (i, m) = s.split_once('/').ok_or_else(bad)?;
+        let index: usize = i.trim().parse().map_err(|_| bad())?;
+        let count: usize = m.trim().parse().map_err(|_| bad())?;
+        if count == 0 || index >= count {
+            return Err(bad());
+        }
+        Ok(Self { index, count })
+    }
+}
+
+/// What must agree for runs to belong to one experiment (and so be merged).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Experiment {
+    /// Scenario name.
+    pub scenario: String,
+    /// `fnv1a64:<hex>` of the scenario file's bytes (see [`scenario_hash`]).
+    pub scenario_hash: String,
+    /// The scenario's master seed, from which every run's seed is derived.
+    pub scenario_seed: u64,
+    /// Planner.
+    pub planner: PlannerChoice,
+    /// Total number of runs of the experiment (`--runs`), over all shards.
+    pub runs_requested: usize,
+}
+
+/// `fnv1a64:<16 hex digits>`, the 64-bit FNV-1a hash of `bytes` (a scenario file).
+///
+/// ```
+/// assert_eq!(slap::eval::scenario_hash(b""), "fnv1a64:cbf29ce484222325");
+/// ```
+pub fn scenario_hash(bytes: &[u8]) -> String {
+    let mut h: u64 = 0xCBF2_9CE4_8422_2325;
+    for &b in bytes {
+        h ^= u64::from(b);
+        h = h.wrapping_mul(0x0100_0000_01B3);
+    }
+    format!("fnv1a64:{h:016x}")
+}
+
+/// Why a run stopped, as recorded (`kind` of `RunSummary.stop_reason`).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct StopKind {
+    /// `goal_probability_reached`, `max_steps` or `planner_error`.
+    pub kind: String,
+    /// The planner error, when there was one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub message: Option<String>,
+}
+
+/// The part of a run's `summary` that a Monte Carlo aggregates, as read back from
+/// `runs.jsonl` (non-finite numbers were written as `null` and read as `None`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunOutcome {
+    /// Goal test passed with the true position inside the goal region.
+    pub success: bool,
+    /// Why the run stopped.
+    pub stop_reason: StopKind,
+    /// Controls applied.
+    pub steps: usize,
+    /// Steps whose true motion met an obstacle.
+    pub collisions: usize,
+    /// `‖p_true − p̂‖` at the end (m).
+    pub final_error: Option<f64>,
+    /// Goal probability at the end.
+    pub final_goal_probability: Option<f64>,
+    /// True path length (m).
+    pub path_length: Option<f64>,
+    /// `Σ u_tᵀ V u_t` of the applied controls.
+    pub effort: Option<f64>,
+}
+
+/// One line of `runs.jsonl`: one finished run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunLine<S = RunOutcome> {
+    /// Run index `i` (0-based).
+    pub index: usize,
+    /// Its seed, [`run_seed`]`(scenario_seed, i)`.
+    pub seed: u64,
+    /// The experiment it belongs to.
+    #[serde(flatten)]
+    pub experiment: Experiment,
+    /// The run's summary (`RunSummary`, docs/output-format.md).
+    pub summary: S,
+    /// Plan time of every step (ms), in step order.
+    pub plan_times_ms: Vec<f64>,
+    /// Wall-clock time of the whole run (ms).
+    pub run_time_ms: f64,
+}
+
+/// How [`monte_carlo`] schedules the runs (none of this changes the results).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct McOptions {
+    /// Worker threads (`None`: one per core).
+    pub jobs: Option<usize>,
+    /// Run only this slice of the indices.
+    pub shard: Option<Shard>,
+    /// Show a progress bar on stderr (only drawn when stderr is a terminal).
+    pub progress: bool,
+}
+
+/// How a summary was produced (provenance, not part of the results).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct McSettings {
+    /// `mc` or `mc-merge`.
+    pub command: String,
+    /// Worker threads used (`null` for a merge).
+    pub jobs: Option<usize>,
+    /// Slice run, `I/M` (`null`: all runs, or a merge).
+    pub shard: Option<String>,
+    /// Directories merged (empty for `mc`).
+    pub inputs: Vec<String>,
+}
+
+/// Provenance of a Monte Carlo summary.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct McProvenance {
+    /// Code, host and date.
+    #[serde(flatten)]
+    pub origin: Provenance,
+    /// How it was run.
+    pub settings: McSettings,
+}
+
+/// Timings of a Monte Carlo (vary between machines and runs; not part of the results).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct McTiming {
+    /// Wall-clock time of the command (s); `null` for a merge (the shards ran elsewhere).
+    pub wall_time_s: Option<f64>,
+    /// Sum of the runs' wall-clock times (s).
+    pub run_time_s: f64,
+    /// Number of plans made, over all steps of all runs.
+    pub plans: usize,
+    /// Plan time order statistics over all steps of all runs (ms).
+    pub plan_time_ms: TimeStats,
+}
+
+/// Counts of the stop reasons.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Default)]
+pub struct StopCounts {
+    /// Stopped by the goal test.
+    pub goal_probability_reached: usize,
+    /// Used up `max_steps`.
+    pub max_steps: usize,
+    /// Ended by a planner or filter failure.
+    pub planner_error: usize,
+}
+
+/// `summary.json`: the aggregate of a set of runs. Everything outside `timing` and
+/// `provenance` depends only on the set of runs (they are sorted by index first).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct McSummary {
+    /// The experiment.
+    #[serde(flatten)]
+    pub experiment: Experiment,
+    /// Runs aggregated.
+    pub runs: usize,
+    /// `runs_requested − runs` (a shard, or an incomplete merge).
+    pub runs_missing: usize,
+    /// Fraction of runs with `success` (Wilson 95% interval).
+    pub success_rate: Proportion,
+    /// Fraction of runs with at least one collision (Wilson 95% interval).
+    pub collision_rate: Proportion,
+    /// Why the runs stopped.
+    pub stop_reasons: StopCounts,
+    /// Final estimation error `‖p_true − p̂‖` (m).
+    pub final_error: MeanStats,
+    /// True path length (m).
+    pub path_length: MeanStats,
+    /// Control effort `Σ u_tᵀ V u_t`.
+    pub effort: MeanStats,
+    /// Controls applied.
+    pub steps: MeanStats,
+    /// Timings.
+    pub timing: McTiming,
+    /// Provenance.
+    pub provenance: McProvenance,
+}
+
+/// Aggregates `lines` (sorted here by index) into a summary.
+///
+/// # Errors
+/// [`Error::InvalidInput`] when `lines` is empty.
+pub fn summarize(
+    experiment: &Experiment,
+    lines: &mut [RunLine],
+    wall_time_s: Option<f64>,
+    settings: McSettings,
+) -> Result<McSummary> {
+    if lines.is_empty() {
+        return Err(Error::InvalidInput("no runs to summarise".into()));
+    }
+    lines.sort_by_key(|l| l.index);
+    let s = |l: &RunLine| l.summary.clone();
+    let outcomes: Vec<RunOutcome> = lines.iter().map(s).collect();
+    let mut stops = StopCounts::default();
+    for o in &outcomes {
+        match o.stop_reason.kind.as_str() {
+            "goal_probability_reached" => stops.goal_probability_reached += 1,
+            "max_steps" => stops.max_steps += 1,
+            _ => stops.planner_error += 1,
+        }
+    }
+    let plan_times: Vec<f64> = lines
+        .iter()
+        .flat_map(|l| l.plan_times_ms.iter().copied())
+        .collect();
+    Ok(McSummary {
+        experiment: experiment.clone(),
+        runs: lines.len(),
+        runs_missing: experiment.runs_requested.saturating_sub(lines.len()),
+        success_rate: Proportion::of(outcomes.iter().map(|o| o.success)),
+        collision_rate: Proportion::of(outcomes.iter().map(|o| o.collisions > 0)),
+        stop_reasons: stops,
+        final_error: MeanStats::of(outcomes.iter().map(|o| o.final_error)),
+        path_length: MeanStats::of(outcomes.iter().map(|o| o.path_length)),
+        effort: MeanStats::of(outcomes.iter().map(|o| o.effort)),
+        steps: MeanStats::of(outcomes.iter().map(|o| Some(o.steps as f64))),
+        timing: McTiming {
+            wall_time_s,
+            run_time_s: lines.iter().map(|l| l.run_time_ms).sum::<f64>() / 1e3,
+            plans: plan_times.len(),
+            plan_time_ms: TimeStats::of(&plan_times),
+        },
+        provenance: McProvenance {
+            origin: Provenance::now(),
+            settings,
+        },
+    })
+}
+
+/// The result of a Monte Carlo: the summary and the runs, sorted by index.
+#[derive(Debug, Clone)]
+pub struct McResult {
+    /// Aggregate.
+    pub summary: McSummary,
+    /// Every run.
+    pub lines: Vec<RunLine>,
+}
+
+/// An append-only `runs.jsonl`: created fresh, one line per finished run, flushed per line,
+/// shared by the worker threads behind a mutex.
+struct RunStream {
+    path: PathBuf,
+    file: Mutex<std::fs::File>,
+}
+
+impl RunStream {
+    fn create(path: PathBuf) -> Result<Self> {
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir).map_err(|source| Error::Io {
+                path: dir.to_path_buf(),
+                source,
+            })?;
+        }
+        let file = std::fs::File::create(&path).map_err(|source| Error::Io {
+            path: path.clone(),
+            source,
+        })?;
+        Ok(Self {
+            path,
+            file: Mutex::new(file),
+        })
+    }
+
+    fn append(&self, line: &str) -> Result<()> {
+        let io = |source| Error::Io {
+            path: self.path.clone(),
+            source,
+        };
+        // A poisoned lock only means another worker panicked mid-write; the file is still
+        // usable and every line is written whole under the lock.
+        let mut f = self.file.lock().unwrap_or_else(|p| p.into_inner());
+        f.write_all(line.as_bytes())
+            .and_then(|_| f.write_all(b"\n"))
+            .and_then(|_| f.flush())
+            .map_err(io)
+    }
+}
+
+fn json_err(what: &str, e: serde_json::Error) -> Error {
+    Error::InvalidInput(format!("{what}: {e}"))
+}
+
+/// One closed-loop run of the experiment, as its `runs.jsonl` line (text and parsed back,
+/// so a fresh Monte Carlo and a merge aggregate exactly the same numbers).
+fn one_run(sc: &Scenario, experiment: &Experiment, index: usize) -> Result<(String, RunLine)> {
+    let seed = run_seed(experiment.scenario_seed, index);
+    let t0 = Instant::now();
+    let record = sim::run(sc, seed)?;
+    let run_time_ms = t0.elapsed().as_secs_f64() * 1e3;
+    let line: RunLine<&RunSummary> = RunLine {
+        index,
+        seed,
+        experiment: experiment.clone(),
+        summary: &record.summary,
+        plan_times_ms: record
+            .steps
+            .iter()
+            .filter_map(|s| s.plan.as_ref().map(|p| p.plan_time_ms))
+            .collect(),
+        run_time_ms,
+    };
+    let text = serde_json::to_string(&line).map_err(|e| json_err("runs.jsonl", e))?;
+    let parsed = serde_json::from_str(&text).map_err(|e| json_err("runs.jsonl", e))?;
+    Ok((text, parsed))
+}
+
+/// Runs the Monte Carlo of `experiment` on `scenario` with `experiment.planner` (see
+/// [`PlannerChoice::apply`]): run `i` (every `i < runs_requested` in the shard) uses seed
+/// [`run_seed`]`(experiment.scenario_seed, i)`; the runs go in parallel on a pool of
+/// `opts.jobs` threads, and each finished run is appended to `dir/runs.jsonl` at once.
+///
+/// # Errors
+/// [`Error::InvalidInput`] for zero runs, an empty shard or a thread pool that cannot be
+/// built; [`Error::Io`] writing `runs.jsonl`; the first run's error if a run fails.
+pub fn monte_carlo(
+    scenario: &Scenario,
+    experiment: &Experiment,
+    opts: &McOptions,
+    dir: &Path,
+) -> Result<McResult> {
+    let t0 = Instant::now();
+    let runs = experiment.runs_requested;
+    if runs == 0 {
+        return Err(Error::InvalidInput("--runs must be at least 1".into()));
+    }
+    let scenario = &experiment.planner.apply(scenario);
+    let indices: Vec<usize> = (0..runs)
+        .filter(|&i| opts.shard.is_none_or(|s| s.contains(i)))
+        .collect();
+    if indices.is_empty() {
+        return Err(Error::InvalidInput(format!(
+            "shard {} of {} runs is empty",
+            opts.shard.map(|s| s.to_string()).unwrap_or_default(),
+            runs
+        )));
+    }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(opts.jobs.unwrap_or(0))
+        .build()
+        .map_err(|e| Error::InvalidInput(format!("thread pool: {e}")))?;
+    let stream = RunStream::create(dir.join(RUNS_FILE))?;
+    let bar = if opts.progress && std::io::stderr().is_terminal() {
+        ProgressBar::with_draw_target(Some(indices.len() as u64), ProgressDrawTarget::stderr())
+    } else {
+        ProgressBar::hidden()
+    };
+    if let Ok(style) = ProgressStyle::with_template(
+        "{prefix} [{elapsed_precise}] {wide_bar} {pos}/{len} runs, eta {eta} {msg}",
+    ) {
+        bar.set_style(style);
+    }
+    bar.set_prefix(format!("{} ({})", experiment.scenario, experiment.planner));
+    let successes = std::sync::atomic::AtomicUsize::new(0);
+    let result: Result<Vec<RunLine>> = pool.install(|| {
+        indices
+            .par_iter()
+            .map(|&i| {
+                let (text, line) = one_run(scenario, experiment, i)?;
+                stream.append(&text)?;
+                if line.summary.success {
+                    successes.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                }
+                bar.inc(1);
+                bar.set_message(format!(
+                    "{} successes",
+                    successes.load(std::sync::atomic::Ordering::Relaxed)
+                ));
+                Ok(line)
+            })
+            .collect()
+    });
+    bar.finish_and_clear();
+    let mut lines = result?;
+    let settings = McSettings {
+        command: "mc".into(),
+        jobs: Some(pool.current_num_threads()),
+        shard: opts.shard.map(|s| s.to_string()),
+        inputs: vec![],
+    };
+    let summary = summarize(
+        experiment,
+        &mut lines,
+        Some(t0.elapsed().as_secs_f64()),
+        settings,
+    )?;
+    Ok(McResult { summary, lines })
+}
+
+/// Reads `dir/runs.jsonl` (blank lines are skipped).
+///
+/// # Errors
+/// [`Error::Io`] reading it; [`Error::InvalidInput`] naming the file and line of a line that
+/// does not parse.
+pub fn read_runs(dir: &Path) -> Result<Vec<RunLine>> {
+    let path = dir.join(RUNS_FILE);
+    let text = std::fs::read_to_string(&path).map_err(|source| Error::Io {
+        path: path.clone(),
+        source,
+    })?;
+    text.lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty())
+        .map(|(n, l)| {
+            serde_json::from_str(l)
+                .map_err(|e| json_err(&format!("{}: line {}", path.display(), n + 1), e))
+        })
+        .collect()
+}
+
+/// Merges the runs of several directories (shards) into one experiment: every line must
+/// belong to the same [`Experiment`], carry the seed its index implies and an index below
+/// `runs_requested`, and no index may appear twice.
+///
+/// # Errors
+/// [`Error::InvalidInput`] naming the directory, the run index and what disagrees.
+pub fn merge_runs(sets: Vec<(PathBuf, Vec<RunLine>)>) -> Result<(Experiment, Vec<RunLine>)> {
+    let mut experiment: Option<(PathBuf, Experiment)> = None;
+    let mut seen: std::collections::BTreeMap<usize, PathBuf> = Default::default();
+    let mut all = Vec::new();
+    for (dir, lines) in sets {
+        for line in lines {
+            let at = format!("{}: run {}", dir.display(), line.index);
+            match &experiment {
+                None => experiment = Some((dir.clone(), line.experiment.clone())),
+                Some((first, e)) if *e != line.experiment => {
+                    return Err(Error::InvalidInput(format!(
+                        "{at} belongs to another experiment than {}: {} vs {}",
+                        first.display(),
+                        serde_json::to_string(&line.experiment).unwrap_or_default(),
+                        serde_json::to_string(e).unwrap_or_default()
+                    )));
+                }
+                Some(_) => {}
+            }
+            if line.index >= line.experiment.runs_requested {
+                return Err(Error::InvalidInput(format!(
+                    "{at}: index beyond runs_requested = {}",
+                    line.experiment.runs_requested
+                )));
+            }
+            let expected = run_seed(line.experiment.scenario_seed, line.index);
+            if line.seed != expected {
+                return Err(Error::InvalidInput(format!(
+                    "{at}: seed {} is not the derived seed {expected}",
+                    line.seed
+                )));
+            }
+            if let Some(other) = seen.insert(line.index, dir.clone()) {
+                return Err(Error::InvalidInput(format!(
+                    "{at} also appears in {}: the slices are not disjoint",
+                    other.display()
+                )));
+            }
+            all.push(line);
+        }
+    }
+    let (_, e) = experiment.ok_or_else(|| Error::InvalidInput("no runs to merge".into()))?;
+    all.sort_by_key(|l| l.index);
+    Ok((e, all))
+}
+
+fn fmt_opt(v: Option<f64>, digits: usize) -> String {
+    v.map(|x| format!("{x:.digits$}"))
+        .unwrap_or_else(|| "–".into())
+}
+
+fn interval(v: Option<[f64; 2]>, digits: usize) -> String {
+    v.map(|[a, b]| format!("[{a:.digits$}, {b:.digits$}]"))
+        .unwrap_or_else(|| "–".into())
+}
+
+impl McSummary {
+    /// `summary.md`: the summary as a Markdown report.
+    pub fn to_markdown(&self) -> String {
+        let e = &self.experiment;
+        let mut t = String::new();
+        let _ = writeln!(t, "# Monte Carlo: {} ({} planner)\n", e.scenario, e.planner);
+        let _ = writeln!(
+            t,
+            "{} of {} runs (scenario seed {}, {}); 95% intervals: Wilson for rates, Student t for means.\n",
+            self.runs, e.runs_requested, e.scenario_seed, e.scenario_hash
+        );
+        let _ = writeln!(
+            t,
+            "| rate | count | value | 95% interval |\n|---|---|---|---|"
+        );
+        for (name, p) in [
+            ("success", &self.success_rate),
+            ("collision", &self.collision_rate),
+        ] {
+            let _ = writeln!(
+                t,
+                "| {name} | {}/{} | {} | {} |",
+                p.count,
+                p.n,
+                fmt_opt(p.rate, 3),
+                interval(p.wilson95, 3)
+            );
+        }
+        let _ = writeln!(
+            t,
+            "\n| metric | n | mean | 95% interval | std | median | min | max |\n|---|---|---|---|---|---|---|---|"
+        );
+        for (name, m, d) in [
+            ("final error [m]", &self.final_error, 4),
+            ("path length [m]", &self.path_length, 3),
+            ("effort", &self.effort, 3),
+            ("steps", &self.steps, 1),
+        ] {
+            let _ = writeln!(
+                t,
+                "| {name} | {} | {} | {} | {} | {} | {} | {} |",
+                m.n,
+                fmt_opt(m.mean, d),
+                interval(m.ci95, d),
+                fmt_opt(m.std, d),
+                fmt_opt(m.median, d),
+                fmt_opt(m.min, d),
+                fmt_opt(m.max, d)
+            );
+        }
+        let s = &self.stop_reasons;
+        let _ = writeln!(
+            t,
+            "\nStop reasons: {} goal probability reached, {} max steps, {} planner errors.\n",
+            s.goal_probability_reached, s.max_steps, s.planner_error
+        );
+        let tm = &self.timing;
+        let _ = writeln!(
+            t,
+            "Plan time over {} plans: median {:.3} ms, p95 {:.3} ms, max {:.3} ms; runs took {:.1} s in all{}.\n",
+            tm.plans,
+            tm.plan_time_ms.median,
+            tm.plan_time_ms.p95,
+            tm.plan_time_ms.max,
+            tm.run_time_s,
+            tm.wall_time_s
+                .map(|w| format!(", {w:.1} s wall-clock"))
+                .unwrap_or_default()
+        );
+        let p = &self.provenance;
+        let _ = writeln!(
+            t,
+            "slap {} (git {}), {}, {}; command `{}`{}{}.",
+            p.origin.version,
+            p.origin.git_revision,
+            p.origin.host,
+            p.origin.date,
+            p.settings.command,
+            p.settings
+                .jobs
+                .map(|j| format!(", {j} threads"))
+                .unwrap_or_default(),
+            p.settings
+                .shard
+                .as_ref()
+                .map(|s| format!(", shard {s}"))
+                .unwrap_or_default()
+        );
+        t
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shards_parse_and_partition() {
+        let s: Shard = "1/3".parse().unwrap();
+        assert_eq!((s.index, s.count), (1, 3));
+        for bad in ["3/3", "0/0", "1", "a/2", "-1/2"] {
+            assert!(bad.parse::<Shard>().is_err(), "{bad}");
+        }
+        for i in 0..20 {
+            let owners = (0..3)
+                .filter(|&k| Shard { index: k, count: 3 }.contains(i))
+                .count();
+            assert_eq!(owners, 1);
+        }
+    }
+
+    #[test]
+    fn planner_names_round_trip() {
+        for p in [PlannerChoice::Slap, PlannerChoice::NoInfo] {
+            assert_eq!(p.name().parse::<PlannerChoice>(), Ok(p));
+            assert_eq!(
+                serde_json::to_string(&p).unwrap(),
+                format!("\"{}\"", p.name())
+            );
+        }
+        assert!("gaussian".parse::<PlannerChoice>().is_err());
+    }
+}
