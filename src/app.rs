@@ -2,8 +2,11 @@
 //! are testable without a process).
 
 use crate::belief::estimate;
-use crate::output::plot::{bodies_along, draw_svg, run_figure, Figure, PathLayer};
-use crate::output::write_json;
+use crate::eval::{self, Experiment, McOptions, McResult, PlannerChoice, Shard};
+use crate::output::charts::{McFigure, UncertaintyFigure};
+use crate::output::html::{write_run_html, HtmlOptions};
+use crate::output::plot::{bodies_along, draw_svg, run_figure, write_figure, Figure, PathLayer};
+use crate::output::{write_atomic, write_json};
 use crate::planner::{candidate_paths, Plan, PlanRequest, Planner};
 use crate::scenario::{self, Scenario};
 use crate::sim::record::EllipseRecord;
@@ -50,21 +53,178 @@ pub fn summarize(run: &RunRecord) -> String {
     t
 }
 
-/// `slap run`: the closed loop; writes `run.json` and `run.svg`.
+/// `slap run`: the closed loop; writes `run.json`, `run.svg`/`.png`, `uncertainty.svg`/`.png`
+/// and, with `html`, the animation `run.html`.
 ///
 /// # Errors
 /// Scenario and I/O errors.
-pub fn run_command(file: &Path, seed: Option<u64>, out: Option<&Path>) -> Result<String> {
+pub fn run_command(
+    file: &Path,
+    seed: Option<u64>,
+    out: Option<&Path>,
+    html: bool,
+) -> Result<String> {
     let sc = scenario::load(file)?;
     let run = sim::run(&sc, seed.unwrap_or(sc.seed))?;
     let dir = out_dir(out, &sc);
     write_json(&dir.join("run.json"), &run)?;
-    draw_svg(&run_figure(&run), &dir.join("run.svg"))?;
+    write_figure(&run_figure(&run), &dir.join("run"))?;
+    write_figure(
+        &UncertaintyFigure::of(&run, Some(sc.goal.probability)),
+        &dir.join("uncertainty"),
+    )?;
+    let mut wrote = "run.json, run.svg, run.png, uncertainty.svg, uncertainty.png".to_string();
+    if html {
+        let options = HtmlOptions {
+            threshold: Some(sc.goal.probability),
+        };
+        write_run_html(&run, &options, &dir.join("run.html"))?;
+        wrote.push_str(", run.html");
+    }
     Ok(format!(
-        "{}\n  wrote {}/run.json, run.svg",
+        "{}\n  wrote {}/{wrote}",
         summarize(&run),
         dir.display()
     ))
+}
+
+/// Arguments of `slap mc`.
+#[derive(Debug, Clone)]
+pub struct McArgs {
+    /// Total number of runs (over all shards).
+    pub runs: usize,
+    /// Worker threads (`None`: one per core).
+    pub jobs: Option<usize>,
+    /// Planner.
+    pub planner: PlannerChoice,
+    /// Output directory (default `out/<scenario>/mc-<planner>`).
+    pub out: Option<PathBuf>,
+    /// Run only this slice of the run indices.
+    pub shard: Option<Shard>,
+    /// Show a progress bar on stderr when it is a terminal.
+    pub progress: bool,
+}
+
+/// Writes `summary.json`, `summary.md` and `mc.svg`/`.png` of a Monte Carlo into `dir`.
+fn write_mc_outputs(mc: &McResult, dir: &Path) -> Result<()> {
+    write_json(&dir.join("summary.json"), &mc.summary)?;
+    write_atomic(&dir.join("summary.md"), mc.summary.to_markdown().as_bytes())?;
+    write_figure(&McFigure::of(&mc.summary, &mc.lines), &dir.join("mc"))
+}
+
+/// A few lines about a Monte Carlo summary, and where it went.
+fn describe_mc(mc: &McResult, dir: &Path) -> String {
+    let s = &mc.summary;
+    let rate = |p: &eval::stats::Proportion| match (p.rate, p.wilson95) {
+        (Some(r), Some([lo, hi])) => format!("{r:.3} [{lo:.3}, {hi:.3}]"),
+        _ => "–".into(),
+    };
+    let mean = |m: &eval::stats::MeanStats, d: usize| match (m.mean, m.ci95) {
+        (Some(v), Some([lo, hi])) => format!("{v:.d$} [{lo:.d$}, {hi:.d$}]"),
+        (Some(v), None) => format!("{v:.d$}"),
+        _ => "–".into(),
+    };
+    let missing = if s.runs_missing > 0 {
+        format!(
+            " ({} of {} requested runs missing)",
+            s.runs_missing, s.experiment.runs_requested
+        )
+    } else {
+        String::new()
+    };
+    format!(
+        "scenario {} ({} planner): {} runs{missing}\n  success rate     {} ({}/{}, Wilson 95%)\n  collision rate   {}\n  final error      {} m (mean, 95% t)\n  path length      {} m\n  effort           {}\n  steps            {}\n  plan time        median {:.3} ms, p95 {:.3} ms over {} plans\n  wrote {}/runs.jsonl, summary.json, summary.md, mc.svg, mc.png",
+        s.experiment.scenario,
+        s.experiment.planner,
+        s.runs,
+        rate(&s.success_rate),
+        s.success_rate.count,
+        s.success_rate.n,
+        rate(&s.collision_rate),
+        mean(&s.final_error, 4),
+        mean(&s.path_length, 3),
+        mean(&s.effort, 3),
+        mean(&s.steps, 1),
+        s.timing.plan_time_ms.median,
+        s.timing.plan_time_ms.p95,
+        s.timing.plans,
+        dir.display()
+    )
+}
+
+/// `slap mc`: a Monte Carlo of closed-loop runs (`docs/evaluation.md`); streams
+/// `DIR/runs.jsonl` and writes `summary.json`, `summary.md`, `mc.svg` and `mc.png`.
+///
+/// # Errors
+/// Scenario, argument and I/O errors; a run's error.
+pub fn mc_command(file: &Path, args: &McArgs) -> Result<String> {
+    if args.jobs == Some(0) {
+        return Err(Error::InvalidInput("--jobs must be at least 1".into()));
+    }
+    let bytes = std::fs::read(file).map_err(|source| Error::Io {
+        path: file.to_path_buf(),
+        source,
+    })?;
+    let sc = scenario::load(file)?;
+    let experiment = Experiment {
+        scenario: sc.name.clone(),
+        scenario_hash: eval::scenario_hash(&bytes),
+        scenario_seed: sc.seed,
+        planner: args.planner,
+        runs_requested: args.runs,
+    };
+    let dir = args.out.clone().unwrap_or_else(|| {
+        PathBuf::from("out")
+            .join(&sc.name)
+            .join(format!("mc-{}", args.planner))
+    });
+    let opts = McOptions {
+        jobs: args.jobs,
+        shard: args.shard,
+        progress: args.progress,
+    };
+    let mc = eval::monte_carlo(&sc, &experiment, &opts, &dir)?;
+    write_mc_outputs(&mc, &dir)?;
+    Ok(describe_mc(&mc, &dir))
+}
+
+/// `slap mc-merge`: merges the `runs.jsonl` of shard directories (disjoint slices of one
+/// experiment) into `out`: `runs.jsonl` (sorted by index), `summary.json` (the same as a
+/// single `slap mc` of those runs, apart from timing and provenance), `summary.md`, `mc.svg`
+/// and `mc.png`.
+///
+/// # Errors
+/// [`Error::InvalidInput`] if the runs overlap or belong to different experiments; I/O
+/// errors.
+pub fn mc_merge_command(dirs: &[PathBuf], out: &Path) -> Result<String> {
+    if dirs.is_empty() {
+        return Err(Error::InvalidInput(
+            "mc-merge needs at least one directory".into(),
+        ));
+    }
+    let mut sets = Vec::new();
+    for d in dirs {
+        sets.push((d.clone(), eval::read_runs(d)?));
+    }
+    let (experiment, mut lines) = eval::merge_runs(sets)?;
+    let mut jsonl = String::new();
+    for l in &lines {
+        let text = serde_json::to_string(l)
+            .map_err(|e| Error::InvalidInput(format!("runs.jsonl: {e}")))?;
+        jsonl.push_str(&text);
+        jsonl.push('\n');
+    }
+    write_atomic(&out.join(eval::RUNS_FILE), jsonl.as_bytes())?;
+    let settings = eval::McSettings {
+        command: "mc-merge".into(),
+        jobs: None,
+        shard: None,
+        inputs: dirs.iter().map(|d| d.display().to_string()).collect(),
+    };
+    let summary = eval::summarize(&experiment, &mut lines, None, settings)?;
+    let mc = McResult { summary, lines };
+    write_mc_outputs(&mc, out)?;
+    Ok(describe_mc(&mc, out))
 }
 
 /// The solved problem instance in `plan.json`: everything needed to rebuild the problem.
@@ -299,7 +459,8 @@ pub fn check_command(file: &Path) -> Result<String> {
     ))
 }
 
-/// `slap demo`: every `*.toml` under `scenarios` (sorted), each into `out/<name>/`.
+/// `slap demo`: every `*.toml` under `scenarios` (sorted), each into `out/<name>/` as
+/// `slap run --html` writes it.
 ///
 /// # Errors
 /// I/O errors listing the directory; a failing scenario is reported and the others still run,
@@ -322,7 +483,7 @@ pub fn demo_command(scenarios: &Path, out: &Path) -> Result<String> {
             .file_stem()
             .map(|s| s.to_string_lossy().into_owned())
             .unwrap_or_default();
-        match run_command(f, None, Some(&out.join(&stem))) {
+        match run_command(f, None, Some(&out.join(&stem)), true) {
             Ok(s) => {
                 let _ = writeln!(text, "{s}");
             }

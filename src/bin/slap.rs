@@ -3,6 +3,7 @@
 //! Exit codes: 0 success, 1 runtime failure, 2 invalid input (scenario file, arguments).
 
 use clap::{Parser, Subcommand};
+use slap::eval::{PlannerChoice, Shard};
 use slap::{app, Error};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -20,7 +21,8 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Run the closed loop of a scenario; writes DIR/run.json and DIR/run.svg.
+    /// Run the closed loop of a scenario; writes DIR/run.json, run.svg/png and
+    /// uncertainty.svg/png.
     Run {
         /// Scenario file (TOML).
         file: PathBuf,
@@ -30,6 +32,39 @@ enum Command {
         /// Output directory (default: out/<scenario name>).
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Also write DIR/run.html, a self-contained animation of the run.
+        #[arg(long)]
+        html: bool,
+    },
+    /// Monte Carlo: N closed-loop runs with seeds derived from the scenario seed; streams
+    /// DIR/runs.jsonl and writes summary.json, summary.md and mc.svg/png.
+    Mc {
+        /// Scenario file (TOML).
+        file: PathBuf,
+        /// Number of runs (over all shards).
+        #[arg(long)]
+        runs: usize,
+        /// Worker threads (default: one per core).
+        #[arg(long)]
+        jobs: Option<usize>,
+        /// Planner: `slap` (as the scenario says) or `no-info` (information cost off).
+        #[arg(long, default_value = "slap")]
+        planner: PlannerChoice,
+        /// Output directory (default: out/<scenario name>/mc-<planner>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Run only slice I of M (0-based): the run indices i with i % M == I.
+        #[arg(long, value_name = "I/M")]
+        shard: Option<Shard>,
+    },
+    /// Merge Monte Carlo shard directories (their runs.jsonl) into one summary.
+    McMerge {
+        /// Shard directories (each with a runs.jsonl).
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
+        /// Output directory.
+        #[arg(long)]
+        out: PathBuf,
     },
     /// Make one plan from the initial belief; writes DIR/plan.json and DIR/plan.svg.
     Plan {
@@ -71,8 +106,32 @@ fn exit_code(e: &Error) -> u8 {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Run { file, seed, out } => {
-            app::run_command(&file, seed, out.as_deref()).map(|s| println!("{s}"))
+        Command::Run {
+            file,
+            seed,
+            out,
+            html,
+        } => app::run_command(&file, seed, out.as_deref(), html).map(|s| println!("{s}")),
+        Command::Mc {
+            file,
+            runs,
+            jobs,
+            planner,
+            out,
+            shard,
+        } => {
+            let args = app::McArgs {
+                runs,
+                jobs,
+                planner,
+                out,
+                shard,
+                progress: true,
+            };
+            app::mc_command(&file, &args).map(|s| println!("{s}"))
+        }
+        Command::McMerge { dirs, out } => {
+            app::mc_merge_command(&dirs, &out).map(|s| println!("{s}"))
         }
         Command::Plan { file, seed, out } => {
             app::plan_command(&file, seed, out.as_deref()).map(|s| println!("{s}"))

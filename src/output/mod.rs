@@ -2,6 +2,8 @@
 //! reach back into the algorithms. Every file is written to a temporary name in the same
 //! directory and renamed, so a reader never sees a half-written file.
 
+pub mod charts;
+pub mod html;
 pub mod plot;
 
 use crate::{Error, Result};

@@ -1,5 +1,6 @@
-//! Scenario plots (SVG): landmarks, goal region, particles at a few times, the true and
-//! estimated paths, planned trajectories. Reads records only.
+//! Scenario plots: landmarks, goal region, particles at a few times, the true and estimated
+//! paths, planned trajectories. Reads records only. Every figure renders to SVG and to PNG
+//! with the same look (the PNG's text in the shipped DejaVu Sans, so no system fonts).
 
 use crate::scenario::Footprint;
 use crate::sim::RunRecord;
@@ -51,7 +52,7 @@ const SNAPSHOT_COLORS: [RGBColor; 4] = [
 const FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
 
 /// Registers the shipped font as `sans-serif` (idempotent).
-fn ensure_font() {
+pub(crate) fn ensure_font() {
     static ONCE: std::sync::Once = std::sync::Once::new();
     ONCE.call_once(|| {
         // The bytes are a valid TrueType font (checked by the plot tests).
@@ -59,7 +60,7 @@ fn ensure_font() {
     });
 }
 
-fn plot_err(path: &Path, e: impl std::fmt::Display) -> Error {
+pub(crate) fn plot_err(path: &Path, e: impl std::fmt::Display) -> Error {
     Error::Io {
         path: path.to_path_buf(),
         source: std::io::Error::other(e.to_string()),
@@ -114,14 +115,90 @@ fn bounds(fig: &Figure) -> (f64, f64, f64, f64) {
 /// # Errors
 /// [`Error::Io`] if drawing or writing fails.
 pub fn draw_svg(fig: &Figure, path: &Path) -> Result<()> {
+    super::write_atomic(path, render_svg(fig, path)?.as_bytes())
+}
+
+/// A figure that can draw itself on any plotters backend (so SVG and PNG look the same).
+pub trait Drawable {
+    /// Size in pixels `(width, height)`.
+    fn size(&self) -> (u32, u32);
+    /// Draws the figure on `root`.
+    ///
+    /// # Errors
+    /// The backend's drawing errors.
+    fn draw_on<DB: DrawingBackend>(
+        &self,
+        root: &DrawingArea<DB, plotters::coord::Shift>,
+    ) -> std::result::Result<(), Box<dyn std::error::Error>>
+    where
+        DB::ErrorType: 'static;
+}
+
+impl Drawable for Figure<'_> {
+    fn size(&self) -> (u32, u32) {
+        (800, 800)
+    }
+    fn draw_on<DB: DrawingBackend>(
+        &self,
+        root: &DrawingArea<DB, plotters::coord::Shift>,
+    ) -> std::result::Result<(), Box<dyn std::error::Error>>
+    where
+        DB::ErrorType: 'static,
+    {
+        draw(self, root)
+    }
+}
+
+/// Renders `fig` as SVG text.
+///
+/// # Errors
+/// [`Error::Io`] naming `path` (used in messages only) if drawing fails.
+pub fn render_svg(fig: &impl Drawable, path: &Path) -> Result<String> {
     ensure_font();
     let mut svg = String::new();
     {
-        let root = SVGBackend::with_string(&mut svg, (800, 800)).into_drawing_area();
-        draw(fig, &root).map_err(|e| plot_err(path, e))?;
+        let root = SVGBackend::with_string(&mut svg, fig.size()).into_drawing_area();
+        fig.draw_on(&root).map_err(|e| plot_err(path, e))?;
         root.present().map_err(|e| plot_err(path, e))?;
     }
-    super::write_atomic(path, svg.as_bytes())
+    Ok(svg)
+}
+
+/// Renders `fig` as PNG bytes (8-bit RGB, text in the shipped font).
+///
+/// # Errors
+/// [`Error::Io`] naming `path` (used in messages only) if drawing or encoding fails.
+pub fn render_png(fig: &impl Drawable, path: &Path) -> Result<Vec<u8>> {
+    ensure_font();
+    let (w, h) = fig.size();
+    let mut rgb = vec![255u8; w as usize * h as usize * 3];
+    {
+        let root = BitMapBackend::with_buffer(&mut rgb, (w, h)).into_drawing_area();
+        fig.draw_on(&root).map_err(|e| plot_err(path, e))?;
+        root.present().map_err(|e| plot_err(path, e))?;
+    }
+    let mut out = Vec::new();
+    {
+        let mut enc = png::Encoder::new(&mut out, w, h);
+        enc.set_color(png::ColorType::Rgb);
+        enc.set_depth(png::BitDepth::Eight);
+        let mut writer = enc.write_header().map_err(|e| plot_err(path, e))?;
+        writer
+            .write_image_data(&rgb)
+            .map_err(|e| plot_err(path, e))?;
+    }
+    Ok(out)
+}
+
+/// Writes `fig` to `DIR/STEM.svg` and `DIR/STEM.png` (`stem` is `DIR/STEM`), atomically.
+///
+/// # Errors
+/// [`Error::Io`] if drawing or writing fails.
+pub fn write_figure(fig: &impl Drawable, stem: &Path) -> Result<()> {
+    let svg = stem.with_extension("svg");
+    let png = stem.with_extension("png");
+    super::write_atomic(&svg, render_svg(fig, &svg)?.as_bytes())?;
+    super::write_atomic(&png, &render_png(fig, &png)?)
 }
 
 fn draw<DB: DrawingBackend>(
