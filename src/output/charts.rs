@@ -7,6 +7,7 @@ use crate::eval::{McSummary, RunLine};
 use crate::sim::RunRecord;
 use plotters::coord::Shift;
 use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 type DrawResult = std::result::Result<(), Box<dyn std::error::Error>>;
 
@@ -203,7 +204,7 @@ impl Drawable for McFigure {
             .margin(12)
             .x_label_area_size(35)
             .y_label_area_size(50)
-            .build_cartesian_2d(-0.5..nbar - 0.5, 0.0..1.05)?;
+            .build_cartesian_2d(-0.5..nbar - 0.5, 0.0..1.12)?;
         let labels: Vec<String> = self.rates.iter().map(|r| r.0.clone()).collect();
         chart
             .configure_mesh()
@@ -238,10 +239,12 @@ impl Drawable for McFigure {
                     BLACK.stroke_width(2),
                 )))?;
             }
+            let label = TextStyle::from(("sans-serif", 14).into_font())
+                .pos(Pos::new(HPos::Center, VPos::Bottom));
             chart.draw_series(std::iter::once(Text::new(
                 format!("{rate:.2} [{lo:.2}, {hi:.2}]"),
-                (x - 0.28, (hi + 0.02).min(1.0)),
-                ("sans-serif", 14),
+                (x, hi + 0.015),
+                label,
             )))?;
         }
         // Histogram of final errors.
@@ -265,6 +268,8 @@ impl Drawable for McFigure {
         hist.configure_mesh()
             .x_desc("final estimation error [m]")
             .y_desc("runs")
+            .y_labels((cmax as usize + 1).min(11))
+            .y_label_formatter(&|v| format!("{v:.0}"))
             .light_line_style(WHITE.mix(0.0))
             .draw()?;
         hist.draw_series(counts.iter().enumerate().map(|(k, &c)| {
@@ -274,6 +279,16 @@ impl Drawable for McFigure {
                 BLUE_LINE.mix(0.6).filled(),
             )
         }))?;
+        hist.draw_series(
+            counts
+                .iter()
+                .enumerate()
+                .filter(|(_, &c)| c > 0)
+                .map(|(k, &c)| {
+                    let x0 = k as f64 * bw;
+                    Rectangle::new([(x0, 0.0), (x0 + bw, c as f64)], WHITE.stroke_width(1))
+                }),
+        )?;
         if let Some((m, ci)) = self.mean_error {
             hist.draw_series(std::iter::once(PathElement::new(
                 vec![(m, 0.0), (m, cmax * 1.1)],
