@@ -11,8 +11,8 @@ pub mod solver;
 
 pub use barrier::{BarrierEllipse, BarrierSettings};
 pub use plan::{
-    candidate_paths, select, controls_along_path, Candidate, InitialPath, Plan, PlanRequest, PlanStatus,
-    Planner,
+    candidate_paths, controls_along_path, select, Candidate, InitialPath, Plan, PlanRequest,
+    PlanStatus, Planner,
 };
 pub use problem::{
     evaluate, stage_derivatives, BodyBall, CostBreakdown, Problem, StageDerivatives, Workspace,

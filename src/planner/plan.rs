@@ -170,7 +170,12 @@ pub struct Planner {
 /// (`classes`: winding angles about the obstacle centres) than the warm start must cost less
 /// than `hysteresis ×` the warm start's cost to replace it; within one class the cheaper
 /// wins. `None` when no candidate is acceptable.
-pub fn select(candidates: &[Candidate], classes: &[Vec<f64>], hysteresis: f64, goal_tolerance: f64) -> Option<usize> {
+pub fn select(
+    candidates: &[Candidate],
+    classes: &[Vec<f64>],
+    hysteresis: f64,
+    goal_tolerance: f64,
+) -> Option<usize> {
     let ok = |c: &Candidate| !c.enters_obstacle && c.solve.terminal_residual <= goal_tolerance;
     let tol = super::homotopy::DEFAULT_SIGNATURE_TOLERANCE;
     let mut best: Option<usize> = None;
@@ -182,7 +187,8 @@ pub fn select(candidates: &[Candidate], classes: &[Vec<f64>], hysteresis: f64, g
             None => Some(i),
             Some(b) => {
                 let cb = &candidates[b];
-                let switching = cb.label == "warm_start" && !super::homotopy::same_class(&classes[i], &classes[b], tol);
+                let switching = cb.label == "warm_start"
+                    && !super::homotopy::same_class(&classes[i], &classes[b], tol);
                 let threshold = if switching { hysteresis } else { 1.0 };
                 if c.cost.total < threshold * cb.cost.total {
                     Some(i)
@@ -373,7 +379,11 @@ impl Planner {
             .obstacles
             .first()
             .and_then(|f| f.first())
-            .map(|es| es.iter().map(|e| [e.ellipse.center[0], e.ellipse.center[1]]).collect())
+            .map(|es| {
+                es.iter()
+                    .map(|e| [e.ellipse.center[0], e.ellipse.center[1]])
+                    .collect()
+            })
             .unwrap_or_default();
         let classes: Vec<Vec<f64>> = candidates
             .iter()
@@ -471,7 +481,10 @@ mod tests {
             initial_cost: CostBreakdown::default(),
             controls: vec![],
             trajectory: vec![],
-            cost: CostBreakdown { total: cost, ..Default::default() },
+            cost: CostBreakdown {
+                total: cost,
+                ..Default::default()
+            },
             solve: rep,
             enters_obstacle: enters,
         }
@@ -481,19 +494,46 @@ mod tests {
     fn selection_applies_hysteresis_only_across_classes() {
         let left = vec![1.2];
         let right = vec![-1.2];
-        let cands = [candidate("warm_start", 100.0, false), candidate("class_0", 95.0, false), candidate("class_1", 80.0, false)];
+        let cands = [
+            candidate("warm_start", 100.0, false),
+            candidate("class_0", 95.0, false),
+            candidate("class_1", 80.0, false),
+        ];
         // Another class 5% cheaper does not beat the warm start at hysteresis 0.9 …
-        assert_eq!(select(&cands[..2], &[left.clone(), right.clone()], 0.9, 1e-6), Some(0));
+        assert_eq!(
+            select(&cands[..2], &[left.clone(), right.clone()], 0.9, 1e-6),
+            Some(0)
+        );
         // … 20% cheaper does.
-        assert_eq!(select(&[cands[0].clone(), cands[2].clone()], &[left.clone(), right.clone()], 0.9, 1e-6), Some(1));
+        assert_eq!(
+            select(
+                &[cands[0].clone(), cands[2].clone()],
+                &[left.clone(), right.clone()],
+                0.9,
+                1e-6
+            ),
+            Some(1)
+        );
         // Within the warm start's own class the cheaper wins outright.
-        assert_eq!(select(&cands[..2], &[left.clone(), left.clone()], 0.9, 1e-6), Some(1));
+        assert_eq!(
+            select(&cands[..2], &[left.clone(), left.clone()], 0.9, 1e-6),
+            Some(1)
+        );
         // Colliding or goal-missing candidates never win; none acceptable gives None.
-        let bad = [candidate("class_0", 1.0, true), candidate("class_1", 2.0, true)];
-        assert_eq!(select(&bad, &[left.clone(), right.clone()], 0.9, 1e-6), None);
+        let bad = [
+            candidate("class_0", 1.0, true),
+            candidate("class_1", 2.0, true),
+        ];
+        assert_eq!(
+            select(&bad, &[left.clone(), right.clone()], 0.9, 1e-6),
+            None
+        );
         let mut far = candidate("class_0", 1.0, false);
         far.solve.terminal_residual = 1e-3;
-        assert_eq!(select(&[far, cands[1].clone()], &[left, right], 0.9, 1e-6), Some(1));
+        assert_eq!(
+            select(&[far, cands[1].clone()], &[left, right], 0.9, 1e-6),
+            Some(1)
+        );
     }
 
     #[test]
