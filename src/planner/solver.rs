@@ -214,7 +214,7 @@ pub fn solve(
         }
     }
     let mut fallback = *settings;
-    if let Some(f) = settings.fallback_time_ms {
+    if let (SolverMethod::Newton, Some(f)) = (settings.method, settings.fallback_time_ms) {
         let left = settings
             .max_time_ms
             .map_or(f, |m| (m - start.elapsed().as_secs_f64() * 1e3).min(f));
