@@ -1,18 +1,20 @@
-//! The world: obstacles (true polygons), their barrier ellipses, and collision judgement
-//! (SPEC §3–5). The planner sees ellipses only; collisions are judged against the true
-//! polygons and the true body.
+//! The world: obstacles (true polygons and their motion), their barrier ellipses, the
+//! obstacle tracker, and collision judgement (SPEC §3–5). The planner sees ellipses only
+//! (moved by the tracker's predictions for moving obstacles); collisions are judged against
+//! the true polygons at the true time and the true body.
+
+mod motion;
+mod tracker;
+
+pub use motion::{Motion, Obstacle, Pose};
+pub use tracker::{
+    true_polygons, Measurement, Prediction, Track, Tracker, TrackerSettings, INITIAL_RATE_STD,
+};
 
 use crate::geometry::{obstacle_ellipse, Ellipse, GeometryError, Polygon};
 use crate::model::MotionModel;
 use crate::planner::{BarrierEllipse, BodyBall};
 use crate::scenario::Footprint;
-
-/// A static obstacle: its true polygon.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Obstacle {
-    /// The true shape (m).
-    pub polygon: Polygon,
-}
 
 /// Obstacles and how they become ellipses.
 #[derive(Debug, Clone, PartialEq)]
@@ -38,7 +40,13 @@ impl World {
         }
     }
 
-    /// MVEE of every obstacle inflated by `radius` (m) (SPEC §4).
+    /// Whether anything is not part of the known map: an obstacle moves or appears later.
+    /// Then the planner's obstacles come from the [`Tracker`], frame by frame.
+    pub fn is_dynamic(&self) -> bool {
+        self.obstacles.iter().any(|o| !o.is_map())
+    }
+
+    /// MVEE of every obstacle, as written (at rest), inflated by `radius` (m) (SPEC §4).
     ///
     /// # Errors
     /// Degenerate geometry, naming the obstacle.
@@ -90,13 +98,28 @@ impl World {
         self.ellipses(r)
     }
 
+    /// The true polygons present at time `t` (s).
+    fn polygons_at(&self, t: f64) -> Vec<Polygon> {
+        self.obstacles
+            .iter()
+            .filter(|o| o.present_at(t))
+            // A pose that is not finite (a motion evaluated at an absurd time) cannot be
+            // placed; such an obstacle is treated as gone.
+            .filter_map(|o| o.polygon_at(t).ok())
+            .collect()
+    }
+
     /// The true body at state `x` as a polygon (rectangle footprint) or a disc.
-    fn body_hits(&self, footprint: &Footprint, model: &dyn MotionModel, x: &[f64]) -> bool {
+    fn body_hits(
+        polygons: &[Polygon],
+        footprint: &Footprint,
+        model: &dyn MotionModel,
+        x: &[f64],
+    ) -> bool {
         match *footprint {
-            Footprint::Disc { radius } => self
-                .obstacles
+            Footprint::Disc { radius } => polygons
                 .iter()
-                .any(|o| o.polygon.distance_to([x[0], x[1]]) <= radius),
+                .any(|o| o.distance_to([x[0], x[1]]) <= radius),
             Footprint::Rectangle { length, width } => {
                 let th = model.heading_index().map_or(0.0, |h| x[h]);
                 let (s, c) = th.sin_cos();
@@ -108,49 +131,66 @@ impl World {
                     })
                     .collect();
                 match Polygon::new("robot body", corners) {
-                    Ok(body) => self
-                        .obstacles
-                        .iter()
-                        .any(|o| o.polygon.intersects_polygon(&body)),
+                    Ok(body) => polygons.iter().any(|o| o.intersects_polygon(&body)),
                     // A degenerate body cannot occur for positive length and width; judge
                     // it by its centre then.
-                    Err(_) => self
-                        .obstacles
-                        .iter()
-                        .any(|o| o.polygon.contains([x[0], x[1]])),
+                    Err(_) => polygons.iter().any(|o| o.contains([x[0], x[1]])),
                 }
             }
         }
     }
 
     /// Whether the true body meets a true polygon anywhere on the straight motion from `xa`
-    /// to `xb` (judged at [`COLLISION_SUBSTEPS`] points, both ends included; a point robot's
-    /// segment is tested exactly).
+    /// at time `ta` (s) to `xb` at `ta + dt`. It is judged at [`COLLISION_SUBSTEPS`] + 1
+    /// points, both ends included, each against the polygons present at that point's own
+    /// time; a point robot's sub-segments are tested exactly against the polygons at both of
+    /// their end times (and the whole segment exactly when nothing moves).
     pub fn motion_collides(
         &self,
         footprint: &Footprint,
         model: &dyn MotionModel,
         xa: &[f64],
         xb: &[f64],
+        ta: f64,
+        dt: f64,
     ) -> bool {
         if self.obstacles.is_empty() {
             return false;
         }
-        if let Footprint::Disc { radius } = *footprint {
-            if radius == 0.0 {
-                return self
-                    .obstacles
-                    .iter()
-                    .any(|o| o.polygon.segment_intersects([xa[0], xa[1]], [xb[0], xb[1]]));
-            }
-        }
-        (0..=COLLISION_SUBSTEPS).any(|s| {
-            let a = s as f64 / COLLISION_SUBSTEPS as f64;
+        let static_world = self.obstacles.iter().all(|o| o.motion.is_static());
+        let at = |a: f64| -> Vec<f64> {
             let mut x: Vec<f64> = xa.iter().zip(xb).map(|(p, q)| p + a * (q - p)).collect();
             if let Some(h) = model.heading_index() {
                 x[h] = xa[h] + a * crate::model::wrap_angle(xb[h] - xa[h]);
             }
-            self.body_hits(footprint, model, &x)
+            x
+        };
+        let n = COLLISION_SUBSTEPS;
+        if let Footprint::Disc { radius } = *footprint {
+            if radius == 0.0 {
+                if static_world && self.obstacles.iter().all(|o| o.appears_at <= ta) {
+                    return self
+                        .polygons_at(ta)
+                        .iter()
+                        .any(|o| o.segment_intersects([xa[0], xa[1]], [xb[0], xb[1]]));
+                }
+                let mut prev = self.polygons_at(ta);
+                return (1..=n).any(|s| {
+                    let (a0, a1) = ((s - 1) as f64 / n as f64, s as f64 / n as f64);
+                    let (p, q) = (at(a0), at(a1));
+                    let cur = self.polygons_at(ta + a1 * dt);
+                    let hit = prev
+                        .iter()
+                        .chain(&cur)
+                        .any(|o| o.segment_intersects([p[0], p[1]], [q[0], q[1]]));
+                    prev = cur;
+                    hit
+                });
+            }
+        }
+        (0..=n).any(|s| {
+            let a = s as f64 / n as f64;
+            Self::body_hits(&self.polygons_at(ta + a * dt), footprint, model, &at(a))
         })
     }
 }
@@ -163,7 +203,7 @@ mod tests {
     fn square() -> World {
         let p = Polygon::new("sq", vec![[1.0, 1.0], [2.0, 1.0], [2.0, 2.0], [1.0, 2.0]]).unwrap();
         World {
-            obstacles: vec![Obstacle { polygon: p }],
+            obstacles: vec![Obstacle::fixed(p)],
             inflate_k: 8,
             mvee_tolerance: 1e-7,
         }
@@ -177,14 +217,16 @@ mod tests {
             u_max: 1.0,
         };
         let fp = Footprint::Disc { radius: 0.0 };
-        assert!(w.motion_collides(&fp, &m, &[0.5, 1.5], &[2.5, 1.5]));
-        assert!(!w.motion_collides(&fp, &m, &[0.5, 0.5], &[2.5, 0.5]));
+        assert!(w.motion_collides(&fp, &m, &[0.5, 1.5], &[2.5, 1.5], 0.0, 0.1));
+        assert!(!w.motion_collides(&fp, &m, &[0.5, 0.5], &[2.5, 0.5], 0.0, 0.1));
         // A disc of radius 0.6 reaches the square from y = 0.5.
         assert!(w.motion_collides(
             &Footprint::Disc { radius: 0.6 },
             &m,
             &[0.5, 0.5],
-            &[2.5, 0.5]
+            &[2.5, 0.5],
+            0.0,
+            0.1
         ));
     }
 
@@ -201,12 +243,14 @@ mod tests {
             width: 0.2,
         };
         // Centre at (1.5, 0.5): lying along x it is clear; turned upright it reaches y = 1.1.
-        assert!(!w.motion_collides(&fp, &m, &[1.5, 0.5, 0.0], &[1.5, 0.5, 0.0]));
+        assert!(!w.motion_collides(&fp, &m, &[1.5, 0.5, 0.0], &[1.5, 0.5, 0.0], 0.0, 0.1));
         assert!(w.motion_collides(
             &fp,
             &m,
             &[1.5, 0.5, 0.0],
-            &[1.5, 0.5, std::f64::consts::FRAC_PI_2]
+            &[1.5, 0.5, std::f64::consts::FRAC_PI_2],
+            0.0,
+            0.1
         ));
     }
 
@@ -221,5 +265,27 @@ mod tests {
             let p = nalgebra::Vector2::new(v[0] + d[0] / n * 0.19, v[1] + d[1] / n * 0.19);
             assert!(es[0].value(&p) <= 1.0);
         }
+    }
+
+    #[test]
+    fn collisions_use_the_polygon_at_the_sub_step_time() {
+        // A unit square moving up at 1 m/s from y ∈ [1, 2]; a point robot waits at (1.5, 2.4).
+        let mut w = square();
+        w.obstacles[0].motion = Motion::ConstantVelocity {
+            velocity: [0.0, 1.0],
+            turn_rate: 0.0,
+        };
+        let m = Holonomic2d {
+            process_noise: [0.0; 2],
+            u_max: 1.0,
+        };
+        let fp = Footprint::Disc { radius: 0.0 };
+        let x = [1.5, 2.4];
+        assert!(!w.motion_collides(&fp, &m, &x, &x, 0.0, 0.3));
+        assert!(w.motion_collides(&fp, &m, &x, &x, 0.3, 0.2));
+        // Not there yet before it appears.
+        w.obstacles[0].appears_at = 1.0;
+        assert!(!w.motion_collides(&fp, &m, &x, &x, 0.3, 0.2));
+        assert!(w.motion_collides(&fp, &m, &[1.5, 3.4], &[1.5, 3.4], 1.2, 0.2));
     }
 }
