@@ -72,6 +72,24 @@ impl BarrierEllipse {
             axis_points: pts,
         }
     }
+
+    /// The same ellipse under the rigid motion `q ↦ to + Rot(α)(q − pivot)` (m, rad): the
+    /// centre and every axis point move with it and `P' = Rot(α) P Rot(α)ᵀ` (SPEC §3,
+    /// dynamic obstacles). The axes are carried along, not recomputed, so the points keep
+    /// their order from frame to frame.
+    pub fn moved(&self, pivot: [f64; 2], to: [f64; 2], alpha: f64) -> Self {
+        let (s, c) = alpha.sin_cos();
+        let pv = Vector2::new(pivot[0], pivot[1]);
+        let tv = Vector2::new(to[0], to[1]);
+        let map = |q: &Vector2<f64>| {
+            let d = q - pv;
+            tv + Vector2::new(c * d[0] - s * d[1], s * d[0] + c * d[1])
+        };
+        Self {
+            ellipse: self.ellipse.moved(map(&self.ellipse.center), alpha),
+            axis_points: self.axis_points.iter().map(map).collect(),
+        }
+    }
 }
 
 /// `Φ(x)` and, optionally, `∇Φ(x)` added into `grad`.
