@@ -50,9 +50,13 @@ pub struct Scenario {
     pub max_output_particles: usize,
     /// Obstacles (true polygons).
     pub world: crate::world::World,
-    /// Barrier ellipses `[ball][0][i]` (static obstacles), empty without obstacles.
+    /// Barrier ellipses `[ball][0][i]` of every obstacle as written (at rest), empty without
+    /// obstacles. The planner uses them as they are when nothing moves; otherwise the loop
+    /// moves them to the tracker's predictions frame by frame.
     pub barrier_frames: Vec<Vec<Vec<crate::planner::BarrierEllipse>>>,
-    /// Ellipses the homotopy explorer plans around.
+    /// Obstacle tracker settings (used when [`crate::world::World::is_dynamic`]).
+    pub tracker: crate::world::TrackerSettings,
+    /// Ellipses the homotopy explorer plans around (every obstacle as written).
     pub homotopy_ellipses: Vec<crate::geometry::Ellipse>,
 }
 
@@ -158,20 +162,28 @@ const TABLES: &[&str] = &[
     "planner",
     "planner.barrier",
     "planner.solver",
+    "tracker",
     "output",
 ];
+
+/// Keys inside each element of an array of tables that must be tables:
+/// `(array, key)` as in `obstacles[i].motion`.
+const ELEMENT_TABLES: &[(&str, &str)] = &[("obstacles", "motion")];
 
 /// Keys that must be arrays of tables (each element a table, for the same reason).
 const TABLE_ARRAYS: &[&str] = &["belief.initial", "landmarks", "obstacles", "robot.balls"];
 
-/// Fixed-size arrays of the spec (`[f64; 2]` fields): `toml` fills them from the first
-/// entries and silently drops any extra ones, so their lengths are checked here. Each entry is
-/// `(array of tables or "", key inside it or at the top, nested, meaning)`: with `nested`,
-/// the key holds a list of pairs (`obstacles[i].polygon[j]`).
-const PAIRS: &[(&str, &str, bool, &str)] = &[
-    ("landmarks", "position", false, "[x, y]"),
-    ("obstacles", "polygon", true, "[x, y]"),
-    ("", "robot.footprint", false, "[length, width]"),
+/// Fixed-size arrays of the spec (`[f64; 2]`, `[f64; 3]` fields): `toml` fills them from the
+/// first entries and silently drops any extra ones, so their lengths are checked here. Each
+/// entry is `(array of tables or "", dotted key inside it or at the top, nested, length,
+/// meaning)`: with `nested`, the key holds a list of them (`obstacles[i].polygon[j]`).
+const PAIRS: &[(&str, &str, bool, usize, &str)] = &[
+    ("landmarks", "position", false, 2, "[x, y]"),
+    ("obstacles", "polygon", true, 2, "[x, y]"),
+    ("obstacles", "motion.velocity", false, 2, "[v_x, v_y]"),
+    ("obstacles", "motion.centre", false, 2, "[x, y]"),
+    ("obstacles", "motion.waypoints", true, 3, "[t, x, y]"),
+    ("", "robot.footprint", false, 2, "[length, width]"),
 ];
 
 /// Looks up a dotted key (no indices) in a table.
@@ -218,16 +230,31 @@ fn check_shapes(root: &toml::Table, fail: &dyn Fn(String, String) -> Error) -> R
             }
         }
     }
-    let pair = |key: String, v: &toml::Value, meaning: &str| -> Result<()> {
+    for &(array, key) in ELEMENT_TABLES {
+        if let Some(toml::Value::Array(items)) = lookup(root, array) {
+            for (i, item) in items.iter().enumerate() {
+                if let Some(v @ toml::Value::Array(_)) = item.get(key) {
+                    return Err(fail(
+                        format!("{array}[{i}].{key}"),
+                        format!(
+                            "invalid type: expected a table (`{key} = {{ … }}`), found {}",
+                            found(v)
+                        ),
+                    ));
+                }
+            }
+        }
+    }
+    let pair = |key: String, v: &toml::Value, len: usize, meaning: &str| -> Result<()> {
         match v.as_array() {
-            Some(a) if a.len() != 2 => Err(fail(
+            Some(a) if a.len() != len => Err(fail(
                 key,
-                format!("must have 2 entries {meaning}, got {}", a.len()),
+                format!("must have {len} entries {meaning}, got {}", a.len()),
             )),
             _ => Ok(()),
         }
     };
-    for &(array, key, nested, meaning) in PAIRS {
+    for &(array, key, nested, len, meaning) in PAIRS {
         let values: Vec<(String, &toml::Value)> = if array.is_empty() {
             lookup(root, key)
                 .map(|v| (key.to_string(), v))
@@ -239,9 +266,7 @@ fn check_shapes(root: &toml::Table, fail: &dyn Fn(String, String) -> Error) -> R
                     .iter()
                     .enumerate()
                     .filter_map(|(i, t)| {
-                        t.as_table()?
-                            .get(key)
-                            .map(|v| (format!("{array}[{i}].{key}"), v))
+                        lookup(t.as_table()?, key).map(|v| (format!("{array}[{i}].{key}"), v))
                     })
                     .collect(),
                 None => Vec::new(),
@@ -250,10 +275,10 @@ fn check_shapes(root: &toml::Table, fail: &dyn Fn(String, String) -> Error) -> R
         for (k, v) in values {
             if nested {
                 for (j, p) in v.as_array().into_iter().flatten().enumerate() {
-                    pair(format!("{k}[{j}]"), p, meaning)?;
+                    pair(format!("{k}[{j}]"), p, len, meaning)?;
                 }
             } else {
-                pair(k, v, meaning)?;
+                pair(k, v, len, meaning)?;
             }
         }
     }

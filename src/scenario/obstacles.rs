@@ -1,12 +1,12 @@
-//! Obstacle entries of a scenario: polygons validated into the [`World`], their ellipses,
-//! and the checks that the start and the goal are clear of them.
+//! Obstacle entries of a scenario: polygons and motions validated into the [`World`], their
+//! ellipses, and the checks that the start and the goal are clear of them.
 
-use super::spec::ScenarioSpec;
+use super::spec::{MotionKindSpec, MotionSpec, ScenarioSpec};
 use crate::geometry::{Ellipse, Polygon, DEFAULT_INFLATE_K, DEFAULT_MVEE_TOL, MIN_INFLATE_K};
 use crate::model::MotionModel;
 use crate::planner::{BarrierEllipse, BodyBall};
 use crate::scenario::Footprint;
-use crate::world::{Obstacle, World};
+use crate::world::{Motion, Obstacle, World};
 use crate::{Error, Result};
 use nalgebra::Vector2;
 use std::path::Path;
@@ -66,7 +66,25 @@ pub(crate) fn setup(
         let name = o.name.clone().unwrap_or_else(|| format!("obstacle_{i}"));
         let polygon = Polygon::new(&name, o.polygon.clone())
             .map_err(|e| fail(format!("obstacles[{i}].polygon"), e.to_string()))?;
-        obstacles.push(Obstacle { polygon });
+        let motion = match &o.motion {
+            None => Motion::Static,
+            Some(m) => motion(m, &format!("obstacles[{i}].motion"), &fail)?,
+        };
+        let appears_at = match o.appears_at {
+            None => 0.0,
+            Some(t) if t.is_finite() && t >= 0.0 => t,
+            Some(t) => {
+                return Err(fail(
+                    format!("obstacles[{i}].appears_at"),
+                    format!("must be a finite time ≥ 0 (s), got {t}"),
+                ))
+            }
+        };
+        obstacles.push(Obstacle {
+            polygon,
+            motion,
+            appears_at,
+        });
     }
     let world = World {
         obstacles,
@@ -78,8 +96,8 @@ pub(crate) fn setup(
         .barrier_frames(balls, axis_points)
         .map_err(geometry_err)?;
     let homotopy_ellipses = world.homotopy_ellipses(balls).map_err(geometry_err)?;
-    // The true start must be clear of every true polygon.
-    if world.motion_collides(footprint, model, start, start) {
+    // The true start must be clear of every true polygon present at t = 0.
+    if world.motion_collides(footprint, model, start, start, 0.0, 0.0) {
         return Err(fail(
             "robot.start".into(),
             format!("the robot's body at {start:?} overlaps an obstacle"),
@@ -87,9 +105,10 @@ pub(crate) fn setup(
     }
     // The goal must be outside every barrier ellipse: the terminal constraint puts x̂_K there.
     let g = Vector2::new(goal[0], goal[1]);
+    // Moving and appearing obstacles may cross it; a run reports a goal they block.
     for (bi, frames) in barrier_frames.iter().enumerate() {
         for (i, e) in frames[0].iter().enumerate() {
-            if e.ellipse.value(&g) <= 1.0 {
+            if world.obstacles[i].is_map() && e.ellipse.value(&g) <= 1.0 {
                 let name = world.obstacles[i].polygon.name();
                 return Err(fail(
                     "goal.state".into(),
@@ -105,5 +124,111 @@ pub(crate) fn setup(
         world,
         barrier_frames,
         homotopy_ellipses,
+    })
+}
+
+/// Validates one `motion` table; `key` is its dotted key (`obstacles[2].motion`).
+fn motion(m: &MotionSpec, key: &str, fail: &dyn Fn(String, String) -> Error) -> Result<Motion> {
+    let k = |f: &str| format!("{key}.{f}");
+    let finite = |f: &str, v: f64| -> Result<f64> {
+        if v.is_finite() {
+            Ok(v)
+        } else {
+            Err(fail(k(f), format!("must be a finite number, got {v}")))
+        }
+    };
+    let present: [(&str, bool); 8] = [
+        ("velocity", m.velocity.is_some()),
+        ("turn_rate", m.turn_rate.is_some()),
+        ("centre", m.centre.is_some()),
+        ("radius", m.radius.is_some()),
+        ("radial_rate", m.radial_rate.is_some()),
+        ("angular_rate", m.angular_rate.is_some()),
+        ("phase", m.phase.is_some()),
+        ("waypoints", m.waypoints.is_some()),
+    ];
+    let (name, own): (&str, &[&str]) = match m.kind {
+        MotionKindSpec::ConstantVelocity => ("constant_velocity", &["velocity", "turn_rate"]),
+        MotionKindSpec::Spiral => (
+            "spiral",
+            &["centre", "radius", "radial_rate", "angular_rate", "phase"],
+        ),
+        MotionKindSpec::Path => ("path", &["waypoints"]),
+    };
+    if let Some((f, _)) = present.iter().find(|(f, p)| *p && !own.contains(f)) {
+        return Err(fail(
+            k(f),
+            format!("does not apply to kind = \"{name}\" (it takes {})", own.join(", ")),
+        ));
+    }
+    let missing = |f: &str, what: &str| fail(k(f), format!("missing: {what}"));
+    Ok(match m.kind {
+        MotionKindSpec::ConstantVelocity => {
+            let v = m
+                .velocity
+                .ok_or_else(|| missing("velocity", "the velocity [v_x, v_y] (m/s)"))?;
+            for (j, x) in v.iter().enumerate() {
+                finite(&format!("velocity[{j}]"), *x)?;
+            }
+            Motion::ConstantVelocity {
+                velocity: v,
+                turn_rate: finite("turn_rate", m.turn_rate.unwrap_or(0.0))?,
+            }
+        }
+        MotionKindSpec::Spiral => {
+            let centre = m
+                .centre
+                .ok_or_else(|| missing("centre", "the spiral's centre [x, y] (m)"))?;
+            for (j, x) in centre.iter().enumerate() {
+                finite(&format!("centre[{j}]"), *x)?;
+            }
+            let radius = finite(
+                "radius",
+                m.radius
+                    .ok_or_else(|| missing("radius", "the radius at t = 0 (m)"))?,
+            )?;
+            if radius < 0.0 {
+                return Err(fail(k("radius"), format!("must be ≥ 0 (m), got {radius}")));
+            }
+            let angular_rate = finite(
+                "angular_rate",
+                m.angular_rate
+                    .ok_or_else(|| missing("angular_rate", "the angular speed (rad/s)"))?,
+            )?;
+            Motion::Spiral {
+                centre,
+                radius,
+                radial_rate: finite("radial_rate", m.radial_rate.unwrap_or(0.0))?,
+                angular_rate,
+                phase: finite("phase", m.phase.unwrap_or(0.0))?,
+            }
+        }
+        MotionKindSpec::Path => {
+            let w = m
+                .waypoints
+                .as_ref()
+                .ok_or_else(|| missing("waypoints", "the waypoints [[t, x, y], …] (s, m)"))?;
+            if w.is_empty() {
+                return Err(fail(k("waypoints"), "needs at least one waypoint".into()));
+            }
+            for (j, p) in w.iter().enumerate() {
+                for (c, x) in p.iter().enumerate() {
+                    finite(&format!("waypoints[{j}][{c}]"), *x)?;
+                }
+                if j > 0 && p[0] <= w[j - 1][0] {
+                    return Err(fail(
+                        format!("{key}.waypoints[{j}][0]"),
+                        format!(
+                            "times must increase strictly: {} s follows {} s",
+                            p[0],
+                            w[j - 1][0]
+                        ),
+                    ));
+                }
+            }
+            Motion::Path {
+                waypoints: w.clone(),
+            }
+        }
     })
 }

@@ -33,6 +33,8 @@ pub struct ScenarioSpec {
     pub obstacles: Vec<ObstacleSpec>,
     /// Planner.
     pub planner: PlannerSpec,
+    /// The obstacle tracker (moving or appearing obstacles).
+    pub tracker: Option<TrackerSpec>,
     /// What a run record keeps.
     #[serde(default)]
     pub output: OutputSpec,
@@ -181,8 +183,62 @@ pub struct LandmarkSpec {
 pub struct ObstacleSpec {
     /// Optional name (default `obstacle_<i>`).
     pub name: Option<String>,
-    /// Vertices `[[x, y], …]` (m).
+    /// Vertices `[[x, y], …]` (m), the pose at `t = 0` for a constant-velocity motion.
     pub polygon: Vec<[f64; 2]>,
+    /// How it moves; absent: static.
+    pub motion: Option<MotionSpec>,
+    /// Time it appears (s); absent: there from the start.
+    pub appears_at: Option<f64>,
+}
+
+/// `obstacles[i].motion = { kind = .., … }`: the keys that apply depend on `kind`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MotionSpec {
+    /// `"constant_velocity"`, `"spiral"` or `"path"`.
+    pub kind: MotionKindSpec,
+    /// Constant velocity: `[v_x, v_y]` at `t = 0` (m/s).
+    pub velocity: Option<[f64; 2]>,
+    /// Constant velocity: turn rate of the velocity and the shape (rad/s). Default 0.
+    pub turn_rate: Option<f64>,
+    /// Spiral: centre (m).
+    pub centre: Option<[f64; 2]>,
+    /// Spiral: radius at `t = 0` (m).
+    pub radius: Option<f64>,
+    /// Spiral: growth of the radius (m/s). Default 0.
+    pub radial_rate: Option<f64>,
+    /// Spiral: angular speed (rad/s).
+    pub angular_rate: Option<f64>,
+    /// Spiral: angle at `t = 0` (rad). Default 0.
+    pub phase: Option<f64>,
+    /// Path: `[[t, x, y], …]` (s, m), times strictly increasing.
+    pub waypoints: Option<Vec<[f64; 3]>>,
+}
+
+/// `obstacles[i].motion.kind`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MotionKindSpec {
+    /// Constant velocity with turn rate.
+    ConstantVelocity,
+    /// Centroid on a spiral.
+    Spiral,
+    /// Centroid on a piecewise-linear path.
+    Path,
+}
+
+/// `[tracker]`.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrackerSpec {
+    /// Standard deviation of a centroid measurement (m). Default 0.02.
+    pub position_noise: Option<f64>,
+    /// White-acceleration standard deviation of the CV model (m/s²). Default 0.5.
+    pub process_noise: Option<f64>,
+    /// Standard deviation of an orientation measurement (rad). Default 0.02.
+    pub angle_noise: Option<f64>,
+    /// White angular-acceleration standard deviation (rad/s²). Default 0.5.
+    pub angle_process_noise: Option<f64>,
 }
 
 /// `[planner]`.

@@ -9,6 +9,7 @@ use crate::model::{
     Holonomic2d, InfoAggregation, Landmark, Mecanum, MecanumGeometry, MotionModel, NoiseGrowth,
     RangeBearing,
 };
+use crate::world::TrackerSettings;
 use crate::planner::{BarrierSettings, BodyBall, PlannerSettings, SolverSettings};
 use crate::{Error, Result};
 use std::path::Path;
@@ -557,6 +558,27 @@ pub fn validate(spec: &ScenarioSpec, file: &Path) -> Result<Scenario> {
         (MAX_PARTICLES, "MAX_PARTICLES"),
     )?;
 
+    let ts = spec.tracker.clone().unwrap_or_default();
+    let td = TrackerSettings::default();
+    let tracker = TrackerSettings {
+        position_noise: c.positive(
+            "tracker.position_noise",
+            ts.position_noise.unwrap_or(td.position_noise),
+        )?,
+        process_noise: c.non_negative(
+            "tracker.process_noise",
+            ts.process_noise.unwrap_or(td.process_noise),
+        )?,
+        angle_noise: c.positive(
+            "tracker.angle_noise",
+            ts.angle_noise.unwrap_or(td.angle_noise),
+        )?,
+        angle_process_noise: c.non_negative(
+            "tracker.angle_process_noise",
+            ts.angle_process_noise.unwrap_or(td.angle_process_noise),
+        )?,
+    };
+
     let obstacles = super::obstacles::setup(
         spec,
         file,
@@ -596,6 +618,7 @@ pub fn validate(spec: &ScenarioSpec, file: &Path) -> Result<Scenario> {
         max_output_particles,
         world: obstacles.world,
         barrier_frames: obstacles.barrier_frames,
+        tracker,
         homotopy_ellipses: obstacles.homotopy_ellipses,
     })
 }
