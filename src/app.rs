@@ -42,6 +42,9 @@ pub fn summarize(run: &RunRecord) -> String {
     let _ = writeln!(t, "  path length      {:.3} m", s.path_length);
     let _ = writeln!(t, "  effort           {:.3}", s.effort);
     let _ = writeln!(t, "  collisions       {}", s.collisions);
+    if s.goal_blocked_steps > 0 {
+        let _ = writeln!(t, "  goal blocked     {} steps", s.goal_blocked_steps);
+    }
     let _ = write!(
         t,
         "  plan time        median {:.3} ms, p95 {:.3} ms, max {:.3} ms",
@@ -248,6 +251,7 @@ pub fn plan_command(file: &Path, seed: Option<u64>, out: Option<&Path>) -> Resul
             .iter()
             .map(|o| o.polygon.vertices().to_vec())
             .collect(),
+        obstacle_snapshots: vec![],
         ellipses: sc
             .barrier_frames
             .first()

@@ -33,6 +33,9 @@ pub struct Figure<'a> {
     pub paths: Vec<PathLayer<'a>>,
     /// Obstacle polygons.
     pub polygons: Vec<Vec<[f64; 2]>>,
+    /// Moving obstacles: true polygons at a few times, each with its opacity in `(0, 1]`
+    /// (later snapshots more opaque).
+    pub obstacle_snapshots: Vec<(f64, Vec<[f64; 2]>)>,
     /// Ellipse outlines (sampled).
     pub ellipses: Vec<Vec<[f64; 2]>>,
     /// Robot bodies to draw (outline polygons, e.g. youBot rectangles with a heading line).
@@ -77,6 +80,9 @@ fn bounds(fig: &Figure) -> (f64, f64, f64, f64) {
         pts.extend(&p.points);
     }
     for p in fig.polygons.iter().chain(&fig.ellipses).chain(&fig.bodies) {
+        pts.extend(p);
+    }
+    for (_, p) in &fig.obstacle_snapshots {
         pts.extend(p);
     }
     let pts: Vec<[f64; 2]> = pts
@@ -150,6 +156,13 @@ where
         chart.draw_series(std::iter::once(Polygon::new(
             pts.clone(),
             RGBColor(90, 90, 90).mix(0.6).filled(),
+        )))?;
+    }
+    for (opacity, poly) in &fig.obstacle_snapshots {
+        let pts: Vec<(f64, f64)> = poly.iter().map(|p| (p[0], p[1])).collect();
+        chart.draw_series(std::iter::once(Polygon::new(
+            pts,
+            RGBColor(90, 90, 90).mix(opacity.clamp(0.05, 1.0)).filled(),
         )))?;
     }
     for e in &fig.ellipses {
@@ -273,7 +286,8 @@ pub fn bodies_along(footprint: &Footprint, traj: &[Vec<f64>], stride: usize) -> 
 }
 
 /// The standard figure of a run: particles at the start, ⅓, ⅔ and the end, the true path,
-/// the estimated path and the first plan.
+/// the estimated path and the first plan; moving (or appearing) obstacles as their true
+/// polygons at the same snapshot times, fading from early (faint) to late.
 pub fn run_figure(run: &RunRecord) -> Figure<'static> {
     let n = run.steps.len();
     let picks: Vec<usize> = if n <= 1 {
@@ -315,6 +329,22 @@ pub fn run_figure(run: &RunRecord) -> Figure<'static> {
         dashed: false,
         label: "true path",
     });
+    let snaps: Vec<&Vec<Vec<[f64; 2]>>> = picks_dedup
+        .iter()
+        .map(|&i| &run.steps[i].obstacles)
+        .filter(|o| !o.is_empty())
+        .collect();
+    let obstacle_snapshots = snaps
+        .iter()
+        .enumerate()
+        .flat_map(|(k, polys)| {
+            let opacity = 0.15 + 0.55 * (k + 1) as f64 / snaps.len() as f64;
+            polys
+                .iter()
+                .filter(|p| !p.is_empty())
+                .map(move |p| (opacity, p.clone()))
+        })
+        .collect();
     let s = &run.summary;
     Figure {
         title: format!(
@@ -336,8 +366,10 @@ pub fn run_figure(run: &RunRecord) -> Figure<'static> {
             .world
             .obstacles
             .iter()
+            .filter(|o| o.motion.is_static() && o.appears_at <= 0.0)
             .map(|o| o.polygon.clone())
             .collect(),
+        obstacle_snapshots,
         ellipses: run
             .world
             .barrier_ellipses

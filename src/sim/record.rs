@@ -30,8 +30,18 @@ pub struct StepRecord {
     pub collision: bool,
     /// Filter diagnostics of the update with `u_t`, `z_{t+1}`.
     pub filter: Option<FilterRecord>,
-    /// Notable events (horizon extended, depletion, fallback, …).
+    /// Notable events (horizon extended, depletion, fallback, obstacle appeared, …).
     pub events: Vec<String>,
+    /// True obstacle polygons `[[x, y], …]` (m) at this step's time, indexed like
+    /// `world.obstacles` (empty for one not present yet). Only recorded when obstacles move
+    /// or appear; empty (and left out of the JSON) otherwise.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub obstacles: Vec<Vec<[f64; 2]>>,
+    /// The tracker's estimated centroids `[x, y]` (m) after this step's measurement, indexed
+    /// like `world.obstacles` (`null` for map obstacles and ones not tracked yet). Only when
+    /// obstacles move or appear.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub tracked_centres: Vec<Option<[f64; 2]>>,
 }
 
 /// The plan part of a step record.
@@ -76,6 +86,12 @@ pub enum StopReason {
     GoalProbabilityReached,
     /// `max_steps` were used up.
     MaxSteps,
+    /// `max_steps` were used up while the goal lay inside the predicted ellipse of an obstacle
+    /// (it moved onto the goal and stayed): no plan could end there.
+    GoalBlocked {
+        /// Name of the obstacle.
+        obstacle: String,
+    },
     /// The planner failed; the message says why.
     PlannerError {
         /// The error.
@@ -143,6 +159,9 @@ pub struct RunSummary {
     pub depletions: usize,
     /// Steps whose plan was not `converged`.
     pub unconverged_plans: usize,
+    /// Steps at which the robot held its position because the goal lay inside a predicted
+    /// obstacle ellipse at the end of the horizon.
+    pub goal_blocked_steps: usize,
 }
 
 /// What the plots need of the world (static geometry), recorded with the run.
@@ -171,6 +190,10 @@ pub struct ObstacleRecord {
     pub polygon: Vec<[f64; 2]>,
     /// Its ellipse.
     pub ellipse: EllipseRecord,
+    /// Its motion (`{"kind": "static"}` for a fixed one).
+    pub motion: crate::world::Motion,
+    /// Time it appears (s).
+    pub appears_at: f64,
 }
 
 /// An ellipse `{x : (x − c)ᵀ P (x − c) ≤ 1}` in a record.

@@ -8,17 +8,27 @@
 //! ```
 //!
 //! Random streams: one ChaCha8 generator per purpose, all from the run's seed
-//! (`set_stream`: 0 prior, 1 process noise, 2 sensor noise, 3 filter), so the same scenario
-//! and seed give the same run bit for bit, and changing e.g. the particle count does not
-//! change the true system's noise.
+//! (`set_stream`: 0 prior, 1 process noise, 2 sensor noise, 3 filter, 4 obstacle tracker
+//! measurements), so the same scenario and seed give the same run bit for bit, and changing
+//! e.g. the particle count does not change the true system's noise.
+//!
+//! Moving or appearing obstacles (`World::is_dynamic`): each step the [`Tracker`] measures
+//! every present one at the current time `t'` and its predictions give the barrier frames
+//! `[ball][t][i]` for the times `t' + t·dt`, `t = 0..K−1` (frame `t − 1` prices the segment
+//! `(x̂_{t−1}, x̂_t)`, the paper's `cost_obst(x̂_{t−1}, x̂_t, t − 1)`). The homotopy explorer is
+//! not used once anything moves (the paper: little can be said about classes there); the
+//! warm start (kept across changed predictions) and the straight line are the candidates.
+//! Collisions are judged against the true polygons at the true time.
 
 use super::record::{
     EllipseRecord, FilterRecord, ObstacleRecord, RunRecord, RunSummary, StepPlan, StepRecord,
     StopReason, TimeStats, WorldRecord,
 };
 use crate::belief::{estimate, ParticleFilter, Particles};
+use crate::geometry::Ellipse;
 use crate::model::{MotionModel, Sensor};
-use crate::planner::{candidate_paths, PlanRequest, PlanStatus, Planner};
+use crate::planner::{candidate_paths, BarrierEllipse, PlanRequest, PlanStatus, Planner};
+use crate::world::{true_polygons, Tracker, World};
 use crate::scenario::Scenario;
 use crate::{Error, Result};
 use nalgebra::DMatrix;
@@ -31,6 +41,7 @@ const STREAM_PRIOR: u64 = 0;
 const STREAM_PROCESS: u64 = 1;
 const STREAM_SENSOR: u64 = 2;
 const STREAM_FILTER: u64 = 3;
+const STREAM_TRACKER: u64 = 4;
 
 fn stream(seed: u64, s: u64) -> ChaCha8Rng {
     let mut r = ChaCha8Rng::seed_from_u64(seed);
@@ -104,6 +115,56 @@ fn needed_horizon(model: &dyn MotionModel, x: &[f64], goal: &[f64], dt: f64) -> 
     }
 }
 
+/// The first obstacle whose predicted barrier ellipse (for any body ball) at time `time`
+/// (s) contains the goal position, by name. Map obstacles never do (validated).
+fn goal_blocker(
+    world: &World,
+    tracker: &Tracker,
+    rest: &[Vec<BarrierEllipse>],
+    goal: [f64; 2],
+    time: f64,
+) -> Option<String> {
+    let g = nalgebra::Vector2::new(goal[0], goal[1]);
+    world.obstacles.iter().enumerate().find_map(|(i, o)| {
+        let p = tracker.tracks.get(i)?.as_ref()?.predict(time);
+        let c = o.polygon.centroid();
+        rest.iter()
+            .filter_map(|ball| ball.get(i))
+            .any(|e| e.moved(c, p.centre, p.angle).ellipse.value(&g) <= 1.0)
+            .then(|| o.polygon.name().to_string())
+    })
+}
+
+/// The ellipses the homotopy explorer plans around at time `now` (s) in a world whose
+/// obstacles do not move but may appear: the map obstacles as written and the tracked ones
+/// at their estimated pose.
+fn present_homotopy_ellipses(
+    world: &World,
+    tracker: &Tracker,
+    rest: &[Ellipse],
+    now: f64,
+) -> Vec<Ellipse> {
+    world
+        .obstacles
+        .iter()
+        .zip(rest)
+        .enumerate()
+        .filter_map(|(i, (o, e))| {
+            if o.is_map() {
+                return Some(*e);
+            }
+            let p = tracker.tracks.get(i)?.as_ref()?.predict(now);
+            let c = o.polygon.centroid();
+            let moved = BarrierEllipse {
+                ellipse: *e,
+                axis_points: vec![],
+            }
+            .moved(c, p.centre, p.angle);
+            Some(moved.ellipse)
+        })
+        .collect()
+}
+
 /// Runs the closed loop of `scenario` with `seed`.
 ///
 /// Planner failures inside the loop end the run with [`StopReason::PlannerError`] and keep
@@ -121,6 +182,18 @@ pub fn run(scenario: &Scenario, seed: u64) -> Result<RunRecord> {
     let mut rng_process = stream(seed, STREAM_PROCESS);
     let mut rng_sensor = stream(seed, STREAM_SENSOR);
     let mut rng_filter = stream(seed, STREAM_FILTER);
+    let mut rng_tracker = stream(seed, STREAM_TRACKER);
+    let world = &scenario.world;
+    let dynamic = world.is_dynamic();
+    let moving = world.obstacles.iter().any(|o| !o.motion.is_static());
+    let mut tracker = Tracker::new(scenario.tracker, world.obstacles.len());
+    // Ellipses of every obstacle as written, per ball: the tracker moves them frame by frame.
+    let rest: Vec<Vec<BarrierEllipse>> = scenario
+        .barrier_frames
+        .iter()
+        .map(|f| f.first().cloned().unwrap_or_default())
+        .collect();
+    let mut goal_blocked_steps = 0;
     let mut particles = scenario
         .belief
         .initial
@@ -153,7 +226,23 @@ pub fn run(scenario: &Scenario, seed: u64) -> Result<RunRecord> {
             collision: false,
             filter: None,
             events: Vec::new(),
+            obstacles: Vec::new(),
+            tracked_centres: Vec::new(),
         };
+        let now = rec.time;
+        let mut appeared = false;
+        if dynamic {
+            let z = tracker.measure(&world.obstacles, now, &mut rng_tracker);
+            for i in tracker.update(now, &z) {
+                appeared = true;
+                rec.events.push(format!(
+                    "obstacle `{}` seen: tracked from now on",
+                    world.obstacles[i].polygon.name()
+                ));
+            }
+            rec.obstacles = true_polygons(&world.obstacles, now);
+            rec.tracked_centres = tracker.centres();
+        }
         if x_hat.iter().any(|v| !v.is_finite()) {
             stop = StopReason::PlannerError {
                 message: Error::NonFinite {
@@ -185,15 +274,94 @@ pub fn run(scenario: &Scenario, seed: u64) -> Result<RunRecord> {
             ));
             k = need;
         }
-        // Homotopy classes: explored at the start, every `homotopy_every` steps and after a
-        // failed plan; in between the warm start alone is optimised.
+        // The goal inside a predicted ellipse at the end of the horizon: no plan can end
+        // there, so hold position and wait for it to clear (SPEC §5).
+        if dynamic {
+            let end = now + k.saturating_sub(1) as f64 * dt;
+            if let Some(name) = goal_blocker(world, &tracker, &rest, goal_xy, end) {
+                rec.events.push(format!(
+                    "goal blocked by obstacle `{name}` at t = {end:.2} s: holding position"
+                ));
+                goal_blocked_steps += 1;
+                let u = vec![0.0; nu];
+                let x_next = true_step(model, &x, &u, dt, &mut rng_process);
+                rec.collision =
+                    world.motion_collides(&scenario.robot.footprint, model, &x, &x_next, now, dt);
+                path_length += (x_next[0] - x[0]).hypot(x_next[1] - x[1]);
+                let (z, mask) = sense(sensor, &x_next, &mut rng_sensor);
+                match filter.update(
+                    &mut particles,
+                    model,
+                    sensor,
+                    &u,
+                    dt,
+                    &z,
+                    &mask,
+                    &mut rng_filter,
+                ) {
+                    Ok(rep) => {
+                        rec.filter = Some(FilterRecord {
+                            ess: rep.ess_before_resample,
+                            resampled: rep.resampled,
+                            depleted: rep.depleted,
+                        });
+                        if rep.depleted {
+                            depletions += 1;
+                        }
+                    }
+                    Err(e) => {
+                        stop = StopReason::PlannerError {
+                            message: format!("step {t}: filter: {e}"),
+                        };
+                        rec.control = Some(u);
+                        steps.push(rec);
+                        x = x_next;
+                        break;
+                    }
+                }
+                if rec.collision {
+                    collisions += 1;
+                }
+                rec.control = Some(u);
+                steps.push(rec);
+                x = x_next;
+                t += 1;
+                continue;
+            }
+        }
+        let frames_now = if dynamic {
+            tracker.barrier_frames(&world.obstacles, &rest, now, k, dt)
+        } else {
+            Vec::new()
+        };
+        let obstacles: &[Vec<Vec<BarrierEllipse>>] = if dynamic {
+            &frames_now
+        } else {
+            &scenario.barrier_frames
+        };
+        // Homotopy classes: explored at the start, every `homotopy_every` steps, after a
+        // failed plan and when an obstacle appears; in between the warm start alone is
+        // optimised. Not used once obstacles move.
         let explore = !scenario.homotopy_ellipses.is_empty()
-            && (t % scenario.planner.homotopy_every.max(1) == 0 || last_failed);
+            && !moving
+            && (t % scenario.planner.homotopy_every.max(1) == 0 || last_failed || appeared);
         let paths = if explore {
+            let present;
+            let ellipses: &[Ellipse] = if dynamic {
+                present = present_homotopy_ellipses(
+                    world,
+                    &tracker,
+                    &scenario.homotopy_ellipses,
+                    now,
+                );
+                &present
+            } else {
+                &scenario.homotopy_ellipses
+            };
             let (paths, why) = candidate_paths(
                 [x_hat[0], x_hat[1]],
                 goal_xy,
-                &scenario.homotopy_ellipses,
+                ellipses,
                 scenario.planner.homotopy_classes,
             );
             if let Some(why) = why {
@@ -212,7 +380,7 @@ pub fn run(scenario: &Scenario, seed: u64) -> Result<RunRecord> {
             s0: &s0,
             goal: &goal.state,
             balls: &scenario.robot.balls,
-            obstacles: &scenario.barrier_frames,
+            obstacles,
             paths: &paths,
         };
         let plan = match planner.plan(&req) {
@@ -263,9 +431,7 @@ pub fn run(scenario: &Scenario, seed: u64) -> Result<RunRecord> {
         // Apply, observe, filter.
         let x_next = true_step(model, &x, &u, dt, &mut rng_process);
         rec.collision =
-            scenario
-                .world
-                .motion_collides(&scenario.robot.footprint, model, &x, &x_next);
+            world.motion_collides(&scenario.robot.footprint, model, &x, &x_next, now, dt);
         path_length += (x_next[0] - x[0]).hypot(x_next[1] - x[1]);
         let (z, mask) = sense(sensor, &x_next, &mut rng_sensor);
         match filter.update(
@@ -310,6 +476,11 @@ pub fn run(scenario: &Scenario, seed: u64) -> Result<RunRecord> {
         x = x_next;
         t += 1;
     }
+    if stop == StopReason::MaxSteps && dynamic {
+        if let Some(obstacle) = goal_blocker(world, &tracker, &rest, goal_xy, t as f64 * dt) {
+            stop = StopReason::GoalBlocked { obstacle };
+        }
+    }
     let last = steps
         .last()
         .ok_or_else(|| Error::InvalidInput("empty run".into()))?;
@@ -328,6 +499,7 @@ pub fn run(scenario: &Scenario, seed: u64) -> Result<RunRecord> {
         plan_time_ms: TimeStats::of(&plan_times),
         depletions,
         unconverged_plans: unconverged,
+        goal_blocked_steps,
         stop_reason: stop,
     };
     Ok(RunRecord {
@@ -351,13 +523,19 @@ pub fn run(scenario: &Scenario, seed: u64) -> Result<RunRecord> {
                     name: o.polygon.name().to_string(),
                     polygon: o.polygon.vertices().to_vec(),
                     ellipse: EllipseRecord::from(e),
+                    motion: o.motion.clone(),
+                    appears_at: o.appears_at,
                 })
                 .collect(),
-            barrier_ellipses: scenario
-                .barrier_frames
+            barrier_ellipses: rest
                 .first()
-                .and_then(|f| f.first())
-                .map(|es| es.iter().map(|b| EllipseRecord::from(&b.ellipse)).collect())
+                .map(|es| {
+                    es.iter()
+                        .zip(&world.obstacles)
+                        .filter(|(_, o)| o.is_map())
+                        .map(|(b, _)| EllipseRecord::from(&b.ellipse))
+                        .collect()
+                })
                 .unwrap_or_default(),
         },
         steps,
