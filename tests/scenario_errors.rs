@@ -1685,6 +1685,141 @@ fn syntax(c: &mut Cases) {
     );
 }
 
+/// An obstacle far from the start and the goal with extra lines (`motion = …`, …).
+fn moving(extra: &str) -> String {
+    append(
+        CONVEX,
+        &format!("[[obstacles]]\npolygon = [[3.0, 3.0], [4.0, 3.0], [3.0, 4.0]]\n{extra}"),
+    )
+}
+
+/// Moving and appearing obstacles, `[tracker]` (docs/dynamic.md).
+fn dynamic(c: &mut Cases) {
+    let m = "obstacles[0].motion";
+    let cases: &[(&str, &str, &str, &'static str)] = &[
+        ("cv velocity missing", "motion = { kind = \"constant_velocity\" }", "velocity", "missing"),
+        ("cv velocity nan", "motion = { kind = \"constant_velocity\", velocity = [nan, 0.0] }", "velocity[0]", "finite"),
+        ("cv velocity 3 entries", "motion = { kind = \"constant_velocity\", velocity = [0.1, 0.0, 0.0] }", "velocity", "must have 2 entries"),
+        ("cv velocity string", "motion = { kind = \"constant_velocity\", velocity = \"fast\" }", "velocity", "invalid type"),
+        ("cv turn_rate inf", "motion = { kind = \"constant_velocity\", velocity = [0.1, 0.0], turn_rate = inf }", "turn_rate", "finite"),
+        ("cv with radius", "motion = { kind = \"constant_velocity\", velocity = [0.1, 0.0], radius = 1.0 }", "radius", "does not apply"),
+        ("motion unknown kind", "motion = { kind = \"teleport\" }", "kind", "unknown variant"),
+        ("motion kind missing", "motion = { velocity = [0.1, 0.0] }", "kind", "missing field"),
+        ("motion unknown key", "motion = { kind = \"constant_velocity\", velocity = [0.1, 0.0], speed = 1.0 }", "speed", "unknown field"),
+        ("spiral centre missing", "motion = { kind = \"spiral\", radius = 0.5, angular_rate = 1.0 }", "centre", "missing"),
+        ("spiral radius missing", "motion = { kind = \"spiral\", centre = [0.0, 0.0], angular_rate = 1.0 }", "radius", "missing"),
+        ("spiral radius negative", "motion = { kind = \"spiral\", centre = [0.0, 0.0], radius = -0.5, angular_rate = 1.0 }", "radius", "≥ 0"),
+        ("spiral angular_rate missing", "motion = { kind = \"spiral\", centre = [0.0, 0.0], radius = 0.5 }", "angular_rate", "missing"),
+        ("spiral centre 1 entry", "motion = { kind = \"spiral\", centre = [0.0], radius = 0.5, angular_rate = 1.0 }", "centre", "must have 2 entries"),
+        ("spiral centre nan", "motion = { kind = \"spiral\", centre = [0.0, nan], radius = 0.5, angular_rate = 1.0 }", "centre[1]", "finite"),
+        ("spiral phase nan", "motion = { kind = \"spiral\", centre = [0.0, 0.0], radius = 0.5, angular_rate = 1.0, phase = nan }", "phase", "finite"),
+        ("spiral radial_rate inf", "motion = { kind = \"spiral\", centre = [0.0, 0.0], radius = 0.5, angular_rate = 1.0, radial_rate = -inf }", "radial_rate", "finite"),
+        ("spiral with velocity", "motion = { kind = \"spiral\", centre = [0.0, 0.0], radius = 0.5, angular_rate = 1.0, velocity = [1.0, 0.0] }", "velocity", "does not apply"),
+        ("path waypoints missing", "motion = { kind = \"path\" }", "waypoints", "missing"),
+        ("path waypoints empty", "motion = { kind = \"path\", waypoints = [] }", "waypoints", "at least one"),
+        ("path times not increasing", "motion = { kind = \"path\", waypoints = [[1.0, 3.0, 3.0], [1.0, 4.0, 4.0]] }", "waypoints[1][0]", "increase strictly"),
+        ("path waypoint 2 entries", "motion = { kind = \"path\", waypoints = [[0.0, 3.0, 3.0], [1.0, 4.0]] }", "waypoints[1]", "must have 3 entries"),
+        ("path waypoint nan", "motion = { kind = \"path\", waypoints = [[0.0, nan, 3.0]] }", "waypoints[0][1]", "finite"),
+        ("path with turn_rate", "motion = { kind = \"path\", waypoints = [[0.0, 3.0, 3.0]], turn_rate = 1.0 }", "turn_rate", "does not apply"),
+    ];
+    for &(label, line, key, msg) in cases {
+        c.push(label, moving(line), &format!("{m}.{key}"), msg);
+    }
+    c.push(
+        "motion as array",
+        moving("motion = [1.0, 2.0]"),
+        m,
+        "expected a table",
+    );
+    c.push(
+        "third obstacle velocity missing",
+        append(
+            &moving(""),
+            "[[obstacles]]\npolygon = [[5.0, 3.0], [6.0, 3.0], [5.0, 4.0]]\n\
+             [[obstacles]]\npolygon = [[3.0, 5.0], [4.0, 5.0], [3.0, 6.0]]\n\
+             motion = { kind = \"constant_velocity\" }",
+        ),
+        "obstacles[2].motion.velocity",
+        "missing",
+    );
+    c.push(
+        "appears_at negative",
+        moving("appears_at = -1.0"),
+        "obstacles[0].appears_at",
+        "≥ 0",
+    );
+    c.push(
+        "appears_at nan",
+        moving("appears_at = nan"),
+        "obstacles[0].appears_at",
+        "finite",
+    );
+    c.push(
+        "appears_at string",
+        moving("appears_at = \"later\""),
+        "obstacles[0].appears_at",
+        "invalid type",
+    );
+    let tracker: &[(&str, &str, &str, &'static str)] = &[
+        (
+            "tracker position_noise zero",
+            "position_noise = 0.0",
+            "position_noise",
+            "must be positive",
+        ),
+        (
+            "tracker position_noise nan",
+            "position_noise = nan",
+            "position_noise",
+            "finite",
+        ),
+        (
+            "tracker process_noise negative",
+            "process_noise = -0.5",
+            "process_noise",
+            "≥ 0",
+        ),
+        (
+            "tracker angle_noise negative",
+            "angle_noise = -0.1",
+            "angle_noise",
+            "must be positive",
+        ),
+        (
+            "tracker angle_process_noise inf",
+            "angle_process_noise = inf",
+            "angle_process_noise",
+            "finite",
+        ),
+        (
+            "tracker unknown key",
+            "velocity_noise = 1.0",
+            "velocity_noise",
+            "unknown field",
+        ),
+        (
+            "tracker position_noise string",
+            "position_noise = \"small\"",
+            "position_noise",
+            "invalid type",
+        ),
+    ];
+    for &(label, line, key, msg) in tracker {
+        c.push(
+            label,
+            append(CONVEX, &format!("[tracker]\n{line}")),
+            &format!("tracker.{key}"),
+            msg,
+        );
+    }
+    c.push(
+        "tracker as array of tables",
+        append(CONVEX, "[[tracker]]\nposition_noise = 0.02"),
+        "tracker",
+        "expected a table",
+    );
+}
+
 fn all_cases() -> Vec<Case> {
     let mut c = Cases::default();
     missing_keys(&mut c);
@@ -1693,6 +1828,7 @@ fn all_cases() -> Vec<Case> {
     non_finite(&mut c);
     bad_values(&mut c);
     syntax(&mut c);
+    dynamic(&mut c);
     c.0
 }
 
@@ -1747,7 +1883,13 @@ fn judge(
 
 #[test]
 fn shipped_scenarios_are_valid() {
-    for (text, name) in [(CONVEX, "convex.toml"), (YOUBOT, "youbot_convex.toml")] {
+    for (text, name) in [
+        (CONVEX, "convex.toml"),
+        (YOUBOT, "youbot_convex.toml"),
+        (include_str!("../scenarios/dynamic.toml"), "dynamic.toml"),
+        (include_str!("../scenarios/spiral.toml"), "spiral.toml"),
+        (include_str!("../scenarios/appear.toml"), "appear.toml"),
+    ] {
         let path = PathBuf::from(name);
         if let Err(e) = scenario::from_toml(text, &path) {
             panic!("{name}: {e}");
