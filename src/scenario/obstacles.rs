@@ -158,7 +158,10 @@ fn motion(m: &MotionSpec, key: &str, fail: &dyn Fn(String, String) -> Error) -> 
     if let Some((f, _)) = present.iter().find(|(f, p)| *p && !own.contains(f)) {
         return Err(fail(
             k(f),
-            format!("does not apply to kind = \"{name}\" (it takes {})", own.join(", ")),
+            format!(
+                "does not apply to kind = \"{name}\" (it takes {})",
+                own.join(", ")
+            ),
         ));
     }
     let missing = |f: &str, what: &str| fail(k(f), format!("missing: {what}"));

@@ -9,8 +9,8 @@ use crate::model::{
     Holonomic2d, InfoAggregation, Landmark, Mecanum, MecanumGeometry, MotionModel, NoiseGrowth,
     RangeBearing,
 };
-use crate::world::TrackerSettings;
 use crate::planner::{BarrierSettings, BodyBall, PlannerSettings, SolverSettings};
+use crate::world::TrackerSettings;
 use crate::{Error, Result};
 use std::path::Path;
 use std::sync::Arc;

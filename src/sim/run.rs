@@ -28,8 +28,8 @@ use crate::belief::{estimate, ParticleFilter, Particles};
 use crate::geometry::Ellipse;
 use crate::model::{MotionModel, Sensor};
 use crate::planner::{candidate_paths, BarrierEllipse, PlanRequest, PlanStatus, Planner};
-use crate::world::{true_polygons, Tracker, World};
 use crate::scenario::Scenario;
+use crate::world::{true_polygons, Tracker, World};
 use crate::{Error, Result};
 use nalgebra::DMatrix;
 use rand::SeedableRng;
@@ -348,12 +348,8 @@ pub fn run(scenario: &Scenario, seed: u64) -> Result<RunRecord> {
         let paths = if explore {
             let present;
             let ellipses: &[Ellipse] = if dynamic {
-                present = present_homotopy_ellipses(
-                    world,
-                    &tracker,
-                    &scenario.homotopy_ellipses,
-                    now,
-                );
+                present =
+                    present_homotopy_ellipses(world, &tracker, &scenario.homotopy_ellipses, now);
                 &present
             } else {
                 &scenario.homotopy_ellipses

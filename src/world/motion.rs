@@ -246,7 +246,10 @@ mod tests {
             },
             appears_at: 0.0,
         };
-        let c = o.polygon_at(std::f64::consts::FRAC_PI_2).unwrap().centroid();
+        let c = o
+            .polygon_at(std::f64::consts::FRAC_PI_2)
+            .unwrap()
+            .centroid();
         let r = 0.5 + 0.1 * std::f64::consts::FRAC_PI_2;
         assert!((c[0] - 1.0).abs() < 1e-12 && (c[1] - (1.0 + r)).abs() < 1e-12);
         let o = Obstacle {
@@ -258,7 +261,10 @@ mod tests {
         };
         for (t, x) in [(0.0, 0.0), (2.0, 1.0), (9.0, 2.0)] {
             let c = o.polygon_at(t).unwrap().centroid();
-            assert!((c[0] - x).abs() < 1e-12 && c[1].abs() < 1e-12, "t = {t}: {c:?}");
+            assert!(
+                (c[0] - x).abs() < 1e-12 && c[1].abs() < 1e-12,
+                "t = {t}: {c:?}"
+            );
         }
     }
 }

@@ -184,7 +184,12 @@ impl Tracker {
     /// Simulated measurements at time `t` (s) of every present obstacle that is not part of
     /// the known map: true centroid and orientation plus Gaussian noise of the settings'
     /// standard deviations. Map obstacles and absent ones give `None`.
-    pub fn measure(&self, obstacles: &[Obstacle], t: f64, rng: &mut impl Rng) -> Vec<Option<Measurement>> {
+    pub fn measure(
+        &self,
+        obstacles: &[Obstacle],
+        t: f64,
+        rng: &mut impl Rng,
+    ) -> Vec<Option<Measurement>> {
         obstacles
             .iter()
             .map(|o| {
