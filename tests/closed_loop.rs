@@ -74,3 +74,23 @@ fn information_cost_bends_the_path_toward_the_landmarks() {
         "with info {with}, without {without}"
     );
 }
+
+#[test]
+fn receding_horizon_also_reaches_the_goal() {
+    // Fixed K: the plan always ends at the goal K steps ahead, so the robot approaches
+    // geometrically; it must still stop by the goal test with the true state inside the
+    // region. (With a strong information weight a receding plan keeps detouring toward the
+    // landmarks and never commits — at λ_I = 5 seed 2 does not arrive in 300 steps — which
+    // is why the shipped scenarios use the shrinking horizon; see docs/deviations.md.)
+    let mut sc = convex();
+    sc.planner.horizon_mode = slap::planner::HorizonMode::Receding;
+    sc.planner.horizon = 40;
+    sc.planner.info_weight = 1.0;
+    let run = slap::sim::run(&sc, 2).unwrap();
+    assert!(run.summary.success, "{:?}", run.summary);
+    assert!(run
+        .steps
+        .iter()
+        .filter_map(|s| s.plan.as_ref())
+        .all(|p| p.horizon == 40));
+}
