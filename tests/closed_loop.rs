@@ -94,3 +94,22 @@ fn receding_horizon_also_reaches_the_goal() {
         .filter_map(|s| s.plan.as_ref())
         .all(|p| p.horizon == 40));
 }
+
+#[test]
+fn a_candidate_that_fails_numerically_is_ruled_out_not_the_run() {
+    // Regression: on `appear.toml` seed 13 the warm start's gradient is not finite right
+    // after the wall appears (step 9); the run must rule that candidate out, plan with the
+    // others and still succeed.
+    let sc = scenario::load(Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/scenarios/appear.toml"
+    )))
+    .unwrap();
+    let run = slap::sim::run(&sc, 13).unwrap();
+    assert!(run.summary.success, "{:?}", run.summary);
+    assert_eq!(run.summary.collisions, 0);
+    assert!(
+        run.steps.iter().any(|s| s.events.iter().any(|e| e.starts_with("ruled out: candidate"))),
+        "the numerical failure this test guards against no longer occurs; keep the test as a success check"
+    );
+}

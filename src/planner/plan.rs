@@ -134,6 +134,8 @@ pub struct Plan {
     pub moments: Vec<DMatrix<f64>>,
     /// Wall-clock time of the whole plan (ms).
     pub plan_time_ms: f64,
+    /// Candidates ruled out by a numerical failure of their solve, with the reason.
+    pub failures: Vec<String>,
 }
 
 impl Plan {
@@ -327,6 +329,8 @@ impl Planner {
             return Err(Error::Solver("workspace allocation".into()));
         };
         let mut candidates = Vec::with_capacity(guesses.len());
+        let mut failures = Vec::new();
+        let mut last_error = None;
         let mut moments_of = Vec::with_capacity(guesses.len());
         for (label, mut u, signature, y0) in guesses {
             // S_t along this candidate's nominal (its initial guess).
@@ -349,14 +353,27 @@ impl Planner {
             let initial_cost = evaluate(&problem, &u, ws, None);
             let initial_trajectory = rows(&ws.xs, nx);
             let initial_controls = rows(&u, nu);
-            let report = solve(&problem, &mut u, &y0, &s.solver, cache, ws)?;
+            // A numerical failure of one candidate (e.g. a non-finite barrier gradient where a
+            // rollout meets an axis point) rules that candidate out, not the plan.
+            let report = match solve(&problem, &mut u, &y0, &s.solver, cache, ws) {
+                Ok(r) => r,
+                Err(e @ (Error::NonFinite { .. } | Error::Solver(_))) => {
+                    failures.push(format!("candidate {label}: {e}"));
+                    last_error = Some(e);
+                    continue;
+                }
+                Err(e) => return Err(e),
+            };
             let cost = evaluate(&problem, &u, ws, None);
             if !cost.total.is_finite() {
-                return Err(Error::NonFinite {
+                let e = Error::NonFinite {
                     quantity: format!("planned cost of candidate {label}"),
                     step: 0,
                     value: cost.total,
-                });
+                };
+                failures.push(e.to_string());
+                last_error = Some(e);
+                continue;
             }
             let trajectory = rows(&ws.xs, nx);
             let enters = enters_obstacle(model, &trajectory, req.balls, req.obstacles);
@@ -373,6 +390,11 @@ impl Planner {
                 enters_obstacle: enters,
             });
             moments_of.push(problem.moments);
+        }
+        if candidates.is_empty() {
+            return Err(
+                last_error.unwrap_or_else(|| Error::Solver("no candidate to optimise".into()))
+            );
         }
         // Selection, by the class of each optimised trajectory about the obstacle centres.
         let centres: Vec<[f64; 2]> = req
@@ -430,6 +452,7 @@ impl Planner {
             moments: moments_of.swap_remove(chosen),
             candidates,
             plan_time_ms: start.elapsed().as_secs_f64() * 1e3,
+            failures,
         })
     }
 }

@@ -36,6 +36,9 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 
+/// Consecutive steps whose plan failed numerically before the run gives up.
+const MAX_CONSECUTIVE_PLANNER_FAILURES: usize = 5;
+
 /// Random stream indices of a run.
 const STREAM_PRIOR: u64 = 0;
 const STREAM_PROCESS: u64 = 1;
@@ -210,6 +213,7 @@ pub fn run(scenario: &Scenario, seed: u64) -> Result<RunRecord> {
     let mut stop = StopReason::MaxSteps;
     let mut t = 0;
     let mut last_failed = false;
+    let mut numerical_failures = 0;
     loop {
         let x_hat = estimate(&particles, model, scenario.belief.estimator);
         let p_goal = particles.goal_probability(goal_xy, goal.radius);
@@ -380,7 +384,23 @@ pub fn run(scenario: &Scenario, seed: u64) -> Result<RunRecord> {
             paths: &paths,
         };
         let plan = match planner.plan(&req) {
-            Ok(p) => p,
+            Ok(p) => {
+                numerical_failures = 0;
+                Some(p)
+            }
+            // A numerical failure of every candidate: stop for this step (safe fallback),
+            // forget the warm start and explore again next step; give up after a few in a row.
+            Err(e @ (Error::NonFinite { .. } | Error::Solver(_)))
+                if numerical_failures < MAX_CONSECUTIVE_PLANNER_FAILURES =>
+            {
+                numerical_failures += 1;
+                rec.events
+                    .push(format!("planner failed ({e}): safe fallback, zero control"));
+                planner.reset();
+                last_failed = true;
+                unconverged += 1;
+                None
+            }
             Err(e) => {
                 stop = StopReason::PlannerError {
                     message: format!("step {t}: {e}"),
@@ -389,36 +409,45 @@ pub fn run(scenario: &Scenario, seed: u64) -> Result<RunRecord> {
                 break;
             }
         };
-        plan_times.push(plan.plan_time_ms);
-        let best = plan.best();
-        last_failed = matches!(
-            plan.status,
-            PlanStatus::NoCollisionFreePlan | PlanStatus::GoalNotReached
-        );
-        let u: Vec<f64> = match plan.status {
-            PlanStatus::NoCollisionFreePlan => {
-                rec.events
-                    .push("no collision-free plan: safe fallback, zero control".into());
-                planner.reset();
-                vec![0.0; nu]
+        let u: Vec<f64> = match &plan {
+            None => vec![0.0; nu],
+            Some(plan) => {
+                plan_times.push(plan.plan_time_ms);
+                let best = plan.best();
+                for f in &plan.failures {
+                    rec.events.push(format!("ruled out: {f}"));
+                }
+                last_failed = matches!(
+                    plan.status,
+                    PlanStatus::NoCollisionFreePlan | PlanStatus::GoalNotReached
+                );
+                let u = match plan.status {
+                    PlanStatus::NoCollisionFreePlan => {
+                        rec.events
+                            .push("no collision-free plan: safe fallback, zero control".into());
+                        planner.reset();
+                        vec![0.0; nu]
+                    }
+                    _ => plan.first_control().to_vec(),
+                };
+                if plan.status != PlanStatus::Converged {
+                    unconverged += 1;
+                    rec.events.push(format!("plan status {:?}", plan.status));
+                }
+                rec.plan = Some(StepPlan {
+                    horizon: k,
+                    status: plan.status,
+                    trajectory: best.trajectory.clone(),
+                    cost: best.cost,
+                    chosen: best.label.clone(),
+                    candidates: plan.candidates.len(),
+                    iterations: best.solve.inner_iterations,
+                    plan_time_ms: plan.plan_time_ms,
+                    terminal_residual: best.solve.terminal_residual,
+                });
+                u
             }
-            _ => plan.first_control().to_vec(),
         };
-        if plan.status != PlanStatus::Converged {
-            unconverged += 1;
-            rec.events.push(format!("plan status {:?}", plan.status));
-        }
-        rec.plan = Some(StepPlan {
-            horizon: k,
-            status: plan.status,
-            trajectory: best.trajectory.clone(),
-            cost: best.cost,
-            chosen: best.label.clone(),
-            candidates: plan.candidates.len(),
-            iterations: best.solve.inner_iterations,
-            plan_time_ms: plan.plan_time_ms,
-            terminal_residual: best.solve.terminal_residual,
-        });
         effort += u
             .iter()
             .zip(&scenario.planner.effort_weight)
