@@ -280,173 +280,141 @@ pub fn run(scenario: &Scenario, seed: u64) -> Result<RunRecord> {
         }
         // The goal inside a predicted ellipse at the end of the horizon: no plan can end
         // there, so hold position and wait for it to clear (SPEC §5).
-        if dynamic {
-            let end = now + k.saturating_sub(1) as f64 * dt;
-            if let Some(name) = goal_blocker(world, &tracker, &rest, goal_xy, end) {
-                rec.events.push(format!(
-                    "goal blocked by obstacle `{name}` at t = {end:.2} s: holding position"
-                ));
-                goal_blocked_steps += 1;
-                let u = vec![0.0; nu];
-                let x_next = true_step(model, &x, &u, dt, &mut rng_process);
-                rec.collision =
-                    world.motion_collides(&scenario.robot.footprint, model, &x, &x_next, now, dt);
-                path_length += (x_next[0] - x[0]).hypot(x_next[1] - x[1]);
-                let (z, mask) = sense(sensor, &x_next, &mut rng_sensor);
-                match filter.update(
-                    &mut particles,
-                    model,
-                    sensor,
-                    &u,
-                    dt,
-                    &z,
-                    &mask,
-                    &mut rng_filter,
-                ) {
-                    Ok(rep) => {
-                        rec.filter = Some(FilterRecord {
-                            ess: rep.ess_before_resample,
-                            resampled: rep.resampled,
-                            depleted: rep.depleted,
-                        });
-                        if rep.depleted {
-                            depletions += 1;
-                        }
-                    }
-                    Err(e) => {
-                        stop = StopReason::PlannerError {
-                            message: format!("step {t}: filter: {e}"),
-                        };
-                        rec.control = Some(u);
-                        steps.push(rec);
-                        x = x_next;
-                        break;
-                    }
-                }
-                if rec.collision {
-                    collisions += 1;
-                }
-                rec.control = Some(u);
-                steps.push(rec);
-                x = x_next;
-                t += 1;
-                continue;
-            }
-        }
-        let frames_now = if dynamic {
-            tracker.barrier_frames(&world.obstacles, &rest, now, k, dt)
+        // The goal inside a predicted ellipse at the end of the horizon: no plan can end
+        // there, so hold position and wait for it to clear (SPEC §5).
+        let end = now + k.saturating_sub(1) as f64 * dt;
+        let blocker = if dynamic {
+            goal_blocker(world, &tracker, &rest, goal_xy, end)
         } else {
-            Vec::new()
+            None
         };
-        let obstacles: &[Vec<Vec<BarrierEllipse>>] = if dynamic {
-            &frames_now
+        let u: Vec<f64> = if let Some(name) = blocker {
+            rec.events.push(format!(
+                "goal blocked by obstacle `{name}` at t = {end:.2} s: holding position"
+            ));
+            goal_blocked_steps += 1;
+            vec![0.0; nu]
         } else {
-            &scenario.barrier_frames
-        };
-        // Homotopy classes: explored at the start, every `homotopy_every` steps, after a
-        // failed plan and when an obstacle appears; in between the warm start alone is
-        // optimised. Not used once obstacles move.
-        let explore = !scenario.homotopy_ellipses.is_empty()
-            && !moving
-            && (t % scenario.planner.homotopy_every.max(1) == 0 || last_failed || appeared);
-        let paths = if explore {
-            let present;
-            let ellipses: &[Ellipse] = if dynamic {
-                present =
-                    present_homotopy_ellipses(world, &tracker, &scenario.homotopy_ellipses, now);
-                &present
+            let frames_now = if dynamic {
+                tracker.barrier_frames(&world.obstacles, &rest, now, k, dt)
             } else {
-                &scenario.homotopy_ellipses
+                Vec::new()
             };
-            let (paths, why) = candidate_paths(
-                [x_hat[0], x_hat[1]],
-                goal_xy,
-                ellipses,
-                scenario.planner.homotopy_classes,
-            );
-            if let Some(why) = why {
-                rec.events.push(why);
-            }
-            paths
-        } else {
-            vec![]
-        };
-        let req = PlanRequest {
-            model,
-            sensor,
-            dt,
-            horizon: k,
-            x_hat: &x_hat,
-            s0: &s0,
-            goal: &goal.state,
-            balls: &scenario.robot.balls,
-            obstacles,
-            paths: &paths,
-        };
-        let plan = match planner.plan(&req) {
-            Ok(p) => {
-                numerical_failures = 0;
-                Some(p)
-            }
-            // A numerical failure of every candidate: stop for this step (safe fallback),
-            // forget the warm start and explore again next step; give up after a few in a row.
-            Err(e @ (Error::NonFinite { .. } | Error::Solver(_)))
-                if numerical_failures < MAX_CONSECUTIVE_PLANNER_FAILURES =>
-            {
-                numerical_failures += 1;
-                rec.events
-                    .push(format!("planner failed ({e}): safe fallback, zero control"));
-                planner.reset();
-                last_failed = true;
-                unconverged += 1;
-                None
-            }
-            Err(e) => {
-                stop = StopReason::PlannerError {
-                    message: format!("step {t}: {e}"),
+            let obstacles: &[Vec<Vec<BarrierEllipse>>] = if dynamic {
+                &frames_now
+            } else {
+                &scenario.barrier_frames
+            };
+            // Homotopy classes: explored at the start, every `homotopy_every` steps, after a
+            // failed plan and when an obstacle appears; in between the warm start alone is
+            // optimised. Not used once obstacles move.
+            let explore = !scenario.homotopy_ellipses.is_empty()
+                && !moving
+                && (t % scenario.planner.homotopy_every.max(1) == 0 || last_failed || appeared);
+            let paths = if explore {
+                let present;
+                let ellipses: &[Ellipse] = if dynamic {
+                    present = present_homotopy_ellipses(
+                        world,
+                        &tracker,
+                        &scenario.homotopy_ellipses,
+                        now,
+                    );
+                    &present
+                } else {
+                    &scenario.homotopy_ellipses
                 };
-                steps.push(rec);
-                break;
-            }
-        };
-        let u: Vec<f64> = match &plan {
-            None => vec![0.0; nu],
-            Some(plan) => {
-                plan_times.push(plan.plan_time_ms);
-                let best = plan.best();
-                for f in &plan.failures {
-                    rec.events.push(format!("ruled out: {f}"));
-                }
-                last_failed = matches!(
-                    plan.status,
-                    PlanStatus::NoCollisionFreePlan | PlanStatus::GoalNotReached
+                let (paths, why) = candidate_paths(
+                    [x_hat[0], x_hat[1]],
+                    goal_xy,
+                    ellipses,
+                    scenario.planner.homotopy_classes,
                 );
-                let u = match plan.status {
-                    PlanStatus::NoCollisionFreePlan => {
-                        rec.events
-                            .push("no collision-free plan: safe fallback, zero control".into());
-                        planner.reset();
-                        vec![0.0; nu]
-                    }
-                    _ => plan.first_control().to_vec(),
-                };
-                if plan.status != PlanStatus::Converged {
-                    unconverged += 1;
-                    rec.events.push(format!("plan status {:?}", plan.status));
+                if let Some(why) = why {
+                    rec.events.push(why);
                 }
-                rec.plan = Some(StepPlan {
-                    horizon: k,
-                    status: plan.status,
-                    trajectory: best.trajectory.clone(),
-                    cost: best.cost,
-                    chosen: best.label.clone(),
-                    candidates: plan.candidates.len(),
-                    iterations: best.solve.inner_iterations,
-                    plan_time_ms: plan.plan_time_ms,
-                    terminal_residual: best.solve.terminal_residual,
-                });
-                u
-            }
+                paths
+            } else {
+                vec![]
+            };
+            let req = PlanRequest {
+                model,
+                sensor,
+                dt,
+                horizon: k,
+                x_hat: &x_hat,
+                s0: &s0,
+                goal: &goal.state,
+                balls: &scenario.robot.balls,
+                obstacles,
+                paths: &paths,
+            };
+            let plan = match planner.plan(&req) {
+                Ok(p) => {
+                    numerical_failures = 0;
+                    Some(p)
+                }
+                // A numerical failure of every candidate: stop for this step (safe fallback),
+                // forget the warm start and explore again next step; give up after a few in a row.
+                Err(e @ (Error::NonFinite { .. } | Error::Solver(_)))
+                    if numerical_failures < MAX_CONSECUTIVE_PLANNER_FAILURES =>
+                {
+                    numerical_failures += 1;
+                    rec.events
+                        .push(format!("planner failed ({e}): safe fallback, zero control"));
+                    planner.reset();
+                    last_failed = true;
+                    unconverged += 1;
+                    None
+                }
+                Err(e) => {
+                    stop = StopReason::PlannerError {
+                        message: format!("step {t}: {e}"),
+                    };
+                    steps.push(rec);
+                    break;
+                }
+            };
+            let u: Vec<f64> = match &plan {
+                None => vec![0.0; nu],
+                Some(plan) => {
+                    plan_times.push(plan.plan_time_ms);
+                    let best = plan.best();
+                    for f in &plan.failures {
+                        rec.events.push(format!("ruled out: {f}"));
+                    }
+                    last_failed = matches!(
+                        plan.status,
+                        PlanStatus::NoCollisionFreePlan | PlanStatus::GoalNotReached
+                    );
+                    let u = match plan.status {
+                        PlanStatus::NoCollisionFreePlan => {
+                            rec.events
+                                .push("no collision-free plan: safe fallback, zero control".into());
+                            planner.reset();
+                            vec![0.0; nu]
+                        }
+                        _ => plan.first_control().to_vec(),
+                    };
+                    if plan.status != PlanStatus::Converged {
+                        unconverged += 1;
+                        rec.events.push(format!("plan status {:?}", plan.status));
+                    }
+                    rec.plan = Some(StepPlan {
+                        horizon: k,
+                        status: plan.status,
+                        trajectory: best.trajectory.clone(),
+                        cost: best.cost,
+                        chosen: best.label.clone(),
+                        candidates: plan.candidates.len(),
+                        iterations: best.solve.inner_iterations,
+                        plan_time_ms: plan.plan_time_ms,
+                        terminal_residual: best.solve.terminal_residual,
+                    });
+                    u
+                }
+            };
+            u
         };
         effort += u
             .iter()
