@@ -63,10 +63,19 @@ pub struct SolverSettings {
     pub penalty_update_factor: f64,
     /// Wall-clock limit per solve (ms); `None` for no limit.
     pub max_time_ms: Option<f64>,
-    /// Wall-clock limit of the PANOC fallback after a failed Newton solve (ms); `None` for
-    /// no limit. Bounds the replan time of the closed loop: a candidate that Newton cannot
-    /// solve rarely wins, and an unbounded first-order solve can take seconds.
+    /// Wall-clock limit of the PANOC fallback after a failed Newton solve (ms); `None` for no
+    /// time limit. Default 250 ms: it bounds the replan time of the closed loop (a candidate
+    /// that Newton cannot solve rarely wins, and an unbounded first-order solve can take
+    /// seconds). Known limitation: when this limit triggers, the result depends on the
+    /// machine's speed, so such a run is not bit-reproducible (the iteration caps below are
+    /// not enforced tightly enough by OpEn's ALM to replace it yet).
     pub fallback_time_ms: Option<f64>,
+    /// ALM outer iterations of the PANOC fallback after a failed Newton solve.
+    pub fallback_max_outer_iterations: usize,
+    /// PANOC iterations per outer iteration of the fallback. With the outer cap this bounds
+    /// the replan time of the closed loop: a candidate that Newton cannot solve rarely wins,
+    /// and an unbounded first-order solve can take seconds.
+    pub fallback_max_inner_iterations: usize,
 }
 
 impl Default for SolverSettings {
@@ -84,6 +93,8 @@ impl Default for SolverSettings {
             penalty_update_factor: 5.0,
             max_time_ms: None,
             fallback_time_ms: Some(250.0),
+            fallback_max_outer_iterations: 60,
+            fallback_max_inner_iterations: 3000,
         }
     }
 }

@@ -309,6 +309,10 @@ pub struct SolverSpec {
     pub max_time_ms: Option<f64>,
     /// Time limit of the PANOC fallback after a failed Newton solve (ms). Default 250.
     pub fallback_time_ms: Option<f64>,
+    /// ALM outer iterations of the PANOC fallback. Default 60.
+    pub fallback_max_outer_iterations: Option<usize>,
+    /// PANOC iterations per outer iteration of the fallback. Default 3000.
+    pub fallback_max_inner_iterations: Option<usize>,
 }
 
 /// `[output]`.

@@ -517,6 +517,20 @@ pub fn validate(spec: &ScenarioSpec, file: &Path) -> Result<Scenario> {
             Some(v) => Some(c.positive("planner.solver.fallback_time_ms", v)?),
             None => sd.fallback_time_ms,
         },
+        fallback_max_outer_iterations: c.count(
+            "planner.solver.fallback_max_outer_iterations",
+            ss.fallback_max_outer_iterations
+                .unwrap_or(sd.fallback_max_outer_iterations),
+            1,
+            (MAX_OUTER_ITERATIONS, "MAX_OUTER_ITERATIONS"),
+        )?,
+        fallback_max_inner_iterations: c.count(
+            "planner.solver.fallback_max_inner_iterations",
+            ss.fallback_max_inner_iterations
+                .unwrap_or(sd.fallback_max_inner_iterations),
+            1,
+            (MAX_INNER_ITERATIONS, "MAX_INNER_ITERATIONS"),
+        )?,
         ..sd
     };
 
