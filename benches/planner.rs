@@ -216,40 +216,13 @@ fn bench_planner(c: &mut Criterion) {
 
 /// One plan of a shipped scenario from its initial belief (all homotopy candidates, cold).
 fn bench_scenarios(c: &mut Criterion) {
-    use rand::SeedableRng;
-    use slap::planner::{candidate_paths, PlanRequest, Planner};
+    use slap::planner::{candidate_paths, Planner};
     for name in ["convex", "comparison", "youbot"] {
         let path = format!("{}/scenarios/{name}.toml", env!("CARGO_MANIFEST_DIR"));
         let sc = slap::scenario::load(std::path::Path::new(&path)).expect("shipped scenario");
-        let model = sc.robot.model.as_ref();
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(sc.seed);
-        rng.set_stream(0);
-        let particles = sc
-            .belief
-            .initial
-            .sample(sc.belief.particles, &mut rng)
-            .expect("prior");
-        let x_hat = slap::belief::estimate(&particles, model, sc.belief.estimator);
-        let s0 = particles.second_moment_about(&x_hat, model);
-        let goal = [sc.goal.state[0], sc.goal.state[1]];
-        let (paths, _) = candidate_paths(
-            [x_hat[0], x_hat[1]],
-            goal,
-            &sc.homotopy_ellipses,
-            sc.planner.homotopy_classes,
-        );
-        let req = PlanRequest {
-            model,
-            sensor: &sc.sensor,
-            dt: sc.dt,
-            horizon: sc.planner.horizon,
-            x_hat: &x_hat,
-            s0: &s0,
-            goal: &sc.goal.state,
-            balls: &sc.robot.balls,
-            obstacles: &sc.barrier_frames,
-            paths: &paths,
-        };
+        let input = slap::app::FirstPlanInput::new(&sc, sc.seed).expect("prior");
+        let req = input.request(&sc);
+        let (x_hat, goal) = (&input.x_hat, [sc.goal.state[0], sc.goal.state[1]]);
         let plan = Planner::new(sc.planner.clone()).plan(&req).expect("plan");
         let iters: Vec<usize> = plan
             .candidates

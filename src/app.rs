@@ -13,7 +13,6 @@ use crate::sim::record::EllipseRecord;
 use crate::sim::{self, RunRecord};
 use crate::{Error, Result};
 use plotters::style::RGBColor;
-use rand::SeedableRng;
 use serde::Serialize;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -286,33 +285,64 @@ pub fn first_plan(
     Vec<f64>,
     nalgebra::DMatrix<f64>,
 )> {
-    let model = sc.robot.model.as_ref();
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-    rng.set_stream(0);
-    let particles = sc.belief.initial.sample(sc.belief.particles, &mut rng)?;
-    let x_hat = estimate(&particles, model, sc.belief.estimator);
-    let s0 = particles.second_moment_about(&x_hat, model);
-    let mut planner = Planner::new(sc.planner.clone());
-    let (paths, _) = candidate_paths(
-        [x_hat[0], x_hat[1]],
-        [sc.goal.state[0], sc.goal.state[1]],
-        &sc.homotopy_ellipses,
-        sc.planner.homotopy_classes,
-    );
-    let req = PlanRequest {
-        model,
-        sensor: &sc.sensor,
-        dt: sc.dt,
-        horizon: sc.planner.horizon,
-        x_hat: &x_hat,
-        s0: &s0,
-        goal: &sc.goal.state,
-        balls: &sc.robot.balls,
-        obstacles: &sc.barrier_frames,
-        paths: &paths,
-    };
-    let plan = planner.plan(&req)?;
-    Ok((plan, particles, x_hat, s0))
+    let input = FirstPlanInput::new(sc, seed)?;
+    let plan = Planner::new(sc.planner.clone()).plan(&input.request(sc))?;
+    Ok((plan, input.particles, input.x_hat, input.s0))
+}
+
+/// What the first plan of a scenario starts from: the initial particles (seeded as in
+/// `run`), the estimate, `S_0` and the homotopy paths. Shared by `slap plan` and the
+/// benchmarks.
+pub struct FirstPlanInput {
+    /// Initial particles.
+    pub particles: crate::belief::Particles,
+    /// Point estimate `x̂`.
+    pub x_hat: Vec<f64>,
+    /// `S_0` about `x̂`.
+    pub s0: nalgebra::DMatrix<f64>,
+    /// Initial paths, one per homotopy class (empty without obstacles).
+    pub paths: Vec<crate::planner::InitialPath>,
+}
+
+impl FirstPlanInput {
+    /// Samples the prior and prepares the request data.
+    ///
+    /// # Errors
+    /// Sampling errors.
+    pub fn new(sc: &Scenario, seed: u64) -> Result<Self> {
+        let model = sc.robot.model.as_ref();
+        let particles = crate::sim::initial_particles(sc, seed)?;
+        let x_hat = estimate(&particles, model, sc.belief.estimator);
+        let s0 = particles.second_moment_about(&x_hat, model);
+        let (paths, _) = candidate_paths(
+            [x_hat[0], x_hat[1]],
+            [sc.goal.state[0], sc.goal.state[1]],
+            &sc.homotopy_ellipses,
+            sc.planner.homotopy_classes,
+        );
+        Ok(Self {
+            particles,
+            x_hat,
+            s0,
+            paths,
+        })
+    }
+
+    /// The plan request over the scenario's full horizon.
+    pub fn request<'a>(&'a self, sc: &'a Scenario) -> PlanRequest<'a> {
+        PlanRequest {
+            model: sc.robot.model.as_ref(),
+            sensor: &sc.sensor,
+            dt: sc.dt,
+            horizon: sc.planner.horizon,
+            x_hat: &self.x_hat,
+            s0: &self.s0,
+            goal: &sc.goal.state,
+            balls: &sc.robot.balls,
+            obstacles: &sc.barrier_frames,
+            paths: &self.paths,
+        }
+    }
 }
 
 /// `slap plan`: one plan from the initial belief; writes `plan.json` and `plan.svg`.

@@ -4,4 +4,4 @@ pub mod record;
 mod run;
 
 pub use record::{RunRecord, RunSummary, StepPlan, StepRecord, StopReason, TimeStats};
-pub use run::{run, sense, true_step};
+pub use run::{initial_particles, run, sense, true_step};

@@ -52,6 +52,19 @@ fn stream(seed: u64, s: u64) -> ChaCha8Rng {
     r
 }
 
+/// The initial particles of a run with `seed`: the prior sampled from its own random stream,
+/// so `slap plan` and the first step of `slap run` see the same belief.
+///
+/// # Errors
+/// As [`crate::belief::InitialBelief::sample`].
+pub fn initial_particles(scenario: &Scenario, seed: u64) -> Result<Particles> {
+    let mut rng = stream(seed, STREAM_PRIOR);
+    scenario
+        .belief
+        .initial
+        .sample(scenario.belief.particles, &mut rng)
+}
+
 /// One step of the simulated true system: `x' = f(x, u) + G(x) w √dt`.
 pub fn true_step(
     model: &dyn MotionModel,
@@ -181,7 +194,6 @@ pub fn run(scenario: &Scenario, seed: u64) -> Result<RunRecord> {
     let sensor = &scenario.sensor;
     let dt = scenario.dt;
     let nu = model.control_dim();
-    let mut rng_prior = stream(seed, STREAM_PRIOR);
     let mut rng_process = stream(seed, STREAM_PROCESS);
     let mut rng_sensor = stream(seed, STREAM_SENSOR);
     let mut rng_filter = stream(seed, STREAM_FILTER);
@@ -197,10 +209,7 @@ pub fn run(scenario: &Scenario, seed: u64) -> Result<RunRecord> {
         .map(|f| f.first().cloned().unwrap_or_default())
         .collect();
     let mut goal_blocked_steps = 0;
-    let mut particles = scenario
-        .belief
-        .initial
-        .sample(scenario.belief.particles, &mut rng_prior)?;
+    let mut particles = initial_particles(scenario, seed)?;
     let filter = ParticleFilter::new(scenario.belief.filter)?;
     let mut planner = Planner::new(scenario.planner.clone());
     let goal = &scenario.goal;
