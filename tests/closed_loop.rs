@@ -96,10 +96,12 @@ fn receding_horizon_also_reaches_the_goal() {
 }
 
 #[test]
-fn a_candidate_that_fails_numerically_is_ruled_out_not_the_run() {
-    // Regression: on `appear.toml` seed 13 the warm start's gradient is not finite right
-    // after the wall appears (step 9); the run must rule that candidate out, plan with the
-    // others and still succeed.
+fn appear_seed_13_succeeds_without_collision() {
+    // Regression: on `appear.toml` seed 13 the warm start's gradient used to be not finite
+    // right after the wall appears (step 9); the run had to rule that candidate out. With the
+    // Newton iterate kept at its iteration limit the failure no longer occurs; the run must
+    // still succeed. Ruling out a failing candidate is tested in `planner::plan` (unit test
+    // `a_candidate_whose_rollout_is_not_finite_is_ruled_out_not_the_plan`).
     let sc = scenario::load(Path::new(concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/scenarios/appear.toml"
@@ -108,8 +110,4 @@ fn a_candidate_that_fails_numerically_is_ruled_out_not_the_run() {
     let run = slap::sim::run(&sc, 13).unwrap();
     assert!(run.summary.success, "{:?}", run.summary);
     assert_eq!(run.summary.collisions, 0);
-    assert!(
-        run.steps.iter().any(|s| s.events.iter().any(|e| e.starts_with("ruled out: candidate"))),
-        "the numerical failure this test guards against no longer occurs; keep the test as a success check"
-    );
 }

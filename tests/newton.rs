@@ -410,3 +410,52 @@ fn segment_hessian_matches_differences_of_the_gradient() {
         }
     }
 }
+
+/// The first plan of `dynamic.toml` (four obstacles close to the straight line): without the
+/// terminal penalty in the inertia test the full-space Hessian is indefinite at the
+/// constrained minimum, the Levenberg–Marquardt shift takes over and Newton needed 40
+/// iterations (measured); with it, 6. The bound leaves room for rounding differences.
+#[test]
+fn newton_converges_quickly_where_only_the_reduced_hessian_is_positive_definite() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios");
+    let sc = slap::scenario::load(&dir.join("dynamic.toml")).expect("dynamic.toml");
+    let input = slap::app::FirstPlanInput::new(&sc, sc.seed).expect("prior");
+    let mut planner = slap::planner::Planner::new(sc.planner.clone());
+    let plan = planner.plan(&input.request(&sc)).expect("plan");
+    let best = plan.best();
+    assert_eq!(best.solve.method, SolverMethod::Newton);
+    assert_eq!(best.solve.status, slap::planner::SolveStatus::Converged);
+    assert!(
+        best.solve.inner_iterations <= 12,
+        "{} Newton iterations",
+        best.solve.inner_iterations
+    );
+}
+
+/// A Newton solve cut short by its iteration limit keeps its iterate when the terminal
+/// constraint is met (no PANOC restart, deterministic), and reports why it stopped.
+#[test]
+fn newton_iterate_at_the_iteration_limit_is_kept_when_it_meets_the_goal() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios");
+    let sc = slap::scenario::load(&dir.join("comparison.toml")).expect("comparison.toml");
+    let input = slap::app::FirstPlanInput::new(&sc, sc.seed).expect("prior");
+    let mut settings = sc.planner.clone();
+    let mut full = slap::planner::Planner::new(settings.clone());
+    let converged = full.plan(&input.request(&sc)).expect("plan");
+    settings.solver.max_newton_iterations = 4;
+    let mut short = slap::planner::Planner::new(settings);
+    let plan = short.plan(&input.request(&sc)).expect("plan");
+    for (c, reference) in plan.candidates.iter().zip(&converged.candidates) {
+        assert_eq!(c.solve.method, SolverMethod::Newton, "{}", c.label);
+        assert_eq!(
+            c.solve.status,
+            slap::planner::SolveStatus::IterationLimit,
+            "{}",
+            c.label
+        );
+        assert_eq!(c.solve.inner_iterations, 4);
+        assert!(c.solve.terminal_residual <= 1e-9, "{}", c.label);
+        // Four iterations are not the optimum: the cost is above the converged one.
+        assert!(c.cost.total >= reference.cost.total - 1e-9, "{}", c.label);
+    }
+}

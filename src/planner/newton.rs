@@ -58,6 +58,17 @@ const S_MAX: f64 = 100.0;
 /// stall of the dual residual at `μ ≈ tolerance/10` with strongly active saturation.
 const ACCEPTABLE_FACTOR: f64 = 1e4;
 const ACCEPTABLE_ITERATIONS: usize = 5;
+/// Weight `σ` of the exact terminal penalty added to the Riccati terminal value function (cost
+/// units per squared state unit). Without it the inertia test asks for a positive definite
+/// Hessian on the whole control space, which the non-convex obstacle barrier often violates at
+/// a perfectly good constrained minimum, and the Levenberg–Marquardt shift that follows turns
+/// Newton into slow gradient descent (`docs/solver.md`).
+const TERMINAL_PENALTY: f64 = 1e3;
+/// Stall test: relative merit decrease below which an accepted damped step (shortened by the
+/// line search or Levenberg–Marquardt-shifted) counts as no progress, and how many such steps
+/// in a row end the solve.
+const STALL_DECREASE: f64 = 1e-10;
+const STALL_ITERATIONS: usize = 5;
 /// Armijo constant.
 const ARMIJO: f64 = 1e-4;
 /// Smallest accepted step length.
@@ -78,6 +89,10 @@ pub(crate) enum NewtonStatus {
     TimeLimit,
     /// No acceptable step could be found (e.g. a singular terminal constraint).
     Failed,
+    /// [`STALL_ITERATIONS`] accepted steps in a row lowered the merit by less than
+    /// [`STALL_DECREASE`] (relative): typically the homotopy guard holds the iterate at the
+    /// edge of an ellipse that the soft barrier's optimum would enter.
+    Stalled,
 }
 
 /// Counters and multipliers of one Newton solve.
@@ -92,6 +107,8 @@ pub(crate) struct NewtonOutcome {
     pub evaluations: usize,
     /// Terminal multipliers `ν`.
     pub multipliers: Vec<f64>,
+    /// `max |F1(u)|` at the returned iterate.
+    pub terminal_infeasibility: f64,
 }
 
 /// Reusable memory of the Newton solver: stage derivatives, Riccati gains for
@@ -370,6 +387,14 @@ fn newton_step(
     nw.pv[..nx].copy_from_slice(&nw.sd.gx[k * nx..(k + 1) * nx]);
     for i in 0..n1 {
         nw.pv[(1 + i) * nx + i] = 1.0;
+    }
+    // Exact penalty on the linearised terminal constraint, `σ/2 ‖C δx_K + F1‖²`: zero on the
+    // constraint, so the step and `ν` are unchanged, but the stage Cholesky now succeeds
+    // whenever the Hessian is positive definite on the constraint's null space (Finsler's
+    // lemma) instead of on the whole space.
+    for i in 0..n1 {
+        nw.pm[i * nx + i] += TERMINAL_PENALTY;
+        nw.pv[i] += TERMINAL_PENALTY * nw.resid[i];
     }
     for t in (0..k).rev() {
         let a = ws.jacobian_a(t);
@@ -692,10 +717,12 @@ pub(crate) fn solve_newton(
         barrier_updates: 1,
         evaluations: 0,
         multipliers: Vec::new(),
+        terminal_infeasibility: f64::INFINITY,
     };
     let mut rho = 1.0_f64;
     let mut reg_last = 0.0_f64;
     let mut acceptable_run = 0;
+    let mut stall_run = 0;
     let mut j_cost = stage_derivatives(p, u, ws, &mut nw.sd).total;
     out.evaluations += 1;
     if !j_cost.is_finite() {
@@ -845,6 +872,7 @@ pub(crate) fn solve_newton(
                 continue;
             }
             let mut alpha = alpha_max;
+            let mut merit_trial = merit0;
             while alpha >= MIN_STEP {
                 for i in 0..n {
                     nw.trial[i] = u[i] + alpha * nw.step[i];
@@ -852,6 +880,7 @@ pub(crate) fn solve_newton(
                 out.evaluations += 1;
                 if let Some(m) = merit_at_trial(p, ws, nw, mu, rho, guard) {
                     if m <= merit0 + ARMIJO * alpha * slope + 10.0 * f64::EPSILON * merit0.abs() {
+                        merit_trial = m;
                         accepted = true;
                         break;
                     }
@@ -859,6 +888,15 @@ pub(crate) fn solve_newton(
                 alpha *= 0.5;
             }
             if accepted {
+                // A damped step (shortened or regularised) that gains nothing counts toward a
+                // stall; full Newton steps near convergence legitimately gain little.
+                let damped = alpha < 1.0 || reg > 0.0;
+                stall_run =
+                    if damped && merit0 - merit_trial <= STALL_DECREASE * merit0.abs().max(1.0) {
+                        stall_run + 1
+                    } else {
+                        0
+                    };
                 u.copy_from_slice(&nw.trial);
                 std::mem::swap(&mut nw.sd, &mut nw.sd_trial);
                 std::mem::swap(&mut nw.resid, &mut nw.resid_trial);
@@ -885,8 +923,13 @@ pub(crate) fn solve_newton(
             break;
         }
         out.iterations += 1;
+        if stall_run >= STALL_ITERATIONS {
+            out.status = NewtonStatus::Stalled;
+            break;
+        }
     }
     out.multipliers = multipliers;
+    out.terminal_infeasibility = nw.resid.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
     Ok(out)
 }
 

@@ -89,6 +89,8 @@ pub enum PlanStatus {
     IterationLimit,
     /// The optimiser stopped at its time limit (as above otherwise).
     TimeLimit,
+    /// The optimiser stopped making progress (as above otherwise).
+    Stalled,
     /// Every candidate's optimised plan enters an obstacle ellipse.
     NoCollisionFreePlan,
     /// The best plan misses the goal by more than the goal tolerance.
@@ -421,6 +423,7 @@ impl Planner {
                     SolveStatus::Converged => PlanStatus::Converged,
                     SolveStatus::IterationLimit => PlanStatus::IterationLimit,
                     SolveStatus::TimeLimit => PlanStatus::TimeLimit,
+                    SolveStatus::Stalled => PlanStatus::Stalled,
                 };
                 (b, st)
             }
@@ -557,6 +560,107 @@ mod tests {
             select(&[far, cands[1].clone()], &[left, right], 0.9, 1e-6),
             Some(1)
         );
+    }
+
+    /// A point robot whose dynamics are not finite for `u_x < −0.3` (a stand-in for any
+    /// numerical failure of one candidate's rollout).
+    struct Fragile(Holonomic2d);
+
+    impl MotionModel for Fragile {
+        fn name(&self) -> &str {
+            "fragile"
+        }
+        fn state_dim(&self) -> usize {
+            2
+        }
+        fn control_dim(&self) -> usize {
+            2
+        }
+        fn noise_dim(&self) -> usize {
+            2
+        }
+        fn step(&self, x: &[f64], u: &[f64], dt: f64, next: &mut [f64]) {
+            self.0.step(x, u, dt, next);
+            if u[0] < -0.3 {
+                next[0] = f64::NAN;
+            }
+        }
+        fn jacobians(
+            &self,
+            x: &[f64],
+            u: &[f64],
+            dt: f64,
+            a: &mut DMatrix<f64>,
+            b: &mut DMatrix<f64>,
+        ) {
+            self.0.jacobians(x, u, dt, a, b);
+        }
+        fn noise_gain(&self, x: &[f64], g: &mut DMatrix<f64>) {
+            self.0.noise_gain(x, g);
+        }
+        fn saturation(&self) -> crate::model::Saturation {
+            self.0.saturation()
+        }
+        fn max_planar_speed(&self) -> Option<f64> {
+            self.0.max_planar_speed()
+        }
+    }
+
+    #[test]
+    fn a_candidate_whose_rollout_is_not_finite_is_ruled_out_not_the_plan() {
+        let model = Fragile(Holonomic2d {
+            process_noise: [0.01; 2],
+            u_max: 1.0,
+        });
+        let sens = sensor(None);
+        let s0 = DMatrix::from_row_slice(2, 2, &[0.05, 0.0, 0.0, 0.05]);
+        let balls = [BodyBall {
+            offset: 0.0,
+            radius: 0.0,
+        }];
+        // The first path starts with a long step in −x (rollout not finite), the second is
+        // the straight line.
+        let paths = [
+            InitialPath {
+                points: vec![[0.0, 0.0], [-2.0, 0.0], [2.0, 2.0]],
+                signature: None,
+            },
+            InitialPath {
+                points: vec![[0.0, 0.0], [2.0, 2.0]],
+                signature: None,
+            },
+        ];
+        let req = PlanRequest {
+            model: &model,
+            sensor: &sens,
+            dt: 0.2,
+            horizon: 40,
+            x_hat: &[0.0, 0.0],
+            s0: &s0,
+            goal: &[2.0, 2.0],
+            balls: &balls,
+            obstacles: &[],
+            paths: &paths,
+        };
+        let plan = Planner::new(PlannerSettings::new(2)).plan(&req).unwrap();
+        assert_eq!(plan.candidates.len(), 1);
+        assert_eq!(plan.candidates[0].label, "class_1");
+        assert_eq!(plan.status, PlanStatus::Converged);
+        assert_eq!(plan.failures.len(), 1, "{:?}", plan.failures);
+        assert!(
+            plan.failures[0].starts_with("candidate class_0"),
+            "{:?}",
+            plan.failures
+        );
+        // With only the failing path, the plan itself fails with the typed error.
+        let only_bad = PlanRequest {
+            paths: &paths[..1],
+            ..req
+        };
+        let err = Planner::new(PlannerSettings::new(2))
+            .plan(&only_bad)
+            .unwrap_err();
+        assert!(matches!(err, Error::NonFinite { .. }), "{err}");
     }
 
     #[test]

@@ -63,18 +63,16 @@ pub struct SolverSettings {
     pub penalty_update_factor: f64,
     /// Wall-clock limit per solve (ms); `None` for no limit.
     pub max_time_ms: Option<f64>,
-    /// Wall-clock limit of the PANOC fallback after a failed Newton solve (ms); `None` for no
-    /// time limit. Default 250 ms: it bounds the replan time of the closed loop (a candidate
-    /// that Newton cannot solve rarely wins, and an unbounded first-order solve can take
-    /// seconds). Known limitation: when this limit triggers, the result depends on the
-    /// machine's speed, so such a run is not bit-reproducible (the iteration caps below are
-    /// not enforced tightly enough by OpEn's ALM to replace it yet).
+    /// Wall-clock limit of the PANOC fallback after a failed Newton solve (ms); `None` (the
+    /// default) for no time limit. A time limit makes the result depend on the machine's
+    /// speed, so a run where it triggers is not bit-reproducible; the iteration caps below
+    /// bound the fallback deterministically instead.
     pub fallback_time_ms: Option<f64>,
     /// ALM outer iterations of the PANOC fallback after a failed Newton solve.
     pub fallback_max_outer_iterations: usize,
     /// PANOC iterations per outer iteration of the fallback. With the outer cap this bounds
-    /// the replan time of the closed loop: a candidate that Newton cannot solve rarely wins,
-    /// and an unbounded first-order solve can take seconds.
+    /// the fallback's work (20 × 500 iterations by default): a candidate that Newton cannot
+    /// solve rarely wins, and an unbounded first-order solve can take seconds.
     pub fallback_max_inner_iterations: usize,
 }
 
@@ -92,9 +90,9 @@ impl Default for SolverSettings {
             initial_penalty: 10.0,
             penalty_update_factor: 5.0,
             max_time_ms: None,
-            fallback_time_ms: Some(250.0),
-            fallback_max_outer_iterations: 60,
-            fallback_max_inner_iterations: 3000,
+            fallback_time_ms: None,
+            fallback_max_outer_iterations: 20,
+            fallback_max_inner_iterations: 500,
         }
     }
 }
@@ -109,7 +107,15 @@ pub enum SolveStatus {
     IterationLimit,
     /// Stopped by the time limit.
     TimeLimit,
+    /// Stopped because accepted steps no longer lowered the merit (Newton; usually the
+    /// homotopy guard holding the plan at the edge of an obstacle ellipse).
+    Stalled,
 }
+
+/// Largest `max |F1(u)|` (state units) at which a Newton iterate that stopped at its
+/// iteration limit or stalled is kept instead of restarting PANOC; the terminal polish then
+/// tightens it.
+const KEEP_TERMINAL_TOLERANCE: f64 = 1e-6;
 
 /// What a solve reports.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
@@ -202,10 +208,18 @@ pub fn solve(
         if let Some(nw) = cache.newton.as_mut() {
             let guess = u.to_vec();
             let out = solve_newton(p, u, y0, settings, nw, ws, start)?;
+            // An iterate at the iteration limit, or one that stopped making progress, is
+            // kept when it meets the terminal constraint: the interior-point iterates are
+            // strictly feasible for the saturation and every accepted step lowered the merit,
+            // so it is a usable (if not optimal) plan, and deterministic. PANOC restarts only
+            // when Newton found no acceptable step or left the terminal constraint unmet.
+            let usable = out.terminal_infeasibility <= KEEP_TERMINAL_TOLERANCE;
             let status = match out.status {
                 NewtonStatus::Converged => Some(SolveStatus::Converged),
                 NewtonStatus::TimeLimit => Some(SolveStatus::TimeLimit),
-                NewtonStatus::IterationLimit | NewtonStatus::Failed => None,
+                NewtonStatus::IterationLimit if usable => Some(SolveStatus::IterationLimit),
+                NewtonStatus::Stalled if usable => Some(SolveStatus::Stalled),
+                NewtonStatus::IterationLimit | NewtonStatus::Stalled | NewtonStatus::Failed => None,
             };
             if let Some(status) = status {
                 return Ok(finish(
@@ -225,6 +239,10 @@ pub fn solve(
         }
     }
     let mut fallback = *settings;
+    if settings.method == SolverMethod::Newton {
+        fallback.max_outer_iterations = settings.fallback_max_outer_iterations;
+        fallback.max_inner_iterations = settings.fallback_max_inner_iterations;
+    }
     if let (SolverMethod::Newton, Some(f)) = (settings.method, settings.fallback_time_ms) {
         let left = settings
             .max_time_ms

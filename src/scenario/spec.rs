@@ -307,11 +307,11 @@ pub struct SolverSpec {
     pub lbfgs_memory: Option<usize>,
     /// Time limit per solve (ms).
     pub max_time_ms: Option<f64>,
-    /// Time limit of the PANOC fallback after a failed Newton solve (ms). Default 250.
+    /// Time limit of the PANOC fallback after a failed Newton solve (ms). Default: none.
     pub fallback_time_ms: Option<f64>,
-    /// ALM outer iterations of the PANOC fallback. Default 60.
+    /// ALM outer iterations of the PANOC fallback. Default 20.
     pub fallback_max_outer_iterations: Option<usize>,
-    /// PANOC iterations per outer iteration of the fallback. Default 3000.
+    /// PANOC iterations per outer iteration of the fallback. Default 500.
     pub fallback_max_inner_iterations: Option<usize>,
 }
 
