@@ -30,22 +30,23 @@ fn convex_scenario_reaches_the_goal_on_several_seeds() {
     }
 }
 
+/// A run as JSON without its wall-clock plan times (the only fields allowed to differ).
+fn strip(r: &slap::sim::RunRecord) -> serde_json::Value {
+    let mut v = serde_json::to_value(r).unwrap();
+    v["summary"]["plan_time_ms"] = serde_json::Value::Null;
+    for s in v["steps"].as_array_mut().unwrap() {
+        if s["plan"].is_object() {
+            s["plan"]["plan_time_ms"] = serde_json::Value::Null;
+        }
+    }
+    v
+}
+
 #[test]
 fn same_seed_same_run_bit_for_bit() {
     let sc = convex();
     let a = slap::sim::run(&sc, 11).unwrap();
     let b = slap::sim::run(&sc, 11).unwrap();
-    // Plan times differ between runs; everything else must be identical.
-    let strip = |r: &slap::sim::RunRecord| {
-        let mut v = serde_json::to_value(r).unwrap();
-        v["summary"]["plan_time_ms"] = serde_json::Value::Null;
-        for s in v["steps"].as_array_mut().unwrap() {
-            if s["plan"].is_object() {
-                s["plan"]["plan_time_ms"] = serde_json::Value::Null;
-            }
-        }
-        v
-    };
     assert_eq!(strip(&a), strip(&b));
     let c = slap::sim::run(&sc, 12).unwrap();
     assert_ne!(
@@ -110,4 +111,22 @@ fn appear_seed_13_succeeds_without_collision() {
     let run = slap::sim::run(&sc, 13).unwrap();
     assert!(run.summary.success, "{:?}", run.summary);
     assert_eq!(run.summary.collisions, 0);
+}
+
+#[test]
+fn dynamic_run_is_bit_for_bit_reproducible() {
+    // The moving-obstacle scenario exercises the tracker, the time-varying barrier and the
+    // Newton iterates kept at their iteration limit; no wall-clock limit may change a result.
+    let sc = scenario::load(Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/scenarios/dynamic.toml"
+    )))
+    .unwrap();
+    let a = slap::sim::run(&sc, 2).unwrap();
+    let b = slap::sim::run(&sc, 2).unwrap();
+    assert!(
+        a.summary.unconverged_plans > 0,
+        "no unconverged plan exercised"
+    );
+    assert_eq!(strip(&a), strip(&b));
 }

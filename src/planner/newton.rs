@@ -109,6 +109,8 @@ pub(crate) struct NewtonOutcome {
     pub multipliers: Vec<f64>,
     /// `max |F1(u)|` at the returned iterate.
     pub terminal_infeasibility: f64,
+    /// Whether the homotopy guard was active (the start was collision-free).
+    pub guarded: bool,
 }
 
 /// Reusable memory of the Newton solver: stage derivatives, Riccati gains for
@@ -718,6 +720,7 @@ pub(crate) fn solve_newton(
         evaluations: 0,
         multipliers: Vec::new(),
         terminal_infeasibility: f64::INFINITY,
+        guarded: false,
     };
     let mut rho = 1.0_f64;
     let mut reg_last = 0.0_f64;
@@ -733,6 +736,7 @@ pub(crate) fn solve_newton(
     // by a limited line-search step). `stage_derivatives` left the rollout in `ws.xs`.
     let guard = !p.obstacles.is_empty()
         && !trajectory_enters_obstacle(p.model, &ws.xs, &p.balls, &p.obstacles);
+    out.guarded = guard;
     terminal_residual(p, u, ws, &mut nw.resid);
     for _ in 0..settings.max_newton_iterations {
         if let Some(ms) = settings.max_time_ms {

@@ -91,6 +91,9 @@ pub enum PlanStatus {
     TimeLimit,
     /// The optimiser stopped making progress (as above otherwise).
     Stalled,
+    /// The optimiser found no acceptable step, yet the plan reaches the goal and is
+    /// collision-free (as above otherwise).
+    NoAcceptableStep,
     /// Every candidate's optimised plan enters an obstacle ellipse.
     NoCollisionFreePlan,
     /// The best plan misses the goal by more than the goal tolerance.
@@ -167,6 +170,8 @@ pub struct Planner {
     ws: Option<Workspace>,
     cache: Option<SolverCache>,
     warm: Option<WarmStart>,
+    /// Plans since the straight line was last optimised next to a warm start.
+    since_straight: usize,
 }
 
 /// Picks the cheapest acceptable candidate (collision-free, terminal residual within
@@ -270,16 +275,20 @@ impl Planner {
             ws: None,
             cache: None,
             warm: None,
+            since_straight: 0,
         }
     }
 
     /// Forgets the warm start (e.g. after the robot was kidnapped).
     pub fn reset(&mut self) {
         self.warm = None;
+        self.since_straight = 0;
     }
 
     /// Plans from `req`: optimises the warm start (the previous plan shifted by one step) if
-    /// there is one, and every initial path (or the straight line), and picks the cheapest
+    /// there is one, and every initial path (or the straight line — next to a warm start only
+    /// when the warm start's plan is not acceptable or every `homotopy_every` plans), and
+    /// picks the cheapest
     /// collision-free plan that reaches the goal. A candidate of a different homotopy class
     /// than the warm start wins only if its cost is below `hysteresis ×` the warm start's.
     ///
@@ -308,6 +317,10 @@ impl Planner {
             guesses.push(("warm_start".into(), u, w.signature, y));
         }
         let straight = [[req.x_hat[0], req.x_hat[1]], [req.goal[0], req.goal[1]]];
+        // With a warm start and no initial paths, the straight line is a second opinion: it is
+        // optimised only when the warm start's plan is not acceptable, or every
+        // `homotopy_every` plans (so a better class reachable by the straight line is found).
+        let conditional_straight = !guesses.is_empty() && req.paths.is_empty();
         if req.paths.is_empty() {
             let u = controls_along_path(model, req.x_hat, req.goal, &straight, k, req.dt);
             guesses.push(("straight".into(), u, None, vec![0.0; n1]));
@@ -335,6 +348,16 @@ impl Planner {
         let mut last_error = None;
         let mut moments_of = Vec::with_capacity(guesses.len());
         for (label, mut u, signature, y0) in guesses {
+            if conditional_straight && label == "straight" {
+                let acceptable = candidates.iter().any(|c: &Candidate| {
+                    !c.enters_obstacle && c.solve.terminal_residual <= s.goal_tolerance
+                });
+                if acceptable && self.since_straight + 1 < s.homotopy_every.max(1) {
+                    self.since_straight += 1;
+                    continue;
+                }
+                self.since_straight = 0;
+            }
             // S_t along this candidate's nominal (its initial guess).
             let moments = Problem::propagate_moments(model, req.x_hat, req.s0, &u, req.dt);
             let problem = Problem {
@@ -424,6 +447,7 @@ impl Planner {
                     SolveStatus::IterationLimit => PlanStatus::IterationLimit,
                     SolveStatus::TimeLimit => PlanStatus::TimeLimit,
                     SolveStatus::Stalled => PlanStatus::Stalled,
+                    SolveStatus::NoAcceptableStep => PlanStatus::NoAcceptableStep,
                 };
                 (b, st)
             }
@@ -836,7 +860,22 @@ mod tests {
         let x1: &'static [f64] = Box::leak(x1.into_boxed_slice());
         let p2 = planner.plan(&mk(x1, 39)).unwrap();
         assert_eq!(p2.candidates[0].label, "warm_start");
+        // The warm start's plan is acceptable, so the straight line is not optimised again.
+        assert_eq!(p2.candidates.len(), 1);
         // The shifted plan is (nearly) optimal already: fewer iterations than cold.
-        assert!(p2.candidates[0].solve.inner_iterations <= p2.candidates[1].solve.inner_iterations);
+        assert!(p2.candidates[0].solve.inner_iterations <= p1.candidates[0].solve.inner_iterations);
+        // ... except every `homotopy_every` plans.
+        let every = planner.settings.homotopy_every;
+        let mut labels = Vec::new();
+        let mut x = p2.best().trajectory[1].clone();
+        for k in 0..2 * every {
+            let xs: &'static [f64] = Box::leak(x.clone().into_boxed_slice());
+            let p = planner.plan(&mk(xs, 38 - k)).unwrap();
+            labels.push(p.candidates.len());
+            x = p.best().trajectory[1].clone();
+        }
+        // Plans 2..: the straight line comes back on the `every`-th plan after the last one.
+        let with_straight: Vec<usize> = (0..labels.len()).filter(|&i| labels[i] == 2).collect();
+        assert_eq!(with_straight, vec![every - 2, 2 * every - 2], "{labels:?}");
     }
 }

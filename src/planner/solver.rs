@@ -110,6 +110,9 @@ pub enum SolveStatus {
     /// Stopped because accepted steps no longer lowered the merit (Newton; usually the
     /// homotopy guard holding the plan at the edge of an obstacle ellipse).
     Stalled,
+    /// Newton found no acceptable step from a collision-free start (usually the homotopy
+    /// guard: every step toward the goal enters an ellipse); the iterate is returned as is.
+    NoAcceptableStep,
 }
 
 /// Largest `max |F1(u)|` (state units) at which a Newton iterate that stopped at its
@@ -219,6 +222,12 @@ pub fn solve(
                 NewtonStatus::TimeLimit => Some(SolveStatus::TimeLimit),
                 NewtonStatus::IterationLimit if usable => Some(SolveStatus::IterationLimit),
                 NewtonStatus::Stalled if usable => Some(SolveStatus::Stalled),
+                // From a collision-free start, a Newton solve that finds no acceptable step is
+                // almost always held by the homotopy guard (every step toward the goal enters
+                // an ellipse); PANOC keeps the same guard and took 0.5–4 s to end the same way
+                // on `dynamic.toml`. The iterate is returned as it is; the selection rules it
+                // out unless the polish meets the goal.
+                NewtonStatus::Failed if out.guarded => Some(SolveStatus::NoAcceptableStep),
                 NewtonStatus::IterationLimit | NewtonStatus::Stalled | NewtonStatus::Failed => None,
             };
             if let Some(status) = status {
