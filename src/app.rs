@@ -248,6 +248,37 @@ struct Instance<'a> {
     balls: &'a [crate::planner::BodyBall],
     particles: Vec<Vec<f64>>,
     weights: &'a [f64],
+    sensor: SensorRecord,
+    obstacles: Vec<Vec<Vec<BarrierEllipseRecord>>>,
+    solver: &'a crate::planner::SolverSettings,
+}
+
+/// The sensor's noise model in `plan.json` (the planner's cost uses only the landmarks).
+#[derive(Serialize)]
+struct SensorRecord {
+    range: crate::model::NoiseGrowth,
+    bearing: crate::model::NoiseGrowth,
+    max_range: Option<f64>,
+    heading_index: Option<usize>,
+}
+
+/// One barrier ellipse as the cost uses it: `c`, `P` (rows) and the axis points.
+#[derive(Serialize)]
+struct BarrierEllipseRecord {
+    center: [f64; 2],
+    p: [[f64; 2]; 2],
+    axis_points: Vec<[f64; 2]>,
+}
+
+impl From<&crate::planner::BarrierEllipse> for BarrierEllipseRecord {
+    fn from(b: &crate::planner::BarrierEllipse) -> Self {
+        let (c, p) = (b.ellipse.center, b.ellipse.p);
+        Self {
+            center: [c[0], c[1]],
+            p: [[p[(0, 0)], p[(0, 1)]], [p[(1, 0)], p[(1, 1)]]],
+            axis_points: b.axis_points.iter().map(|a| [a[0], a[1]]).collect(),
+        }
+    }
 }
 
 #[derive(Serialize)]
@@ -386,6 +417,22 @@ pub fn plan_command(file: &Path, seed: Option<u64>, out: Option<&Path>) -> Resul
                 .map(|i| particles.state(i).to_vec())
                 .collect(),
             weights: particles.weights(),
+            sensor: SensorRecord {
+                range: sc.sensor.range,
+                bearing: sc.sensor.bearing,
+                max_range: sc.sensor.max_range,
+                heading_index: sc.sensor.heading_index,
+            },
+            obstacles: sc
+                .barrier_frames
+                .iter()
+                .map(|ball| {
+                    ball.iter()
+                        .map(|frame| frame.iter().map(BarrierEllipseRecord::from).collect())
+                        .collect()
+                })
+                .collect(),
+            solver: &sc.planner.solver,
         },
     };
     let dir = out_dir(out, &sc);

@@ -23,6 +23,7 @@
 
 pub mod app;
 pub mod belief;
+pub mod bench;
 pub mod error;
 pub mod eval;
 pub mod geometry;

@@ -77,6 +77,36 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// Time a fixed suite (cost+gradient, solves, plans, a closed-loop step, filter updates,
+    /// MAP estimates) and print a table with provenance; see docs/performance.md.
+    Bench {
+        /// Print JSON: provenance and `results: [{name, median_ms, p95_ms, iterations}]`.
+        #[arg(long)]
+        json: bool,
+        /// Two repetitions per row (and short sweeps): a smoke test, not a measurement.
+        #[arg(long)]
+        quick: bool,
+        /// Run the scaling experiments instead; writes DIR/scaling.json and scaling.svg/png.
+        #[arg(long, value_name = "DIR", conflicts_with = "instance")]
+        scaling: Option<PathBuf>,
+        /// Replay one candidate of the first plan of this scenario (the instance in
+        /// plan.json) instead: repeated solves, and our cost at `--controls`; prints JSON.
+        #[arg(long, value_name = "SCENARIO")]
+        instance: Option<PathBuf>,
+        /// With --instance: seed of the initial particles (default: the scenario's).
+        #[arg(long, requires = "instance")]
+        seed: Option<u64>,
+        /// With --instance: candidate index (as in plan.json's `candidates`).
+        #[arg(long, default_value_t = 0, requires = "instance")]
+        candidate: usize,
+        /// With --instance: a JSON file of K controls (an array, or an object with a
+        /// `controls` key) to evaluate with our cost function.
+        #[arg(long, requires = "instance")]
+        controls: Option<PathBuf>,
+        /// With --instance: number of timed solves.
+        #[arg(long, default_value_t = 51, requires = "instance")]
+        repeats: usize,
+    },
     /// Validate a scenario file only.
     Check {
         /// Scenario file (TOML).
@@ -140,6 +170,29 @@ fn main() -> ExitCode {
         Command::McMerge { dirs, out } => app::mc_merge_command(&dirs, &out).map(|s| say(&s)),
         Command::Plan { file, seed, out } => {
             app::plan_command(&file, seed, out.as_deref()).map(|s| say(&s))
+        }
+        Command::Bench {
+            json,
+            quick,
+            scaling,
+            instance,
+            seed,
+            candidate,
+            controls,
+            repeats,
+        } => {
+            let mode = match (scaling, instance) {
+                (Some(dir), _) => slap::bench::BenchMode::Scaling(dir),
+                (None, Some(file)) => slap::bench::BenchMode::Instance {
+                    file,
+                    seed,
+                    candidate,
+                    controls,
+                    repeats,
+                },
+                (None, None) => slap::bench::BenchMode::Suite,
+            };
+            slap::bench::bench_command(&mode, json, quick).map(|s| say(&s))
         }
         Command::Check { file } => app::check_command(&file).map(|s| say(&s)),
         Command::Demo { scenarios, out } => app::demo_command(&scenarios, &out).map(|s| say(&s)),

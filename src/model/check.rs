@@ -89,3 +89,26 @@ pub fn check_info_gradient<S: Sensor + ?Sized>(s: &S, x: &[f64], m: &DMatrix<f64
     }
     worst
 }
+
+/// Largest error of [`Sensor::info_hessian`] against central differences of the exact
+/// gradient ([`Sensor::info_cost`]), each entry scaled by `max(1, |entry|)`.
+pub fn check_info_hessian<S: Sensor + ?Sized>(s: &S, x: &[f64], m: &DMatrix<f64>) -> f64 {
+    let n = x.len();
+    let mut hess = vec![0.0; n * n];
+    s.info_hessian(x, m, &mut hess);
+    let mut worst: f64 = 0.0;
+    let (mut gp, mut gm) = (vec![0.0; n], vec![0.0; n]);
+    for k in 0..n {
+        let (mut xp, mut xm) = (x.to_vec(), x.to_vec());
+        xp[k] += H;
+        xm[k] -= H;
+        gp.iter_mut().for_each(|v| *v = 0.0);
+        gm.iter_mut().for_each(|v| *v = 0.0);
+        s.info_cost(&xp, m, Some(&mut gp));
+        s.info_cost(&xm, m, Some(&mut gm));
+        for r in 0..n {
+            worst = worst.max(rel_err(hess[r * n + k], (gp[r] - gm[r]) / (2.0 * H)));
+        }
+    }
+    worst
+}

@@ -168,7 +168,40 @@ pub trait Sensor: Send + Sync {
     /// Information cost `tr(W(x) S)` at the MAP state `x` for the deviation second moment
     /// `S` (`n_x × n_x`), and, when `grad` is given, its gradient in `x` added into `grad`.
     fn info_cost(&self, x: &[f64], s: &DMatrix<f64>, grad: Option<&mut [f64]>) -> f64;
+
+    /// Hessian `∇²_x tr(W(x) S)` of [`Sensor::info_cost`], added into `hess` (`n_x × n_x`,
+    /// row-major), for second-order (Newton / Riccati) planner steps.
+    ///
+    /// Provided: the central difference of the exact gradient, symmetrised, with relative
+    /// step [`INFO_HESSIAN_STEP`] — exact up to rounding when the cost is quadratic in `x`,
+    /// `O(h²)` otherwise. Override it with the analytic Hessian when there is one
+    /// ([`RangeBearing`] does); [`check::check_info_hessian`] holds either against finite
+    /// differences of the gradient.
+    fn info_hessian(&self, x: &[f64], s: &DMatrix<f64>, hess: &mut [f64]) {
+        let n = x.len();
+        let mut xp = x.to_vec();
+        let mut gp = vec![0.0; n];
+        let mut gm = vec![0.0; n];
+        for i in 0..n {
+            let step = INFO_HESSIAN_STEP * x[i].abs().max(1.0);
+            gp.iter_mut().for_each(|v| *v = 0.0);
+            gm.iter_mut().for_each(|v| *v = 0.0);
+            xp[i] = x[i] + step;
+            self.info_cost(&xp, s, Some(&mut gp));
+            xp[i] = x[i] - step;
+            self.info_cost(&xp, s, Some(&mut gm));
+            xp[i] = x[i];
+            for r in 0..n {
+                let d = 0.5 * (gp[r] - gm[r]) / (2.0 * step);
+                hess[r * n + i] += d;
+                hess[i * n + r] += d;
+            }
+        }
+    }
 }
+
+/// Relative step of the provided finite-difference [`Sensor::info_hessian`].
+pub const INFO_HESSIAN_STEP: f64 = 6e-6;
 
 /// Wraps an angle into (−π, π].
 pub fn wrap_angle(a: f64) -> f64 {

@@ -116,6 +116,51 @@ impl RangeBearing {
         }
         cost
     }
+
+    /// Hessian of one landmark's cost `c_j`, added into `hess` (`n × n` row-major). With
+    /// `J_r = ∂g_r/∂x`, `J_b = ∂g_b/∂x` (constant but for `∂g_b,θ/∂p = −∂d²/∂p`) and
+    /// `∂²g_b,θ/∂p² = −2I`:
+    ///
+    /// ```text
+    /// ∇²c_j = 2 J_rᵀ S J_r + 2 J_bᵀ S J_b − 4 (S g_b)_θ · I_pos
+    /// ```
+    ///
+    /// `I_pos` is the identity on the position block; `θ` enters no `g`, so its rows and
+    /// columns are zero.
+    fn landmark_hessian(&self, x: &[f64], s: &DMatrix<f64>, j: usize, hess: &mut [f64]) {
+        let n = x.len();
+        let (dx, dy, d) = self.offset(x, j);
+        // Columns 0 and 1 of J_r and J_b (the θ column is zero).
+        let mut jr = [[0.0; 8]; 2];
+        let mut jb = [[0.0; 8]; 2];
+        jr[0][0] = 1.0;
+        jr[1][1] = 1.0;
+        jb[0][1] = 1.0;
+        jb[1][0] = -1.0;
+        let mut sgb_h = 0.0;
+        if let Some(h) = self.heading_index {
+            jb[0][h] = 2.0 * dx;
+            jb[1][h] = 2.0 * dy;
+            // (S g_b)_θ with g_b = (dy, −dx, −d²).
+            let mut gb = [0.0; 8];
+            gb[0] = dy;
+            gb[1] = -dx;
+            gb[h] = -d * d;
+            sgb_h = (0..n).map(|c| s[(h, c)] * gb[c]).sum();
+        }
+        for a in 0..2 {
+            for b in 0..2 {
+                let mut v = 0.0;
+                for k in 0..n {
+                    for l in 0..n {
+                        v += jr[a][k] * s[(k, l)] * jr[b][l] + jb[a][k] * s[(k, l)] * jb[b][l];
+                    }
+                }
+                hess[a * n + b] += 2.0 * v;
+            }
+            hess[a * n + a] -= 4.0 * sgb_h;
+        }
+    }
 }
 
 impl Sensor for RangeBearing {
@@ -209,12 +254,64 @@ impl Sensor for RangeBearing {
             }
         }
     }
+
+    /// Analytic Hessian (see `landmark_hessian`). `Sum`: `Σ_j ∇²c_j`. `Softmin` with
+    /// weights `π_j = exp(−c_j/τ)/Σ_k exp(−c_k/τ)` and `∇c = Σ_j π_j ∇c_j`:
+    ///
+    /// ```text
+    /// ∇²c = Σ_j π_j ∇²c_j − (1/τ) (Σ_j π_j ∇c_j ∇c_jᵀ − ∇c ∇cᵀ)
+    /// ```
+    fn info_hessian(&self, x: &[f64], s: &DMatrix<f64>, hess: &mut [f64]) {
+        let n = x.len();
+        match self.aggregation {
+            InfoAggregation::Sum => {
+                for j in 0..self.landmarks.len() {
+                    self.landmark_hessian(x, s, j, hess);
+                }
+            }
+            InfoAggregation::Softmin { temperature: tau } => {
+                let nl = self.landmarks.len();
+                let mut costs = Vec::with_capacity(nl);
+                let mut grads = Vec::with_capacity(nl);
+                for j in 0..nl {
+                    let mut gj = [0.0; 8];
+                    costs.push(self.landmark_cost(x, s, j, &mut gj));
+                    grads.push(gj);
+                }
+                let cmin = costs.iter().copied().fold(f64::INFINITY, f64::min);
+                let mut pi: Vec<f64> = costs.iter().map(|c| (-(c - cmin) / tau).exp()).collect();
+                let z: f64 = pi.iter().sum();
+                pi.iter_mut().for_each(|p| *p /= z);
+                let mut g = [0.0; 8];
+                for (p, gj) in pi.iter().zip(&grads) {
+                    for i in 0..n {
+                        g[i] += p * gj[i];
+                    }
+                }
+                let mut hj = vec![0.0; n * n];
+                for (j, (p, gj)) in pi.iter().zip(&grads).enumerate() {
+                    hj.iter_mut().for_each(|v| *v = 0.0);
+                    self.landmark_hessian(x, s, j, &mut hj);
+                    for a in 0..n {
+                        for b in 0..n {
+                            hess[a * n + b] += p * (hj[a * n + b] - gj[a] * gj[b] / tau);
+                        }
+                    }
+                }
+                for a in 0..n {
+                    for b in 0..n {
+                        hess[a * n + b] += g[a] * g[b] / tau;
+                    }
+                }
+            }
+        }
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::check::{check_info_gradient, check_sensor_jacobian};
+    use crate::model::check::{check_info_gradient, check_info_hessian, check_sensor_jacobian};
 
     fn sensor(heading: Option<usize>, aggregation: InfoAggregation) -> RangeBearing {
         RangeBearing {
@@ -301,6 +398,38 @@ mod tests {
             assert!(check_info_gradient(&sensor(None, agg), &[0.3, 0.4], &m2) < 1e-6);
             assert!(check_info_gradient(&sensor(Some(2), agg), &[0.3, 0.4, 1.0], &m3) < 1e-6);
         }
+    }
+
+    #[test]
+    fn info_hessian_matches_finite_differences_of_the_gradient() {
+        let m2 = DMatrix::from_row_slice(2, 2, &[0.13, -0.07, -0.07, 0.08]);
+        let m3 = DMatrix::from_row_slice(
+            3,
+            3,
+            &[0.13, -0.07, 0.01, -0.07, 0.08, 0.02, 0.01, 0.02, 0.05],
+        );
+        for agg in [
+            InfoAggregation::Sum,
+            InfoAggregation::Softmin { temperature: 0.05 },
+        ] {
+            for x in [[0.3, 0.4, 1.0], [2.1, -0.3, -2.5], [1.7, 0.9, 0.2]] {
+                let e2 = check_info_hessian(&sensor(None, agg), &x[..2], &m2);
+                let e3 = check_info_hessian(&sensor(Some(2), agg), &x, &m3);
+                assert!(e2 < 1e-6 && e3 < 1e-6, "{agg:?} at {x:?}: {e2:e}, {e3:e}");
+            }
+        }
+    }
+
+    #[test]
+    fn point_robot_info_hessian_is_twice_trace_times_landmarks() {
+        // tr(S) Σ_j ‖x − L_j‖² has Hessian 2·tr(S)·n_L·I.
+        let s = sensor(None, InfoAggregation::Sum);
+        let m = DMatrix::from_row_slice(2, 2, &[0.13, -0.07, -0.07, 0.08]);
+        let mut h = [0.0; 4];
+        s.info_hessian(&[0.4, 0.9], &m, &mut h);
+        let d = 2.0 * m.trace() * 2.0;
+        assert!((h[0] - d).abs() < 1e-14 && (h[3] - d).abs() < 1e-14);
+        assert!(h[1].abs() < 1e-15 && h[2].abs() < 1e-15);
     }
 
     #[test]

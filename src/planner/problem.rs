@@ -484,9 +484,8 @@ pub struct StageDerivatives {
     pub hxx: Vec<f64>,
     /// `∂²ℓ/∂x_t ∂x_{t+1}`, `t = 0..K−1`, each `n_x × n_x` row-major (rows: `x_t`).
     pub hcross: Vec<f64>,
-    xp: Vec<f64>,
     gp: Vec<f64>,
-    gm: Vec<f64>,
+    hp: Vec<f64>,
 }
 
 impl StageDerivatives {
@@ -498,9 +497,8 @@ impl StageDerivatives {
             gx: vec![0.0; (horizon + 1) * nx],
             hxx: vec![0.0; (horizon + 1) * nx * nx],
             hcross: vec![0.0; horizon * nx * nx],
-            xp: vec![0.0; nx],
             gp: vec![0.0; nx],
-            gm: vec![0.0; nx],
+            hp: vec![0.0; nx * nx],
         }
     }
 
@@ -634,20 +632,15 @@ pub struct SegmentDerivatives {
     pub hbb: Matrix2<f64>,
 }
 
-/// Relative step of the central differences of the information gradient (see
-/// [`stage_derivatives`]); for the quadratic information cost of the point robot the
-/// difference is exact up to rounding.
-const INFO_HESSIAN_STEP: f64 = 6e-6;
-
 /// Cost `J(u)` like [`evaluate`], and the stage derivatives of its state terms into `d`;
 /// rolls out with Jacobians, so `ws.jacobian_a(t)`, `ws.jacobian_b(t)` hold `A_t`, `B_t`.
 ///
 /// Obstacle terms: exact analytic Hessians ([`segment_hessian`]), chained through the ball
 /// centre `c(x) = p + Rot(θ)o` with its curvature `∂²c/∂θ² = −Rot(θ)o`. Information term:
-/// exact gradient from [`Sensor::info_cost`]; its Hessian is the central difference of that
-/// exact gradient (the [`Sensor`] trait exposes no second derivative), which is exact up to
-/// rounding when the cost is quadratic (the point robot with the paper's `Sum`) and
-/// `O(h²)` otherwise. Only the Newton matrix uses it, never the gradient or the stopping test.
+/// exact gradient from [`Sensor::info_cost`] and Hessian from [`Sensor::info_hessian`]
+/// (analytic for [`crate::model::RangeBearing`]; a sensor without one falls back to the
+/// trait's central difference of the exact gradient). Only the Newton matrix uses the
+/// Hessian, never the gradient or the stopping test.
 pub fn stage_derivatives(
     p: &Problem,
     u: &[f64],
@@ -677,21 +670,9 @@ pub fn stage_derivatives(
                 d.gx[t * nx + i] += lam * d.gp[i];
             }
             let h = &mut d.hxx[t * nx * nx..(t + 1) * nx * nx];
-            for i in 0..nx {
-                let step = INFO_HESSIAN_STEP * x[i].abs().max(1.0);
-                d.xp.copy_from_slice(x);
-                d.xp[i] = x[i] + step;
-                d.gp.iter_mut().for_each(|v| *v = 0.0);
-                p.sensor.info_cost(&d.xp, s, Some(&mut d.gp));
-                d.xp[i] = x[i] - step;
-                d.gm.iter_mut().for_each(|v| *v = 0.0);
-                p.sensor.info_cost(&d.xp, s, Some(&mut d.gm));
-                for r in 0..nx {
-                    // Column i; symmetrised below.
-                    h[r * nx + i] += 0.5 * lam * (d.gp[r] - d.gm[r]) / (2.0 * step);
-                    h[i * nx + r] += 0.5 * lam * (d.gp[r] - d.gm[r]) / (2.0 * step);
-                }
-            }
+            d.hp.iter_mut().for_each(|v| *v = 0.0);
+            p.sensor.info_hessian(x, s, &mut d.hp);
+            h.iter_mut().zip(&d.hp).for_each(|(a, b)| *a += lam * b);
         }
     }
     let heading = p.model.heading_index();

@@ -2,6 +2,8 @@
 
 pub mod record;
 mod run;
+mod step;
 
 pub use record::{RunRecord, RunSummary, StepPlan, StepRecord, StopReason, TimeStats};
 pub use run::{initial_particles, run, sense, true_step};
+pub use step::{LoopState, StepOutcome};

@@ -40,13 +40,13 @@ use rand_distr::{Distribution, StandardNormal};
 const MAX_CONSECUTIVE_PLANNER_FAILURES: usize = 5;
 
 /// Random stream indices of a run.
-const STREAM_PRIOR: u64 = 0;
-const STREAM_PROCESS: u64 = 1;
-const STREAM_SENSOR: u64 = 2;
-const STREAM_FILTER: u64 = 3;
-const STREAM_TRACKER: u64 = 4;
+pub(super) const STREAM_PRIOR: u64 = 0;
+pub(super) const STREAM_PROCESS: u64 = 1;
+pub(super) const STREAM_SENSOR: u64 = 2;
+pub(super) const STREAM_FILTER: u64 = 3;
+pub(super) const STREAM_TRACKER: u64 = 4;
 
-fn stream(seed: u64, s: u64) -> ChaCha8Rng {
+pub(super) fn stream(seed: u64, s: u64) -> ChaCha8Rng {
     let mut r = ChaCha8Rng::seed_from_u64(seed);
     r.set_stream(s);
     r
@@ -121,7 +121,7 @@ fn position_variance(p: &Particles, model: &dyn MotionModel) -> f64 {
 }
 
 /// Smallest horizon that can reach the goal from `x` under saturation (with 10% slack).
-fn needed_horizon(model: &dyn MotionModel, x: &[f64], goal: &[f64], dt: f64) -> usize {
+pub(super) fn needed_horizon(model: &dyn MotionModel, x: &[f64], goal: &[f64], dt: f64) -> usize {
     match model.max_planar_speed() {
         Some(v) if v > 0.0 => {
             let d = (goal[0] - x[0]).hypot(goal[1] - x[1]);
