@@ -62,25 +62,12 @@ pub fn reweight(
             visible,
         });
     }
-    let m = sensor.dim_z();
-    let mut zhat = vec![0.0; m];
-    let mut std = vec![0.0; m];
-    let mut res = vec![0.0; m];
-    let half_ln_2pi = 0.5 * (2.0 * std::f64::consts::PI).ln();
+    let mut scratch = vec![0.0; 3 * sensor.dim_z()];
     let mut log_w = Vec::with_capacity(particles.len());
     let mut min_chi2 = f64::INFINITY;
     for i in 0..particles.len() {
         let x = particles.state(i);
-        sensor.observe(x, &mut zhat);
-        sensor.noise_std(x, &mut std);
-        sensor.residual(z, &zhat, &mut res);
-        let mut chi2 = 0.0;
-        let mut log_norm = 0.0;
-        for k in (0..m).filter(|&k| mask[k]) {
-            let e = res[k] / std[k];
-            chi2 += e * e;
-            log_norm += std[k].ln() + half_ln_2pi;
-        }
+        let (chi2, log_norm) = sensor.likelihood_terms(x, z, mask, &mut scratch);
         let ll = -0.5 * chi2 - log_norm;
         let lw = particles.log_weights()[i] + ll;
         if lw.is_finite() {

@@ -165,6 +165,38 @@ pub trait Sensor: Send + Sync {
             *o = a - b;
         }
     }
+    /// The Gaussian log-likelihood terms of the readings `z` with `mask[k] = true` at the
+    /// state `x`: `(χ², Σ_k (ln σ_k + ½ ln 2π))` with `χ² = Σ_k (r_k/σ_k)²`,
+    /// `r = residual(z, h(x))`, `σ = noise_std(x)`, each summed over `k` in reading order, so
+    /// `ln p(z | x) = −½χ² − second`. `scratch` holds at least
+    /// `3·dim_z` numbers.
+    ///
+    /// Provided from [`Sensor::observe`], [`Sensor::noise_std`] and [`Sensor::residual`];
+    /// a sensor may override it with a fused loop (the particle filter calls it once per
+    /// particle), which must give the same numbers.
+    fn likelihood_terms(
+        &self,
+        x: &[f64],
+        z: &[f64],
+        mask: &[bool],
+        scratch: &mut [f64],
+    ) -> (f64, f64) {
+        let m = self.dim_z();
+        let (zhat, rest) = scratch.split_at_mut(m);
+        let (std, rest) = rest.split_at_mut(m);
+        let res = &mut rest[..m];
+        self.observe(x, zhat);
+        self.noise_std(x, std);
+        self.residual(z, zhat, res);
+        let (mut chi2, mut log_norm) = (0.0, 0.0);
+        for k in (0..m).filter(|&k| mask[k]) {
+            let e = res[k] / std[k];
+            chi2 += e * e;
+            log_norm += std[k].ln() + HALF_LN_2PI;
+        }
+        (chi2, log_norm)
+    }
+
     /// Information cost `tr(W(x) S)` at the MAP state `x` for the deviation second moment
     /// `S` (`n_x × n_x`), and, when `grad` is given, its gradient in `x` added into `grad`.
     fn info_cost(&self, x: &[f64], s: &DMatrix<f64>, grad: Option<&mut [f64]>) -> f64;
@@ -202,6 +234,9 @@ pub trait Sensor: Send + Sync {
 
 /// Relative step of the provided finite-difference [`Sensor::info_hessian`].
 pub const INFO_HESSIAN_STEP: f64 = 6e-6;
+
+/// `½ ln 2π`, the per-reading constant of a Gaussian log-density.
+pub const HALF_LN_2PI: f64 = 0.918_938_533_204_672_7;
 
 /// Wraps an angle into (−π, π].
 pub fn wrap_angle(a: f64) -> f64 {

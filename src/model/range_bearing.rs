@@ -216,6 +216,35 @@ impl Sensor for RangeBearing {
         }
     }
 
+    /// Fused: one distance and one bearing per landmark (the provided method computes the
+    /// distance twice), the same operations in the same order otherwise, so the numbers are
+    /// the provided method's bit for bit.
+    fn likelihood_terms(&self, x: &[f64], z: &[f64], mask: &[bool], _: &mut [f64]) -> (f64, f64) {
+        let th = self.heading_index.map_or(0.0, |h| x[h]);
+        let (mut chi2, mut log_norm) = (0.0, 0.0);
+        for j in 0..self.landmarks.len() {
+            let (vr, vb) = (mask[2 * j], mask[2 * j + 1]);
+            if !(vr || vb) {
+                continue;
+            }
+            let (dx, dy, d) = self.offset(x, j);
+            if vr {
+                let std = self.range.std_at(d);
+                let e = (z[2 * j] - d) / std;
+                chi2 += e * e;
+                log_norm += std.ln() + super::HALF_LN_2PI;
+            }
+            if vb {
+                let std = self.bearing.std_at(d);
+                let zhat = wrap_angle(dy.atan2(dx) - th);
+                let e = wrap_angle(z[2 * j + 1] - zhat) / std;
+                chi2 += e * e;
+                log_norm += std.ln() + super::HALF_LN_2PI;
+            }
+        }
+        (chi2, log_norm)
+    }
+
     fn info_cost(&self, x: &[f64], s: &DMatrix<f64>, grad: Option<&mut [f64]>) -> f64 {
         let n = x.len();
         let mut g = [0.0; 8];
@@ -416,6 +445,53 @@ mod tests {
                 let e2 = check_info_hessian(&sensor(None, agg), &x[..2], &m2);
                 let e3 = check_info_hessian(&sensor(Some(2), agg), &x, &m3);
                 assert!(e2 < 1e-6 && e3 < 1e-6, "{agg:?} at {x:?}: {e2:e}, {e3:e}");
+            }
+        }
+    }
+
+    /// The provided `likelihood_terms` (no override) of a wrapped sensor.
+    struct Unfused(RangeBearing);
+
+    impl Sensor for Unfused {
+        fn dim_z(&self) -> usize {
+            self.0.dim_z()
+        }
+        fn observe(&self, x: &[f64], z: &mut [f64]) {
+            self.0.observe(x, z)
+        }
+        fn jacobian(&self, x: &[f64], h: &mut DMatrix<f64>) {
+            self.0.jacobian(x, h)
+        }
+        fn noise_std(&self, x: &[f64], std: &mut [f64]) {
+            self.0.noise_std(x, std)
+        }
+        fn residual(&self, z: &[f64], zhat: &[f64], out: &mut [f64]) {
+            self.0.residual(z, zhat, out)
+        }
+        fn info_cost(&self, x: &[f64], s: &DMatrix<f64>, grad: Option<&mut [f64]>) -> f64 {
+            self.0.info_cost(x, s, grad)
+        }
+    }
+
+    #[test]
+    fn fused_likelihood_terms_equal_the_provided_ones_bit_for_bit() {
+        assert_eq!(
+            crate::model::HALF_LN_2PI,
+            0.5 * (2.0 * std::f64::consts::PI).ln()
+        );
+        let z = [1.3, 3.1, 0.7, -3.0];
+        for heading in [None, Some(2)] {
+            let fused = sensor(heading, InfoAggregation::Sum);
+            let plain = Unfused(fused.clone());
+            for mask in [[true; 4], [true, false, false, true], [false; 4]] {
+                for x in [[0.3, 0.4, 1.0], [2.6, 0.2, -3.1], [-1.0, 2.0, 3.1]] {
+                    let x = &x[..if heading.is_some() { 3 } else { 2 }];
+                    let mut scratch = [0.0; 12];
+                    let a = fused.likelihood_terms(x, &z, &mask, &mut scratch);
+                    let b = plain.likelihood_terms(x, &z, &mask, &mut scratch);
+                    assert_eq!(a.0.to_bits(), b.0.to_bits(), "{x:?} {mask:?}");
+                    assert_eq!(a.1.to_bits(), b.1.to_bits(), "{x:?} {mask:?}");
+                }
             }
         }
     }

@@ -1,0 +1,100 @@
+//! `slap bench`: the JSON of the quick suite has the documented shape (provenance and rows
+//! `{name, median_ms, p95_ms, iterations}` with the documented names), and the instance
+//! replay re-evaluates a plan's own controls to the plan's cost. About 3 s in release.
+
+use serde_json::Value;
+use std::process::Command;
+
+fn slap(args: &[&str]) -> Value {
+    let out = Command::new(env!("CARGO_BIN_EXE_slap"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "slap {args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("JSON on stdout")
+}
+
+#[test]
+fn quick_suite_json_has_provenance_and_named_rows() {
+    let v = slap(&["bench", "--quick", "--json"]);
+    for key in [
+        "version",
+        "git_revision",
+        "host",
+        "date",
+        "cpu",
+        "cpus",
+        "profile",
+    ] {
+        assert!(v.get(key).is_some(), "missing provenance key {key}: {v}");
+    }
+    assert_eq!(v["mode"], "quick");
+    let rows = v["results"].as_array().expect("results array");
+    let names: Vec<&str> = rows.iter().map(|r| r["name"].as_str().unwrap()).collect();
+    for want in [
+        "convex/cost_gradient",
+        "convex/plan",
+        "comparison/cost_gradient",
+        "comparison/solve_candidate0",
+        "comparison/plan_one_candidate",
+        "comparison/plan_all_candidates",
+        "dynamic/closed_loop_step",
+        "filter/update_n100",
+        "filter/update_n100000",
+        "map/n1000",
+        "map/n100000",
+    ] {
+        assert!(names.contains(&want), "row {want} missing from {names:?}");
+    }
+    for r in rows {
+        let obj = r.as_object().unwrap();
+        assert_eq!(obj.len(), 4, "{r}");
+        let (m, p) = (
+            r["median_ms"].as_f64().unwrap(),
+            r["p95_ms"].as_f64().unwrap(),
+        );
+        assert!(m > 0.0 && p >= m, "{r}");
+        assert!(r["iterations"].as_u64().unwrap() >= 2, "{r}");
+    }
+}
+
+#[test]
+fn instance_replay_evaluates_controls_with_our_cost() {
+    let dir = std::env::temp_dir().join(format!("slap-bench-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_slap"))
+        .args(["plan", "scenarios/convex.toml", "--out"])
+        .arg(&dir)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let plan: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("plan.json")).unwrap()).unwrap();
+    let controls = dir.join("controls.json");
+    std::fs::write(&controls, plan["controls"].to_string()).unwrap();
+    let r = slap(&[
+        "bench",
+        "--instance",
+        "scenarios/convex.toml",
+        "--repeats",
+        "2",
+        "--controls",
+        controls.to_str().unwrap(),
+    ]);
+    let planned = plan["cost"]["total"].as_f64().unwrap();
+    assert_eq!(r["horizon"], plan["instance"]["horizon"]);
+    // The replayed solve is the plan's solve; our cost at the plan's controls is its cost.
+    assert_eq!(r["cost"]["total"].as_f64().unwrap(), planned);
+    let ev = &r["controls_evaluation"];
+    assert_eq!(ev["cost"]["total"].as_f64().unwrap(), planned);
+    assert!(ev["terminal_residual"].as_f64().unwrap() < 1e-6);
+    assert_eq!(ev["enters_obstacle"], false);
+    assert_eq!(r["repeats"], 2);
+    let _ = std::fs::remove_dir_all(&dir);
+}
