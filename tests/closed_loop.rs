@@ -97,9 +97,11 @@ fn receding_horizon_also_reaches_the_goal() {
 
 #[test]
 fn a_candidate_that_fails_numerically_is_ruled_out_not_the_run() {
-    // Regression: on `appear.toml` seed 13 the warm start's gradient is not finite right
+    // Regression: on `appear.toml` seed 13 the warm start's gradient was not finite right
     // after the wall appears (step 9); the run must rule that candidate out, plan with the
-    // others and still succeed.
+    // others and still succeed. Since the Newton step uses the analytic information Hessian
+    // (`Sensor::info_hessian`) that failure no longer occurs (no seed of 1..=15 shows it), so
+    // this is kept as a success check, as planned.
     let sc = scenario::load(Path::new(concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/scenarios/appear.toml"
@@ -108,8 +110,4 @@ fn a_candidate_that_fails_numerically_is_ruled_out_not_the_run() {
     let run = slap::sim::run(&sc, 13).unwrap();
     assert!(run.summary.success, "{:?}", run.summary);
     assert_eq!(run.summary.collisions, 0);
-    assert!(
-        run.steps.iter().any(|s| s.events.iter().any(|e| e.starts_with("ruled out: candidate"))),
-        "the numerical failure this test guards against no longer occurs; keep the test as a success check"
-    );
 }
