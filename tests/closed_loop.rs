@@ -100,9 +100,9 @@ fn receding_horizon_also_reaches_the_goal() {
 fn appear_seed_13_succeeds_without_collision() {
     // Regression: on `appear.toml` seed 13 the warm start's gradient used to be not finite
     // right after the wall appears (step 9); the run had to rule that candidate out. With the
-    // Newton iterate kept at its iteration limit the failure no longer occurs; the run must
-    // still succeed. Ruling out a failing candidate is tested in `planner::plan` (unit test
-    // `a_candidate_whose_rollout_is_not_finite_is_ruled_out_not_the_plan`).
+    // analytic information Hessian and the Newton iterate kept at its iteration limit the
+    // failure no longer occurs; the run must still succeed. Ruling out a failing candidate is
+    // tested in `planner::plan` (`a_candidate_whose_rollout_is_not_finite_is_ruled_out_not_the_plan`).
     let sc = scenario::load(Path::new(concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/scenarios/appear.toml"

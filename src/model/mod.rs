@@ -165,10 +165,78 @@ pub trait Sensor: Send + Sync {
             *o = a - b;
         }
     }
+    /// The Gaussian log-likelihood terms of the readings `z` with `mask[k] = true` at the
+    /// state `x`: `(χ², Σ_k (ln σ_k + ½ ln 2π))` with `χ² = Σ_k (r_k/σ_k)²`,
+    /// `r = residual(z, h(x))`, `σ = noise_std(x)`, each summed over `k` in reading order, so
+    /// `ln p(z | x) = −½χ² − second`. `scratch` holds at least
+    /// `3·dim_z` numbers.
+    ///
+    /// Provided from [`Sensor::observe`], [`Sensor::noise_std`] and [`Sensor::residual`];
+    /// a sensor may override it with a fused loop (the particle filter calls it once per
+    /// particle), which must give the same numbers.
+    fn likelihood_terms(
+        &self,
+        x: &[f64],
+        z: &[f64],
+        mask: &[bool],
+        scratch: &mut [f64],
+    ) -> (f64, f64) {
+        let m = self.dim_z();
+        let (zhat, rest) = scratch.split_at_mut(m);
+        let (std, rest) = rest.split_at_mut(m);
+        let res = &mut rest[..m];
+        self.observe(x, zhat);
+        self.noise_std(x, std);
+        self.residual(z, zhat, res);
+        let (mut chi2, mut log_norm) = (0.0, 0.0);
+        for k in (0..m).filter(|&k| mask[k]) {
+            let e = res[k] / std[k];
+            chi2 += e * e;
+            log_norm += std[k].ln() + HALF_LN_2PI;
+        }
+        (chi2, log_norm)
+    }
+
     /// Information cost `tr(W(x) S)` at the MAP state `x` for the deviation second moment
     /// `S` (`n_x × n_x`), and, when `grad` is given, its gradient in `x` added into `grad`.
     fn info_cost(&self, x: &[f64], s: &DMatrix<f64>, grad: Option<&mut [f64]>) -> f64;
+
+    /// Hessian `∇²_x tr(W(x) S)` of [`Sensor::info_cost`], added into `hess` (`n_x × n_x`,
+    /// row-major), for second-order (Newton / Riccati) planner steps.
+    ///
+    /// Provided: the central difference of the exact gradient, symmetrised, with relative
+    /// step [`INFO_HESSIAN_STEP`] — exact up to rounding when the cost is quadratic in `x`,
+    /// `O(h²)` otherwise. Override it with the analytic Hessian when there is one
+    /// ([`RangeBearing`] does); [`check::check_info_hessian`] holds either against finite
+    /// differences of the gradient.
+    fn info_hessian(&self, x: &[f64], s: &DMatrix<f64>, hess: &mut [f64]) {
+        let n = x.len();
+        let mut xp = x.to_vec();
+        let mut gp = vec![0.0; n];
+        let mut gm = vec![0.0; n];
+        for i in 0..n {
+            let step = INFO_HESSIAN_STEP * x[i].abs().max(1.0);
+            gp.iter_mut().for_each(|v| *v = 0.0);
+            gm.iter_mut().for_each(|v| *v = 0.0);
+            xp[i] = x[i] + step;
+            self.info_cost(&xp, s, Some(&mut gp));
+            xp[i] = x[i] - step;
+            self.info_cost(&xp, s, Some(&mut gm));
+            xp[i] = x[i];
+            for r in 0..n {
+                let d = 0.5 * (gp[r] - gm[r]) / (2.0 * step);
+                hess[r * n + i] += d;
+                hess[i * n + r] += d;
+            }
+        }
+    }
 }
+
+/// Relative step of the provided finite-difference [`Sensor::info_hessian`].
+pub const INFO_HESSIAN_STEP: f64 = 6e-6;
+
+/// `½ ln 2π`, the per-reading constant of a Gaussian log-density.
+pub const HALF_LN_2PI: f64 = 0.918_938_533_204_672_7;
 
 /// Wraps an angle into (−π, π].
 pub fn wrap_angle(a: f64) -> f64 {
