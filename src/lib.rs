@@ -20,6 +20,20 @@
 
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
+// No `unwrap`/`expect`/`panic!` in library code: what a user's data reaches returns typed
+// errors (unit tests may unwrap). Indexing is not linted crate-wide (hundreds of provably
+// in-bounds uses in the numerical kernels); tests/fuzz.rs is the check there.
+#![cfg_attr(
+    not(test),
+    deny(
+        clippy::unwrap_used,
+        clippy::expect_used,
+        clippy::panic,
+        clippy::todo,
+        clippy::unimplemented,
+        clippy::unreachable
+    )
+)]
 
 pub mod app;
 pub mod belief;

@@ -2,6 +2,9 @@
 //!
 //! Exit codes: 0 success, 1 runtime failure, 2 invalid input (scenario file, arguments).
 
+#![forbid(unsafe_code)]
+#![deny(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
 use clap::{Parser, Subcommand};
 use slap::eval::{PlannerChoice, Shard};
 use slap::{app, Error};
