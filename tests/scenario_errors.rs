@@ -1225,7 +1225,7 @@ fn bad_values(c: &mut Cases) {
             &(MAX_PARTICLES + 1).to_string(),
         ),
         "belief.particles",
-        "exceeds the limit 200000 (a resource bound, slap::scenario::MAX_PARTICLES",
+        "exceeds the limit 200000 (a resource bound: the compile-time constant slap::scenario::MAX_PARTICLES",
     );
     c.push(
         "particle count beyond i64",
@@ -1555,7 +1555,7 @@ fn bad_values(c: &mut Cases) {
     );
     for (key, value, message) in [
         ("M", "-1.0", "≥ 0"),
-        ("q", "0.5", "≥ 1"),
+        ("q", "0.5", "must lie in [1, 100], got 0.5"),
         ("axis_points", "0", "at least 1"),
         ("line_samples", "0", "at least 1"),
         ("eps", "0.0", pos),
@@ -1829,7 +1829,79 @@ fn all_cases() -> Vec<Case> {
     bad_values(&mut c);
     syntax(&mut c);
     dynamic(&mut c);
+    extents(&mut c);
     c.0
+}
+
+/// World-size and barrier-exponent bounds (found by tests/fuzz.rs: beyond them the plan's
+/// cost was NaN) and the polygon vertex limit.
+fn extents(c: &mut Cases) {
+    let far = "1.0e5";
+    c.push(
+        "start far away",
+        set(CONVEX, ROBOT, "start", &format!("[{far}, 0.0]")),
+        "robot.start[0]",
+        "MAX_COORDINATE",
+    );
+    c.push(
+        "goal far away",
+        set(CONVEX, GOAL, "state", &format!("[0.0, -{far}]")),
+        "goal.state[1]",
+        "beyond ±10000 m",
+    );
+    c.push(
+        "landmark far away",
+        set(CONVEX, L1, "position", &format!("[{far}, 1.0]")),
+        "landmarks[1].position[0]",
+        "MAX_COORDINATE",
+    );
+    c.push(
+        "prior mean far away",
+        set(CONVEX, C0, "mean", &format!("[0.0, {far}]")),
+        "belief.initial[0].mean[1]",
+        "MAX_COORDINATE",
+    );
+    c.push(
+        "obstacle vertex far away",
+        append(
+            CONVEX,
+            &format!("[[obstacles]]\npolygon = [[3.0, 3.0], [{far}, 3.0], [3.0, 4.0]]\n"),
+        ),
+        "obstacles[0].polygon[1][0]",
+        "MAX_COORDINATE",
+    );
+    c.push(
+        "waypoint far away",
+        moving(&format!(
+            "motion = {{ kind = \"path\", waypoints = [[0.0, 3.0, 3.0], [1.0, 3.0, {far}]] }}\n"
+        )),
+        "obstacles[0].motion.waypoints[1][2]",
+        "MAX_COORDINATE",
+    );
+    c.push(
+        "spiral centre far away",
+        moving(&format!("motion = {{ kind = \"spiral\", centre = [{far}, 0.0], radius = 1.0, angular_rate = 0.1 }}\n")),
+        "obstacles[0].motion.centre[0]",
+        "MAX_COORDINATE",
+    );
+    let many: Vec<String> = (0..=slap::scenario::MAX_POLYGON_VERTICES)
+        .map(|k| {
+            let a = k as f64 / 1001.0 * std::f64::consts::TAU;
+            format!("[{:.6}, {:.6}]", 3.0 + 0.5 * a.cos(), 3.0 + 0.5 * a.sin())
+        })
+        .collect();
+    c.push(
+        "too many polygon vertices",
+        append(CONVEX, &format!("[[obstacles]]\npolygon = [{}]\n", many.join(", "))),
+        "obstacles[0].polygon",
+        "1001 vertices exceed the limit 1000 (a resource bound: the compile-time constant slap::scenario::MAX_POLYGON_VERTICES",
+    );
+    c.push(
+        "barrier exponent too large",
+        add(CONVEX, PLANNER, "barrier = { q = 1000.0 }"),
+        "planner.barrier.q",
+        "must lie in [1, 100], got 1000",
+    );
 }
 
 fn file_for(label: &str) -> PathBuf {

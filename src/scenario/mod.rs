@@ -12,8 +12,9 @@ mod validate;
 
 pub use obstacles::MAX_OBSTACLES;
 pub use validate::{
-    validate, MAX_BARRIER_POINTS, MAX_HOMOTOPY_CLASSES, MAX_HORIZON, MAX_INNER_ITERATIONS,
-    MAX_LANDMARKS, MAX_LBFGS_MEMORY, MAX_OUTER_ITERATIONS, MAX_PARTICLES, MAX_STEPS,
+    validate, MAX_BARRIER_POINTS, MAX_BARRIER_Q, MAX_COORDINATE, MAX_HOMOTOPY_CLASSES, MAX_HORIZON,
+    MAX_INNER_ITERATIONS, MAX_LANDMARKS, MAX_LBFGS_MEMORY, MAX_OUTER_ITERATIONS, MAX_PARTICLES,
+    MAX_POLYGON_VERTICES, MAX_STEPS,
 };
 
 use crate::belief::{Estimator, FilterSettings, InitialBelief};
@@ -136,6 +137,15 @@ pub fn load(path: &Path) -> Result<Scenario> {
         path: path.to_path_buf(),
         source,
     })?;
+    from_bytes(bytes, path)
+}
+
+/// Validates the bytes of a scenario file; `path` names it in messages. What [`load`] does
+/// after reading the file (the fuzz test feeds mutated files through it).
+///
+/// # Errors
+/// As [`load`], without the read error.
+pub fn from_bytes(bytes: Vec<u8>, path: &Path) -> Result<Scenario> {
     let text = String::from_utf8(bytes).map_err(|e| {
         let at = e.utf8_error().valid_up_to();
         let bytes = e.as_bytes();

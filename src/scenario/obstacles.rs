@@ -41,7 +41,7 @@ pub(crate) fn setup(
         return Err(fail(
             "obstacles".into(),
             format!(
-                "{} obstacles exceed the limit {MAX_OBSTACLES} (a resource bound)",
+                "{} obstacles exceed the limit {MAX_OBSTACLES} (a resource bound: the compile-time constant slap::scenario::MAX_OBSTACLES; raise it in src/scenario/obstacles.rs and rebuild if you need more)",
                 spec.obstacles.len()
             ),
         ));

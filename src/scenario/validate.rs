@@ -35,6 +35,18 @@ pub const MAX_INNER_ITERATIONS: usize = 1_000_000;
 /// Largest `planner.solver.lbfgs_memory` accepted.
 pub const MAX_LBFGS_MEMORY: usize = 100;
 
+/// Largest vertex count of one obstacle polygon accepted (the convex hull and the MVEE
+/// run on it; inflation multiplies it by `inflate_k`).
+pub const MAX_POLYGON_VERTICES: usize = 1_000;
+/// Largest magnitude of any position in a scenario (m): start, goal, prior, landmarks,
+/// obstacle vertices and motions. A world kilometres wide makes the barrier ellipses so
+/// ill-conditioned that the planner's cost is no longer finite (found by tests/fuzz.rs).
+pub const MAX_COORDINATE: f64 = 1.0e4;
+/// Largest barrier exponent `planner.barrier.q` accepted: beyond it `exp(−v^q)` and its
+/// derivative overflow to NaN near the ellipse boundary (found by tests/fuzz.rs; q = 1000
+/// gave a NaN gradient).
+pub const MAX_BARRIER_Q: f64 = 100.0;
+
 /// A resource bound: its value and the name of its constant, for the message.
 type Limit = (usize, &'static str);
 
@@ -90,11 +102,76 @@ impl Check<'_> {
             return self.fail(
                 key,
                 format!(
-                    "{v} exceeds the limit {max} (a resource bound, slap::scenario::{name}; raise it in code if you need more)"
+                    "{v} exceeds the limit {max} (a resource bound: the compile-time constant slap::scenario::{name}; raise it in src/scenario/validate.rs and rebuild if you need more)"
                 ),
             );
         }
         Ok(v)
+    }
+    /// A position component: finite and within [`MAX_COORDINATE`].
+    fn coordinate(&self, key: &str, v: f64) -> Result<f64> {
+        self.finite(key, v)?;
+        if v.abs() > MAX_COORDINATE {
+            return self.fail(
+                key,
+                format!(
+                    "{v} m lies beyond ±{MAX_COORDINATE} m (the compile-time constant slap::scenario::MAX_COORDINATE; scale the world down or raise it in src/scenario/validate.rs)"
+                ),
+            );
+        }
+        Ok(v)
+    }
+    /// Every position in the spec within [`MAX_COORDINATE`], and polygon sizes within
+    /// [`MAX_POLYGON_VERTICES`] (the values are checked otherwise where they are used).
+    fn extents(&self, spec: &ScenarioSpec) -> Result<()> {
+        let xy = |key: &str, p: &[f64]| -> Result<()> {
+            for (j, v) in p.iter().take(2).enumerate() {
+                self.coordinate(&format!("{key}[{j}]"), *v)?;
+            }
+            Ok(())
+        };
+        xy("robot.start", &spec.robot.start)?;
+        xy("goal.state", &spec.goal.state)?;
+        for (i, c) in spec.belief.initial.iter().enumerate() {
+            for (f, v) in [("mean", &c.mean), ("low", &c.low), ("high", &c.high)] {
+                if let Some(v) = v {
+                    xy(&format!("belief.initial[{i}].{f}"), v)?;
+                }
+            }
+        }
+        for (i, l) in spec.landmarks.iter().enumerate() {
+            xy(&format!("landmarks[{i}].position"), &l.position)?;
+        }
+        for (i, o) in spec.obstacles.iter().enumerate() {
+            let key = format!("obstacles[{i}].polygon");
+            if o.polygon.len() > MAX_POLYGON_VERTICES {
+                return self.fail(
+                    key,
+                    format!(
+                        "{} vertices exceed the limit {MAX_POLYGON_VERTICES} (a resource bound: the compile-time constant slap::scenario::MAX_POLYGON_VERTICES; raise it in src/scenario/validate.rs and rebuild if you need more)",
+                        o.polygon.len()
+                    ),
+                );
+            }
+            for (j, p) in o.polygon.iter().enumerate() {
+                xy(&format!("{key}[{j}]"), p)?;
+            }
+            if let Some(m) = &o.motion {
+                if let Some(c) = m.centre {
+                    xy(&format!("obstacles[{i}].motion.centre"), &c)?;
+                }
+                if let Some(r) = m.radius {
+                    self.coordinate(&format!("obstacles[{i}].motion.radius"), r)?;
+                }
+                for (j, w) in m.waypoints.iter().flatten().enumerate() {
+                    for (k, v) in w.iter().enumerate().skip(1) {
+                        let key = format!("obstacles[{i}].motion.waypoints[{j}][{k}]");
+                        self.coordinate(&key, *v)?;
+                    }
+                }
+            }
+        }
+        Ok(())
     }
     fn noise(&self, key: &str, n: &NoiseSpec) -> Result<NoiseGrowth> {
         Ok(NoiseGrowth {
@@ -115,6 +192,7 @@ pub fn validate(spec: &ScenarioSpec, file: &Path) -> Result<Scenario> {
     if spec.name.trim().is_empty() {
         return c.fail("name", "must not be empty");
     }
+    c.extents(spec)?;
 
     // Robot.
     let r = &spec.robot;
@@ -457,8 +535,11 @@ pub fn validate(spec: &ScenarioSpec, file: &Path) -> Result<Scenario> {
         weight: c.non_negative("planner.barrier.M", bs.m.unwrap_or(d.weight))?,
         q: {
             let q = c.finite("planner.barrier.q", bs.q.unwrap_or(d.q))?;
-            if q < 1.0 {
-                return c.fail("planner.barrier.q", format!("must be ≥ 1, got {q}"));
+            if !(1.0..=MAX_BARRIER_Q).contains(&q) {
+                return c.fail(
+                    "planner.barrier.q",
+                    format!("must lie in [1, {MAX_BARRIER_Q}], got {q}"),
+                );
             }
             q
         },
