@@ -44,6 +44,26 @@ pub fn summarize(run: &RunRecord) -> String {
     let _ = writeln!(t, "  path length      {:.3} m", s.path_length);
     let _ = writeln!(t, "  effort           {:.3}", s.effort);
     let _ = writeln!(t, "  collisions       {}", s.collisions);
+    if s.depletions > 0 || s.unconverged_plans > 0 {
+        let _ = writeln!(
+            t,
+            "  filter depleted  {} steps; plans not converged {}",
+            s.depletions, s.unconverged_plans
+        );
+    }
+    let f = &s.faults;
+    if f.total() > 0 {
+        let _ = writeln!(
+            t,
+            "  faults injected  dropout {} steps, outliers {} readings, kidnaps {}, forced depletions {}, track loss {} obstacle-steps, planner failures {}",
+            f.dropout_steps,
+            f.outlier_readings,
+            f.kidnaps,
+            f.forced_depletions,
+            f.track_loss_steps,
+            f.planner_failures
+        );
+    }
     if s.goal_blocked_steps > 0 {
         let _ = writeln!(t, "  goal blocked     {} steps", s.goal_blocked_steps);
     }

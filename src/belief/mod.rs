@@ -21,7 +21,9 @@ mod resample;
 mod reweight;
 
 pub use estimator::{estimate, Estimator};
-pub use filter::{FilterReport, FilterSettings, ParticleFilter};
+pub use filter::{
+    FilterReport, FilterSettings, ParticleFilter, UpdateOptions, COLLAPSE_ESS_FRACTION,
+};
 pub use initial::{Component, ComponentKind, InitialBelief};
 pub use kde::{
     kde_map_index, map_estimate, silverman_bandwidth, KdeEvaluation, EXACT_KDE_MAX_PARTICLES,
@@ -29,4 +31,7 @@ pub use kde::{
 pub use particles::Particles;
 pub use predict::predict;
 pub use resample::resample_systematic;
-pub use reweight::{log_sum_exp, reweight, ReweightReport, DEPLETION_CHI2};
+pub use resample::roughen;
+pub use reweight::{
+    log_sum_exp, reweight, reweight_robust, ReweightReport, DEPLETION_CHI2, OUTLIER_HALF_WIDTH,
+};

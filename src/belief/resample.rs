@@ -31,11 +31,55 @@ pub fn resample_systematic<R: Rng + ?Sized>(particles: &mut Particles, rng: &mut
     particles.replace_with_equal_weights(states);
 }
 
+/// Roughening (Gordon, Salmond and Smith 1993, §4): adds independent Gaussian jitter to
+/// every particle, per component `j` with standard deviation `σ_j = K·E_j·N^(−1/d)`, where
+/// `E_j` is the range (max − min) of component `j` over the particles, `N` the particle
+/// count and `d` the state size. Spreads a depleted cloud so later readings can pull it
+/// back (the recovery after a depletion, `docs/belief.md`). Draws `N·d` standard normals.
+/// Angles should be wrapped afterwards ([`Particles::normalize_states`]). `K ≤ 0` does
+/// nothing.
+pub fn roughen<R: Rng + ?Sized>(particles: &mut Particles, k: f64, rng: &mut R) {
+    if k.is_nan() || k <= 0.0 {
+        return;
+    }
+    let (n, d) = (particles.len(), particles.dim());
+    let scale = k * (n as f64).powf(-1.0 / d as f64);
+    let sigma: Vec<f64> = (0..d)
+        .map(|j| {
+            let (lo, hi) = (0..n).fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), i| {
+                let v = particles.state(i)[j];
+                (lo.min(v), hi.max(v))
+            });
+            scale * (hi - lo)
+        })
+        .collect();
+    for i in 0..n {
+        for (v, s) in particles.state_mut(i).iter_mut().zip(&sigma) {
+            let e: f64 = rand_distr::Distribution::sample(&rand_distr::StandardNormal, rng);
+            *v += s * e;
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
+
+    #[test]
+    fn roughening_follows_gordons_rule() {
+        // 400 particles on [0, 1]: σ = 0.2 · 1 · 400^(−1) = 5e-4 per particle.
+        let states: Vec<f64> = (0..400).map(|i| i as f64 / 399.0).collect();
+        let mut p = Particles::uniform_weights(1, states.clone()).unwrap();
+        roughen(&mut p, 0.2, &mut ChaCha8Rng::seed_from_u64(3));
+        let d: Vec<f64> = (0..400).map(|i| p.state(i)[0] - states[i]).collect();
+        let sd = (d.iter().map(|v| v * v).sum::<f64>() / 400.0).sqrt();
+        assert!((sd - 5e-4).abs() < 0.6e-4, "{sd}");
+        let before = p.clone();
+        roughen(&mut p, 0.0, &mut ChaCha8Rng::seed_from_u64(3));
+        assert_eq!(p, before);
+    }
 
     /// Particle `i` has state `[i]`, so copies can be counted.
     fn labelled(weights: &[f64]) -> Particles {

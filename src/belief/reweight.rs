@@ -53,6 +53,42 @@ pub fn reweight(
     z: &[f64],
     mask: &[bool],
 ) -> Result<ReweightReport> {
+    reweight_robust(particles, sensor, z, mask, 0.0)
+}
+
+/// Half-width (in standard deviations) of the uniform outlier component of
+/// [`reweight_robust`]: its density is `1/(2·OUTLIER_HALF_WIDTH·σ_k)`.
+pub const OUTLIER_HALF_WIDTH: f64 = 10.0;
+
+/// [`reweight`] with a heavy-tailed likelihood: each reading is an inlier with probability
+/// `1 − ε` or an outlier (garbage) with probability `ε = outlier_probability` (the
+/// "Gaussian + uniform" mixture of Thrun, Burgard and Fox, *Probabilistic Robotics*, §6.3):
+///
+/// ```text
+/// p(z_k | x) = (1 − ε)·N(r_k; 0, σ_k²) + ε / (2 W σ_k),     W = OUTLIER_HALF_WIDTH
+/// ```
+///
+/// summed in log space. A reading far from every particle then contributes about the same
+/// factor to every weight instead of collapsing the cloud onto the particle nearest to the
+/// garbage. With `ε = 0` this is exactly [`reweight`]. With `ε > 0` depletion means that no
+/// particle has a single reading whose Gaussian term beats the outlier floor (nothing is
+/// explained: a kidnapped robot, not an outlier); the weights are left unchanged then.
+///
+/// # Errors
+/// As [`reweight`]; [`Error::InvalidInput`] if `outlier_probability` is not in `[0, 1)`.
+pub fn reweight_robust(
+    particles: &mut Particles,
+    sensor: &dyn Sensor,
+    z: &[f64],
+    mask: &[bool],
+    outlier_probability: f64,
+) -> Result<ReweightReport> {
+    let eps = outlier_probability;
+    if !(0.0..1.0).contains(&eps) {
+        return Err(Error::InvalidInput(format!(
+            "outlier probability must lie in [0, 1), got {eps}"
+        )));
+    }
     check_observation(sensor, z, mask)?;
     let visible = mask.iter().filter(|m| **m).count();
     if visible == 0 {
@@ -69,6 +105,9 @@ pub fn reweight(
     let half_ln_2pi = 0.5 * (2.0 * std::f64::consts::PI).ln();
     let mut log_w = Vec::with_capacity(particles.len());
     let mut min_chi2 = f64::INFINITY;
+    let mut most_inliers = 0;
+    // ln of the inlier weight and of the outlier floor per σ (ε > 0 only).
+    let (ln_in, ln_floor) = ((1.0 - eps).ln(), (eps / (2.0 * OUTLIER_HALF_WIDTH)).ln());
     for i in 0..particles.len() {
         let x = particles.state(i);
         sensor.observe(x, &mut zhat);
@@ -76,22 +115,42 @@ pub fn reweight(
         sensor.residual(z, &zhat, &mut res);
         let mut chi2 = 0.0;
         let mut log_norm = 0.0;
+        let mut robust = 0.0;
+        let mut inliers = 0;
         for k in (0..m).filter(|&k| mask[k]) {
             let e = res[k] / std[k];
             chi2 += e * e;
             log_norm += std[k].ln() + half_ln_2pi;
+            if eps > 0.0 {
+                let gauss = ln_in - 0.5 * e * e - half_ln_2pi;
+                if gauss > ln_floor {
+                    inliers += 1;
+                }
+                robust += log_sum_exp(&[gauss, ln_floor]) - std[k].ln();
+            }
         }
-        let ll = -0.5 * chi2 - log_norm;
+        // ε = 0: the Gaussian log-likelihood, summed exactly as before the robust option.
+        let ll = if eps > 0.0 {
+            robust
+        } else {
+            -0.5 * chi2 - log_norm
+        };
         let lw = particles.log_weights()[i] + ll;
         if lw.is_finite() {
             min_chi2 = min_chi2.min(chi2);
+            most_inliers = most_inliers.max(inliers);
             log_w.push(lw);
         } else {
             log_w.push(f64::NEG_INFINITY);
         }
     }
     let lse = log_sum_exp(&log_w);
-    if !lse.is_finite() || min_chi2 > DEPLETION_CHI2 {
+    let unexplained = if eps > 0.0 {
+        most_inliers == 0
+    } else {
+        min_chi2 > DEPLETION_CHI2
+    };
+    if !lse.is_finite() || unexplained {
         return Ok(ReweightReport {
             log_evidence: lse,
             depleted: true,
@@ -291,6 +350,48 @@ mod tests {
         let r = reweight(&mut p, &s, &[1.0, -std::f64::consts::PI + 0.01], &[true; 2]).unwrap();
         assert!(!r.depleted);
         assert!(p.weights()[0] > 0.99, "{:?}", p.weights());
+    }
+
+    #[test]
+    fn robust_likelihood_ignores_one_garbage_reading() {
+        // Two readings of the position; the second is garbage 40 σ away from every particle.
+        let s = Repeated {
+            copies: 2,
+            sigma: 0.1,
+        };
+        let z = [0.2, 0.3, 4.0, 0.3];
+        let mut plain = grid_particles();
+        let mut robust = grid_particles();
+        let mut clean = grid_particles();
+        reweight(&mut plain, &s, &z, &[true; 4]).unwrap();
+        let r = reweight_robust(&mut robust, &s, &z, &[true; 4], 0.1).unwrap();
+        reweight(&mut clean, &s, &z, &[true, true, false, false]).unwrap();
+        assert!(!r.depleted);
+        let best = |p: &Particles| {
+            (0..p.len())
+                .max_by(|&a, &b| p.weights()[a].total_cmp(&p.weights()[b]))
+                .unwrap()
+        };
+        // Gaussian: the garbage drags the mode to the particle nearest x = 2.1 (the average);
+        // robust: the mode stays where the good reading puts it (x = 0.2), as without it.
+        assert!((plain.state(best(&plain))[0] - 2.1).abs() < 0.051);
+        assert!((robust.state(best(&robust))[0] - 0.2).abs() < 0.051);
+        assert_eq!(best(&robust), best(&clean));
+        // Every reading unexplained by every particle: depletion, weights unchanged.
+        let mut p = grid_particles();
+        let before = p.clone();
+        let far = [40.0, 40.0, 40.0, 40.0];
+        assert!(
+            reweight_robust(&mut p, &s, &far, &[true; 4], 0.1)
+                .unwrap()
+                .depleted
+        );
+        assert_eq!(p, before);
+        assert!(reweight_robust(&mut p, &s, &z, &[true; 4], 1.0).is_err());
+        // ε = 0 is the plain filter.
+        let mut q = grid_particles();
+        reweight_robust(&mut q, &s, &z, &[true; 4], 0.0).unwrap();
+        assert_eq!(q, plain);
     }
 
     #[test]

@@ -59,6 +59,8 @@ pub struct Scenario {
     pub tracker: crate::world::TrackerSettings,
     /// Ellipses the homotopy explorer plans around (every obstacle as written).
     pub homotopy_ellipses: Vec<crate::geometry::Ellipse>,
+    /// Faults injected into the closed loop (none by default).
+    pub faults: crate::sim::FaultSettings,
 }
 
 /// The robot: model, true start, body.
@@ -185,6 +187,8 @@ const TABLES: &[&str] = &[
     "planner.solver",
     "tracker",
     "output",
+    "faults",
+    "faults.outliers",
 ];
 
 /// Keys inside each element of an array of tables that must be tables:
@@ -192,7 +196,17 @@ const TABLES: &[&str] = &[
 const ELEMENT_TABLES: &[(&str, &str)] = &[("obstacles", "motion")];
 
 /// Keys that must be arrays of tables (each element a table, for the same reason).
-const TABLE_ARRAYS: &[&str] = &["belief.initial", "landmarks", "obstacles", "robot.balls"];
+const TABLE_ARRAYS: &[&str] = &[
+    "belief.initial",
+    "landmarks",
+    "obstacles",
+    "robot.balls",
+    "faults.dropout",
+    "faults.kidnap",
+    "faults.depletion",
+    "faults.track_loss",
+    "faults.planner_failure",
+];
 
 /// Fixed-size arrays of the spec (`[f64; 2]`, `[f64; 3]` fields): `toml` fills them from the
 /// first entries and silently drops any extra ones, so their lengths are checked here. Each

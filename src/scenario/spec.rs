@@ -38,6 +38,98 @@ pub struct ScenarioSpec {
     /// What a run record keeps.
     #[serde(default)]
     pub output: OutputSpec,
+    /// Faults injected into the closed loop (`docs/scenario-format.md`, `[faults]`).
+    pub faults: Option<FaultsSpec>,
+}
+
+/// `[faults]`: faults injected into the closed loop. Times in seconds; a window
+/// `[start, end)` covers the steps `t` with `start ≤ t·dt < end`.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FaultsSpec {
+    /// `[[faults.dropout]]`: landmarks give nothing in a window.
+    #[serde(default)]
+    pub dropout: Vec<DropoutSpec>,
+    /// `[faults.outliers]`: readings replaced by garbage.
+    pub outliers: Option<OutliersSpec>,
+    /// `[[faults.kidnap]]`: the true state jumps.
+    #[serde(default)]
+    pub kidnap: Vec<KidnapSpec>,
+    /// `[[faults.depletion]]`: every likelihood underflows at a time.
+    #[serde(default)]
+    pub depletion: Vec<AtSpec>,
+    /// `[[faults.track_loss]]`: the tracker gets no measurement of an obstacle in a window.
+    #[serde(default)]
+    pub track_loss: Vec<TrackLossSpec>,
+    /// `[[faults.planner_failure]]`: every plan in a window fails.
+    #[serde(default)]
+    pub planner_failure: Vec<WindowSpec>,
+}
+
+/// A time window `[start, end)` (s).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WindowSpec {
+    /// Start (s).
+    pub start: f64,
+    /// End (s), exclusive.
+    pub end: f64,
+}
+
+/// `[[faults.dropout]]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DropoutSpec {
+    /// Start (s).
+    pub start: f64,
+    /// End (s), exclusive.
+    pub end: f64,
+    /// Landmark indices; absent: every landmark.
+    pub landmarks: Option<Vec<usize>>,
+}
+
+/// `[faults.outliers]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OutliersSpec {
+    /// Probability that a visible reading is replaced by garbage.
+    pub probability: f64,
+    /// Largest garbage range (m). Default 10.
+    pub max_range: Option<f64>,
+    /// Start (s). Default 0.
+    pub start: Option<f64>,
+    /// End (s), exclusive. Default: the whole run.
+    pub end: Option<f64>,
+}
+
+/// `[[faults.kidnap]]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct KidnapSpec {
+    /// Time (s).
+    pub at: f64,
+    /// Jump of the true state: `[dx, dy]` (m) or, for the mecanum base, `[dx, dy, dθ]`.
+    pub offset: Vec<f64>,
+}
+
+/// `{ at = .. }`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AtSpec {
+    /// Time (s).
+    pub at: f64,
+}
+
+/// `[[faults.track_loss]]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrackLossSpec {
+    /// Obstacle name.
+    pub obstacle: String,
+    /// Start (s).
+    pub start: f64,
+    /// End (s), exclusive.
+    pub end: f64,
 }
 
 fn default_seed() -> u64 {
@@ -104,6 +196,10 @@ pub struct BeliefSpec {
     pub resample_threshold: Option<f64>,
     /// `"map"` (default, KDE mode) or `"mean"`.
     pub estimator: Option<EstimatorKind>,
+    /// Probability that a reading is garbage (heavy-tailed likelihood). Default 0.
+    pub outlier_probability: Option<f64>,
+    /// Roughening constant K after a depletion. Default 0 (off).
+    pub roughening: Option<f64>,
 }
 
 /// `[[belief.initial]]`.

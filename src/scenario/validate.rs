@@ -404,6 +404,17 @@ pub fn validate(spec: &ScenarioSpec, file: &Path) -> Result<Scenario> {
             format!("must lie in [0, 1], got {resample_threshold}"),
         );
     }
+    let outlier_probability = c.non_negative(
+        "belief.outlier_probability",
+        b.outlier_probability.unwrap_or(0.0),
+    )?;
+    if outlier_probability >= 1.0 {
+        return c.fail(
+            "belief.outlier_probability",
+            format!("must lie in [0, 1), got {outlier_probability}"),
+        );
+    }
+    let roughening = c.non_negative("belief.roughening", b.roughening.unwrap_or(0.0))?;
     let estimator = match b.estimator {
         None | Some(EstimatorKind::Map) => Estimator::Map,
         Some(EstimatorKind::Mean) => Estimator::Mean,
@@ -689,6 +700,15 @@ pub fn validate(spec: &ScenarioSpec, file: &Path) -> Result<Scenario> {
         planner.barrier.axis_points,
     )?;
 
+    let faults = crate::sim::FaultSettings::validate(
+        spec.faults.as_ref(),
+        file,
+        dt,
+        nx,
+        sensor.landmarks.len(),
+        &obstacles.world,
+    )?;
+
     Ok(Scenario {
         name: spec.name.clone(),
         source: file.to_path_buf(),
@@ -704,7 +724,11 @@ pub fn validate(spec: &ScenarioSpec, file: &Path) -> Result<Scenario> {
         belief: BeliefConfig {
             particles,
             initial,
-            filter: FilterSettings { resample_threshold },
+            filter: FilterSettings {
+                resample_threshold,
+                outlier_probability,
+                roughening,
+            },
             estimator,
         },
         goal: Goal {
@@ -719,5 +743,6 @@ pub fn validate(spec: &ScenarioSpec, file: &Path) -> Result<Scenario> {
         barrier_frames: obstacles.barrier_frames,
         tracker,
         homotopy_ellipses: obstacles.homotopy_ellipses,
+        faults,
     })
 }

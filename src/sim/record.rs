@@ -162,6 +162,37 @@ pub struct RunSummary {
     /// Steps at which the robot held its position because the goal lay inside a predicted
     /// obstacle ellipse at the end of the horizon.
     pub goal_blocked_steps: usize,
+    /// Faults injected by the scenario's `[faults]` (all zero without).
+    pub faults: FaultCounts,
+}
+
+/// What the scenario's `[faults]` injected into a run (`src/sim/faults.rs`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
+pub struct FaultCounts {
+    /// Steps whose reading lost at least one landmark to a dropout.
+    pub dropout_steps: usize,
+    /// Readings replaced by outliers.
+    pub outlier_readings: usize,
+    /// Kidnappings (true-state jumps).
+    pub kidnaps: usize,
+    /// Filter updates forced to deplete.
+    pub forced_depletions: usize,
+    /// Obstacle measurements withheld from the tracker (obstacle-steps).
+    pub track_loss_steps: usize,
+    /// Plans forced to fail (each answered by the safe fallback or the stop).
+    pub planner_failures: usize,
+}
+
+impl FaultCounts {
+    /// Total number of injected faults.
+    pub fn total(&self) -> usize {
+        self.dropout_steps
+            + self.outlier_readings
+            + self.kidnaps
+            + self.forced_depletions
+            + self.track_loss_steps
+            + self.planner_failures
+    }
 }
 
 /// What the plots need of the world (static geometry), recorded with the run.

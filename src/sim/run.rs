@@ -9,7 +9,7 @@
 //!
 //! Random streams: one ChaCha8 generator per purpose, all from the run's seed
 //! (`set_stream`: 0 prior, 1 process noise, 2 sensor noise, 3 filter, 4 obstacle tracker
-//! measurements), so the same scenario and seed give the same run bit for bit, and changing
+//! measurements, 5 injected faults), so the same scenario and seed give the same run bit for bit, and changing
 //! e.g. the particle count does not change the true system's noise.
 //!
 //! Moving or appearing obstacles (`World::is_dynamic`): each step the [`Tracker`] measures
@@ -20,11 +20,12 @@
 //! warm start (kept across changed predictions) and the straight line are the candidates.
 //! Collisions are judged against the true polygons at the true time.
 
+use super::faults::Faults;
 use super::record::{
     EllipseRecord, FilterRecord, ObstacleRecord, RunRecord, RunSummary, StepPlan, StepRecord,
     StopReason, TimeStats, WorldRecord,
 };
-use crate::belief::{estimate, ParticleFilter, Particles};
+use crate::belief::{estimate, ParticleFilter, Particles, UpdateOptions};
 use crate::geometry::Ellipse;
 use crate::model::{MotionModel, Sensor};
 use crate::planner::{candidate_paths, BarrierEllipse, PlanRequest, PlanStatus, Planner};
@@ -45,6 +46,7 @@ const STREAM_PROCESS: u64 = 1;
 const STREAM_SENSOR: u64 = 2;
 const STREAM_FILTER: u64 = 3;
 const STREAM_TRACKER: u64 = 4;
+const STREAM_FAULTS: u64 = 5;
 
 fn stream(seed: u64, s: u64) -> ChaCha8Rng {
     let mut r = ChaCha8Rng::seed_from_u64(seed);
@@ -198,6 +200,7 @@ pub fn run(scenario: &Scenario, seed: u64) -> Result<RunRecord> {
     let mut rng_sensor = stream(seed, STREAM_SENSOR);
     let mut rng_filter = stream(seed, STREAM_FILTER);
     let mut rng_tracker = stream(seed, STREAM_TRACKER);
+    let mut faults = Faults::new(&scenario.faults, stream(seed, STREAM_FAULTS));
     let world = &scenario.world;
     let dynamic = world.is_dynamic();
     let moving = world.obstacles.iter().any(|o| !o.motion.is_static());
@@ -245,7 +248,8 @@ pub fn run(scenario: &Scenario, seed: u64) -> Result<RunRecord> {
         let now = rec.time;
         let mut appeared = false;
         if dynamic {
-            let z = tracker.measure(&world.obstacles, now, &mut rng_tracker);
+            let mut z = tracker.measure(&world.obstacles, now, &mut rng_tracker);
+            faults.drop_tracks(t, &mut z, &mut rec.events);
             for i in tracker.update(now, &z) {
                 appeared = true;
                 rec.events.push(format!(
@@ -358,7 +362,11 @@ pub fn run(scenario: &Scenario, seed: u64) -> Result<RunRecord> {
                 obstacles,
                 paths: &paths,
             };
-            let plan = match planner.plan(&req) {
+            let result = match faults.planner_failure(t) {
+                Some(e) => Err(e),
+                None => planner.plan(&req),
+            };
+            let plan = match result {
                 Ok(p) => {
                     numerical_failures = 0;
                     Some(p)
@@ -431,12 +439,17 @@ pub fn run(scenario: &Scenario, seed: u64) -> Result<RunRecord> {
             .map(|(v, w)| w * v * v)
             .sum::<f64>();
         // Apply, observe, filter.
-        let x_next = true_step(model, &x, &u, dt, &mut rng_process);
+        let mut x_next = true_step(model, &x, &u, dt, &mut rng_process);
         rec.collision =
             world.motion_collides(&scenario.robot.footprint, model, &x, &x_next, now, dt);
         path_length += (x_next[0] - x[0]).hypot(x_next[1] - x[1]);
-        let (z, mask) = sense(sensor, &x_next, &mut rng_sensor);
-        match filter.update(
+        faults.kidnap(t, model, &mut x_next, &mut rec.events);
+        let (mut z, mut mask) = sense(sensor, &x_next, &mut rng_sensor);
+        faults.corrupt_reading(t, &mut z, &mut mask, &mut rec.events);
+        let options = UpdateOptions {
+            force_depletion: faults.force_depletion(t, &mut rec.events),
+        };
+        match filter.update_with(
             &mut particles,
             model,
             sensor,
@@ -444,15 +457,19 @@ pub fn run(scenario: &Scenario, seed: u64) -> Result<RunRecord> {
             dt,
             &z,
             &mask,
+            options,
             &mut rng_filter,
         ) {
             Ok(rep) => {
                 if rep.depleted {
                     depletions += 1;
-                    rec.events.push(
+                    rec.events.push(if scenario.belief.filter.roughening > 0.0 {
+                        "filter depleted: every likelihood underflowed, predicted particles roughened"
+                            .into()
+                    } else {
                         "filter depleted: every likelihood underflowed, predicted particles kept"
-                            .into(),
-                    );
+                            .into()
+                    });
                 }
                 rec.filter = Some(FilterRecord {
                     ess: rep.ess_before_resample,
@@ -502,6 +519,7 @@ pub fn run(scenario: &Scenario, seed: u64) -> Result<RunRecord> {
         depletions,
         unconverged_plans: unconverged,
         goal_blocked_steps,
+        faults: faults.counts(),
         stop_reason: stop,
     };
     Ok(RunRecord {
