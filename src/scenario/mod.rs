@@ -12,8 +12,9 @@ mod validate;
 
 pub use obstacles::MAX_OBSTACLES;
 pub use validate::{
-    validate, MAX_BARRIER_POINTS, MAX_HOMOTOPY_CLASSES, MAX_HORIZON, MAX_INNER_ITERATIONS,
-    MAX_LANDMARKS, MAX_LBFGS_MEMORY, MAX_OUTER_ITERATIONS, MAX_PARTICLES, MAX_STEPS,
+    validate, MAX_BARRIER_POINTS, MAX_BARRIER_Q, MAX_COORDINATE, MAX_HOMOTOPY_CLASSES, MAX_HORIZON,
+    MAX_INNER_ITERATIONS, MAX_LANDMARKS, MAX_LBFGS_MEMORY, MAX_OUTER_ITERATIONS, MAX_PARTICLES,
+    MAX_POLYGON_VERTICES, MAX_STEPS,
 };
 
 use crate::belief::{Estimator, FilterSettings, InitialBelief};
@@ -58,6 +59,8 @@ pub struct Scenario {
     pub tracker: crate::world::TrackerSettings,
     /// Ellipses the homotopy explorer plans around (every obstacle as written).
     pub homotopy_ellipses: Vec<crate::geometry::Ellipse>,
+    /// Faults injected into the closed loop (none by default).
+    pub faults: crate::sim::FaultSettings,
 }
 
 /// The robot: model, true start, body.
@@ -136,6 +139,15 @@ pub fn load(path: &Path) -> Result<Scenario> {
         path: path.to_path_buf(),
         source,
     })?;
+    from_bytes(bytes, path)
+}
+
+/// Validates the bytes of a scenario file; `path` names it in messages. What [`load`] does
+/// after reading the file (the fuzz test feeds mutated files through it).
+///
+/// # Errors
+/// As [`load`], without the read error.
+pub fn from_bytes(bytes: Vec<u8>, path: &Path) -> Result<Scenario> {
     let text = String::from_utf8(bytes).map_err(|e| {
         let at = e.utf8_error().valid_up_to();
         let bytes = e.as_bytes();
@@ -175,6 +187,8 @@ const TABLES: &[&str] = &[
     "planner.solver",
     "tracker",
     "output",
+    "faults",
+    "faults.outliers",
 ];
 
 /// Keys inside each element of an array of tables that must be tables:
@@ -182,7 +196,17 @@ const TABLES: &[&str] = &[
 const ELEMENT_TABLES: &[(&str, &str)] = &[("obstacles", "motion")];
 
 /// Keys that must be arrays of tables (each element a table, for the same reason).
-const TABLE_ARRAYS: &[&str] = &["belief.initial", "landmarks", "obstacles", "robot.balls"];
+const TABLE_ARRAYS: &[&str] = &[
+    "belief.initial",
+    "landmarks",
+    "obstacles",
+    "robot.balls",
+    "faults.dropout",
+    "faults.kidnap",
+    "faults.depletion",
+    "faults.track_loss",
+    "faults.planner_failure",
+];
 
 /// Fixed-size arrays of the spec (`[f64; 2]`, `[f64; 3]` fields): `toml` fills them from the
 /// first entries and silently drops any extra ones, so their lengths are checked here. Each
