@@ -5,12 +5,15 @@
 //! - The filter as named steps on log-weights (after ParticleFilters.jl): [`predict`],
 //!   [`reweight`], [`resample_systematic`], composed by [`ParticleFilter::update`] with
 //!   typed diagnostics ([`FilterReport`]: ESS, resampling, depletion, log evidence).
+//! - [`GaussianBelief`]: a single Gaussian updated by an extended Kalman filter (the
+//!   `gaussian` baseline of the evaluation).
 //! - Point estimates: [`Estimator`] and [`estimate`]; the MAP is the particle of highest
 //!   kernel density ([`map_estimate`]).
 //!
 //! Every stochastic function takes its `rng` as an argument; with a seeded
 //! `rand_chacha::ChaCha8Rng` the results are bit-identical from run to run.
 
+mod ekf;
 mod estimator;
 mod filter;
 mod initial;
@@ -20,6 +23,7 @@ mod predict;
 mod resample;
 mod reweight;
 
+pub use ekf::{EkfReport, GaussianBelief};
 pub use estimator::{estimate, Estimator};
 pub use filter::{FilterReport, FilterSettings, ParticleFilter};
 pub use initial::{Component, ComponentKind, InitialBelief};

@@ -5,7 +5,7 @@ use super::provenance::Provenance;
 use super::seed::run_seed;
 use super::stats::{MeanStats, Proportion};
 use crate::scenario::Scenario;
-use crate::sim::{self, RunSummary, TimeStats};
+use crate::sim::{self, BeliefKind, ControllerKind, LoopVariant, RunSummary, TimeStats};
 use crate::{Error, Result};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
@@ -27,6 +27,12 @@ pub enum PlannerChoice {
     Slap,
     /// The same planner with the information cost switched off (`info_weight = 0`).
     NoInfo,
+    /// No optimisation: the shortest visibility path, tracked on the estimate
+    /// ([`crate::sim::baseline::ShortestPathController`]).
+    ShortestPath,
+    /// The scenario's planner on a single-Gaussian belief updated by an EKF
+    /// ([`crate::belief::GaussianBelief`]).
+    Gaussian,
 }
 
 impl PlannerChoice {
@@ -39,11 +45,32 @@ impl PlannerChoice {
         sc
     }
 
-    /// The name used on the command line and in records (`slap`, `no-info`).
+    /// Every planner, in the order of `slap compare`'s default list.
+    pub const ALL: [PlannerChoice; 4] =
+        [Self::Slap, Self::NoInfo, Self::ShortestPath, Self::Gaussian];
+
+    /// The closed-loop variant (controller, belief) this planner runs.
+    pub fn variant(self) -> LoopVariant {
+        LoopVariant {
+            controller: match self {
+                Self::ShortestPath => ControllerKind::ShortestPath,
+                _ => ControllerKind::Planner,
+            },
+            belief: match self {
+                Self::Gaussian => BeliefKind::Gaussian,
+                _ => BeliefKind::Particles,
+            },
+        }
+    }
+
+    /// The name used on the command line and in records (`slap`, `no-info`,
+    /// `shortest-path`, `gaussian`).
     pub fn name(self) -> &'static str {
         match self {
             Self::Slap => "slap",
             Self::NoInfo => "no-info",
+            Self::ShortestPath => "shortest-path",
+            Self::Gaussian => "gaussian",
         }
     }
 }
@@ -57,13 +84,12 @@ impl std::fmt::Display for PlannerChoice {
 impl std::str::FromStr for PlannerChoice {
     type Err = String;
     fn from_str(s: &str) -> std::result::Result<Self, String> {
-        match s {
-            "slap" => Ok(Self::Slap),
-            "no-info" => Ok(Self::NoInfo),
-            _ => Err(format!(
-                "unknown planner `{s}` (expected `slap` or `no-info`)"
-            )),
-        }
+        Self::ALL
+            .into_iter()
+            .find(|p| p.name() == s)
+            .ok_or_else(|| {
+                format!("unknown planner `{s}` (expected slap, no-info, shortest-path or gaussian)")
+            })
     }
 }
 
@@ -383,7 +409,7 @@ fn json_err(what: &str, e: serde_json::Error) -> Error {
 fn one_run(sc: &Scenario, experiment: &Experiment, index: usize) -> Result<(String, RunLine)> {
     let seed = run_seed(experiment.scenario_seed, index);
     let t0 = Instant::now();
-    let record = sim::run(sc, seed)?;
+    let record = sim::run_variant(sc, seed, experiment.planner.variant())?;
     let run_time_ms = t0.elapsed().as_secs_f64() * 1e3;
     let line: RunLine<&RunSummary> = RunLine {
         index,
@@ -680,13 +706,13 @@ mod tests {
 
     #[test]
     fn planner_names_round_trip() {
-        for p in [PlannerChoice::Slap, PlannerChoice::NoInfo] {
+        for p in PlannerChoice::ALL {
             assert_eq!(p.name().parse::<PlannerChoice>(), Ok(p));
             assert_eq!(
                 serde_json::to_string(&p).unwrap(),
                 format!("\"{}\"", p.name())
             );
         }
-        assert!("gaussian".parse::<PlannerChoice>().is_err());
+        assert!("ekf".parse::<PlannerChoice>().is_err());
     }
 }

@@ -20,11 +20,12 @@
 //! warm start (kept across changed predictions) and the straight line are the candidates.
 //! Collisions are judged against the true polygons at the true time.
 
+use super::baseline::{ControllerKind, LoopVariant, RunBelief, ShortestPathController};
 use super::record::{
     EllipseRecord, FilterRecord, ObstacleRecord, RunRecord, RunSummary, StepPlan, StepRecord,
     StopReason, TimeStats, WorldRecord,
 };
-use crate::belief::{estimate, ParticleFilter, Particles};
+use crate::belief::Particles;
 use crate::geometry::Ellipse;
 use crate::model::{MotionModel, Sensor};
 use crate::planner::{candidate_paths, BarrierEllipse, PlanRequest, PlanStatus, Planner};
@@ -107,17 +108,12 @@ pub fn sense(sensor: &dyn Sensor, x: &[f64], rng: &mut ChaCha8Rng) -> (Vec<f64>,
     (wrapped, mask)
 }
 
-fn subsample(p: &Particles, max: usize) -> Vec<Vec<f64>> {
+pub(super) fn subsample(p: &Particles, max: usize) -> Vec<Vec<f64>> {
     let stride = p.len().div_ceil(max.max(1)).max(1);
     (0..p.len())
         .step_by(stride)
         .map(|i| p.state(i).to_vec())
         .collect()
-}
-
-fn position_variance(p: &Particles, model: &dyn MotionModel) -> f64 {
-    let c = p.covariance(model);
-    c[(0, 0)] + c[(1, 1)]
 }
 
 /// Smallest horizon that can reach the goal from `x` under saturation (with 10% slack).
@@ -181,7 +177,17 @@ fn present_homotopy_ellipses(
         .collect()
 }
 
-/// Runs the closed loop of `scenario` with `seed`.
+/// Runs the paper's closed loop of `scenario` with `seed` ([`run_variant`] with the default
+/// variant).
+///
+/// # Errors
+/// As [`run_variant`].
+pub fn run(scenario: &Scenario, seed: u64) -> Result<RunRecord> {
+    run_variant(scenario, seed, LoopVariant::default())
+}
+
+/// Runs the closed loop of `scenario` with `seed`, with the controller and the belief of
+/// `variant` (the baselines of `docs/evaluation.md`).
 ///
 /// Planner failures inside the loop end the run with [`StopReason::PlannerError`] and keep
 /// the record so far; a plan that finds no collision-free candidate makes the robot stop
@@ -189,7 +195,7 @@ fn present_homotopy_ellipses(
 ///
 /// # Errors
 /// Only for failures before the loop starts (sampling the prior, filter settings).
-pub fn run(scenario: &Scenario, seed: u64) -> Result<RunRecord> {
+pub fn run_variant(scenario: &Scenario, seed: u64, variant: LoopVariant) -> Result<RunRecord> {
     let model = scenario.robot.model.as_ref();
     let sensor = &scenario.sensor;
     let dt = scenario.dt;
@@ -209,8 +215,9 @@ pub fn run(scenario: &Scenario, seed: u64) -> Result<RunRecord> {
         .map(|f| f.first().cloned().unwrap_or_default())
         .collect();
     let mut goal_blocked_steps = 0;
-    let mut particles = initial_particles(scenario, seed)?;
-    let filter = ParticleFilter::new(scenario.belief.filter)?;
+    let mut belief = RunBelief::new(scenario, seed, variant.belief)?;
+    let mut shortest =
+        (variant.controller == ControllerKind::ShortestPath).then(ShortestPathController::default);
     let mut planner = Planner::new(scenario.planner.clone());
     let goal = &scenario.goal;
     let goal_xy = [goal.state[0], goal.state[1]];
@@ -224,15 +231,15 @@ pub fn run(scenario: &Scenario, seed: u64) -> Result<RunRecord> {
     let mut last_failed = false;
     let mut numerical_failures = 0;
     loop {
-        let x_hat = estimate(&particles, model, scenario.belief.estimator);
-        let p_goal = particles.goal_probability(goal_xy, goal.radius);
+        let x_hat = belief.estimate(model, scenario.belief.estimator);
+        let p_goal = belief.goal_probability(goal_xy, goal.radius);
         let mut rec = StepRecord {
             step: t,
             time: t as f64 * dt,
             true_state: x.clone(),
             estimate: x_hat.clone(),
-            particles: subsample(&particles, scenario.max_output_particles),
-            position_variance: position_variance(&particles, model),
+            particles: belief.pictures(model, scenario.max_output_particles),
+            position_variance: belief.position_variance(model),
             goal_probability: p_goal,
             plan: None,
             control: None,
@@ -278,7 +285,7 @@ pub fn run(scenario: &Scenario, seed: u64) -> Result<RunRecord> {
             break;
         }
         // Plan.
-        let s0 = particles.second_moment_about(&x_hat, model);
+        let s0 = belief.second_moment_about(&x_hat, model);
         let mut k = scenario.planner.horizon_at(t);
         let need = needed_horizon(model, &x_hat, &goal.state, dt);
         if need > k {
@@ -303,6 +310,16 @@ pub fn run(scenario: &Scenario, seed: u64) -> Result<RunRecord> {
             ));
             goal_blocked_steps += 1;
             vec![0.0; nu]
+        } else if let Some(sp) = shortest.as_mut() {
+            let t0 = std::time::Instant::now();
+            let ellipses =
+                present_homotopy_ellipses(world, &tracker, &scenario.homotopy_ellipses, now);
+            let step = sp.step(model, &x_hat, goal_xy, &ellipses, dt);
+            let ms = t0.elapsed().as_secs_f64() * 1e3;
+            plan_times.push(ms);
+            rec.events.extend(step.event.clone());
+            rec.plan = Some(step.record(&x_hat, dt, ms, model.max_planar_speed()));
+            step.control
         } else {
             let frames_now = if dynamic {
                 tracker.barrier_frames(&world.obstacles, &rest, now, k, dt)
@@ -436,17 +453,9 @@ pub fn run(scenario: &Scenario, seed: u64) -> Result<RunRecord> {
             world.motion_collides(&scenario.robot.footprint, model, &x, &x_next, now, dt);
         path_length += (x_next[0] - x[0]).hypot(x_next[1] - x[1]);
         let (z, mask) = sense(sensor, &x_next, &mut rng_sensor);
-        match filter.update(
-            &mut particles,
-            model,
-            sensor,
-            &u,
-            dt,
-            &z,
-            &mask,
-            &mut rng_filter,
-        ) {
-            Ok(rep) => {
+        match belief.update(model, sensor, &u, dt, &z, &mask, &mut rng_filter) {
+            Ok(None) => {}
+            Ok(Some(rep)) => {
                 if rep.depleted {
                     depletions += 1;
                     rec.events.push(
