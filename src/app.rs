@@ -229,6 +229,71 @@ pub fn mc_merge_command(dirs: &[PathBuf], out: &Path) -> Result<String> {
     Ok(describe_mc(&mc, out))
 }
 
+/// Arguments of `slap compare`.
+#[derive(Debug, Clone)]
+pub struct CompareArgs {
+    /// Planners, in order; the first is the reference of the paired comparisons.
+    pub planners: Vec<PlannerChoice>,
+    /// Runs per planner.
+    pub runs: usize,
+    /// Worker threads (`None`: one per core).
+    pub jobs: Option<usize>,
+    /// Output directory (default `out/<scenario>/compare`).
+    pub out: Option<PathBuf>,
+    /// Show progress bars on stderr when it is a terminal.
+    pub progress: bool,
+}
+
+/// `slap compare`: `slap mc` for each planner with the same seeds (into `DIR/<planner>/`,
+/// the files of `slap mc`), then `DIR/compare.md`, `compare.json` and `compare.svg`/`.png`
+/// (`docs/evaluation.md`). Returns the table.
+///
+/// # Errors
+/// Scenario, argument and I/O errors; a run's error.
+pub fn compare_command(file: &Path, args: &CompareArgs) -> Result<String> {
+    if args.jobs == Some(0) {
+        return Err(Error::InvalidInput("--jobs must be at least 1".into()));
+    }
+    let bytes = std::fs::read(file).map_err(|source| Error::Io {
+        path: file.to_path_buf(),
+        source,
+    })?;
+    let sc = scenario::load(file)?;
+    let dir = args
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("out").join(&sc.name).join("compare"));
+    let opts = eval::CompareOptions {
+        jobs: args.jobs,
+        progress: args.progress,
+    };
+    let (cmp, results) = eval::compare(
+        &sc,
+        &eval::scenario_hash(&bytes),
+        &args.planners,
+        args.runs,
+        &opts,
+        &dir,
+    )?;
+    for r in &results {
+        write_mc_outputs(r, &dir.join(r.summary.experiment.planner.name()))?;
+    }
+    write_json(&dir.join("compare.json"), &cmp)?;
+    write_atomic(&dir.join("compare.md"), cmp.to_markdown().as_bytes())?;
+    write_figure(
+        &crate::output::compare::CompareFigure::of(&cmp, &results),
+        &dir.join("compare"),
+    )?;
+    Ok(format!(
+        "scenario {}: {} runs per planner, same seeds
+{}  wrote {}/compare.md, compare.json, compare.svg, compare.png and <planner>/ (slap mc files)",
+        cmp.scenario,
+        cmp.runs_per_planner,
+        cmp.table(),
+        dir.display()
+    ))
+}
+
 /// The solved problem instance in `plan.json`: everything needed to rebuild the problem.
 #[derive(Serialize)]
 struct Instance<'a> {

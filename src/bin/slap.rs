@@ -47,7 +47,8 @@ enum Command {
         /// Worker threads (default: one per core).
         #[arg(long)]
         jobs: Option<usize>,
-        /// Planner: `slap` (as the scenario says) or `no-info` (information cost off).
+        /// Planner: `slap` (as the scenario says), `no-info` (information cost off),
+        /// `shortest-path` (visibility path, tracking controller) or `gaussian` (EKF belief).
         #[arg(long, default_value = "slap")]
         planner: PlannerChoice,
         /// Output directory (default: out/<scenario name>/mc-<planner>).
@@ -56,6 +57,28 @@ enum Command {
         /// Run only slice I of M (0-based): the run indices i with i % M == I.
         #[arg(long, value_name = "I/M")]
         shard: Option<Shard>,
+    },
+    /// Compare planners: `mc` for each with the same seeds, then one table and plots
+    /// (DIR/compare.md, compare.json, compare.svg/png; DIR/<planner>/ as `mc` writes it).
+    Compare {
+        /// Scenario file (TOML).
+        file: PathBuf,
+        /// Planners, comma-separated; the first is the reference of the paired comparisons.
+        #[arg(
+            long,
+            value_delimiter = ',',
+            default_value = "slap,no-info,shortest-path,gaussian"
+        )]
+        planners: Vec<PlannerChoice>,
+        /// Runs per planner.
+        #[arg(long)]
+        runs: usize,
+        /// Worker threads (default: one per core).
+        #[arg(long)]
+        jobs: Option<usize>,
+        /// Output directory (default: out/<scenario name>/compare).
+        #[arg(long)]
+        out: Option<PathBuf>,
     },
     /// Merge Monte Carlo shard directories (their runs.jsonl) into one summary.
     McMerge {
@@ -136,6 +159,22 @@ fn main() -> ExitCode {
                 progress: true,
             };
             app::mc_command(&file, &args).map(|s| say(&s))
+        }
+        Command::Compare {
+            file,
+            planners,
+            runs,
+            jobs,
+            out,
+        } => {
+            let args = app::CompareArgs {
+                planners,
+                runs,
+                jobs,
+                out,
+                progress: true,
+            };
+            app::compare_command(&file, &args).map(|s| say(&s))
         }
         Command::McMerge { dirs, out } => app::mc_merge_command(&dirs, &out).map(|s| say(&s)),
         Command::Plan { file, seed, out } => {

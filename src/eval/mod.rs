@@ -18,11 +18,13 @@
 //! # Ok::<(), slap::Error>(())
 //! ```
 
+mod compare;
 mod montecarlo;
 mod provenance;
 mod seed;
 pub mod stats;
 
+pub use compare::{compare, mcnemar_exact, CompareOptions, Comparison, Paired, PlannerRow};
 pub use montecarlo::{
     merge_runs, monte_carlo, read_runs, scenario_hash, summarize, Experiment, McOptions,
     McProvenance, McResult, McSettings, McSummary, McTiming, PlannerChoice, RunLine, RunOutcome,

@@ -3,6 +3,7 @@
 //! directory and renamed, so a reader never sees a half-written file.
 
 pub mod charts;
+pub mod compare;
 pub mod html;
 pub mod plot;
 
