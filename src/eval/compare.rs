@@ -289,6 +289,47 @@ impl Comparison {
         t
     }
 
+    /// What the paired comparisons say, one mechanical sentence per planner and metric
+    /// (95% level): lower/higher final error when the paired interval excludes 0, and the
+    /// success difference with its exact McNemar p-value.
+    pub fn reading(&self) -> String {
+        let mut t = String::new();
+        let Some(first) = self.planners.first() else {
+            return t;
+        };
+        let reference = first.planner;
+        let _ = writeln!(t, "\nPaired against `{reference}` on the same seeds:\n");
+        for r in &self.planners[1..] {
+            let Some(pd) = &r.paired else { continue };
+            let d = &pd.final_error_difference;
+            let error = match d.ci95 {
+                Some([a, b]) if b < 0.0 => format!(
+                    "lower final error than `{reference}` (mean difference {:.4} m, 95% CI [{a:.4}, {b:.4}])",
+                    d.mean.unwrap_or(f64::NAN)
+                ),
+                Some([a, b]) if a > 0.0 => format!(
+                    "higher final error than `{reference}` (mean difference {:+.4} m, 95% CI [{a:.4}, {b:.4}])",
+                    d.mean.unwrap_or(f64::NAN)
+                ),
+                Some([a, b]) => format!(
+                    "no detectable difference in final error from `{reference}` (95% CI of the mean difference [{a:.4}, {b:.4}] m contains 0)"
+                ),
+                None => "too few paired runs to compare final errors".into(),
+            };
+            let verdict = if pd.mcnemar_p < 0.05 {
+                "a difference at the 5% level"
+            } else {
+                "no difference at the 5% level"
+            };
+            let _ = writeln!(
+                t,
+                "- `{}`: {error}; {} runs succeeded only with `{}` and {} only with `{reference}` (exact McNemar p = {:.3}: {verdict}).",
+                r.planner, pd.success_only_this, r.planner, pd.success_only_reference, pd.mcnemar_p
+            );
+        }
+        t
+    }
+
     /// `compare.md`: a title, the table, stop reasons and provenance.
     pub fn to_markdown(&self) -> String {
         let mut t = String::new();
@@ -311,6 +352,7 @@ impl Comparison {
                 r.planner, s.goal_probability_reached, s.max_steps, s.planner_error
             );
         }
+        t.push_str(&self.reading());
         let p = &self.provenance;
         let _ = writeln!(
             t,
