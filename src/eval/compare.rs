@@ -323,7 +323,7 @@ impl Comparison {
             };
             let _ = writeln!(
                 t,
-                "- `{}`: {error}; {} runs succeeded only with `{}` and {} only with `{reference}` (exact McNemar p = {:.3}: {verdict}).",
+                "- `{}`: {error}; successes on different seeds: {} only with `{}`, {} only with `{reference}` (exact McNemar p = {:.3}: {verdict}).",
                 r.planner, pd.success_only_this, r.planner, pd.success_only_reference, pd.mcnemar_p
             );
         }
