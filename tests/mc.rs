@@ -175,7 +175,7 @@ fn shards_merged_equal_the_whole_monte_carlo() {
 fn bad_mc_arguments_exit_2() {
     for args in [
         vec!["--shard", "2/2"],
-        vec!["--planner", "gaussian"],
+        vec!["--planner", "ekf"],
         vec!["--jobs", "0"],
     ] {
         let out = slap()
