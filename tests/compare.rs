@@ -121,6 +121,7 @@ fn compare_runs_every_planner_on_the_same_seeds_and_tabulates_them() {
     assert_eq!(&png[1..4], b"PNG");
     let svg = std::fs::read_to_string(out.join("compare.svg")).unwrap();
     assert!(svg.contains("shortest-path") && svg.contains("success rate"));
+    let _ = std::fs::remove_dir_all(&out);
 }
 
 #[test]
@@ -137,6 +138,7 @@ fn compare_refuses_bad_planner_lists() {
     }
     // Nothing was run for a refused list.
     assert!(!out.join("slap").exists());
+    let _ = std::fs::remove_dir_all(&out);
 }
 
 #[test]
