@@ -116,9 +116,11 @@ pub enum SolveStatus {
 }
 
 /// Largest `max |F1(u)|` (state units) at which a Newton iterate that stopped at its
-/// iteration limit or stalled is kept instead of restarting PANOC; the terminal polish then
-/// tightens it.
-const KEEP_TERMINAL_TOLERANCE: f64 = 1e-6;
+/// iteration limit or stalled is kept instead of restarting PANOC; the terminal polish
+/// (Gauss–Newton, quadratic from there) then tightens it, and the selection rules the plan out
+/// if it still misses the goal tolerance. For the mecanum base the Gauss–Newton step meets the
+/// *linearised* terminal constraint, so iterates carry `|F1| ≈ 1e-6…1e-4`.
+const KEEP_TERMINAL_TOLERANCE: f64 = 1e-2;
 
 /// What a solve reports.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
