@@ -22,6 +22,54 @@ fn out_dir(out: Option<&Path>, sc: &Scenario) -> PathBuf {
         .unwrap_or_else(|| PathBuf::from("out").join(&sc.name))
 }
 
+/// The files `slap run` writes into its directory (`run.html` only with `--html`).
+pub const RUN_FILES: [&str; 6] = [
+    "run.json",
+    "run.svg",
+    "run.png",
+    "uncertainty.svg",
+    "uncertainty.png",
+    "run.html",
+];
+/// The files `slap plan` writes into its directory.
+pub const PLAN_FILES: [&str; 2] = ["plan.json", "plan.svg"];
+/// The files `slap mc` (and `mc-merge`) write into their directory.
+pub const MC_FILES: [&str; 5] = [
+    eval::RUNS_FILE,
+    "summary.json",
+    "summary.md",
+    "mc.svg",
+    "mc.png",
+];
+/// The files `slap compare` writes into its directory (besides `<planner>/`, as `mc`).
+pub const COMPARE_FILES: [&str; 4] = ["compare.json", "compare.md", "compare.svg", "compare.png"];
+
+const FORCE_HINT: &str = "pass --force to overwrite it, or choose another --out";
+
+/// Refuses to write into `dir` when it already holds one of `files` (relative to `dir`)
+/// and `force` is off. An absent or empty directory, or one holding only other files, is
+/// fine. Called before any work is done, so a refused command writes nothing.
+///
+/// # Errors
+/// [`Error::OutputExists`] naming `dir`, the first such file and `hint`.
+pub fn guard_output(dir: &Path, files: &[String], force: bool, hint: &str) -> Result<()> {
+    if force {
+        return Ok(());
+    }
+    match files.iter().find(|f| dir.join(f).exists()) {
+        Some(file) => Err(Error::OutputExists {
+            dir: dir.to_path_buf(),
+            file: file.clone(),
+            hint: hint.to_string(),
+        }),
+        None => Ok(()),
+    }
+}
+
+fn names(files: &[&str]) -> Vec<String> {
+    files.iter().map(|f| (*f).to_string()).collect()
+}
+
 /// One-screen summary of a run.
 pub fn summarize(run: &RunRecord) -> String {
     let s = &run.summary;
@@ -76,19 +124,22 @@ pub fn summarize(run: &RunRecord) -> String {
 }
 
 /// `slap run`: the closed loop; writes `run.json`, `run.svg`/`.png`, `uncertainty.svg`/`.png`
-/// and, with `html`, the animation `run.html`.
+/// and, with `html`, the animation `run.html`. Without `force`, a directory that already
+/// holds one of [`RUN_FILES`] is refused before the run.
 ///
 /// # Errors
-/// Scenario and I/O errors.
+/// Scenario and I/O errors; [`Error::OutputExists`].
 pub fn run_command(
     file: &Path,
     seed: Option<u64>,
     out: Option<&Path>,
     html: bool,
+    force: bool,
 ) -> Result<String> {
     let sc = scenario::load(file)?;
-    let run = sim::run(&sc, seed.unwrap_or(sc.seed))?;
     let dir = out_dir(out, &sc);
+    guard_output(&dir, &names(&RUN_FILES), force, FORCE_HINT)?;
+    let run = sim::run(&sc, seed.unwrap_or(sc.seed))?;
     write_json(&dir.join("run.json"), &run)?;
     write_figure(&run_figure(&run), &dir.join("run"))?;
     write_figure(
@@ -125,6 +176,11 @@ pub struct McArgs {
     pub shard: Option<Shard>,
     /// Show a progress bar on stderr when it is a terminal.
     pub progress: bool,
+    /// Overwrite the files of an earlier Monte Carlo in the directory.
+    pub force: bool,
+    /// Continue the Monte Carlo in the directory from its `runs.jsonl` (see
+    /// [`eval::read_resumable`]).
+    pub resume: bool,
 }
 
 /// Writes `summary.json`, `summary.md` and `mc.svg`/`.png` of a Monte Carlo into `dir`.
@@ -154,8 +210,16 @@ fn describe_mc(mc: &McResult, dir: &Path) -> String {
     } else {
         String::new()
     };
+    let resumed = if s.provenance.settings.resumed > 0 {
+        format!(
+            "\n  resumed          {} runs from the earlier runs.jsonl",
+            s.provenance.settings.resumed
+        )
+    } else {
+        String::new()
+    };
     format!(
-        "scenario {} ({} planner): {} runs{missing}\n  success rate     {} ({}/{}, Wilson 95%)\n  collision rate   {}\n  final error      {} m (mean, 95% t)\n  path length      {} m\n  effort           {}\n  steps            {}\n  plan time        median {:.3} ms, p95 {:.3} ms over {} plans\n  wrote {}/runs.jsonl, summary.json, summary.md, mc.svg, mc.png",
+        "scenario {} ({} planner): {} runs{missing}{resumed}\n  success rate     {} ({}/{}, Wilson 95%)\n  collision rate   {}\n  final error      {} m (mean, 95% t)\n  path length      {} m\n  effort           {}\n  steps            {}\n  plan time        median {:.3} ms, p95 {:.3} ms over {} plans\n  wrote {}/runs.jsonl, summary.json, summary.md, mc.svg, mc.png",
         s.experiment.scenario,
         s.experiment.planner,
         s.runs,
@@ -175,13 +239,21 @@ fn describe_mc(mc: &McResult, dir: &Path) -> String {
 }
 
 /// `slap mc`: a Monte Carlo of closed-loop runs (`docs/evaluation.md`); streams
-/// `DIR/runs.jsonl` and writes `summary.json`, `summary.md`, `mc.svg` and `mc.png`.
+/// `DIR/runs.jsonl` and writes `summary.json`, `summary.md`, `mc.svg` and `mc.png`. Without
+/// `force` or `resume`, a directory that already holds one of [`MC_FILES`] is refused; with
+/// `resume` the runs already in `DIR/runs.jsonl` are kept and only the others are run.
 ///
 /// # Errors
-/// Scenario, argument and I/O errors; a run's error.
+/// Scenario, argument and I/O errors; [`Error::OutputExists`]; a `runs.jsonl` that does not
+/// belong to this experiment ([`eval::read_resumable`]); a run's error.
 pub fn mc_command(file: &Path, args: &McArgs) -> Result<String> {
     if args.jobs == Some(0) {
         return Err(Error::InvalidInput("--jobs must be at least 1".into()));
+    }
+    if args.force && args.resume {
+        return Err(Error::InvalidInput(
+            "--force and --resume exclude each other".into(),
+        ));
     }
     let bytes = std::fs::read(file).map_err(|source| Error::Io {
         path: file.to_path_buf(),
@@ -205,7 +277,18 @@ pub fn mc_command(file: &Path, args: &McArgs) -> Result<String> {
         shard: args.shard,
         progress: args.progress,
     };
-    let mc = eval::monte_carlo(&sc, &experiment, &opts, &dir)?;
+    let done = if args.resume {
+        eval::read_resumable(&dir, &experiment, args.shard)?
+    } else {
+        guard_output(
+            &dir,
+            &names(&MC_FILES),
+            args.force,
+            "pass --resume to continue that Monte Carlo, --force to start it over, or choose another --out",
+        )?;
+        eval::Resumed::default()
+    };
+    let mc = eval::monte_carlo_resuming(&sc, &experiment, &opts, &dir, done)?;
     write_mc_outputs(&mc, &dir)?;
     Ok(describe_mc(&mc, &dir))
 }
@@ -216,14 +299,16 @@ pub fn mc_command(file: &Path, args: &McArgs) -> Result<String> {
 /// and `mc.png`.
 ///
 /// # Errors
-/// [`Error::InvalidInput`] if the runs overlap or belong to different experiments; I/O
-/// errors.
-pub fn mc_merge_command(dirs: &[PathBuf], out: &Path) -> Result<String> {
+/// [`Error::InvalidInput`] if the runs overlap or belong to different experiments;
+/// [`Error::OutputExists`] if `out` already holds one of [`MC_FILES`] and `force` is off;
+/// I/O errors.
+pub fn mc_merge_command(dirs: &[PathBuf], out: &Path, force: bool) -> Result<String> {
     if dirs.is_empty() {
         return Err(Error::InvalidInput(
             "mc-merge needs at least one directory".into(),
         ));
     }
+    guard_output(out, &names(&MC_FILES), force, FORCE_HINT)?;
     let mut sets = Vec::new();
     for d in dirs {
         sets.push((d.clone(), eval::read_runs(d)?));
@@ -242,6 +327,7 @@ pub fn mc_merge_command(dirs: &[PathBuf], out: &Path) -> Result<String> {
         jobs: None,
         shard: None,
         inputs: dirs.iter().map(|d| d.display().to_string()).collect(),
+        resumed: 0,
     };
     let summary = eval::summarize(&experiment, &mut lines, None, settings)?;
     let mc = McResult { summary, lines };
@@ -262,14 +348,17 @@ pub struct CompareArgs {
     pub out: Option<PathBuf>,
     /// Show progress bars on stderr when it is a terminal.
     pub progress: bool,
+    /// Overwrite the files of an earlier comparison in the directory.
+    pub force: bool,
 }
 
 /// `slap compare`: `slap mc` for each planner with the same seeds (into `DIR/<planner>/`,
 /// the files of `slap mc`), then `DIR/compare.md`, `compare.json` and `compare.svg`/`.png`
-/// (`docs/evaluation.md`). Returns the table.
+/// (`docs/evaluation.md`). Returns the table. Without `force`, a directory that already
+/// holds one of [`COMPARE_FILES`] or `<planner>/`[`MC_FILES`] is refused before any run.
 ///
 /// # Errors
-/// Scenario, argument and I/O errors; a run's error.
+/// Scenario, argument and I/O errors; [`Error::OutputExists`]; a run's error.
 pub fn compare_command(file: &Path, args: &CompareArgs) -> Result<String> {
     if args.jobs == Some(0) {
         return Err(Error::InvalidInput("--jobs must be at least 1".into()));
@@ -283,6 +372,11 @@ pub fn compare_command(file: &Path, args: &CompareArgs) -> Result<String> {
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from("out").join(&sc.name).join("compare"));
+    let mut files = names(&COMPARE_FILES);
+    for p in &args.planners {
+        files.extend(MC_FILES.iter().map(|f| format!("{}/{f}", p.name())));
+    }
+    guard_output(&dir, &files, args.force, FORCE_HINT)?;
     let opts = eval::CompareOptions {
         jobs: args.jobs,
         progress: args.progress,
@@ -461,12 +555,19 @@ impl FirstPlanInput {
     }
 }
 
-/// `slap plan`: one plan from the initial belief; writes `plan.json` and `plan.svg`.
+/// `slap plan`: one plan from the initial belief; writes `plan.json` and `plan.svg`. Without
+/// `force`, a directory that already holds one of [`PLAN_FILES`] is refused before planning.
 ///
 /// # Errors
-/// Scenario, planning and I/O errors.
-pub fn plan_command(file: &Path, seed: Option<u64>, out: Option<&Path>) -> Result<String> {
+/// Scenario, planning and I/O errors; [`Error::OutputExists`].
+pub fn plan_command(
+    file: &Path,
+    seed: Option<u64>,
+    out: Option<&Path>,
+    force: bool,
+) -> Result<String> {
     let sc = scenario::load(file)?;
+    guard_output(&out_dir(out, &sc), &names(&PLAN_FILES), force, FORCE_HINT)?;
     let seed = seed.unwrap_or(sc.seed);
     let (plan, particles, x_hat, s0) = first_plan(&sc, seed)?;
     let best = plan.best();
@@ -626,12 +727,13 @@ pub fn check_command(file: &Path) -> Result<String> {
 }
 
 /// `slap demo`: every `*.toml` under `scenarios` (sorted), each into `out/<name>/` as
-/// `slap run --html` writes it.
+/// `slap run --html` writes it. Without `force`, the demo is refused before any run when
+/// one of those directories already holds one of [`RUN_FILES`].
 ///
 /// # Errors
-/// I/O errors listing the directory; a failing scenario is reported and the others still run,
-/// then the command fails.
-pub fn demo_command(scenarios: &Path, out: &Path) -> Result<String> {
+/// I/O errors listing the directory; [`Error::OutputExists`]; a failing scenario is reported
+/// and the others still run, then the command fails.
+pub fn demo_command(scenarios: &Path, out: &Path, force: bool) -> Result<String> {
     let io = |source| Error::Io {
         path: scenarios.to_path_buf(),
         source,
@@ -642,14 +744,23 @@ pub fn demo_command(scenarios: &Path, out: &Path) -> Result<String> {
         .filter(|p| p.extension().is_some_and(|x| x == "toml"))
         .collect();
     files.sort();
+    let stem = |f: &Path| {
+        f.file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default()
+    };
+    for f in &files {
+        guard_output(
+            &out.join(stem(f)),
+            &names(&RUN_FILES),
+            force,
+            "pass --force to overwrite the earlier demo, or choose another --out",
+        )?;
+    }
     let mut text = String::new();
     let mut failures = Vec::new();
     for f in &files {
-        let stem = f
-            .file_stem()
-            .map(|s| s.to_string_lossy().into_owned())
-            .unwrap_or_default();
-        match run_command(f, None, Some(&out.join(&stem)), true) {
+        match run_command(f, None, Some(&out.join(stem(f))), true, true) {
             Ok(s) => {
                 let _ = writeln!(text, "{s}");
             }

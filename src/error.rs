@@ -53,6 +53,17 @@ pub enum Error {
     /// The optimiser itself failed (not merely stopped early).
     #[error("solver failure: {0}")]
     Solver(String),
+    /// An output directory already holds files the command would write (from an earlier
+    /// run); nothing was written or run.
+    #[error("{}: already holds `{file}` from an earlier run; {hint}", dir.display())]
+    OutputExists {
+        /// The output directory.
+        dir: PathBuf,
+        /// The first file found that the command would overwrite.
+        file: String,
+        /// What to pass instead (`--force`, `--resume`).
+        hint: String,
+    },
     /// Reading or writing a file failed.
     #[error("{}: {source}", path.display())]
     Io {

@@ -282,3 +282,153 @@ fn plan_writes_plan_json_with_the_documented_keys() {
     assert!(dir.join("plan.svg").exists());
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// Runs `slap args…` expecting exit code 2, nothing on stdout and one `error:` line that
+/// contains every needle.
+fn assert_refused(args: &[&std::ffi::OsStr], needles: &[&str]) {
+    let out = slap(args);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{args:?}: {stderr}");
+    assert_eq!(stderr.lines().count(), 1, "{args:?}: {stderr}");
+    assert!(stderr.starts_with("error: "), "{stderr}");
+    for n in needles {
+        assert!(stderr.contains(n), "`{n}` not in {stderr}");
+    }
+    assert!(out.stdout.is_empty(), "{args:?}");
+}
+
+#[test]
+fn existing_outputs_are_not_overwritten_without_force() {
+    let dir = temp_dir("force");
+    let os = |p: &Path| p.as_os_str().to_owned();
+    // An existing directory holding only other files is fine.
+    let plan_dir = dir.join("plan");
+    std::fs::create_dir_all(&plan_dir).unwrap();
+    std::fs::write(plan_dir.join("notes.txt"), "mine").unwrap();
+    let plan = |extra: &[&str]| {
+        let mut a = vec![os("plan".as_ref()), os(CONVEX_PATH.as_ref())];
+        a.extend([os("--out".as_ref()), os(&plan_dir)]);
+        a.extend(extra.iter().map(|e| os(e.as_ref())));
+        a
+    };
+    let first = slap(&refs(&plan(&[])));
+    assert_eq!(first.status.code(), Some(0));
+    // A second plan into it is refused, and plan.json is left as it was.
+    let before = std::fs::read(plan_dir.join("plan.json")).unwrap();
+    std::fs::write(plan_dir.join("plan.json"), "earlier").unwrap();
+    let name = plan_dir.display().to_string();
+    assert_refused(&refs(&plan(&[])), &[&name, "`plan.json`", "--force"]);
+    assert_eq!(
+        std::fs::read_to_string(plan_dir.join("plan.json")).unwrap(),
+        "earlier"
+    );
+    // With --force it is replaced (by the same plan as the first: same seed).
+    assert_eq!(slap(&refs(&plan(&["--force"]))).status.code(), Some(0));
+    let controls =
+        |b: &[u8]| serde_json::from_slice::<serde_json::Value>(b).unwrap()["controls"].clone();
+    let after = std::fs::read(plan_dir.join("plan.json")).unwrap();
+    assert!(
+        controls(&after) == controls(&before),
+        "the forced plan differs"
+    );
+    assert_eq!(
+        std::fs::read_to_string(plan_dir.join("notes.txt")).unwrap(),
+        "mine"
+    );
+
+    // Every other command refuses a directory holding any file it would write, before any
+    // work: a marker file stands for the earlier output.
+    let cases: [(&str, &[&str], &str); 5] = [
+        ("run", &["run", CONVEX_PATH], "uncertainty.png"),
+        ("runhtml", &["run", CONVEX_PATH, "--html"], "run.html"),
+        ("mc", &["mc", CONVEX_PATH, "--runs", "2"], "summary.json"),
+        (
+            "compare",
+            &["compare", CONVEX_PATH, "--runs", "2"],
+            "gaussian/runs.jsonl",
+        ),
+        ("merge", &["mc-merge", "scenarios"], "mc.png"),
+    ];
+    for (tag, args, marker) in cases {
+        let d = dir.join(tag);
+        let file = d.join(marker);
+        std::fs::create_dir_all(file.parent().unwrap()).unwrap();
+        std::fs::write(&file, "earlier").unwrap();
+        let mut a: Vec<std::ffi::OsString> = args.iter().map(|s| os(s.as_ref())).collect();
+        a.extend([os("--out".as_ref()), os(&d)]);
+        let hint = if tag == "mc" { "--resume" } else { "--force" };
+        assert_refused(&refs(&a), &[&d.display().to_string(), marker, hint]);
+        let count = walk(&d);
+        assert_eq!(count, 1, "{tag}: nothing else was written");
+        assert_eq!(std::fs::read_to_string(&file).unwrap(), "earlier");
+    }
+
+    // `demo` a second time is refused naming the directory and --force; with --force it runs.
+    let scenarios = dir.join("scenarios");
+    std::fs::create_dir_all(&scenarios).unwrap();
+    let short = replace_once(CONVEX, "max_steps = 300", "max_steps = 3");
+    std::fs::write(scenarios.join("short.toml"), short).unwrap();
+    let demo_out = dir.join("demo");
+    let demo = |extra: &[&str]| {
+        let mut a = vec![
+            os("demo".as_ref()),
+            os("--scenarios".as_ref()),
+            os(&scenarios),
+        ];
+        a.extend([os("--out".as_ref()), os(&demo_out)]);
+        a.extend(extra.iter().map(|e| os(e.as_ref())));
+        a
+    };
+    let o = slap(&refs(&demo(&[])));
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let run_json = demo_out.join("short").join("run.json");
+    let first_run = std::fs::read(&run_json).unwrap();
+    let short_dir = demo_out.join("short").display().to_string();
+    assert_refused(&refs(&demo(&[])), &[&short_dir, "`run.json`", "--force"]);
+    let o = slap(&refs(&demo(&["--force"])));
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    // Same seed, same run (the record carries no wall-clock field outside the plan times).
+    let strip = |b: &[u8]| {
+        let mut v: serde_json::Value = serde_json::from_slice(b).unwrap();
+        for s in v["steps"].as_array_mut().unwrap() {
+            if s["plan"].is_object() {
+                s["plan"]["plan_time_ms"] = serde_json::Value::Null;
+            }
+        }
+        v["summary"]["plan_time_ms"] = serde_json::Value::Null;
+        v
+    };
+    assert_eq!(strip(&std::fs::read(&run_json).unwrap()), strip(&first_run));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+const CONVEX_PATH: &str = "scenarios/convex.toml";
+
+fn refs(a: &[std::ffi::OsString]) -> Vec<&std::ffi::OsStr> {
+    a.iter().map(|s| s.as_os_str()).collect()
+}
+
+/// Number of files under `dir`, recursively.
+fn walk(dir: &Path) -> usize {
+    std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                walk(&p)
+            } else {
+                1
+            }
+        })
+        .sum()
+}

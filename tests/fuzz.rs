@@ -70,6 +70,7 @@ fn kind(e: &Error) -> &'static str {
         Error::Geometry(_) => "geometry",
         Error::Solver(_) => "solver",
         Error::Io { .. } => "io",
+        Error::OutputExists { .. } => "output_exists",
     }
 }
 

@@ -198,3 +198,131 @@ fn no_info_planner_switches_the_information_cost_off() {
         sc.planner.info_weight
     );
 }
+
+/// Runs `args` expecting exit code 2 and one `error:` line containing every needle.
+fn refused_with(mut c: Command, needles: &[&str]) {
+    let out = c.output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(err.starts_with("error: "), "{err}");
+    for n in needles {
+        assert!(err.contains(n), "`{n}` not in {err}");
+    }
+}
+
+#[test]
+fn an_interrupted_monte_carlo_resumes_to_the_same_summary() {
+    let root = temp_dir("resume");
+    let (whole, cut) = (root.join("whole"), root.join("cut"));
+    ok(mc(&whole, &["--jobs", "2"]).output().unwrap());
+    let text = std::fs::read_to_string(whole.join("runs.jsonl")).unwrap();
+    let full: Vec<&str> = text.lines().collect();
+    assert_eq!(full.len(), RUNS);
+    // A kill after three runs, in the middle of writing the fourth line.
+    let half = &full[3][..full[3].len() / 2];
+    let interrupted = format!("{}\n{}\n{}\n{half}", full[0], full[1], full[2]);
+    std::fs::create_dir_all(&cut).unwrap();
+    std::fs::write(cut.join("runs.jsonl"), &interrupted).unwrap();
+
+    // Without --resume the directory is not touched.
+    refused_with(
+        mc(&cut, &[]),
+        &[
+            &cut.display().to_string(),
+            "runs.jsonl",
+            "--resume",
+            "--force",
+        ],
+    );
+    // Runs of another experiment or slice, and damaged files, are refused.
+    refused_with(
+        mc(&cut, &["--resume", "--planner", "no-info"]),
+        &["cannot resume", "planner slap, not no-info"],
+    );
+    let mut five = slap();
+    five.args(["mc", CONVEX, "--runs", "5", "--resume", "--out"])
+        .arg(&cut);
+    refused_with(five, &["another experiment", "--runs 6, not 5"]);
+    let first: Value = serde_json::from_str(full[0]).unwrap();
+    let other_slice = if first["index"].as_u64().unwrap() % 2 == 0 {
+        "1/2"
+    } else {
+        "0/2"
+    };
+    refused_with(
+        mc(&cut, &["--resume", "--shard", other_slice]),
+        &["line 1", "not in shard"],
+    );
+    let edited = root.join("edited.toml");
+    std::fs::write(
+        &edited,
+        format!("{}\n# edited\n", std::fs::read_to_string(CONVEX).unwrap()),
+    )
+    .unwrap();
+    let mut foreign = slap();
+    foreign
+        .arg("mc")
+        .arg(&edited)
+        .args(["--runs", "6", "--resume", "--out"])
+        .arg(&cut);
+    refused_with(
+        foreign,
+        &["another experiment", "scenario convex (fnv1a64:"],
+    );
+    let damaged = root.join("damaged");
+    std::fs::create_dir_all(&damaged).unwrap();
+    for (bad, needle) in [
+        (
+            format!("{}\n{{\"index\": 2, \"se\n{}\n", full[0], full[1]),
+            "line 2: cannot resume",
+        ),
+        (format!("{}\n{}\n", full[0], full[0]), "appears twice"),
+    ] {
+        std::fs::write(damaged.join("runs.jsonl"), bad).unwrap();
+        refused_with(mc(&damaged, &["--resume"]), &[needle]);
+    }
+    // `--force` and `--resume` exclude each other (a usage error).
+    let both = mc(&cut, &["--resume", "--force"]).output().unwrap();
+    assert_eq!(both.status.code(), Some(2));
+    assert_eq!(
+        std::fs::read_to_string(cut.join("runs.jsonl")).unwrap(),
+        interrupted,
+        "a refused resume leaves runs.jsonl as it was"
+    );
+
+    // The resume drops the half line, runs the three missing runs and gives the same summary.
+    let out = ok(mc(&cut, &["--resume", "--jobs", "1"]).output().unwrap());
+    assert!(String::from_utf8_lossy(&out.stdout).contains("resumed          3 runs"));
+    let resumed = json(&cut.join("summary.json"));
+    assert_eq!(resumed["provenance"]["settings"]["resumed"], 3);
+    let reference = json(&whole.join("summary.json"));
+    assert_eq!(reference["provenance"]["settings"]["resumed"], 0);
+    assert_eq!(results_only(resumed), results_only(reference.clone()));
+    let after = std::fs::read_to_string(cut.join("runs.jsonl")).unwrap();
+    let after: Vec<&str> = after.lines().collect();
+    assert_eq!(after.len(), RUNS);
+    assert_eq!(&after[..3], &full[..3], "kept lines are kept byte for byte");
+    let by_index = |ls: &[&str]| {
+        let mut v: Vec<Value> = ls
+            .iter()
+            .map(|l| {
+                let mut v: Value = serde_json::from_str(l).unwrap();
+                v.as_object_mut().unwrap().remove("run_time_ms");
+                v["plan_times_ms"] = Value::Null;
+                v["summary"]["plan_time_ms"] = Value::Null;
+                v
+            })
+            .collect();
+        v.sort_by_key(|v| v["index"].as_u64());
+        v
+    };
+    assert_eq!(by_index(&after), by_index(&full));
+    // Resuming a finished Monte Carlo runs nothing and gives the same summary again.
+    let again = ok(mc(&cut, &["--resume"]).output().unwrap());
+    assert!(String::from_utf8_lossy(&again.stdout).contains("resumed          6 runs"));
+    let again = json(&cut.join("summary.json"));
+    assert_eq!(again["timing"]["plans"], reference["timing"]["plans"]);
+    assert_eq!(results_only(again), results_only(reference));
+    let _ = std::fs::remove_dir_all(&root);
+}

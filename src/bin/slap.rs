@@ -38,6 +38,10 @@ enum Command {
         /// Also write DIR/run.html, a self-contained animation of the run.
         #[arg(long)]
         html: bool,
+        /// Overwrite the files of an earlier run in the output directory (refused
+        /// without it).
+        #[arg(long)]
+        force: bool,
     },
     /// Monte Carlo: N closed-loop runs with seeds derived from the scenario seed; streams
     /// DIR/runs.jsonl and writes summary.json, summary.md and mc.svg/png.
@@ -60,6 +64,14 @@ enum Command {
         /// Run only slice I of M (0-based): the run indices i with i % M == I.
         #[arg(long, value_name = "I/M")]
         shard: Option<Shard>,
+        /// Overwrite the files of an earlier Monte Carlo in the output directory (refused
+        /// without it).
+        #[arg(long, conflicts_with = "resume")]
+        force: bool,
+        /// Continue an interrupted Monte Carlo: keep the runs in DIR/runs.jsonl (same
+        /// scenario file, planner, --runs and slice) and run only the missing ones.
+        #[arg(long)]
+        resume: bool,
     },
     /// Compare planners: `mc` for each with the same seeds, then one table and plots
     /// (DIR/compare.md, compare.json, compare.svg/png; DIR/<planner>/ as `mc` writes it).
@@ -82,6 +94,10 @@ enum Command {
         /// Output directory (default: out/<scenario name>/compare).
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Overwrite the files of an earlier comparison in the output directory (refused
+        /// without it).
+        #[arg(long)]
+        force: bool,
     },
     /// Merge Monte Carlo shard directories (their runs.jsonl) into one summary.
     McMerge {
@@ -91,6 +107,10 @@ enum Command {
         /// Output directory.
         #[arg(long)]
         out: PathBuf,
+        /// Overwrite the files of an earlier merge in the output directory (refused
+        /// without it).
+        #[arg(long)]
+        force: bool,
     },
     /// Make one plan from the initial belief; writes DIR/plan.json and DIR/plan.svg.
     Plan {
@@ -102,6 +122,10 @@ enum Command {
         /// Output directory (default: out/<scenario name>).
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Overwrite the files of an earlier plan in the output directory (refused
+        /// without it).
+        #[arg(long)]
+        force: bool,
     },
     /// Time a fixed suite (cost+gradient, solves, plans, a closed-loop step, filter updates,
     /// MAP estimates) and print a table with provenance; see docs/performance.md.
@@ -146,6 +170,10 @@ enum Command {
         /// Output directory.
         #[arg(long, default_value = "out")]
         out: PathBuf,
+        /// Overwrite the files of an earlier demo in the output directory (refused
+        /// without it).
+        #[arg(long)]
+        force: bool,
     },
 }
 
@@ -154,7 +182,8 @@ fn exit_code(e: &Error) -> u8 {
         Error::Scenario { .. }
         | Error::InvalidInput(_)
         | Error::GoalUnreachable { .. }
-        | Error::Geometry(_) => 2,
+        | Error::Geometry(_)
+        | Error::OutputExists { .. } => 2,
         _ => 1,
     }
 }
@@ -174,7 +203,8 @@ fn main() -> ExitCode {
             seed,
             out,
             html,
-        } => app::run_command(&file, seed, out.as_deref(), html).map(|s| say(&s)),
+            force,
+        } => app::run_command(&file, seed, out.as_deref(), html, force).map(|s| say(&s)),
         Command::Mc {
             file,
             runs,
@@ -182,6 +212,8 @@ fn main() -> ExitCode {
             planner,
             out,
             shard,
+            force,
+            resume,
         } => {
             let args = app::McArgs {
                 runs,
@@ -190,6 +222,8 @@ fn main() -> ExitCode {
                 out,
                 shard,
                 progress: true,
+                force,
+                resume,
             };
             app::mc_command(&file, &args).map(|s| say(&s))
         }
@@ -199,6 +233,7 @@ fn main() -> ExitCode {
             runs,
             jobs,
             out,
+            force,
         } => {
             let args = app::CompareArgs {
                 planners,
@@ -206,13 +241,19 @@ fn main() -> ExitCode {
                 jobs,
                 out,
                 progress: true,
+                force,
             };
             app::compare_command(&file, &args).map(|s| say(&s))
         }
-        Command::McMerge { dirs, out } => app::mc_merge_command(&dirs, &out).map(|s| say(&s)),
-        Command::Plan { file, seed, out } => {
-            app::plan_command(&file, seed, out.as_deref()).map(|s| say(&s))
+        Command::McMerge { dirs, out, force } => {
+            app::mc_merge_command(&dirs, &out, force).map(|s| say(&s))
         }
+        Command::Plan {
+            file,
+            seed,
+            out,
+            force,
+        } => app::plan_command(&file, seed, out.as_deref(), force).map(|s| say(&s)),
         Command::Bench {
             json,
             quick,
@@ -237,7 +278,11 @@ fn main() -> ExitCode {
             slap::bench::bench_command(&mode, json, quick).map(|s| say(&s))
         }
         Command::Check { file } => app::check_command(&file).map(|s| say(&s)),
-        Command::Demo { scenarios, out } => app::demo_command(&scenarios, &out).map(|s| say(&s)),
+        Command::Demo {
+            scenarios,
+            out,
+            force,
+        } => app::demo_command(&scenarios, &out, force).map(|s| say(&s)),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -26,9 +26,9 @@ pub mod stats;
 
 pub use compare::{compare, mcnemar_exact, CompareOptions, Comparison, Paired, PlannerRow};
 pub use montecarlo::{
-    merge_runs, monte_carlo, read_runs, scenario_hash, summarize, Experiment, McOptions,
-    McProvenance, McResult, McSettings, McSummary, McTiming, PlannerChoice, RunLine, RunOutcome,
-    Shard, StopCounts, StopKind, RUNS_FILE,
+    merge_runs, monte_carlo, monte_carlo_resuming, read_resumable, read_runs, scenario_hash,
+    summarize, Experiment, McOptions, McProvenance, McResult, McSettings, McSummary, McTiming,
+    PlannerChoice, Resumed, RunLine, RunOutcome, Shard, StopCounts, StopKind, RUNS_FILE,
 };
 pub use provenance::Provenance;
 pub use seed::run_seed;

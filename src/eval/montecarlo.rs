@@ -232,6 +232,8 @@ pub struct McSettings {
     pub shard: Option<String>,
     /// Directories merged (empty for `mc`).
     pub inputs: Vec<String>,
+    /// Runs taken from an earlier `runs.jsonl` by `mc --resume` (0 otherwise).
+    pub resumed: usize,
 }
 
 /// Provenance of a Monte Carlo summary.
@@ -368,17 +370,17 @@ struct RunStream {
 }
 
 impl RunStream {
-    fn create(path: PathBuf) -> Result<Self> {
-        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-            std::fs::create_dir_all(dir).map_err(|source| Error::Io {
-                path: dir.to_path_buf(),
+    /// Starts `path` with `prefix` (whole lines of earlier runs; empty for a fresh Monte
+    /// Carlo), written to a temporary name and renamed, then opens it for appending.
+    fn create(path: PathBuf, prefix: &str) -> Result<Self> {
+        crate::output::write_atomic(&path, prefix.as_bytes())?;
+        let file = std::fs::OpenOptions::new()
+            .append(true)
+            .open(&path)
+            .map_err(|source| Error::Io {
+                path: path.clone(),
                 source,
             })?;
-        }
-        let file = std::fs::File::create(&path).map_err(|source| Error::Io {
-            path: path.clone(),
-            source,
-        })?;
         Ok(Self {
             path,
             file: Mutex::new(file),
@@ -442,6 +444,135 @@ pub fn monte_carlo(
     opts: &McOptions,
     dir: &Path,
 ) -> Result<McResult> {
+    monte_carlo_resuming(scenario, experiment, opts, dir, Resumed::default())
+}
+
+/// The runs of an interrupted Monte Carlo that [`read_resumable`] kept: their lines as
+/// written (so that nothing of the full `RunSummary` is lost) and parsed.
+#[derive(Debug, Clone, Default)]
+pub struct Resumed {
+    /// The kept lines of `runs.jsonl`, each ending in `\n`.
+    pub text: String,
+    /// The same lines, parsed.
+    pub lines: Vec<RunLine>,
+    /// Whether an unterminated last line (a write cut short by a kill) was dropped; its run
+    /// is run again.
+    pub dropped_partial_line: bool,
+}
+
+/// Reads `dir/runs.jsonl` of an interrupted `slap mc` for `--resume`. A missing file resumes
+/// nothing. An unterminated last line that does not parse (the process was killed while
+/// writing it) is dropped and its run done again; every other line must parse and belong to
+/// `experiment` (same scenario name and file hash, seed, planner and `runs_requested`), lie
+/// in `shard` (all runs when `None`), carry its derived seed, and appear once.
+///
+/// # Errors
+/// [`Error::Io`] reading the file; [`Error::InvalidInput`] naming the file, the line or run
+/// and what disagrees.
+pub fn read_resumable(
+    dir: &Path,
+    experiment: &Experiment,
+    shard: Option<Shard>,
+) -> Result<Resumed> {
+    let path = dir.join(RUNS_FILE);
+    let text = match std::fs::read_to_string(&path) {
+        Ok(t) => t,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Resumed::default()),
+        Err(source) => return Err(Error::Io { path, source }),
+    };
+    let here = |n: usize| format!("{}: line {}", path.display(), n + 1);
+    let mut out = Resumed::default();
+    let mut seen = std::collections::BTreeSet::new();
+    let segments: Vec<&str> = text.split('\n').collect();
+    let last = segments.len() - 1; // after the final `\n` (empty for a whole file)
+    for (n, seg) in segments.iter().enumerate() {
+        if seg.trim().is_empty() {
+            continue;
+        }
+        let line: RunLine = match serde_json::from_str(seg) {
+            Ok(l) => l,
+            Err(_) if n == last => {
+                out.dropped_partial_line = true;
+                continue;
+            }
+            Err(e) => return Err(json_err(&format!("{}: cannot resume", here(n)), e)),
+        };
+        let refuse = |what: String| {
+            Error::InvalidInput(format!(
+                "{}: cannot resume: run {} {what}",
+                here(n),
+                line.index
+            ))
+        };
+        if line.experiment != *experiment {
+            let e = &line.experiment;
+            let mut diff = Vec::new();
+            if e.scenario != experiment.scenario || e.scenario_hash != experiment.scenario_hash {
+                diff.push(format!(
+                    "scenario {} ({}), not {} ({})",
+                    e.scenario, e.scenario_hash, experiment.scenario, experiment.scenario_hash
+                ));
+            }
+            if e.scenario_seed != experiment.scenario_seed {
+                diff.push(format!(
+                    "scenario seed {}, not {}",
+                    e.scenario_seed, experiment.scenario_seed
+                ));
+            }
+            if e.planner != experiment.planner {
+                diff.push(format!("planner {}, not {}", e.planner, experiment.planner));
+            }
+            if e.runs_requested != experiment.runs_requested {
+                diff.push(format!(
+                    "--runs {}, not {}",
+                    e.runs_requested, experiment.runs_requested
+                ));
+            }
+            return Err(refuse(format!(
+                "belongs to another experiment: {}",
+                diff.join(", ")
+            )));
+        }
+        if line.index >= experiment.runs_requested {
+            return Err(refuse(format!(
+                "is beyond --runs {}",
+                experiment.runs_requested
+            )));
+        }
+        if let Some(s) = shard.filter(|s| !s.contains(line.index)) {
+            return Err(refuse(format!("is not in shard {s}")));
+        }
+        let expected = run_seed(experiment.scenario_seed, line.index);
+        if line.seed != expected {
+            return Err(refuse(format!(
+                "has seed {}, not the derived seed {expected}",
+                line.seed
+            )));
+        }
+        if !seen.insert(line.index) {
+            return Err(refuse("appears twice".into()));
+        }
+        out.text.push_str(seg);
+        out.text.push('\n');
+        out.lines.push(line);
+    }
+    Ok(out)
+}
+
+/// [`monte_carlo`] that keeps the runs in `done` (from [`read_resumable`]): `dir/runs.jsonl`
+/// is rewritten with their lines, only the other runs of the slice are run and appended, and
+/// the summary aggregates all of them — the same as an uninterrupted Monte Carlo's apart
+/// from `timing` and `provenance` (whose `settings.resumed` counts the kept runs).
+///
+/// # Errors
+/// As [`monte_carlo`].
+pub fn monte_carlo_resuming(
+    scenario: &Scenario,
+    experiment: &Experiment,
+    opts: &McOptions,
+    dir: &Path,
+    done: Resumed,
+) -> Result<McResult> {
     let t0 = Instant::now();
     let runs = experiment.runs_requested;
     if runs == 0 {
@@ -462,9 +593,15 @@ pub fn monte_carlo(
         .num_threads(opts.jobs.unwrap_or(0))
         .build()
         .map_err(|e| Error::InvalidInput(format!("thread pool: {e}")))?;
-    let stream = RunStream::create(dir.join(RUNS_FILE))?;
+    let finished: std::collections::BTreeSet<usize> = done.lines.iter().map(|l| l.index).collect();
+    let todo: Vec<usize> = indices
+        .iter()
+        .copied()
+        .filter(|i| !finished.contains(i))
+        .collect();
+    let stream = RunStream::create(dir.join(RUNS_FILE), &done.text)?;
     let bar = if opts.progress && std::io::stderr().is_terminal() {
-        ProgressBar::with_draw_target(Some(indices.len() as u64), ProgressDrawTarget::stderr())
+        ProgressBar::with_draw_target(Some(todo.len() as u64), ProgressDrawTarget::stderr())
     } else {
         ProgressBar::hidden()
     };
@@ -476,8 +613,7 @@ pub fn monte_carlo(
     bar.set_prefix(format!("{} ({})", experiment.scenario, experiment.planner));
     let successes = std::sync::atomic::AtomicUsize::new(0);
     let result: Result<Vec<RunLine>> = pool.install(|| {
-        indices
-            .par_iter()
+        todo.par_iter()
             .map(|&i| {
                 let (text, line) = one_run(scenario, experiment, i)?;
                 stream.append(&text)?;
@@ -494,12 +630,15 @@ pub fn monte_carlo(
             .collect()
     });
     bar.finish_and_clear();
-    let mut lines = result?;
+    let resumed = done.lines.len();
+    let mut lines = done.lines;
+    lines.extend(result?);
     let settings = McSettings {
         command: "mc".into(),
         jobs: Some(pool.current_num_threads()),
         shard: opts.shard.map(|s| s.to_string()),
         inputs: vec![],
+        resumed,
     };
     let summary = summarize(
         experiment,
