@@ -181,7 +181,7 @@ def main():
     a = ap.parse_args()
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
-    subprocess.run([a.slap, "plan", a.scenario, "--out", str(out)], check=True, stdout=subprocess.DEVNULL)
+    subprocess.run([a.slap, "plan", a.scenario, "--out", str(out), "--force"], check=True, stdout=subprocess.DEVNULL)
     plan = json.loads((out / "plan.json").read_text())
     inst = plan["instance"]
     check_supported(inst)

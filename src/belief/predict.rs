@@ -15,6 +15,11 @@ use rand_distr::{Distribution, StandardNormal};
 /// # Errors
 /// [`Error::InvalidInput`] if the particle or control size does not match the model, or
 /// `u`/`dt` is not finite or `dt < 0`; the particles are untouched then.
+/// [`Error::NonFinite`] naming the particle and component if the model's `step` or
+/// `noise_gain` makes a predicted state NaN or infinite (a broken user model): it is caught
+/// before it is stored, but the particles before it have moved, so the belief must not be
+/// used further. `step` is 0 there (the filter does not know the loop step; the closed loop
+/// reports its own).
 pub fn predict<R: Rng + ?Sized>(
     particles: &mut Particles,
     model: &dyn MotionModel,
@@ -40,6 +45,16 @@ pub fn predict<R: Rng + ?Sized>(
             *v += sqrt_dt * (0..nw).map(|k| g[(r, k)] * w[k]).sum::<f64>();
         }
         model.normalize(&mut next);
+        if let Some(k) = next.iter().position(|v| !v.is_finite()) {
+            return Err(Error::NonFinite {
+                quantity: format!(
+                    "predicted state of particle {i} (component {k}, model `{}`)",
+                    model.name()
+                ),
+                step: 0,
+                value: next[k],
+            });
+        }
         particles.state_mut(i).copy_from_slice(&next);
     }
     Ok(())

@@ -38,15 +38,17 @@ pub struct ReweightReport {
 /// ln w^i ← ln w^i + ℓ_i − LSE_j(ln w^j + ℓ_j),   LSE(a) = m + ln Σ exp(a_j − m), m = max a
 /// ```
 ///
-/// A particle whose `ℓ_i` is not finite (NaN from a degenerate sensor, or `−∞`) gets weight
-/// zero. If no particle keeps a finite log-weight, or the smallest `χ²` exceeds
+/// A particle whose `ℓ_i` is `−∞` (zero likelihood) gets weight zero; a NaN or `+∞` `ℓ_i`
+/// (a sensor whose `observe` or `noise_std` gave NaN, or σ = 0) is an error. If no particle
+/// keeps a finite log-weight, or the smallest `χ²` exceeds
 /// [`DEPLETION_CHI2`], the weights are left as they were and `depleted` is set. Readings with
 /// `mask[k] = false` are ignored and may hold any value (NaN included).
 ///
 /// # Errors
 /// [`Error::InvalidInput`] if `z` or `mask` does not have `sensor.dim_z()` entries, the
-/// particles do not fit the sensor's state size, or a visible reading is not finite; the
-/// particles are untouched then.
+/// particles do not fit the sensor's state size, or a visible reading is not finite;
+/// [`Error::NonFinite`] naming the particle if its log-likelihood is NaN or `+∞` (`step` 0:
+/// the filter does not know the loop step). The particles are untouched then.
 pub fn reweight(
     particles: &mut Particles,
     sensor: &dyn Sensor,
@@ -131,6 +133,15 @@ pub fn reweight_robust(
             }
             (chi2, robust, inliers)
         };
+        if ll.is_nan() || ll == f64::INFINITY {
+            return Err(Error::NonFinite {
+                quantity: format!(
+                    "observation log-likelihood of particle {i} (sensor observe/noise_std)"
+                ),
+                step: 0,
+                value: ll,
+            });
+        }
         let lw = particles.log_weights()[i] + ll;
         if lw.is_finite() {
             min_chi2 = min_chi2.min(chi2);

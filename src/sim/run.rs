@@ -92,6 +92,16 @@ pub fn true_step(
 /// A simulated reading at the true state: `z = h(x) + v`, `v ~ N(0, diag σ²(x))`, and which
 /// readings exist (`max_range`). Bearings are wrapped.
 pub fn sense(sensor: &dyn Sensor, x: &[f64], rng: &mut ChaCha8Rng) -> (Vec<f64>, Vec<bool>) {
+    let (z, mask, _) = sense_with_std(sensor, x, rng);
+    (z, mask)
+}
+
+/// [`sense`] that also returns the noise standard deviations `σ(x)` it used.
+fn sense_with_std(
+    sensor: &dyn Sensor,
+    x: &[f64],
+    rng: &mut ChaCha8Rng,
+) -> (Vec<f64>, Vec<bool>, Vec<f64>) {
     let nz = sensor.dim_z();
     let mut z = vec![0.0; nz];
     sensor.observe(x, &mut z);
@@ -107,7 +117,35 @@ pub fn sense(sensor: &dyn Sensor, x: &[f64], rng: &mut ChaCha8Rng) -> (Vec<f64>,
     let zero = vec![0.0; nz];
     let mut wrapped = vec![0.0; nz];
     sensor.residual(&z, &zero, &mut wrapped);
-    (wrapped, mask)
+    (wrapped, mask, std)
+}
+
+/// `Err(`[`Error::NonFinite`]`)` naming `quantity`, the component and `step` for the first
+/// NaN or infinite entry of `values` (the closed loop's guards: a broken model or sensor is
+/// caught where its value arises, never written into `run.json`).
+pub(super) fn check_finite(quantity: &str, step: usize, values: &[f64]) -> Result<()> {
+    match values.iter().position(|v| !v.is_finite()) {
+        Some(k) => Err(Error::NonFinite {
+            quantity: format!("{quantity} (component {k})"),
+            step,
+            value: values[k],
+        }),
+        None => Ok(()),
+    }
+}
+
+/// A filter error with the loop's step filled in (the filter reports step 0).
+pub(super) fn at_step(e: Error, step: usize) -> Error {
+    match e {
+        Error::NonFinite {
+            quantity, value, ..
+        } => Error::NonFinite {
+            quantity,
+            step,
+            value,
+        },
+        e => e,
+    }
 }
 
 pub(super) fn subsample(p: &Particles, max: usize) -> Vec<Vec<f64>> {
@@ -192,7 +230,10 @@ pub fn run(scenario: &Scenario, seed: u64) -> Result<RunRecord> {
 /// `variant` (the baselines of `docs/evaluation.md`).
 ///
 /// Planner failures inside the loop end the run with [`StopReason::PlannerError`] and keep
-/// the record so far; a plan that finds no collision-free candidate makes the robot stop
+/// the record so far; so does a NaN or infinity in the estimate, the control, the true state
+/// after the model's step, a simulated reading or its noise σ, the tracker or the filter
+/// (the message is [`Error::NonFinite`]'s, naming the quantity and the step, and no
+/// non-finite value is recorded); a plan that finds no collision-free candidate makes the robot stop
 /// (zero control) for that step, recorded as an event.
 ///
 /// # Errors
@@ -265,18 +306,31 @@ pub fn run_variant(scenario: &Scenario, seed: u64, variant: LoopVariant) -> Resu
                 ));
             }
             rec.obstacles = true_polygons(&world.obstacles, now);
+            if let Some((i, what, value)) = tracker.first_non_finite() {
+                stop = StopReason::PlannerError {
+                    message: Error::NonFinite {
+                        quantity: format!(
+                            "tracker {what} of obstacle `{}`",
+                            world.obstacles[i].polygon.name()
+                        ),
+                        step: t,
+                        value,
+                    }
+                    .to_string(),
+                };
+                steps.push(rec);
+                break;
+            }
             rec.tracked_centres = tracker.centres();
         }
-        if x_hat.iter().any(|v| !v.is_finite()) {
+        if let Err(e) = check_finite("state estimate", t, &x_hat) {
             stop = StopReason::PlannerError {
-                message: Error::NonFinite {
-                    quantity: "state estimate".into(),
-                    step: t,
-                    value: f64::NAN,
-                }
-                .to_string(),
+                message: e.to_string(),
             };
-            steps.push(rec);
+            // Keep the NaN out of the record: the previous step is the last one recorded.
+            if steps.is_empty() {
+                steps.push(rec);
+            }
             break;
         }
         if p_goal > goal.probability {
@@ -455,13 +509,41 @@ pub fn run_variant(scenario: &Scenario, seed: u64, variant: LoopVariant) -> Resu
             .zip(&scenario.planner.effort_weight)
             .map(|(v, w)| w * v * v)
             .sum::<f64>();
-        // Apply, observe, filter.
-        let mut x_next = true_step(model, &x, &u, dt, &mut rng_process);
+        // Apply, observe, filter; a non-finite control, state, reading or noise σ ends the run.
+        let mut x_next = Vec::new();
+        let guard = check_finite("control", t, &u).and_then(|()| {
+            x_next = true_step(model, &x, &u, dt, &mut rng_process);
+            check_finite("true state after the motion model's step", t, &x_next)
+        });
+        if let Err(e) = guard {
+            stop = StopReason::PlannerError {
+                message: e.to_string(),
+            };
+            steps.push(rec);
+            break;
+        }
         rec.collision =
             world.motion_collides(&scenario.robot.footprint, model, &x, &x_next, now, dt);
         path_length += (x_next[0] - x[0]).hypot(x_next[1] - x[1]);
         faults.kidnap(t, model, &mut x_next, &mut rec.events);
-        let (mut z, mut mask) = sense(sensor, &x_next, &mut rng_sensor);
+        let (mut z, mut mask, std) = sense_with_std(sensor, &x_next, &mut rng_sensor);
+        let visible = |v: &[f64]| -> Vec<f64> {
+            v.iter()
+                .zip(&mask)
+                .map(|(v, m)| if *m { *v } else { 0.0 })
+                .collect()
+        };
+        let guard = check_finite("sensor noise std", t, &visible(&std))
+            .and_then(|()| check_finite("simulated reading", t, &visible(&z)));
+        if let Err(e) = guard {
+            stop = StopReason::PlannerError {
+                message: e.to_string(),
+            };
+            rec.control = Some(u);
+            steps.push(rec);
+            x = x_next;
+            break;
+        }
         faults.corrupt_reading(t, &mut z, &mut mask, &mut rec.events);
         let options = UpdateOptions {
             force_depletion: faults.force_depletion(t, &mut rec.events),
@@ -487,7 +569,7 @@ pub fn run_variant(scenario: &Scenario, seed: u64, variant: LoopVariant) -> Resu
             }
             Err(e) => {
                 stop = StopReason::PlannerError {
-                    message: format!("step {t}: filter: {e}"),
+                    message: format!("step {t}: filter: {}", at_step(e, t)),
                 };
                 rec.control = Some(u);
                 steps.push(rec);

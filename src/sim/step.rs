@@ -145,17 +145,20 @@ impl<'a> LoopState<'a> {
             _ => plan.first_control().to_vec(),
         };
         let x_next = true_step(model, &self.x, &u, dt, &mut self.rng_process);
+        super::run::check_finite("true state after the motion model's step", self.t, &x_next)?;
         let (z, mask) = sense(&sc.sensor, &x_next, &mut self.rng_sensor);
-        self.filter.update(
-            &mut self.particles,
-            model,
-            &sc.sensor,
-            &u,
-            dt,
-            &z,
-            &mask,
-            &mut self.rng_filter,
-        )?;
+        self.filter
+            .update(
+                &mut self.particles,
+                model,
+                &sc.sensor,
+                &u,
+                dt,
+                &z,
+                &mask,
+                &mut self.rng_filter,
+            )
+            .map_err(|e| super::run::at_step(e, self.t))?;
         self.x = x_next;
         self.t += 1;
         Ok(StepOutcome {

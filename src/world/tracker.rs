@@ -231,6 +231,24 @@ impl Tracker {
         new
     }
 
+    /// The first NaN or infinite number in a track, as (obstacle index, `"state"`,
+    /// `"covariance"`, `"turn state"` or `"turn covariance"`, the value); `None` when every
+    /// track is finite. The closed loop checks it after every update.
+    pub fn first_non_finite(&self) -> Option<(usize, &'static str, f64)> {
+        self.tracks.iter().enumerate().find_map(|(i, t)| {
+            let t = t.as_ref()?;
+            let parts: [(&'static str, &[f64]); 4] = [
+                ("state", t.state.as_slice()),
+                ("covariance", t.covariance.as_slice()),
+                ("turn state", t.turn.as_slice()),
+                ("turn covariance", t.turn_covariance.as_slice()),
+            ];
+            parts
+                .into_iter()
+                .find_map(|(what, v)| v.iter().find(|x| !x.is_finite()).map(|&x| (i, what, x)))
+        })
+    }
+
     /// The estimated centroid of each obstacle (`None` if not tracked).
     pub fn centres(&self) -> Vec<Option<[f64; 2]>> {
         self.tracks
