@@ -99,6 +99,13 @@ pub fn summarize(run: &RunRecord) -> String {
             s.depletions, s.unconverged_plans
         );
     }
+    if s.injections > 0 {
+        let _ = writeln!(
+            t,
+            "  filter injected  random particles on {} steps (no particle explained the reading)",
+            s.injections
+        );
+    }
     let f = &s.faults;
     if f.total() > 0 {
         let _ = writeln!(

@@ -135,6 +135,54 @@ fn kidnapped_robot_is_recorded_and_the_filter_recovers() {
     assert!(e11 > 0.8 && e39 < 0.75 * e11);
 }
 
+/// A kidnap the sensor is too sharp to absorb (κ = 0.0005: σ ≈ 2 cm at 1 m): the cloud
+/// collapses onto the wrong place. Roughening alone does not bring it back; injecting 10 % of
+/// the particles when no particle explains a reading does (`belief.injection_fraction`).
+#[test]
+fn kidnap_with_a_sharp_sensor_is_recovered_by_particle_injection() {
+    let sharp = CONVEX.replace("kappa = 0.05 }", "kappa = 0.0005 }");
+    let f = "[[faults.kidnap]]\nat = 1.0\noffset = [0.8, 0.6]\n";
+    for seed in 1..=3 {
+        let plain = run(&scenario(&sharp, "roughening = 0.2", f), seed).unwrap();
+        let with = run(
+            &scenario(&sharp, "roughening = 0.2\ninjection_fraction = 0.1", f),
+            seed,
+        )
+        .unwrap();
+        let injected = with_event(&with, "particles injected");
+        println!(
+            "sharp kidnap seed {seed}: final error {:.3} m without injection, {:.3} m with \
+             ({} injection steps, first {:?})",
+            plain.summary.final_error,
+            with.summary.final_error,
+            injected.len(),
+            injected.first()
+        );
+        assert_eq!(plain.summary.injections, 0);
+        assert!(!plain.summary.success && plain.summary.final_error > 0.2);
+        // Injection starts at the first reading after the jump and ends once a particle
+        // explains the readings again.
+        assert_eq!(injected.first(), Some(&10), "seed {seed}");
+        assert_eq!(with.summary.injections, injected.len());
+        assert!(injected.len() <= 15, "seed {seed}: {injected:?}");
+        let n = 500;
+        for t in &injected {
+            assert_eq!(with.steps[*t].filter.unwrap().injected, n / 10);
+        }
+        assert!(
+            with.summary.success && with.summary.final_error < 0.1,
+            "seed {seed}"
+        );
+    }
+    // The clean run with injection on: a consistent filter (almost) never injects.
+    let clean = run(&scenario(&sharp, "injection_fraction = 0.1", ""), 1).unwrap();
+    println!(
+        "sharp, no kidnap: {} injection steps",
+        clean.summary.injections
+    );
+    assert!(clean.summary.injections <= 1 && clean.summary.success);
+}
+
 #[test]
 fn forced_depletion_is_recorded_and_roughened() {
     let f = "[[faults.depletion]]\nat = 0.5\n";
@@ -332,6 +380,20 @@ fn fault_sections_are_validated_with_file_and_key() {
     for (extra, key) in [
         ("outlier_probability = 1.0", "belief.outlier_probability"),
         ("roughening = -1.0", "belief.roughening"),
+        ("injection_fraction = 1.0", "belief.injection_fraction"),
+        ("injection_fraction = nan", "belief.injection_fraction"),
+        (
+            "injection_region = [[0.0, 0.0], [0.0, 1.0]]",
+            "belief.injection_region",
+        ),
+        (
+            "injection_region = [[0.0, 0.0], [inf, 1.0]]",
+            "belief.injection_region[1][0]",
+        ),
+        (
+            "injection_region = [[-2e4, 0.0], [1.0, 1.0]]",
+            "belief.injection_region[0][0]",
+        ),
     ] {
         let text = CONVEX.replacen("[belief]\n", &format!("[belief]\n{extra}\n"), 1);
         match from_toml(&text, Path::new("f.toml")) {
@@ -345,9 +407,16 @@ fn fault_sections_are_validated_with_file_and_key() {
 fn shipped_fault_scenarios_exercise_every_fault() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios");
     let s = slap::scenario::load(&dir.join("faults_sensing.toml")).unwrap();
-    let f = run(&s, s.seed).unwrap().summary.faults;
+    let summary = run(&s, s.seed).unwrap().summary;
+    let f = &summary.faults;
     assert!(f.dropout_steps > 0 && f.outlier_readings > 0 && f.kidnaps == 1);
     assert!(f.forced_depletions == 1 && f.planner_failures == 3);
+    // The kidnap is absorbed by injection, and the run ends in the goal region.
+    println!(
+        "faults_sensing: {} steps, {} injection steps, final error {:.3} m, success {}",
+        summary.steps, summary.injections, summary.final_error, summary.success
+    );
+    assert!(summary.injections > 0 && summary.success);
     let s = slap::scenario::load(&dir.join("faults_tracking.toml")).unwrap();
     assert!(run(&s, s.seed).unwrap().summary.faults.track_loss_steps > 0);
 }

@@ -26,7 +26,8 @@ mod reweight;
 pub use ekf::{EkfReport, GaussianBelief};
 pub use estimator::{estimate, Estimator};
 pub use filter::{
-    FilterReport, FilterSettings, ParticleFilter, UpdateOptions, COLLAPSE_ESS_FRACTION,
+    inconsistency_chi2, FilterReport, FilterSettings, ParticleFilter, UpdateOptions,
+    COLLAPSE_ESS_FRACTION, INCONSISTENCY_TAIL,
 };
 pub use initial::{Component, ComponentKind, InitialBelief};
 pub use kde::{

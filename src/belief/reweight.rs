@@ -25,6 +25,10 @@ pub struct ReweightReport {
     pub depleted: bool,
     /// Number of readings that entered the likelihood (`mask` entries that were `true`).
     pub visible: usize,
+    /// The best particle's `χ² = Σ_k (r_k/σ_k)²` over the visible readings (0 when none is
+    /// visible, `+∞` when no particle has a finite log-weight): how well the cloud explains
+    /// the reading at all ([`super::ParticleFilter`]'s injection test).
+    pub min_chi2: f64,
 }
 
 /// Adds the Gaussian log-likelihood of the visible readings to every log-weight and
@@ -98,6 +102,7 @@ pub fn reweight_robust(
             log_evidence: 0.0,
             depleted: false,
             visible,
+            min_chi2: 0.0,
         });
     }
     let mut scratch = vec![0.0; 3 * sensor.dim_z()];
@@ -162,6 +167,7 @@ pub fn reweight_robust(
             log_evidence: lse,
             depleted: true,
             visible,
+            min_chi2,
         });
     }
     log_w.iter_mut().for_each(|lw| *lw -= lse);
@@ -170,6 +176,7 @@ pub fn reweight_robust(
         log_evidence: lse,
         depleted: false,
         visible,
+        min_chi2,
     })
 }
 

@@ -200,6 +200,11 @@ pub struct BeliefSpec {
     pub outlier_probability: Option<f64>,
     /// Roughening constant K after a depletion. Default 0 (off).
     pub roughening: Option<f64>,
+    /// Fraction of particles injected when no particle explains a reading. Default 0 (off).
+    pub injection_fraction: Option<f64>,
+    /// `[[x_min, y_min], [x_max, y_max]]` for injected positions. Default: the bounding box
+    /// of the start, the goal and the landmarks, grown by 1 m.
+    pub injection_region: Option<[[f64; 2]; 2]>,
 }
 
 /// `[[belief.initial]]`.

@@ -415,6 +415,52 @@ pub fn validate(spec: &ScenarioSpec, file: &Path) -> Result<Scenario> {
         );
     }
     let roughening = c.non_negative("belief.roughening", b.roughening.unwrap_or(0.0))?;
+    let injection_fraction = c.non_negative(
+        "belief.injection_fraction",
+        b.injection_fraction.unwrap_or(0.0),
+    )?;
+    if injection_fraction >= 1.0 {
+        return c.fail(
+            "belief.injection_fraction",
+            format!("must lie in [0, 1), got {injection_fraction}"),
+        );
+    }
+    let injection_region = match b.injection_region {
+        Some(region) => {
+            for (i, corner) in region.iter().enumerate() {
+                for (j, v) in corner.iter().enumerate() {
+                    c.coordinate(&format!("belief.injection_region[{i}][{j}]"), *v)?;
+                }
+            }
+            if !(region[0][0] < region[1][0] && region[0][1] < region[1][1]) {
+                return c.fail(
+                    "belief.injection_region",
+                    format!(
+                        "must be [[x_min, y_min], [x_max, y_max]] with x_min < x_max and \
+                         y_min < y_max, got {region:?}"
+                    ),
+                );
+            }
+            region
+        }
+        None => {
+            // The start, the goal and the landmarks, grown by 1 m (positions are checked
+            // above to be finite and within MAX_COORDINATE; a short goal is refused below).
+            let xy = |v: &[f64]| v.get(..2).map(|p| [p[0], p[1]]);
+            let points = xy(&start)
+                .into_iter()
+                .chain(xy(&spec.goal.state))
+                .chain(spec.landmarks.iter().map(|l| l.position));
+            let mut region = [[f64::INFINITY; 2], [f64::NEG_INFINITY; 2]];
+            for p in points {
+                for j in 0..2 {
+                    region[0][j] = region[0][j].min(p[j] - 1.0);
+                    region[1][j] = region[1][j].max(p[j] + 1.0);
+                }
+            }
+            region
+        }
+    };
     let estimator = match b.estimator {
         None | Some(EstimatorKind::Map) => Estimator::Map,
         Some(EstimatorKind::Mean) => Estimator::Mean,
@@ -728,6 +774,8 @@ pub fn validate(spec: &ScenarioSpec, file: &Path) -> Result<Scenario> {
                 resample_threshold,
                 outlier_probability,
                 roughening,
+                injection_fraction,
+                injection_region,
             },
             estimator,
         },

@@ -76,6 +76,8 @@ pub struct FilterRecord {
     pub resampled: bool,
     /// Whether every likelihood underflowed.
     pub depleted: bool,
+    /// Particles replaced by random ones because no particle explained the reading.
+    pub injected: usize,
 }
 
 /// Why a run stopped.
@@ -157,6 +159,8 @@ pub struct RunSummary {
     pub plan_time_ms: TimeStats,
     /// Steps at which the filter was depleted.
     pub depletions: usize,
+    /// Steps at which the filter injected random particles (`belief.injection_fraction`).
+    pub injections: usize,
     /// Steps whose plan was not `converged`.
     pub unconverged_plans: usize,
     /// Steps at which the robot held its position because the goal lay inside a predicted

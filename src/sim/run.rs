@@ -26,7 +26,7 @@ use super::record::{
     EllipseRecord, FilterRecord, ObstacleRecord, RunRecord, RunSummary, StepPlan, StepRecord,
     StopReason, TimeStats, WorldRecord,
 };
-use crate::belief::{Particles, UpdateOptions};
+use crate::belief::{inconsistency_chi2, Particles, UpdateOptions};
 use crate::geometry::Ellipse;
 use crate::model::{MotionModel, Sensor};
 use crate::planner::{candidate_paths, BarrierEllipse, PlanRequest, PlanStatus, Planner};
@@ -271,6 +271,7 @@ pub fn run_variant(scenario: &Scenario, seed: u64, variant: LoopVariant) -> Resu
     let (mut effort, mut path_length, mut collisions, mut depletions, mut unconverged) =
         (0.0, 0.0, 0, 0, 0);
     let mut stop = StopReason::MaxSteps;
+    let mut injections = 0;
     let mut t = 0;
     let mut last_failed = false;
     let mut numerical_failures = 0;
@@ -561,10 +562,21 @@ pub fn run_variant(scenario: &Scenario, seed: u64, variant: LoopVariant) -> Resu
                             .into()
                     });
                 }
+                if rep.injected > 0 {
+                    injections += 1;
+                    rec.events.push(format!(
+                        "filter: no particle explains the reading (best χ² {:.1} > {:.1}): \
+                         {} particles injected",
+                        rep.min_chi2,
+                        inconsistency_chi2(mask.iter().filter(|m| **m).count()),
+                        rep.injected
+                    ));
+                }
                 rec.filter = Some(FilterRecord {
                     ess: rep.ess_before_resample,
                     resampled: rep.resampled,
                     depleted: rep.depleted,
+                    injected: rep.injected,
                 });
             }
             Err(e) => {
@@ -607,6 +619,7 @@ pub fn run_variant(scenario: &Scenario, seed: u64, variant: LoopVariant) -> Resu
         effort,
         plan_time_ms: TimeStats::of(&plan_times),
         depletions,
+        injections,
         unconverged_plans: unconverged,
         goal_blocked_steps,
         faults: faults.counts(),
