@@ -80,7 +80,10 @@ impl RangeBearing {
         let l = self.landmarks[j].position;
         let dx = l[0] - x[0];
         let dy = l[1] - x[1];
-        (dx, dy, dx.hypot(dy))
+        // `sqrt` rather than `hypot` (several times faster, in the planner's innermost loop):
+        // positions are bounded by MAX_COORDINATE, far from overflow, and distances below
+        // MIN_DISTANCE are clamped where they matter.
+        (dx, dy, (dx * dx + dy * dy).sqrt())
     }
 
     /// Information cost of one landmark `c_j = g_rᵀ S g_r + g_bᵀ S g_b` and its gradient.

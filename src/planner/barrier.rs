@@ -112,18 +112,78 @@ pub fn phi(
         if r > 0.0 {
             g -= pd * (2.0 * ex * s.q * rq / r);
         }
-        for a in &be.axis_points {
-            let v = x - a;
-            let n2 = v.norm_squared();
-            val += s.axis_weight / n2;
-            // d/dx ‖v‖⁻² = −2 v / ‖v‖⁴
-            g -= v * (2.0 * s.axis_weight / (n2 * n2));
-        }
+        let [v, gx, gy] = axis_terms(x, &be.axis_points, s.axis_weight);
+        val += v;
+        g[0] += gx;
+        g[1] += gy;
     }
     if let Some(out) = grad {
         *out += g * s.weight;
     }
     val * s.weight
+}
+
+/// Lanes of the axis-point sums: independent partial sums, so the loop is bound by the
+/// divider's throughput instead of the adders' latency (and vectorises).
+const LANES: usize = 4;
+
+/// `Σ_k w ‖x − a_k‖⁻²` and its gradient `−Σ_k 2w (x − a_k)/‖x − a_k‖⁴`: `[value, g_x, g_y]`.
+/// Summed in [`LANES`] interleaved partial sums (one division per point).
+#[inline]
+pub(crate) fn axis_terms(x: &Vector2<f64>, points: &[Vector2<f64>], w: f64) -> [f64; 3] {
+    let mut acc = [[0.0; LANES]; 3];
+    let term = |acc: &mut [[f64; LANES]; 3], l: usize, a: &Vector2<f64>| {
+        let (vx, vy) = (x[0] - a[0], x[1] - a[1]);
+        let inv = 1.0 / (vx * vx + vy * vy);
+        let wi = w * inv;
+        // d/dx ‖v‖⁻² = −2 v / ‖v‖⁴
+        let w2 = 2.0 * wi * inv;
+        acc[0][l] += wi;
+        acc[1][l] -= w2 * vx;
+        acc[2][l] -= w2 * vy;
+    };
+    let chunks = points.chunks_exact(LANES);
+    let rest = chunks.remainder();
+    for c in chunks {
+        for (l, a) in c.iter().enumerate() {
+            term(&mut acc, l, a);
+        }
+    }
+    for (l, a) in rest.iter().enumerate() {
+        term(&mut acc, l, a);
+    }
+    acc.map(|lanes| lanes.iter().sum())
+}
+
+/// [`axis_terms`] with the Hessian: `[value, g_x, g_y, H_xx, H_yy, H_xy]`, from
+/// `∇² ‖v‖⁻² = −2 I/‖v‖⁴ + 8 v vᵀ/‖v‖⁶`.
+#[inline]
+pub(crate) fn axis_terms_hessian(x: &Vector2<f64>, points: &[Vector2<f64>], w: f64) -> [f64; 6] {
+    let mut acc = [[0.0; LANES]; 6];
+    let term = |acc: &mut [[f64; LANES]; 6], l: usize, a: &Vector2<f64>| {
+        let (vx, vy) = (x[0] - a[0], x[1] - a[1]);
+        let inv = 1.0 / (vx * vx + vy * vy);
+        let wi = w * inv;
+        let w2 = wi * inv;
+        let w3 = 8.0 * w2 * inv;
+        acc[0][l] += wi;
+        acc[1][l] -= 2.0 * w2 * vx;
+        acc[2][l] -= 2.0 * w2 * vy;
+        acc[3][l] += w3 * vx * vx - 2.0 * w2;
+        acc[4][l] += w3 * vy * vy - 2.0 * w2;
+        acc[5][l] += w3 * vx * vy;
+    };
+    let chunks = points.chunks_exact(LANES);
+    let rest = chunks.remainder();
+    for c in chunks {
+        for (l, a) in c.iter().enumerate() {
+            term(&mut acc, l, a);
+        }
+    }
+    for (l, a) in rest.iter().enumerate() {
+        term(&mut acc, l, a);
+    }
+    acc.map(|lanes| lanes.iter().sum())
 }
 
 /// Segment cost `cost_obst(x_a, x_b)` by the midpoint rule; gradients in `x_a` and `x_b` are

@@ -546,21 +546,15 @@ pub fn phi_hessian(
             let phi2 = ex * (s.q * s.q * rq * rq - s.q * (s.q - 1.0) * rq) / (r * r);
             hl += pd * pd.transpose() * (4.0 * phi2);
         }
-        for a in &be.axis_points {
-            let v = x - a;
-            let n2 = v.norm_squared();
-            let inv = 1.0 / n2;
-            let w = s.axis_weight * inv;
-            val += w;
-            let w2 = w * inv;
-            gl -= v * (2.0 * w2);
-            let w3 = 8.0 * w2 * inv;
-            hl[(0, 0)] += w3 * v[0] * v[0] - 2.0 * w2;
-            hl[(1, 1)] += w3 * v[1] * v[1] - 2.0 * w2;
-            let off = w3 * v[0] * v[1];
-            hl[(0, 1)] += off;
-            hl[(1, 0)] += off;
-        }
+        let [v, gx, gy, hxx, hyy, hxy] =
+            super::barrier::axis_terms_hessian(x, &be.axis_points, s.axis_weight);
+        val += v;
+        gl[0] += gx;
+        gl[1] += gy;
+        hl[(0, 0)] += hxx;
+        hl[(1, 1)] += hyy;
+        hl[(0, 1)] += hxy;
+        hl[(1, 0)] += hxy;
     }
     *g += gl * s.weight;
     *h += hl * s.weight;
