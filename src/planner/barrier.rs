@@ -127,63 +127,65 @@ pub fn phi(
 /// divider's throughput instead of the adders' latency (and vectorises).
 const LANES: usize = 4;
 
-/// `Σ_k w ‖x − a_k‖⁻²` and its gradient `−Σ_k 2w (x − a_k)/‖x − a_k‖⁴`: `[value, g_x, g_y]`.
-/// Summed in [`LANES`] interleaved partial sums (one division per point).
-#[inline]
-pub(crate) fn axis_terms(x: &Vector2<f64>, points: &[Vector2<f64>], w: f64) -> [f64; 3] {
-    let mut acc = [[0.0; LANES]; 3];
-    let term = |acc: &mut [[f64; LANES]; 3], l: usize, a: &Vector2<f64>| {
-        let (vx, vy) = (x[0] - a[0], x[1] - a[1]);
-        let inv = 1.0 / (vx * vx + vy * vy);
-        let wi = w * inv;
-        // d/dx ‖v‖⁻² = −2 v / ‖v‖⁴
-        let w2 = 2.0 * wi * inv;
-        acc[0][l] += wi;
-        acc[1][l] -= w2 * vx;
-        acc[2][l] -= w2 * vy;
+/// `Σ_k term(a_k)` over the axis points, in [`LANES`] interleaved partial sums (point `k` goes
+/// to lane `k mod LANES`), then the lanes in order.
+#[inline(always)]
+fn lane_sums<const M: usize>(
+    points: &[Vector2<f64>],
+    term: impl Fn(&Vector2<f64>) -> [f64; M],
+) -> [f64; M] {
+    let mut acc = [[0.0; LANES]; M];
+    let mut add = |l: usize, a: &Vector2<f64>| {
+        for (lanes, v) in acc.iter_mut().zip(term(a)) {
+            lanes[l] += v;
+        }
     };
     let chunks = points.chunks_exact(LANES);
     let rest = chunks.remainder();
     for c in chunks {
         for (l, a) in c.iter().enumerate() {
-            term(&mut acc, l, a);
+            add(l, a);
         }
     }
     for (l, a) in rest.iter().enumerate() {
-        term(&mut acc, l, a);
+        add(l, a);
     }
     acc.map(|lanes| lanes.iter().sum())
+}
+
+/// `Σ_k w ‖x − a_k‖⁻²` and its gradient `−Σ_k 2w (x − a_k)/‖x − a_k‖⁴`: `[value, g_x, g_y]`
+/// (one division per point).
+#[inline]
+pub(crate) fn axis_terms(x: &Vector2<f64>, points: &[Vector2<f64>], w: f64) -> [f64; 3] {
+    lane_sums(points, |a| {
+        let (vx, vy) = (x[0] - a[0], x[1] - a[1]);
+        let inv = 1.0 / (vx * vx + vy * vy);
+        let wi = w * inv;
+        // d/dx ‖v‖⁻² = −2 v / ‖v‖⁴
+        let w2 = 2.0 * wi * inv;
+        [wi, -(w2 * vx), -(w2 * vy)]
+    })
 }
 
 /// [`axis_terms`] with the Hessian: `[value, g_x, g_y, H_xx, H_yy, H_xy]`, from
 /// `∇² ‖v‖⁻² = −2 I/‖v‖⁴ + 8 v vᵀ/‖v‖⁶`.
 #[inline]
 pub(crate) fn axis_terms_hessian(x: &Vector2<f64>, points: &[Vector2<f64>], w: f64) -> [f64; 6] {
-    let mut acc = [[0.0; LANES]; 6];
-    let term = |acc: &mut [[f64; LANES]; 6], l: usize, a: &Vector2<f64>| {
+    lane_sums(points, |a| {
         let (vx, vy) = (x[0] - a[0], x[1] - a[1]);
         let inv = 1.0 / (vx * vx + vy * vy);
         let wi = w * inv;
         let w2 = wi * inv;
         let w3 = 8.0 * w2 * inv;
-        acc[0][l] += wi;
-        acc[1][l] -= 2.0 * w2 * vx;
-        acc[2][l] -= 2.0 * w2 * vy;
-        acc[3][l] += w3 * vx * vx - 2.0 * w2;
-        acc[4][l] += w3 * vy * vy - 2.0 * w2;
-        acc[5][l] += w3 * vx * vy;
-    };
-    let chunks = points.chunks_exact(LANES);
-    let rest = chunks.remainder();
-    for c in chunks {
-        for (l, a) in c.iter().enumerate() {
-            term(&mut acc, l, a);
-        }
-    }
-    for (l, a) in rest.iter().enumerate() {
-        term(&mut acc, l, a);
-    }
-    acc.map(|lanes| lanes.iter().sum())
+        [
+            wi,
+            -(2.0 * w2 * vx),
+            -(2.0 * w2 * vy),
+            w3 * vx * vx - 2.0 * w2,
+            w3 * vy * vy - 2.0 * w2,
+            w3 * vx * vy,
+        ]
+    })
 }
 
 /// Segment cost `cost_obst(x_a, x_b)` by the midpoint rule; gradients in `x_a` and `x_b` are
