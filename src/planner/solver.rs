@@ -68,11 +68,14 @@ pub struct SolverSettings {
     /// speed, so a run where it triggers is not bit-reproducible; the iteration caps below
     /// bound the fallback deterministically instead.
     pub fallback_time_ms: Option<f64>,
-    /// ALM outer iterations of the PANOC fallback after a failed Newton solve.
+    /// ALM outer iterations of the PANOC fallback after a Newton solve that ends without a
+    /// usable plan; 0 (the default) turns the fallback off and returns the Newton iterate
+    /// with its status. On 20 seeds of six shipped scenarios (`docs/solver.md`) the fallback
+    /// never changed a run but cost up to 4.7 s per replan, so it is opt-in.
     pub fallback_max_outer_iterations: usize,
     /// PANOC iterations per outer iteration of the fallback. With the outer cap this bounds
-    /// the fallback's work (20 × 500 iterations by default): a candidate that Newton cannot
-    /// solve rarely wins, and an unbounded first-order solve can take seconds.
+    /// the fallback's work (e.g. 20 × 500): a candidate that Newton cannot solve rarely wins,
+    /// and an unbounded first-order solve can take seconds.
     pub fallback_max_inner_iterations: usize,
 }
 
@@ -91,7 +94,7 @@ impl Default for SolverSettings {
             penalty_update_factor: 5.0,
             max_time_ms: None,
             fallback_time_ms: None,
-            fallback_max_outer_iterations: 20,
+            fallback_max_outer_iterations: 0,
             fallback_max_inner_iterations: 500,
         }
     }
@@ -219,17 +222,19 @@ pub fn solve(
             // so it is a usable (if not optimal) plan, and deterministic. PANOC restarts only
             // when Newton found no acceptable step or left the terminal constraint unmet.
             let usable = out.terminal_infeasibility <= KEEP_TERMINAL_TOLERANCE;
+            // Without a PANOC fallback (the default) every Newton exit is returned as it is.
+            let keep = usable || settings.fallback_max_outer_iterations == 0;
             let status = match out.status {
                 NewtonStatus::Converged => Some(SolveStatus::Converged),
                 NewtonStatus::TimeLimit => Some(SolveStatus::TimeLimit),
-                NewtonStatus::IterationLimit if usable => Some(SolveStatus::IterationLimit),
-                NewtonStatus::Stalled if usable => Some(SolveStatus::Stalled),
+                NewtonStatus::IterationLimit if keep => Some(SolveStatus::IterationLimit),
+                NewtonStatus::Stalled if keep => Some(SolveStatus::Stalled),
                 // From a collision-free start, a Newton solve that finds no acceptable step is
                 // almost always held by the homotopy guard (every step toward the goal enters
                 // an ellipse); PANOC keeps the same guard and took 0.5–4 s to end the same way
                 // on `dynamic.toml`. The iterate is returned as it is; the selection rules it
                 // out unless the polish meets the goal.
-                NewtonStatus::Failed if out.guarded => Some(SolveStatus::NoAcceptableStep),
+                NewtonStatus::Failed if out.guarded || keep => Some(SolveStatus::NoAcceptableStep),
                 NewtonStatus::IterationLimit | NewtonStatus::Stalled | NewtonStatus::Failed => None,
             };
             if let Some(status) = status {

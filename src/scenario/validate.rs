@@ -659,7 +659,7 @@ pub fn validate(spec: &ScenarioSpec, file: &Path) -> Result<Scenario> {
             "planner.solver.fallback_max_outer_iterations",
             ss.fallback_max_outer_iterations
                 .unwrap_or(sd.fallback_max_outer_iterations),
-            1,
+            0,
             (MAX_OUTER_ITERATIONS, "MAX_OUTER_ITERATIONS"),
         )?,
         fallback_max_inner_iterations: c.count(
