@@ -85,6 +85,15 @@ impl Check<'_> {
             self.fail(key, format!("must be ≥ 0, got {v}"))
         }
     }
+    /// A fraction in `[0, 1)` (a probability that must leave room for its complement).
+    fn fraction_below_one(&self, key: &str, v: f64) -> Result<f64> {
+        self.non_negative(key, v)?;
+        if v < 1.0 {
+            Ok(v)
+        } else {
+            self.fail(key, format!("must lie in [0, 1), got {v}"))
+        }
+    }
     fn vector(&self, key: &str, v: &[f64], len: usize) -> Result<Vec<f64>> {
         if v.len() != len {
             return self.fail(key, format!("must have {len} entries, got {}", v.len()));
@@ -404,27 +413,15 @@ pub fn validate(spec: &ScenarioSpec, file: &Path) -> Result<Scenario> {
             format!("must lie in [0, 1], got {resample_threshold}"),
         );
     }
-    let outlier_probability = c.non_negative(
+    let outlier_probability = c.fraction_below_one(
         "belief.outlier_probability",
         b.outlier_probability.unwrap_or(0.0),
     )?;
-    if outlier_probability >= 1.0 {
-        return c.fail(
-            "belief.outlier_probability",
-            format!("must lie in [0, 1), got {outlier_probability}"),
-        );
-    }
     let roughening = c.non_negative("belief.roughening", b.roughening.unwrap_or(0.0))?;
-    let injection_fraction = c.non_negative(
+    let injection_fraction = c.fraction_below_one(
         "belief.injection_fraction",
         b.injection_fraction.unwrap_or(0.0),
     )?;
-    if injection_fraction >= 1.0 {
-        return c.fail(
-            "belief.injection_fraction",
-            format!("must lie in [0, 1), got {injection_fraction}"),
-        );
-    }
     let injection_region = match b.injection_region {
         Some(region) => {
             for (i, corner) in region.iter().enumerate() {
