@@ -29,7 +29,7 @@ fn bench_filter(c: &mut Criterion) {
     let u = [0.3, 0.3];
     let mut x = [0.0; 2];
     model.step(&sc.robot.start, &u, sc.dt, &mut x);
-    let (z, mask) = sense(&sc.sensor, &x, &mut ChaCha8Rng::seed_from_u64(8));
+    let (z, mask) = sense(sc.sensor.as_ref(), &x, &mut ChaCha8Rng::seed_from_u64(8));
     let mut g = c.benchmark_group("filter");
     g.sample_size(20);
     for n in NS {
@@ -44,7 +44,16 @@ fn bench_filter(c: &mut Criterion) {
                 || particles.clone(),
                 |mut p| {
                     filter
-                        .update(&mut p, model, &sc.sensor, &u, sc.dt, &z, &mask, &mut rng)
+                        .update(
+                            &mut p,
+                            model,
+                            sc.sensor.as_ref(),
+                            &u,
+                            sc.dt,
+                            &z,
+                            &mask,
+                            &mut rng,
+                        )
                         .map(|r| r.ess_before_resample)
                 },
                 BatchSize::LargeInput,

@@ -429,12 +429,14 @@ struct Instance<'a> {
     info_weight: f64,
     effort_weight: &'a [f64],
     landmarks: Vec<[f64; 2]>,
-    info_aggregation: crate::model::InfoAggregation,
+    /// `None` for a sensor other than the shipped range-bearing one.
+    info_aggregation: Option<crate::model::InfoAggregation>,
     barrier: crate::planner::BarrierSettings,
     balls: &'a [crate::planner::BodyBall],
     particles: Vec<Vec<f64>>,
     weights: &'a [f64],
-    sensor: SensorRecord,
+    /// `None` for a sensor other than the shipped range-bearing one.
+    sensor: Option<SensorRecord>,
     obstacles: Vec<Vec<Vec<BarrierEllipseRecord>>>,
     solver: &'a crate::planner::SolverSettings,
 }
@@ -549,7 +551,7 @@ impl FirstPlanInput {
     pub fn request<'a>(&'a self, sc: &'a Scenario) -> PlanRequest<'a> {
         PlanRequest {
             model: sc.robot.model.as_ref(),
-            sensor: &sc.sensor,
+            sensor: sc.sensor.as_ref(),
             dt: sc.dt,
             horizon: sc.planner.horizon,
             x_hat: &self.x_hat,
@@ -602,20 +604,20 @@ pub fn plan_command(
             saturation: model.saturation(),
             info_weight: sc.planner.info_weight,
             effort_weight: &sc.planner.effort_weight,
-            landmarks: sc.sensor.landmarks.iter().map(|l| l.position).collect(),
-            info_aggregation: sc.sensor.aggregation,
+            landmarks: sc.landmarks.clone(),
+            info_aggregation: sc.sensor.as_range_bearing().map(|s| s.aggregation),
             barrier: sc.planner.barrier,
             balls: &sc.robot.balls,
             particles: (0..particles.len())
                 .map(|i| particles.state(i).to_vec())
                 .collect(),
             weights: particles.weights(),
-            sensor: SensorRecord {
-                range: sc.sensor.range,
-                bearing: sc.sensor.bearing,
-                max_range: sc.sensor.max_range,
-                heading_index: sc.sensor.heading_index,
-            },
+            sensor: sc.sensor.as_range_bearing().map(|s| SensorRecord {
+                range: s.range,
+                bearing: s.bearing,
+                max_range: s.max_range,
+                heading_index: s.heading_index,
+            }),
             obstacles: sc
                 .barrier_frames
                 .iter()
@@ -666,7 +668,7 @@ pub fn plan_command(
             "{}: plan, cost {:.3} (info {:.3}, effort {:.3}, obstacle {:.3})",
             sc.name, best.cost.total, best.cost.info, best.cost.effort, best.cost.obstacle
         ),
-        landmarks: sc.sensor.landmarks.iter().map(|l| l.position).collect(),
+        landmarks: sc.landmarks.clone(),
         goal: ([sc.goal.state[0], sc.goal.state[1]], sc.goal.radius),
         particles: vec![(
             "initial particles".into(),
@@ -727,7 +729,7 @@ pub fn check_command(file: &Path) -> Result<String> {
         file.display(),
         sc.robot.model.name(),
         sc.belief.particles,
-        sc.sensor.landmarks.len(),
+        sc.landmarks.len(),
         sc.planner.horizon,
         sc.max_steps
     ))

@@ -219,7 +219,7 @@ fn candidate_problem<'a>(
     let moments = Problem::propagate_moments(model, &input.x_hat, &input.s0, &u, sc.dt);
     let p = Problem {
         model,
-        sensor: &sc.sensor,
+        sensor: sc.sensor.as_ref(),
         dt: sc.dt,
         horizon: k,
         x0: input.x_hat.clone(),
@@ -267,7 +267,7 @@ fn filter_case(sc: &Scenario, n: usize) -> Result<FilterCase> {
     let u = vec![0.3; model.control_dim()];
     let mut x = vec![0.0; model.state_dim()];
     model.step(&sc.robot.start, &u, sc.dt, &mut x);
-    let (z, mask) = sense(&sc.sensor, &x, &mut ChaCha8Rng::seed_from_u64(8));
+    let (z, mask) = sense(sc.sensor.as_ref(), &x, &mut ChaCha8Rng::seed_from_u64(8));
     Ok(FilterCase {
         particles,
         u,
@@ -290,7 +290,14 @@ fn filter_row(name: &str, sc: &Scenario, n: usize, budget: Budget) -> Result<Ben
         || case.particles.clone(),
         |mut p| {
             let r = filter.update(
-                &mut p, model, &sc.sensor, &case.u, sc.dt, &case.z, &case.mask, &mut rng,
+                &mut p,
+                model,
+                sc.sensor.as_ref(),
+                &case.u,
+                sc.dt,
+                &case.z,
+                &case.mask,
+                &mut rng,
             );
             if let Err(e) = r {
                 failure = Some(e);
@@ -488,7 +495,7 @@ pub fn format_table(r: &BenchReport) -> String {
     let _ = write!(
         t,
         "filter: {} landmark(s) (comparison scenario); map: 3-D particles (youbot prior); dynamic: a step over the first 10 steps of a run",
-        shipped(COMPARISON, "comparison").map_or(0, |s| s.sensor.landmarks.len())
+        shipped(COMPARISON, "comparison").map_or(0, |s| s.landmarks.len())
     );
     t
 }

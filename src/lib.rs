@@ -49,3 +49,7 @@ pub mod sim;
 pub mod world;
 
 pub use error::{Error, Result};
+/// The linear-algebra crate of slap's public types (`DMatrix` in the model traits).
+pub use nalgebra;
+/// The TOML crate of [`scenario::spec`] (registered models read `toml::Table` parameters).
+pub use toml;

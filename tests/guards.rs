@@ -162,7 +162,7 @@ fn the_filter_names_the_particle_whose_prediction_or_likelihood_is_nan() {
     );
 
     // Reweighting with a sensor whose σ is NaN at particle 1: plain and robust likelihood.
-    let sensor = NanNoise(sc.sensor.clone());
+    let sensor = NanNoise(sc.sensor.as_range_bearing().unwrap().clone());
     let z = {
         let mut z = vec![0.0; sensor.dim_z()];
         sensor.observe(&[0.0, 0.0], &mut z);

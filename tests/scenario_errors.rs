@@ -253,7 +253,7 @@ fn missing_keys(c: &mut Cases) {
         "landmarks[0].position",
         m,
     );
-    for key in ["horizon", "info_weight", "effort_weight"] {
+    for key in ["horizon", "info_weight"] {
         c.push(
             &format!("missing planner.{key}"),
             del(CONVEX, PLANNER, key),
@@ -646,13 +646,13 @@ fn wrong_types(c: &mut Cases) {
         "robot.model unicycle",
         set(CONVEX, ROBOT, "model", "\"unicycle\""),
         "robot.model",
-        uv,
+        "unknown model \"unicycle\"",
     );
     c.push(
         "robot.model wrong case",
         set(CONVEX, ROBOT, "model", "\"Holonomic2D\""),
         "robot.model",
-        uv,
+        "did you mean \"holonomic2d\"",
     );
     c.push(
         "belief.initial[0].kind cauchy",

@@ -146,6 +146,20 @@ pub trait MotionModel: Send + Sync {
 /// The planner only needs [`Sensor::info_cost`]: `cost_info(x) = tr(W(x) S)` with
 /// `W = Hᵀ R H` (SPEC §3) and its exact gradient in `x`.
 pub trait Sensor: Send + Sync {
+    /// Short name used in outputs and messages, e.g. `"range_bearing"`.
+    fn name(&self) -> &str {
+        "sensor"
+    }
+    /// Planar positions of the landmarks the sensor observes (m), for records, plots and
+    /// scenario checks. Provided: none.
+    fn landmarks(&self) -> Vec<[f64; 2]> {
+        Vec::new()
+    }
+    /// The sensor as the shipped [`RangeBearing`] model, if it is one (the IPOPT
+    /// reference of `slap plan` rebuilds that model only). Provided: `None`.
+    fn as_range_bearing(&self) -> Option<&RangeBearing> {
+        None
+    }
     /// Dimension of `z` (all readings, visible or not).
     fn dim_z(&self) -> usize;
     /// Noiseless reading `z = h(x)`.

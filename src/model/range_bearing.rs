@@ -167,6 +167,18 @@ impl RangeBearing {
 }
 
 impl Sensor for RangeBearing {
+    fn name(&self) -> &str {
+        "range_bearing"
+    }
+
+    fn landmarks(&self) -> Vec<[f64; 2]> {
+        self.landmarks.iter().map(|l| l.position).collect()
+    }
+
+    fn as_range_bearing(&self) -> Option<&RangeBearing> {
+        Some(self)
+    }
+
     fn dim_z(&self) -> usize {
         2 * self.landmarks.len()
     }

@@ -6,26 +6,31 @@
 //! file, the dotted key and what is wrong. The format is documented key by key in
 //! `docs/scenario-format.md`.
 
+mod build;
 mod obstacles;
+mod plugins;
 pub mod spec;
 mod validate;
 
 pub use obstacles::MAX_OBSTACLES;
+pub use plugins::{ModelFactory, Plugins, SensorContext, SensorFactory};
+pub use spec::ScenarioSpec;
 pub use validate::{
-    validate, MAX_BARRIER_POINTS, MAX_BARRIER_Q, MAX_COORDINATE, MAX_HOMOTOPY_CLASSES, MAX_HORIZON,
-    MAX_INNER_ITERATIONS, MAX_LANDMARKS, MAX_LBFGS_MEMORY, MAX_OUTER_ITERATIONS, MAX_PARTICLES,
-    MAX_POLYGON_VERTICES, MAX_STEPS,
+    validate, validate_with, MAX_BARRIER_POINTS, MAX_BARRIER_Q, MAX_COORDINATE,
+    MAX_HOMOTOPY_CLASSES, MAX_HORIZON, MAX_INNER_ITERATIONS, MAX_LANDMARKS, MAX_LBFGS_MEMORY,
+    MAX_OUTER_ITERATIONS, MAX_PARTICLES, MAX_POLYGON_VERTICES, MAX_STEPS,
+    PLUGIN_DERIVATIVE_TOLERANCE,
 };
 
 use crate::belief::{Estimator, FilterSettings, InitialBelief};
-use crate::model::{MotionModel, RangeBearing};
+use crate::model::{MotionModel, Sensor};
 use crate::planner::{BodyBall, PlannerSettings};
 use crate::{Error, Result};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 /// A validated scenario: everything a closed-loop run needs.
-#[derive(Clone, Debug)]
+#[derive(Clone)]
 pub struct Scenario {
     /// Name.
     pub name: String,
@@ -44,7 +49,9 @@ pub struct Scenario {
     /// Goal region.
     pub goal: Goal,
     /// The sensor (true and planning model alike).
-    pub sensor: RangeBearing,
+    pub sensor: Arc<dyn Sensor>,
+    /// Planar positions of the sensor's landmarks (m), as `sensor.landmarks()` gives them.
+    pub landmarks: Vec<[f64; 2]>,
     /// Planner settings.
     pub planner: PlannerSettings,
     /// Particles kept per step in a run record.
@@ -61,6 +68,26 @@ pub struct Scenario {
     pub homotopy_ellipses: Vec<crate::geometry::Ellipse>,
     /// Faults injected into the closed loop (none by default).
     pub faults: crate::sim::FaultSettings,
+}
+
+impl std::fmt::Debug for Scenario {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Scenario")
+            .field("name", &self.name)
+            .field("source", &self.source)
+            .field("seed", &self.seed)
+            .field("dt", &self.dt)
+            .field("max_steps", &self.max_steps)
+            .field("robot", &self.robot)
+            .field("belief", &self.belief)
+            .field("goal", &self.goal)
+            .field("sensor", &self.sensor.name())
+            .field("landmarks", &self.landmarks)
+            .field("planner", &self.planner)
+            .field("world", &self.world)
+            .field("faults", &self.faults)
+            .finish_non_exhaustive()
+    }
 }
 
 /// The robot: model, true start, body.
@@ -135,11 +162,20 @@ pub struct Goal {
 /// [`Error::Io`] if the file cannot be read; [`Error::Scenario`] naming the key for any
 /// syntax, type or value problem, and with key `<file>` for a file that is not UTF-8 text.
 pub fn load(path: &Path) -> Result<Scenario> {
+    load_with(path, &Plugins::default())
+}
+
+/// [`load`] with user-registered models and sensors ([`Plugins`]).
+///
+/// # Errors
+/// As [`load`].
+pub fn load_with(path: &Path, plugins: &Plugins) -> Result<Scenario> {
     let bytes = std::fs::read(path).map_err(|source| Error::Io {
         path: path.to_path_buf(),
         source,
     })?;
-    from_bytes(bytes, path)
+    let text = utf8(bytes, path)?;
+    validate_with(&parse(&text, path)?, path, plugins)
 }
 
 /// Validates the bytes of a scenario file; `path` names it in messages. What [`load`] does
@@ -148,7 +184,12 @@ pub fn load(path: &Path) -> Result<Scenario> {
 /// # Errors
 /// As [`load`], without the read error.
 pub fn from_bytes(bytes: Vec<u8>, path: &Path) -> Result<Scenario> {
-    let text = String::from_utf8(bytes).map_err(|e| {
+    from_toml(&utf8(bytes, path)?, path)
+}
+
+/// The bytes of a scenario file as text, or an error naming the first invalid byte.
+fn utf8(bytes: Vec<u8>, path: &Path) -> Result<String> {
+    String::from_utf8(bytes).map_err(|e| {
         let at = e.utf8_error().valid_up_to();
         let bytes = e.as_bytes();
         let line = bytes[..at].iter().filter(|&&b| b == b'\n').count() + 1;
@@ -160,8 +201,7 @@ pub fn from_bytes(bytes: Vec<u8>, path: &Path) -> Result<Scenario> {
                 bytes.get(at).copied().unwrap_or_default()
             ),
         }
-    })?;
-    from_toml(&text, path)
+    })
 }
 
 /// Parses and validates scenario text; `path` names it in messages.
@@ -180,8 +220,10 @@ const TABLES: &[&str] = &[
     "belief",
     "goal",
     "sensor",
+    "robot.params",
     "sensor.range",
     "sensor.bearing",
+    "sensor.params",
     "planner",
     "planner.barrier",
     "planner.solver",

@@ -2,10 +2,10 @@
 //! user data; [`super::validate`] turns them into runtime types. Keys are documented in
 //! `docs/scenario-format.md`.
 
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
 /// A whole scenario file.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct ScenarioSpec {
     /// Scenario name (used in outputs).
@@ -26,48 +26,51 @@ pub struct ScenarioSpec {
     /// Range-bearing sensor noise.
     pub sensor: SensorSpec,
     /// Landmarks.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub landmarks: Vec<LandmarkSpec>,
     /// Obstacles (polygons).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub obstacles: Vec<ObstacleSpec>,
     /// Planner.
     pub planner: PlannerSpec,
     /// The obstacle tracker (moving or appearing obstacles).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub tracker: Option<TrackerSpec>,
     /// What a run record keeps.
     #[serde(default)]
     pub output: OutputSpec,
     /// Faults injected into the closed loop (`docs/scenario-format.md`, `[faults]`).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub faults: Option<FaultsSpec>,
 }
 
 /// `[faults]`: faults injected into the closed loop. Times in seconds; a window
 /// `[start, end)` covers the steps `t` with `start ≤ t·dt < end`.
-#[derive(Debug, Clone, Default, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Default, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct FaultsSpec {
     /// `[[faults.dropout]]`: landmarks give nothing in a window.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub dropout: Vec<DropoutSpec>,
     /// `[faults.outliers]`: readings replaced by garbage.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub outliers: Option<OutliersSpec>,
     /// `[[faults.kidnap]]`: the true state jumps.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub kidnap: Vec<KidnapSpec>,
     /// `[[faults.depletion]]`: every likelihood underflows at a time.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub depletion: Vec<AtSpec>,
     /// `[[faults.track_loss]]`: the tracker gets no measurement of an obstacle in a window.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub track_loss: Vec<TrackLossSpec>,
     /// `[[faults.planner_failure]]`: every plan in a window fails.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub planner_failure: Vec<WindowSpec>,
 }
 
 /// A time window `[start, end)` (s).
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct WindowSpec {
     /// Start (s).
@@ -77,7 +80,7 @@ pub struct WindowSpec {
 }
 
 /// `[[faults.dropout]]`.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct DropoutSpec {
     /// Start (s).
@@ -85,25 +88,29 @@ pub struct DropoutSpec {
     /// End (s), exclusive.
     pub end: f64,
     /// Landmark indices; absent: every landmark.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub landmarks: Option<Vec<usize>>,
 }
 
 /// `[faults.outliers]`.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct OutliersSpec {
     /// Probability that a visible reading is replaced by garbage.
     pub probability: f64,
     /// Largest garbage range (m). Default 10.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub max_range: Option<f64>,
     /// Start (s). Default 0.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub start: Option<f64>,
     /// End (s), exclusive. Default: the whole run.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub end: Option<f64>,
 }
 
 /// `[[faults.kidnap]]`.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct KidnapSpec {
     /// Time (s).
@@ -113,7 +120,7 @@ pub struct KidnapSpec {
 }
 
 /// `{ at = .. }`.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct AtSpec {
     /// Time (s).
@@ -121,7 +128,7 @@ pub struct AtSpec {
 }
 
 /// `[[faults.track_loss]]`.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct TrackLossSpec {
     /// Obstacle name.
@@ -137,7 +144,7 @@ fn default_seed() -> u64 {
 }
 
 /// `[robot]`.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct RobotSpec {
     /// `"holonomic2d"` or `"mecanum"`.
@@ -147,25 +154,36 @@ pub struct RobotSpec {
     /// Process noise σ_w: one number for every component, or one per component.
     pub process_noise: Scalar,
     /// Point robot: speed bound (m/s).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub u_max: Option<f64>,
     /// Point robot: body radius (m), for the barrier and collisions. Default 0.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub radius: Option<f64>,
     /// Mecanum: wheel-speed bound (rad/s).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub omega_max: Option<f64>,
     /// Mecanum: wheel radius (m).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub wheel_radius: Option<f64>,
     /// Mecanum: half wheel-base l_x (m).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub half_length: Option<f64>,
     /// Mecanum: half track l_y (m).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub half_width: Option<f64>,
     /// Mecanum: body balls for the barrier.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub balls: Option<Vec<BallSpec>>,
     /// Mecanum: the true rectangular footprint `[length, width]` (m) used for collisions.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub footprint: Option<[f64; 2]>,
+    /// A registered model's own parameters (`[robot.params]`), handed to its factory.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub params: Option<toml::Table>,
 }
 
 /// A number or a list of numbers.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(untagged)]
 pub enum Scalar {
     /// One value for every component.
@@ -175,7 +193,7 @@ pub enum Scalar {
 }
 
 /// `{ offset = .., radius = .. }`.
-#[derive(Debug, Clone, Copy, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Copy, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct BallSpec {
     /// Offset along the body axis (m).
@@ -185,7 +203,7 @@ pub struct BallSpec {
 }
 
 /// `[belief]`.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct BeliefSpec {
     /// Number of particles N.
@@ -193,22 +211,28 @@ pub struct BeliefSpec {
     /// Mixture components (one = a single Gaussian or box).
     pub initial: Vec<ComponentSpec>,
     /// Resample when ESS < threshold·N. Default 0.5.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub resample_threshold: Option<f64>,
     /// `"map"` (default, KDE mode) or `"mean"`.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub estimator: Option<EstimatorKind>,
     /// Probability that a reading is garbage (heavy-tailed likelihood). Default 0.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub outlier_probability: Option<f64>,
     /// Roughening constant K after a depletion. Default 0 (off).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub roughening: Option<f64>,
     /// Fraction of particles injected when no particle explains a reading. Default 0 (off).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub injection_fraction: Option<f64>,
     /// `[[x_min, y_min], [x_max, y_max]]` for injected positions. Default: the bounding box
     /// of the start, the goal and the landmarks, grown by 1 m.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub injection_region: Option<[[f64; 2]; 2]>,
 }
 
 /// `[[belief.initial]]`.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct ComponentSpec {
     /// Mixture weight; weights sum to 1.
@@ -218,12 +242,16 @@ pub struct ComponentSpec {
     #[serde(default)]
     pub kind: ComponentKindSpec,
     /// Gaussian mean.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub mean: Option<Vec<f64>>,
     /// Gaussian standard deviation per component.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub std: Option<Vec<f64>>,
     /// Uniform lower corner.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub low: Option<Vec<f64>>,
     /// Uniform upper corner.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub high: Option<Vec<f64>>,
 }
 
@@ -232,7 +260,7 @@ fn one() -> f64 {
 }
 
 /// `[goal]`.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct GoalSpec {
     /// Goal state (the first components of the state; 2 = position only).
@@ -244,24 +272,38 @@ pub struct GoalSpec {
 }
 
 /// `[sensor]`.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct SensorSpec {
-    /// Range noise growth.
-    pub range: NoiseSpec,
-    /// Bearing noise growth.
-    pub bearing: NoiseSpec,
+    /// `"range_bearing"` (default) or a registered sensor's name.
+    #[serde(default, skip_serializing_if = "is_default")]
+    pub kind: SensorKind,
+    /// Range noise growth (required for `range_bearing`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub range: Option<NoiseSpec>,
+    /// Bearing noise growth (required for `range_bearing`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub bearing: Option<NoiseSpec>,
     /// Landmarks beyond this give nothing (m).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub max_range: Option<f64>,
     /// `"sum"` (default, the paper's) or `"softmin"`.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "is_default")]
     pub info_aggregation: AggregationKind,
     /// Softmin temperature τ (cost units). Default 0.1.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub softmin_temperature: Option<f64>,
+    /// A registered sensor's own parameters (`[sensor.params]`), handed to its factory.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub params: Option<toml::Table>,
+}
+
+fn is_default<T: Default + PartialEq>(v: &T) -> bool {
+    *v == T::default()
 }
 
 /// `{ sigma0 = .., kappa = .. }`.
-#[derive(Debug, Clone, Copy, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Copy, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct NoiseSpec {
     /// σ_0.
@@ -271,7 +313,7 @@ pub struct NoiseSpec {
 }
 
 /// `[[landmarks]]`.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct LandmarkSpec {
     /// `[x, y]` (m).
@@ -279,45 +321,56 @@ pub struct LandmarkSpec {
 }
 
 /// `[[obstacles]]`.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct ObstacleSpec {
     /// Optional name (default `obstacle_<i>`).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub name: Option<String>,
     /// Vertices `[[x, y], …]` (m), the pose at `t = 0` for a constant-velocity motion.
     pub polygon: Vec<[f64; 2]>,
     /// How it moves; absent: static.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub motion: Option<MotionSpec>,
     /// Time it appears (s); absent: there from the start.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub appears_at: Option<f64>,
 }
 
 /// `obstacles[i].motion = { kind = .., … }`: the keys that apply depend on `kind`.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct MotionSpec {
     /// `"constant_velocity"`, `"spiral"` or `"path"`.
     pub kind: MotionKindSpec,
     /// Constant velocity: `[v_x, v_y]` at `t = 0` (m/s).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub velocity: Option<[f64; 2]>,
     /// Constant velocity: turn rate of the velocity and the shape (rad/s). Default 0.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub turn_rate: Option<f64>,
     /// Spiral: centre (m).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub centre: Option<[f64; 2]>,
     /// Spiral: radius at `t = 0` (m).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub radius: Option<f64>,
     /// Spiral: growth of the radius (m/s). Default 0.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub radial_rate: Option<f64>,
     /// Spiral: angular speed (rad/s).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub angular_rate: Option<f64>,
     /// Spiral: angle at `t = 0` (rad). Default 0.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub phase: Option<f64>,
     /// Path: `[[t, x, y], …]` (s, m), times strictly increasing.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub waypoints: Option<Vec<[f64; 3]>>,
 }
 
 /// `obstacles[i].motion.kind`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum MotionKindSpec {
     /// Constant velocity with turn rate.
@@ -329,113 +382,194 @@ pub enum MotionKindSpec {
 }
 
 /// `[tracker]`.
-#[derive(Debug, Clone, Default, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Default, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct TrackerSpec {
     /// Standard deviation of a centroid measurement (m). Default 0.02.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub position_noise: Option<f64>,
     /// White-acceleration standard deviation of the CV model (m/s²). Default 0.5.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub process_noise: Option<f64>,
     /// Standard deviation of an orientation measurement (rad). Default 0.02.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub angle_noise: Option<f64>,
     /// White angular-acceleration standard deviation (rad/s²). Default 0.5.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub angle_process_noise: Option<f64>,
 }
 
 /// `[planner]`.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct PlannerSpec {
     /// Horizon K (steps).
     pub horizon: usize,
     /// K_min of the shrinking mode.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub min_horizon: Option<usize>,
     /// `"shrinking"` (default) or `"receding"`.
     #[serde(default)]
     pub horizon_mode: crate::planner::HorizonMode,
     /// λ_I.
     pub info_weight: f64,
-    /// Diagonal of V.
-    pub effort_weight: Vec<f64>,
+    /// Diagonal of V. Default 1 for every control component.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub effort_weight: Option<Vec<f64>>,
     /// Homotopy classes k.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub homotopy_classes: Option<usize>,
     /// Class-switch hysteresis factor (≤ 1).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub hysteresis: Option<f64>,
     /// Terminal tolerance.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub goal_tolerance: Option<f64>,
     /// Barrier constants.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub barrier: Option<BarrierSpec>,
     /// Solver settings.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub solver: Option<SolverSpec>,
 }
 
 /// `[planner.barrier]`.
-#[derive(Debug, Clone, Default, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Default, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct BarrierSpec {
     /// M.
     #[serde(rename = "M")]
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub m: Option<f64>,
     /// q.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub q: Option<f64>,
     /// m (axis segments).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub axis_points: Option<usize>,
     /// n_s.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub line_samples: Option<usize>,
     /// ε (m).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub eps: Option<f64>,
     /// Weight of the axis term.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub axis_weight: Option<f64>,
     /// Inflation polygon vertex count k (≥ 8).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub inflate_k: Option<usize>,
     /// MVEE tolerance.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub mvee_tolerance: Option<f64>,
 }
 
 /// `[planner.solver]`.
-#[derive(Debug, Clone, Default, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Default, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct SolverSpec {
     /// Inner tolerance.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub tolerance: Option<f64>,
     /// Terminal constraint tolerance in the ALM.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub constraint_tolerance: Option<f64>,
     /// ALM outer iterations.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub max_outer_iterations: Option<usize>,
     /// PANOC iterations per outer iteration.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub max_inner_iterations: Option<usize>,
     /// L-BFGS memory.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub lbfgs_memory: Option<usize>,
     /// Time limit per solve (ms).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub max_time_ms: Option<f64>,
     /// Time limit of the PANOC fallback after a failed Newton solve (ms). Default: none.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub fallback_time_ms: Option<f64>,
     /// ALM outer iterations of the PANOC fallback. Default 20.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub fallback_max_outer_iterations: Option<usize>,
     /// PANOC iterations per outer iteration of the fallback. Default 500.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub fallback_max_inner_iterations: Option<usize>,
 }
 
 /// `[output]`.
-#[derive(Debug, Clone, Default, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Default, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct OutputSpec {
     /// Particles kept per step in the run record (evenly strided). Default 200.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub max_particles: Option<usize>,
 }
 
-/// `robot.model`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
-#[serde(rename_all = "snake_case")]
+/// `robot.model`: a shipped model or the name of one registered in
+/// [`super::Plugins`].
+#[derive(Debug, Clone, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(from = "String", into = "String")]
 pub enum ModelKind {
-    /// Point robot.
+    /// Point robot (`"holonomic2d"`).
     Holonomic2d,
-    /// Mecanum base (KUKA youBot).
+    /// Mecanum base, KUKA youBot (`"mecanum"`).
     Mecanum,
+    /// Any other name: a model registered with [`super::Plugins::with_model`].
+    Custom(String),
+}
+
+impl From<String> for ModelKind {
+    fn from(name: String) -> Self {
+        match name.as_str() {
+            "holonomic2d" => Self::Holonomic2d,
+            "mecanum" => Self::Mecanum,
+            _ => Self::Custom(name),
+        }
+    }
+}
+
+impl From<ModelKind> for String {
+    fn from(kind: ModelKind) -> Self {
+        match kind {
+            ModelKind::Holonomic2d => "holonomic2d".into(),
+            ModelKind::Mecanum => "mecanum".into(),
+            ModelKind::Custom(name) => name,
+        }
+    }
+}
+
+/// `sensor.kind`: a shipped sensor or the name of one registered in [`super::Plugins`].
+#[derive(Debug, Clone, PartialEq, Eq, Default, Deserialize, Serialize)]
+#[serde(from = "String", into = "String")]
+pub enum SensorKind {
+    /// Labelled range-bearing landmarks with light-dark noise (`"range_bearing"`, SPEC §1).
+    #[default]
+    RangeBearing,
+    /// Any other name: a sensor registered with [`super::Plugins::with_sensor`].
+    Custom(String),
+}
+
+impl From<String> for SensorKind {
+    fn from(name: String) -> Self {
+        match name.as_str() {
+            "range_bearing" => Self::RangeBearing,
+            _ => Self::Custom(name),
+        }
+    }
+}
+
+impl From<SensorKind> for String {
+    fn from(kind: SensorKind) -> Self {
+        match kind {
+            SensorKind::RangeBearing => "range_bearing".into(),
+            SensorKind::Custom(name) => name,
+        }
+    }
 }
 
 /// `belief.estimator`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum EstimatorKind {
     /// Particle of highest kernel density.
@@ -445,7 +579,7 @@ pub enum EstimatorKind {
 }
 
 /// `belief.initial[].kind`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum ComponentKindSpec {
     /// Gaussian with `mean`, `std`.
@@ -456,7 +590,7 @@ pub enum ComponentKindSpec {
 }
 
 /// `sensor.info_aggregation`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum AggregationKind {
     /// Sum over landmarks (the paper's).

@@ -1,17 +1,21 @@
 //! Value checks of a parsed scenario and its conversion into runtime types.
 
+use super::plugins::{Plugins, SensorContext};
 use super::spec::{
-    AggregationKind, ComponentKindSpec, EstimatorKind, ModelKind, NoiseSpec, Scalar, ScenarioSpec,
+    AggregationKind, BarrierSpec, ComponentKindSpec, ComponentSpec, EstimatorKind, GoalSpec,
+    ModelKind, NoiseSpec, PlannerSpec, RobotSpec, Scalar, ScenarioSpec, SensorKind, SolverSpec,
+    TrackerSpec,
 };
 use super::{BeliefConfig, Footprint, Goal, Robot, Scenario};
 use crate::belief::{Component, ComponentKind, Estimator, FilterSettings, InitialBelief};
 use crate::model::{
     Holonomic2d, InfoAggregation, Landmark, Mecanum, MecanumGeometry, MotionModel, NoiseGrowth,
-    RangeBearing,
+    RangeBearing, Saturation, Sensor,
 };
 use crate::planner::{BarrierSettings, BodyBall, PlannerSettings, SolverSettings};
 use crate::world::TrackerSettings;
 use crate::{Error, Result};
+use nalgebra::DMatrix;
 use std::path::Path;
 use std::sync::Arc;
 
@@ -190,27 +194,123 @@ impl Check<'_> {
     }
 }
 
-/// Checks every value of `spec` and builds the runtime [`Scenario`].
+/// Checks every value of `spec` and builds the runtime [`Scenario`] with the shipped models
+/// and sensors only ([`validate_with`] with [`Plugins::default`]).
 ///
 /// # Errors
 /// [`Error::Scenario`] naming `file`, the dotted key and the problem.
 pub fn validate(spec: &ScenarioSpec, file: &Path) -> Result<Scenario> {
+    validate_with(spec, file, &Plugins::default())
+}
+
+/// Checks every value of `spec` and builds the runtime [`Scenario`]; models and sensors that
+/// are not shipped are looked up by name in `plugins` (and held against finite differences
+/// at the start state, [`crate::model::check`]).
+///
+/// # Errors
+/// [`Error::Scenario`] naming `file`, the dotted key and the problem.
+pub fn validate_with(spec: &ScenarioSpec, file: &Path, plugins: &Plugins) -> Result<Scenario> {
     let c = Check { file };
     let dt = c.positive("dt", spec.dt)?;
     let max_steps = c.count("max_steps", spec.max_steps, 1, (MAX_STEPS, "MAX_STEPS"))?;
-    if spec.name.trim().is_empty() {
+    check_name(&c, &spec.name)?;
+    c.extents(spec)?;
+    let robot = robot(&c, &spec.robot, dt, plugins)?;
+    let model = robot.model.as_ref();
+    let (nx, nu) = (model.state_dim(), model.control_dim());
+    let belief = belief(&c, spec, &robot.start)?;
+    let goal = goal(&c, &spec.goal, nx)?;
+    let sensor = sensor(&c, spec, model, plugins)?;
+    let planner = planner(&c, &spec.planner, nu)?;
+    reachable(
+        &c,
+        model,
+        &belief.initial,
+        &robot.start,
+        &goal.state,
+        &planner,
+        dt,
+    )?;
+    let max_output_particles = c.count(
+        "output.max_particles",
+        spec.output.max_particles.unwrap_or(200),
+        1,
+        (MAX_PARTICLES, "MAX_PARTICLES"),
+    )?;
+    let tracker = tracker(&c, spec.tracker.as_ref())?;
+    let obstacles = super::obstacles::setup(
+        spec,
+        file,
+        model,
+        &robot.balls,
+        &robot.footprint,
+        &robot.start,
+        &goal.state,
+        planner.barrier.axis_points,
+    )?;
+    let landmarks = sensor.landmarks();
+    let faults = crate::sim::FaultSettings::validate(
+        spec.faults.as_ref(),
+        file,
+        dt,
+        nx,
+        landmarks.len(),
+        &obstacles.world,
+    )?;
+    Ok(Scenario {
+        name: spec.name.clone(),
+        source: file.to_path_buf(),
+        seed: spec.seed,
+        dt,
+        max_steps,
+        robot,
+        belief,
+        goal,
+        sensor,
+        landmarks,
+        planner,
+        max_output_particles,
+        world: obstacles.world,
+        barrier_frames: obstacles.barrier_frames,
+        tracker,
+        homotopy_ellipses: obstacles.homotopy_ellipses,
+        faults,
+    })
+}
+
+/// A scenario name is a label: it names the output directory `out/<name>/`, so it must not
+/// be able to point anywhere else.
+fn check_name(c: &Check, name: &str) -> Result<()> {
+    if name.trim().is_empty() {
         return c.fail("name", "must not be empty");
     }
-    c.extents(spec)?;
+    let bad = name
+        .chars()
+        .find(|ch| matches!(ch, '/' | '\\' | ':') || ch.is_control());
+    if let Some(ch) = bad {
+        return c.fail(
+            "name",
+            format!(
+                "{name:?} contains {ch:?}: a name is a label that names the output directory \
+                 out/<name>/, not a path (use letters, digits, `-`, `_`, `.`, spaces)"
+            ),
+        );
+    }
+    if name.starts_with('.') || name != name.trim() {
+        return c.fail(
+            "name",
+            format!(
+                "{name:?} must not start with `.` or begin or end with a space (it names the \
+                 output directory out/<name>/)"
+            ),
+        );
+    }
+    Ok(())
+}
 
-    // Robot.
-    let r = &spec.robot;
-    let nx = match r.model {
-        ModelKind::Holonomic2d => 2,
-        ModelKind::Mecanum => 3,
-    };
-    let start = c.vector("robot.start", &r.start, nx)?;
-    let noise: Vec<f64> = match &r.process_noise {
+/// `process_noise`: one number for every component, or one per component.
+fn process_noise(c: &Check, spec: &Scalar, nx: usize) -> Result<Vec<f64>> {
+    Ok(match spec {
         Scalar::One(v) => vec![c.non_negative("robot.process_noise", *v)?; nx],
         Scalar::Each(v) => {
             let v = c.vector("robot.process_noise", v, nx)?;
@@ -219,25 +319,34 @@ pub fn validate(spec: &ScenarioSpec, file: &Path) -> Result<Scenario> {
             }
             v
         }
-    };
-    let (model, balls, footprint): (Arc<dyn MotionModel>, Vec<BodyBall>, Footprint) = match r.model
+    })
+}
+
+/// Keys of `[robot]` that belong to another model are errors: a key that would be ignored
+/// is never accepted silently.
+fn refuse_keys(c: &Check, present: &[(&str, bool)], owner: &str) -> Result<()> {
+    match present.iter().find(|(_, p)| *p) {
+        Some((key, _)) => c.fail(format!("robot.{key}"), format!("only applies to {owner}")),
+        None => Ok(()),
+    }
+}
+
+/// `[robot]`.
+fn robot(c: &Check, r: &RobotSpec, dt: f64, plugins: &Plugins) -> Result<Robot> {
+    let mecanum_keys = [
+        ("omega_max", r.omega_max.is_some()),
+        ("wheel_radius", r.wheel_radius.is_some()),
+        ("half_length", r.half_length.is_some()),
+        ("half_width", r.half_width.is_some()),
+        ("balls", r.balls.is_some()),
+        ("footprint", r.footprint.is_some()),
+    ];
+    let (model, balls, footprint): (Arc<dyn MotionModel>, Vec<BodyBall>, Footprint) = match &r.model
     {
         ModelKind::Holonomic2d => {
-            for (key, present) in [
-                ("omega_max", r.omega_max.is_some()),
-                ("wheel_radius", r.wheel_radius.is_some()),
-                ("half_length", r.half_length.is_some()),
-                ("half_width", r.half_width.is_some()),
-                ("balls", r.balls.is_some()),
-                ("footprint", r.footprint.is_some()),
-            ] {
-                if present {
-                    return c.fail(
-                        format!("robot.{key}"),
-                        "only applies to model = \"mecanum\"",
-                    );
-                }
-            }
+            refuse_keys(c, &mecanum_keys, "model = \"mecanum\"")?;
+            refuse_keys(c, &[("params", r.params.is_some())], "a registered model")?;
+            let noise = process_noise(c, &r.process_noise, 2)?;
             let Some(u_max) = r.u_max else {
                 return c.fail(
                     "robot.u_max",
@@ -245,166 +354,216 @@ pub fn validate(spec: &ScenarioSpec, file: &Path) -> Result<Scenario> {
                 );
             };
             let u_max = c.positive("robot.u_max", u_max)?;
-            let radius = c.non_negative("robot.radius", r.radius.unwrap_or(0.0))?;
+            let (balls, footprint) = disc(c, r.radius)?;
             (
                 Arc::new(Holonomic2d {
                     process_noise: [noise[0], noise[1]],
                     u_max,
                 }),
-                vec![BodyBall {
-                    offset: 0.0,
-                    radius,
-                }],
-                Footprint::Disc { radius },
+                balls,
+                footprint,
             )
         }
         ModelKind::Mecanum => {
-            for (key, present) in [("u_max", r.u_max.is_some()), ("radius", r.radius.is_some())] {
-                if present {
-                    return c.fail(
-                        format!("robot.{key}"),
-                        "only applies to model = \"holonomic2d\"",
-                    );
-                }
-            }
-            let y = MecanumGeometry::YOUBOT;
-            let geometry = MecanumGeometry {
-                wheel_radius: c.positive(
-                    "robot.wheel_radius",
-                    r.wheel_radius.unwrap_or(y.wheel_radius),
-                )?,
-                half_length: c
-                    .positive("robot.half_length", r.half_length.unwrap_or(y.half_length))?,
-                half_width: c.positive("robot.half_width", r.half_width.unwrap_or(y.half_width))?,
-            };
-            let Some(omega_max) = r.omega_max else {
+            refuse_keys(
+                c,
+                &[("u_max", r.u_max.is_some()), ("radius", r.radius.is_some())],
+                "model = \"holonomic2d\"",
+            )?;
+            refuse_keys(c, &[("params", r.params.is_some())], "a registered model")?;
+            mecanum(c, r)?
+        }
+        ModelKind::Custom(name) => {
+            refuse_keys(c, &mecanum_keys, "model = \"mecanum\"")?;
+            let Some(factory) = plugins.model(name) else {
+                let hint = ["holonomic2d", "mecanum"]
+                    .into_iter()
+                    .find(|m| m.eq_ignore_ascii_case(name))
+                    .map_or_else(String::new, |m| format!(" (did you mean {m:?}?)"));
                 return c.fail(
-                    "robot.omega_max",
-                    "missing: the wheel-speed bound (rad/s) of the mecanum base",
+                    "robot.model",
+                    format!(
+                        "unknown model {name:?}{hint}: the shipped models are \"holonomic2d\" \
+                         and \"mecanum\"{}",
+                        plugins.model_names_hint()
+                    ),
                 );
             };
-            let omega_max = c.positive("robot.omega_max", omega_max)?;
-            let [length, width] = r.footprint.unwrap_or([0.58, 0.38]);
-            let length = c.positive("robot.footprint[0]", length)?;
-            let width = c.positive("robot.footprint[1]", width)?;
-            let balls = match &r.balls {
-                Some(b) if b.is_empty() => {
-                    return c.fail("robot.balls", "must list at least one ball")
-                }
-                Some(b) => {
-                    let mut out = Vec::with_capacity(b.len());
-                    for (i, ball) in b.iter().enumerate() {
-                        out.push(BodyBall {
-                            offset: c.finite(&format!("robot.balls[{i}].offset"), ball.offset)?,
-                            radius: c.positive(&format!("robot.balls[{i}].radius"), ball.radius)?,
-                        });
-                    }
-                    out
-                }
-                // Two balls on the long axis that together cover the footprint.
-                None => {
-                    let off = length / 4.0;
-                    let rad = off.hypot(width / 2.0);
-                    vec![
-                        BodyBall {
-                            offset: off,
-                            radius: rad,
-                        },
-                        BodyBall {
-                            offset: -off,
-                            radius: rad,
-                        },
-                    ]
-                }
-            };
-            (
-                Arc::new(Mecanum {
-                    geometry,
-                    process_noise: [noise[0], noise[1], noise[2]],
-                    omega_max,
-                }),
-                balls,
-                Footprint::Rectangle { length, width },
-            )
+            let model = factory(r).map_err(|message| Error::Scenario {
+                file: c.file.to_path_buf(),
+                key: "robot.params".into(),
+                message: format!("model {name:?}: {message}"),
+            })?;
+            let (balls, footprint) = disc(c, r.radius)?;
+            (model, balls, footprint)
         }
     };
-    let nu = model.control_dim();
+    let start = c.vector("robot.start", &r.start, model.state_dim())?;
+    if let ModelKind::Custom(name) = &r.model {
+        conforming_model(c, name, model.as_ref(), &start, dt)?;
+    }
+    Ok(Robot {
+        model,
+        start,
+        balls,
+        footprint,
+    })
+}
 
-    // Belief.
+/// A disc body of `radius` (default 0, a point): one barrier ball, a disc footprint.
+fn disc(c: &Check, radius: Option<f64>) -> Result<(Vec<BodyBall>, Footprint)> {
+    let radius = c.non_negative("robot.radius", radius.unwrap_or(0.0))?;
+    Ok((
+        vec![BodyBall {
+            offset: 0.0,
+            radius,
+        }],
+        Footprint::Disc { radius },
+    ))
+}
+
+/// The mecanum base of `[robot]`.
+fn mecanum(c: &Check, r: &RobotSpec) -> Result<(Arc<dyn MotionModel>, Vec<BodyBall>, Footprint)> {
+    let noise = process_noise(c, &r.process_noise, 3)?;
+    let y = MecanumGeometry::YOUBOT;
+    let geometry = MecanumGeometry {
+        wheel_radius: c.positive(
+            "robot.wheel_radius",
+            r.wheel_radius.unwrap_or(y.wheel_radius),
+        )?,
+        half_length: c.positive("robot.half_length", r.half_length.unwrap_or(y.half_length))?,
+        half_width: c.positive("robot.half_width", r.half_width.unwrap_or(y.half_width))?,
+    };
+    let Some(omega_max) = r.omega_max else {
+        return c.fail(
+            "robot.omega_max",
+            "missing: the wheel-speed bound (rad/s) of the mecanum base",
+        );
+    };
+    let omega_max = c.positive("robot.omega_max", omega_max)?;
+    let [length, width] = r.footprint.unwrap_or([0.58, 0.38]);
+    let length = c.positive("robot.footprint[0]", length)?;
+    let width = c.positive("robot.footprint[1]", width)?;
+    let balls = match &r.balls {
+        Some(b) if b.is_empty() => return c.fail("robot.balls", "must list at least one ball"),
+        Some(b) => {
+            let mut out = Vec::with_capacity(b.len());
+            for (i, ball) in b.iter().enumerate() {
+                out.push(BodyBall {
+                    offset: c.finite(&format!("robot.balls[{i}].offset"), ball.offset)?,
+                    radius: c.positive(&format!("robot.balls[{i}].radius"), ball.radius)?,
+                });
+            }
+            out
+        }
+        // Two balls on the long axis that together cover the footprint.
+        None => {
+            let off = length / 4.0;
+            let rad = off.hypot(width / 2.0);
+            vec![
+                BodyBall {
+                    offset: off,
+                    radius: rad,
+                },
+                BodyBall {
+                    offset: -off,
+                    radius: rad,
+                },
+            ]
+        }
+    };
+    Ok((
+        Arc::new(Mecanum {
+            geometry,
+            process_noise: [noise[0], noise[1], noise[2]],
+            omega_max,
+        }),
+        balls,
+        Footprint::Rectangle { length, width },
+    ))
+}
+
+/// Largest relative disagreement between a registered model's or sensor's derivatives and
+/// central finite differences that validation accepts.
+pub const PLUGIN_DERIVATIVE_TOLERANCE: f64 = 1e-5;
+
+/// A registered motion model held against finite differences at the start state, with a
+/// control at half the saturation bound (so that heading-dependent terms are exercised).
+fn conforming_model(
+    c: &Check,
+    name: &str,
+    model: &dyn MotionModel,
+    start: &[f64],
+    dt: f64,
+) -> Result<()> {
+    let nu = model.control_dim();
+    if model.state_dim() < 2 || nu == 0 || model.noise_dim() == 0 {
+        return c.fail(
+            "robot.model",
+            format!(
+                "model {name:?} has state dimension {}, control dimension {nu} and noise \
+                 dimension {}: slap needs at least 2 state components (the planar position \
+                 first) and one control and one noise component",
+                model.state_dim(),
+                model.noise_dim()
+            ),
+        );
+    }
+    let half = match model.saturation() {
+        Saturation::Ball { radius } => 0.5 * radius / (nu as f64).sqrt(),
+        Saturation::Box { limit } => 0.5 * limit,
+    };
+    let u: Vec<f64> = (0..nu)
+        .map(|j| if j % 2 == 0 { half } else { -half })
+        .collect();
+    let err = crate::model::check::check_motion_jacobians(model, start, &u, dt);
+    if err.is_nan() || err > PLUGIN_DERIVATIVE_TOLERANCE {
+        return c.fail(
+            "robot.model",
+            format!(
+                "model {name:?}: its Jacobians differ from central finite differences by \
+                 {err:.3e} (relative) at the start state with u = {u:?}; the planner needs exact \
+                 Jacobians (slap::model::check::check_motion_jacobians)"
+            ),
+        );
+    }
+    Ok(())
+}
+
+/// A registered sensor held against finite differences at the start state.
+fn conforming_sensor(c: &Check, name: &str, sensor: &dyn Sensor, start: &[f64]) -> Result<()> {
+    let n = start.len();
+    let err = crate::model::check::check_sensor_jacobian(sensor, start);
+    let s = DMatrix::from_fn(n, n, |i, j| if i == j { 0.01 } else { 0.002 });
+    let info = crate::model::check::check_info_gradient(sensor, start, &s);
+    for (what, err) in [
+        ("observation Jacobian", err),
+        ("information-cost gradient", info),
+    ] {
+        if err.is_nan() || err > PLUGIN_DERIVATIVE_TOLERANCE {
+            return c.fail(
+                "sensor.kind",
+                format!(
+                    "sensor {name:?}: its {what} differs from central finite differences by \
+                     {err:.3e} (relative) at the start state (slap::model::check)"
+                ),
+            );
+        }
+    }
+    Ok(())
+}
+
+/// `[belief]` and its prior.
+fn belief(c: &Check, spec: &ScenarioSpec, start: &[f64]) -> Result<BeliefConfig> {
     let b = &spec.belief;
+    let nx = start.len();
     let particles = c.count(
         "belief.particles",
         b.particles,
         1,
         (MAX_PARTICLES, "MAX_PARTICLES"),
     )?;
-    if b.initial.is_empty() {
-        return c.fail("belief.initial", "needs at least one component");
-    }
-    let mut components = Vec::with_capacity(b.initial.len());
-    for (i, comp) in b.initial.iter().enumerate() {
-        let key = |f: &str| format!("belief.initial[{i}].{f}");
-        let weight = c.positive(&key("weight"), comp.weight)?;
-        let kind = match comp.kind {
-            ComponentKindSpec::Gaussian => {
-                for (f, present) in [("low", comp.low.is_some()), ("high", comp.high.is_some())] {
-                    if present {
-                        return c.fail(key(f), "only applies to kind = \"uniform\"");
-                    }
-                }
-                let (Some(mean), Some(std)) = (&comp.mean, &comp.std) else {
-                    let f = if comp.mean.is_none() { "mean" } else { "std" };
-                    return c.fail(
-                        key(f),
-                        "missing: a Gaussian component needs `mean` and `std`",
-                    );
-                };
-                let mean = c.vector(&key("mean"), mean, nx)?;
-                let std = c.vector(&key("std"), std, nx)?;
-                for (j, s) in std.iter().enumerate() {
-                    c.positive(&format!("{}[{j}]", key("std")), *s)?;
-                }
-                ComponentKind::Gaussian { mean, std }
-            }
-            ComponentKindSpec::Uniform => {
-                for (f, present) in [("mean", comp.mean.is_some()), ("std", comp.std.is_some())] {
-                    if present {
-                        return c.fail(key(f), "only applies to kind = \"gaussian\"");
-                    }
-                }
-                let (Some(low), Some(high)) = (&comp.low, &comp.high) else {
-                    let f = if comp.low.is_none() { "low" } else { "high" };
-                    return c.fail(
-                        key(f),
-                        "missing: a uniform component needs `low` and `high`",
-                    );
-                };
-                let low = c.vector(&key("low"), low, nx)?;
-                let high = c.vector(&key("high"), high, nx)?;
-                for j in 0..nx {
-                    if low[j] >= high[j] {
-                        return c.fail(
-                            format!("{}[{j}]", key("high")),
-                            format!("{} must exceed low[{j}] = {}", high[j], low[j]),
-                        );
-                    }
-                }
-                ComponentKind::Uniform { low, high }
-            }
-        };
-        components.push(Component { weight, kind });
-    }
-    let wsum: f64 = components.iter().map(|c| c.weight).sum();
-    if (wsum - 1.0).abs() > 1e-9 {
-        return c.fail(
-            "belief.initial",
-            format!("component weights must sum to 1, they sum to {wsum}"),
-        );
-    }
-    let initial = InitialBelief { components };
-    if let Err(e) = initial.validate(nx) {
-        return c.fail("belief.initial", e.to_string());
-    }
+    let initial = prior(c, &b.initial, nx)?;
     let resample_threshold = b.resample_threshold.unwrap_or(0.5);
     c.finite("belief.resample_threshold", resample_threshold)?;
     if !(0.0..=1.0).contains(&resample_threshold) {
@@ -423,28 +582,12 @@ pub fn validate(spec: &ScenarioSpec, file: &Path) -> Result<Scenario> {
         b.injection_fraction.unwrap_or(0.0),
     )?;
     let injection_region = match b.injection_region {
-        Some(region) => {
-            for (i, corner) in region.iter().enumerate() {
-                for (j, v) in corner.iter().enumerate() {
-                    c.coordinate(&format!("belief.injection_region[{i}][{j}]"), *v)?;
-                }
-            }
-            if !(region[0][0] < region[1][0] && region[0][1] < region[1][1]) {
-                return c.fail(
-                    "belief.injection_region",
-                    format!(
-                        "must be [[x_min, y_min], [x_max, y_max]] with x_min < x_max and \
-                         y_min < y_max, got {region:?}"
-                    ),
-                );
-            }
-            region
-        }
+        Some(region) => injection_region(c, region)?,
         None => {
             // The start, the goal and the landmarks, grown by 1 m (positions are checked
-            // above to be finite and within MAX_COORDINATE; a short goal is refused below).
+            // to be finite and within MAX_COORDINATE; a short goal is refused later).
             let xy = |v: &[f64]| v.get(..2).map(|p| [p[0], p[1]]);
-            let points = xy(&start)
+            let points = xy(start)
                 .into_iter()
                 .chain(xy(&spec.goal.state))
                 .chain(spec.landmarks.iter().map(|l| l.position));
@@ -462,9 +605,118 @@ pub fn validate(spec: &ScenarioSpec, file: &Path) -> Result<Scenario> {
         None | Some(EstimatorKind::Map) => Estimator::Map,
         Some(EstimatorKind::Mean) => Estimator::Mean,
     };
+    Ok(BeliefConfig {
+        particles,
+        initial,
+        filter: FilterSettings {
+            resample_threshold,
+            outlier_probability,
+            roughening,
+            injection_fraction,
+            injection_region,
+        },
+        estimator,
+    })
+}
 
-    // Goal.
-    let g = &spec.goal;
+/// `belief.injection_region`.
+fn injection_region(c: &Check, region: [[f64; 2]; 2]) -> Result<[[f64; 2]; 2]> {
+    for (i, corner) in region.iter().enumerate() {
+        for (j, v) in corner.iter().enumerate() {
+            c.coordinate(&format!("belief.injection_region[{i}][{j}]"), *v)?;
+        }
+    }
+    if !(region[0][0] < region[1][0] && region[0][1] < region[1][1]) {
+        return c.fail(
+            "belief.injection_region",
+            format!(
+                "must be [[x_min, y_min], [x_max, y_max]] with x_min < x_max and \
+                 y_min < y_max, got {region:?}"
+            ),
+        );
+    }
+    Ok(region)
+}
+
+/// `[[belief.initial]]`: the mixture prior.
+fn prior(c: &Check, spec: &[ComponentSpec], nx: usize) -> Result<InitialBelief> {
+    if spec.is_empty() {
+        return c.fail("belief.initial", "needs at least one component");
+    }
+    let mut components = Vec::with_capacity(spec.len());
+    for (i, comp) in spec.iter().enumerate() {
+        components.push(component(c, i, comp, nx)?);
+    }
+    let wsum: f64 = components.iter().map(|c| c.weight).sum();
+    if (wsum - 1.0).abs() > 1e-9 {
+        return c.fail(
+            "belief.initial",
+            format!("component weights must sum to 1, they sum to {wsum}"),
+        );
+    }
+    let initial = InitialBelief { components };
+    if let Err(e) = initial.validate(nx) {
+        return c.fail("belief.initial", e.to_string());
+    }
+    Ok(initial)
+}
+
+/// `belief.initial[i]`.
+fn component(c: &Check, i: usize, comp: &ComponentSpec, nx: usize) -> Result<Component> {
+    let key = |f: &str| format!("belief.initial[{i}].{f}");
+    let weight = c.positive(&key("weight"), comp.weight)?;
+    let kind = match comp.kind {
+        ComponentKindSpec::Gaussian => {
+            for (f, present) in [("low", comp.low.is_some()), ("high", comp.high.is_some())] {
+                if present {
+                    return c.fail(key(f), "only applies to kind = \"uniform\"");
+                }
+            }
+            let (Some(mean), Some(std)) = (&comp.mean, &comp.std) else {
+                let f = if comp.mean.is_none() { "mean" } else { "std" };
+                return c.fail(
+                    key(f),
+                    "missing: a Gaussian component needs `mean` and `std`",
+                );
+            };
+            let mean = c.vector(&key("mean"), mean, nx)?;
+            let std = c.vector(&key("std"), std, nx)?;
+            for (j, s) in std.iter().enumerate() {
+                c.positive(&format!("{}[{j}]", key("std")), *s)?;
+            }
+            ComponentKind::Gaussian { mean, std }
+        }
+        ComponentKindSpec::Uniform => {
+            for (f, present) in [("mean", comp.mean.is_some()), ("std", comp.std.is_some())] {
+                if present {
+                    return c.fail(key(f), "only applies to kind = \"gaussian\"");
+                }
+            }
+            let (Some(low), Some(high)) = (&comp.low, &comp.high) else {
+                let f = if comp.low.is_none() { "low" } else { "high" };
+                return c.fail(
+                    key(f),
+                    "missing: a uniform component needs `low` and `high`",
+                );
+            };
+            let low = c.vector(&key("low"), low, nx)?;
+            let high = c.vector(&key("high"), high, nx)?;
+            for j in 0..nx {
+                if low[j] >= high[j] {
+                    return c.fail(
+                        format!("{}[{j}]", key("high")),
+                        format!("{} must exceed low[{j}] = {}", high[j], low[j]),
+                    );
+                }
+            }
+            ComponentKind::Uniform { low, high }
+        }
+    };
+    Ok(Component { weight, kind })
+}
+
+/// `[goal]`.
+fn goal(c: &Check, g: &GoalSpec, nx: usize) -> Result<Goal> {
     if g.state.len() < 2 || g.state.len() > nx {
         let want = if nx == 2 {
             "2 entries (the position)".to_string()
@@ -476,7 +728,7 @@ pub fn validate(spec: &ScenarioSpec, file: &Path) -> Result<Scenario> {
             format!("must have {want}, got {}", g.state.len()),
         );
     }
-    let goal_state = c.vector("goal.state", &g.state, g.state.len())?;
+    let state = c.vector("goal.state", &g.state, g.state.len())?;
     let radius = c.positive("goal.radius", g.radius)?;
     let probability = c.finite("goal.probability", g.probability)?;
     if !(probability > 0.0 && probability < 1.0) {
@@ -485,8 +737,20 @@ pub fn validate(spec: &ScenarioSpec, file: &Path) -> Result<Scenario> {
             format!("must lie strictly between 0 and 1, got {probability}"),
         );
     }
+    Ok(Goal {
+        state,
+        radius,
+        probability,
+    })
+}
 
-    // Sensor and landmarks.
+/// `[sensor]` and `[[landmarks]]`.
+fn sensor(
+    c: &Check,
+    spec: &ScenarioSpec,
+    model: &dyn MotionModel,
+    plugins: &Plugins,
+) -> Result<Arc<dyn Sensor>> {
     let s = &spec.sensor;
     c.count(
         "landmarks",
@@ -505,34 +769,74 @@ pub fn validate(spec: &ScenarioSpec, file: &Path) -> Result<Scenario> {
         Some(v) => Some(c.positive("sensor.max_range", v)?),
         None => None,
     };
-    let aggregation = match s.info_aggregation {
-        AggregationKind::Sum => {
-            if s.softmin_temperature.is_some() {
-                return c.fail(
-                    "sensor.softmin_temperature",
-                    "only applies to info_aggregation = \"softmin\"",
-                );
+    match &s.kind {
+        SensorKind::RangeBearing => {
+            if s.params.is_some() {
+                return c.fail("sensor.params", "only applies to a registered sensor kind");
             }
-            InfoAggregation::Sum
+            let aggregation = match s.info_aggregation {
+                AggregationKind::Sum => {
+                    if s.softmin_temperature.is_some() {
+                        return c.fail(
+                            "sensor.softmin_temperature",
+                            "only applies to info_aggregation = \"softmin\"",
+                        );
+                    }
+                    InfoAggregation::Sum
+                }
+                AggregationKind::Softmin => InfoAggregation::Softmin {
+                    temperature: c.positive(
+                        "sensor.softmin_temperature",
+                        s.softmin_temperature.unwrap_or(0.1),
+                    )?,
+                },
+            };
+            let noise = |key: &str, n: &Option<NoiseSpec>| match n {
+                Some(n) => c.noise(key, n),
+                None => c.fail(
+                    key,
+                    "missing: `{ sigma0 = .., kappa = .. }` of the range-bearing sensor",
+                ),
+            };
+            Ok(Arc::new(RangeBearing {
+                landmarks,
+                range: noise("sensor.range", &s.range)?,
+                bearing: noise("sensor.bearing", &s.bearing)?,
+                max_range,
+                heading_index: model.heading_index(),
+                aggregation,
+            }))
         }
-        AggregationKind::Softmin => InfoAggregation::Softmin {
-            temperature: c.positive(
-                "sensor.softmin_temperature",
-                s.softmin_temperature.unwrap_or(0.1),
-            )?,
-        },
-    };
-    let sensor = RangeBearing {
-        landmarks,
-        range: c.noise("sensor.range", &s.range)?,
-        bearing: c.noise("sensor.bearing", &s.bearing)?,
-        max_range,
-        heading_index: model.heading_index(),
-        aggregation,
-    };
+        SensorKind::Custom(name) => {
+            let Some(factory) = plugins.sensor(name) else {
+                return c.fail(
+                    "sensor.kind",
+                    format!(
+                        "unknown sensor {name:?}: the shipped sensor is \"range_bearing\"{}",
+                        plugins.sensor_names_hint()
+                    ),
+                );
+            };
+            let context = SensorContext {
+                spec: s,
+                landmarks: &landmarks,
+                heading_index: model.heading_index(),
+                state_dim: model.state_dim(),
+            };
+            let sensor = factory(&context).map_err(|message| Error::Scenario {
+                file: c.file.to_path_buf(),
+                key: "sensor.params".into(),
+                message: format!("sensor {name:?}: {message}"),
+            })?;
+            let start = c.vector("robot.start", &spec.robot.start, model.state_dim())?;
+            conforming_sensor(c, name, sensor.as_ref(), &start)?;
+            Ok(sensor)
+        }
+    }
+}
 
-    // Planner.
-    let p = &spec.planner;
+/// `[planner]` with `[planner.barrier]` and `[planner.solver]`.
+fn planner(c: &Check, p: &PlannerSpec, nu: usize) -> Result<PlannerSettings> {
     let mut planner = PlannerSettings::new(nu);
     planner.horizon = c.count(
         "planner.horizon",
@@ -561,7 +865,9 @@ pub fn validate(spec: &ScenarioSpec, file: &Path) -> Result<Scenario> {
     planner.min_horizon = min_horizon;
     planner.horizon_mode = p.horizon_mode;
     planner.info_weight = c.non_negative("planner.info_weight", p.info_weight)?;
-    planner.effort_weight = c.vector("planner.effort_weight", &p.effort_weight, nu)?;
+    if let Some(w) = &p.effort_weight {
+        planner.effort_weight = c.vector("planner.effort_weight", w, nu)?;
+    }
     for (i, v) in planner.effort_weight.iter().enumerate() {
         c.positive(&format!("planner.effort_weight[{i}]"), *v)?;
     }
@@ -583,9 +889,15 @@ pub fn validate(spec: &ScenarioSpec, file: &Path) -> Result<Scenario> {
     if let Some(t) = p.goal_tolerance {
         planner.goal_tolerance = c.positive("planner.goal_tolerance", t)?;
     }
-    let bs = p.barrier.clone().unwrap_or_default();
+    planner.barrier = barrier(c, &p.barrier.clone().unwrap_or_default())?;
+    planner.solver = solver(c, &p.solver.clone().unwrap_or_default())?;
+    Ok(planner)
+}
+
+/// `[planner.barrier]`.
+fn barrier(c: &Check, bs: &BarrierSpec) -> Result<BarrierSettings> {
     let d = BarrierSettings::default();
-    planner.barrier = BarrierSettings {
+    Ok(BarrierSettings {
         weight: c.non_negative("planner.barrier.M", bs.m.unwrap_or(d.weight))?,
         q: {
             let q = c.finite("planner.barrier.q", bs.q.unwrap_or(d.q))?;
@@ -614,10 +926,13 @@ pub fn validate(spec: &ScenarioSpec, file: &Path) -> Result<Scenario> {
             "planner.barrier.axis_weight",
             bs.axis_weight.unwrap_or(d.axis_weight),
         )?,
-    };
-    let ss = p.solver.clone().unwrap_or_default();
+    })
+}
+
+/// `[planner.solver]`.
+fn solver(c: &Check, ss: &SolverSpec) -> Result<SolverSettings> {
     let sd = SolverSettings::default();
-    planner.solver = SolverSettings {
+    Ok(SolverSettings {
         tolerance: c.positive(
             "planner.solver.tolerance",
             ss.tolerance.unwrap_or(sd.tolerance),
@@ -667,53 +982,60 @@ pub fn validate(spec: &ScenarioSpec, file: &Path) -> Result<Scenario> {
             (MAX_INNER_ITERATIONS, "MAX_INNER_ITERATIONS"),
         )?,
         ..sd
-    };
+    })
+}
 
-    // The goal must be reachable from every component of the prior within K steps.
-    if let Some(vmax) = model.max_planar_speed() {
-        let reach = planner.horizon as f64 * dt * vmax;
-        let centres: Vec<(String, [f64; 2])> = initial
-            .components
-            .iter()
-            .enumerate()
-            .map(|(i, comp)| {
-                let p = match &comp.kind {
-                    ComponentKind::Gaussian { mean, .. } => [mean[0], mean[1]],
-                    ComponentKind::Uniform { low, high } => {
-                        [(low[0] + high[0]) / 2.0, (low[1] + high[1]) / 2.0]
-                    }
-                };
-                (format!("belief.initial[{i}]"), p)
-            })
-            .chain(std::iter::once((
-                "robot.start".to_string(),
-                [start[0], start[1]],
-            )))
-            .collect();
-        for (what, p) in centres {
-            let distance = (goal_state[0] - p[0]).hypot(goal_state[1] - p[1]);
-            if distance > reach {
-                return c.fail(
-                    "planner.horizon",
-                    format!(
-                        "goal out of reach: {what} is {distance:.3} m from the goal but K·dt·v_max = {} · {dt} s · {vmax:.4} m/s = {reach:.3} m; raise planner.horizon or the speed bound",
-                        planner.horizon
-                    ),
-                );
-            }
+/// The goal must be reachable from every component of the prior within `K` steps.
+fn reachable(
+    c: &Check,
+    model: &dyn MotionModel,
+    initial: &InitialBelief,
+    start: &[f64],
+    goal: &[f64],
+    planner: &PlannerSettings,
+    dt: f64,
+) -> Result<()> {
+    let Some(vmax) = model.max_planar_speed() else {
+        return Ok(());
+    };
+    let reach = planner.horizon as f64 * dt * vmax;
+    let centres = initial
+        .components
+        .iter()
+        .enumerate()
+        .map(|(i, comp)| {
+            let p = match &comp.kind {
+                ComponentKind::Gaussian { mean, .. } => [mean[0], mean[1]],
+                ComponentKind::Uniform { low, high } => {
+                    [(low[0] + high[0]) / 2.0, (low[1] + high[1]) / 2.0]
+                }
+            };
+            (format!("belief.initial[{i}]"), p)
+        })
+        .chain(std::iter::once((
+            "robot.start".to_string(),
+            [start[0], start[1]],
+        )));
+    for (what, p) in centres {
+        let distance = (goal[0] - p[0]).hypot(goal[1] - p[1]);
+        if distance > reach {
+            return c.fail(
+                "planner.horizon",
+                format!(
+                    "goal out of reach: {what} is {distance:.3} m from the goal but K·dt·v_max = {} · {dt} s · {vmax:.4} m/s = {reach:.3} m; raise planner.horizon or the speed bound",
+                    planner.horizon
+                ),
+            );
         }
     }
+    Ok(())
+}
 
-    let max_output_particles = c.count(
-        "output.max_particles",
-        spec.output.max_particles.unwrap_or(200),
-        1,
-        (MAX_PARTICLES, "MAX_PARTICLES"),
-    )?;
-
-    let ts = spec.tracker.clone().unwrap_or_default();
+/// `[tracker]`.
+fn tracker(c: &Check, spec: Option<&TrackerSpec>) -> Result<TrackerSettings> {
+    let ts = spec.cloned().unwrap_or_default();
     let td = TrackerSettings::default();
-    let tracker = TrackerSettings {
+    Ok(TrackerSettings {
         position_noise: c.positive(
             "tracker.position_noise",
             ts.position_noise.unwrap_or(td.position_noise),
@@ -730,64 +1052,5 @@ pub fn validate(spec: &ScenarioSpec, file: &Path) -> Result<Scenario> {
             "tracker.angle_process_noise",
             ts.angle_process_noise.unwrap_or(td.angle_process_noise),
         )?,
-    };
-
-    let obstacles = super::obstacles::setup(
-        spec,
-        file,
-        model.as_ref(),
-        &balls,
-        &footprint,
-        &start,
-        &goal_state,
-        planner.barrier.axis_points,
-    )?;
-
-    let faults = crate::sim::FaultSettings::validate(
-        spec.faults.as_ref(),
-        file,
-        dt,
-        nx,
-        sensor.landmarks.len(),
-        &obstacles.world,
-    )?;
-
-    Ok(Scenario {
-        name: spec.name.clone(),
-        source: file.to_path_buf(),
-        seed: spec.seed,
-        dt,
-        max_steps,
-        robot: Robot {
-            model,
-            start,
-            balls,
-            footprint,
-        },
-        belief: BeliefConfig {
-            particles,
-            initial,
-            filter: FilterSettings {
-                resample_threshold,
-                outlier_probability,
-                roughening,
-                injection_fraction,
-                injection_region,
-            },
-            estimator,
-        },
-        goal: Goal {
-            state: goal_state,
-            radius,
-            probability,
-        },
-        sensor,
-        planner,
-        max_output_particles,
-        world: obstacles.world,
-        barrier_frames: obstacles.barrier_frames,
-        tracker,
-        homotopy_ellipses: obstacles.homotopy_ellipses,
-        faults,
     })
 }

@@ -240,7 +240,7 @@ pub fn run(scenario: &Scenario, seed: u64) -> Result<RunRecord> {
 /// Only for failures before the loop starts (sampling the prior, filter settings).
 pub fn run_variant(scenario: &Scenario, seed: u64, variant: LoopVariant) -> Result<RunRecord> {
     let model = scenario.robot.model.as_ref();
-    let sensor = &scenario.sensor;
+    let sensor = scenario.sensor.as_ref();
     let dt = scenario.dt;
     let nu = model.control_dim();
     let mut rng_process = stream(seed, STREAM_PROCESS);
@@ -633,7 +633,7 @@ pub fn run_variant(scenario: &Scenario, seed: u64, variant: LoopVariant) -> Resu
         version: env!("CARGO_PKG_VERSION").to_string(),
         summary,
         world: WorldRecord {
-            landmarks: sensor.landmarks.iter().map(|l| l.position).collect(),
+            landmarks: scenario.landmarks.clone(),
             goal: goal.state.clone(),
             goal_radius: goal.radius,
             footprint: scenario.robot.footprint,

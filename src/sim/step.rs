@@ -126,7 +126,7 @@ impl<'a> LoopState<'a> {
         };
         let req = PlanRequest {
             model,
-            sensor: &sc.sensor,
+            sensor: sc.sensor.as_ref(),
             dt,
             horizon: k,
             x_hat: &x_hat,
@@ -146,12 +146,12 @@ impl<'a> LoopState<'a> {
         };
         let x_next = true_step(model, &self.x, &u, dt, &mut self.rng_process);
         super::run::check_finite("true state after the motion model's step", self.t, &x_next)?;
-        let (z, mask) = sense(&sc.sensor, &x_next, &mut self.rng_sensor);
+        let (z, mask) = sense(sc.sensor.as_ref(), &x_next, &mut self.rng_sensor);
         self.filter
             .update(
                 &mut self.particles,
                 model,
-                &sc.sensor,
+                sc.sensor.as_ref(),
                 &u,
                 dt,
                 &z,
