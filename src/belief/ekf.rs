@@ -158,7 +158,9 @@ impl GaussianBelief {
     }
 
     /// EKF measurement update with the readings `z` whose `mask` entry is `true` (module
-    /// docs). Without visible readings the belief is unchanged.
+    /// docs). Without visible readings the belief is unchanged. Readings without landmark
+    /// labels are first assigned to landmarks by [`Sensor::associate`] (nearest neighbour);
+    /// the readings it leaves unassigned (outside its gate) are not used.
     ///
     /// # Errors
     /// [`Error::InvalidInput`] if `z`/`mask` do not have `sensor.dim_z()` entries, a visible
@@ -181,13 +183,19 @@ impl GaussianBelief {
                 mask.len()
             )));
         }
-        let rows: Vec<usize> = (0..m).filter(|&k| mask[k]).collect();
-        if let Some(&k) = rows.iter().find(|&&k| !z[k].is_finite()) {
+        if let Some(k) = (0..m).find(|&k| mask[k] && !z[k].is_finite()) {
             return Err(Error::InvalidInput(format!(
                 "EKF update: visible reading {k} is not finite ({})",
                 z[k]
             )));
         }
+        // Unlabelled readings: assigned to landmarks first (nearest neighbour).
+        let associated = sensor.associate(&self.mean, &self.cov, z, mask);
+        let (z, mask) = match &associated {
+            Some((z, mask)) => (z.as_slice(), mask.as_slice()),
+            None => (z, mask),
+        };
+        let rows: Vec<usize> = (0..m).filter(|&k| mask[k]).collect();
         if rows.is_empty() {
             return Ok(EkfReport {
                 visible: 0,

@@ -62,9 +62,7 @@ pub fn reweight(
     reweight_robust(particles, sensor, z, mask, 0.0)
 }
 
-/// Half-width (in standard deviations) of the uniform outlier component of
-/// [`reweight_robust`]: its density is `1/(2·OUTLIER_HALF_WIDTH·σ_k)`.
-pub const OUTLIER_HALF_WIDTH: f64 = 10.0;
+pub use crate::model::OUTLIER_HALF_WIDTH;
 
 /// [`reweight`] with a heavy-tailed likelihood: each reading is an inlier with probability
 /// `1 − ε` or an outlier (garbage) with probability `ε = outlier_probability` (the
@@ -79,6 +77,10 @@ pub const OUTLIER_HALF_WIDTH: f64 = 10.0;
 /// garbage. With `ε = 0` this is exactly [`reweight`]. With `ε > 0` depletion means that no
 /// particle has a single reading whose Gaussian term beats the outlier floor (nothing is
 /// explained: a kidnapped robot, not an outlier); the weights are left unchanged then.
+///
+/// The per-particle terms are [`Sensor::log_likelihood`]'s: the formulas above for sensors
+/// with labelled readings (its provided form), the likelihood marginalised over the data
+/// association for unlabelled ones ([`crate::model::Association::Unlabelled`]).
 ///
 /// # Errors
 /// As [`reweight`]; [`Error::InvalidInput`] if `outlier_probability` is not in `[0, 1)`.
@@ -106,38 +108,13 @@ pub fn reweight_robust(
         });
     }
     let mut scratch = vec![0.0; 3 * sensor.dim_z()];
-    let m = sensor.dim_z();
-    let (mut zhat, mut std, mut res) = (vec![0.0; m], vec![0.0; m], vec![0.0; m]);
-    let half_ln_2pi = 0.5 * (2.0 * std::f64::consts::PI).ln();
     let mut log_w = Vec::with_capacity(particles.len());
     let mut min_chi2 = f64::INFINITY;
     let mut most_inliers = 0;
-    // ln of the inlier weight and of the outlier floor per σ (ε > 0 only).
-    let (ln_in, ln_floor) = ((1.0 - eps).ln(), (eps / (2.0 * OUTLIER_HALF_WIDTH)).ln());
     for i in 0..particles.len() {
         let x = particles.state(i);
-        // ε = 0: the Gaussian log-likelihood from the sensor's fused terms.
-        let (chi2, ll, inliers) = if eps == 0.0 {
-            let (chi2, log_norm) = sensor.likelihood_terms(x, z, mask, &mut scratch);
-            (chi2, -0.5 * chi2 - log_norm, 0)
-        } else {
-            sensor.observe(x, &mut zhat);
-            sensor.noise_std(x, &mut std);
-            sensor.residual(z, &zhat, &mut res);
-            let mut chi2 = 0.0;
-            let mut robust = 0.0;
-            let mut inliers = 0;
-            for k in (0..m).filter(|&k| mask[k]) {
-                let e = res[k] / std[k];
-                chi2 += e * e;
-                let gauss = ln_in - 0.5 * e * e - half_ln_2pi;
-                if gauss > ln_floor {
-                    inliers += 1;
-                }
-                robust += log_sum_exp(&[gauss, ln_floor]) - std[k].ln();
-            }
-            (chi2, robust, inliers)
-        };
+        let terms = sensor.log_likelihood(x, z, mask, eps, &mut scratch);
+        let (chi2, ll, inliers) = (terms.chi2, terms.log_likelihood, terms.inliers);
         if ll.is_nan() || ll == f64::INFINITY {
             return Err(Error::NonFinite {
                 quantity: format!(

@@ -14,12 +14,16 @@
 
 pub mod check;
 mod holonomic;
+mod landmarks;
 mod mecanum;
 mod range_bearing;
+mod visibility;
 
 pub use holonomic::Holonomic2d;
+pub use landmarks::{Association, LandmarkSensor, Readings, MAX_LANDMARK_SENSOR_STATE};
 pub use mecanum::{Mecanum, MecanumGeometry};
 pub use range_bearing::{InfoAggregation, Landmark, NoiseGrowth, RangeBearing};
+pub use visibility::Visibility;
 
 use nalgebra::DMatrix;
 
@@ -195,20 +199,65 @@ pub trait Sensor: Send + Sync {
         mask: &[bool],
         scratch: &mut [f64],
     ) -> (f64, f64) {
-        let m = self.dim_z();
-        let (zhat, rest) = scratch.split_at_mut(m);
-        let (std, rest) = rest.split_at_mut(m);
-        let res = &mut rest[..m];
-        self.observe(x, zhat);
-        self.noise_std(x, std);
-        self.residual(z, zhat, res);
-        let (mut chi2, mut log_norm) = (0.0, 0.0);
-        for k in (0..m).filter(|&k| mask[k]) {
-            let e = res[k] / std[k];
-            chi2 += e * e;
-            log_norm += std[k].ln() + HALF_LN_2PI;
-        }
-        (chi2, log_norm)
+        gaussian_likelihood_terms(self, x, z, mask, scratch)
+    }
+
+    /// The log-likelihood `ln p(z | x)` of the readings `z` with `mask[k] = true` at the state
+    /// `x`, for the particle filter (called once per particle and reading), with an outlier
+    /// probability `ε = outlier_probability` in `[0, 1)`.
+    ///
+    /// Provided for readings whose slots are labelled (slot `k` is always the same quantity,
+    /// independent Gaussian noise `σ_k(x)`):
+    ///
+    /// * `ε = 0`: from [`Sensor::likelihood_terms`], `ln p = −½χ² − Σ_k (ln σ_k + ½ ln 2π)`;
+    /// * `ε > 0`: each reading is an inlier with probability `1 − ε` or garbage
+    ///   ("Gaussian + uniform", Thrun, Burgard and Fox, *Probabilistic Robotics*, §6.3):
+    ///   `p(z_k | x) = (1 − ε) N(r_k; 0, σ_k²) + ε/(2 W σ_k)`, `W =` [`OUTLIER_HALF_WIDTH`],
+    ///   summed in log space; `inliers` counts the readings whose Gaussian term beats that
+    ///   floor.
+    ///
+    /// A sensor whose readings carry no label (the slot does not say which landmark a
+    /// reading came from) overrides it with the likelihood marginalised over the data
+    /// association ([`LandmarkSensor`] with [`Association::Unlabelled`]). `scratch` holds at
+    /// least `3·dim_z` numbers.
+    fn log_likelihood(
+        &self,
+        x: &[f64],
+        z: &[f64],
+        mask: &[bool],
+        outlier_probability: f64,
+        scratch: &mut [f64],
+    ) -> LikelihoodTerms {
+        labelled_log_likelihood(self, x, z, mask, outlier_probability, scratch)
+    }
+
+    /// Draws a simulated reading at the true state `x` into `z` and which readings exist into
+    /// `mask` (`dim_z` entries each), from `rng`.
+    ///
+    /// Provided: `z = h(x) + v`, `v ~ N(0, diag σ²(x))` ([`Sensor::observe`],
+    /// [`Sensor::noise_std`]), one standard-normal draw per slot in slot order (visible or
+    /// not, so the stream does not depend on visibility), angular components wrapped by
+    /// [`Sensor::residual`]`(z, 0)`; `mask` from [`Sensor::visible`]. A sensor whose readings
+    /// carry no label overrides it to put its readings in slots that say nothing about which
+    /// landmark gave them.
+    fn simulate(&self, x: &[f64], rng: &mut dyn rand::Rng, z: &mut [f64], mask: &mut [bool]) {
+        gaussian_simulate(self, x, rng, z, mask)
+    }
+
+    /// Data association for a filter that needs labelled readings (the EKF): the readings `z`
+    /// (`mask`) rewritten into landmark order, given the Gaussian belief `N(x, cov)`, or
+    /// `None` when the readings are labelled already (provided: `None`).
+    /// [`Association::Unlabelled`] sensors assign each reading to its nearest landmark in
+    /// the Mahalanobis sense (docs/belief.md).
+    fn associate(
+        &self,
+        x: &[f64],
+        cov: &DMatrix<f64>,
+        z: &[f64],
+        mask: &[bool],
+    ) -> Option<(Vec<f64>, Vec<bool>)> {
+        let _ = (x, cov, z, mask);
+        None
     }
 
     /// Information cost `tr(W(x) S)` at the MAP state `x` for the deviation second moment
@@ -244,6 +293,126 @@ pub trait Sensor: Send + Sync {
             }
         }
     }
+}
+
+/// The provided [`Sensor::likelihood_terms`]: labelled Gaussian readings.
+pub(crate) fn gaussian_likelihood_terms<S: Sensor + ?Sized>(
+    s: &S,
+    x: &[f64],
+    z: &[f64],
+    mask: &[bool],
+    scratch: &mut [f64],
+) -> (f64, f64) {
+    let m = s.dim_z();
+    let (zhat, rest) = scratch.split_at_mut(m);
+    let (std, rest) = rest.split_at_mut(m);
+    let res = &mut rest[..m];
+    s.observe(x, zhat);
+    s.noise_std(x, std);
+    s.residual(z, zhat, res);
+    let (mut chi2, mut log_norm) = (0.0, 0.0);
+    for k in (0..m).filter(|&k| mask[k]) {
+        let e = res[k] / std[k];
+        chi2 += e * e;
+        log_norm += std[k].ln() + HALF_LN_2PI;
+    }
+    (chi2, log_norm)
+}
+
+/// The provided [`Sensor::log_likelihood`]: labelled readings, Gaussian or Gaussian + uniform.
+pub(crate) fn labelled_log_likelihood<S: Sensor + ?Sized>(
+    s: &S,
+    x: &[f64],
+    z: &[f64],
+    mask: &[bool],
+    outlier_probability: f64,
+    scratch: &mut [f64],
+) -> LikelihoodTerms {
+    let eps = outlier_probability;
+    if eps == 0.0 {
+        let (chi2, log_norm) = s.likelihood_terms(x, z, mask, scratch);
+        return LikelihoodTerms {
+            log_likelihood: -0.5 * chi2 - log_norm,
+            chi2,
+            inliers: 0,
+        };
+    }
+    let m = s.dim_z();
+    let (zhat, rest) = scratch.split_at_mut(m);
+    let (std, rest) = rest.split_at_mut(m);
+    let res = &mut rest[..m];
+    s.observe(x, zhat);
+    s.noise_std(x, std);
+    s.residual(z, zhat, res);
+    let (ln_in, ln_floor) = ((1.0 - eps).ln(), (eps / (2.0 * OUTLIER_HALF_WIDTH)).ln());
+    let (mut chi2, mut robust, mut inliers) = (0.0, 0.0, 0);
+    for k in (0..m).filter(|&k| mask[k]) {
+        let e = res[k] / std[k];
+        chi2 += e * e;
+        let gauss = ln_in - 0.5 * e * e - HALF_LN_2PI;
+        if gauss > ln_floor {
+            inliers += 1;
+        }
+        robust += ln_add_exp(gauss, ln_floor) - std[k].ln();
+    }
+    LikelihoodTerms {
+        log_likelihood: robust,
+        chi2,
+        inliers,
+    }
+}
+
+/// The provided [`Sensor::simulate`]: labelled readings with Gaussian noise.
+pub(crate) fn gaussian_simulate<S: Sensor + ?Sized>(
+    s: &S,
+    x: &[f64],
+    rng: &mut dyn rand::Rng,
+    z: &mut [f64],
+    mask: &mut [bool],
+) {
+    let nz = s.dim_z();
+    let mut noisy = vec![0.0; nz];
+    s.observe(x, &mut noisy);
+    let mut std = vec![0.0; nz];
+    s.noise_std(x, &mut std);
+    mask.iter_mut().for_each(|m| *m = true);
+    s.visible(x, mask);
+    for (v, sd) in noisy.iter_mut().zip(&std) {
+        let e: f64 = rand_distr::Distribution::sample(&rand_distr::StandardNormal, rng);
+        *v += sd * e;
+    }
+    let zero = vec![0.0; nz];
+    s.residual(&noisy, &zero, z);
+}
+
+/// What [`Sensor::log_likelihood`] gives the particle filter for one particle.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LikelihoodTerms {
+    /// `ln p(z | x)` over the visible readings; `−∞` for a zero likelihood. NaN or `+∞` (a
+    /// broken sensor) is an error for the filter.
+    pub log_likelihood: f64,
+    /// `χ²` of the visible readings under their best explanation (labelled readings:
+    /// `Σ_k (r_k/σ_k)²`; unlabelled: each reading's smallest `χ²` over the landmarks), for
+    /// the depletion and injection tests.
+    pub chi2: f64,
+    /// With an outlier probability `ε > 0`: readings whose inlier term beats the outlier
+    /// floor (0 when `ε = 0`).
+    pub inliers: usize,
+}
+
+/// Half-width (in standard deviations) of the uniform outlier component of the robust
+/// likelihood ([`Sensor::log_likelihood`] with `ε > 0`): its density is
+/// `1/(2·OUTLIER_HALF_WIDTH·σ_k)`.
+pub const OUTLIER_HALF_WIDTH: f64 = 10.0;
+
+/// `ln(eᵃ + eᵇ)`, stable (the maximum is factored out), as `belief::log_sum_exp(&[a, b])`
+/// computes it, bit for bit.
+pub(crate) fn ln_add_exp(a: f64, b: f64) -> f64 {
+    let m = f64::NEG_INFINITY.max(a).max(b);
+    if m == f64::NEG_INFINITY {
+        return m;
+    }
+    m + (0.0 + (a - m).exp() + (b - m).exp()).ln()
 }
 
 /// Relative step of the provided finite-difference [`Sensor::info_hessian`].

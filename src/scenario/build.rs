@@ -219,6 +219,7 @@ impl SensorSpec {
             range: Some(noise),
             bearing: Some(noise),
             max_range: None,
+            field_of_view: None,
             info_aggregation: Default::default(),
             softmin_temperature: None,
             params: None,

@@ -275,18 +275,23 @@ pub struct GoalSpec {
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct SensorSpec {
-    /// `"range_bearing"` (default) or a registered sensor's name.
+    /// `"range_bearing"` (default), `"range_only"`, `"bearing_only"`, `"unlabelled"` or a
+    /// registered sensor's name.
     #[serde(default, skip_serializing_if = "is_default")]
     pub kind: SensorKind,
-    /// Range noise growth (required for `range_bearing`).
+    /// Range noise growth (required for the kinds with ranges).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub range: Option<NoiseSpec>,
-    /// Bearing noise growth (required for `range_bearing`).
+    /// Bearing noise growth (required for the kinds with bearings).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub bearing: Option<NoiseSpec>,
-    /// Landmarks beyond this give nothing (m).
+    /// Landmarks beyond this give nothing (m). Required for `unlabelled`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub max_range: Option<f64>,
+    /// Full opening angle of the field of view (rad), centred on the heading (models with a
+    /// heading only). Default: all round.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub field_of_view: Option<f64>,
     /// `"sum"` (default, the paper's) or `"softmin"`.
     #[serde(default, skip_serializing_if = "is_default")]
     pub info_aggregation: AggregationKind,
@@ -546,14 +551,29 @@ pub enum SensorKind {
     /// Labelled range-bearing landmarks with light-dark noise (`"range_bearing"`, SPEC §1).
     #[default]
     RangeBearing,
+    /// Labelled range-only beacons (`"range_only"`).
+    RangeOnly,
+    /// Labelled bearing-only landmarks (`"bearing_only"`).
+    BearingOnly,
+    /// Range-bearing readings that do not say which landmark gave them (`"unlabelled"`).
+    Unlabelled,
     /// Any other name: a sensor registered with [`super::Plugins::with_sensor`].
     Custom(String),
+}
+
+impl SensorKind {
+    /// The names of the shipped kinds, as a scenario file writes them.
+    pub const SHIPPED: [&'static str; 4] =
+        ["range_bearing", "range_only", "bearing_only", "unlabelled"];
 }
 
 impl From<String> for SensorKind {
     fn from(name: String) -> Self {
         match name.as_str() {
             "range_bearing" => Self::RangeBearing,
+            "range_only" => Self::RangeOnly,
+            "bearing_only" => Self::BearingOnly,
+            "unlabelled" => Self::Unlabelled,
             _ => Self::Custom(name),
         }
     }
@@ -563,6 +583,9 @@ impl From<SensorKind> for String {
     fn from(kind: SensorKind) -> Self {
         match kind {
             SensorKind::RangeBearing => "range_bearing".into(),
+            SensorKind::RangeOnly => "range_only".into(),
+            SensorKind::BearingOnly => "bearing_only".into(),
+            SensorKind::Unlabelled => "unlabelled".into(),
             SensorKind::Custom(name) => name,
         }
     }

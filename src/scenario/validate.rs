@@ -3,14 +3,15 @@
 use super::plugins::{Plugins, SensorContext};
 use super::spec::{
     AggregationKind, BarrierSpec, ComponentKindSpec, ComponentSpec, EstimatorKind, GoalSpec,
-    ModelKind, NoiseSpec, PlannerSpec, RobotSpec, Scalar, ScenarioSpec, SensorKind, SolverSpec,
-    TrackerSpec,
+    ModelKind, NoiseSpec, PlannerSpec, RobotSpec, Scalar, ScenarioSpec, SensorKind, SensorSpec,
+    SolverSpec, TrackerSpec,
 };
 use super::{BeliefConfig, Footprint, Goal, Robot, Scenario};
 use crate::belief::{Component, ComponentKind, Estimator, FilterSettings, InitialBelief};
 use crate::model::{
-    Holonomic2d, InfoAggregation, Landmark, Mecanum, MecanumGeometry, MotionModel, NoiseGrowth,
-    RangeBearing, Saturation, Sensor,
+    Association, Holonomic2d, InfoAggregation, Landmark, LandmarkSensor, Mecanum, MecanumGeometry,
+    MotionModel, NoiseGrowth, RangeBearing, Readings, Saturation, Sensor, Visibility,
+    MAX_LANDMARK_SENSOR_STATE,
 };
 use crate::planner::{BarrierSettings, BodyBall, PlannerSettings, SolverSettings};
 use crate::world::TrackerSettings;
@@ -769,70 +770,199 @@ fn sensor(
         Some(v) => Some(c.positive("sensor.max_range", v)?),
         None => None,
     };
-    match &s.kind {
-        SensorKind::RangeBearing => {
-            if s.params.is_some() {
-                return c.fail("sensor.params", "only applies to a registered sensor kind");
-            }
-            let aggregation = match s.info_aggregation {
-                AggregationKind::Sum => {
-                    if s.softmin_temperature.is_some() {
-                        return c.fail(
-                            "sensor.softmin_temperature",
-                            "only applies to info_aggregation = \"softmin\"",
-                        );
-                    }
-                    InfoAggregation::Sum
-                }
-                AggregationKind::Softmin => InfoAggregation::Softmin {
-                    temperature: c.positive(
-                        "sensor.softmin_temperature",
-                        s.softmin_temperature.unwrap_or(0.1),
-                    )?,
-                },
-            };
-            let noise = |key: &str, n: &Option<NoiseSpec>| match n {
-                Some(n) => c.noise(key, n),
-                None => c.fail(
-                    key,
-                    "missing: `{ sigma0 = .., kappa = .. }` of the range-bearing sensor",
-                ),
-            };
-            Ok(Arc::new(RangeBearing {
-                landmarks,
-                range: noise("sensor.range", &s.range)?,
-                bearing: noise("sensor.bearing", &s.bearing)?,
-                max_range,
-                heading_index: model.heading_index(),
-                aggregation,
-            }))
-        }
-        SensorKind::Custom(name) => {
-            let Some(factory) = plugins.sensor(name) else {
-                return c.fail(
-                    "sensor.kind",
-                    format!(
-                        "unknown sensor {name:?}: the shipped sensor is \"range_bearing\"{}",
-                        plugins.sensor_names_hint()
-                    ),
-                );
-            };
-            let context = SensorContext {
-                spec: s,
-                landmarks: &landmarks,
-                heading_index: model.heading_index(),
-                state_dim: model.state_dim(),
-            };
-            let sensor = factory(&context).map_err(|message| Error::Scenario {
-                file: c.file.to_path_buf(),
-                key: "sensor.params".into(),
-                message: format!("sensor {name:?}: {message}"),
-            })?;
-            let start = c.vector("robot.start", &spec.robot.start, model.state_dim())?;
-            conforming_sensor(c, name, sensor.as_ref(), &start)?;
-            Ok(sensor)
-        }
+    if let SensorKind::Custom(name) = &s.kind {
+        return custom_sensor(c, spec, model, plugins, name, &landmarks);
     }
+    if s.params.is_some() {
+        return c.fail("sensor.params", "only applies to a registered sensor kind");
+    }
+    if !matches!(s.kind, SensorKind::RangeBearing)
+        && spec.faults.as_ref().is_some_and(|f| !f.dropout.is_empty())
+    {
+        return c.fail(
+            "faults.dropout",
+            format!(
+                "landmark dropout applies to the range_bearing sensor only, not {:?}",
+                String::from(s.kind.clone())
+            ),
+        );
+    }
+    let visibility = Visibility {
+        max_range,
+        field_of_view: field_of_view(c, s.field_of_view, model)?,
+    };
+    let aggregation = info_aggregation(c, s)?;
+    let heading_index = model.heading_index();
+    if model.state_dim() > MAX_LANDMARK_SENSOR_STATE {
+        return c.fail(
+            "sensor.kind",
+            format!(
+                "the shipped sensors support states of at most {MAX_LANDMARK_SENSOR_STATE} \
+                 components, the model has {}",
+                model.state_dim()
+            ),
+        );
+    }
+    let readings = sensor_readings(c, s)?;
+    let association = match s.kind {
+        SensorKind::Unlabelled => {
+            if max_range.is_none() {
+                return c.fail(
+                    "sensor.max_range",
+                    "missing: unlabelled landmarks need a range limit (the clutter density \
+                     is uniform over [0, max_range])",
+                );
+            }
+            Association::Unlabelled
+        }
+        _ => Association::Labelled,
+    };
+    if let (Readings::RangeBearing { range, bearing }, Association::Labelled, None) =
+        (readings, association, visibility.field_of_view)
+    {
+        // The paper's sensor (the IPOPT reference of `slap plan` rebuilds it).
+        return Ok(Arc::new(RangeBearing {
+            landmarks,
+            range,
+            bearing,
+            max_range,
+            heading_index,
+            aggregation,
+        }));
+    }
+    Ok(Arc::new(LandmarkSensor {
+        landmarks,
+        readings,
+        visibility,
+        heading_index,
+        aggregation,
+        association,
+    }))
+}
+
+/// `sensor.info_aggregation` and `sensor.softmin_temperature` (every shipped kind).
+fn info_aggregation(c: &Check, s: &SensorSpec) -> Result<InfoAggregation> {
+    Ok(match s.info_aggregation {
+        AggregationKind::Sum => {
+            if s.softmin_temperature.is_some() {
+                return c.fail(
+                    "sensor.softmin_temperature",
+                    "only applies to info_aggregation = \"softmin\"",
+                );
+            }
+            InfoAggregation::Sum
+        }
+        AggregationKind::Softmin => InfoAggregation::Softmin {
+            temperature: c.positive(
+                "sensor.softmin_temperature",
+                s.softmin_temperature.unwrap_or(0.1),
+            )?,
+        },
+    })
+}
+
+/// `sensor.field_of_view` (rad): in (0, 2π], on a model with a heading.
+fn field_of_view(c: &Check, fov: Option<f64>, model: &dyn MotionModel) -> Result<Option<f64>> {
+    let Some(f) = fov else { return Ok(None) };
+    let f = c.positive("sensor.field_of_view", f)?;
+    if f > std::f64::consts::TAU {
+        return c.fail(
+            "sensor.field_of_view",
+            format!("is the full opening angle in radians, at most 2π, got {f}"),
+        );
+    }
+    if model.heading_index().is_none() {
+        return c.fail(
+            "sensor.field_of_view",
+            format!(
+                "needs a robot model with a heading (it is centred on it); {} has none",
+                model.name()
+            ),
+        );
+    }
+    Ok(Some(f))
+}
+
+/// The reading components of a shipped kind: `range` and `bearing` are required where the
+/// kind has them and refused where it has not.
+fn sensor_readings(c: &Check, s: &SensorSpec) -> Result<Readings> {
+    let kind = String::from(s.kind.clone());
+    let noise = |key: &str, n: &Option<NoiseSpec>| match n {
+        Some(n) => c.noise(key, n),
+        None => c.fail(
+            key,
+            format!("missing: `{{ sigma0 = .., kappa = .. }}` of the {kind} sensor"),
+        ),
+    };
+    let refuse = |key: &str, n: &Option<NoiseSpec>| match n {
+        Some(_) => c.fail(
+            key,
+            format!("does not apply: the {kind} sensor has no such reading"),
+        ),
+        None => Ok(()),
+    };
+    Ok(match s.kind {
+        SensorKind::RangeOnly => {
+            refuse("sensor.bearing", &s.bearing)?;
+            Readings::Range {
+                range: noise("sensor.range", &s.range)?,
+            }
+        }
+        SensorKind::BearingOnly => {
+            refuse("sensor.range", &s.range)?;
+            Readings::Bearing {
+                bearing: noise("sensor.bearing", &s.bearing)?,
+            }
+        }
+        _ => Readings::RangeBearing {
+            range: noise("sensor.range", &s.range)?,
+            bearing: noise("sensor.bearing", &s.bearing)?,
+        },
+    })
+}
+
+/// A sensor registered in `plugins`, built by its factory and held against finite
+/// differences.
+fn custom_sensor(
+    c: &Check,
+    spec: &ScenarioSpec,
+    model: &dyn MotionModel,
+    plugins: &Plugins,
+    name: &str,
+    landmarks: &[Landmark],
+) -> Result<Arc<dyn Sensor>> {
+    let s = &spec.sensor;
+    if s.field_of_view.is_some() {
+        return c.fail(
+            "sensor.field_of_view",
+            "only applies to the shipped sensor kinds (a registered sensor's own keys go in \
+             [sensor.params])",
+        );
+    }
+    let Some(factory) = plugins.sensor(name) else {
+        return c.fail(
+            "sensor.kind",
+            format!(
+                "unknown sensor {name:?}: the shipped sensors are {}{}",
+                SensorKind::SHIPPED.map(|k| format!("{k:?}")).join(", "),
+                plugins.sensor_names_hint()
+            ),
+        );
+    };
+    let context = SensorContext {
+        spec: s,
+        landmarks,
+        heading_index: model.heading_index(),
+        state_dim: model.state_dim(),
+    };
+    let sensor = factory(&context).map_err(|message| Error::Scenario {
+        file: c.file.to_path_buf(),
+        key: "sensor.params".into(),
+        message: format!("sensor {name:?}: {message}"),
+    })?;
+    let start = c.vector("robot.start", &spec.robot.start, model.state_dim())?;
+    conforming_sensor(c, name, sensor.as_ref(), &start)?;
+    Ok(sensor)
 }
 
 /// `[planner]` with `[planner.barrier]` and `[planner.solver]`.

@@ -89,35 +89,26 @@ pub fn true_step(
     next
 }
 
-/// A simulated reading at the true state: `z = h(x) + v`, `v ~ N(0, diag σ²(x))`, and which
-/// readings exist (`max_range`). Bearings are wrapped.
+/// A simulated reading at the true state ([`Sensor::simulate`]: `z = h(x) + v`,
+/// `v ~ N(0, diag σ²(x))` for the labelled sensors), and which readings exist (`max_range`,
+/// field of view). Bearings are wrapped.
 pub fn sense(sensor: &dyn Sensor, x: &[f64], rng: &mut ChaCha8Rng) -> (Vec<f64>, Vec<bool>) {
     let (z, mask, _) = sense_with_std(sensor, x, rng);
     (z, mask)
 }
 
-/// [`sense`] that also returns the noise standard deviations `σ(x)` it used.
+/// [`sense`] that also returns the noise standard deviations `σ(x)` (for the loop's guard).
 fn sense_with_std(
     sensor: &dyn Sensor,
     x: &[f64],
     rng: &mut ChaCha8Rng,
 ) -> (Vec<f64>, Vec<bool>, Vec<f64>) {
     let nz = sensor.dim_z();
-    let mut z = vec![0.0; nz];
-    sensor.observe(x, &mut z);
     let mut std = vec![0.0; nz];
     sensor.noise_std(x, &mut std);
-    let mut mask = vec![true; nz];
-    sensor.visible(x, &mut mask);
-    for (v, s) in z.iter_mut().zip(&std) {
-        let e: f64 = StandardNormal.sample(rng);
-        *v += s * e;
-    }
-    // `residual(z, 0)` wraps the angular components and leaves the others as they are.
-    let zero = vec![0.0; nz];
-    let mut wrapped = vec![0.0; nz];
-    sensor.residual(&z, &zero, &mut wrapped);
-    (wrapped, mask, std)
+    let (mut z, mut mask) = (vec![0.0; nz], vec![true; nz]);
+    sensor.simulate(x, rng, &mut z, &mut mask);
+    (z, mask, std)
 }
 
 /// `Err(`[`Error::NonFinite`]`)` naming `quantity`, the component and `step` for the first

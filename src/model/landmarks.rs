@@ -1,0 +1,1102 @@
+//! Landmark sensors beyond the paper's labelled range-bearing one: range-only beacons,
+//! bearing-only landmarks, unlabelled landmarks (readings that do not say which landmark gave
+//! them) and a heading-dependent field of view, each with the information weight of the
+//! paper's Lemma 1 (SPEC §3). The derivations are in `docs/belief.md` ("Sensors").
+//!
+//! For landmark `L_j`, `dx = L_x − p_x`, `dy = L_y − p_y`, `d = ‖p − L_j‖`, a reading has a
+//! range `d` and/or a bearing `wrap(atan2(dy, dx) − θ)` (`θ = 0` without a heading), with the
+//! light-dark noise `σ² = σ_0² + κ d²` of SPEC §1 per component.
+//!
+//! **Lemma 1 weights.** `W = Hᵀ R H` with `R = d²` for a range row and `R = d⁴` for a bearing
+//! row, so that `√R·H` is affine in the position:
+//!
+//! ```text
+//! range:    √R H_r = d·(−dx, −dy, 0)/d          = (p − L, 0)      =: g_rᵀ
+//! bearing:  √R H_b = d²·(dy, −dx, −d²)/d²·(…)   = (dy, −dx, −d²)  =: g_bᵀ
+//! cost_info(x) = Σ_j [ g_rᵀ S g_r  (if ranges) + g_bᵀ S g_b  (if bearings) ]
+//! ```
+//!
+//! For the point robot the range-only term is `(p − L)ᵀ S (p − L)`: unlike the
+//! range-bearing sum (`d² tr S`) it depends on the *shape* of the cloud — it is smallest when
+//! the landmark lies along the cloud's narrow axis. The bearing-only term is
+//! `(p − L)ᵀ J S Jᵀ (p − L)`, `J` the quarter turn: smallest when the landmark lies along the
+//! wide axis. Their sum is the paper's `d² tr S`. Both are convex quadratics in `p` for the
+//! point robot (Lemma 1); with a heading the bearing row's `−d²` makes the term quartic.
+//!
+//! **Unlabelled readings** ([`Association::Unlabelled`]) carry no landmark id: the simulated
+//! sensor puts the readings of the visible landmarks into the first slots, sorted by their
+//! first component, and the likelihood marginalises over which landmark gave each reading —
+//! a mixture over the landmarks visible from the particle, with a uniform clutter term of
+//! probability `ε` (the filter's `outlier_probability`) over the readable space
+//! (`[0, max_range] × field of view`):
+//!
+//! ```text
+//! p(z_k | x) = (1 − ε) · (1/|V(x)|) Σ_{j ∈ V(x)} N(z_k; h_j(x), diag σ_j²(x))  +  ε / (r_max · w_β)
+//! ```
+//!
+//! Readings are treated as independent given `x` (each may come from any visible landmark;
+//! the one-to-one constraint is dropped, the usual approximation of a mixture likelihood). A
+//! symmetric layout then keeps one mode per aliased position for as long as the readings
+//! look alike. The EKF associates each reading with its nearest landmark instead
+//! ([`Sensor::associate`]). The information weight is the labelled one: Lemma 1 has no
+//! notion of association.
+
+use super::{
+    gaussian_likelihood_terms, gaussian_simulate, labelled_log_likelihood, ln_add_exp, wrap_angle,
+    InfoAggregation, Landmark, LikelihoodTerms, NoiseGrowth, Sensor, Visibility, HALF_LN_2PI,
+};
+use nalgebra::DMatrix;
+
+/// What one landmark's reading holds, with the noise of each component.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum Readings {
+    /// Range and bearing `(d, β)` (two slots per landmark).
+    RangeBearing {
+        /// Range noise.
+        range: NoiseGrowth,
+        /// Bearing noise.
+        bearing: NoiseGrowth,
+    },
+    /// Range only (one slot per landmark): a beacon.
+    Range {
+        /// Range noise.
+        range: NoiseGrowth,
+    },
+    /// Bearing only (one slot per landmark): a camera without depth.
+    Bearing {
+        /// Bearing noise.
+        bearing: NoiseGrowth,
+    },
+}
+
+impl Readings {
+    /// Slots per landmark (2 for range-bearing, 1 otherwise).
+    pub fn per_landmark(&self) -> usize {
+        match self {
+            Readings::RangeBearing { .. } => 2,
+            _ => 1,
+        }
+    }
+
+    /// The range noise, if the readings have a range.
+    pub fn range(&self) -> Option<NoiseGrowth> {
+        match *self {
+            Readings::RangeBearing { range, .. } | Readings::Range { range } => Some(range),
+            Readings::Bearing { .. } => None,
+        }
+    }
+
+    /// The bearing noise, if the readings have a bearing.
+    pub fn bearing(&self) -> Option<NoiseGrowth> {
+        match *self {
+            Readings::RangeBearing { bearing, .. } | Readings::Bearing { bearing } => Some(bearing),
+            Readings::Range { .. } => None,
+        }
+    }
+
+    /// Slot of the bearing inside a landmark's group.
+    fn bearing_slot(&self) -> usize {
+        usize::from(self.range().is_some())
+    }
+}
+
+/// Whether a reading says which landmark it came from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Association {
+    /// Slot group `j` is landmark `j` (the paper's sensor).
+    #[default]
+    Labelled,
+    /// The readings of the visible landmarks fill the first slot groups, sorted by their first
+    /// component; the likelihood marginalises over the association (module docs).
+    Unlabelled,
+}
+
+/// A landmark sensor: labelled or unlabelled range-only, bearing-only or range-bearing
+/// readings, seen within a range and a field of view. Slot group `j` (of
+/// [`Readings::per_landmark`] slots, range first) holds landmark `j`'s reading when the
+/// readings are labelled.
+///
+/// ```
+/// use slap::model::{Association, InfoAggregation, Landmark, LandmarkSensor, NoiseGrowth, Readings, Sensor, Visibility};
+/// let beacons = LandmarkSensor {
+///     landmarks: vec![Landmark { position: [0.0, 0.0] }, Landmark { position: [2.0, 0.0] }],
+///     readings: Readings::Range { range: NoiseGrowth { sigma0: 0.05, kappa: 0.0 } },
+///     visibility: Visibility::default(),
+///     heading_index: None,
+///     aggregation: InfoAggregation::Sum,
+///     association: Association::Labelled,
+/// };
+/// let (mut up, mut down) = ([0.0; 2], [0.0; 2]);
+/// beacons.observe(&[1.0, 0.5], &mut up);
+/// beacons.observe(&[1.0, -0.5], &mut down);
+/// assert_eq!(up, down); // two beacons cannot tell a point from its mirror image
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+pub struct LandmarkSensor {
+    /// Landmarks, in slot order when labelled.
+    pub landmarks: Vec<Landmark>,
+    /// What a reading holds, with its noise.
+    pub readings: Readings,
+    /// Range limit and field of view (simulation and filter only; the planner's information
+    /// cost ignores both, as for `max_range`).
+    pub visibility: Visibility,
+    /// Index of the heading in the state, if any (bearings and the field of view are relative
+    /// to it).
+    pub heading_index: Option<usize>,
+    /// Landmark aggregation of the information cost.
+    pub aggregation: InfoAggregation,
+    /// Labelled or unlabelled readings.
+    pub association: Association,
+}
+
+/// Below this distance (m) to a landmark the derivatives are clamped, as in
+/// [`super::RangeBearing`].
+const MIN_DISTANCE: f64 = 1e-9;
+
+/// Largest state dimension the information cost's fixed-size buffers hold (validated for
+/// the shipped sensors).
+pub const MAX_LANDMARK_SENSOR_STATE: usize = 8;
+
+/// The nearest-neighbour gate of [`Sensor::associate`]: the 0.999 quantile of `χ²` with one
+/// and two degrees of freedom (a reading farther than this from every landmark is not used).
+const NN_GATE: [f64; 2] = [10.827_566_170_662_733, 13.815_510_557_964_274];
+
+impl LandmarkSensor {
+    fn per(&self) -> usize {
+        self.readings.per_landmark()
+    }
+
+    fn heading(&self, x: &[f64]) -> f64 {
+        self.heading_index.map_or(0.0, |h| x[h])
+    }
+
+    fn offset(&self, x: &[f64], j: usize) -> (f64, f64, f64) {
+        let l = self.landmarks[j].position;
+        let dx = l[0] - x[0];
+        let dy = l[1] - x[1];
+        (dx, dy, (dx * dx + dy * dy).sqrt())
+    }
+
+    /// Noiseless reading of landmark `j` into `out[..per]`, and whether it is visible.
+    fn reading(&self, x: &[f64], j: usize, out: &mut [f64]) -> bool {
+        let (dx, dy, d) = self.offset(x, j);
+        let beta = wrap_angle(dy.atan2(dx) - self.heading(x));
+        if self.readings.range().is_some() {
+            out[0] = d;
+        }
+        if self.readings.bearing().is_some() {
+            out[self.readings.bearing_slot()] = beta;
+        }
+        self.visibility.sees(d, beta)
+    }
+
+    /// Noise of landmark `j`'s reading at `x` into `out[..per]`.
+    fn std(&self, x: &[f64], j: usize, out: &mut [f64]) {
+        let (_, _, d) = self.offset(x, j);
+        if let Some(r) = self.readings.range() {
+            out[0] = r.std_at(d);
+        }
+        if let Some(b) = self.readings.bearing() {
+            out[self.readings.bearing_slot()] = b.std_at(d);
+        }
+    }
+
+    /// `out = a ⊖ b` for one group (the bearing wrapped).
+    fn group_residual(&self, a: &[f64], b: &[f64], out: &mut [f64]) {
+        for c in 0..self.per() {
+            out[c] = a[c] - b[c];
+        }
+        if self.readings.bearing().is_some() {
+            let k = self.readings.bearing_slot();
+            out[k] = wrap_angle(a[k] - b[k]);
+        }
+    }
+
+    /// Landmark `j`'s information cost `c_j` (module docs), its gradient added into `grad`
+    /// and, when given, its Hessian added into `hess` (`n × n` row-major):
+    ///
+    /// ```text
+    /// c_r = g_rᵀ S g_r,  ∇c_r = 2 J_rᵀ S g_r,  ∇²c_r = 2 J_rᵀ S J_r          (J_r = ∂g_r/∂x)
+    /// c_b = g_bᵀ S g_b,  ∇c_b = 2 J_bᵀ S g_b,  ∇²c_b = 2 J_bᵀ S J_b − 4 (S g_b)_θ I_pos
+    /// ```
+    ///
+    /// `∂g_r/∂p = I`; `∂g_b/∂p_x = (0, 1, 2dx)`, `∂g_b/∂p_y = (−1, 0, 2dy)` (the `θ` entry only
+    /// with a heading, whose `−d²` has the Hessian `−2 I_pos`). No `g` depends on `θ`.
+    fn landmark_terms(
+        &self,
+        x: &[f64],
+        s: &DMatrix<f64>,
+        j: usize,
+        grad: &mut [f64],
+        hess: Option<&mut [f64]>,
+    ) -> f64 {
+        let n = x.len();
+        let (dx, dy, d) = self.offset(x, j);
+        // Rows g and their position derivatives (columns ∂g/∂p_x, ∂g/∂p_y).
+        let mut rows: [(
+            [f64; MAX_LANDMARK_SENSOR_STATE],
+            [[f64; MAX_LANDMARK_SENSOR_STATE]; 2],
+        ); 2] = [(
+            [0.0; MAX_LANDMARK_SENSOR_STATE],
+            [[0.0; MAX_LANDMARK_SENSOR_STATE]; 2],
+        ); 2];
+        let mut count = 0;
+        if self.readings.range().is_some() {
+            let (g, jac) = &mut rows[count];
+            g[0] = -dx;
+            g[1] = -dy;
+            jac[0][0] = 1.0;
+            jac[1][1] = 1.0;
+            count += 1;
+        }
+        let mut theta_weight = 0.0;
+        if self.readings.bearing().is_some() {
+            let (g, jac) = &mut rows[count];
+            g[0] = dy;
+            g[1] = -dx;
+            jac[0][1] = 1.0;
+            jac[1][0] = -1.0;
+            if let Some(h) = self.heading_index {
+                g[h] = -d * d;
+                jac[0][h] = 2.0 * dx;
+                jac[1][h] = 2.0 * dy;
+                theta_weight = (0..n).map(|c| s[(h, c)] * g[c]).sum();
+            }
+            count += 1;
+        }
+        let mut cost = 0.0;
+        for (g, jac) in &rows[..count] {
+            let mut sg = [0.0; MAX_LANDMARK_SENSOR_STATE];
+            for r in 0..n {
+                sg[r] = (0..n).map(|c| s[(r, c)] * g[c]).sum();
+            }
+            cost += (0..n).map(|i| g[i] * sg[i]).sum::<f64>();
+            for a in 0..2 {
+                grad[a] += 2.0 * (0..n).map(|k| jac[a][k] * sg[k]).sum::<f64>();
+            }
+        }
+        if let Some(hess) = hess {
+            for (_, jac) in &rows[..count] {
+                for a in 0..2 {
+                    for b in 0..2 {
+                        let mut v = 0.0;
+                        for k in 0..n {
+                            for l in 0..n {
+                                v += jac[a][k] * s[(k, l)] * jac[b][l];
+                            }
+                        }
+                        hess[a * n + b] += 2.0 * v;
+                    }
+                }
+            }
+            hess[0] -= 4.0 * theta_weight;
+            hess[n + 1] -= 4.0 * theta_weight;
+        }
+        cost
+    }
+
+    /// Per-landmark costs, gradients and (optionally) Hessians, combined by the aggregation.
+    fn aggregate(
+        &self,
+        x: &[f64],
+        s: &DMatrix<f64>,
+        grad: Option<&mut [f64]>,
+        hess: Option<&mut [f64]>,
+    ) -> f64 {
+        let n = x.len();
+        let nl = self.landmarks.len();
+        match self.aggregation {
+            InfoAggregation::Sum => {
+                let mut g = [0.0; MAX_LANDMARK_SENSOR_STATE];
+                let mut total = 0.0;
+                let mut hess = hess;
+                for j in 0..nl {
+                    total += self.landmark_terms(x, s, j, &mut g, hess.as_deref_mut());
+                }
+                if let Some(out) = grad {
+                    out.iter_mut().zip(&g[..n]).for_each(|(o, v)| *o += v);
+                }
+                total
+            }
+            InfoAggregation::Softmin { temperature: tau } => {
+                // softmin(c) = c_min − τ ln Σ exp(−(c_j − c_min)/τ), weights π_j ∝ exp(−c_j/τ):
+                // ∇ = Σ π_j ∇c_j, ∇² = Σ π_j (∇²c_j − ∇c_j ∇c_jᵀ/τ) + ∇ ∇ᵀ/τ.
+                let mut costs = Vec::with_capacity(nl);
+                let mut grads = Vec::with_capacity(nl);
+                let mut hessians = Vec::with_capacity(if hess.is_some() { nl } else { 0 });
+                for j in 0..nl {
+                    let mut gj = [0.0; MAX_LANDMARK_SENSOR_STATE];
+                    if hess.is_some() {
+                        let mut hj = vec![0.0; n * n];
+                        costs.push(self.landmark_terms(x, s, j, &mut gj, Some(&mut hj)));
+                        hessians.push(hj);
+                    } else {
+                        costs.push(self.landmark_terms(x, s, j, &mut gj, None));
+                    }
+                    grads.push(gj);
+                }
+                let cmin = costs.iter().copied().fold(f64::INFINITY, f64::min);
+                let mut pi: Vec<f64> = costs.iter().map(|c| (-(c - cmin) / tau).exp()).collect();
+                let z: f64 = pi.iter().sum();
+                pi.iter_mut().for_each(|p| *p /= z);
+                let mut g = [0.0; MAX_LANDMARK_SENSOR_STATE];
+                for (p, gj) in pi.iter().zip(&grads) {
+                    for i in 0..n {
+                        g[i] += p * gj[i];
+                    }
+                }
+                if let Some(hess) = hess {
+                    for ((p, gj), hj) in pi.iter().zip(&grads).zip(&hessians) {
+                        for a in 0..n {
+                            for b in 0..n {
+                                hess[a * n + b] += p * (hj[a * n + b] - gj[a] * gj[b] / tau);
+                            }
+                        }
+                    }
+                    for a in 0..n {
+                        for b in 0..n {
+                            hess[a * n + b] += g[a] * g[b] / tau;
+                        }
+                    }
+                }
+                if let Some(out) = grad {
+                    out.iter_mut().zip(&g[..n]).for_each(|(o, v)| *o += v);
+                }
+                cmin - tau * z.ln()
+            }
+        }
+    }
+
+    /// `ln` of the clutter density over one reading's visible components: uniform over
+    /// `[0, max_range]` (range) and the field of view (bearing).
+    fn ln_clutter(&self, range: bool, bearing: bool) -> f64 {
+        let mut v = 0.0;
+        if range {
+            v -= self.visibility.max_range.unwrap_or(f64::INFINITY).ln();
+        }
+        if bearing {
+            v -= self.visibility.bearing_width().ln();
+        }
+        v
+    }
+
+    /// The unlabelled likelihood (module docs): per visible reading, the mixture over the
+    /// landmarks visible from `x` plus clutter.
+    fn unlabelled_log_likelihood(
+        &self,
+        x: &[f64],
+        z: &[f64],
+        mask: &[bool],
+        eps: f64,
+        scratch: &mut [f64],
+    ) -> LikelihoodTerms {
+        let per = self.per();
+        let nl = self.landmarks.len();
+        let m = per * nl;
+        let (zhat, rest) = scratch.split_at_mut(m);
+        let (std, rest) = rest.split_at_mut(m);
+        let seen = &mut rest[..nl];
+        let mut visible = 0usize;
+        for j in 0..nl {
+            let v = self.reading(x, j, &mut zhat[j * per..(j + 1) * per]);
+            self.std(x, j, &mut std[j * per..(j + 1) * per]);
+            seen[j] = if v { 1.0 } else { 0.0 };
+            visible += usize::from(v);
+        }
+        let ln_visible = (visible as f64).ln();
+        let (ln_in, ln_out) = ((1.0 - eps).ln(), eps.ln());
+        let mut res = [0.0; 2];
+        let (mut ll, mut chi2, mut inliers) = (0.0, 0.0, 0);
+        for k in 0..nl {
+            let group = k * per..(k + 1) * per;
+            if !mask[group.clone()].iter().all(|&v| v) {
+                continue;
+            }
+            let zk = &z[group];
+            // Online log-sum-exp over the visible landmarks; best χ² over all (visible first).
+            let (mut lse_max, mut lse_sum) = (f64::NEG_INFINITY, 0.0);
+            let (mut best_visible, mut best_any) = (f64::INFINITY, f64::INFINITY);
+            for j in 0..nl {
+                self.group_residual(zk, &zhat[j * per..(j + 1) * per], &mut res);
+                let (mut c2, mut log_norm) = (0.0, 0.0);
+                for c in 0..per {
+                    let sd = std[j * per + c];
+                    let e = res[c] / sd;
+                    c2 += e * e;
+                    log_norm += sd.ln() + HALF_LN_2PI;
+                }
+                best_any = best_any.min(c2);
+                if seen[j] == 0.0 {
+                    continue;
+                }
+                best_visible = best_visible.min(c2);
+                let a = -0.5 * c2 - log_norm;
+                if a > lse_max {
+                    lse_sum = lse_sum * (lse_max - a).exp() + 1.0;
+                    lse_max = a;
+                } else {
+                    lse_sum += (a - lse_max).exp();
+                }
+            }
+            let ln_mix = if visible == 0 {
+                f64::NEG_INFINITY
+            } else {
+                lse_max + lse_sum.ln() - ln_visible
+            };
+            chi2 += if visible == 0 { best_any } else { best_visible };
+            if eps == 0.0 {
+                ll += ln_mix;
+            } else {
+                let inlier = ln_in + ln_mix;
+                let clutter = ln_out
+                    + self.ln_clutter(
+                        self.readings.range().is_some(),
+                        self.readings.bearing().is_some(),
+                    );
+                if inlier > clutter {
+                    inliers += 1;
+                }
+                ll += ln_add_exp(inlier, clutter);
+            }
+        }
+        LikelihoodTerms {
+            log_likelihood: ll,
+            chi2,
+            inliers,
+        }
+    }
+}
+
+impl Sensor for LandmarkSensor {
+    fn name(&self) -> &str {
+        match (self.association, self.readings) {
+            (Association::Unlabelled, _) => "unlabelled",
+            (_, Readings::RangeBearing { .. }) => "range_bearing",
+            (_, Readings::Range { .. }) => "range_only",
+            (_, Readings::Bearing { .. }) => "bearing_only",
+        }
+    }
+
+    fn landmarks(&self) -> Vec<[f64; 2]> {
+        self.landmarks.iter().map(|l| l.position).collect()
+    }
+
+    fn dim_z(&self) -> usize {
+        self.per() * self.landmarks.len()
+    }
+
+    /// The labelled readings `h_j(x)` in landmark order (also for unlabelled sensors: it is
+    /// the model the likelihood mixes over and the EKF linearises after association).
+    fn observe(&self, x: &[f64], z: &mut [f64]) {
+        let per = self.per();
+        for j in 0..self.landmarks.len() {
+            self.reading(x, j, &mut z[j * per..(j + 1) * per]);
+        }
+    }
+
+    /// Range row `−(dx, dy)/d`, bearing row `(dy, −dx)/d²` and `−1` for the heading.
+    fn jacobian(&self, x: &[f64], h: &mut DMatrix<f64>) {
+        h.fill(0.0);
+        let per = self.per();
+        for j in 0..self.landmarks.len() {
+            let (dx, dy, d) = self.offset(x, j);
+            let d = d.max(MIN_DISTANCE);
+            if self.readings.range().is_some() {
+                h[(j * per, 0)] = -dx / d;
+                h[(j * per, 1)] = -dy / d;
+            }
+            if self.readings.bearing().is_some() {
+                let r = j * per + self.readings.bearing_slot();
+                h[(r, 0)] = dy / (d * d);
+                h[(r, 1)] = -dx / (d * d);
+                if let Some(k) = self.heading_index {
+                    h[(r, k)] = -1.0;
+                }
+            }
+        }
+    }
+
+    fn noise_std(&self, x: &[f64], std: &mut [f64]) {
+        let per = self.per();
+        for j in 0..self.landmarks.len() {
+            self.std(x, j, &mut std[j * per..(j + 1) * per]);
+        }
+    }
+
+    /// Labelled: landmark `j`'s slots when it is within range and field of view. Unlabelled:
+    /// the first `|V(x)|` slot groups (where [`Sensor::simulate`] puts the readings).
+    fn visible(&self, x: &[f64], mask: &mut [bool]) {
+        let per = self.per();
+        let mut buf = [0.0; 2];
+        let seen: Vec<bool> = (0..self.landmarks.len())
+            .map(|j| self.reading(x, j, &mut buf))
+            .collect();
+        match self.association {
+            Association::Labelled => {
+                for (j, v) in seen.iter().enumerate() {
+                    mask[j * per..(j + 1) * per].fill(*v);
+                }
+            }
+            Association::Unlabelled => {
+                let count = seen.iter().filter(|v| **v).count();
+                mask.fill(false);
+                mask[..count * per].fill(true);
+            }
+        }
+    }
+
+    fn residual(&self, z: &[f64], zhat: &[f64], out: &mut [f64]) {
+        let per = self.per();
+        for j in 0..self.landmarks.len() {
+            let g = j * per..(j + 1) * per;
+            self.group_residual(&z[g.clone()], &zhat[g.clone()], &mut out[g]);
+        }
+    }
+
+    /// Labelled: the provided Gaussian terms. Unlabelled: the terms under the best
+    /// association (each visible reading with the landmark of smallest `χ²`, visible ones
+    /// first), which is what the depletion test reads.
+    fn likelihood_terms(
+        &self,
+        x: &[f64],
+        z: &[f64],
+        mask: &[bool],
+        scratch: &mut [f64],
+    ) -> (f64, f64) {
+        if self.association == Association::Labelled {
+            return gaussian_likelihood_terms(self, x, z, mask, scratch);
+        }
+        let per = self.per();
+        let nl = self.landmarks.len();
+        let (mut buf, mut sd, mut res) = ([0.0; 2], [0.0; 2], [0.0; 2]);
+        let seen: Vec<bool> = (0..nl).map(|j| self.reading(x, j, &mut buf)).collect();
+        let any = seen.iter().any(|v| *v);
+        let (mut chi2, mut log_norm) = (0.0, 0.0);
+        for k in 0..nl {
+            let group = k * per..(k + 1) * per;
+            if !mask[group.clone()].iter().all(|&v| v) {
+                continue;
+            }
+            let mut best = (f64::INFINITY, 0.0);
+            for j in (0..nl).filter(|&j| seen[j] || !any) {
+                self.reading(x, j, &mut buf);
+                self.std(x, j, &mut sd);
+                self.group_residual(&z[group.clone()], &buf, &mut res);
+                let c2: f64 = (0..per).map(|c| (res[c] / sd[c]).powi(2)).sum();
+                if c2 < best.0 {
+                    best = (c2, (0..per).map(|c| sd[c].ln() + HALF_LN_2PI).sum());
+                }
+            }
+            chi2 += best.0;
+            log_norm += best.1;
+        }
+        (chi2, log_norm)
+    }
+
+    fn log_likelihood(
+        &self,
+        x: &[f64],
+        z: &[f64],
+        mask: &[bool],
+        outlier_probability: f64,
+        scratch: &mut [f64],
+    ) -> LikelihoodTerms {
+        match self.association {
+            Association::Labelled => {
+                labelled_log_likelihood(self, x, z, mask, outlier_probability, scratch)
+            }
+            Association::Unlabelled => {
+                self.unlabelled_log_likelihood(x, z, mask, outlier_probability, scratch)
+            }
+        }
+    }
+
+    /// Labelled: the provided Gaussian simulation. Unlabelled: the same draws (one per slot,
+    /// in landmark order), then the visible landmarks' readings moved to the first slot
+    /// groups, sorted by their first component (range, or bearing for bearing-only), so the
+    /// slot says nothing about the landmark.
+    fn simulate(&self, x: &[f64], rng: &mut dyn rand::Rng, z: &mut [f64], mask: &mut [bool]) {
+        if self.association == Association::Labelled {
+            return gaussian_simulate(self, x, rng, z, mask);
+        }
+        let per = self.per();
+        let nl = self.landmarks.len();
+        let labelled = LandmarkSensor {
+            association: Association::Labelled,
+            ..self.clone()
+        };
+        let mut zl = vec![0.0; z.len()];
+        let mut ml = vec![false; mask.len()];
+        gaussian_simulate(&labelled, x, rng, &mut zl, &mut ml);
+        let mut groups: Vec<&[f64]> = (0..nl)
+            .filter(|&j| ml[j * per])
+            .map(|j| &zl[j * per..(j + 1) * per])
+            .collect();
+        groups.sort_by(|a, b| a[0].total_cmp(&b[0]));
+        z.fill(0.0);
+        mask.fill(false);
+        for (k, g) in groups.iter().enumerate() {
+            z[k * per..(k + 1) * per].copy_from_slice(g);
+            mask[k * per..(k + 1) * per].fill(true);
+        }
+    }
+
+    /// Unlabelled: greedy nearest-neighbour association at the EKF's mean `x` and covariance
+    /// `cov`. For each visible reading `k` and landmark `j`, the innovation
+    /// `y = z_k ⊖ h_j(x)`, `S = H_j P H_jᵀ + diag σ_j²(x)` and `d² = yᵀ S⁻¹ y`; pairs are
+    /// taken in increasing `d²`, each reading and each landmark at most once, and only within
+    /// the gate `d² ≤ χ²_{per, 0.999}`. The output is labelled (landmark order); readings left
+    /// over are dropped. Labelled: `None`.
+    fn associate(
+        &self,
+        x: &[f64],
+        cov: &DMatrix<f64>,
+        z: &[f64],
+        mask: &[bool],
+    ) -> Option<(Vec<f64>, Vec<bool>)> {
+        if self.association == Association::Labelled {
+            return None;
+        }
+        let per = self.per();
+        let nl = self.landmarks.len();
+        let n = x.len();
+        let mut zhat = vec![0.0; per * nl];
+        let mut std = vec![0.0; per * nl];
+        self.observe(x, &mut zhat);
+        self.noise_std(x, &mut std);
+        let mut h = DMatrix::zeros(per * nl, n);
+        self.jacobian(x, &mut h);
+        // S_j⁻¹ per landmark (1×1 or 2×2).
+        let inverses: Vec<Option<DMatrix<f64>>> = (0..nl)
+            .map(|j| {
+                let hj = h.rows(j * per, per);
+                let mut s = hj * cov * hj.transpose();
+                for c in 0..per {
+                    s[(c, c)] += std[j * per + c] * std[j * per + c];
+                }
+                s.try_inverse()
+            })
+            .collect();
+        let mut pairs = Vec::new();
+        let mut res = [0.0; 2];
+        for k in 0..nl {
+            let group = k * per..(k + 1) * per;
+            if !mask[group.clone()].iter().all(|&v| v) {
+                continue;
+            }
+            for (j, inv) in inverses.iter().enumerate() {
+                let Some(inv) = inv else { continue };
+                self.group_residual(&z[group.clone()], &zhat[j * per..(j + 1) * per], &mut res);
+                let mut d2 = 0.0;
+                for a in 0..per {
+                    for b in 0..per {
+                        d2 += res[a] * inv[(a, b)] * res[b];
+                    }
+                }
+                if d2.is_finite() && d2 <= NN_GATE[per - 1] {
+                    pairs.push((d2, k, j));
+                }
+            }
+        }
+        pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let (mut used_k, mut used_j) = (vec![false; nl], vec![false; nl]);
+        let mut out = vec![0.0; per * nl];
+        let mut out_mask = vec![false; per * nl];
+        for (_, k, j) in pairs {
+            if used_k[k] || used_j[j] {
+                continue;
+            }
+            used_k[k] = true;
+            used_j[j] = true;
+            out[j * per..(j + 1) * per].copy_from_slice(&z[k * per..(k + 1) * per]);
+            out_mask[j * per..(j + 1) * per].fill(true);
+        }
+        Some((out, out_mask))
+    }
+
+    fn info_cost(&self, x: &[f64], s: &DMatrix<f64>, grad: Option<&mut [f64]>) -> f64 {
+        self.aggregate(x, s, grad, None)
+    }
+
+    /// Analytic (see `landmark_terms`), aggregated like the cost.
+    fn info_hessian(&self, x: &[f64], s: &DMatrix<f64>, hess: &mut [f64]) {
+        self.aggregate(x, s, None, Some(hess));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::check::{check_info_gradient, check_info_hessian, check_sensor_jacobian};
+    use crate::model::RangeBearing;
+    use rand::SeedableRng;
+
+    const NOISE: NoiseGrowth = NoiseGrowth {
+        sigma0: 0.02,
+        kappa: 0.01,
+    };
+
+    fn landmarks() -> Vec<Landmark> {
+        [[2.6, 0.2], [1.8, -0.8], [-0.5, 1.1]]
+            .into_iter()
+            .map(|position| Landmark { position })
+            .collect()
+    }
+
+    fn sensor(
+        readings: Readings,
+        heading: Option<usize>,
+        association: Association,
+    ) -> LandmarkSensor {
+        LandmarkSensor {
+            landmarks: landmarks(),
+            readings,
+            visibility: Visibility::default(),
+            heading_index: heading,
+            aggregation: InfoAggregation::Sum,
+            association,
+        }
+    }
+
+    fn all_readings() -> [Readings; 3] {
+        [
+            Readings::RangeBearing {
+                range: NOISE,
+                bearing: NOISE,
+            },
+            Readings::Range { range: NOISE },
+            Readings::Bearing { bearing: NOISE },
+        ]
+    }
+
+    fn moment(n: usize) -> DMatrix<f64> {
+        let full = [0.13, -0.07, 0.01, -0.07, 0.08, 0.02, 0.01, 0.02, 0.05];
+        DMatrix::from_fn(n, n, |r, c| full[r * 3 + c])
+    }
+
+    #[test]
+    fn jacobians_information_gradients_and_hessians_match_finite_differences() {
+        for readings in all_readings() {
+            for association in [Association::Labelled, Association::Unlabelled] {
+                for agg in [
+                    InfoAggregation::Sum,
+                    InfoAggregation::Softmin { temperature: 0.05 },
+                ] {
+                    for (heading, x) in [
+                        (None, vec![0.3, 0.4]),
+                        (None, vec![2.1, -0.3]),
+                        (Some(2), vec![0.3, 0.4, 1.0]),
+                        (Some(2), vec![1.7, 0.9, -2.5]),
+                    ] {
+                        let mut s = sensor(readings, heading, association);
+                        s.aggregation = agg;
+                        let m = moment(x.len());
+                        let what = format!("{readings:?} {association:?} {agg:?} at {x:?}");
+                        assert!(check_sensor_jacobian(&s, &x) < 1e-7, "H: {what}");
+                        assert!(check_info_gradient(&s, &x, &m) < 1e-6, "∇: {what}");
+                        assert!(check_info_hessian(&s, &x, &m) < 1e-6, "∇²: {what}");
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn weight_is_h_transpose_r_h_with_the_lemma_1_design() {
+        // tr(W S) with W = Hᵀ R H, R = d² (range rows), d⁴ (bearing rows), from the Jacobian.
+        for readings in all_readings() {
+            let s = sensor(readings, Some(2), Association::Labelled);
+            let x = [0.4, 0.9, -0.3];
+            let nz = s.dim_z();
+            let mut h = DMatrix::zeros(nz, 3);
+            s.jacobian(&x, &mut h);
+            let mut r = DMatrix::zeros(nz, nz);
+            let per = readings.per_landmark();
+            for j in 0..3 {
+                let (_, _, d) = s.offset(&x, j);
+                if readings.range().is_some() {
+                    r[(j * per, j * per)] = d * d;
+                }
+                if readings.bearing().is_some() {
+                    let k = j * per + readings.bearing_slot();
+                    r[(k, k)] = d.powi(4);
+                }
+            }
+            let m = moment(3);
+            let expected = (h.transpose() * r * &h * &m).trace();
+            let got = s.info_cost(&x, &m, None);
+            assert!(
+                (got - expected).abs() < 1e-10 * expected.abs(),
+                "{readings:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn range_and_bearing_weights_add_up_to_the_papers_range_bearing_cost() {
+        let rb = RangeBearing {
+            landmarks: landmarks(),
+            range: NOISE,
+            bearing: NOISE,
+            max_range: None,
+            heading_index: Some(2),
+            aggregation: InfoAggregation::Sum,
+        };
+        let x = [0.4, -0.2, 0.7];
+        let m = moment(3);
+        let [both, range, bearing] =
+            all_readings().map(|r| sensor(r, Some(2), Association::Labelled));
+        let (mut g_rb, mut g_both) = ([0.0; 3], [0.0; 3]);
+        let c_rb = rb.info_cost(&x, &m, Some(&mut g_rb));
+        let c_both = both.info_cost(&x, &m, Some(&mut g_both));
+        assert!((c_rb - c_both).abs() < 1e-12 * c_rb);
+        assert!(
+            (c_rb - range.info_cost(&x, &m, None) - bearing.info_cost(&x, &m, None)).abs()
+                < 1e-12 * c_rb
+        );
+        let (mut h_rb, mut h_both) = ([0.0; 9], [0.0; 9]);
+        rb.info_hessian(&x, &m, &mut h_rb);
+        both.info_hessian(&x, &m, &mut h_both);
+        for i in 0..3 {
+            assert!((g_rb[i] - g_both[i]).abs() < 1e-12 * c_rb);
+        }
+        for i in 0..9 {
+            assert!((h_rb[i] - h_both[i]).abs() < 1e-12 * c_rb, "{i}");
+        }
+        // Point robot, range only: (p − L)ᵀ S (p − L) summed over landmarks.
+        let s = sensor(
+            Readings::Range { range: NOISE },
+            None,
+            Association::Labelled,
+        );
+        let m2 = moment(2);
+        let p = [0.4, -0.2];
+        let expected: f64 = landmarks()
+            .iter()
+            .map(|l| {
+                let v = [p[0] - l.position[0], p[1] - l.position[1]];
+                v[0] * (m2[(0, 0)] * v[0] + m2[(0, 1)] * v[1])
+                    + v[1] * (m2[(1, 0)] * v[0] + m2[(1, 1)] * v[1])
+            })
+            .sum();
+        assert!((s.info_cost(&p, &m2, None) - expected).abs() < 1e-12);
+    }
+
+    #[test]
+    fn labelled_range_bearing_reads_like_the_papers_sensor() {
+        // The same readings, noise, likelihood and simulated draws as RangeBearing.
+        let rb = RangeBearing {
+            landmarks: landmarks(),
+            range: NOISE,
+            bearing: NOISE,
+            max_range: Some(2.0),
+            heading_index: Some(2),
+            aggregation: InfoAggregation::Sum,
+        };
+        let mut ls = sensor(all_readings()[0], Some(2), Association::Labelled);
+        ls.visibility.max_range = Some(2.0);
+        let x = [0.9, 0.1, 0.4];
+        let (mut a, mut b) = (vec![0.0; 6], vec![0.0; 6]);
+        let (mut ma, mut mb) = (vec![false; 6], vec![false; 6]);
+        rb.simulate(
+            &x,
+            &mut rand_chacha::ChaCha8Rng::seed_from_u64(3),
+            &mut a,
+            &mut ma,
+        );
+        ls.simulate(
+            &x,
+            &mut rand_chacha::ChaCha8Rng::seed_from_u64(3),
+            &mut b,
+            &mut mb,
+        );
+        assert_eq!(a, b);
+        assert_eq!(ma, mb);
+        let mut scratch = [0.0; 18];
+        for eps in [0.0, 0.1] {
+            let p = [1.0, 0.0, 0.3];
+            let ta = rb.log_likelihood(&p, &a, &ma, eps, &mut scratch);
+            let tb = ls.log_likelihood(&p, &a, &ma, eps, &mut scratch);
+            assert!(
+                (ta.log_likelihood - tb.log_likelihood).abs() < 1e-12 && ta.inliers == tb.inliers
+            );
+        }
+    }
+
+    #[test]
+    fn field_of_view_follows_the_heading() {
+        let mut s = sensor(all_readings()[0], Some(2), Association::Labelled);
+        s.visibility.field_of_view = Some(std::f64::consts::FRAC_PI_2);
+        let mut mask = [false; 6];
+        // Facing +x from the origin: (2.6, 0.2) and (1.8, −0.8) are within ±45°, (−0.5, 1.1) is not.
+        s.visible(&[0.0, 0.0, 0.0], &mut mask);
+        assert_eq!(mask, [true, true, true, true, false, false]);
+        // Facing +y: only (−0.5, 1.1) (bearing 24° from the heading).
+        s.visible(&[0.0, 0.0, std::f64::consts::FRAC_PI_2], &mut mask);
+        assert_eq!(mask, [false, false, false, false, true, true]);
+    }
+
+    #[test]
+    fn unlabelled_readings_are_sorted_and_carry_no_slot_identity() {
+        let mut s = sensor(all_readings()[0], None, Association::Unlabelled);
+        s.visibility.max_range = Some(1.7);
+        let x = [1.0, 0.0];
+        let (mut z, mut mask) = (vec![9.0; 6], vec![true; 6]);
+        s.simulate(
+            &x,
+            &mut rand_chacha::ChaCha8Rng::seed_from_u64(1),
+            &mut z,
+            &mut mask,
+        );
+        // Within 1.7 m of (1, 0): (2.6, 0.2) at 1.61 m and (1.8, −0.8) at 1.13 m; nearer first.
+        assert_eq!(mask, [true, true, true, true, false, false]);
+        assert!(
+            (z[0] - 1.131).abs() < 0.1 && (z[2] - 1.612).abs() < 0.1,
+            "{z:?}"
+        );
+        assert_eq!(&z[4..], &[0.0, 0.0]);
+        let mut vis = [false; 6];
+        s.visible(&x, &mut vis);
+        assert_eq!(vis.to_vec(), mask);
+    }
+
+    /// A row of identical-looking beacons 1 m apart, unlabelled, seen within 0.6 m.
+    fn aliased_row() -> LandmarkSensor {
+        LandmarkSensor {
+            landmarks: (0..4)
+                .map(|i| Landmark {
+                    position: [i as f64, 0.0],
+                })
+                .collect(),
+            readings: Readings::RangeBearing {
+                range: NoiseGrowth {
+                    sigma0: 0.02,
+                    kappa: 0.0,
+                },
+                bearing: NoiseGrowth {
+                    sigma0: 0.02,
+                    kappa: 0.0,
+                },
+            },
+            visibility: Visibility {
+                max_range: Some(0.6),
+                field_of_view: None,
+            },
+            heading_index: None,
+            aggregation: InfoAggregation::Sum,
+            association: Association::Unlabelled,
+        }
+    }
+
+    #[test]
+    fn unlabelled_likelihood_is_the_mixture_over_visible_landmarks() {
+        let s = aliased_row();
+        // A reading 0.3 m below some beacon: positions 0.3 m below each beacon explain it
+        // equally well; the unlabelled likelihood is the same at all four.
+        let z = [
+            0.3,
+            std::f64::consts::FRAC_PI_2,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+        ];
+        let mask = [true, true, false, false, false, false, false, false];
+        let mut scratch = vec![0.0; 24];
+        let at = |x: [f64; 2], eps: f64, scratch: &mut [f64]| {
+            s.log_likelihood(&x, &z, &mask, eps, scratch)
+        };
+        let l0 = at([0.0, -0.3], 0.0, &mut scratch);
+        for i in 1..4 {
+            let li = at([i as f64, -0.3], 0.0, &mut scratch);
+            assert!((li.log_likelihood - l0.log_likelihood).abs() < 1e-12, "{i}");
+        }
+        // The value: one visible landmark, the Gaussian density of the reading.
+        let sd: f64 = 0.02;
+        let expected = -2.0 * (sd.ln() + HALF_LN_2PI);
+        assert!((l0.log_likelihood - expected).abs() < 1e-9 && l0.chi2 < 1e-20);
+        // Between two beacons: nothing visible, zero likelihood without clutter; with clutter
+        // ε the uniform density over [0, 0.6] × (−π, π].
+        assert_eq!(
+            at([0.5, -0.5], 0.0, &mut scratch).log_likelihood,
+            f64::NEG_INFINITY
+        );
+        let c = at([0.5, -0.5], 0.1, &mut scratch);
+        let clutter = (0.1 / (0.6 * std::f64::consts::TAU)).ln();
+        assert!((c.log_likelihood - clutter).abs() < 1e-12 && c.inliers == 0);
+        // Mixture weights: at a point that sees two beacons the density is their average.
+        let mut wide = aliased_row();
+        wide.visibility.max_range = Some(1.5);
+        let x = [0.5, -0.3];
+        let l = wide
+            .log_likelihood(&x, &z, &mask, 0.0, &mut scratch)
+            .log_likelihood;
+        let mut zhat = [0.0; 8];
+        let mut std = [0.0; 8];
+        wide.observe(&x, &mut zhat);
+        wide.noise_std(&x, &mut std);
+        let ln_density = |j: usize| {
+            let mut r = [0.0; 2];
+            wide.group_residual(&z[..2], &zhat[2 * j..2 * j + 2], &mut r);
+            (0..2)
+                .map(|c| {
+                    let sd = std[2 * j + c];
+                    -0.5 * (r[c] / sd).powi(2) - sd.ln() - HALF_LN_2PI
+                })
+                .sum::<f64>()
+        };
+        // From (0.5, −0.3) the beacons at x = 0 and 1 are within 1.5 m, x = 2 is 1.53 m away:
+        // ln(½ (p_0 + p_1)).
+        let expected = ln_add_exp(ln_density(0), ln_density(1)) - 2f64.ln();
+        assert!((l - expected).abs() < 1e-9, "{l} vs {expected}");
+    }
+
+    #[test]
+    fn nearest_neighbour_association_picks_the_landmark_the_mean_predicts() {
+        let s = aliased_row();
+        // The EKF believes it is 0.3 m below beacon 2; a reading 0.3 m straight up.
+        let z = [
+            0.3,
+            std::f64::consts::FRAC_PI_2,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+        ];
+        let mask = [true, true, false, false, false, false, false, false];
+        let cov = DMatrix::from_diagonal_element(2, 2, 0.01);
+        let (out, out_mask) = s.associate(&[2.05, -0.3], &cov, &z, &mask).unwrap();
+        assert_eq!(
+            out_mask,
+            vec![false, false, false, false, true, true, false, false]
+        );
+        assert_eq!(&out[4..6], &z[..2]);
+        // Far from every landmark's prediction (a confident belief 0.5 m off): gated out.
+        let cov = DMatrix::from_diagonal_element(2, 2, 1e-6);
+        let (_, out_mask) = s.associate(&[2.5, -0.3], &cov, &z, &mask).unwrap();
+        assert!(out_mask.iter().all(|m| !m));
+        assert!(sensor(all_readings()[0], None, Association::Labelled)
+            .associate(&[0.0, 0.0], &cov, &[0.0; 6], &[true; 6])
+            .is_none());
+    }
+
+    #[test]
+    fn names() {
+        let [a, b, c] =
+            all_readings().map(|r| sensor(r, None, Association::Labelled).name().to_string());
+        assert_eq!(
+            [a.as_str(), b.as_str(), c.as_str()],
+            ["range_bearing", "range_only", "bearing_only"]
+        );
+        assert_eq!(
+            sensor(all_readings()[1], None, Association::Unlabelled).name(),
+            "unlabelled"
+        );
+    }
+}
