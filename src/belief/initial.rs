@@ -181,6 +181,50 @@ impl InitialBelief {
         }
         Particles::uniform_weights(dim, states)
     }
+
+    /// Draws one state from the mixture: the component by one uniform `u ∈ [0, 1)` against
+    /// the cumulative normalised weights (component `k` when `C_{k−1} ≤ u < C_k`), then its
+    /// coordinates as in [`InitialBelief::sample`]. Unlike `sample(1, ·)` (which always
+    /// allocates its one particle to the first component) every component is drawn with
+    /// probability `π_k`. Angles are not wrapped.
+    ///
+    /// # Errors
+    /// As [`InitialBelief::validate`] for [`InitialBelief::dim`].
+    pub fn draw<R: Rng + ?Sized>(&self, rng: &mut R) -> Result<Vec<f64>> {
+        self.validate(self.dim())?;
+        let total: f64 = self.components.iter().map(|c| c.weight).sum();
+        let u: f64 = rng.random();
+        let mut cumulative = 0.0;
+        let last = self.components.len() - 1;
+        let chosen = self
+            .components
+            .iter()
+            .enumerate()
+            .find(|(k, c)| {
+                cumulative += c.weight / total;
+                *k == last || u < cumulative
+            })
+            .map(|(_, c)| c)
+            .ok_or_else(|| Error::InvalidInput("initial belief has no components".into()))?;
+        Ok(match &chosen.kind {
+            ComponentKind::Gaussian { mean, std } => mean
+                .iter()
+                .zip(std)
+                .map(|(m, s)| {
+                    let e: f64 = StandardNormal.sample(rng);
+                    m + s * e
+                })
+                .collect(),
+            ComponentKind::Uniform { low, high } => low
+                .iter()
+                .zip(high)
+                .map(|(l, h)| {
+                    let t: f64 = rng.random();
+                    l + (h - l) * t
+                })
+                .collect(),
+        })
+    }
 }
 
 #[cfg(test)]
@@ -188,6 +232,35 @@ mod tests {
     use super::*;
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
+
+    #[test]
+    fn draw_picks_components_by_weight() {
+        let b = InitialBelief {
+            components: vec![
+                gaussian(0.25, vec![-5.0, 0.0], vec![0.1, 0.1]),
+                uniform(0.75, vec![4.0, 0.0], vec![6.0, 1.0]),
+            ],
+        };
+        let mut rng = ChaCha8Rng::seed_from_u64(9);
+        let n = 20_000;
+        let mut right = 0;
+        for _ in 0..n {
+            let x = b.draw(&mut rng).unwrap();
+            if x[0] > 0.0 {
+                assert!((4.0..6.0).contains(&x[0]) && (0.0..1.0).contains(&x[1]));
+                right += 1;
+            } else {
+                assert!((x[0] + 5.0).abs() < 1.0);
+            }
+        }
+        // 0.75 ± 5 standard errors of a proportion over 20 000 draws.
+        let p = right as f64 / n as f64;
+        assert!(
+            (p - 0.75).abs() < 5.0 * (0.75f64 * 0.25 / n as f64).sqrt(),
+            "{p}"
+        );
+        assert!(InitialBelief { components: vec![] }.draw(&mut rng).is_err());
+    }
 
     fn gaussian(weight: f64, mean: Vec<f64>, std: Vec<f64>) -> Component {
         Component {

@@ -31,9 +31,10 @@ pub struct Paired {
     /// Per run, `final_error(planner) − final_error(reference)` (m), over the runs where both
     /// are finite; its mean and Student-t interval.
     pub final_error_difference: MeanStats,
-    /// Runs where this planner succeeded and the reference did not.
+    /// Runs where this planner succeeded without a collision and the reference did not
+    /// (success as in [`super::RunOutcome::collision_free_success`]).
     pub success_only_this: usize,
-    /// Runs where the reference succeeded and this planner did not.
+    /// Runs where the reference succeeded without a collision and this planner did not.
     pub success_only_reference: usize,
     /// Exact two-sided McNemar p-value of the success difference: the binomial test of the
     /// discordant pairs, `min(1, 2·P[B ≤ min(b, c)])`, `B ~ Bin(b + c, ½)`; 1 without
@@ -52,6 +53,12 @@ pub struct PlannerRow {
     pub success_rate: Proportion,
     /// Collision rate (Wilson 95%).
     pub collision_rate: Proportion,
+    /// Success without a collision (Wilson 95%): what the table and the paired test count.
+    pub collision_free_success_rate: Proportion,
+    /// Runs whose true mode reached 95% of the belief (Wilson 95%).
+    pub disambiguated: Proportion,
+    /// The step at which it did (runs that disambiguated).
+    pub disambiguation_step: MeanStats,
     /// Why the runs stopped.
     pub stop_reasons: StopCounts,
     /// Final estimation error (m).
@@ -129,7 +136,10 @@ fn paired(reference: &McResult, this: &McResult) -> Paired {
             (Some(a), Some(b)) => Some(a - b),
             _ => None,
         });
-        match (l.summary.success, r.success) {
+        match (
+            l.summary.collision_free_success(),
+            r.collision_free_success(),
+        ) {
             (true, false) => only_this += 1,
             (false, true) => only_ref += 1,
             _ => {}
@@ -203,6 +213,9 @@ pub fn compare(
                 runs: s.runs,
                 success_rate: s.success_rate,
                 collision_rate: s.collision_rate,
+                collision_free_success_rate: s.collision_free_success_rate,
+                disambiguated: s.disambiguated,
+                disambiguation_step: s.disambiguation_step,
                 stop_reasons: s.stop_reasons,
                 final_error: s.final_error,
                 path_length: s.path_length,
@@ -250,11 +263,17 @@ impl Comparison {
         let mut t = String::new();
         let _ = writeln!(
             t,
-            "| planner | success [Wilson 95%] | collisions | final error [m], mean [95% t] | median | Δ error vs {reference} (paired) [95% t] | successes only this / only {reference} (McNemar p) | path length [m] | steps | plan time median / p95 [ms] |"
+            "| planner | collision-free success [Wilson 95%] | collisions | final error [m], mean [95% t] | median | Δ error vs {reference} (paired) [95% t] | successes only this / only {reference} (McNemar p) | disambiguated (step median) | path length [m] | steps | plan time median / p95 [ms] |"
         );
-        let _ = writeln!(t, "|---|---|---|---|---|---|---|---|---|---|");
+        let _ = writeln!(t, "|---|---|---|---|---|---|---|---|---|---|---|");
         for r in &self.planners {
-            let p = &r.success_rate;
+            let p = &r.collision_free_success_rate;
+            let dis = format!(
+                "{}/{} ({})",
+                r.disambiguated.count,
+                r.disambiguated.n,
+                num(r.disambiguation_step.median, 0)
+            );
             let (delta, disc) = match &r.paired {
                 Some(pd) => (
                     with_interval(
@@ -271,7 +290,7 @@ impl Comparison {
             };
             let _ = writeln!(
                 t,
-                "| {} | {}/{} = {} | {}/{} | {} | {} | {delta} | {disc} | {} | {} | {:.3} / {:.3} |",
+                "| {} | {}/{} = {} | {}/{} | {} | {} | {delta} | {disc} | {dis} | {} | {} | {:.3} / {:.3} |",
                 r.planner,
                 p.count,
                 p.n,
@@ -323,7 +342,7 @@ impl Comparison {
             };
             let _ = writeln!(
                 t,
-                "- `{}`: {error}; successes on different seeds: {} only with `{}`, {} only with `{reference}` (exact McNemar p = {:.3}: {verdict}).",
+                "- `{}`: {error}; collision-free successes on different seeds: {} only with `{}`, {} only with `{reference}` (exact McNemar p = {:.3}: {verdict}).",
                 r.planner, pd.success_only_this, r.planner, pd.success_only_reference, pd.mcnemar_p
             );
         }
@@ -336,7 +355,7 @@ impl Comparison {
         let _ = writeln!(t, "# Comparison: {}\n", self.scenario);
         let _ = writeln!(
             t,
-            "{} runs per planner, the same seeds for every planner (scenario seed {}, {}). Intervals: Wilson 95% for rates, Student t 95% for means; Δ error is the per-run difference to the first planner on the same seed.\n",
+            "{} runs per planner, the same seeds for every planner (scenario seed {}, {}). Success counts a run with any collision as a failure. Intervals: Wilson 95% for rates, Student t 95% for means; Δ error is the per-run difference to the first planner on the same seed; \"disambiguated\" counts the runs whose true mode (the belief mass within belief.mode_radius of the true position) reached 95%, with the median step.\n",
             self.runs_per_planner, self.scenario_seed, self.scenario_hash
         );
         t.push_str(&self.table());

@@ -190,6 +190,17 @@ pub struct RunOutcome {
     pub path_length: Option<f64>,
     /// `Σ u_tᵀ V u_t` of the applied controls.
     pub effort: Option<f64>,
+    /// First step at which the true mode held 95% of the belief (absent in records written
+    /// before it was recorded, and when it never did).
+    #[serde(default)]
+    pub disambiguation_step: Option<usize>,
+}
+
+impl RunOutcome {
+    /// Success without any collision: the success the comparison tables count.
+    pub fn collision_free_success(&self) -> bool {
+        self.success && self.collisions == 0
+    }
 }
 
 /// One line of `runs.jsonl`: one finished run.
@@ -285,6 +296,12 @@ pub struct McSummary {
     pub success_rate: Proportion,
     /// Fraction of runs with at least one collision (Wilson 95% interval).
     pub collision_rate: Proportion,
+    /// Fraction of runs with `success` and no collision (Wilson 95% interval).
+    pub collision_free_success_rate: Proportion,
+    /// Fraction of runs whose true mode reached 95% of the belief (Wilson 95% interval).
+    pub disambiguated: Proportion,
+    /// The step at which it did, over the runs that disambiguated.
+    pub disambiguation_step: MeanStats,
     /// Why the runs stopped.
     pub stop_reasons: StopCounts,
     /// Final estimation error `‖p_true − p̂‖` (m).
@@ -335,6 +352,15 @@ pub fn summarize(
         runs_missing: experiment.runs_requested.saturating_sub(lines.len()),
         success_rate: Proportion::of(outcomes.iter().map(|o| o.success)),
         collision_rate: Proportion::of(outcomes.iter().map(|o| o.collisions > 0)),
+        collision_free_success_rate: Proportion::of(
+            outcomes.iter().map(RunOutcome::collision_free_success),
+        ),
+        disambiguated: Proportion::of(outcomes.iter().map(|o| o.disambiguation_step.is_some())),
+        disambiguation_step: MeanStats::of(
+            outcomes
+                .iter()
+                .filter_map(|o| o.disambiguation_step.map(|s| Some(s as f64))),
+        ),
         stop_reasons: stops,
         final_error: MeanStats::of(outcomes.iter().map(|o| o.final_error)),
         path_length: MeanStats::of(outcomes.iter().map(|o| o.path_length)),
@@ -750,6 +776,8 @@ impl McSummary {
         for (name, p) in [
             ("success", &self.success_rate),
             ("collision", &self.collision_rate),
+            ("collision-free success", &self.collision_free_success_rate),
+            ("disambiguated", &self.disambiguated),
         ] {
             let _ = writeln!(
                 t,
@@ -769,6 +797,7 @@ impl McSummary {
             ("path length [m]", &self.path_length, 3),
             ("effort", &self.effort, 3),
             ("steps", &self.steps, 1),
+            ("disambiguation step", &self.disambiguation_step, 1),
         ] {
             let _ = writeln!(
                 t,

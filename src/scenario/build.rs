@@ -148,6 +148,7 @@ impl RobotSpec {
         Self {
             model,
             start,
+            start_from_prior: None,
             process_noise: Scalar::One(0.02),
             u_max: None,
             radius: None,
@@ -179,6 +180,7 @@ impl BeliefSpec {
             roughening: None,
             injection_fraction: None,
             injection_region: None,
+            mode_radius: None,
         }
     }
 }

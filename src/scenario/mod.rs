@@ -95,8 +95,10 @@ impl std::fmt::Debug for Scenario {
 pub struct Robot {
     /// Motion model.
     pub model: Arc<dyn MotionModel>,
-    /// True initial state.
+    /// True initial state (the nominal one when `start_from_prior`).
     pub start: Vec<f64>,
+    /// Each run draws its true initial state from the prior ([`crate::sim::true_start`]).
+    pub start_from_prior: bool,
     /// Balls covering the body (barrier).
     pub balls: Vec<BodyBall>,
     /// True footprint (collisions).
@@ -108,6 +110,7 @@ impl std::fmt::Debug for Robot {
         f.debug_struct("Robot")
             .field("model", &self.model.name())
             .field("start", &self.start)
+            .field("start_from_prior", &self.start_from_prior)
             .field("balls", &self.balls)
             .field("footprint", &self.footprint)
             .finish()
@@ -143,6 +146,9 @@ pub struct BeliefConfig {
     pub filter: FilterSettings,
     /// Point estimator.
     pub estimator: Estimator,
+    /// Radius (m) of the true mode in the evaluation (`belief.mode_radius`): the belief mass
+    /// within it of the true position is recorded every step.
+    pub mode_radius: f64,
 }
 
 /// Goal region and stopping test.

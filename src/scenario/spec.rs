@@ -151,6 +151,10 @@ pub struct RobotSpec {
     pub model: ModelKind,
     /// True initial state.
     pub start: Vec<f64>,
+    /// Draw each run's true initial state from the prior instead (`start` is then only the
+    /// nominal state the validation checks). Default false.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub start_from_prior: Option<bool>,
     /// Process noise σ_w: one number for every component, or one per component.
     pub process_noise: Scalar,
     /// Point robot: speed bound (m/s).
@@ -229,6 +233,10 @@ pub struct BeliefSpec {
     /// of the start, the goal and the landmarks, grown by 1 m.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub injection_region: Option<[[f64; 2]; 2]>,
+    /// Radius (m) of the true mode for the evaluation: the belief mass within it of the true
+    /// position (its disambiguation time is the first step it reaches 0.95). Default 0.3.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mode_radius: Option<f64>,
 }
 
 /// `[[belief.initial]]`.

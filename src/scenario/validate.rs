@@ -406,6 +406,7 @@ fn robot(c: &Check, r: &RobotSpec, dt: f64, plugins: &Plugins) -> Result<Robot> 
     Ok(Robot {
         model,
         start,
+        start_from_prior: r.start_from_prior.unwrap_or(false),
         balls,
         footprint,
     })
@@ -606,9 +607,11 @@ fn belief(c: &Check, spec: &ScenarioSpec, start: &[f64]) -> Result<BeliefConfig>
         None | Some(EstimatorKind::Map) => Estimator::Map,
         Some(EstimatorKind::Mean) => Estimator::Mean,
     };
+    let mode_radius = c.positive("belief.mode_radius", b.mode_radius.unwrap_or(0.3))?;
     Ok(BeliefConfig {
         particles,
         initial,
+        mode_radius,
         filter: FilterSettings {
             resample_threshold,
             outlier_probability,

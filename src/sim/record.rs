@@ -22,6 +22,9 @@ pub struct StepRecord {
     pub position_variance: f64,
     /// Goal probability `P(b_t, r, x_g)`.
     pub goal_probability: f64,
+    /// Belief mass within `belief.mode_radius` of the true position: the weight of the
+    /// true mode (`P(b_t, r_mode, x_t)`), for the disambiguation time.
+    pub true_mode_weight: f64,
     /// The plan made at `t` (absent on the final record).
     pub plan: Option<StepPlan>,
     /// Control `u_t` applied (absent on the final record).
@@ -168,7 +171,13 @@ pub struct RunSummary {
     pub goal_blocked_steps: usize,
     /// Faults injected by the scenario's `[faults]` (all zero without).
     pub faults: FaultCounts,
+    /// First step at which the true mode held at least [`DISAMBIGUATED_WEIGHT`] of the
+    /// belief ([`StepRecord::true_mode_weight`]); `None` if it never did.
+    pub disambiguation_step: Option<usize>,
 }
+
+/// Belief mass on the true mode above which a run counts as disambiguated (0.95).
+pub const DISAMBIGUATED_WEIGHT: f64 = 0.95;
 
 /// What the scenario's `[faults]` injected into a run (`src/sim/faults.rs`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]

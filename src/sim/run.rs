@@ -9,8 +9,9 @@
 //!
 //! Random streams: one ChaCha8 generator per purpose, all from the run's seed
 //! (`set_stream`: 0 prior, 1 process noise, 2 sensor noise, 3 filter, 4 obstacle tracker
-//! measurements, 5 injected faults), so the same scenario and seed give the same run bit for bit, and changing
-//! e.g. the particle count does not change the true system's noise.
+//! measurements, 5 injected faults, 6 the true start drawn from the prior), so the same
+//! scenario and seed give the same run bit for bit, and changing e.g. the particle count does
+//! not change the true system's noise.
 //!
 //! Moving or appearing obstacles (`World::is_dynamic`): each step the [`Tracker`] measures
 //! every present one at the current time `t'` and its predictions give the barrier frames
@@ -24,7 +25,7 @@ use super::baseline::{ControllerKind, LoopVariant, RunBelief, ShortestPathContro
 use super::faults::Faults;
 use super::record::{
     EllipseRecord, FilterRecord, ObstacleRecord, RunRecord, RunSummary, StepPlan, StepRecord,
-    StopReason, TimeStats, WorldRecord,
+    StopReason, TimeStats, WorldRecord, DISAMBIGUATED_WEIGHT,
 };
 use crate::belief::{inconsistency_chi2, Particles, UpdateOptions};
 use crate::geometry::Ellipse;
@@ -48,6 +49,11 @@ pub(super) const STREAM_SENSOR: u64 = 2;
 pub(super) const STREAM_FILTER: u64 = 3;
 pub(super) const STREAM_TRACKER: u64 = 4;
 const STREAM_FAULTS: u64 = 5;
+/// Stream of the true start drawn from the prior (`robot.start_from_prior`).
+pub(super) const STREAM_START: u64 = 6;
+
+/// Draws of the true start before [`true_start`] gives up on finding a free one.
+const START_DRAWS: usize = 10_000;
 
 pub(super) fn stream(seed: u64, s: u64) -> ChaCha8Rng {
     let mut r = ChaCha8Rng::seed_from_u64(seed);
@@ -66,6 +72,35 @@ pub fn initial_particles(scenario: &Scenario, seed: u64) -> Result<Particles> {
         .belief
         .initial
         .sample(scenario.belief.particles, &mut rng)
+}
+
+/// The true initial state of a run with `seed`: `robot.start`, or, with
+/// `robot.start_from_prior`, a draw from the prior ([`crate::belief::InitialBelief::draw`],
+/// random stream 6 of the seed) whose position lies outside every obstacle's homotopy
+/// ellipse (the true polygons inflated by the body, so the robot does not start inside an
+/// obstacle or its margin); draws inside one are rejected, so the start follows the prior
+/// restricted to the free space.
+///
+/// # Errors
+/// As [`crate::belief::InitialBelief::draw`]; [`Error::InvalidInput`] if
+/// 10 000 draws all fall inside obstacles.
+pub fn true_start(scenario: &Scenario, seed: u64) -> Result<Vec<f64>> {
+    if !scenario.robot.start_from_prior {
+        return Ok(scenario.robot.start.clone());
+    }
+    let mut rng = stream(seed, STREAM_START);
+    let model = scenario.robot.model.as_ref();
+    for _ in 0..START_DRAWS {
+        let mut x = scenario.belief.initial.draw(&mut rng)?;
+        model.normalize(&mut x);
+        let p = nalgebra::Vector2::new(x[0], x[1]);
+        if scenario.homotopy_ellipses.iter().all(|e| e.value(&p) > 1.0) {
+            return Ok(x);
+        }
+    }
+    Err(Error::InvalidInput(format!(
+        "robot.start_from_prior: {START_DRAWS} draws from the prior all lie inside obstacles"
+    )))
 }
 
 /// One step of the simulated true system: `x' = f(x, u) + G(x) w √dt`.
@@ -256,7 +291,8 @@ pub fn run_variant(scenario: &Scenario, seed: u64, variant: LoopVariant) -> Resu
     let mut planner = Planner::new(scenario.planner.clone());
     let goal = &scenario.goal;
     let goal_xy = [goal.state[0], goal.state[1]];
-    let mut x = scenario.robot.start.clone();
+    let mut x = true_start(scenario, seed)?;
+    let mut disambiguation_step = None;
     let mut steps: Vec<StepRecord> = Vec::new();
     let mut plan_times = Vec::new();
     let (mut effort, mut path_length, mut collisions, mut depletions, mut unconverged) =
@@ -269,6 +305,10 @@ pub fn run_variant(scenario: &Scenario, seed: u64, variant: LoopVariant) -> Resu
     loop {
         let x_hat = belief.estimate(model, scenario.belief.estimator);
         let p_goal = belief.goal_probability(goal_xy, goal.radius);
+        let true_mode_weight = belief.goal_probability([x[0], x[1]], scenario.belief.mode_radius);
+        if disambiguation_step.is_none() && true_mode_weight >= DISAMBIGUATED_WEIGHT {
+            disambiguation_step = Some(t);
+        }
         let mut rec = StepRecord {
             step: t,
             time: t as f64 * dt,
@@ -277,6 +317,7 @@ pub fn run_variant(scenario: &Scenario, seed: u64, variant: LoopVariant) -> Resu
             particles: belief.pictures(model, scenario.max_output_particles),
             position_variance: belief.position_variance(model),
             goal_probability: p_goal,
+            true_mode_weight,
             plan: None,
             control: None,
             collision: false,
@@ -615,6 +656,7 @@ pub fn run_variant(scenario: &Scenario, seed: u64, variant: LoopVariant) -> Resu
         goal_blocked_steps,
         faults: faults.counts(),
         stop_reason: stop,
+        disambiguation_step,
     };
     Ok(RunRecord {
         scenario: scenario.name.clone(),

@@ -8,7 +8,7 @@
 //! schedule extended when the goal moved out of reach), but keeps no record and has no
 //! goal-blocked hold: a step whose plan fails returns the error.
 
-use super::run::{initial_particles, needed_horizon, sense, stream, true_step};
+use super::run::{initial_particles, needed_horizon, sense, stream, true_start, true_step};
 use super::run::{STREAM_FILTER, STREAM_PROCESS, STREAM_SENSOR, STREAM_TRACKER};
 use crate::belief::{estimate, ParticleFilter, Particles};
 use crate::planner::{candidate_paths, BarrierEllipse, PlanRequest, PlanStatus, Planner};
@@ -61,7 +61,7 @@ impl<'a> LoopState<'a> {
         Ok(Self {
             scenario,
             t: 0,
-            x: scenario.robot.start.clone(),
+            x: true_start(scenario, seed)?,
             particles: initial_particles(scenario, seed)?,
             planner: Planner::new(scenario.planner.clone()),
             filter: ParticleFilter::new(scenario.belief.filter)?,
