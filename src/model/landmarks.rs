@@ -23,22 +23,27 @@
 //! wide axis. Their sum is the paper's `d² tr S`. Both are convex quadratics in `p` for the
 //! point robot (Lemma 1); with a heading the bearing row's `−d²` makes the term quartic.
 //!
-//! **Unlabelled readings** ([`Association::Unlabelled`]) carry no landmark id: the simulated
-//! sensor puts the readings of the visible landmarks into the first slots, sorted by their
-//! first component, and the likelihood marginalises over which landmark gave each reading —
-//! a mixture over the landmarks visible from the particle, with a uniform clutter term of
-//! probability `ε` (the filter's `outlier_probability`) over the readable space
-//! (`[0, max_range] × field of view`):
+//! **Unlabelled readings** ([`Association::Unlabelled`]) carry no landmark id. Each landmark
+//! within range and field of view (the set `V(x)`, `v = |V(x)|`) is detected with
+//! probability `p_D`; the simulated sensor puts the `n` detected landmarks' readings into the
+//! first slots, sorted by their first component. The likelihood marginalises over which
+//! landmark gave each reading, with a uniform clutter term of probability `ε` (the filter's
+//! `outlier_probability`) over the readable space (`[0, max_range] × field of view`), and
+//! counts the detections:
 //!
 //! ```text
-//! p(z_k | x) = (1 − ε) · (1/|V(x)|) Σ_{j ∈ V(x)} N(z_k; h_j(x), diag σ_j²(x))  +  ε / (r_max · w_β)
+//! ln p(Z | x) = Σ_k ln[ (1 − ε) Σ_{j ∈ V(x)} N(z_k; h_j(x), diag σ_j²(x)) + ε/(r_max w_β) ]
+//!             + min(n, v) ln p_D + max(0, v − n) ln(1 − p_D)
 //! ```
 //!
-//! Readings are treated as independent given `x` (each may come from any visible landmark;
-//! the one-to-one constraint is dropped, the usual approximation of a mixture likelihood). A
-//! symmetric layout then keeps one mode per aliased position for as long as the readings
-//! look alike. The EKF associates each reading with its nearest landmark instead
-//! ([`Sensor::associate`]). The information weight is the labelled one: Lemma 1 has no
+//! This is the detection model `p_D^n (1 − p_D)^{v−n} Σ_σ Π_k N(z_k; h_σ(k))` (sum over the
+//! one-to-one assignments `σ` of readings to visible landmarks) with the one-to-one
+//! constraint dropped — the usual approximation, `Σ_σ Π_k ≈ Π_k Σ_j` — plus clutter. The
+//! count term is the *negative information*: a particle that should see a landmark where
+//! nothing was read loses the factor `1 − p_D`. A symmetric layout keeps one mode per
+//! aliased position for as long as the readings (and the missing ones) look alike. The EKF
+//! associates each reading with its nearest landmark instead ([`Sensor::associate`]) and
+//! uses no negative information. The information weight is the labelled one: Lemma 1 has no
 //! notion of association.
 
 use super::{
@@ -102,15 +107,20 @@ impl Readings {
 }
 
 /// Whether a reading says which landmark it came from.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Association {
     /// Slot group `j` is landmark `j` (the paper's sensor).
     #[default]
     Labelled,
-    /// The readings of the visible landmarks fill the first slot groups, sorted by their first
-    /// component; the likelihood marginalises over the association (module docs).
-    Unlabelled,
+    /// Each landmark within range and field of view is detected with probability
+    /// `detection_probability`; the detected landmarks' readings fill the first slot groups,
+    /// sorted by their first component, and the likelihood marginalises over the association
+    /// (module docs).
+    Unlabelled {
+        /// `p_D ∈ (0, 1)`: probability that a visible landmark gives a reading.
+        detection_probability: f64,
+    },
 }
 
 /// A landmark sensor: labelled or unlabelled range-only, bearing-only or range-bearing
@@ -390,6 +400,7 @@ impl LandmarkSensor {
         z: &[f64],
         mask: &[bool],
         eps: f64,
+        p_detect: f64,
         scratch: &mut [f64],
     ) -> LikelihoodTerms {
         let per = self.per();
@@ -405,15 +416,15 @@ impl LandmarkSensor {
             seen[j] = if v { 1.0 } else { 0.0 };
             visible += usize::from(v);
         }
-        let ln_visible = (visible as f64).ln();
         let (ln_in, ln_out) = ((1.0 - eps).ln(), eps.ln());
         let mut res = [0.0; 2];
-        let (mut ll, mut chi2, mut inliers) = (0.0, 0.0, 0);
+        let (mut ll, mut chi2, mut inliers, mut readings) = (0.0, 0.0, 0, 0usize);
         for k in 0..nl {
             let group = k * per..(k + 1) * per;
             if !mask[group.clone()].iter().all(|&v| v) {
                 continue;
             }
+            readings += 1;
             let zk = &z[group];
             // Online log-sum-exp over the visible landmarks; best χ² over all (visible first).
             let (mut lse_max, mut lse_sum) = (f64::NEG_INFINITY, 0.0);
@@ -443,7 +454,7 @@ impl LandmarkSensor {
             let ln_mix = if visible == 0 {
                 f64::NEG_INFINITY
             } else {
-                lse_max + lse_sum.ln() - ln_visible
+                lse_max + lse_sum.ln()
             };
             chi2 += if visible == 0 { best_any } else { best_visible };
             if eps == 0.0 {
@@ -461,6 +472,14 @@ impl LandmarkSensor {
                 ll += ln_add_exp(inlier, clutter);
             }
         }
+        // Detections and misses: min(n, v) ln p_D + max(0, v − n) ln(1 − p_D).
+        let detected = readings.min(visible);
+        if detected > 0 {
+            ll += detected as f64 * p_detect.ln();
+        }
+        if visible > readings {
+            ll += (visible - readings) as f64 * (1.0 - p_detect).ln();
+        }
         LikelihoodTerms {
             log_likelihood: ll,
             chi2,
@@ -472,7 +491,7 @@ impl LandmarkSensor {
 impl Sensor for LandmarkSensor {
     fn name(&self) -> &str {
         match (self.association, self.readings) {
-            (Association::Unlabelled, _) => "unlabelled",
+            (Association::Unlabelled { .. }, _) => "unlabelled",
             (_, Readings::RangeBearing { .. }) => "range_bearing",
             (_, Readings::Range { .. }) => "range_only",
             (_, Readings::Bearing { .. }) => "bearing_only",
@@ -539,7 +558,7 @@ impl Sensor for LandmarkSensor {
                     mask[j * per..(j + 1) * per].fill(*v);
                 }
             }
-            Association::Unlabelled => {
+            Association::Unlabelled { .. } => {
                 let count = seen.iter().filter(|v| **v).count();
                 mask.fill(false);
                 mask[..count * per].fill(true);
@@ -607,20 +626,31 @@ impl Sensor for LandmarkSensor {
             Association::Labelled => {
                 labelled_log_likelihood(self, x, z, mask, outlier_probability, scratch)
             }
-            Association::Unlabelled => {
-                self.unlabelled_log_likelihood(x, z, mask, outlier_probability, scratch)
-            }
+            Association::Unlabelled {
+                detection_probability,
+            } => self.unlabelled_log_likelihood(
+                x,
+                z,
+                mask,
+                outlier_probability,
+                detection_probability,
+                scratch,
+            ),
         }
     }
 
     /// Labelled: the provided Gaussian simulation. Unlabelled: the same draws (one per slot,
-    /// in landmark order), then the visible landmarks' readings moved to the first slot
-    /// groups, sorted by their first component (range, or bearing for bearing-only), so the
-    /// slot says nothing about the landmark.
+    /// in landmark order), then one uniform per landmark (visible or not, in landmark order)
+    /// for its detection with probability `p_D`; the detected visible landmarks' readings go
+    /// to the first slot groups, sorted by their first component (range, or bearing for
+    /// bearing-only), so the slot says nothing about the landmark.
     fn simulate(&self, x: &[f64], rng: &mut dyn rand::Rng, z: &mut [f64], mask: &mut [bool]) {
-        if self.association == Association::Labelled {
+        let Association::Unlabelled {
+            detection_probability,
+        } = self.association
+        else {
             return gaussian_simulate(self, x, rng, z, mask);
-        }
+        };
         let per = self.per();
         let nl = self.landmarks.len();
         let labelled = LandmarkSensor {
@@ -630,8 +660,14 @@ impl Sensor for LandmarkSensor {
         let mut zl = vec![0.0; z.len()];
         let mut ml = vec![false; mask.len()];
         gaussian_simulate(&labelled, x, rng, &mut zl, &mut ml);
+        let detected: Vec<bool> = (0..nl)
+            .map(|j| {
+                let u: f64 = rand::RngExt::random(&mut *rng);
+                ml[j * per] && u < detection_probability
+            })
+            .collect();
         let mut groups: Vec<&[f64]> = (0..nl)
-            .filter(|&j| ml[j * per])
+            .filter(|&j| detected[j])
             .map(|j| &zl[j * per..(j + 1) * per])
             .collect();
         groups.sort_by(|a, b| a[0].total_cmp(&b[0]));
@@ -733,6 +769,10 @@ mod tests {
     use crate::model::RangeBearing;
     use rand::SeedableRng;
 
+    const UNLABELLED: Association = Association::Unlabelled {
+        detection_probability: 0.9,
+    };
+
     const NOISE: NoiseGrowth = NoiseGrowth {
         sigma0: 0.02,
         kappa: 0.01,
@@ -779,7 +819,7 @@ mod tests {
     #[test]
     fn jacobians_information_gradients_and_hessians_match_finite_differences() {
         for readings in all_readings() {
-            for association in [Association::Labelled, Association::Unlabelled] {
+            for association in [Association::Labelled, UNLABELLED] {
                 for agg in [
                     InfoAggregation::Sum,
                     InfoAggregation::Softmin { temperature: 0.05 },
@@ -940,7 +980,11 @@ mod tests {
 
     #[test]
     fn unlabelled_readings_are_sorted_and_carry_no_slot_identity() {
-        let mut s = sensor(all_readings()[0], None, Association::Unlabelled);
+        // Every visible landmark detected (p_D = 1) for this check of the slots.
+        let certain = Association::Unlabelled {
+            detection_probability: 1.0,
+        };
+        let mut s = sensor(all_readings()[0], None, certain);
         s.visibility.max_range = Some(1.7);
         let x = [1.0, 0.0];
         let (mut z, mut mask) = (vec![9.0; 6], vec![true; 6]);
@@ -986,7 +1030,7 @@ mod tests {
             },
             heading_index: None,
             aggregation: InfoAggregation::Sum,
-            association: Association::Unlabelled,
+            association: UNLABELLED,
         }
     }
 
@@ -1015,9 +1059,9 @@ mod tests {
             let li = at([i as f64, -0.3], 0.0, &mut scratch);
             assert!((li.log_likelihood - l0.log_likelihood).abs() < 1e-12, "{i}");
         }
-        // The value: one visible landmark, the Gaussian density of the reading.
+        // The value: one visible landmark, the Gaussian density of the reading, detected.
         let sd: f64 = 0.02;
-        let expected = -2.0 * (sd.ln() + HALF_LN_2PI);
+        let expected = -2.0 * (sd.ln() + HALF_LN_2PI) + 0.9f64.ln();
         assert!((l0.log_likelihood - expected).abs() < 1e-9 && l0.chi2 < 1e-20);
         // Between two beacons: nothing visible, zero likelihood without clutter; with clutter
         // ε the uniform density over [0, 0.6] × (−π, π].
@@ -1028,7 +1072,8 @@ mod tests {
         let c = at([0.5, -0.5], 0.1, &mut scratch);
         let clutter = (0.1 / (0.6 * std::f64::consts::TAU)).ln();
         assert!((c.log_likelihood - clutter).abs() < 1e-12 && c.inliers == 0);
-        // Mixture weights: at a point that sees two beacons the density is their average.
+        // At a point that sees two beacons: the sum of their densities, one detection and
+        // one miss.
         let mut wide = aliased_row();
         wide.visibility.max_range = Some(1.5);
         let x = [0.5, -0.3];
@@ -1050,9 +1095,34 @@ mod tests {
                 .sum::<f64>()
         };
         // From (0.5, −0.3) the beacons at x = 0 and 1 are within 1.5 m, x = 2 is 1.53 m away:
-        // ln(½ (p_0 + p_1)).
-        let expected = ln_add_exp(ln_density(0), ln_density(1)) - 2f64.ln();
+        // ln(p_0 + p_1) + ln p_D + ln(1 − p_D).
+        let expected = ln_add_exp(ln_density(0), ln_density(1)) + 0.9f64.ln() + 0.1f64.ln();
         assert!((l - expected).abs() < 1e-9, "{l} vs {expected}");
+    }
+
+    #[test]
+    fn a_missing_reading_is_negative_information() {
+        // Nothing read: a particle that should see a beacon loses the factor 1 − p_D against
+        // one that sees none (no clutter, no readings).
+        let s = aliased_row();
+        let (z, mask) = ([0.0; 8], [false; 8]);
+        let mut scratch = vec![0.0; 24];
+        let near = s.log_likelihood(&[0.0, -0.3], &z, &mask, 0.0, &mut scratch);
+        let dark = s.log_likelihood(&[0.5, -0.5], &z, &mask, 0.0, &mut scratch);
+        assert_eq!(dark.log_likelihood, 0.0);
+        assert!((near.log_likelihood - 0.1f64.ln()).abs() < 1e-15);
+        // The simulated sensor detects a visible beacon with probability p_D.
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(4);
+        let (mut zs, mut ms) = ([0.0; 8], [false; 8]);
+        let n = 4000;
+        let hits = (0..n)
+            .filter(|_| {
+                s.simulate(&[0.0, -0.3], &mut rng, &mut zs, &mut ms);
+                ms[0]
+            })
+            .count();
+        let p = hits as f64 / n as f64;
+        assert!((p - 0.9).abs() < 5.0 * (0.09f64 / n as f64).sqrt(), "{p}");
     }
 
     #[test]
@@ -1095,7 +1165,7 @@ mod tests {
             ["range_bearing", "range_only", "bearing_only"]
         );
         assert_eq!(
-            sensor(all_readings()[1], None, Association::Unlabelled).name(),
+            sensor(all_readings()[1], None, UNLABELLED).name(),
             "unlabelled"
         );
     }

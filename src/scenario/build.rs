@@ -222,6 +222,7 @@ impl SensorSpec {
             bearing: Some(noise),
             max_range: None,
             field_of_view: None,
+            detection_probability: None,
             info_aggregation: Default::default(),
             softmin_temperature: None,
             params: None,

@@ -300,6 +300,10 @@ pub struct SensorSpec {
     /// heading only). Default: all round.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub field_of_view: Option<f64>,
+    /// `unlabelled` only: probability `p_D ∈ (0, 1)` that a landmark within range and field
+    /// of view gives a reading. Default 0.9.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub detection_probability: Option<f64>,
     /// `"sum"` (default, the paper's) or `"softmin"`.
     #[serde(default, skip_serializing_if = "is_default")]
     pub info_aggregation: AggregationKind,

@@ -816,9 +816,30 @@ fn sensor(
                      is uniform over [0, max_range])",
                 );
             }
-            Association::Unlabelled
+            let p = s.detection_probability.unwrap_or(0.9);
+            c.positive("sensor.detection_probability", p)?;
+            if p >= 1.0 {
+                return c.fail(
+                    "sensor.detection_probability",
+                    format!(
+                        "must lie in (0, 1), got {p} (a certain detection would make one \
+                         particle that should see one more landmark impossible)"
+                    ),
+                );
+            }
+            Association::Unlabelled {
+                detection_probability: p,
+            }
         }
-        _ => Association::Labelled,
+        _ => {
+            if s.detection_probability.is_some() {
+                return c.fail(
+                    "sensor.detection_probability",
+                    "only applies to kind = \"unlabelled\"",
+                );
+            }
+            Association::Labelled
+        }
     };
     if let (Readings::RangeBearing { range, bearing }, Association::Labelled, None) =
         (readings, association, visibility.field_of_view)
