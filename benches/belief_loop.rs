@@ -10,9 +10,10 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use slap::app::FirstPlanInput;
 use slap::belief::{map_estimate, ParticleFilter};
+use slap::controller::Controller;
 use slap::planner::{PlanRequest, Planner};
 use slap::scenario::Scenario;
-use slap::sim::{sense, LoopState};
+use slap::sim::{sense, Simulation};
 use std::hint::black_box;
 
 fn scenario(name: &str) -> Scenario {
@@ -112,11 +113,12 @@ fn bench_closed_loop(c: &mut Criterion) {
     g.bench_function("closed_loop_step", |b| {
         b.iter_batched(
             || {
-                let mut s = LoopState::new(&sc, sc.seed).expect("state");
+                let agent = Controller::new(&sc, sc.seed).expect("controller");
+                let mut s = Simulation::new(&sc, sc.seed, agent);
                 s.step().expect("first step");
                 s
             },
-            |mut s| s.step().map(|o| o.status),
+            |mut s| s.step().and_then(|r| r.plan.map(|p| p.status)),
             BatchSize::LargeInput,
         )
     });

@@ -1,5 +1,5 @@
 //! MVEE timings (SPEC §4 asks for well under 1 ms per polygon): an inflated quadrilateral
-//! (the `wall1` obstacle of `shared/vectors/static3`, 4 vertices × k = 8 → 32 points) and 200
+//! (the `wall1` obstacle of `tests/data/vectors/static3`, 4 vertices × k = 8 → 32 points) and 200
 //! uniform random points (ChaCha8, seed 7), both at the default tolerance `1e-5`.
 
 use criterion::{criterion_group, criterion_main, Criterion};

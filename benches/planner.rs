@@ -1,4 +1,4 @@
-//! Planner timings on the shared vectors (`../shared/vectors`, SPEC §3): one cost+gradient
+//! Planner timings on the shared vectors (`tests/data/vectors`, SPEC §3): one cost+gradient
 //! evaluation, one full solve (Newton, the default), a before/after table against PANOC, and
 //! a K-scaling sweep of the convex instance (K = 30…480 at the same path length and duration,
 //! `dt = 4 s / K`), printed as medians with iteration counts.
@@ -34,7 +34,7 @@ fn pair(v: &Value) -> [f64; 2] {
 impl Vector {
     fn load(name: &str) -> Self {
         let path = format!(
-            "{}/../shared/vectors/{name}.instance.json",
+            "{}/tests/data/vectors/{name}.instance.json",
             env!("CARGO_MANIFEST_DIR")
         );
         let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path}: {e}"));

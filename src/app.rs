@@ -530,7 +530,7 @@ impl FirstPlanInput {
     /// Sampling errors.
     pub fn new(sc: &Scenario, seed: u64) -> Result<Self> {
         let model = sc.robot.model.as_ref();
-        let particles = crate::sim::initial_particles(sc, seed)?;
+        let particles = crate::controller::initial_particles(sc, seed)?;
         let x_hat = estimate(&particles, model, sc.belief.estimator);
         let s0 = particles.second_moment_about(&x_hat, model);
         let (paths, _) = candidate_paths(

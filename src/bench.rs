@@ -15,6 +15,7 @@
 
 use crate::app::FirstPlanInput;
 use crate::belief::{estimate, map_estimate, ParticleFilter, Particles};
+use crate::controller::Controller;
 use crate::eval::Provenance;
 use crate::output::plot::{write_figure, Drawable};
 use crate::planner::problem::trajectory_enters_obstacle;
@@ -23,7 +24,7 @@ use crate::planner::{
     Problem, SolverCache, Workspace,
 };
 use crate::scenario::{self, Scenario};
-use crate::sim::{sense, LoopState};
+use crate::sim::{sense, Simulation};
 use crate::{Error, Result};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -368,10 +369,13 @@ fn closed_loop_row(name: &str, sc: &Scenario, steps: usize, budget: Budget) -> R
     while times.len() < budget.min_iters
         || (start.elapsed() < budget.time && times.len() < budget.max_iters)
     {
-        let mut state = LoopState::new(sc, sc.seed)?;
+        let agent = Controller::new(sc, sc.seed)?;
+        let mut sim = Simulation::new(sc, sc.seed, agent);
         for _ in 0..steps {
             let t0 = Instant::now();
-            black_box(state.step()?);
+            if black_box(sim.step()).is_none() {
+                break;
+            }
             if !first {
                 times.push(t0.elapsed().as_secs_f64() * 1e3);
             }
@@ -379,6 +383,14 @@ fn closed_loop_row(name: &str, sc: &Scenario, steps: usize, budget: Budget) -> R
             if times.len() >= budget.max_iters.max(budget.min_iters) {
                 break;
             }
+        }
+        if let Some(crate::sim::StopReason::PlannerError { message }) = sim.stop_reason() {
+            return Err(Error::Solver(format!("{name}: {message}")));
+        }
+        if sim.stop_reason().is_some() && times.is_empty() {
+            return Err(Error::InvalidInput(format!(
+                "{name}: the closed loop stops before a second step"
+            )));
         }
     }
     let (median_ms, p95_ms) = median_p95(&mut times);

@@ -38,6 +38,7 @@
 pub mod app;
 pub mod belief;
 pub mod bench;
+pub mod controller;
 pub mod error;
 pub mod eval;
 pub mod geometry;

@@ -5,8 +5,9 @@
 
 use serde_json::Value;
 use slap::belief::GaussianBelief;
+use slap::controller::Variant;
 use slap::eval::PlannerChoice;
-use slap::sim::{run_variant, LoopVariant};
+use slap::sim::run_variant;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -157,7 +158,7 @@ fn gaussian_loop_starts_from_the_moment_matched_prior() {
         sc.belief.particles.min(sc.max_output_particles)
     );
     // The paper's loop on the same seed starts from the sampled prior's MAP instead.
-    let paper = run_variant(&sc, 42, LoopVariant::default()).unwrap();
+    let paper = run_variant(&sc, 42, Variant::default()).unwrap();
     assert_ne!(paper.steps[0].estimate, prior.mean);
     assert!(paper.steps.iter().take(3).all(|s| s.filter.is_some()));
 }

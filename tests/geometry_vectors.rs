@@ -1,4 +1,4 @@
-//! The three MVEEs of `shared/vectors/static3.instance.json` (SPEC §4).
+//! The three MVEEs of `tests/data/vectors/static3.instance.json` (SPEC §4).
 //!
 //! The file's `c`/`P` come from plain Khachiyan (Moshtagh's MATLAB form: uniform start,
 //! stop when `‖Δu‖ ≤ 1e-5`) on all `4·8` inflated points, then rescaled. A literal transcription
@@ -39,7 +39,7 @@ struct Instance {
 fn vectors() -> Vec<VectorEllipse> {
     let path = concat!(
         env!("CARGO_MANIFEST_DIR"),
-        "/../shared/vectors/static3.instance.json"
+        "/tests/data/vectors/static3.instance.json"
     );
     let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{path}: {e}"));
     let instance: Instance = serde_json::from_str(&text).unwrap_or_else(|e| panic!("{path}: {e}"));

@@ -141,7 +141,7 @@ fn no_obstacles_gives_the_straight_segment() {
     assert!(paths[0].signature.is_empty());
 }
 
-/// The three wall ellipses of `/work/shared/vectors/static3.instance.json` (`c`, `P`).
+/// The three wall ellipses of `tests/data/vectors/static3.instance.json` (`c`, `P`).
 fn static3_wall() -> Vec<Ellipse> {
     vec![
         ellipse(

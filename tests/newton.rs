@@ -132,7 +132,7 @@ fn newton_and_panoc_agree_on_random_convex_point_robot_instances() {
 fn static3() -> (Holonomic2d, RangeBearing, serde_json::Value) {
     let path = concat!(
         env!("CARGO_MANIFEST_DIR"),
-        "/../shared/vectors/static3.instance.json"
+        "/tests/data/vectors/static3.instance.json"
     );
     let text = std::fs::read_to_string(path).expect("static3 vector");
     let v: serde_json::Value = serde_json::from_str(&text).expect("json");

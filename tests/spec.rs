@@ -5,7 +5,7 @@
 use nalgebra::DMatrix;
 use proptest::prelude::*;
 use proptest::test_runner::RngSeed;
-use slap::model::{Holonomic2d, MotionModel, RangeBearing, Saturation, Sensor};
+use slap::model::{MotionModel, RangeBearing, Saturation, Sensor};
 use slap::scenario::spec::{
     BallSpec, BarrierSpec, ComponentSpec, LandmarkSpec, MotionKindSpec, MotionSpec, ObstacleSpec,
     RobotSpec, Scalar, SensorKind, SolverSpec, TrackerSpec,

@@ -1,4 +1,4 @@
-//! The shared test vectors (`../shared/vectors`): the cost of a given control sequence must
+//! The shared test vectors (`tests/data/vectors`): the cost of a given control sequence must
 //! match to 1e-9 relative, and the planner started from `u_init` must reach the independent
 //! solver's optimum to 1e-6 relative (or lower) with terminal residual and saturation
 //! violation below 1e-8.
@@ -13,7 +13,7 @@ use slap::planner::{
 };
 
 fn load(name: &str) -> Value {
-    let path = format!("{}/../shared/vectors/{name}", env!("CARGO_MANIFEST_DIR"));
+    let path = format!("{}/tests/data/vectors/{name}", env!("CARGO_MANIFEST_DIR"));
     let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path}: {e}"));
     serde_json::from_str(&text).expect("valid JSON")
 }

@@ -4,8 +4,9 @@
 use super::provenance::Provenance;
 use super::seed::run_seed;
 use super::stats::{MeanStats, Proportion};
+use crate::controller::{BeliefKind, PolicyKind, Variant};
 use crate::scenario::Scenario;
-use crate::sim::{self, BeliefKind, ControllerKind, LoopVariant, RunSummary, TimeStats};
+use crate::sim::{self, RunSummary, TimeStats};
 use crate::{Error, Result};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
@@ -28,7 +29,7 @@ pub enum PlannerChoice {
     /// The same planner with the information cost switched off (`info_weight = 0`).
     NoInfo,
     /// No optimisation: the shortest visibility path, tracked on the estimate
-    /// ([`crate::sim::baseline::ShortestPathController`]).
+    /// ([`crate::controller::ShortestPathController`]).
     ShortestPath,
     /// The scenario's planner on a single-Gaussian belief updated by an EKF
     /// ([`crate::belief::GaussianBelief`]).
@@ -50,11 +51,11 @@ impl PlannerChoice {
         [Self::Slap, Self::NoInfo, Self::ShortestPath, Self::Gaussian];
 
     /// The closed-loop variant (controller, belief) this planner runs.
-    pub fn variant(self) -> LoopVariant {
-        LoopVariant {
-            controller: match self {
-                Self::ShortestPath => ControllerKind::ShortestPath,
-                _ => ControllerKind::Planner,
+    pub fn variant(self) -> Variant {
+        Variant {
+            policy: match self {
+                Self::ShortestPath => PolicyKind::ShortestPath,
+                _ => PolicyKind::Planner,
             },
             belief: match self {
                 Self::Gaussian => BeliefKind::Gaussian,

@@ -246,6 +246,40 @@ pub trait Sensor: Send + Sync {
     }
 }
 
+/// The readings of one sensor update, in the sensor's layout: `z` has
+/// [`Sensor::dim_z`] numbers and `mask[k]` says whether reading `k` was received (a
+/// landmark out of range, a dropout or an unsent reading is `false`; its `z[k]` is ignored).
+/// For [`RangeBearing`], readings `2j` and `2j + 1` are the range (m) and bearing (rad) of
+/// landmark `j`.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Readings {
+    /// The values.
+    pub z: Vec<f64>,
+    /// Which values were received.
+    pub mask: Vec<bool>,
+}
+
+impl Readings {
+    /// Nothing received (a sensor of `dim_z` readings).
+    pub fn none(dim_z: usize) -> Self {
+        Self {
+            z: vec![0.0; dim_z],
+            mask: vec![false; dim_z],
+        }
+    }
+
+    /// Every reading of `z` received.
+    pub fn all(z: Vec<f64>) -> Self {
+        let mask = vec![true; z.len()];
+        Self { z, mask }
+    }
+
+    /// How many readings were received.
+    pub fn received(&self) -> usize {
+        self.mask.iter().filter(|m| **m).count()
+    }
+}
+
 /// Relative step of the provided finite-difference [`Sensor::info_hessian`].
 pub const INFO_HESSIAN_STEP: f64 = 6e-6;
 

@@ -445,17 +445,24 @@ impl<'a> Faults<'a> {
         }
     }
 
-    /// A forced planner failure at step `t`, as the error the planner would give (the loop
-    /// takes its safe fallback: zero control, at most a few steps in a row).
-    pub fn planner_failure(&mut self, t: usize) -> Option<Error> {
-        if self.settings.planner_failure.iter().any(|w| w.contains(t)) {
-            self.counts.planner_failures += 1;
-            Some(Error::Solver(format!(
-                "injected fault: forced planner failure at step {t}"
-            )))
-        } else {
-            None
-        }
+    /// A forced planner failure at step `t`, as the error the planner would give (the
+    /// controller takes its safe fallback: zero control, at most a few steps in a row).
+    /// Counted by [`Faults::count_planner_failure`] when it replaced a plan.
+    pub fn planner_failure(&self, t: usize) -> Option<Error> {
+        self.settings
+            .planner_failure
+            .iter()
+            .any(|w| w.contains(t))
+            .then(|| {
+                Error::Solver(format!(
+                    "injected fault: forced planner failure at step {t}"
+                ))
+            })
+    }
+
+    /// Counts one injected planner failure that replaced a plan.
+    pub fn count_planner_failure(&mut self) {
+        self.counts.planner_failures += 1;
     }
 }
 

@@ -1,13 +1,14 @@
-//! Simulation: the true system, the closed loop, run records (SPEC §5–6).
+//! Simulation: the simulated world ([`Environment`]: true state, sensor simulation, faults,
+//! collisions), the one closed loop between it and an agent ([`simulate`], [`Simulation`]),
+//! and the run records (SPEC §5–6). The agent is a [`crate::controller::Agent`]; this
+//! module is the only one that sees both the truth and the belief.
 
-pub mod baseline;
+mod environment;
 pub mod faults;
 pub mod record;
-mod run;
-mod step;
+mod simulate;
 
-pub use baseline::{BeliefKind, ControllerKind, LoopVariant};
+pub use environment::{sense, true_step, Environment, Motion};
 pub use faults::{FaultSettings, Faults};
 pub use record::{FaultCounts, RunRecord, RunSummary, StepPlan, StepRecord, StopReason, TimeStats};
-pub use run::{initial_particles, run, run_variant, sense, true_step};
-pub use step::{LoopState, StepOutcome};
+pub use simulate::{record, run, run_variant, simulate, Observer, Recorder, Simulation};

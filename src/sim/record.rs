@@ -1,7 +1,6 @@
 //! Run records (SPEC §6): what a closed-loop run reports, per step and per run. Output
 //! writers read these and never reach back into the algorithms.
 
-use crate::planner::{CostBreakdown, PlanStatus};
 use serde::Serialize;
 
 /// One closed-loop step `t`: the belief and state at `t`, the plan made there, the control
@@ -45,27 +44,7 @@ pub struct StepRecord {
 }
 
 /// The plan part of a step record.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct StepPlan {
-    /// Horizon `K` used.
-    pub horizon: usize,
-    /// Outcome.
-    pub status: PlanStatus,
-    /// Planned MAP trajectory `x̂_t..x̂_{t+K}`.
-    pub trajectory: Vec<Vec<f64>>,
-    /// Cost terms of the chosen plan.
-    pub cost: CostBreakdown,
-    /// Label of the chosen candidate.
-    pub chosen: String,
-    /// Number of candidates optimised.
-    pub candidates: usize,
-    /// Solver iterations (inner, all outer iterations) of the chosen candidate.
-    pub iterations: usize,
-    /// Wall-clock time of the whole plan (ms).
-    pub plan_time_ms: f64,
-    /// Terminal residual of the chosen plan.
-    pub terminal_residual: f64,
-}
+pub type StepPlan = crate::controller::PlanSummary;
 
 /// Filter diagnostics.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]

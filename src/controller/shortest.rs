@@ -1,189 +1,14 @@
-//! The closed loop's baseline variants (`docs/evaluation.md`): which controller picks `u_t`
-//! and which belief `b_t` the loop keeps. The paper's loop is the default of both; the
-//! Monte Carlo's `shortest-path` and `gaussian` planners change one each.
-//!
-//! - [`ControllerKind::ShortestPath`]: no optimisation. Each step the shortest collision-free
-//!   path from the estimate to the goal is found on the visibility graph of the homotopy
-//!   module (the same inflated ellipses, [`crate::planner::homotopy::explore`] with one
-//!   class), and a lookahead controller drives toward the point one step's reach along it
-//!   ([`ShortestPathController`]).
-//! - [`BeliefKind::Gaussian`]: the belief is a single Gaussian updated by the EKF
-//!   ([`GaussianBelief`]), initialised by moment-matching the prior; the planner receives its
-//!   mean as `x̂` and its covariance as `S_0` (for a Gaussian the second moment about the mean
-//!   *is* the covariance, so no particles are drawn for the plan).
+//! The `shortest-path` baseline's policy (`docs/evaluation.md`): no optimisation. Each step
+//! the shortest collision-free path from the estimate to the goal is found on the visibility
+//! graph of the homotopy module (the same inflated ellipses,
+//! [`crate::planner::homotopy::explore`] with one class), and a lookahead controller drives
+//! toward the point one step's reach along it ([`ShortestPathController`]).
 
-use super::run::{initial_particles, subsample};
-use super::StepPlan;
-use crate::belief::{
-    estimate, Estimator, FilterReport, GaussianBelief, ParticleFilter, Particles, UpdateOptions,
-};
+use super::decision::PlanSummary;
 use crate::geometry::Ellipse;
-use crate::model::{MotionModel, Saturation, Sensor};
+use crate::model::{MotionModel, Saturation};
 use crate::planner::homotopy::{explore, HomotopySettings};
 use crate::planner::{CostBreakdown, PlanStatus};
-use crate::scenario::Scenario;
-use crate::Result;
-use nalgebra::DMatrix;
-use rand::SeedableRng;
-use rand_chacha::ChaCha8Rng;
-
-/// Random stream (of the run's seed) of the pictures of a Gaussian belief: the samples drawn
-/// for the run record's `particles`. Far from the loop's own streams (0–4), and used for
-/// pictures only, so it changes nothing else in the run.
-pub const STREAM_GAUSSIAN_PICTURE: u64 = 100;
-
-/// Who picks the control.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum ControllerKind {
-    /// The paper's planner `π` (SPEC §3, §5).
-    #[default]
-    Planner,
-    /// Shortest visibility path and a lookahead tracking controller on the estimate.
-    ShortestPath,
-}
-
-/// Which belief the loop keeps.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum BeliefKind {
-    /// The weighted particle set and the SIR filter (SPEC §2).
-    #[default]
-    Particles,
-    /// One Gaussian, updated by the EKF.
-    Gaussian,
-}
-
-/// A closed-loop variant: the default is the paper's loop.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub struct LoopVariant {
-    /// Controller.
-    pub controller: ControllerKind,
-    /// Belief.
-    pub belief: BeliefKind,
-}
-
-/// The belief a run keeps, behind the few operations the loop needs.
-pub(super) enum RunBelief {
-    Particles {
-        particles: Particles,
-        filter: ParticleFilter,
-    },
-    Gaussian {
-        belief: GaussianBelief,
-        pictures: Box<ChaCha8Rng>,
-        picture_count: usize,
-    },
-}
-
-impl RunBelief {
-    /// The initial belief of a run with `seed`: the sampled prior, or its moment match.
-    pub(super) fn new(scenario: &Scenario, seed: u64, kind: BeliefKind) -> Result<Self> {
-        Ok(match kind {
-            BeliefKind::Particles => Self::Particles {
-                particles: initial_particles(scenario, seed)?,
-                filter: ParticleFilter::new(scenario.belief.filter)?,
-            },
-            BeliefKind::Gaussian => {
-                let mut pictures = ChaCha8Rng::seed_from_u64(seed);
-                pictures.set_stream(STREAM_GAUSSIAN_PICTURE);
-                Self::Gaussian {
-                    belief: GaussianBelief::moment_match(&scenario.belief.initial)?,
-                    pictures: Box::new(pictures),
-                    picture_count: scenario.belief.particles.min(scenario.max_output_particles),
-                }
-            }
-        })
-    }
-
-    /// `x̂`: the scenario's estimator on particles, the mean of a Gaussian.
-    pub(super) fn estimate(&self, model: &dyn MotionModel, estimator: Estimator) -> Vec<f64> {
-        match self {
-            Self::Particles { particles, .. } => estimate(particles, model, estimator),
-            Self::Gaussian { belief, .. } => belief.mean.clone(),
-        }
-    }
-
-    /// `P(b, r, x_g)`.
-    pub(super) fn goal_probability(&self, goal_xy: [f64; 2], radius: f64) -> f64 {
-        match self {
-            Self::Particles { particles, .. } => particles.goal_probability(goal_xy, radius),
-            Self::Gaussian { belief, .. } => belief.goal_probability(goal_xy, radius),
-        }
-    }
-
-    /// The states recorded for pictures: a subsample of the particles, or draws from the
-    /// Gaussian (stream [`STREAM_GAUSSIAN_PICTURE`]).
-    pub(super) fn pictures(&mut self, model: &dyn MotionModel, max: usize) -> Vec<Vec<f64>> {
-        match self {
-            Self::Particles { particles, .. } => subsample(particles, max),
-            Self::Gaussian {
-                belief,
-                pictures,
-                picture_count,
-            } => belief.sample(model, (*picture_count).min(max), pictures.as_mut()),
-        }
-    }
-
-    /// Trace of the position covariance (m²).
-    pub(super) fn position_variance(&self, model: &dyn MotionModel) -> f64 {
-        match self {
-            Self::Particles { particles, .. } => {
-                let c = particles.covariance(model);
-                c[(0, 0)] + c[(1, 1)]
-            }
-            Self::Gaussian { belief, .. } => belief.position_variance(),
-        }
-    }
-
-    /// `S_0`, the second moment about `x̂` (SPEC §3).
-    pub(super) fn second_moment_about(
-        &self,
-        x_hat: &[f64],
-        model: &dyn MotionModel,
-    ) -> DMatrix<f64> {
-        match self {
-            Self::Particles { particles, .. } => particles.second_moment_about(x_hat, model),
-            Self::Gaussian { belief, .. } => {
-                // Σ = E[(x − μ)(x − μ)ᵀ]; about another point add the outer product of the offset.
-                let mut d = vec![0.0; x_hat.len()];
-                model.difference(&belief.mean, x_hat, &mut d);
-                let d = nalgebra::DVector::from_vec(d);
-                &belief.cov + &d * d.transpose()
-            }
-        }
-    }
-
-    /// `b_{t+1} = τ(b_t, u_t, z_{t+1})`; the particle filter's diagnostics, `None` for the EKF.
-    /// A forced depletion (fault injection) makes the particle filter treat every likelihood
-    /// as underflowed; the EKF has no particles to deplete, so it drops that reading instead
-    /// (prediction only).
-    #[allow(clippy::too_many_arguments)] // τ's inputs, the models, the options and the rng
-    pub(super) fn update(
-        &mut self,
-        model: &dyn MotionModel,
-        sensor: &dyn Sensor,
-        u: &[f64],
-        dt: f64,
-        z: &[f64],
-        mask: &[bool],
-        options: UpdateOptions,
-        rng: &mut ChaCha8Rng,
-    ) -> Result<Option<FilterReport>> {
-        match self {
-            Self::Particles { particles, filter } => filter
-                .update_with(particles, model, sensor, u, dt, z, mask, options, rng)
-                .map(Some),
-            Self::Gaussian { belief, .. } => {
-                let mut next = belief.clone();
-                next.predict(model, u, dt)?;
-                if !options.force_depletion {
-                    next.update(model, sensor, z, mask)?;
-                }
-                *belief = next;
-                Ok(None)
-            }
-        }
-    }
-}
 
 /// The `shortest-path` baseline's controller.
 ///
@@ -278,13 +103,13 @@ impl TrackingStep {
         dt: f64,
         plan_time_ms: f64,
         v_max: Option<f64>,
-    ) -> StepPlan {
+    ) -> PlanSummary {
         let length: f64 = self
             .path
             .windows(2)
             .map(|w| (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]))
             .sum();
-        StepPlan {
+        PlanSummary {
             horizon: v_max.map_or(1, |v| (length / (v * dt)).ceil() as usize),
             status: PlanStatus::Converged,
             trajectory: self

@@ -1,0 +1,558 @@
+//! The paper's agent: particle belief, planner with its warm start, obstacle tracker and the
+//! homotopy schedule, built from a scenario — never from the true state.
+
+use super::belief::{Belief, BeliefKind};
+use super::decision::{Decision, Hold, Observed, PlanSummary, Status};
+use super::shortest::ShortestPathController;
+use super::streams::{stream, STREAM_FILTER};
+use super::Agent;
+use crate::belief::{inconsistency_chi2, UpdateOptions};
+use crate::geometry::Ellipse;
+use crate::model::{MotionModel, Sensor};
+use crate::planner::{candidate_paths, BarrierEllipse, PlanRequest, PlanStatus, Planner};
+use crate::scenario::Scenario;
+use crate::world::{Measurement, Tracker};
+use crate::{Error, Result};
+use rand_chacha::ChaCha8Rng;
+use std::sync::Arc;
+
+/// Consecutive steps whose plan failed numerically before the controller gives up.
+pub const MAX_CONSECUTIVE_PLANNER_FAILURES: usize = 5;
+
+/// Who picks the control.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum PolicyKind {
+    /// The paper's planner `π` (SPEC §3, §5).
+    #[default]
+    Planner,
+    /// Shortest visibility path and a lookahead tracking controller on the estimate
+    /// (the `shortest-path` baseline).
+    ShortestPath,
+}
+
+/// A controller variant: the default is the paper's agent. The evaluation's baselines
+/// (`docs/evaluation.md`) change one part each (`no-info` is the paper's agent with
+/// `planner.info_weight = 0`, set on the scenario).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Variant {
+    /// Who picks the control.
+    pub policy: PolicyKind,
+    /// Which belief is kept.
+    pub belief: BeliefKind,
+}
+
+/// Faults injected on the agent's side, for tests and the `[faults]` of a scenario: a
+/// planner failure replaces the next plan, a forced depletion the next filter update.
+#[derive(Debug, Default)]
+struct Injected {
+    planner_failure: Option<Error>,
+    depletion: bool,
+}
+
+/// The agent of the closed loop (SPEC §5): it decides the control from its belief
+/// ([`Controller::act`]), updates the belief with the control applied and the readings
+/// received ([`Controller::observe`]) and tracks moving obstacles from their detections
+/// ([`Controller::observe_obstacles`]). It never sees the true state: a simulation
+/// ([`crate::sim::simulate`]) and a real robot drive it the same way.
+///
+/// ```
+/// use slap::controller::{Agent, Controller};
+/// use slap::model::Readings;
+///
+/// let scenario = slap::scenario::load(std::path::Path::new("scenarios/convex.toml"))?;
+/// let mut ctl = Controller::new(&scenario, 7)?;
+/// let decision = ctl.act(0.0)?;                   // plan from the prior, first control
+/// assert_eq!(decision.control.len(), 2);
+/// // … apply it on the robot for dt seconds, read the sensor …
+/// let readings = Readings::none(scenario.sensor.dim_z()); // nothing seen this step
+/// ctl.observe(&decision.control, &readings)?;
+/// assert!(ctl.goal_probability() < scenario.goal.probability);
+/// # Ok::<(), slap::Error>(())
+/// ```
+pub struct Controller {
+    model: Arc<dyn MotionModel>,
+    sensor: Arc<dyn Sensor>,
+    scenario: Arc<Scenario>,
+    variant: Variant,
+    belief: Belief,
+    planner: Planner,
+    shortest: Option<ShortestPathController>,
+    tracker: Tracker,
+    /// Barrier ellipses of every obstacle at rest, per ball: the tracker moves them.
+    rest: Vec<Vec<BarrierEllipse>>,
+    rng_filter: ChaCha8Rng,
+    /// Decisions made so far (the step index of the next one, in a simulation).
+    steps: usize,
+    last_failed: bool,
+    appeared: bool,
+    numerical_failures: usize,
+    injected: Injected,
+}
+
+impl std::fmt::Debug for Controller {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Controller")
+            .field("scenario", &self.scenario.name)
+            .field("variant", &self.variant)
+            .field("steps", &self.steps)
+            .finish_non_exhaustive()
+    }
+}
+
+impl Controller {
+    /// The paper's agent for `scenario`, its prior sampled from `seed`'s prior stream.
+    ///
+    /// # Errors
+    /// Sampling the prior; invalid filter settings.
+    pub fn new(scenario: &Scenario, seed: u64) -> Result<Self> {
+        Self::with_variant(scenario, seed, Variant::default())
+    }
+
+    /// A controller of `variant` (the evaluation's baselines).
+    ///
+    /// # Errors
+    /// As [`Controller::new`].
+    pub fn with_variant(scenario: &Scenario, seed: u64, variant: Variant) -> Result<Self> {
+        Ok(Self {
+            model: scenario.robot.model.clone(),
+            sensor: scenario.sensor.clone(),
+            scenario: Arc::new(scenario.clone()),
+            variant,
+            belief: Belief::new(scenario, seed, variant.belief)?,
+            planner: Planner::new(scenario.planner.clone()),
+            shortest: (variant.policy == PolicyKind::ShortestPath)
+                .then(ShortestPathController::default),
+            tracker: Tracker::new(scenario.tracker, scenario.world.obstacles.len()),
+            rest: scenario
+                .barrier_frames
+                .iter()
+                .map(|f| f.first().cloned().unwrap_or_default())
+                .collect(),
+            rng_filter: stream(seed, STREAM_FILTER),
+            steps: 0,
+            last_failed: false,
+            appeared: false,
+            numerical_failures: 0,
+            injected: Injected::default(),
+        })
+    }
+
+    /// The scenario the controller was built from.
+    pub fn scenario(&self) -> &Scenario {
+        &self.scenario
+    }
+
+    /// The belief `b_t`.
+    pub fn belief_state(&self) -> &Belief {
+        &self.belief
+    }
+
+    /// The obstacle tracker.
+    pub fn tracker(&self) -> &Tracker {
+        &self.tracker
+    }
+
+    /// The name of the first obstacle whose predicted barrier ellipse (for any body ball)
+    /// contains the goal position at time `time` (s). Map obstacles never do (validated).
+    pub fn goal_blocker(&self, time: f64) -> Option<String> {
+        let sc = &self.scenario;
+        if !sc.world.is_dynamic() {
+            return None;
+        }
+        let g = nalgebra::Vector2::new(sc.goal.state[0], sc.goal.state[1]);
+        sc.world.obstacles.iter().enumerate().find_map(|(i, o)| {
+            let p = self.tracker.tracks.get(i)?.as_ref()?.predict(time);
+            let c = o.polygon.centroid();
+            self.rest
+                .iter()
+                .filter_map(|ball| ball.get(i))
+                .any(|e| e.moved(c, p.centre, p.angle).ellipse.value(&g) <= 1.0)
+                .then(|| o.polygon.name().to_string())
+        })
+    }
+
+    /// The ellipses the homotopy explorer plans around at time `now` (s) in a world whose
+    /// obstacles do not move but may appear: the map obstacles as written and the tracked
+    /// ones at their estimated pose.
+    fn present_homotopy_ellipses(&self, now: f64) -> Vec<Ellipse> {
+        let sc = &self.scenario;
+        sc.world
+            .obstacles
+            .iter()
+            .zip(&sc.homotopy_ellipses)
+            .enumerate()
+            .filter_map(|(i, (o, e))| {
+                if o.is_map() {
+                    return Some(*e);
+                }
+                let p = self.tracker.tracks.get(i)?.as_ref()?.predict(now);
+                let c = o.polygon.centroid();
+                let moved = BarrierEllipse {
+                    ellipse: *e,
+                    axis_points: vec![],
+                }
+                .moved(c, p.centre, p.angle);
+                Some(moved.ellipse)
+            })
+            .collect()
+    }
+
+    /// The horizon of the plan at step `t` from `x_hat`: the schedule's, extended when the
+    /// estimate moved out of reach.
+    fn horizon(&self, t: usize, x_hat: &[f64], events: &mut Vec<String>) -> usize {
+        let sc = &self.scenario;
+        let k = sc.planner.horizon_at(t);
+        let need = needed_horizon(self.model.as_ref(), x_hat, &sc.goal.state, sc.dt);
+        if need > k {
+            events.push(format!(
+                "horizon extended from {k} to {need}: the estimate moved out of reach"
+            ));
+            need
+        } else {
+            k
+        }
+    }
+
+    /// The shortest-path baseline's decision.
+    fn track_shortest_path(&mut self, x_hat: &[f64], now: f64) -> Option<Decision> {
+        let dt = self.scenario.dt;
+        let goal_xy = [self.scenario.goal.state[0], self.scenario.goal.state[1]];
+        let t0 = std::time::Instant::now();
+        let ellipses = self.present_homotopy_ellipses(now);
+        let step = self
+            .shortest
+            .as_mut()?
+            .step(self.model.as_ref(), x_hat, goal_xy, &ellipses, dt);
+        let ms = t0.elapsed().as_secs_f64() * 1e3;
+        Some(Decision {
+            summary: Some(step.record(x_hat, dt, ms, self.model.max_planar_speed())),
+            events: step.event.clone().into_iter().collect(),
+            control: step.control,
+            hold: None,
+            plan: None,
+            plan_time_ms: Some(ms),
+            unconverged: false,
+            injected_failure: false,
+        })
+    }
+
+    /// The paper's planner's decision at step `t`.
+    fn plan(&mut self, t: usize, now: f64, x_hat: &[f64], k: usize) -> Result<Decision> {
+        let sc = Arc::clone(&self.scenario);
+        let model = self.model.as_ref();
+        let nu = model.control_dim();
+        let world = &sc.world;
+        let dynamic = world.is_dynamic();
+        let moving = world.obstacles.iter().any(|o| !o.motion.is_static());
+        let mut events = Vec::new();
+        let s0 = self.belief.second_moment_about(x_hat, model);
+        let frames_now = if dynamic {
+            self.tracker
+                .barrier_frames(&world.obstacles, &self.rest, now, k, sc.dt)
+        } else {
+            Vec::new()
+        };
+        let obstacles = if dynamic {
+            &frames_now
+        } else {
+            &sc.barrier_frames
+        };
+        // Homotopy classes: explored at the start, every `homotopy_every` steps, after a
+        // failed plan and when an obstacle appears; in between the warm start alone is
+        // optimised. Not used once obstacles move.
+        let explore = !sc.homotopy_ellipses.is_empty()
+            && !moving
+            && (t % sc.planner.homotopy_every.max(1) == 0 || self.last_failed || self.appeared);
+        let paths = if explore {
+            let present;
+            let ellipses: &[Ellipse] = if dynamic {
+                present = self.present_homotopy_ellipses(now);
+                &present
+            } else {
+                &sc.homotopy_ellipses
+            };
+            let (paths, why) = candidate_paths(
+                [x_hat[0], x_hat[1]],
+                [sc.goal.state[0], sc.goal.state[1]],
+                ellipses,
+                sc.planner.homotopy_classes,
+            );
+            events.extend(why);
+            paths
+        } else {
+            vec![]
+        };
+        let req = PlanRequest {
+            model,
+            sensor: self.sensor.as_ref(),
+            dt: sc.dt,
+            horizon: k,
+            x_hat,
+            s0: &s0,
+            goal: &sc.goal.state,
+            balls: &sc.robot.balls,
+            obstacles,
+            paths: &paths,
+        };
+        let injected = self.injected.planner_failure.take();
+        let injected_failure = injected.is_some();
+        let result = match injected {
+            Some(e) => Err(e),
+            None => self.planner.plan(&req),
+        };
+        let plan = match result {
+            Ok(p) => {
+                self.numerical_failures = 0;
+                p
+            }
+            // A numerical failure of every candidate: stop for this step (safe fallback),
+            // forget the warm start and explore again next step; give up after a few in a row.
+            Err(e @ (Error::NonFinite { .. } | Error::Solver(_)))
+                if self.numerical_failures < MAX_CONSECUTIVE_PLANNER_FAILURES =>
+            {
+                self.numerical_failures += 1;
+                events.push(format!("planner failed ({e}): safe fallback, zero control"));
+                self.planner.reset();
+                self.last_failed = true;
+                return Ok(Decision {
+                    control: vec![0.0; nu],
+                    hold: Some(Hold::PlannerFailed {
+                        message: e.to_string(),
+                    }),
+                    summary: None,
+                    plan: None,
+                    plan_time_ms: None,
+                    unconverged: true,
+                    injected_failure,
+                    events,
+                });
+            }
+            Err(e) => return Err(e),
+        };
+        let best = plan.best();
+        for f in &plan.failures {
+            events.push(format!("ruled out: {f}"));
+        }
+        self.last_failed = matches!(
+            plan.status,
+            PlanStatus::NoCollisionFreePlan | PlanStatus::GoalNotReached
+        );
+        let (control, hold) = match plan.status {
+            PlanStatus::NoCollisionFreePlan => {
+                events.push("no collision-free plan: safe fallback, zero control".into());
+                self.planner.reset();
+                (vec![0.0; nu], Some(Hold::NoCollisionFreePlan))
+            }
+            _ => (plan.first_control().to_vec(), None),
+        };
+        let unconverged = plan.status != PlanStatus::Converged;
+        if unconverged {
+            events.push(format!("plan status {:?}", plan.status));
+        }
+        let summary = PlanSummary {
+            horizon: k,
+            status: plan.status,
+            trajectory: best.trajectory.clone(),
+            cost: best.cost,
+            chosen: best.label.clone(),
+            candidates: plan.candidates.len(),
+            iterations: best.solve.inner_iterations,
+            plan_time_ms: plan.plan_time_ms,
+            terminal_residual: best.solve.terminal_residual,
+        };
+        Ok(Decision {
+            control,
+            hold,
+            summary: Some(summary),
+            plan_time_ms: Some(plan.plan_time_ms),
+            plan: Some(plan),
+            unconverged,
+            injected_failure,
+            events,
+        })
+    }
+}
+
+impl Agent for Controller {
+    fn act(&mut self, now: f64) -> Result<Decision> {
+        let sc = Arc::clone(&self.scenario);
+        let model = self.model.as_ref();
+        let t = step_index(now, sc.dt).unwrap_or(self.steps);
+        let x_hat = self.estimate();
+        check_finite("state estimate", t, &x_hat)?;
+        let mut events = Vec::new();
+        let k = self.horizon(t, &x_hat, &mut events);
+        // The goal inside a predicted ellipse at the end of the horizon: no plan can end
+        // there, so hold position and wait for it to clear (SPEC §5).
+        let end = now + k.saturating_sub(1) as f64 * sc.dt;
+        let mut decision = if let Some(name) = self.goal_blocker(end) {
+            events.push(format!(
+                "goal blocked by obstacle `{name}` at t = {end:.2} s: holding position"
+            ));
+            Decision {
+                control: vec![0.0; model.control_dim()],
+                hold: Some(Hold::GoalBlocked { obstacle: name }),
+                summary: None,
+                plan: None,
+                plan_time_ms: None,
+                unconverged: false,
+                injected_failure: false,
+                events: Vec::new(),
+            }
+        } else if let Some(d) = self.track_shortest_path(&x_hat, now) {
+            d
+        } else {
+            self.plan(t, now, &x_hat, k)?
+        };
+        events.append(&mut decision.events);
+        decision.events = events;
+        // An injected failure applies to this step's plan only.
+        self.injected.planner_failure = None;
+        self.appeared = false;
+        self.steps += 1;
+        Ok(decision)
+    }
+
+    fn observe(&mut self, control: &[f64], readings: &crate::model::Readings) -> Result<Observed> {
+        let sc = Arc::clone(&self.scenario);
+        let mut observed = Observed::default();
+        let force_depletion = std::mem::take(&mut self.injected.depletion);
+        let report = self.belief.update(
+            self.model.as_ref(),
+            self.sensor.as_ref(),
+            control,
+            sc.dt,
+            &readings.z,
+            &readings.mask,
+            UpdateOptions { force_depletion },
+            &mut self.rng_filter,
+        )?;
+        if let Some(rep) = &report {
+            if rep.depleted {
+                observed.events.push(if sc.belief.filter.roughening > 0.0 {
+                    "filter depleted: every likelihood underflowed, predicted particles roughened"
+                        .into()
+                } else {
+                    "filter depleted: every likelihood underflowed, predicted particles kept".into()
+                });
+            }
+            if rep.injected > 0 {
+                observed.events.push(format!(
+                    "filter: no particle explains the reading (best χ² {:.1} > {:.1}): \
+                     {} particles injected",
+                    rep.min_chi2,
+                    inconsistency_chi2(readings.mask.iter().filter(|m| **m).count()),
+                    rep.injected
+                ));
+            }
+        }
+        observed.report = report;
+        Ok(observed)
+    }
+
+    fn observe_obstacles(
+        &mut self,
+        now: f64,
+        detections: &[Option<Measurement>],
+    ) -> Result<Vec<String>> {
+        let sc = Arc::clone(&self.scenario);
+        let mut events = Vec::new();
+        for i in self.tracker.update(now, detections) {
+            self.appeared = true;
+            events.push(format!(
+                "obstacle `{}` seen: tracked from now on",
+                sc.world.obstacles[i].polygon.name()
+            ));
+        }
+        if let Some((i, what, value)) = self.tracker.first_non_finite() {
+            return Err(Error::NonFinite {
+                quantity: format!(
+                    "tracker {what} of obstacle `{}`",
+                    sc.world.obstacles[i].polygon.name()
+                ),
+                step: step_index(now, sc.dt).unwrap_or(self.steps),
+                value,
+            });
+        }
+        Ok(events)
+    }
+
+    fn estimate(&self) -> Vec<f64> {
+        self.belief
+            .estimate(self.model.as_ref(), self.scenario.belief.estimator)
+    }
+
+    fn goal_probability(&self) -> f64 {
+        let g = &self.scenario.goal;
+        self.belief
+            .goal_probability([g.state[0], g.state[1]], g.radius)
+    }
+
+    fn pictures(&mut self, max: usize) -> Vec<Vec<f64>> {
+        self.belief.pictures(self.model.as_ref(), max)
+    }
+
+    fn position_variance(&self) -> f64 {
+        self.belief.position_variance(self.model.as_ref())
+    }
+
+    fn tracked_centres(&self) -> Vec<Option<[f64; 2]>> {
+        self.tracker.centres()
+    }
+
+    fn inject_planner_failure(&mut self, error: Error) {
+        self.injected.planner_failure = Some(error);
+    }
+
+    fn inject_depletion(&mut self) {
+        self.injected.depletion = true;
+    }
+
+    fn status(&self, now: f64) -> Status {
+        let p = self.goal_probability();
+        if p > self.scenario.goal.probability {
+            return Status::Reached {
+                goal_probability: p,
+            };
+        }
+        match self.goal_blocker(now) {
+            Some(obstacle) => Status::Blocked { obstacle },
+            None => Status::Running,
+        }
+    }
+}
+
+/// The step index of time `now` (s) on the grid of `dt`, when `now` lies on it.
+fn step_index(now: f64, dt: f64) -> Option<usize> {
+    let k = (now / dt).round();
+    (k.is_finite() && k >= 0.0 && (k * dt - now).abs() <= 1e-9 * dt.max(now.abs()))
+        .then_some(k as usize)
+}
+
+/// Smallest horizon that can reach the goal from `x` under saturation (with 10% slack).
+fn needed_horizon(model: &dyn MotionModel, x: &[f64], goal: &[f64], dt: f64) -> usize {
+    match model.max_planar_speed() {
+        Some(v) if v > 0.0 => {
+            let d = (goal[0] - x[0]).hypot(goal[1] - x[1]);
+            ((d / (v * dt)) * 1.1).ceil() as usize + 1
+        }
+        _ => 1,
+    }
+}
+
+/// `Err(`[`Error::NonFinite`]`)` naming `quantity`, the component and `step` for the first
+/// NaN or infinite entry of `values` (the closed loop's guards: a broken model or sensor is
+/// caught where its value arises, never written into a record).
+///
+/// # Errors
+/// As described.
+pub fn check_finite(quantity: &str, step: usize, values: &[f64]) -> Result<()> {
+    match values.iter().position(|v| !v.is_finite()) {
+        Some(k) => Err(Error::NonFinite {
+            quantity: format!("{quantity} (component {k})"),
+            step,
+            value: values[k],
+        }),
+        None => Ok(()),
+    }
+}

@@ -1,0 +1,107 @@
+//! What a controller says: the decision of one step ([`Decision`]), what an observation
+//! did to the belief ([`Observed`]) and where the mission stands ([`Status`]).
+
+use crate::belief::FilterReport;
+use crate::planner::{CostBreakdown, Plan, PlanStatus};
+use serde::Serialize;
+
+/// The plan behind a decision, as a run record keeps it.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PlanSummary {
+    /// Horizon `K` used.
+    pub horizon: usize,
+    /// Outcome.
+    pub status: PlanStatus,
+    /// Planned MAP trajectory `x̂_t..x̂_{t+K}`.
+    pub trajectory: Vec<Vec<f64>>,
+    /// Cost terms of the chosen plan.
+    pub cost: CostBreakdown,
+    /// Label of the chosen candidate.
+    pub chosen: String,
+    /// Number of candidates optimised.
+    pub candidates: usize,
+    /// Solver iterations (inner, all outer iterations) of the chosen candidate.
+    pub iterations: usize,
+    /// Wall-clock time of the whole plan (ms).
+    pub plan_time_ms: f64,
+    /// Terminal residual of the chosen plan.
+    pub terminal_residual: f64,
+}
+
+/// Why a decision holds the robot still (zero control) instead of following a plan.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum Hold {
+    /// The goal lies inside the predicted ellipse of an obstacle at the end of the horizon:
+    /// no plan can end there, so the robot waits for it to clear.
+    GoalBlocked {
+        /// The obstacle's name.
+        obstacle: String,
+    },
+    /// Every candidate entered an obstacle ellipse: no collision-free plan.
+    NoCollisionFreePlan,
+    /// The planner failed numerically (tolerated for a few steps in a row).
+    PlannerFailed {
+        /// The error.
+        message: String,
+    },
+}
+
+/// The decision of one step: the control to apply now, and why.
+#[derive(Debug, Clone)]
+pub struct Decision {
+    /// `u_t`, to apply now.
+    pub control: Vec<f64>,
+    /// Why the control is zero, if the robot is held still.
+    pub hold: Option<Hold>,
+    /// The plan as a run record keeps it (absent when no plan was made: goal blocked or a
+    /// tolerated planner failure).
+    pub summary: Option<PlanSummary>,
+    /// The whole plan (every candidate, its cost terms and solver report), when the
+    /// paper's planner made one.
+    pub plan: Option<Plan>,
+    /// Wall-clock time of the decision's planning (ms), when it planned.
+    pub plan_time_ms: Option<f64>,
+    /// Whether the decision counts as not converged (a plan whose status is not
+    /// `converged`, or a tolerated planner failure).
+    pub unconverged: bool,
+    /// Whether an injected fault ([`super::Agent::inject_planner_failure`]) replaced this
+    /// decision's plan.
+    pub injected_failure: bool,
+    /// Notable events, in the order they happened (horizon extended, candidates ruled out,
+    /// safe fallbacks, …).
+    pub events: Vec<String>,
+}
+
+/// What an observation did to the belief.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Observed {
+    /// The particle filter's diagnostics (`None` for a Gaussian belief).
+    pub report: Option<FilterReport>,
+    /// Notable events (depletion, particles injected, a forced depletion).
+    pub events: Vec<String>,
+}
+
+/// Where the mission stands, from the controller's belief alone.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum Status {
+    /// Still on the way.
+    Running,
+    /// The goal probability exceeds the scenario's threshold: the controller believes it has
+    /// arrived.
+    Reached {
+        /// `P(b, r, x_g)`.
+        goal_probability: f64,
+    },
+    /// The goal lies inside the predicted ellipse of an obstacle.
+    Blocked {
+        /// The obstacle's name.
+        obstacle: String,
+    },
+    /// No collision-free path to the goal exists from the estimate.
+    Unreachable {
+        /// Why.
+        reason: String,
+    },
+}
