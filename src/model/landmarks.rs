@@ -55,7 +55,7 @@ use nalgebra::DMatrix;
 /// What one landmark's reading holds, with the noise of each component.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
-pub enum Readings {
+pub enum ReadingKind {
     /// Range and bearing `(d, β)` (two slots per landmark).
     RangeBearing {
         /// Range noise.
@@ -75,11 +75,11 @@ pub enum Readings {
     },
 }
 
-impl Readings {
+impl ReadingKind {
     /// Slots per landmark (2 for range-bearing, 1 otherwise).
     pub fn per_landmark(&self) -> usize {
         match self {
-            Readings::RangeBearing { .. } => 2,
+            ReadingKind::RangeBearing { .. } => 2,
             _ => 1,
         }
     }
@@ -87,16 +87,16 @@ impl Readings {
     /// The range noise, if the readings have a range.
     pub fn range(&self) -> Option<NoiseGrowth> {
         match *self {
-            Readings::RangeBearing { range, .. } | Readings::Range { range } => Some(range),
-            Readings::Bearing { .. } => None,
+            ReadingKind::RangeBearing { range, .. } | ReadingKind::Range { range } => Some(range),
+            ReadingKind::Bearing { .. } => None,
         }
     }
 
     /// The bearing noise, if the readings have a bearing.
     pub fn bearing(&self) -> Option<NoiseGrowth> {
         match *self {
-            Readings::RangeBearing { bearing, .. } | Readings::Bearing { bearing } => Some(bearing),
-            Readings::Range { .. } => None,
+            ReadingKind::RangeBearing { bearing, .. } | ReadingKind::Bearing { bearing } => Some(bearing),
+            ReadingKind::Range { .. } => None,
         }
     }
 
@@ -125,14 +125,14 @@ pub enum Association {
 
 /// A landmark sensor: labelled or unlabelled range-only, bearing-only or range-bearing
 /// readings, seen within a range and a field of view. Slot group `j` (of
-/// [`Readings::per_landmark`] slots, range first) holds landmark `j`'s reading when the
+/// [`ReadingKind::per_landmark`] slots, range first) holds landmark `j`'s reading when the
 /// readings are labelled.
 ///
 /// ```
-/// use slap::model::{Association, InfoAggregation, Landmark, LandmarkSensor, NoiseGrowth, Readings, Sensor, Visibility};
+/// use slap::model::{Association, InfoAggregation, Landmark, LandmarkSensor, NoiseGrowth, ReadingKind, Sensor, Visibility};
 /// let beacons = LandmarkSensor {
 ///     landmarks: vec![Landmark { position: [0.0, 0.0] }, Landmark { position: [2.0, 0.0] }],
-///     readings: Readings::Range { range: NoiseGrowth { sigma0: 0.05, kappa: 0.0 } },
+///     readings: ReadingKind::Range { range: NoiseGrowth { sigma0: 0.05, kappa: 0.0 } },
 ///     visibility: Visibility::default(),
 ///     heading_index: None,
 ///     aggregation: InfoAggregation::Sum,
@@ -148,7 +148,7 @@ pub struct LandmarkSensor {
     /// Landmarks, in slot order when labelled.
     pub landmarks: Vec<Landmark>,
     /// What a reading holds, with its noise.
-    pub readings: Readings,
+    pub readings: ReadingKind,
     /// Range limit and field of view (simulation and filter only; the planner's information
     /// cost ignores both, as for `max_range`).
     pub visibility: Visibility,
@@ -492,9 +492,9 @@ impl Sensor for LandmarkSensor {
     fn name(&self) -> &str {
         match (self.association, self.readings) {
             (Association::Unlabelled { .. }, _) => "unlabelled",
-            (_, Readings::RangeBearing { .. }) => "range_bearing",
-            (_, Readings::Range { .. }) => "range_only",
-            (_, Readings::Bearing { .. }) => "bearing_only",
+            (_, ReadingKind::RangeBearing { .. }) => "range_bearing",
+            (_, ReadingKind::Range { .. }) => "range_only",
+            (_, ReadingKind::Bearing { .. }) => "bearing_only",
         }
     }
 
@@ -786,7 +786,7 @@ mod tests {
     }
 
     fn sensor(
-        readings: Readings,
+        readings: ReadingKind,
         heading: Option<usize>,
         association: Association,
     ) -> LandmarkSensor {
@@ -800,14 +800,14 @@ mod tests {
         }
     }
 
-    fn all_readings() -> [Readings; 3] {
+    fn all_readings() -> [ReadingKind; 3] {
         [
-            Readings::RangeBearing {
+            ReadingKind::RangeBearing {
                 range: NOISE,
                 bearing: NOISE,
             },
-            Readings::Range { range: NOISE },
-            Readings::Bearing { bearing: NOISE },
+            ReadingKind::Range { range: NOISE },
+            ReadingKind::Bearing { bearing: NOISE },
         ]
     }
 
@@ -907,7 +907,7 @@ mod tests {
         }
         // Point robot, range only: (p − L)ᵀ S (p − L) summed over landmarks.
         let s = sensor(
-            Readings::Range { range: NOISE },
+            ReadingKind::Range { range: NOISE },
             None,
             Association::Labelled,
         );
@@ -1014,7 +1014,7 @@ mod tests {
                     position: [i as f64, 0.0],
                 })
                 .collect(),
-            readings: Readings::RangeBearing {
+            readings: ReadingKind::RangeBearing {
                 range: NoiseGrowth {
                     sigma0: 0.02,
                     kappa: 0.0,

@@ -10,7 +10,7 @@ use super::{BeliefConfig, Footprint, Goal, Robot, Scenario};
 use crate::belief::{Component, ComponentKind, Estimator, FilterSettings, InitialBelief};
 use crate::model::{
     Association, Holonomic2d, InfoAggregation, Landmark, LandmarkSensor, Mecanum, MecanumGeometry,
-    MotionModel, NoiseGrowth, RangeBearing, Readings, Saturation, Sensor, Visibility,
+    MotionModel, NoiseGrowth, RangeBearing, ReadingKind, Saturation, Sensor, Visibility,
     MAX_LANDMARK_SENSOR_STATE,
 };
 use crate::planner::{BarrierSettings, BodyBall, PlannerSettings, SolverSettings};
@@ -841,7 +841,7 @@ fn sensor(
             Association::Labelled
         }
     };
-    if let (Readings::RangeBearing { range, bearing }, Association::Labelled, None) =
+    if let (ReadingKind::RangeBearing { range, bearing }, Association::Labelled, None) =
         (readings, association, visibility.field_of_view)
     {
         // The paper's sensor (the IPOPT reference of `slap plan` rebuilds it).
@@ -909,7 +909,7 @@ fn field_of_view(c: &Check, fov: Option<f64>, model: &dyn MotionModel) -> Result
 
 /// The reading components of a shipped kind: `range` and `bearing` are required where the
 /// kind has them and refused where it has not.
-fn sensor_readings(c: &Check, s: &SensorSpec) -> Result<Readings> {
+fn sensor_readings(c: &Check, s: &SensorSpec) -> Result<ReadingKind> {
     let kind = String::from(s.kind.clone());
     let noise = |key: &str, n: &Option<NoiseSpec>| match n {
         Some(n) => c.noise(key, n),
@@ -928,17 +928,17 @@ fn sensor_readings(c: &Check, s: &SensorSpec) -> Result<Readings> {
     Ok(match s.kind {
         SensorKind::RangeOnly => {
             refuse("sensor.bearing", &s.bearing)?;
-            Readings::Range {
+            ReadingKind::Range {
                 range: noise("sensor.range", &s.range)?,
             }
         }
         SensorKind::BearingOnly => {
             refuse("sensor.range", &s.range)?;
-            Readings::Bearing {
+            ReadingKind::Bearing {
                 bearing: noise("sensor.bearing", &s.bearing)?,
             }
         }
-        _ => Readings::RangeBearing {
+        _ => ReadingKind::RangeBearing {
             range: noise("sensor.range", &s.range)?,
             bearing: noise("sensor.bearing", &s.bearing)?,
         },
