@@ -720,7 +720,7 @@ pub(crate) fn solve_newton(
     p: &Problem,
     u: &mut [f64],
     y0: &[f64],
-    settings: &super::solver::SolverSettings,
+    settings: &super::settings::SolverSettings,
     nw: &mut NewtonWorkspace,
     ws: &mut Workspace,
     start: Instant,

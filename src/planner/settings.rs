@@ -1,7 +1,80 @@
 //! Planner settings: nested groups with defaults in one place.
 
 use super::barrier::BarrierSettings;
-use super::solver::SolverSettings;
+
+/// Which optimiser [`super::solve`] runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SolverMethod {
+    /// Interior-point Newton with a Riccati step; falls back to [`SolverMethod::Panoc`] when
+    /// it does not converge within its iteration limit.
+    #[default]
+    Newton,
+    /// OpEn's ALM + PANOC (first order, L-BFGS).
+    Panoc,
+}
+
+/// Optimiser settings.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct SolverSettings {
+    /// Optimiser.
+    pub method: SolverMethod,
+    /// Largest number of Newton iterations before falling back to PANOC.
+    pub max_newton_iterations: usize,
+    /// Initial barrier parameter `μ_0` of the Newton method (cost units).
+    pub barrier_initial: f64,
+    /// Inner (PANOC) tolerance on the fixed-point residual.
+    pub tolerance: f64,
+    /// Tolerance on the terminal constraint in the ALM, `‖F1(u)‖` (state units).
+    pub constraint_tolerance: f64,
+    /// Largest number of ALM outer iterations.
+    pub max_outer_iterations: usize,
+    /// Largest number of PANOC iterations per outer iteration.
+    pub max_inner_iterations: usize,
+    /// L-BFGS memory.
+    pub lbfgs_memory: usize,
+    /// Initial ALM penalty.
+    pub initial_penalty: f64,
+    /// Factor by which the penalty grows when the constraint does not decrease enough.
+    pub penalty_update_factor: f64,
+    /// Wall-clock limit per solve (ms); `None` for no limit.
+    pub max_time_ms: Option<f64>,
+    /// Wall-clock limit of the PANOC fallback after a failed Newton solve (ms); `None` (the
+    /// default) for no time limit. A time limit makes the result depend on the machine's
+    /// speed, so a run where it triggers is not bit-reproducible; the iteration caps below
+    /// bound the fallback deterministically instead.
+    pub fallback_time_ms: Option<f64>,
+    /// ALM outer iterations of the PANOC fallback after a Newton solve that ends without a
+    /// usable plan; 0 (the default) turns the fallback off and returns the Newton iterate
+    /// with its status. On 20 seeds of six shipped scenarios (`docs/solver.md`) the fallback
+    /// never changed a run but cost up to 4.7 s per replan, so it is opt-in.
+    pub fallback_max_outer_iterations: usize,
+    /// PANOC iterations per outer iteration of the fallback. With the outer cap this bounds
+    /// the fallback's work (e.g. 20 × 500): a candidate that Newton cannot solve rarely wins,
+    /// and an unbounded first-order solve can take seconds.
+    pub fallback_max_inner_iterations: usize,
+}
+
+impl Default for SolverSettings {
+    fn default() -> Self {
+        Self {
+            method: SolverMethod::Newton,
+            max_newton_iterations: 100,
+            barrier_initial: 0.1,
+            tolerance: 1e-8,
+            constraint_tolerance: 1e-9,
+            max_outer_iterations: 60,
+            max_inner_iterations: 3000,
+            lbfgs_memory: 10,
+            initial_penalty: 10.0,
+            penalty_update_factor: 5.0,
+            max_time_ms: None,
+            fallback_time_ms: None,
+            fallback_max_outer_iterations: 0,
+            fallback_max_inner_iterations: 500,
+        }
+    }
+}
 
 /// How the horizon evolves in the closed loop (SPEC §5).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize, Default)]
