@@ -11,8 +11,8 @@ use serde_json::Value;
 use slap::geometry::Ellipse;
 use slap::model::{Holonomic2d, InfoAggregation, Landmark, NoiseGrowth, RangeBearing};
 use slap::planner::{
-    evaluate, solve, BarrierEllipse, BarrierSettings, BodyBall, Problem, SolveReport, SolverCache,
-    SolverMethod, SolverSettings, Workspace,
+    evaluate, solver_for, BarrierEllipse, BarrierSettings, BodyBall, PlanRequest, PlannerSettings,
+    Problem, SolveReport, SolverMethod, SolverSettings, Start, Workspace,
 };
 use std::hint::black_box;
 use std::time::Instant;
@@ -22,6 +22,18 @@ struct Vector {
     model: Holonomic2d,
     sensor: RangeBearing,
     inst: Value,
+}
+
+/// What a problem of one horizon borrows.
+struct Data {
+    dt: f64,
+    k: usize,
+    x0: Vec<f64>,
+    goal: Vec<f64>,
+    s0: DMatrix<f64>,
+    balls: Vec<BodyBall>,
+    frames: Vec<Vec<Vec<BarrierEllipse>>>,
+    settings: PlannerSettings,
 }
 
 fn num(v: &Value) -> f64 {
@@ -66,8 +78,8 @@ impl Vector {
         }
     }
 
-    /// The instance with horizon `k` and step `dt` (the file's when `None`).
-    fn problem(&self, k_dt: Option<(usize, f64)>) -> Problem<'_> {
+    /// The instance's data with horizon `k` and step `dt` (the file's when `None`).
+    fn data(&self, k_dt: Option<(usize, f64)>) -> Data {
         let i = &self.inst;
         let (k, dt) = k_dt.unwrap_or((i["K"].as_u64().expect("K") as usize, num(&i["dt"])));
         let s = &i["S0"];
@@ -99,27 +111,45 @@ impl Vector {
                 )
             })
             .collect();
-        Problem {
-            model: &self.model,
-            sensor: &self.sensor,
+        let mut settings = PlannerSettings::new(2);
+        settings.info_weight = num(&i["lambda_info"]);
+        settings.effort_weight = pair(&i["V"]).to_vec();
+        settings.barrier = barrier;
+        Data {
             dt,
-            horizon: k,
+            k,
             x0: pair(&i["x0_hat"]).to_vec(),
             goal: pair(&i["goal"]).to_vec(),
-            info_weight: num(&i["lambda_info"]),
-            effort_weight: pair(&i["V"]).to_vec(),
-            moments: vec![s0; k],
+            s0,
             balls: vec![BodyBall {
                 offset: 0.0,
                 radius: 0.0,
             }],
-            obstacles: if ellipses.is_empty() {
+            frames: if ellipses.is_empty() {
                 vec![]
             } else {
                 vec![vec![ellipses]]
             },
-            barrier,
+            settings,
         }
+    }
+
+    /// The problem of `data` (`S_t = S_0` for the point robot).
+    fn problem<'a>(&'a self, data: &'a Data, nominal: &[f64]) -> Problem<'a> {
+        PlanRequest {
+            model: &self.model,
+            sensor: &self.sensor,
+            dt: data.dt,
+            horizon: data.k,
+            x_hat: &data.x0,
+            s0: &data.s0,
+            goal: &data.goal,
+            balls: &data.balls,
+            obstacles: &data.frames,
+            paths: &[],
+        }
+        .problem(&data.settings, nominal)
+        .expect("valid problem")
     }
 
     fn u_init(&self) -> Vec<f64> {
@@ -133,18 +163,17 @@ impl Vector {
 }
 
 /// Constant-speed straight line to the goal.
-fn straight(p: &Problem) -> Vec<f64> {
-    let t = p.horizon as f64 * p.dt;
-    let v = [(p.goal[0] - p.x0[0]) / t, (p.goal[1] - p.x0[1]) / t];
-    (0..p.horizon).flat_map(|_| v).collect()
+fn straight(d: &Data) -> Vec<f64> {
+    let t = d.k as f64 * d.dt;
+    let v = [(d.goal[0] - d.x0[0]) / t, (d.goal[1] - d.x0[1]) / t];
+    (0..d.k).flat_map(|_| v).collect()
 }
 
 fn run(p: &Problem, u0: &[f64], settings: &SolverSettings) -> (SolveReport, f64) {
-    let mut ws = Workspace::new(2, 2, p.horizon);
-    let mut cache = SolverCache::new(p.n_decision(), 2, settings);
-    let mut u = u0.to_vec();
+    let mut solver = solver_for(settings);
+    let mut start = Start::cold(u0.to_vec(), 2);
     let t = Instant::now();
-    let rep = solve(p, &mut u, &[0.0, 0.0], settings, &mut cache, &mut ws).expect("solve");
+    let rep = solver.solve(p, &mut start, None).expect("solve");
     (rep, t.elapsed().as_secs_f64() * 1e3)
 }
 
@@ -174,8 +203,9 @@ fn bench_planner(c: &mut Criterion) {
     println!("vector   method  median_ms  outer  inner  evaluations");
     for name in ["convex", "static3"] {
         let v = Vector::load(name);
-        let p = v.problem(None);
+        let data = v.data(None);
         let u0 = v.u_init();
+        let p = v.problem(&data, &u0);
         for (label, s, reps) in [("newton", &newton, 51), ("panoc", &panoc, 3)] {
             let (r, ms) = median_ms(&p, &u0, s, reps);
             println!(
@@ -188,12 +218,12 @@ fn bench_planner(c: &mut Criterion) {
         c.bench_function(&format!("planner/{name}/cost_gradient"), |b| {
             b.iter(|| evaluate(&p, black_box(&u0), &mut ws, Some(&mut grad)).total)
         });
-        let mut cache = SolverCache::new(p.n_decision(), 2, &newton);
-        let mut u = u0.clone();
+        let mut solver = solver_for(&newton);
+        let mut start = Start::cold(u0.clone(), 2);
         c.bench_function(&format!("planner/{name}/solve_newton"), |b| {
             b.iter(|| {
-                u.copy_from_slice(&u0);
-                solve(&p, &mut u, &[0.0, 0.0], &newton, &mut cache, &mut ws).map(|r| r.status)
+                start.controls.copy_from_slice(&u0);
+                solver.solve(&p, &mut start, None).map(|r| r.status)
             })
         });
     }
@@ -202,8 +232,9 @@ fn bench_planner(c: &mut Criterion) {
     println!("K-scaling (convex, 4 s horizon, straight start)");
     println!("    K  median_ms  us_per_iter  iterations  evaluations");
     for k in [30, 60, 120, 240, 480] {
-        let p = v.problem(Some((k, 4.0 / k as f64)));
-        let u0 = straight(&p);
+        let data = v.data(Some((k, 4.0 / k as f64)));
+        let u0 = straight(&data);
+        let p = v.problem(&data, &u0);
         let (r, ms) = median_ms(&p, &u0, &newton, 51);
         println!(
             "{k:5}  {ms:9.4}  {:11.2}  {:10}  {:11}",

@@ -17,10 +17,9 @@ use crate::app::FirstPlanInput;
 use crate::belief::{estimate, map_estimate, ParticleFilter, Particles};
 use crate::eval::Provenance;
 use crate::output::plot::{write_figure, Drawable};
-use crate::planner::problem::trajectory_enters_obstacle;
 use crate::planner::{
-    controls_along_path, evaluate, solve, CostBreakdown, InitialPath, PlanRequest, Planner,
-    Problem, SolverCache, Workspace,
+    controls_along_path, evaluate, solver_for, CostBreakdown, InitialPath, PlanRequest, Planner,
+    Problem, Start, Workspace,
 };
 use crate::scenario::{self, Scenario};
 use crate::sim::{sense, LoopState};
@@ -183,8 +182,8 @@ fn shipped(text: &str, name: &str) -> Result<Scenario> {
     scenario::from_toml(text, Path::new(&format!("scenarios/{name}.toml")))
 }
 
-/// The problem a plan builds for candidate `i` of the first plan (no warm start), exactly as
-/// [`Planner::plan`] builds it, and its initial controls.
+/// The problem a plan builds for candidate `i` of the first plan (no warm start), built by
+/// the planner's own constructor ([`PlanRequest::problem`]), and its initial controls.
 fn candidate_problem<'a>(
     sc: &'a Scenario,
     input: &'a FirstPlanInput,
@@ -216,22 +215,7 @@ fn candidate_problem<'a>(
             .points
     };
     let u = controls_along_path(model, &input.x_hat, &sc.goal.state, path, k, sc.dt);
-    let moments = Problem::propagate_moments(model, &input.x_hat, &input.s0, &u, sc.dt);
-    let p = Problem {
-        model,
-        sensor: &sc.sensor,
-        dt: sc.dt,
-        horizon: k,
-        x0: input.x_hat.clone(),
-        goal: sc.goal.state.clone(),
-        info_weight: sc.planner.info_weight,
-        effort_weight: sc.planner.effort_weight.clone(),
-        moments,
-        balls: sc.robot.balls.clone(),
-        obstacles: sc.barrier_frames.clone(),
-        barrier: sc.planner.barrier,
-    };
-    p.validate()?;
+    let p = input.request(sc).problem(&sc.planner, &u)?;
     Ok((p, u))
 }
 
@@ -337,17 +321,15 @@ fn cost_gradient_row(name: &str, p: &Problem, u: &[f64], budget: Budget) -> Benc
     )
 }
 
-/// Times one bare solve of a problem from `u0` (reused workspace and cache).
+/// Times one bare solve of a problem from `u0` (the solver and its memory reused).
 fn solve_row(name: &str, sc: &Scenario, p: &Problem, u0: &[f64], budget: Budget) -> BenchRow {
-    let mut ws = Workspace::new(p.nx(), p.nu(), p.horizon);
+    let mut solver = solver_for(&sc.planner.solver);
     let n1 = p.goal.len();
-    let mut cache = SolverCache::new(p.n_decision(), n1, &sc.planner.solver);
-    let y0 = vec![0.0; n1];
     measure(
         name,
         budget,
-        || u0.to_vec(),
-        |mut u| solve(p, &mut u, &y0, &sc.planner.solver, &mut cache, &mut ws).map(|r| r.status),
+        || Start::cold(u0.to_vec(), n1),
+        |mut start| solver.solve(p, &mut start, None).map(|r| r.status),
     )
 }
 
@@ -964,13 +946,11 @@ pub fn replay_instance(
     let (nx, nu, k) = (p.nx(), p.nu(), p.horizon);
     let mut ws = Workspace::new(nx, nu, k);
     let n1 = p.goal.len();
-    let settings = &sc.planner.solver;
-    let mut cache = SolverCache::new(p.n_decision(), n1, settings);
-    let y0 = vec![0.0; n1];
+    let mut solver = solver_for(&sc.planner.solver);
     let initial_cost = evaluate(&p, &u0, &mut ws, None);
-    let mut u = u0.clone();
-    let report = solve(&p, &mut u, &y0, settings, &mut cache, &mut ws)?;
-    let cost = evaluate(&p, &u, &mut ws, None);
+    let mut start = Start::cold(u0.clone(), n1);
+    let report = solver.solve(&p, &mut start, None)?;
+    let cost = evaluate(&p, &start.controls, &mut ws, None);
     let budget = Budget {
         time: Duration::ZERO,
         min_iters: repeats.max(1),
@@ -979,8 +959,8 @@ pub fn replay_instance(
     let row = measure(
         "",
         budget,
-        || u0.clone(),
-        |mut v| solve(&p, &mut v, &y0, settings, &mut cache, &mut ws).map(|r| r.status),
+        || Start::cold(u0.clone(), n1),
+        |mut v| solver.solve(&p, &mut v, None).map(|r| r.status),
     );
     let controls_evaluation = match controls {
         None => None,
@@ -998,12 +978,7 @@ pub fn replay_instance(
                     .chunks(nu)
                     .map(|c| sat.violation(c))
                     .fold(0.0, f64::max),
-                enters_obstacle: trajectory_enters_obstacle(
-                    p.model,
-                    &ws.xs,
-                    &p.balls,
-                    &p.obstacles,
-                ),
+                enters_obstacle: p.trajectory_enters_obstacle(&ws.xs),
             })
         }
     };

@@ -14,7 +14,7 @@ use clarabel::solver::{
 use nalgebra::DMatrix;
 use slap::model::{Holonomic2d, InfoAggregation, Landmark, NoiseGrowth, RangeBearing};
 use slap::planner::{
-    evaluate, solve, BarrierSettings, BodyBall, Problem, SolverCache, SolverSettings, Workspace,
+    evaluate, solver_for, BodyBall, PlanRequest, PlannerSettings, SolverSettings, Start, Workspace,
 };
 
 struct Case {
@@ -154,36 +154,41 @@ fn slap_optimum(c: &Case) -> (f64, f64, f64) {
         aggregation: InfoAggregation::Sum,
     };
     let s0 = DMatrix::from_row_slice(2, 2, &c.s0);
-    let p = Problem {
-        model: &model,
-        sensor: &sensor,
-        dt: c.dt,
-        horizon: c.k,
-        x0: c.x0.to_vec(),
-        goal: c.goal.to_vec(),
-        info_weight: c.lambda,
-        effort_weight: c.v.to_vec(),
-        moments: vec![s0; c.k],
-        balls: vec![BodyBall {
-            offset: 0.0,
-            radius: 0.0,
-        }],
-        obstacles: vec![],
-        barrier: BarrierSettings::default(),
-    };
-    p.validate().unwrap();
+    let balls = [BodyBall {
+        offset: 0.0,
+        radius: 0.0,
+    }];
+    let mut settings = PlannerSettings::new(2);
+    settings.info_weight = c.lambda;
+    settings.effort_weight = c.v.to_vec();
     // Straight-line start at constant speed.
     let mut u = Vec::with_capacity(2 * c.k);
     for _ in 0..c.k {
         u.push((c.goal[0] - c.x0[0]) / (c.k as f64 * c.dt));
         u.push((c.goal[1] - c.x0[1]) / (c.k as f64 * c.dt));
     }
-    let settings = SolverSettings::default();
-    let mut cache = SolverCache::new(2 * c.k, 2, &settings);
+    // S_t = S_0 along any nominal for the point robot.
+    let p = PlanRequest {
+        model: &model,
+        sensor: &sensor,
+        dt: c.dt,
+        horizon: c.k,
+        x_hat: &c.x0,
+        s0: &s0,
+        goal: &c.goal,
+        balls: &balls,
+        obstacles: &[],
+        paths: &[],
+    }
+    .problem(&settings, &u)
+    .unwrap();
+    let mut start = Start::cold(u, 2);
+    let rep = solver_for(&SolverSettings::default())
+        .solve(&p, &mut start, None)
+        .unwrap();
     let mut ws = Workspace::new(2, 2, c.k);
-    let rep = solve(&p, &mut u, &[0.0, 0.0], &settings, &mut cache, &mut ws).unwrap();
     (
-        evaluate(&p, &u, &mut ws, None).total,
+        evaluate(&p, &start.controls, &mut ws, None).total,
         rep.terminal_residual,
         rep.max_saturation_violation,
     )

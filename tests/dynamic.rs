@@ -7,7 +7,9 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use slap::geometry::{Ellipse, Polygon};
 use slap::model::{Holonomic2d, InfoAggregation, Landmark, NoiseGrowth, RangeBearing};
-use slap::planner::{evaluate, BarrierEllipse, BarrierSettings, BodyBall, Problem, Workspace};
+use slap::planner::{
+    evaluate, BarrierEllipse, BarrierSettings, BodyBall, PlanRequest, PlannerSettings, Workspace,
+};
 use slap::sim::StopReason;
 use slap::world::{Motion, Obstacle, Tracker, TrackerSettings};
 use std::path::Path;
@@ -243,28 +245,31 @@ fn cost_gradient_with_time_varying_frames_matches_central_differences() {
     let u: Vec<f64> = (0..k)
         .flat_map(|t| [0.8 + 0.05 * t as f64, 0.9 - 0.04 * t as f64])
         .collect();
-    let make = |obstacles: Vec<Vec<Vec<BarrierEllipse>>>| Problem {
+    let balls = [BodyBall {
+        offset: 0.0,
+        radius: 0.0,
+    }];
+    let mut settings = PlannerSettings::new(2);
+    settings.effort_weight = vec![2.0, 2.0];
+    settings.barrier = BarrierSettings {
+        weight: 10.0,
+        axis_weight: 0.01,
+        ..BarrierSettings::default()
+    };
+    let moving = [frames.clone()];
+    let req = PlanRequest {
         model: &model,
         sensor: &sensor,
         dt,
         horizon: k,
-        x0: vec![0.0, 0.0],
-        goal: vec![1.0, 1.0],
-        info_weight: 1.0,
-        effort_weight: vec![2.0, 2.0],
-        moments: Problem::propagate_moments(&model, &[0.0, 0.0], &s0, &u, dt),
-        balls: vec![BodyBall {
-            offset: 0.0,
-            radius: 0.0,
-        }],
-        obstacles,
-        barrier: BarrierSettings {
-            weight: 10.0,
-            axis_weight: 0.01,
-            ..BarrierSettings::default()
-        },
+        x_hat: &[0.0, 0.0],
+        s0: &s0,
+        goal: &[1.0, 1.0],
+        balls: &balls,
+        obstacles: &moving,
+        paths: &[],
     };
-    let p = make(vec![frames.clone()]);
+    let p = req.problem(&settings, &u).expect("valid problem");
     let mut ws = Workspace::new(2, 2, k);
     let mut g = vec![0.0; 2 * k];
     let c = evaluate(&p, &u, &mut ws, Some(&mut g));
@@ -282,7 +287,13 @@ fn cost_gradient_with_time_varying_frames_matches_central_differences() {
             g[j]
         );
     }
-    let single = make(vec![vec![frames[0].clone()]]);
+    let still = [vec![frames[0].clone()]];
+    let single = PlanRequest {
+        obstacles: &still,
+        ..req
+    }
+    .problem(&settings, &u)
+    .expect("valid problem");
     let c1 = evaluate(&single, &u, &mut ws, None);
     assert!((c1.obstacle - c.obstacle).abs() > 1e-3 * c.obstacle);
 }

@@ -10,11 +10,10 @@ use slap::geometry::Ellipse;
 use slap::model::{
     Holonomic2d, InfoAggregation, Landmark, Mecanum, MecanumGeometry, NoiseGrowth, RangeBearing,
 };
-use slap::planner::barrier::{phi, segment_cost};
-use slap::planner::problem::{phi_hessian, segment_hessian};
+use slap::model::{MotionModel, Sensor};
 use slap::planner::{
-    evaluate, solve, BarrierEllipse, BarrierSettings, BodyBall, Problem, SolveReport, SolverCache,
-    SolverMethod, SolverSettings, Workspace,
+    evaluate, solver_for, BarrierEllipse, BarrierSettings, BodyBall, PlanRequest, PlanStatus,
+    PlannerSettings, Problem, SolveReport, SolverMethod, SolverSettings, Start, Workspace,
 };
 
 fn sensor(landmarks: &[[f64; 2]], heading: Option<usize>) -> RangeBearing {
@@ -42,32 +41,74 @@ fn point() -> BodyBall {
     }
 }
 
+/// What a problem borrows besides the model and the sensor.
+struct Data {
+    dt: f64,
+    k: usize,
+    x0: Vec<f64>,
+    goal: Vec<f64>,
+    s0: DMatrix<f64>,
+    balls: Vec<BodyBall>,
+    frames: Vec<Vec<Vec<BarrierEllipse>>>,
+    settings: PlannerSettings,
+}
+
+impl Data {
+    /// A point robot instance without obstacles, with the default barrier.
+    fn new(dt: f64, k: usize, x0: &[f64], goal: &[f64], s0: DMatrix<f64>, nu: usize) -> Self {
+        Self {
+            dt,
+            k,
+            x0: x0.to_vec(),
+            goal: goal.to_vec(),
+            s0,
+            balls: vec![point()],
+            frames: vec![],
+            settings: PlannerSettings::new(nu),
+        }
+    }
+
+    /// The problem, with `S_t` propagated along `nominal` (for the point robot `S_t = S_0`).
+    fn problem<'a>(
+        &'a self,
+        model: &'a dyn MotionModel,
+        sensor: &'a dyn Sensor,
+        nominal: &[f64],
+    ) -> Problem<'a> {
+        PlanRequest {
+            model,
+            sensor,
+            dt: self.dt,
+            horizon: self.k,
+            x_hat: &self.x0,
+            s0: &self.s0,
+            goal: &self.goal,
+            balls: &self.balls,
+            obstacles: &self.frames,
+            paths: &[],
+        }
+        .problem(&self.settings, nominal)
+        .expect("valid problem")
+    }
+}
+
 fn run(p: &Problem, u0: &[f64], method: SolverMethod) -> (Vec<f64>, f64, SolveReport) {
     let settings = SolverSettings {
         method,
         ..SolverSettings::default()
     };
-    let (nx, nu) = (p.nx(), p.nu());
-    let mut ws = Workspace::new(nx, nu, p.horizon);
-    let mut cache = SolverCache::new(p.n_decision(), p.goal.len(), &settings);
-    let mut u = u0.to_vec();
-    let rep = solve(
-        p,
-        &mut u,
-        &vec![0.0; p.goal.len()],
-        &settings,
-        &mut cache,
-        &mut ws,
-    )
-    .expect("solve");
-    let cost = evaluate(p, &u, &mut ws, None).total;
-    (u, cost, rep)
+    let mut solver = solver_for(&settings);
+    let mut start = Start::cold(u0.to_vec(), p.goal.len());
+    let rep = solver.solve(p, &mut start, None).expect("solve");
+    let mut ws = Workspace::new(p.nx(), p.nu(), p.horizon);
+    let cost = evaluate(p, &start.controls, &mut ws, None).total;
+    (start.controls, cost, rep)
 }
 
-fn straight(p: &Problem) -> Vec<f64> {
-    let t = p.horizon as f64 * p.dt;
-    let v = [(p.goal[0] - p.x0[0]) / t, (p.goal[1] - p.x0[1]) / t];
-    (0..p.horizon).flat_map(|_| v).collect()
+fn straight(d: &Data) -> Vec<f64> {
+    let t = d.k as f64 * d.dt;
+    let v = [(d.goal[0] - d.x0[0]) / t, (d.goal[1] - d.x0[1]) / t];
+    (0..d.k).flat_map(|_| v).collect()
 }
 
 #[test]
@@ -93,22 +134,12 @@ fn newton_and_panoc_agree_on_random_convex_point_robot_instances() {
         let b: f64 = rng.random_range(0.02..0.3);
         let c = rng.random_range(-0.5..0.5) * (a * b).sqrt();
         let s0 = DMatrix::from_row_slice(2, 2, &[a, c, c, b]);
-        let p = Problem {
-            model: &model,
-            sensor: &sens,
-            dt,
-            horizon: k,
-            x0: vec![0.0, 0.0],
-            goal: vec![d * ang.cos(), d * ang.sin()],
-            info_weight: rng.random_range(0.5..10.0),
-            effort_weight: vec![rng.random_range(0.5..3.0), rng.random_range(0.5..3.0)],
-            moments: vec![s0; k],
-            balls: vec![point()],
-            obstacles: vec![],
-            barrier: BarrierSettings::default(),
-        };
-        p.validate().expect("valid");
-        let u0 = straight(&p);
+        let goal = [d * ang.cos(), d * ang.sin()];
+        let mut data = Data::new(dt, k, &[0.0, 0.0], &goal, s0, 2);
+        data.settings.info_weight = rng.random_range(0.5..10.0);
+        data.settings.effort_weight = vec![rng.random_range(0.5..3.0), rng.random_range(0.5..3.0)];
+        let u0 = straight(&data);
+        let p = data.problem(&model, &sens, &u0);
         let (_, cn, rn) = run(&p, &u0, SolverMethod::Newton);
         let (_, cp, rp) = run(&p, &u0, SolverMethod::Panoc);
         eprintln!(
@@ -183,26 +214,25 @@ fn newton_and_panoc_agree_on_static3() {
             )
         })
         .collect();
-    let p = Problem {
-        model: &model,
-        sensor: &sens,
-        dt: f(&v["dt"]),
-        horizon: k,
-        x0: vec![f(&v["x0_hat"][0]), f(&v["x0_hat"][1])],
-        goal: vec![f(&v["goal"][0]), f(&v["goal"][1])],
-        info_weight: f(&v["lambda_info"]),
-        effort_weight: vec![f(&v["V"][0]), f(&v["V"][1])],
-        moments: vec![s0; k],
-        balls: vec![point()],
-        obstacles: vec![vec![es]],
-        barrier,
-    };
+    let mut data = Data::new(
+        f(&v["dt"]),
+        k,
+        &[f(&v["x0_hat"][0]), f(&v["x0_hat"][1])],
+        &[f(&v["goal"][0]), f(&v["goal"][1])],
+        s0,
+        2,
+    );
+    data.settings.info_weight = f(&v["lambda_info"]);
+    data.settings.effort_weight = vec![f(&v["V"][0]), f(&v["V"][1])];
+    data.settings.barrier = barrier;
+    data.frames = vec![vec![es]];
     let u0: Vec<f64> = v["u_init"]
         .as_array()
         .expect("u_init")
         .iter()
         .flat_map(|r| [f(&r[0]), f(&r[1])])
         .collect();
+    let p = data.problem(&model, &sens, &u0);
     let (un, cn, rn) = run(&p, &u0, SolverMethod::Newton);
     let (up, cp, _) = run(&p, &u0, SolverMethod::Panoc);
     assert_eq!(rn.method, SolverMethod::Newton);
@@ -236,29 +266,18 @@ fn newton_converges_on_the_mecanum_base_with_a_goal_heading() {
             radius: 0.2,
         },
     ];
-    let p = Problem {
-        model: &model,
-        sensor: &sens,
-        dt,
-        horizon: k,
-        x0: vec![0.0, 0.0, 0.0],
-        goal: vec![2.0, 1.0, 0.3],
-        info_weight: 1.0,
-        effort_weight: vec![0.01; 4],
-        moments: Problem::propagate_moments(&model, &[0.0; 3], &s0, &vec![0.0; 4 * k], dt),
-        balls,
-        obstacles: vec![],
-        barrier: BarrierSettings::default(),
-    };
-    p.validate().expect("valid");
+    let mut data = Data::new(dt, k, &[0.0, 0.0, 0.0], &[2.0, 1.0, 0.3], s0, 4);
+    data.settings.effort_weight = vec![0.01; 4];
+    data.balls = balls;
     let u0 = slap::planner::controls_along_path(
         &model,
-        &p.x0,
-        &p.goal,
+        &data.x0,
+        &data.goal,
         &[[0.0, 0.0], [2.0, 1.0]],
         k,
         dt,
     );
+    let p = data.problem(&model, &sens, &u0);
     let (_, cp, _) = run(&p, &u0, SolverMethod::Panoc);
     let (_, cn, rn) = run(&p, &u0, SolverMethod::Newton);
     eprintln!(
@@ -284,21 +303,11 @@ fn iterations_and_evaluations_stay_bounded_as_the_horizon_grows() {
     let s0 = DMatrix::from_row_slice(2, 2, &[0.131, -0.074, -0.074, 0.0806]);
     let mut counts = Vec::new();
     for k in [30, 60, 120, 240, 480] {
-        let p = Problem {
-            model: &model,
-            sensor: &sens,
-            dt: 4.0 / k as f64,
-            horizon: k,
-            x0: vec![0.0, 0.0],
-            goal: vec![2.0, 2.0],
-            info_weight: 1.0,
-            effort_weight: vec![2.0, 2.0],
-            moments: vec![s0.clone(); k],
-            balls: vec![point()],
-            obstacles: vec![],
-            barrier: BarrierSettings::default(),
-        };
-        let (_, _, r) = run(&p, &straight(&p), SolverMethod::Newton);
+        let mut data = Data::new(4.0 / k as f64, k, &[0.0, 0.0], &[2.0, 2.0], s0.clone(), 2);
+        data.settings.effort_weight = vec![2.0, 2.0];
+        let u0 = straight(&data);
+        let p = data.problem(&model, &sens, &u0);
+        let (_, _, r) = run(&p, &u0, SolverMethod::Newton);
         assert_eq!(r.method, SolverMethod::Newton);
         counts.push((k, r.inner_iterations, r.evaluations));
     }
@@ -309,105 +318,6 @@ fn iterations_and_evaluations_stay_bounded_as_the_horizon_grows() {
             ev <= 2 * it + 4,
             "K {k}: {ev} evaluations for {it} iterations"
         );
-    }
-}
-
-fn ellipses() -> Vec<BarrierEllipse> {
-    let e1 = Ellipse::new(Vector2::new(1.3, 2.6), Matrix2::new(2.3, 0.97, 0.97, 2.5));
-    let e2 = Ellipse::new(Vector2::new(2.0, 2.0), Matrix2::new(2.1, 0.85, 0.85, 2.3));
-    vec![BarrierEllipse::new(e1, 10), BarrierEllipse::new(e2, 10)]
-}
-
-#[test]
-fn phi_hessian_matches_differences_of_the_gradient() {
-    let es = ellipses();
-    for q in [1.0, 1.5, 2.0, 3.0] {
-        let s = BarrierSettings {
-            q,
-            ..Default::default()
-        };
-        for x in [
-            Vector2::new(0.3, 0.2),
-            Vector2::new(1.9, 1.2),
-            Vector2::new(1.33, 2.61),
-        ] {
-            let (mut g, mut h) = (Vector2::zeros(), Matrix2::zeros());
-            let val = phi_hessian(&x, &es, &s, &mut g, &mut h);
-            let mut g0 = Vector2::zeros();
-            assert!((val - phi(&x, &es, &s, Some(&mut g0))).abs() <= 1e-12 * val.abs());
-            assert!((g - g0).norm() <= 1e-10 * g0.norm().max(1.0));
-            for k in 0..2 {
-                let step = 1e-6;
-                let (mut gp, mut gm) = (Vector2::zeros(), Vector2::zeros());
-                let mut xp = x;
-                xp[k] += step;
-                phi(&xp, &es, &s, Some(&mut gp));
-                let mut xm = x;
-                xm[k] -= step;
-                phi(&xm, &es, &s, Some(&mut gm));
-                let col = (gp - gm) / (2.0 * step);
-                for r in 0..2 {
-                    assert!(
-                        (h[(r, k)] - col[r]).abs() <= 1e-5 * col[r].abs().max(1.0),
-                        "q {q} x {x:?} ({r},{k}): {} vs {}",
-                        h[(r, k)],
-                        col[r]
-                    );
-                }
-            }
-        }
-    }
-}
-
-#[test]
-fn segment_hessian_matches_differences_of_the_gradient() {
-    let es = ellipses();
-    let s = BarrierSettings {
-        q: 1.5,
-        ..Default::default()
-    };
-    let xa = Vector2::new(0.9, 1.5);
-    let xb = Vector2::new(1.1, 1.75);
-    let (val, d) = segment_hessian(&xa, &xb, &es, &s);
-    assert!((val - segment_cost(&xa, &xb, &es, &s, None)).abs() <= 1e-12 * val);
-    let grad = |a: &Vector2<f64>, b: &Vector2<f64>| {
-        let (mut ga, mut gb) = (Vector2::zeros(), Vector2::zeros());
-        segment_cost(a, b, &es, &s, Some((&mut ga, &mut gb)));
-        [ga[0], ga[1], gb[0], gb[1]]
-    };
-    let g0 = grad(&xa, &xb);
-    let ours = [d.ga[0], d.ga[1], d.gb[0], d.gb[1]];
-    for i in 0..4 {
-        assert!((ours[i] - g0[i]).abs() <= 1e-10 * g0[i].abs().max(1.0));
-    }
-    let full = |r: usize, c: usize| -> f64 {
-        let blk = match (r < 2, c < 2) {
-            (true, true) => d.haa,
-            (true, false) => d.hab,
-            (false, true) => d.hab.transpose(),
-            (false, false) => d.hbb,
-        };
-        blk[(r % 2, c % 2)]
-    };
-    for c in 0..4 {
-        let step = 1e-6;
-        let (mut ap, mut am, mut bp, mut bm) = (xa, xa, xb, xb);
-        if c < 2 {
-            ap[c] += step;
-            am[c] -= step;
-        } else {
-            bp[c - 2] += step;
-            bm[c - 2] -= step;
-        }
-        let (gp, gm) = (grad(&ap, &bp), grad(&am, &bm));
-        for r in 0..4 {
-            let num = (gp[r] - gm[r]) / (2.0 * step);
-            assert!(
-                (full(r, c) - num).abs() <= 1e-5 * num.abs().max(1.0),
-                "({r},{c}): {} vs {num}",
-                full(r, c)
-            );
-        }
     }
 }
 
@@ -424,7 +334,7 @@ fn newton_converges_quickly_where_only_the_reduced_hessian_is_positive_definite(
     let plan = planner.plan(&input.request(&sc)).expect("plan");
     let best = plan.best();
     assert_eq!(best.solve.method, SolverMethod::Newton);
-    assert_eq!(best.solve.status, slap::planner::SolveStatus::Converged);
+    assert_eq!(best.solve.status, PlanStatus::Converged);
     assert!(
         best.solve.inner_iterations <= 12,
         "{} Newton iterations",
@@ -447,12 +357,7 @@ fn newton_iterate_at_the_iteration_limit_is_kept_when_it_meets_the_goal() {
     let plan = short.plan(&input.request(&sc)).expect("plan");
     for (c, reference) in plan.candidates.iter().zip(&converged.candidates) {
         assert_eq!(c.solve.method, SolverMethod::Newton, "{}", c.label);
-        assert_eq!(
-            c.solve.status,
-            slap::planner::SolveStatus::IterationLimit,
-            "{}",
-            c.label
-        );
+        assert_eq!(c.solve.status, PlanStatus::IterationLimit, "{}", c.label);
         assert_eq!(c.solve.inner_iterations, 4);
         assert!(c.solve.terminal_residual <= 1e-9, "{}", c.label);
         // Four iterations are not the optimum: the cost is above the converged one.

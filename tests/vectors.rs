@@ -8,8 +8,8 @@ use serde_json::Value;
 use slap::geometry::Ellipse;
 use slap::model::{Holonomic2d, InfoAggregation, Landmark, NoiseGrowth, RangeBearing};
 use slap::planner::{
-    evaluate, solve, BarrierEllipse, BarrierSettings, BodyBall, Problem, SolverCache,
-    SolverSettings, Workspace,
+    evaluate, solver_for, BarrierEllipse, BarrierSettings, BodyBall, PlanRequest, PlannerSettings,
+    Problem, SolverSettings, Start, Workspace,
 };
 
 fn load(name: &str) -> Value {
@@ -30,6 +30,19 @@ struct Instance {
     sensor: RangeBearing,
     inst: Value,
     expected: Value,
+    data: Data,
+}
+
+/// What the problem borrows besides the model and the sensor.
+struct Data {
+    dt: f64,
+    k: usize,
+    x0: Vec<f64>,
+    goal: Vec<f64>,
+    s0: DMatrix<f64>,
+    balls: Vec<BodyBall>,
+    frames: Vec<Vec<Vec<BarrierEllipse>>>,
+    settings: PlannerSettings,
 }
 
 impl Instance {
@@ -58,16 +71,17 @@ impl Instance {
             heading_index: None,
             aggregation: InfoAggregation::Sum,
         };
+        let data = Self::data(&inst);
         Self {
             model,
             sensor,
             inst,
             expected,
+            data,
         }
     }
 
-    fn problem(&self) -> Problem<'_> {
-        let i = &self.inst;
+    fn data(i: &Value) -> Data {
         let k = i["K"].as_u64().unwrap() as usize;
         let s0 = &i["S0"];
         let s0 = DMatrix::from_row_slice(
@@ -98,27 +112,46 @@ impl Instance {
                 )
             })
             .collect();
-        Problem {
-            model: &self.model,
-            sensor: &self.sensor,
+        let mut settings = PlannerSettings::new(2);
+        settings.info_weight = f(&i["lambda_info"]);
+        settings.effort_weight = v2(&i["V"]).to_vec();
+        settings.barrier = barrier;
+        Data {
             dt: f(&i["dt"]),
-            horizon: k,
+            k,
             x0: v2(&i["x0_hat"]).to_vec(),
             goal: v2(&i["goal"]).to_vec(),
-            info_weight: f(&i["lambda_info"]),
-            effort_weight: v2(&i["V"]).to_vec(),
-            moments: vec![s0; k],
+            s0,
             balls: vec![BodyBall {
                 offset: 0.0,
                 radius: 0.0,
             }],
-            obstacles: if ellipses.is_empty() {
+            frames: if ellipses.is_empty() {
                 vec![]
             } else {
                 vec![vec![ellipses]]
             },
-            barrier,
+            settings,
         }
+    }
+
+    /// The problem (validated; `S_t = S_0` for the point robot whatever the nominal).
+    fn problem(&self) -> Problem<'_> {
+        let d = &self.data;
+        PlanRequest {
+            model: &self.model,
+            sensor: &self.sensor,
+            dt: d.dt,
+            horizon: d.k,
+            x_hat: &d.x0,
+            s0: &d.s0,
+            goal: &d.goal,
+            balls: &d.balls,
+            obstacles: &d.frames,
+            paths: &[],
+        }
+        .problem(&d.settings, &self.u_init())
+        .expect("valid problem")
     }
 
     fn u_init(&self) -> Vec<f64> {
@@ -138,7 +171,6 @@ fn rel(a: f64, b: f64) -> f64 {
 fn check_initial_guess(name: &str) {
     let ins = Instance::new(name);
     let p = ins.problem();
-    p.validate().unwrap();
     let mut ws = Workspace::new(2, 2, p.horizon);
     let c = evaluate(&p, &ins.u_init(), &mut ws, None);
     let e = &ins.expected["initial_guess"];
@@ -165,11 +197,11 @@ fn check_optimum(name: &str) {
     let ins = Instance::new(name);
     let p = ins.problem();
     let mut ws = Workspace::new(2, 2, p.horizon);
-    let settings = SolverSettings::default();
-    let mut cache = SolverCache::new(p.n_decision(), 2, &settings);
-    let mut u = ins.u_init();
-    let rep = solve(&p, &mut u, &[0.0, 0.0], &settings, &mut cache, &mut ws).unwrap();
-    let c = evaluate(&p, &u, &mut ws, None);
+    let mut start = Start::cold(ins.u_init(), 2);
+    let rep = solver_for(&SolverSettings::default())
+        .solve(&p, &mut start, None)
+        .unwrap();
+    let c = evaluate(&p, &start.controls, &mut ws, None);
     let want = f(&ins.expected["optimum"]["cost"]);
     eprintln!(
         "{name}: cost {} vs {} (rel {:e}), residual {:e}, sat {:e}, status {:?}, outer {}, inner {}, {:.3} ms",

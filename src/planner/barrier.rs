@@ -238,6 +238,123 @@ pub(crate) fn rot_and_derivative(theta: f64) -> (Matrix2<f64>, Matrix2<f64>) {
     (Matrix2::new(c, -s, s, c), Matrix2::new(-s, -c, c, -s))
 }
 
+/// `Φ(x)` with its gradient and Hessian added into `g`, `h` (same value as
+/// [`phi`]).
+///
+/// ```text
+/// ∇² exp(−r^q) = φ''(r)·∇r∇rᵀ + φ'(r)·2P,  ∇r = 2P(x − c),
+///   φ' = −q r^{q−1} e,  φ'' = e (q² r^{2q−2} − q(q−1) r^{q−2}),  e = exp(−r^q)
+/// ∇² ‖v‖⁻² = −2 I/‖v‖⁴ + 8 v vᵀ/‖v‖⁶,  v = x − a
+/// ```
+pub(crate) fn phi_hessian(
+    x: &Vector2<f64>,
+    ellipses: &[BarrierEllipse],
+    s: &BarrierSettings,
+    g: &mut Vector2<f64>,
+    h: &mut Matrix2<f64>,
+) -> f64 {
+    let mut val = 0.0;
+    let mut gl = Vector2::zeros();
+    let mut hl = Matrix2::zeros();
+    for be in ellipses {
+        let d = x - be.ellipse.center;
+        let pd: Vector2<f64> = be.ellipse.p * d;
+        let r = d.dot(&pd).max(0.0);
+        let rq = if s.q == 2.0 { r * r } else { r.powf(s.q) };
+        let ex = (-rq).exp();
+        val += ex;
+        let phi1 = if r > 0.0 {
+            -s.q * rq / r * ex
+        } else if s.q == 1.0 {
+            -ex
+        } else {
+            0.0
+        };
+        gl += pd * (2.0 * phi1);
+        hl += be.ellipse.p * (2.0 * phi1);
+        if r > 0.0 {
+            let phi2 = ex * (s.q * s.q * rq * rq - s.q * (s.q - 1.0) * rq) / (r * r);
+            hl += pd * pd.transpose() * (4.0 * phi2);
+        }
+        let [v, gx, gy, hxx, hyy, hxy] = axis_terms_hessian(x, &be.axis_points, s.axis_weight);
+        val += v;
+        gl[0] += gx;
+        gl[1] += gy;
+        hl[(0, 0)] += hxx;
+        hl[(1, 1)] += hyy;
+        hl[(0, 1)] += hxy;
+        hl[(1, 0)] += hxy;
+    }
+    *g += gl * s.weight;
+    *h += hl * s.weight;
+    val * s.weight
+}
+
+/// Second derivatives of one segment cost `C(x_a, x_b) = (ℓ/n_s) Σ_s Φ(y_s)`,
+/// `y_s = x_a + τ_s (x_b − x_a)`, `ℓ = sqrt(‖δ‖² + ε²)`, `δ = x_b − x_a`:
+///
+/// ```text
+/// ∇²C = (1/n_s) [ ℓ ∇²Σ + ℓ' ∇Σᵀ + ∇Σ ℓ'ᵀ + Σ ∇²ℓ ],   Σ = Σ_s Φ(y_s),
+/// ∇²Σ = Σ_s [(1−τ)², τ(1−τ); τ(1−τ), τ²] ⊗ ∇²Φ(y_s),
+/// ℓ' = (−δ/ℓ, δ/ℓ),   ∇²ℓ = [M, −M; −M, M],   M = (I − δδᵀ/ℓ²)/ℓ.
+/// ```
+///
+/// Returns the value and `(g_a, g_b, H_aa, H_ab, H_bb)`.
+pub(crate) fn segment_hessian(
+    xa: &Vector2<f64>,
+    xb: &Vector2<f64>,
+    ellipses: &[BarrierEllipse],
+    s: &BarrierSettings,
+) -> (f64, SegmentDerivatives) {
+    let mut out = SegmentDerivatives::default();
+    if ellipses.is_empty() {
+        return (0.0, out);
+    }
+    let delta = xb - xa;
+    let ell = (delta.norm_squared() + s.eps * s.eps).sqrt();
+    let ns = s.line_samples.max(1);
+    let nsf = ns as f64;
+    let mut sum = 0.0;
+    let (mut ga, mut gb) = (Vector2::zeros(), Vector2::zeros());
+    let (mut haa, mut hab, mut hbb) = (Matrix2::zeros(), Matrix2::zeros(), Matrix2::zeros());
+    for k in 0..ns {
+        let tau = (k as f64 + 0.5) / nsf;
+        let mut g = Vector2::zeros();
+        let mut h = Matrix2::zeros();
+        sum += phi_hessian(&(xa + delta * tau), ellipses, s, &mut g, &mut h);
+        ga += g * (1.0 - tau);
+        gb += g * tau;
+        haa += h * ((1.0 - tau) * (1.0 - tau));
+        hab += h * (tau * (1.0 - tau));
+        hbb += h * (tau * tau);
+    }
+    let dir = delta / ell;
+    let m = (Matrix2::identity() - dir * dir.transpose()) / ell;
+    let w = ell / nsf;
+    let sn = sum / nsf;
+    out.ga = ga * w - dir * sn;
+    out.gb = gb * w + dir * sn;
+    out.haa = (haa * ell - dir * ga.transpose() - ga * dir.transpose() + m * sum) / nsf;
+    out.hab = (hab * ell - dir * gb.transpose() + ga * dir.transpose() - m * sum) / nsf;
+    out.hbb = (hbb * ell + dir * gb.transpose() + gb * dir.transpose() + m * sum) / nsf;
+    (w * sum, out)
+}
+
+/// Gradient and Hessian blocks of one segment cost in its end points.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub(crate) struct SegmentDerivatives {
+    /// `∂C/∂x_a`.
+    pub(crate) ga: Vector2<f64>,
+    /// `∂C/∂x_b`.
+    pub(crate) gb: Vector2<f64>,
+    /// `∂²C/∂x_a²`.
+    pub(crate) haa: Matrix2<f64>,
+    /// `∂²C/∂x_a ∂x_b` (rows: `x_a`).
+    pub(crate) hab: Matrix2<f64>,
+    /// `∂²C/∂x_b²`.
+    pub(crate) hbb: Matrix2<f64>,
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -317,5 +434,98 @@ mod tests {
         assert!((be.axis_points[0] - ax.zeta[1]).norm() < 1e-12);
         assert!((be.axis_points[10] - ax.zeta[0]).norm() < 1e-12);
         assert!((be.axis_points[16] - be.ellipse.center).norm() < 1e-12);
+    }
+
+    #[test]
+    fn phi_hessian_matches_differences_of_the_gradient() {
+        let es = ellipses();
+        for q in [1.0, 1.5, 2.0, 3.0] {
+            let s = BarrierSettings {
+                q,
+                ..Default::default()
+            };
+            for x in [
+                Vector2::new(0.3, 0.2),
+                Vector2::new(1.9, 1.2),
+                Vector2::new(1.33, 2.61),
+            ] {
+                let (mut g, mut h) = (Vector2::zeros(), Matrix2::zeros());
+                let val = phi_hessian(&x, &es, &s, &mut g, &mut h);
+                let mut g0 = Vector2::zeros();
+                assert!((val - phi(&x, &es, &s, Some(&mut g0))).abs() <= 1e-12 * val.abs());
+                assert!((g - g0).norm() <= 1e-10 * g0.norm().max(1.0));
+                for k in 0..2 {
+                    let step = 1e-6;
+                    let (mut gp, mut gm) = (Vector2::zeros(), Vector2::zeros());
+                    let mut xp = x;
+                    xp[k] += step;
+                    phi(&xp, &es, &s, Some(&mut gp));
+                    let mut xm = x;
+                    xm[k] -= step;
+                    phi(&xm, &es, &s, Some(&mut gm));
+                    let col = (gp - gm) / (2.0 * step);
+                    for r in 0..2 {
+                        assert!(
+                            (h[(r, k)] - col[r]).abs() <= 1e-5 * col[r].abs().max(1.0),
+                            "q {q} x {x:?} ({r},{k}): {} vs {}",
+                            h[(r, k)],
+                            col[r]
+                        );
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn segment_hessian_matches_differences_of_the_gradient() {
+        let es = ellipses();
+        let s = BarrierSettings {
+            q: 1.5,
+            ..Default::default()
+        };
+        let xa = Vector2::new(0.9, 1.5);
+        let xb = Vector2::new(1.1, 1.75);
+        let (val, d) = segment_hessian(&xa, &xb, &es, &s);
+        assert!((val - segment_cost(&xa, &xb, &es, &s, None)).abs() <= 1e-12 * val);
+        let grad = |a: &Vector2<f64>, b: &Vector2<f64>| {
+            let (mut ga, mut gb) = (Vector2::zeros(), Vector2::zeros());
+            segment_cost(a, b, &es, &s, Some((&mut ga, &mut gb)));
+            [ga[0], ga[1], gb[0], gb[1]]
+        };
+        let g0 = grad(&xa, &xb);
+        let ours = [d.ga[0], d.ga[1], d.gb[0], d.gb[1]];
+        for i in 0..4 {
+            assert!((ours[i] - g0[i]).abs() <= 1e-10 * g0[i].abs().max(1.0));
+        }
+        let full = |r: usize, c: usize| -> f64 {
+            let blk = match (r < 2, c < 2) {
+                (true, true) => d.haa,
+                (true, false) => d.hab,
+                (false, true) => d.hab.transpose(),
+                (false, false) => d.hbb,
+            };
+            blk[(r % 2, c % 2)]
+        };
+        for c in 0..4 {
+            let step = 1e-6;
+            let (mut ap, mut am, mut bp, mut bm) = (xa, xa, xb, xb);
+            if c < 2 {
+                ap[c] += step;
+                am[c] -= step;
+            } else {
+                bp[c - 2] += step;
+                bm[c - 2] -= step;
+            }
+            let (gp, gm) = (grad(&ap, &bp), grad(&am, &bm));
+            for r in 0..4 {
+                let num = (gp[r] - gm[r]) / (2.0 * step);
+                assert!(
+                    (full(r, c) - num).abs() <= 1e-5 * num.abs().max(1.0),
+                    "({r},{c}): {} vs {num}",
+                    full(r, c)
+                );
+            }
+        }
     }
 }

@@ -3,9 +3,12 @@
 //! hysteresis against switching class), and keep the solution as the next warm start.
 
 use super::barrier::BarrierEllipse;
-use super::problem::{evaluate, BodyBall, CostBreakdown, Problem, Workspace};
-use super::settings::PlannerSettings;
-use super::solver::{solve, SolveReport, SolveStatus, SolverCache};
+use super::candidate::{controls_along_path, select, Candidate, CandidateLabel, InitialPath};
+use super::obstacles::Obstacles;
+use super::problem::{evaluate, BodyBall, Problem, Workspace};
+use super::settings::{PlannerSettings, SolverSettings};
+use super::solver::{solver_for, Solver, Start};
+use super::status::PlanStatus;
 use crate::model::{MotionModel, Sensor};
 use crate::{Error, Result};
 use nalgebra::DMatrix;
@@ -36,93 +39,37 @@ pub struct PlanRequest<'a> {
     pub paths: &'a [InitialPath],
 }
 
-/// An initial path for one candidate.
-#[derive(Debug, Clone, PartialEq)]
-pub struct InitialPath {
-    /// Polyline (m), first point at the estimate, last at the goal.
-    pub points: Vec<[f64; 2]>,
-    /// Homotopy invariant of the path (per-obstacle winding angles), if known.
-    pub signature: Option<Vec<f64>>,
-}
-
-/// Initial paths in up to `classes` distinct homotopy classes from `start` to `goal` around
-/// `ellipses` (SPEC §3), shortest first. With no ellipses, the straight line. When the
-/// explorer cannot run (the start or goal lies inside an ellipse, or no path exists) the
-/// result is empty and the reason is returned, so the caller falls back to its warm start
-/// or the straight line and records why.
-pub fn candidate_paths(
-    start: [f64; 2],
-    goal: [f64; 2],
-    ellipses: &[crate::geometry::Ellipse],
-    classes: usize,
-) -> (Vec<InitialPath>, Option<String>) {
-    if ellipses.is_empty() {
-        return (vec![], None);
+impl<'a> PlanRequest<'a> {
+    /// The planning problem of one candidate (the one constructor of [`Problem`]): this
+    /// request's model, sensor, estimate, goal, body and obstacle frames (borrowed, shared by
+    /// every candidate of a plan), the weights and barrier constants of `settings`, and
+    /// `S_1..S_K` propagated along the candidate's `nominal` controls (its initial guess; the
+    /// paper's ensemble of deviations).
+    ///
+    /// # Errors
+    /// As [`Problem::validate`]: inconsistent sizes, non-finite numbers, a goal out of reach.
+    pub fn problem<'p>(&self, settings: &'p PlannerSettings, nominal: &[f64]) -> Result<Problem<'p>>
+    where
+        'a: 'p,
+    {
+        let moments = Problem::propagate_moments(self.model, self.x_hat, self.s0, nominal, self.dt);
+        let problem = Problem {
+            model: self.model,
+            sensor: self.sensor,
+            dt: self.dt,
+            horizon: self.horizon,
+            x0: self.x_hat,
+            goal: self.goal,
+            info_weight: settings.info_weight,
+            effort_weight: &settings.effort_weight,
+            moments,
+            balls: self.balls,
+            obstacles: Obstacles::new(self.obstacles),
+            barrier: settings.barrier,
+        };
+        problem.validate()?;
+        Ok(problem)
     }
-    let settings = super::homotopy::HomotopySettings {
-        classes: classes.max(1),
-        ..Default::default()
-    };
-    match super::homotopy::explore(start, goal, ellipses, &settings) {
-        Ok(paths) => (
-            paths
-                .into_iter()
-                .map(|p| InitialPath {
-                    points: p.points,
-                    signature: Some(p.signature),
-                })
-                .collect(),
-            None,
-        ),
-        Err(e) => (vec![], Some(format!("homotopy explorer: {e}"))),
-    }
-}
-
-/// Outcome of a plan.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum PlanStatus {
-    /// Converged, goal reached, collision-free.
-    Converged,
-    /// The optimiser stopped at its iteration limit; the plan reaches the goal and is
-    /// collision-free but may not be optimal.
-    IterationLimit,
-    /// The optimiser stopped at its time limit (as above otherwise).
-    TimeLimit,
-    /// The optimiser stopped making progress (as above otherwise).
-    Stalled,
-    /// The optimiser found no acceptable step, yet the plan reaches the goal and is
-    /// collision-free (as above otherwise).
-    NoAcceptableStep,
-    /// Every candidate's optimised plan enters an obstacle ellipse.
-    NoCollisionFreePlan,
-    /// The best plan misses the goal by more than the goal tolerance.
-    GoalNotReached,
-}
-
-/// One optimised candidate.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
-pub struct Candidate {
-    /// `"warm_start"`, `"straight"` or `"class_<i>"`.
-    pub label: String,
-    /// Homotopy invariant of the initial path, if known.
-    pub signature: Option<Vec<f64>>,
-    /// Initial controls (`K` rows).
-    pub initial_controls: Vec<Vec<f64>>,
-    /// Initial MAP trajectory (`K + 1` rows).
-    pub initial_trajectory: Vec<Vec<f64>>,
-    /// Cost of the initial guess.
-    pub initial_cost: CostBreakdown,
-    /// Optimised controls.
-    pub controls: Vec<Vec<f64>>,
-    /// Optimised MAP trajectory.
-    pub trajectory: Vec<Vec<f64>>,
-    /// Optimised cost.
-    pub cost: CostBreakdown,
-    /// Solver report.
-    pub solve: SolveReport,
-    /// Whether the optimised plan enters an obstacle ellipse (dense check).
-    pub enters_obstacle: bool,
 }
 
 /// A plan: the winning candidate and all candidates.
@@ -154,102 +101,39 @@ impl Plan {
     }
 }
 
-/// An initial guess: label, controls, class signature, initial multipliers.
-type Guess = (String, Vec<f64>, Option<Vec<f64>>, Vec<f64>);
+/// One candidate's initial guess, before it is optimised.
+struct InitialGuess {
+    label: CandidateLabel,
+    signature: Option<Vec<f64>>,
+    start: Start,
+}
 
-struct WarmStart {
+/// The previous plan, kept as the next warm start.
+struct PreviousPlan {
     controls: Vec<f64>,
     multipliers: Vec<f64>,
     signature: Option<Vec<f64>>,
 }
 
-/// The planner: settings, reusable workspace and solver cache, and the warm start.
+/// The candidates optimised so far in one plan.
+#[derive(Default)]
+struct Optimised {
+    candidates: Vec<Candidate>,
+    moments: Vec<Vec<DMatrix<f64>>>,
+    failures: Vec<String>,
+    last_error: Option<Error>,
+}
+
+/// The planner: settings, reusable workspace and solver, and the warm start.
 pub struct Planner {
     /// Settings.
     pub settings: PlannerSettings,
     ws: Option<Workspace>,
-    cache: Option<SolverCache>,
-    warm: Option<WarmStart>,
+    /// The solver and the settings it was built with (rebuilt when `settings.solver` changes).
+    solver: Option<(SolverSettings, Box<dyn Solver + Send>)>,
+    warm: Option<PreviousPlan>,
     /// Plans since the straight line was last optimised next to a warm start.
     since_straight: usize,
-}
-
-/// Picks the cheapest acceptable candidate (collision-free, terminal residual within
-/// `goal_tolerance`). A candidate whose optimised trajectory is in another homotopy class
-/// (`classes`: winding angles about the obstacle centres) than the warm start must cost less
-/// than `hysteresis ×` the warm start's cost to replace it; within one class the cheaper
-/// wins. `None` when no candidate is acceptable.
-pub fn select(
-    candidates: &[Candidate],
-    classes: &[Vec<f64>],
-    hysteresis: f64,
-    goal_tolerance: f64,
-) -> Option<usize> {
-    let ok = |c: &Candidate| !c.enters_obstacle && c.solve.terminal_residual <= goal_tolerance;
-    let tol = super::homotopy::DEFAULT_SIGNATURE_TOLERANCE;
-    let mut best: Option<usize> = None;
-    for (i, c) in candidates.iter().enumerate() {
-        if !ok(c) {
-            continue;
-        }
-        best = match best {
-            None => Some(i),
-            Some(b) => {
-                let cb = &candidates[b];
-                let switching = cb.label == "warm_start"
-                    && !super::homotopy::same_class(&classes[i], &classes[b], tol);
-                let threshold = if switching { hysteresis } else { 1.0 };
-                if c.cost.total < threshold * cb.cost.total {
-                    Some(i)
-                } else {
-                    Some(b)
-                }
-            }
-        };
-    }
-    best
-}
-
-/// Turns a planar polyline into a control sequence of `K` steps: the path is resampled by
-/// arc length into `K + 1` points and each step's control moves the rolled-out state toward
-/// the next point ([`MotionModel::control_toward`]), then saturated. The heading target
-/// goes linearly from the start heading to the goal heading (if the goal names one).
-pub fn controls_along_path(
-    model: &dyn MotionModel,
-    x0: &[f64],
-    goal: &[f64],
-    path: &[[f64; 2]],
-    horizon: usize,
-    dt: f64,
-) -> Vec<f64> {
-    let (nx, nu) = (model.state_dim(), model.control_dim());
-    let pts = super::homotopy::resample(path, horizon);
-    let sat = model.saturation();
-    let mut u = vec![0.0; horizon * nu];
-    let mut x = x0.to_vec();
-    let mut next = vec![0.0; nx];
-    let mut target = x0.to_vec();
-    let heading = model.heading_index();
-    for t in 0..horizon {
-        target[0] = pts[t + 1][0];
-        target[1] = pts[t + 1][1];
-        if let Some(h) = heading {
-            let goal_heading = goal.get(h).copied();
-            target[h] = match goal_heading {
-                Some(g) => {
-                    let d = crate::model::wrap_angle(g - x0[h]);
-                    x0[h] + d * (t + 1) as f64 / horizon as f64
-                }
-                None => x0[h],
-            };
-        }
-        let ut = &mut u[t * nu..(t + 1) * nu];
-        model.control_toward(&x, &target, dt, ut);
-        sat.project(ut);
-        model.step(&x, ut, dt, &mut next);
-        std::mem::swap(&mut x, &mut next);
-    }
-    u
 }
 
 fn rows(flat: &[f64], width: usize) -> Vec<Vec<f64>> {
@@ -257,14 +141,14 @@ fn rows(flat: &[f64], width: usize) -> Vec<Vec<f64>> {
 }
 
 /// Whether the body balls' centres, interpolated densely along the trajectory, enter any
-/// barrier ellipse of the matching time frame; see [`super::problem::trajectory_enters_obstacle`].
+/// barrier ellipse of the matching time frame; see [`Obstacles::trajectory_enters`].
 pub fn enters_obstacle(
     model: &dyn MotionModel,
     traj: &[Vec<f64>],
     balls: &[BodyBall],
     obstacles: &[Vec<Vec<BarrierEllipse>>],
 ) -> bool {
-    super::problem::trajectory_enters_obstacle(model, &traj.concat(), balls, obstacles)
+    Obstacles::new(obstacles).trajectory_enters(model, &traj.concat(), balls)
 }
 
 impl Planner {
@@ -273,7 +157,7 @@ impl Planner {
         Self {
             settings,
             ws: None,
-            cache: None,
+            solver: None,
             warm: None,
             since_straight: 0,
         }
@@ -297,59 +181,12 @@ impl Planner {
     /// [`Error::InvalidInput`] on inconsistent inputs; solver failures.
     pub fn plan(&mut self, req: &PlanRequest) -> Result<Plan> {
         let start = Instant::now();
-        let model = req.model;
-        let (nx, nu, k) = (model.state_dim(), model.control_dim(), req.horizon);
-        let n = k * nu;
-        let n1 = req.goal.len();
-        let s = &self.settings;
-        // Initial guesses.
-        let mut guesses: Vec<Guess> = Vec::new();
-        if let Some(w) = self.warm.take() {
-            let mut u = vec![0.0; n];
-            // Shift by one step; the tail is filled with zeros (slow down toward the goal).
-            let avail = (w.controls.len() / nu).saturating_sub(1).min(k);
-            u[..avail * nu].copy_from_slice(&w.controls[nu..(avail + 1) * nu]);
-            let y = if w.multipliers.len() == n1 {
-                w.multipliers
-            } else {
-                vec![0.0; n1]
-            };
-            guesses.push(("warm_start".into(), u, w.signature, y));
-        }
-        let straight = [[req.x_hat[0], req.x_hat[1]], [req.goal[0], req.goal[1]]];
-        // With a warm start and no initial paths, the straight line is a second opinion: it is
-        // optimised only when the warm start's plan is not acceptable, or every
-        // `homotopy_every` plans (so a better class reachable by the straight line is found).
-        let conditional_straight = !guesses.is_empty() && req.paths.is_empty();
-        if req.paths.is_empty() {
-            let u = controls_along_path(model, req.x_hat, req.goal, &straight, k, req.dt);
-            guesses.push(("straight".into(), u, None, vec![0.0; n1]));
-        } else {
-            for (i, p) in req.paths.iter().enumerate() {
-                let u = controls_along_path(model, req.x_hat, req.goal, &p.points, k, req.dt);
-                guesses.push((format!("class_{i}"), u, p.signature.clone(), vec![0.0; n1]));
-            }
-        }
-        if !self
-            .ws
-            .as_ref()
-            .is_some_and(|w| w.state(0).len() == nx && w.xs.len() == (k + 1) * nx)
-        {
-            self.ws = Some(Workspace::new(nx, nu, k));
-        }
-        if !self.cache.as_ref().is_some_and(|c| c.fits(n, n1)) {
-            self.cache = Some(SolverCache::new(n, n1, &s.solver));
-        }
-        let (Some(ws), Some(cache)) = (self.ws.as_mut(), self.cache.as_mut()) else {
-            return Err(Error::Solver("workspace allocation".into()));
-        };
-        let mut candidates = Vec::with_capacity(guesses.len());
-        let mut failures = Vec::new();
-        let mut last_error = None;
-        let mut moments_of = Vec::with_capacity(guesses.len());
-        for (label, mut u, signature, y0) in guesses {
-            if conditional_straight && label == "straight" {
-                let acceptable = candidates.iter().any(|c: &Candidate| {
+        let (guesses, conditional_straight) = self.initial_guesses(req);
+        let mut done = Optimised::default();
+        for guess in guesses {
+            if conditional_straight && guess.label == CandidateLabel::Straight {
+                let s = &self.settings;
+                let acceptable = done.candidates.iter().any(|c: &Candidate| {
                     !c.enters_obstacle && c.solve.terminal_residual <= s.goal_tolerance
                 });
                 if acceptable && self.since_straight + 1 < s.homotopy_every.max(1) {
@@ -358,70 +195,160 @@ impl Planner {
                 }
                 self.since_straight = 0;
             }
-            // S_t along this candidate's nominal (its initial guess).
-            let moments = Problem::propagate_moments(model, req.x_hat, req.s0, &u, req.dt);
-            let problem = Problem {
-                model,
-                sensor: req.sensor,
-                dt: req.dt,
-                horizon: k,
-                x0: req.x_hat.to_vec(),
-                goal: req.goal.to_vec(),
-                info_weight: s.info_weight,
-                effort_weight: s.effort_weight.clone(),
-                moments,
-                balls: req.balls.to_vec(),
-                obstacles: req.obstacles.to_vec(),
-                barrier: s.barrier,
+            self.optimise(req, guess, &mut done)?;
+        }
+        if done.candidates.is_empty() {
+            return Err(done
+                .last_error
+                .unwrap_or_else(|| Error::Solver("no candidate to optimise".into())));
+        }
+        let (chosen, status) = self.choose(req, &done.candidates);
+        let win = &done.candidates[chosen];
+        self.warm = Some(PreviousPlan {
+            controls: win.controls.concat(),
+            multipliers: win.solve.multipliers.clone(),
+            signature: win.signature.clone(),
+        });
+        Ok(Plan {
+            status,
+            chosen,
+            moments: done.moments.swap_remove(chosen),
+            candidates: done.candidates,
+            plan_time_ms: start.elapsed().as_secs_f64() * 1e3,
+            failures: done.failures,
+        })
+    }
+
+    /// The initial guesses of a plan: the warm start (shifted previous plan) if there is one,
+    /// then one per initial path, or the straight line. The flag says whether the straight
+    /// line is conditional (a second opinion next to a warm start, see [`Self::plan`]).
+    fn initial_guesses(&mut self, req: &PlanRequest) -> (Vec<InitialGuess>, bool) {
+        let model = req.model;
+        let (nu, k, n1) = (model.control_dim(), req.horizon, req.goal.len());
+        let mut guesses = Vec::new();
+        if let Some(w) = self.warm.take() {
+            let mut u = vec![0.0; k * nu];
+            // Shift by one step; the tail is filled with zeros (slow down toward the goal).
+            let avail = (w.controls.len() / nu).saturating_sub(1).min(k);
+            u[..avail * nu].copy_from_slice(&w.controls[nu..(avail + 1) * nu]);
+            let multipliers = if w.multipliers.len() == n1 {
+                w.multipliers
+            } else {
+                vec![0.0; n1]
             };
-            problem.validate()?;
-            let initial_cost = evaluate(&problem, &u, ws, None);
-            let initial_trajectory = rows(&ws.xs, nx);
-            let initial_controls = rows(&u, nu);
-            // A numerical failure of one candidate (e.g. a non-finite barrier gradient where a
-            // rollout meets an axis point) rules that candidate out, not the plan.
-            let report = match solve(&problem, &mut u, &y0, &s.solver, cache, ws) {
-                Ok(r) => r,
-                Err(e @ (Error::NonFinite { .. } | Error::Solver(_))) => {
-                    failures.push(format!("candidate {label}: {e}"));
-                    last_error = Some(e);
-                    continue;
-                }
-                Err(e) => return Err(e),
-            };
-            let cost = evaluate(&problem, &u, ws, None);
-            if !cost.total.is_finite() {
-                let e = Error::NonFinite {
-                    quantity: format!("planned cost of candidate {label}"),
-                    step: 0,
-                    value: cost.total,
-                };
-                failures.push(e.to_string());
-                last_error = Some(e);
-                continue;
-            }
-            let trajectory = rows(&ws.xs, nx);
-            let enters = enters_obstacle(model, &trajectory, req.balls, req.obstacles);
-            candidates.push(Candidate {
-                label,
-                signature,
-                initial_controls,
-                initial_trajectory,
-                initial_cost,
-                controls: rows(&u, nu),
-                trajectory,
-                cost,
-                solve: report,
-                enters_obstacle: enters,
+            guesses.push(InitialGuess {
+                label: CandidateLabel::WarmStart,
+                signature: w.signature,
+                start: Start {
+                    controls: u,
+                    multipliers,
+                },
             });
-            moments_of.push(problem.moments);
         }
-        if candidates.is_empty() {
-            return Err(
-                last_error.unwrap_or_else(|| Error::Solver("no candidate to optimise".into()))
-            );
+        let straight = [[req.x_hat[0], req.x_hat[1]], [req.goal[0], req.goal[1]]];
+        // With a warm start and no initial paths, the straight line is a second opinion: it is
+        // optimised only when the warm start's plan is not acceptable, or every
+        // `homotopy_every` plans (so a better class reachable by the straight line is found).
+        let conditional_straight = !guesses.is_empty() && req.paths.is_empty();
+        if req.paths.is_empty() {
+            let u = controls_along_path(model, req.x_hat, req.goal, &straight, k, req.dt);
+            guesses.push(InitialGuess {
+                label: CandidateLabel::Straight,
+                signature: None,
+                start: Start::cold(u, n1),
+            });
+        } else {
+            for (i, p) in req.paths.iter().enumerate() {
+                let u = controls_along_path(model, req.x_hat, req.goal, &p.points, k, req.dt);
+                guesses.push(InitialGuess {
+                    label: CandidateLabel::Class(i),
+                    signature: p.signature.clone(),
+                    start: Start::cold(u, n1),
+                });
+            }
         }
-        // Selection, by the class of each optimised trajectory about the obstacle centres.
+        (guesses, conditional_straight)
+    }
+
+    /// Optimises one candidate and records it (or, on a numerical failure of its solve, the
+    /// failure) in `done`.
+    ///
+    /// # Errors
+    /// Invalid problems and errors other than numerical failures of the solve.
+    fn optimise(
+        &mut self,
+        req: &PlanRequest,
+        guess: InitialGuess,
+        done: &mut Optimised,
+    ) -> Result<()> {
+        let (nx, nu) = (req.model.state_dim(), req.model.control_dim());
+        let InitialGuess {
+            label,
+            signature,
+            mut start,
+        } = guess;
+        // S_t along this candidate's nominal (its initial guess).
+        let problem = req.problem(&self.settings, &start.controls)?;
+        let ws = Workspace::reuse(&mut self.ws, &problem);
+        let initial_cost = evaluate(&problem, &start.controls, ws, None);
+        let initial_trajectory = rows(&ws.xs, nx);
+        let initial_controls = rows(&start.controls, nu);
+        if !self
+            .solver
+            .as_ref()
+            .is_some_and(|(s, _)| *s == self.settings.solver)
+        {
+            self.solver = Some((self.settings.solver, solver_for(&self.settings.solver)));
+        }
+        let Some((_, solver)) = self.solver.as_mut() else {
+            return Err(Error::Solver("solver allocation".into()));
+        };
+        // A numerical failure of one candidate (e.g. a non-finite barrier gradient where a
+        // rollout meets an axis point) rules that candidate out, not the plan.
+        let report = match solver.solve(&problem, &mut start, None) {
+            Ok(r) => r,
+            Err(e @ (Error::NonFinite { .. } | Error::Solver(_))) => {
+                done.failures.push(format!("candidate {label}: {e}"));
+                done.last_error = Some(e);
+                return Ok(());
+            }
+            Err(e) => return Err(e),
+        };
+        let u = &start.controls;
+        let cost = evaluate(&problem, u, ws, None);
+        if !cost.total.is_finite() {
+            let e = Error::NonFinite {
+                quantity: format!("planned cost of candidate {label}"),
+                step: 0,
+                value: cost.total,
+            };
+            done.failures.push(e.to_string());
+            done.last_error = Some(e);
+            return Ok(());
+        }
+        let trajectory = rows(&ws.xs, nx);
+        let enters = problem.trajectory_enters_obstacle(&ws.xs);
+        done.candidates.push(Candidate {
+            label,
+            signature,
+            initial_controls,
+            initial_trajectory,
+            initial_cost,
+            controls: rows(u, nu),
+            trajectory,
+            cost,
+            solve: report,
+            enters_obstacle: enters,
+        });
+        done.moments.push(problem.moments);
+        Ok(())
+    }
+
+    /// The winner and the plan's status: by the class of each optimised trajectory about the
+    /// obstacle centres, [`select`]; when no candidate is acceptable, the cheapest anyway with
+    /// a status that says it must not be used blindly.
+    fn choose(&self, req: &PlanRequest, candidates: &[Candidate]) -> (usize, PlanStatus) {
+        let s = &self.settings;
         let centres: Vec<[f64; 2]> = req
             .obstacles
             .first()
@@ -439,21 +366,9 @@ impl Planner {
                 super::homotopy::winding_angles(&pts, &centres)
             })
             .collect();
-        let best = select(&candidates, &classes, s.hysteresis, s.goal_tolerance);
-        let (chosen, status) = match best {
-            Some(b) => {
-                let st = match candidates[b].solve.status {
-                    SolveStatus::Converged => PlanStatus::Converged,
-                    SolveStatus::IterationLimit => PlanStatus::IterationLimit,
-                    SolveStatus::TimeLimit => PlanStatus::TimeLimit,
-                    SolveStatus::Stalled => PlanStatus::Stalled,
-                    SolveStatus::NoAcceptableStep => PlanStatus::NoAcceptableStep,
-                };
-                (b, st)
-            }
+        match select(candidates, &classes, s.hysteresis, s.goal_tolerance) {
+            Some(b) => (b, candidates[b].solve.status),
             None => {
-                // Report the cheapest anyway, with a status that says it must not be used
-                // blindly.
                 let b = candidates
                     .iter()
                     .enumerate()
@@ -466,21 +381,7 @@ impl Planner {
                 };
                 (b, st)
             }
-        };
-        let win = &candidates[chosen];
-        self.warm = Some(WarmStart {
-            controls: win.controls.concat(),
-            multipliers: win.solve.multipliers.clone(),
-            signature: win.signature.clone(),
-        });
-        Ok(Plan {
-            status,
-            chosen,
-            moments: moments_of.swap_remove(chosen),
-            candidates,
-            plan_time_ms: start.elapsed().as_secs_f64() * 1e3,
-            failures,
-        })
+        }
     }
 }
 
@@ -508,82 +409,6 @@ mod tests {
             heading_index: heading,
             aggregation: InfoAggregation::Sum,
         }
-    }
-
-    fn candidate(label: &str, cost: f64, enters: bool) -> Candidate {
-        let rep = SolveReport {
-            status: SolveStatus::Converged,
-            method: crate::planner::solver::SolverMethod::Newton,
-            newton_iterations_before_fallback: 0,
-            outer_iterations: 1,
-            inner_iterations: 1,
-            evaluations: 1,
-            solve_time_ms: 0.0,
-            multipliers: vec![],
-            terminal_residual: 0.0,
-            max_saturation_violation: 0.0,
-        };
-        Candidate {
-            label: label.into(),
-            signature: None,
-            initial_controls: vec![],
-            initial_trajectory: vec![],
-            initial_cost: CostBreakdown::default(),
-            controls: vec![],
-            trajectory: vec![],
-            cost: CostBreakdown {
-                total: cost,
-                ..Default::default()
-            },
-            solve: rep,
-            enters_obstacle: enters,
-        }
-    }
-
-    #[test]
-    fn selection_applies_hysteresis_only_across_classes() {
-        let left = vec![1.2];
-        let right = vec![-1.2];
-        let cands = [
-            candidate("warm_start", 100.0, false),
-            candidate("class_0", 95.0, false),
-            candidate("class_1", 80.0, false),
-        ];
-        // Another class 5% cheaper does not beat the warm start at hysteresis 0.9 …
-        assert_eq!(
-            select(&cands[..2], &[left.clone(), right.clone()], 0.9, 1e-6),
-            Some(0)
-        );
-        // … 20% cheaper does.
-        assert_eq!(
-            select(
-                &[cands[0].clone(), cands[2].clone()],
-                &[left.clone(), right.clone()],
-                0.9,
-                1e-6
-            ),
-            Some(1)
-        );
-        // Within the warm start's own class the cheaper wins outright.
-        assert_eq!(
-            select(&cands[..2], &[left.clone(), left.clone()], 0.9, 1e-6),
-            Some(1)
-        );
-        // Colliding or goal-missing candidates never win; none acceptable gives None.
-        let bad = [
-            candidate("class_0", 1.0, true),
-            candidate("class_1", 2.0, true),
-        ];
-        assert_eq!(
-            select(&bad, &[left.clone(), right.clone()], 0.9, 1e-6),
-            None
-        );
-        let mut far = candidate("class_0", 1.0, false);
-        far.solve.terminal_residual = 1e-3;
-        assert_eq!(
-            select(&[far, cands[1].clone()], &[left, right], 0.9, 1e-6),
-            Some(1)
-        );
     }
 
     /// A point robot whose dynamics are not finite for `u_x < −0.3` (a stand-in for any
@@ -668,7 +493,7 @@ mod tests {
         };
         let plan = Planner::new(PlannerSettings::new(2)).plan(&req).unwrap();
         assert_eq!(plan.candidates.len(), 1);
-        assert_eq!(plan.candidates[0].label, "class_1");
+        assert_eq!(plan.candidates[0].label, CandidateLabel::Class(1));
         assert_eq!(plan.status, PlanStatus::Converged);
         assert_eq!(plan.failures.len(), 1, "{:?}", plan.failures);
         assert!(
@@ -859,7 +684,7 @@ mod tests {
         let x1 = p1.best().trajectory[1].clone();
         let x1: &'static [f64] = Box::leak(x1.into_boxed_slice());
         let p2 = planner.plan(&mk(x1, 39)).unwrap();
-        assert_eq!(p2.candidates[0].label, "warm_start");
+        assert_eq!(p2.candidates[0].label, CandidateLabel::WarmStart);
         // The warm start's plan is acceptable, so the straight line is not optimised again.
         assert_eq!(p2.candidates.len(), 1);
         // The shifted plan is (nearly) optimal already: fewer iterations than cold.

@@ -11,19 +11,12 @@
 //! `Σ_i e^iᵀ W e^i = tr(W S_t)`, `S_t = Ã_t S_0 Ã_tᵀ`, `S_0 = Σ_i w^i (x^i − x̂)(x^i − x̂)ᵀ`:
 //! the particles enter once, in O(N n²).
 
-use super::barrier::{rot_and_derivative, segment_cost, BarrierEllipse, BarrierSettings};
+use super::barrier::{rot_and_derivative, segment_cost, BarrierSettings};
+pub use super::body::BodyBall;
+use super::obstacles::Obstacles;
 use crate::model::{MotionModel, Sensor};
 use crate::{Error, Result};
-use nalgebra::{DMatrix, Matrix2, Vector2};
-
-/// A ball of the robot's body, centred at `p + Rot(θ)·(offset, 0)` (after CHOMP).
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
-pub struct BodyBall {
-    /// Offset along the body's long axis (m); 0 for a point robot.
-    pub offset: f64,
-    /// Radius (m); the barrier uses ellipses of polygons inflated by it.
-    pub radius: f64,
-}
+use nalgebra::{DMatrix, Vector2};
 
 /// The cost split into its terms.
 #[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
@@ -38,7 +31,9 @@ pub struct CostBreakdown {
     pub obstacle: f64,
 }
 
-/// One instance of the planning problem, borrowed from the caller's model and sensor.
+/// One instance of the planning problem, borrowed from the caller's request and settings
+/// (built by [`super::PlanRequest::problem`], the one constructor, which validates it).
+#[non_exhaustive]
 pub struct Problem<'a> {
     /// Motion model `f`.
     pub model: &'a dyn MotionModel,
@@ -49,20 +44,19 @@ pub struct Problem<'a> {
     /// Horizon `K`.
     pub horizon: usize,
     /// MAP estimate `x̂_{t'}`.
-    pub x0: Vec<f64>,
+    pub x0: &'a [f64],
     /// Goal: the first `goal.len()` state components at `t' + K`.
-    pub goal: Vec<f64>,
+    pub goal: &'a [f64],
     /// `λ_I`.
     pub info_weight: f64,
     /// Diagonal of `V` (length `n_u`).
-    pub effort_weight: Vec<f64>,
+    pub effort_weight: &'a [f64],
     /// `S_t` for `t = 1..K` (length `K`).
     pub moments: Vec<DMatrix<f64>>,
     /// The body balls the barrier acts on (one ball at offset 0 for a point robot).
-    pub balls: Vec<BodyBall>,
-    /// Barrier ellipses `[ball][t][i]` for horizon step `t = 0..K−1`; a single frame
-    /// (`[ball][0]`) means static obstacles. Empty means no obstacles.
-    pub obstacles: Vec<Vec<Vec<BarrierEllipse>>>,
+    pub balls: &'a [BodyBall],
+    /// Barrier ellipses `[ball][t][i]` (see [`Obstacles`]).
+    pub obstacles: Obstacles<'a>,
     /// Barrier constants.
     pub barrier: BarrierSettings,
 }
@@ -81,12 +75,31 @@ impl<'a> Problem<'a> {
         self.horizon * self.nu()
     }
 
+    /// Whether there are obstacles.
+    pub fn has_obstacles(&self) -> bool {
+        !self.obstacles.is_empty()
+    }
+
+    /// Whether the flat trajectory `xs` enters a barrier ellipse (the dense check,
+    /// [`Obstacles::trajectory_enters`]).
+    pub fn trajectory_enters_obstacle(&self, xs: &[f64]) -> bool {
+        self.obstacles.trajectory_enters(self.model, xs, self.balls)
+    }
+
+    /// Projects every control of the flat sequence `u` onto the saturation set.
+    pub fn project_controls(&self, u: &mut [f64]) {
+        let (nu, sat) = (self.nu(), self.model.saturation());
+        for t in 0..self.horizon {
+            sat.project(&mut u[t * nu..(t + 1) * nu]);
+        }
+    }
+
     /// Checks sizes and finiteness, and that the goal is reachable under saturation.
     ///
     /// # Errors
     /// [`Error::InvalidInput`] on inconsistent sizes or non-finite numbers;
     /// [`Error::GoalUnreachable`] when `‖p_g − p̂‖ > K·dt·v_max`.
-    pub fn validate(&self) -> Result<()> {
+    pub(crate) fn validate(&self) -> Result<()> {
         let (nx, nu) = (self.nx(), self.nu());
         let bad = |m: String| Err(Error::InvalidInput(m));
         if self.horizon == 0 {
@@ -134,7 +147,7 @@ impl<'a> Problem<'a> {
         if self.balls.is_empty() {
             return bad("the body needs at least one ball".into());
         }
-        if !self.obstacles.is_empty() && self.obstacles.len() != self.balls.len() {
+        if !self.obstacles.is_empty() && self.obstacles.balls() != self.balls.len() {
             return bad("obstacle frames must be given per body ball".into());
         }
         if self.model.heading_index().is_none() && self.balls.iter().any(|b| b.offset != 0.0) {
@@ -184,7 +197,6 @@ impl<'a> Problem<'a> {
         out
     }
 }
-
 /// Reusable buffers for rollouts, Jacobians and the adjoint pass (allocated once per
 /// problem size, reused every evaluation). Holds `(K + 1)·n_x` states, `K` Jacobian pairs
 /// and `2(K + 1)·n_x` adjoint entries.
@@ -223,6 +235,14 @@ impl Workspace {
         self.nx == p.nx() && self.nu == p.nu() && self.horizon == p.horizon
     }
 
+    /// The workspace in `slot`, (re)allocated when it does not fit `p`.
+    pub(crate) fn reuse<'w>(slot: &'w mut Option<Workspace>, p: &Problem) -> &'w mut Workspace {
+        if !slot.as_ref().is_some_and(|w| w.fits(p)) {
+            *slot = Some(Workspace::new(p.nx(), p.nu(), p.horizon));
+        }
+        slot.get_or_insert_with(|| Workspace::new(p.nx(), p.nu(), p.horizon))
+    }
+
     /// State `t` of the last rollout.
     pub fn state(&self, t: usize) -> &[f64] {
         &self.xs[t * self.nx..(t + 1) * self.nx]
@@ -232,7 +252,7 @@ impl Workspace {
 /// Rolls `u` out from `x̂_0`; with `jacobians`, also stores `A_t`, `B_t`.
 pub fn rollout(p: &Problem, u: &[f64], ws: &mut Workspace, jacobians: bool) {
     let (nx, nu) = (p.nx(), p.nu());
-    ws.xs[..nx].copy_from_slice(&p.x0);
+    ws.xs[..nx].copy_from_slice(p.x0);
     for t in 0..p.horizon {
         let ut = &u[t * nu..(t + 1) * nu];
         let (head, tail) = ws.xs.split_at_mut((t + 1) * nx);
@@ -245,7 +265,7 @@ pub fn rollout(p: &Problem, u: &[f64], ws: &mut Workspace, jacobians: bool) {
 }
 
 /// Ball centre `p + Rot(θ)(offset, 0)` and its derivative in `θ` (zero without heading).
-fn ball_centre(p: &Problem, x: &[f64], ball: &BodyBall) -> (Vector2<f64>, Vector2<f64>) {
+pub(crate) fn ball_centre(p: &Problem, x: &[f64], ball: &BodyBall) -> (Vector2<f64>, Vector2<f64>) {
     let pos = Vector2::new(x[0], x[1]);
     match p.model.heading_index() {
         Some(h) if ball.offset != 0.0 => {
@@ -255,63 +275,6 @@ fn ball_centre(p: &Problem, x: &[f64], ball: &BodyBall) -> (Vector2<f64>, Vector
         }
         _ => (pos, Vector2::zeros()),
     }
-}
-
-fn frame(frames: &[Vec<BarrierEllipse>], t: usize) -> &[BarrierEllipse] {
-    &frames[t.min(frames.len().saturating_sub(1))]
-}
-
-/// Sub-steps per horizon step for the dense obstacle check of a trajectory.
-pub const CHECK_SUBSTEPS: usize = 8;
-
-/// Whether the body balls' centres, interpolated at [`CHECK_SUBSTEPS`] points per step along
-/// the flat trajectory `xs` (`(K + 1)·n_x` states), enter any barrier ellipse of the matching
-/// time frame (exact segment–ellipse tests between sub-samples). Allocation-free.
-///
-/// The barrier is soft (SPEC §3): this is the hard check every optimised plan must pass, and
-/// the solvers use it to refuse steps that carry a collision-free iterate into an obstacle.
-pub fn trajectory_enters_obstacle(
-    model: &dyn MotionModel,
-    xs: &[f64],
-    balls: &[BodyBall],
-    obstacles: &[Vec<Vec<BarrierEllipse>>],
-) -> bool {
-    let nx = model.state_dim();
-    let heading = model.heading_index();
-    let steps = xs.len() / nx;
-    let centre = |x: &[f64], a: f64, y: &[f64], off: f64| -> Vector2<f64> {
-        let px = x[0] + a * (y[0] - x[0]);
-        let py = x[1] + a * (y[1] - x[1]);
-        match heading {
-            Some(h) if off != 0.0 => {
-                let th = x[h] + a * crate::model::wrap_angle(y[h] - x[h]);
-                let (s, c) = th.sin_cos();
-                Vector2::new(px + c * off, py + s * off)
-            }
-            _ => Vector2::new(px, py),
-        }
-    };
-    for (bi, ball) in balls.iter().enumerate() {
-        let Some(frames) = obstacles.get(bi) else {
-            continue;
-        };
-        if frames.is_empty() {
-            continue;
-        }
-        for t in 1..steps {
-            let es = frame(frames, t - 1);
-            let (xa, xb) = (&xs[(t - 1) * nx..t * nx], &xs[t * nx..(t + 1) * nx]);
-            let mut prev = centre(xa, 0.0, xb, ball.offset);
-            for s in 1..=CHECK_SUBSTEPS {
-                let cur = centre(xa, s as f64 / CHECK_SUBSTEPS as f64, xb, ball.offset);
-                if es.iter().any(|e| e.ellipse.segment_intersects(&prev, &cur)) {
-                    return true;
-                }
-                prev = cur;
-            }
-        }
-    }
-    false
 }
 
 /// Cost `J(u)` split into terms; with `grad`, the exact gradient `∂J/∂u` by the adjoint pass
@@ -360,14 +323,8 @@ pub fn evaluate(
     }
     // Obstacles, segment (x̂_{t−1}, x̂_t) against the frame of time t−1.
     for (bi, ball) in p.balls.iter().enumerate() {
-        let Some(frames) = p.obstacles.get(bi) else {
-            continue;
-        };
-        if frames.is_empty() {
-            continue;
-        }
         for t in 1..=k {
-            let es = frame(frames, t - 1);
+            let es = p.obstacles.frame(bi, t - 1);
             if es.is_empty() {
                 continue;
             }
@@ -466,293 +423,6 @@ impl Workspace {
     }
 }
 
-/// Second-order stage data of the state terms of `J` (information and obstacles) along a
-/// rollout, for Newton / Riccati steps (see `docs/solver.md`). The effort `Σ u_tᵀ V u_t` is
-/// not included: its derivatives are `2 V u_t` and `2 V`.
-///
-/// With `ℓ(x_0..x_K) = Σ_t λ_I tr(W(x_t) S_t) + Σ_t cost_obst(x_{t−1}, x_t)`:
-/// `gx[t] = ∂ℓ/∂x_t`, `hxx[t] = ∂²ℓ/∂x_t²`, `hcross[t] = ∂²ℓ/∂x_t ∂x_{t+1}` (the only
-/// off-diagonal blocks, from the segment integrals). Holds `(K + 1)(n_x + n_x²) + K n_x²`
-/// floats and a few scratch vectors.
-#[derive(Debug, Clone)]
-pub struct StageDerivatives {
-    nx: usize,
-    horizon: usize,
-    /// `∂ℓ/∂x_t`, `t = 0..K`, flat (`(K + 1)·n_x`).
-    pub gx: Vec<f64>,
-    /// `∂²ℓ/∂x_t²`, `t = 0..K`, each `n_x × n_x` row-major.
-    pub hxx: Vec<f64>,
-    /// `∂²ℓ/∂x_t ∂x_{t+1}`, `t = 0..K−1`, each `n_x × n_x` row-major (rows: `x_t`).
-    pub hcross: Vec<f64>,
-    gp: Vec<f64>,
-    hp: Vec<f64>,
-}
-
-impl StageDerivatives {
-    /// Buffers for `n_x`, `K`.
-    pub fn new(nx: usize, horizon: usize) -> Self {
-        Self {
-            nx,
-            horizon,
-            gx: vec![0.0; (horizon + 1) * nx],
-            hxx: vec![0.0; (horizon + 1) * nx * nx],
-            hcross: vec![0.0; horizon * nx * nx],
-            gp: vec![0.0; nx],
-            hp: vec![0.0; nx * nx],
-        }
-    }
-
-    /// Whether these buffers fit a problem.
-    pub fn fits(&self, p: &Problem) -> bool {
-        self.nx == p.nx() && self.horizon == p.horizon
-    }
-}
-
-/// `Φ(x)` with its gradient and Hessian added into `g`, `h` (same value as
-/// [`super::barrier::phi`]).
-///
-/// ```text
-/// ∇² exp(−r^q) = φ''(r)·∇r∇rᵀ + φ'(r)·2P,  ∇r = 2P(x − c),
-///   φ' = −q r^{q−1} e,  φ'' = e (q² r^{2q−2} − q(q−1) r^{q−2}),  e = exp(−r^q)
-/// ∇² ‖v‖⁻² = −2 I/‖v‖⁴ + 8 v vᵀ/‖v‖⁶,  v = x − a
-/// ```
-pub fn phi_hessian(
-    x: &Vector2<f64>,
-    ellipses: &[BarrierEllipse],
-    s: &BarrierSettings,
-    g: &mut Vector2<f64>,
-    h: &mut Matrix2<f64>,
-) -> f64 {
-    let mut val = 0.0;
-    let mut gl = Vector2::zeros();
-    let mut hl = Matrix2::zeros();
-    for be in ellipses {
-        let d = x - be.ellipse.center;
-        let pd: Vector2<f64> = be.ellipse.p * d;
-        let r = d.dot(&pd).max(0.0);
-        let rq = if s.q == 2.0 { r * r } else { r.powf(s.q) };
-        let ex = (-rq).exp();
-        val += ex;
-        let phi1 = if r > 0.0 {
-            -s.q * rq / r * ex
-        } else if s.q == 1.0 {
-            -ex
-        } else {
-            0.0
-        };
-        gl += pd * (2.0 * phi1);
-        hl += be.ellipse.p * (2.0 * phi1);
-        if r > 0.0 {
-            let phi2 = ex * (s.q * s.q * rq * rq - s.q * (s.q - 1.0) * rq) / (r * r);
-            hl += pd * pd.transpose() * (4.0 * phi2);
-        }
-        let [v, gx, gy, hxx, hyy, hxy] =
-            super::barrier::axis_terms_hessian(x, &be.axis_points, s.axis_weight);
-        val += v;
-        gl[0] += gx;
-        gl[1] += gy;
-        hl[(0, 0)] += hxx;
-        hl[(1, 1)] += hyy;
-        hl[(0, 1)] += hxy;
-        hl[(1, 0)] += hxy;
-    }
-    *g += gl * s.weight;
-    *h += hl * s.weight;
-    val * s.weight
-}
-
-/// Second derivatives of one segment cost `C(x_a, x_b) = (ℓ/n_s) Σ_s Φ(y_s)`,
-/// `y_s = x_a + τ_s (x_b − x_a)`, `ℓ = sqrt(‖δ‖² + ε²)`, `δ = x_b − x_a`:
-///
-/// ```text
-/// ∇²C = (1/n_s) [ ℓ ∇²Σ + ℓ' ∇Σᵀ + ∇Σ ℓ'ᵀ + Σ ∇²ℓ ],   Σ = Σ_s Φ(y_s),
-/// ∇²Σ = Σ_s [(1−τ)², τ(1−τ); τ(1−τ), τ²] ⊗ ∇²Φ(y_s),
-/// ℓ' = (−δ/ℓ, δ/ℓ),   ∇²ℓ = [M, −M; −M, M],   M = (I − δδᵀ/ℓ²)/ℓ.
-/// ```
-///
-/// Returns the value and `(g_a, g_b, H_aa, H_ab, H_bb)`.
-pub fn segment_hessian(
-    xa: &Vector2<f64>,
-    xb: &Vector2<f64>,
-    ellipses: &[BarrierEllipse],
-    s: &BarrierSettings,
-) -> (f64, SegmentDerivatives) {
-    let mut out = SegmentDerivatives::default();
-    if ellipses.is_empty() {
-        return (0.0, out);
-    }
-    let delta = xb - xa;
-    let ell = (delta.norm_squared() + s.eps * s.eps).sqrt();
-    let ns = s.line_samples.max(1);
-    let nsf = ns as f64;
-    let mut sum = 0.0;
-    let (mut ga, mut gb) = (Vector2::zeros(), Vector2::zeros());
-    let (mut haa, mut hab, mut hbb) = (Matrix2::zeros(), Matrix2::zeros(), Matrix2::zeros());
-    for k in 0..ns {
-        let tau = (k as f64 + 0.5) / nsf;
-        let mut g = Vector2::zeros();
-        let mut h = Matrix2::zeros();
-        sum += phi_hessian(&(xa + delta * tau), ellipses, s, &mut g, &mut h);
-        ga += g * (1.0 - tau);
-        gb += g * tau;
-        haa += h * ((1.0 - tau) * (1.0 - tau));
-        hab += h * (tau * (1.0 - tau));
-        hbb += h * (tau * tau);
-    }
-    let dir = delta / ell;
-    let m = (Matrix2::identity() - dir * dir.transpose()) / ell;
-    let w = ell / nsf;
-    let sn = sum / nsf;
-    out.ga = ga * w - dir * sn;
-    out.gb = gb * w + dir * sn;
-    out.haa = (haa * ell - dir * ga.transpose() - ga * dir.transpose() + m * sum) / nsf;
-    out.hab = (hab * ell - dir * gb.transpose() + ga * dir.transpose() - m * sum) / nsf;
-    out.hbb = (hbb * ell + dir * gb.transpose() + gb * dir.transpose() + m * sum) / nsf;
-    (w * sum, out)
-}
-
-/// Gradient and Hessian blocks of one segment cost in its end points.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
-pub struct SegmentDerivatives {
-    /// `∂C/∂x_a`.
-    pub ga: Vector2<f64>,
-    /// `∂C/∂x_b`.
-    pub gb: Vector2<f64>,
-    /// `∂²C/∂x_a²`.
-    pub haa: Matrix2<f64>,
-    /// `∂²C/∂x_a ∂x_b` (rows: `x_a`).
-    pub hab: Matrix2<f64>,
-    /// `∂²C/∂x_b²`.
-    pub hbb: Matrix2<f64>,
-}
-
-/// Cost `J(u)` like [`evaluate`], and the stage derivatives of its state terms into `d`;
-/// rolls out with Jacobians, so `ws.jacobian_a(t)`, `ws.jacobian_b(t)` hold `A_t`, `B_t`.
-///
-/// Obstacle terms: exact analytic Hessians ([`segment_hessian`]), chained through the ball
-/// centre `c(x) = p + Rot(θ)o` with its curvature `∂²c/∂θ² = −Rot(θ)o`. Information term:
-/// exact gradient from [`Sensor::info_cost`] and Hessian from [`Sensor::info_hessian`]
-/// (analytic for [`crate::model::RangeBearing`]; a sensor without one falls back to the
-/// trait's central difference of the exact gradient). Only the Newton matrix uses the
-/// Hessian, never the gradient or the stopping test.
-pub fn stage_derivatives(
-    p: &Problem,
-    u: &[f64],
-    ws: &mut Workspace,
-    d: &mut StageDerivatives,
-) -> CostBreakdown {
-    let (nx, nu, k) = (p.nx(), p.nu(), p.horizon);
-    rollout(p, u, ws, true);
-    d.gx.iter_mut().for_each(|v| *v = 0.0);
-    d.hxx.iter_mut().for_each(|v| *v = 0.0);
-    d.hcross.iter_mut().for_each(|v| *v = 0.0);
-    let mut c = CostBreakdown::default();
-    for t in 0..k {
-        for j in 0..nu {
-            let v = u[t * nu + j];
-            c.effort += p.effort_weight[j] * v * v;
-        }
-    }
-    if p.info_weight > 0.0 {
-        let lam = p.info_weight;
-        for t in 1..=k {
-            let x = &ws.xs[t * nx..(t + 1) * nx];
-            let s = &p.moments[t - 1];
-            d.gp.iter_mut().for_each(|v| *v = 0.0);
-            c.info += lam * p.sensor.info_cost(x, s, Some(&mut d.gp));
-            for i in 0..nx {
-                d.gx[t * nx + i] += lam * d.gp[i];
-            }
-            let h = &mut d.hxx[t * nx * nx..(t + 1) * nx * nx];
-            d.hp.iter_mut().for_each(|v| *v = 0.0);
-            p.sensor.info_hessian(x, s, &mut d.hp);
-            h.iter_mut().zip(&d.hp).for_each(|(a, b)| *a += lam * b);
-        }
-    }
-    let heading = p.model.heading_index();
-    for (bi, ball) in p.balls.iter().enumerate() {
-        let Some(frames) = p.obstacles.get(bi) else {
-            continue;
-        };
-        if frames.is_empty() {
-            continue;
-        }
-        for t in 1..=k {
-            let es = frame(frames, t - 1);
-            if es.is_empty() {
-                continue;
-            }
-            let xa = &ws.xs[(t - 1) * nx..t * nx];
-            let xb = &ws.xs[t * nx..(t + 1) * nx];
-            let (ca, dca) = ball_centre(p, xa, ball);
-            let (cb, dcb) = ball_centre(p, xb, ball);
-            let (val, sd) = segment_hessian(&ca, &cb, es, &p.barrier);
-            c.obstacle += val;
-            // Jacobian of a ball centre in x: columns 0, 1 the identity, column h = dc.
-            let jac = |dc: &Vector2<f64>, row: usize, col: usize| -> f64 {
-                if col < 2 {
-                    if row == col {
-                        1.0
-                    } else {
-                        0.0
-                    }
-                } else if Some(col) == heading {
-                    dc[row]
-                } else {
-                    0.0
-                }
-            };
-            let offset_curv = |x: &[f64], cpt: &Vector2<f64>, g: &Vector2<f64>| -> f64 {
-                // g · ∂²c/∂θ² = −g · (c − p)
-                -(g[0] * (cpt[0] - x[0]) + g[1] * (cpt[1] - x[1]))
-            };
-            let blocks = [
-                (t - 1, &sd.ga, &sd.haa, &dca, &ca, xa),
-                (t, &sd.gb, &sd.hbb, &dcb, &cb, xb),
-            ];
-            for (tt, g, hm, dc, cpt, x) in blocks {
-                let gx = &mut d.gx[tt * nx..(tt + 1) * nx];
-                gx[0] += g[0];
-                gx[1] += g[1];
-                if let Some(h) = heading {
-                    gx[h] += g.dot(dc);
-                }
-                let hx = &mut d.hxx[tt * nx * nx..(tt + 1) * nx * nx];
-                for i in 0..nx {
-                    for j in 0..nx {
-                        let mut s = 0.0;
-                        for a in 0..2 {
-                            for b in 0..2 {
-                                s += jac(dc, a, i) * hm[(a, b)] * jac(dc, b, j);
-                            }
-                        }
-                        hx[i * nx + j] += s;
-                    }
-                }
-                if let Some(h) = heading {
-                    if ball.offset != 0.0 {
-                        hx[h * nx + h] += offset_curv(x, cpt, g);
-                    }
-                }
-            }
-            let hc = &mut d.hcross[(t - 1) * nx * nx..t * nx * nx];
-            for i in 0..nx {
-                for j in 0..nx {
-                    let mut s = 0.0;
-                    for a in 0..2 {
-                        for b in 0..2 {
-                            s += jac(&dca, a, i) * sd.hab[(a, b)] * jac(&dcb, b, j);
-                        }
-                    }
-                    hc[i * nx + j] += s;
-                }
-            }
-        }
-    }
-    c.total = c.info + c.effort + c.obstacle;
-    c
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -760,6 +430,7 @@ mod tests {
     use crate::model::{
         Holonomic2d, InfoAggregation, Landmark, Mecanum, MecanumGeometry, NoiseGrowth, RangeBearing,
     };
+    use crate::planner::BarrierEllipse;
     use nalgebra::{Matrix2, Vector2};
 
     fn sensor(heading: Option<usize>) -> RangeBearing {
@@ -831,21 +502,23 @@ mod tests {
         };
         let sens = sensor(None);
         let k = 12;
+        let frames = [frames(1.0, k)];
+        let obstacles = Obstacles::new(&frames);
         let p = Problem {
             model: &model,
             sensor: &sens,
             dt: 0.1,
             horizon: k,
-            x0: vec![0.0, 0.0],
-            goal: vec![1.5, 1.2],
+            x0: &[0.0, 0.0],
+            goal: &[1.5, 1.2],
             info_weight: 0.7,
-            effort_weight: vec![1.0, 2.0],
+            effort_weight: &[1.0, 2.0],
             moments: vec![DMatrix::from_row_slice(2, 2, &[0.1, 0.02, 0.02, 0.05]); k],
-            balls: vec![BodyBall {
+            balls: &[BodyBall {
                 offset: 0.0,
                 radius: 0.1,
             }],
-            obstacles: vec![frames(1.0, k)],
+            obstacles,
             barrier: BarrierSettings::default(),
         };
         let u: Vec<f64> = (0..2 * k)
@@ -872,17 +545,19 @@ mod tests {
         let nominal: Vec<f64> = (0..4 * k)
             .map(|i| 3.0 + 2.0 * ((i as f64) * 1.3).cos())
             .collect();
+        let frames = [frames(1.2, 1), frames(1.2, 1)];
+        let obstacles = Obstacles::new(&frames);
         let p = Problem {
             model: &model,
             sensor: &sens,
             dt: 0.2,
             horizon: k,
-            x0: vec![0.0, 0.1, 0.3],
-            goal: vec![1.0, 0.8],
+            x0: &[0.0, 0.1, 0.3],
+            goal: &[1.0, 0.8],
             info_weight: 0.5,
-            effort_weight: vec![0.02; 4],
+            effort_weight: &[0.02; 4],
             moments: Problem::propagate_moments(&model, &[0.0, 0.1, 0.3], &s0, &nominal, 0.2),
-            balls: vec![
+            balls: &[
                 BodyBall {
                     offset: 0.145,
                     radius: 0.24,
@@ -892,7 +567,7 @@ mod tests {
                     radius: 0.24,
                 },
             ],
-            obstacles: vec![frames(1.2, 1), frames(1.2, 1)],
+            obstacles,
             barrier: BarrierSettings::default(),
         };
         let err = fd_check(&p, &nominal);
@@ -913,16 +588,16 @@ mod tests {
             sensor: &sens,
             dt: 0.2,
             horizon: k,
-            x0: vec![0.0, 0.1, 0.3],
-            goal: vec![1.0, 0.8, 0.2],
+            x0: &[0.0, 0.1, 0.3],
+            goal: &[1.0, 0.8, 0.2],
             info_weight: 0.0,
-            effort_weight: vec![1.0; 4],
+            effort_weight: &[1.0; 4],
             moments: vec![DMatrix::zeros(3, 3); k],
-            balls: vec![BodyBall {
+            balls: &[BodyBall {
                 offset: 0.0,
                 radius: 0.0,
             }],
-            obstacles: vec![],
+            obstacles: Obstacles::none(),
             barrier: BarrierSettings::default(),
         };
         let u: Vec<f64> = (0..4 * k).map(|i| 2.0 * ((i as f64) * 0.9).sin()).collect();

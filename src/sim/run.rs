@@ -494,7 +494,7 @@ pub fn run_variant(scenario: &Scenario, seed: u64, variant: LoopVariant) -> Resu
                         status: plan.status,
                         trajectory: best.trajectory.clone(),
                         cost: best.cost,
-                        chosen: best.label.clone(),
+                        chosen: best.label.to_string(),
                         candidates: plan.candidates.len(),
                         iterations: best.solve.inner_iterations,
                         plan_time_ms: plan.plan_time_ms,

@@ -1,0 +1,171 @@
+//! Second-order stage data of the cost along a rollout, for the Newton method's Riccati
+//! step (`docs/solver.md`): gradients and Hessians of the information and obstacle terms in
+//! the states, with the cross blocks of the segment integrals.
+
+use super::barrier::segment_hessian;
+use super::problem::{ball_centre, rollout, CostBreakdown, Problem, Workspace};
+use nalgebra::Vector2;
+
+/// Second-order stage data of the state terms of `J` (information and obstacles) along a
+/// rollout, for Newton / Riccati steps (see `docs/solver.md`). The effort `Σ u_tᵀ V u_t` is
+/// not included: its derivatives are `2 V u_t` and `2 V`.
+///
+/// With `ℓ(x_0..x_K) = Σ_t λ_I tr(W(x_t) S_t) + Σ_t cost_obst(x_{t−1}, x_t)`:
+/// `gx[t] = ∂ℓ/∂x_t`, `hxx[t] = ∂²ℓ/∂x_t²`, `hcross[t] = ∂²ℓ/∂x_t ∂x_{t+1}` (the only
+/// off-diagonal blocks, from the segment integrals). Holds `(K + 1)(n_x + n_x²) + K n_x²`
+/// floats and a few scratch vectors.
+#[derive(Debug, Clone)]
+pub(crate) struct StageDerivatives {
+    nx: usize,
+    horizon: usize,
+    /// `∂ℓ/∂x_t`, `t = 0..K`, flat (`(K + 1)·n_x`).
+    pub(crate) gx: Vec<f64>,
+    /// `∂²ℓ/∂x_t²`, `t = 0..K`, each `n_x × n_x` row-major.
+    pub(crate) hxx: Vec<f64>,
+    /// `∂²ℓ/∂x_t ∂x_{t+1}`, `t = 0..K−1`, each `n_x × n_x` row-major (rows: `x_t`).
+    pub(crate) hcross: Vec<f64>,
+    gp: Vec<f64>,
+    hp: Vec<f64>,
+}
+
+impl StageDerivatives {
+    /// Buffers for `n_x`, `K`.
+    pub(crate) fn new(nx: usize, horizon: usize) -> Self {
+        Self {
+            nx,
+            horizon,
+            gx: vec![0.0; (horizon + 1) * nx],
+            hxx: vec![0.0; (horizon + 1) * nx * nx],
+            hcross: vec![0.0; horizon * nx * nx],
+            gp: vec![0.0; nx],
+            hp: vec![0.0; nx * nx],
+        }
+    }
+
+    /// Whether these buffers fit a problem.
+    pub(crate) fn fits(&self, p: &Problem) -> bool {
+        self.nx == p.nx() && self.horizon == p.horizon
+    }
+}
+
+/// Cost `J(u)` like [`evaluate`], and the stage derivatives of its state terms into `d`;
+/// rolls out with Jacobians, so `ws.jacobian_a(t)`, `ws.jacobian_b(t)` hold `A_t`, `B_t`.
+///
+/// Obstacle terms: exact analytic Hessians ([`segment_hessian`]), chained through the ball
+/// centre `c(x) = p + Rot(θ)o` with its curvature `∂²c/∂θ² = −Rot(θ)o`. Information term:
+/// exact gradient from [`crate::model::Sensor::info_cost`] and Hessian from
+/// [`crate::model::Sensor::info_hessian`]
+/// (analytic for [`crate::model::RangeBearing`]; a sensor without one falls back to the
+/// trait's central difference of the exact gradient). Only the Newton matrix uses the
+/// Hessian, never the gradient or the stopping test.
+pub(crate) fn stage_derivatives(
+    p: &Problem,
+    u: &[f64],
+    ws: &mut Workspace,
+    d: &mut StageDerivatives,
+) -> CostBreakdown {
+    let (nx, nu, k) = (p.nx(), p.nu(), p.horizon);
+    rollout(p, u, ws, true);
+    d.gx.iter_mut().for_each(|v| *v = 0.0);
+    d.hxx.iter_mut().for_each(|v| *v = 0.0);
+    d.hcross.iter_mut().for_each(|v| *v = 0.0);
+    let mut c = CostBreakdown::default();
+    for t in 0..k {
+        for j in 0..nu {
+            let v = u[t * nu + j];
+            c.effort += p.effort_weight[j] * v * v;
+        }
+    }
+    if p.info_weight > 0.0 {
+        let lam = p.info_weight;
+        for t in 1..=k {
+            let x = &ws.xs[t * nx..(t + 1) * nx];
+            let s = &p.moments[t - 1];
+            d.gp.iter_mut().for_each(|v| *v = 0.0);
+            c.info += lam * p.sensor.info_cost(x, s, Some(&mut d.gp));
+            for i in 0..nx {
+                d.gx[t * nx + i] += lam * d.gp[i];
+            }
+            let h = &mut d.hxx[t * nx * nx..(t + 1) * nx * nx];
+            d.hp.iter_mut().for_each(|v| *v = 0.0);
+            p.sensor.info_hessian(x, s, &mut d.hp);
+            h.iter_mut().zip(&d.hp).for_each(|(a, b)| *a += lam * b);
+        }
+    }
+    let heading = p.model.heading_index();
+    for (bi, ball) in p.balls.iter().enumerate() {
+        for t in 1..=k {
+            let es = p.obstacles.frame(bi, t - 1);
+            if es.is_empty() {
+                continue;
+            }
+            let xa = &ws.xs[(t - 1) * nx..t * nx];
+            let xb = &ws.xs[t * nx..(t + 1) * nx];
+            let (ca, dca) = ball_centre(p, xa, ball);
+            let (cb, dcb) = ball_centre(p, xb, ball);
+            let (val, sd) = segment_hessian(&ca, &cb, es, &p.barrier);
+            c.obstacle += val;
+            // Jacobian of a ball centre in x: columns 0, 1 the identity, column h = dc.
+            let jac = |dc: &Vector2<f64>, row: usize, col: usize| -> f64 {
+                if col < 2 {
+                    if row == col {
+                        1.0
+                    } else {
+                        0.0
+                    }
+                } else if Some(col) == heading {
+                    dc[row]
+                } else {
+                    0.0
+                }
+            };
+            let offset_curv = |x: &[f64], cpt: &Vector2<f64>, g: &Vector2<f64>| -> f64 {
+                // g · ∂²c/∂θ² = −g · (c − p)
+                -(g[0] * (cpt[0] - x[0]) + g[1] * (cpt[1] - x[1]))
+            };
+            let blocks = [
+                (t - 1, &sd.ga, &sd.haa, &dca, &ca, xa),
+                (t, &sd.gb, &sd.hbb, &dcb, &cb, xb),
+            ];
+            for (tt, g, hm, dc, cpt, x) in blocks {
+                let gx = &mut d.gx[tt * nx..(tt + 1) * nx];
+                gx[0] += g[0];
+                gx[1] += g[1];
+                if let Some(h) = heading {
+                    gx[h] += g.dot(dc);
+                }
+                let hx = &mut d.hxx[tt * nx * nx..(tt + 1) * nx * nx];
+                for i in 0..nx {
+                    for j in 0..nx {
+                        let mut s = 0.0;
+                        for a in 0..2 {
+                            for b in 0..2 {
+                                s += jac(dc, a, i) * hm[(a, b)] * jac(dc, b, j);
+                            }
+                        }
+                        hx[i * nx + j] += s;
+                    }
+                }
+                if let Some(h) = heading {
+                    if ball.offset != 0.0 {
+                        hx[h * nx + h] += offset_curv(x, cpt, g);
+                    }
+                }
+            }
+            let hc = &mut d.hcross[(t - 1) * nx * nx..t * nx * nx];
+            for i in 0..nx {
+                for j in 0..nx {
+                    let mut s = 0.0;
+                    for a in 0..2 {
+                        for b in 0..2 {
+                            s += jac(&dca, a, i) * sd.hab[(a, b)] * jac(&dcb, b, j);
+                        }
+                    }
+                    hc[i * nx + j] += s;
+                }
+            }
+        }
+    }
+    c.total = c.info + c.effort + c.obstacle;
+    c
+}

@@ -1,0 +1,169 @@
+//! Globalisation of the Newton step (`docs/solver.md`, "Globalisation"): the dual step,
+//! the fraction-to-the-boundary rule on slacks and multipliers, and Armijo backtracking on
+//! the exact-penalty merit
+//!
+//! ```text
+//! φ_μ(u) + ρ‖F1(u)‖₁ = J(u) − μ Σ ln s(u) + ρ‖F1(u)‖₁,   ρ ≥ 2‖ν‖∞
+//! ```
+//!
+//! (Nocedal & Wright §18.3, §19.3), with the homotopy guard: from a collision-free start no
+//! trial whose trajectory enters an ellipse is accepted.
+
+use super::newton::NewtonWorkspace;
+use crate::planner::derivatives::stage_derivatives;
+use crate::planner::problem::{terminal_from_last_rollout, Problem, Workspace};
+
+/// Armijo constant.
+const ARMIJO: f64 = 1e-4;
+/// Smallest accepted step length.
+const MIN_STEP: f64 = 1e-12;
+
+/// How the search along one Newton step ended.
+pub(super) enum Search {
+    /// A trial met the Armijo condition: step length `alpha`, step length `alpha_z` of the
+    /// constraint multipliers, and the merit before and at the trial. The trial's slacks,
+    /// residual and stage derivatives are in the `_trial` buffers of the workspace.
+    Accepted {
+        alpha: f64,
+        alpha_z: f64,
+        merit0: f64,
+        merit: f64,
+    },
+    /// The step is not a descent direction of the merit (regularise and retry).
+    NotDescent,
+    /// No trial down to [`MIN_STEP`] was acceptable (the trials overwrote the rollout in
+    /// `ws`).
+    NoDecrease,
+}
+
+/// Searches along the Newton step `nw.riccati.step` from `u` for the barrier parameter `mu`:
+/// dual step, fraction to the boundary with `tau`, penalty update `ρ ← max(ρ, 2‖ν‖∞)` (kept
+/// even if the search fails) and backtracking. `evaluations` counts the trials.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn search(
+    p: &Problem,
+    u: &[f64],
+    ws: &mut Workspace,
+    nw: &mut NewtonWorkspace,
+    mu: f64,
+    tau: f64,
+    rho: &mut f64,
+    j_cost: f64,
+    guard: bool,
+    evaluations: &mut usize,
+) -> Search {
+    let (nu, k, mc) = (nw.nu, nw.horizon, nw.mc);
+    let set = nw.set;
+    let step = &nw.riccati.step;
+    // Dual step δz = μ/s − z + (z/s) ∇cᵀδu (from δs = −∇cᵀδu).
+    for t in 0..k {
+        let ut = &u[t * nu..(t + 1) * nu];
+        let d = &step[t * nu..(t + 1) * nu];
+        for j in 0..mc {
+            let (z, s) = (nw.z[t * mc + j], nw.slack[t * mc + j]);
+            nw.dz[t * mc + j] = mu / s - z + z / s * set.grad_dot(ut, j, d);
+        }
+    }
+    // Fraction to the boundary for s (exact for the quadratic ball slack) and z.
+    let mut alpha_max = 1.0_f64;
+    for t in 0..k {
+        let ut = &u[t * nu..(t + 1) * nu];
+        let d = &step[t * nu..(t + 1) * nu];
+        alpha_max = alpha_max.min(set.max_step(ut, d, &nw.slack[t * mc..(t + 1) * mc], tau));
+    }
+    let mut alpha_z = 1.0_f64;
+    for (z, dz) in nw.z.iter().zip(&nw.dz) {
+        if *dz < 0.0 {
+            alpha_z = alpha_z.min(-tau * z / dz);
+        }
+    }
+    // Merit and its directional derivative.
+    *rho = rho.max(
+        2.0 * nw
+            .riccati
+            .nu_new
+            .iter()
+            .fold(0.0_f64, |a, v| a.max(v.abs())),
+    );
+    let mut log_sum = 0.0;
+    for s in &nw.slack {
+        log_sum += s.ln();
+    }
+    let l1: f64 = nw.resid.iter().map(|v| v.abs()).sum();
+    let merit0 = j_cost - mu * log_sum + *rho * l1;
+    nw.rhs_u.copy_from_slice(&nw.adjoint.grad);
+    for t in 0..k {
+        set.add_barrier_terms(
+            &u[t * nu..(t + 1) * nu],
+            &nw.z[t * mc..(t + 1) * mc],
+            &nw.slack[t * mc..(t + 1) * mc],
+            mu,
+            None,
+            &mut nw.rhs_u[t * nu..(t + 1) * nu],
+        );
+    }
+    let slope: f64 = nw
+        .rhs_u
+        .iter()
+        .zip(&nw.riccati.step)
+        .map(|(g, d)| g * d)
+        .sum::<f64>()
+        - *rho * l1;
+    if slope.is_nan() || slope > 0.0 {
+        return Search::NotDescent;
+    }
+    let mut alpha = alpha_max;
+    while alpha >= MIN_STEP {
+        for ((x, u), d) in nw.trial.iter_mut().zip(u).zip(&nw.riccati.step) {
+            *x = u + alpha * d;
+        }
+        *evaluations += 1;
+        if let Some(m) = merit_at_trial(p, ws, nw, mu, *rho, guard) {
+            if m <= merit0 + ARMIJO * alpha * slope + 10.0 * f64::EPSILON * merit0.abs() {
+                return Search::Accepted {
+                    alpha,
+                    alpha_z,
+                    merit0,
+                    merit: m,
+                };
+            }
+        }
+        alpha *= 0.5;
+    }
+    Search::NoDecrease
+}
+
+/// Barrier merit `φ_μ(u) + ρ‖F1(u)‖₁` at `nw.trial`, or `None` outside the saturation
+/// interior, when the cost is not finite, or (with `guard`) when the trial trajectory enters
+/// an obstacle ellipse. Fills `nw.slack_trial`, `nw.resid_trial` and the
+/// trial's stage derivatives `nw.sd_trial` (reused as the next iterate's when accepted, and
+/// the same arithmetic as the current iterate's merit).
+fn merit_at_trial(
+    p: &Problem,
+    ws: &mut Workspace,
+    nw: &mut NewtonWorkspace,
+    mu: f64,
+    rho: f64,
+    guard: bool,
+) -> Option<f64> {
+    let (nu, mc) = (nw.nu, nw.mc);
+    let mut log_sum = 0.0;
+    for t in 0..nw.horizon {
+        let s = &mut nw.slack_trial[t * mc..(t + 1) * mc];
+        nw.set.slacks(&nw.trial[t * nu..(t + 1) * nu], s);
+        for v in s.iter() {
+            if v.is_nan() || *v <= 0.0 {
+                return None;
+            }
+            log_sum += v.ln();
+        }
+    }
+    let j = stage_derivatives(p, &nw.trial, ws, &mut nw.sd_trial).total;
+    if !j.is_finite() || (guard && p.trajectory_enters_obstacle(&ws.xs)) {
+        return None;
+    }
+    nw.j_trial = j;
+    terminal_from_last_rollout(p, ws, &mut nw.resid_trial);
+    let l1: f64 = nw.resid_trial.iter().map(|v| v.abs()).sum();
+    Some(j - mu * log_sum + rho * l1)
+}

@@ -1,0 +1,605 @@
+//! The O(K) kernels of the Newton method: the Riccati recursion that solves the
+//! equality-constrained LQ step exactly, and the adjoint pass for `∇J` and `JF1ᵀν`
+//! (`docs/solver.md`, "The O(K) step").
+//!
+//! In `(δx, δu)` the Newton QP is a discrete-time LQ problem with stage costs
+//! `½δxᵀQδx + δuᵀSδx + ½δuᵀRδu + qᵀδx + rᵀδu`, cross blocks `H_{t,t+1}` from the segment
+//! integrals, `δx_0 = 0` and the terminal constraint `C δx_K + F1 = 0`. Its solution is affine
+//! in the multiplier `ν`: `δu = δu⁰ + Σ_i ν_i δu^i`, so one backward pass with `1 + n_goal`
+//! right-hand sides and one forward sweep each give `δx_K(ν)`, and an `n_goal × n_goal` solve
+//! fixes `ν`. Per stage:
+//!
+//! ```text
+//! W    = P_{t+1} A_t + H_{t,t+1}ᵀ
+//! Q_xx = Q_t + A_tᵀ W + H_{t,t+1} A_t,   Q_ux = B_tᵀ W,   Q_uu = R_t + B_tᵀ P_{t+1} B_t
+//! K_t  = −Q_uu⁻¹ Q_ux,   k_t^i = −Q_uu⁻¹ q_u^i
+//! P_t  = Q_xx + Q_uxᵀ K_t,   p_t^i = q_x^i + Q_uxᵀ k_t^i
+//! ```
+//!
+//! The kernels are loops over `n_x`, `n_u ≤ 4`; for the shipped models' sizes they are
+//! instantiated with the sizes as compile-time constants, which lets the compiler unroll
+//! them (the same operations in the same order: bit-identical results, 2–3× faster).
+
+// Small dense kernels (n_x, n_u ≤ 4) index several arrays in one loop.
+#![allow(clippy::needless_range_loop)]
+
+use super::interior::InteriorSet;
+use crate::planner::derivatives::StageDerivatives;
+use crate::planner::problem::Workspace;
+
+/// Weight `σ` of the exact terminal penalty added to the Riccati terminal value function (cost
+/// units per squared state unit). Without it the inertia test asks for a positive definite
+/// Hessian on the whole control space, which the non-convex obstacle barrier often violates at
+/// a perfectly good constrained minimum, and the Levenberg–Marquardt shift that follows turns
+/// Newton into slow gradient descent (`docs/solver.md`).
+const TERMINAL_PENALTY: f64 = 1e3;
+
+/// The data of one Newton step's LQ problem, at the current iterate.
+pub(crate) struct StageQp<'a> {
+    /// Controls `u` (flat, `K n_u`).
+    pub u: &'a [f64],
+    /// The rollout with its Jacobians `A_t`, `B_t`.
+    pub ws: &'a Workspace,
+    /// Stage derivatives of the state terms along the rollout.
+    pub sd: &'a StageDerivatives,
+    /// Diagonal of `V`.
+    pub effort: &'a [f64],
+    /// The saturation set.
+    pub set: InteriorSet,
+    /// Constraint multipliers `z` and slacks `s` (flat, `K m`).
+    pub z: &'a [f64],
+    /// Slacks.
+    pub slack: &'a [f64],
+    /// Barrier parameter `μ`.
+    pub mu: f64,
+    /// Levenberg–Marquardt shift `δ_w` added to every `R_t`.
+    pub reg: f64,
+    /// Terminal residual `F1(u)`.
+    pub resid: &'a [f64],
+}
+
+/// Buffers of the Riccati recursion for `1 + n_goal` right-hand sides, and its result: the
+/// step `δu` and the terminal multipliers `ν`. About
+/// `K (n_u n_x + (1 + n_goal)(2 n_u + n_x))` floats.
+#[derive(Debug, Clone)]
+pub(crate) struct Riccati {
+    nx: usize,
+    nu: usize,
+    horizon: usize,
+    n1: usize,
+    gain: Vec<f64>,
+    ff: Vec<f64>,
+    du: Vec<f64>,
+    dx: Vec<f64>,
+    pm: Vec<f64>,
+    pm_new: Vec<f64>,
+    pv: Vec<f64>,
+    pv_new: Vec<f64>,
+    w: Vec<f64>,
+    qxx: Vec<f64>,
+    qux: Vec<f64>,
+    quu: Vec<f64>,
+    qu: Vec<f64>,
+    /// The Newton step `δu` (flat, `K n_u`).
+    pub step: Vec<f64>,
+    /// The terminal multipliers `ν` of the step.
+    pub nu_new: Vec<f64>,
+}
+
+impl Riccati {
+    /// Buffers for `n_x`, `n_u`, `K` and `n_goal` terminal constraints.
+    pub(crate) fn new(nx: usize, nu: usize, k: usize, n1: usize) -> Self {
+        let r = 1 + n1;
+        Self {
+            nx,
+            nu,
+            horizon: k,
+            n1,
+            gain: vec![0.0; k * nu * nx],
+            ff: vec![0.0; r * k * nu],
+            du: vec![0.0; r * k * nu],
+            dx: vec![0.0; r * (k + 1) * nx],
+            pm: vec![0.0; nx * nx],
+            pm_new: vec![0.0; nx * nx],
+            pv: vec![0.0; r * nx],
+            pv_new: vec![0.0; r * nx],
+            w: vec![0.0; nx * nx],
+            qxx: vec![0.0; nx * nx],
+            qux: vec![0.0; nu * nx],
+            quu: vec![0.0; nu * nu],
+            qu: vec![0.0; r * nu],
+            step: vec![0.0; k * nu],
+            nu_new: vec![0.0; n1],
+        }
+    }
+
+    /// Solves the LQ step of `qp` into [`Self::step`] and [`Self::nu_new`]. Returns `false`
+    /// when a stage `Q_uu` is not positive definite (regularise) or the terminal system is
+    /// singular.
+    pub(crate) fn solve(&mut self, qp: &StageQp) -> bool {
+        match (self.nx, self.nu) {
+            (2, 2) => self.solve_sized::<2, 2>(qp),
+            (3, 4) => self.solve_sized::<3, 4>(qp),
+            _ => self.solve_sized::<0, 0>(qp),
+        }
+    }
+
+    /// [`Self::solve`] for `n_x = NX`, `n_u = NU` (`0, 0`: the sizes of `self`, at run time).
+    #[inline(always)]
+    fn solve_sized<const NX: usize, const NU: usize>(&mut self, qp: &StageQp) -> bool {
+        if !self.backward::<NX, NU>(qp) {
+            return false;
+        }
+        self.forward::<NX, NU>(qp);
+        self.combine(qp.resid)
+    }
+
+    #[inline(always)]
+    fn sizes<const NX: usize, const NU: usize>(&self) -> (usize, usize) {
+        if NX == 0 {
+            (self.nx, self.nu)
+        } else {
+            (NX, NU)
+        }
+    }
+
+    /// The backward pass: gains `K_t`, `k_t^r` for every stage.
+    #[inline(always)]
+    fn backward<const NX: usize, const NU: usize>(&mut self, qp: &StageQp) -> bool {
+        let (nx, nu) = self.sizes::<NX, NU>();
+        let (k, n1) = (self.horizon, self.n1);
+        let sd = qp.sd;
+        // Terminal value function.
+        self.pm
+            .copy_from_slice(&sd.hxx[k * nx * nx..(k + 1) * nx * nx]);
+        self.pv.iter_mut().for_each(|v| *v = 0.0);
+        self.pv[..nx].copy_from_slice(&sd.gx[k * nx..(k + 1) * nx]);
+        for i in 0..n1 {
+            self.pv[(1 + i) * nx + i] = 1.0;
+        }
+        // Exact penalty on the linearised terminal constraint, `σ/2 ‖C δx_K + F1‖²`: zero on
+        // the constraint, so the step and `ν` are unchanged, but the stage Cholesky now
+        // succeeds whenever the Hessian is positive definite on the constraint's null space
+        // (Finsler's lemma) instead of on the whole space.
+        for i in 0..n1 {
+            self.pm[i * nx + i] += TERMINAL_PENALTY;
+            self.pv[i] += TERMINAL_PENALTY * qp.resid[i];
+        }
+        for t in (0..k).rev() {
+            self.stage_q::<NX, NU>(qp, t);
+            if !cholesky(&mut self.quu, nu) {
+                return false;
+            }
+            self.gains::<NX, NU>(t);
+            if t == 0 {
+                break;
+            }
+            self.value_update::<NX, NU>(qp, t);
+        }
+        true
+    }
+
+    /// `W`, `Q_xx`, `Q_ux`, `Q_uu` (with the effort, the saturation barrier and the shift)
+    /// and `q_u` for every right-hand side at stage `t`.
+    #[inline(always)]
+    fn stage_q<const NX: usize, const NU: usize>(&mut self, qp: &StageQp, t: usize) {
+        let (nx, nu) = self.sizes::<NX, NU>();
+        let r = 1 + self.n1;
+        let mc = qp.set.per_step(nu);
+        let a = qp.ws.jacobian_a(t);
+        let b = qp.ws.jacobian_b(t);
+        let hc = &qp.sd.hcross[t * nx * nx..(t + 1) * nx * nx];
+        // W = P A + Hcᵀ.
+        for i in 0..nx {
+            for j in 0..nx {
+                let mut s = hc[j * nx + i];
+                for l in 0..nx {
+                    s += self.pm[i * nx + l] * a[(l, j)];
+                }
+                self.w[i * nx + j] = s;
+            }
+        }
+        // Q_xx = h_xx + Aᵀ W + Hc A.
+        let hx = &qp.sd.hxx[t * nx * nx..(t + 1) * nx * nx];
+        for i in 0..nx {
+            for j in 0..nx {
+                let mut s = hx[i * nx + j];
+                for l in 0..nx {
+                    s += a[(l, i)] * self.w[l * nx + j] + hc[i * nx + l] * a[(l, j)];
+                }
+                self.qxx[i * nx + j] = s;
+            }
+        }
+        // Q_ux = Bᵀ W,  Q_uu = R + Bᵀ P B.
+        for i in 0..nu {
+            for j in 0..nx {
+                let mut s = 0.0;
+                for l in 0..nx {
+                    s += b[(l, i)] * self.w[l * nx + j];
+                }
+                self.qux[i * nx + j] = s;
+            }
+            for j in 0..nu {
+                let mut s = 0.0;
+                for l in 0..nx {
+                    let mut pb = 0.0;
+                    for m in 0..nx {
+                        pb += self.pm[l * nx + m] * b[(m, j)];
+                    }
+                    s += b[(l, i)] * pb;
+                }
+                self.quu[i * nu + j] = s;
+            }
+        }
+        let ut = &qp.u[t * nu..(t + 1) * nu];
+        for j in 0..nu {
+            self.quu[j * nu + j] += 2.0 * qp.effort[j] + qp.reg;
+        }
+        // q_u for each right-hand side; the free response carries the stage gradient.
+        self.qu.iter_mut().for_each(|v| *v = 0.0);
+        for j in 0..nu {
+            self.qu[j] = 2.0 * qp.effort[j] * ut[j];
+        }
+        qp.set.add_barrier_terms(
+            ut,
+            &qp.z[t * mc..(t + 1) * mc],
+            &qp.slack[t * mc..(t + 1) * mc],
+            qp.mu,
+            Some(&mut self.quu),
+            &mut self.qu[..nu],
+        );
+        for rr in 0..r {
+            for j in 0..nu {
+                let mut s = 0.0;
+                for l in 0..nx {
+                    s += b[(l, j)] * self.pv[rr * nx + l];
+                }
+                self.qu[rr * nu + j] += s;
+            }
+        }
+    }
+
+    /// Gains `K_t = −Q_uu⁻¹ Q_ux` (column by column) and `k_t = −Q_uu⁻¹ q_u`, `Q_uu`
+    /// factorised.
+    #[inline(always)]
+    fn gains<const NX: usize, const NU: usize>(&mut self, t: usize) {
+        let (nx, nu) = self.sizes::<NX, NU>();
+        let (k, r) = (self.horizon, 1 + self.n1);
+        let gain = &mut self.gain[t * nu * nx..(t + 1) * nu * nx];
+        let mut col = [0.0; 16];
+        for j in 0..nx {
+            for i in 0..nu {
+                col[i] = -self.qux[i * nx + j];
+            }
+            cholesky_solve(&self.quu, nu, &mut col[..nu]);
+            for i in 0..nu {
+                gain[i * nx + j] = col[i];
+            }
+        }
+        for rr in 0..r {
+            let ff = &mut self.ff[(rr * k + t) * nu..(rr * k + t + 1) * nu];
+            for i in 0..nu {
+                ff[i] = -self.qu[rr * nu + i];
+            }
+            cholesky_solve(&self.quu, nu, ff);
+        }
+    }
+
+    /// `P_t = Q_xx + Q_uxᵀ K_t` (symmetrised), `p_t = q_x + Q_uxᵀ k_t` with
+    /// `q_x = [r = 0] g_x + Aᵀ p`.
+    #[inline(always)]
+    fn value_update<const NX: usize, const NU: usize>(&mut self, qp: &StageQp, t: usize) {
+        let (nx, nu) = self.sizes::<NX, NU>();
+        let (k, r) = (self.horizon, 1 + self.n1);
+        let a = qp.ws.jacobian_a(t);
+        let gain = &self.gain[t * nu * nx..(t + 1) * nu * nx];
+        for i in 0..nx {
+            for j in 0..nx {
+                let mut s = self.qxx[i * nx + j];
+                for l in 0..nu {
+                    s += self.qux[l * nx + i] * gain[l * nx + j];
+                }
+                self.pm_new[i * nx + j] = s;
+            }
+        }
+        for i in 0..nx {
+            for j in 0..i {
+                let m = 0.5 * (self.pm_new[i * nx + j] + self.pm_new[j * nx + i]);
+                self.pm_new[i * nx + j] = m;
+                self.pm_new[j * nx + i] = m;
+            }
+        }
+        for rr in 0..r {
+            let ff = &self.ff[(rr * k + t) * nu..(rr * k + t + 1) * nu];
+            for i in 0..nx {
+                let mut s = if rr == 0 { qp.sd.gx[t * nx + i] } else { 0.0 };
+                for l in 0..nx {
+                    s += a[(l, i)] * self.pv[rr * nx + l];
+                }
+                for l in 0..nu {
+                    s += self.qux[l * nx + i] * ff[l];
+                }
+                self.pv_new[rr * nx + i] = s;
+            }
+        }
+        std::mem::swap(&mut self.pm, &mut self.pm_new);
+        std::mem::swap(&mut self.pv, &mut self.pv_new);
+    }
+
+    /// Forward sweeps, one per right-hand side, interleaved stage by stage (independent
+    /// recurrences: the interleaving only overlaps their latencies).
+    #[inline(always)]
+    fn forward<const NX: usize, const NU: usize>(&mut self, qp: &StageQp) {
+        let (nx, nu) = self.sizes::<NX, NU>();
+        let (k, r) = (self.horizon, 1 + self.n1);
+        for rr in 0..r {
+            self.dx[rr * (k + 1) * nx..rr * (k + 1) * nx + nx]
+                .iter_mut()
+                .for_each(|v| *v = 0.0);
+        }
+        for t in 0..k {
+            let a = qp.ws.jacobian_a(t);
+            let b = qp.ws.jacobian_b(t);
+            let gain = &self.gain[t * nu * nx..(t + 1) * nu * nx];
+            for rr in 0..r {
+                let dx = &mut self.dx[rr * (k + 1) * nx..(rr + 1) * (k + 1) * nx];
+                let du = &mut self.du[(rr * k + t) * nu..(rr * k + t + 1) * nu];
+                let ff = &self.ff[(rr * k + t) * nu..(rr * k + t + 1) * nu];
+                let (head, tail) = dx.split_at_mut((t + 1) * nx);
+                let x = &head[t * nx..];
+                for i in 0..nu {
+                    let mut s = ff[i];
+                    for j in 0..nx {
+                        s += gain[i * nx + j] * x[j];
+                    }
+                    du[i] = s;
+                }
+                for i in 0..nx {
+                    let mut s = 0.0;
+                    for j in 0..nx {
+                        s += a[(i, j)] * x[j];
+                    }
+                    for j in 0..nu {
+                        s += b[(i, j)] * du[j];
+                    }
+                    tail[i] = s;
+                }
+            }
+        }
+    }
+
+    /// Terminal multipliers from `Σ_r ν_r δx^r_K[goal] = −(F1 + δx⁰_K[goal])`, then
+    /// `δu = δu⁰ + Σ_r ν_r δu^r`.
+    fn combine(&mut self, resid: &[f64]) -> bool {
+        let (nx, nu, k, n1) = (self.nx, self.nu, self.horizon, self.n1);
+        let r = 1 + n1;
+        let mut m = [0.0; 64];
+        for i in 0..n1 {
+            for rr in 1..r {
+                m[i * n1 + rr - 1] = self.dx[(rr * (k + 1) + k) * nx + i];
+            }
+            self.nu_new[i] = -(resid[i] + self.dx[k * nx + i]);
+        }
+        if !small_solve(&mut m[..n1 * n1], n1, &mut self.nu_new) {
+            return false;
+        }
+        for i in 0..k * nu {
+            let mut s = self.du[i];
+            for rr in 1..r {
+                s += self.nu_new[rr - 1] * self.du[rr * k * nu + i];
+            }
+            self.step[i] = s;
+        }
+        self.step.iter().all(|v| v.is_finite())
+    }
+}
+
+/// Buffers of the adjoint pass and its results, `∇J` and `JF1ᵀν` (flat, `K n_u` each).
+#[derive(Debug, Clone)]
+pub(crate) struct Adjoint {
+    nx: usize,
+    nu: usize,
+    horizon: usize,
+    lam: Vec<f64>,
+    lam_next: Vec<f64>,
+    /// `∇J(u)`.
+    pub grad: Vec<f64>,
+    /// `JF1(u)ᵀ ν`.
+    pub vjp: Vec<f64>,
+}
+
+impl Adjoint {
+    /// Buffers for `n_x`, `n_u`, `K`.
+    pub(crate) fn new(nx: usize, nu: usize, k: usize) -> Self {
+        Self {
+            nx,
+            nu,
+            horizon: k,
+            lam: vec![0.0; 2 * nx],
+            lam_next: vec![0.0; 2 * nx],
+            grad: vec![0.0; k * nu],
+            vjp: vec![0.0; k * nu],
+        }
+    }
+
+    /// `∇J` and `JF1ᵀ ν` by one adjoint pass over the stored stage derivatives and Jacobians:
+    ///
+    /// ```text
+    /// λ_K = ∂ℓ/∂x_K,   λ_t = ∂ℓ/∂x_t + A_tᵀ λ_{t+1},   ∂J/∂u_t = 2 V u_t + B_tᵀ λ_{t+1}
+    /// ```
+    ///
+    /// and the same recursion without stage terms, started from `ν`, for `JF1ᵀν`.
+    pub(crate) fn run(
+        &mut self,
+        u: &[f64],
+        effort: &[f64],
+        ws: &Workspace,
+        sd: &StageDerivatives,
+        nu_mult: &[f64],
+    ) {
+        match (self.nx, self.nu) {
+            (2, 2) => self.run_sized::<2, 2>(u, effort, ws, sd, nu_mult),
+            (3, 4) => self.run_sized::<3, 4>(u, effort, ws, sd, nu_mult),
+            _ => self.run_sized::<0, 0>(u, effort, ws, sd, nu_mult),
+        }
+    }
+
+    /// [`Self::run`] for `n_x = NX`, `n_u = NU` (`0, 0`: at run time).
+    #[inline(always)]
+    fn run_sized<const NX: usize, const NU: usize>(
+        &mut self,
+        u: &[f64],
+        effort: &[f64],
+        ws: &Workspace,
+        sd: &StageDerivatives,
+        nu_mult: &[f64],
+    ) {
+        let (nx, nu) = if NX == 0 {
+            (self.nx, self.nu)
+        } else {
+            (NX, NU)
+        };
+        let k = self.horizon;
+        // lam[..nx]: cost adjoint, lam[nx..]: terminal adjoint.
+        self.lam[..nx].copy_from_slice(&sd.gx[k * nx..(k + 1) * nx]);
+        self.lam[nx..].iter_mut().for_each(|v| *v = 0.0);
+        self.lam[nx..nx + nu_mult.len()].copy_from_slice(nu_mult);
+        for t in (0..k).rev() {
+            let a = ws.jacobian_a(t);
+            let b = ws.jacobian_b(t);
+            for j in 0..nu {
+                let (mut g, mut v) = (2.0 * effort[j] * u[t * nu + j], 0.0);
+                for i in 0..nx {
+                    g += b[(i, j)] * self.lam[i];
+                    v += b[(i, j)] * self.lam[nx + i];
+                }
+                self.grad[t * nu + j] = g;
+                self.vjp[t * nu + j] = v;
+            }
+            for j in 0..nx {
+                let (mut g, mut v) = (sd.gx[t * nx + j], 0.0);
+                for i in 0..nx {
+                    g += a[(i, j)] * self.lam[i];
+                    v += a[(i, j)] * self.lam[nx + i];
+                }
+                self.lam_next[j] = g;
+                self.lam_next[nx + j] = v;
+            }
+            std::mem::swap(&mut self.lam, &mut self.lam_next);
+        }
+    }
+}
+
+/// In-place Cholesky `A = L Lᵀ` of a row-major `n × n` matrix: the strict lower triangle
+/// holds `L`, the diagonal holds `1/L_jj` (the solves multiply instead of divide).
+/// Returns `false` if `A` is not (numerically) positive definite.
+#[inline(always)]
+pub(crate) fn cholesky(a: &mut [f64], n: usize) -> bool {
+    for j in 0..n {
+        let mut d = a[j * n + j];
+        for k in 0..j {
+            d -= a[j * n + k] * a[j * n + k];
+        }
+        if d.is_nan() || d <= 0.0 || d.is_infinite() {
+            return false;
+        }
+        let inv = 1.0 / d.sqrt();
+        a[j * n + j] = inv;
+        for i in j + 1..n {
+            let mut v = a[i * n + j];
+            for k in 0..j {
+                v -= a[i * n + k] * a[j * n + k];
+            }
+            a[i * n + j] = v * inv;
+        }
+    }
+    true
+}
+
+/// Solves `L Lᵀ x = b` in place, `L` as left by [`cholesky`].
+#[inline(always)]
+pub(crate) fn cholesky_solve(l: &[f64], n: usize, b: &mut [f64]) {
+    for i in 0..n {
+        let mut v = b[i];
+        for k in 0..i {
+            v -= l[i * n + k] * b[k];
+        }
+        b[i] = v * l[i * n + i];
+    }
+    for i in (0..n).rev() {
+        let mut v = b[i];
+        for k in i + 1..n {
+            v -= l[k * n + i] * b[k];
+        }
+        b[i] = v * l[i * n + i];
+    }
+}
+
+/// Solves the small dense system `m x = b` (row-major `n × n`) by Gaussian elimination with
+/// partial pivoting, in place; `false` if it is singular.
+fn small_solve(m: &mut [f64], n: usize, b: &mut [f64]) -> bool {
+    let scale = m.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
+    for c in 0..n {
+        let piv = (c..n)
+            .max_by(|&i, &j| m[i * n + c].abs().total_cmp(&m[j * n + c].abs()))
+            .unwrap_or(c);
+        if m[piv * n + c].abs().is_nan() || m[piv * n + c].abs() <= 1e-14 * scale {
+            return false;
+        }
+        if piv != c {
+            for k in 0..n {
+                m.swap(c * n + k, piv * n + k);
+            }
+            b.swap(c, piv);
+        }
+        for r in c + 1..n {
+            let f = m[r * n + c] / m[c * n + c];
+            for k in c..n {
+                m[r * n + k] -= f * m[c * n + k];
+            }
+            b[r] -= f * b[c];
+        }
+    }
+    for r in (0..n).rev() {
+        let mut v = b[r];
+        for k in r + 1..n {
+            v -= m[r * n + k] * b[k];
+        }
+        b[r] = v / m[r * n + r];
+    }
+    b.iter().all(|v| v.is_finite())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cholesky_solves_and_detects_indefiniteness() {
+        let a = [4.0, 1.0, 0.5, 1.0, 3.0, 0.2, 0.5, 0.2, 2.0];
+        let mut l = a;
+        assert!(cholesky(&mut l, 3));
+        let mut x = [1.0, -2.0, 0.5];
+        let b = x;
+        cholesky_solve(&l, 3, &mut x);
+        for i in 0..3 {
+            let ax: f64 = (0..3).map(|j| a[i * 3 + j] * x[j]).sum();
+            assert!((ax - b[i]).abs() < 1e-12, "{i}: {ax} vs {}", b[i]);
+        }
+        let mut indefinite = [1.0, 2.0, 2.0, 1.0];
+        assert!(!cholesky(&mut indefinite, 2));
+    }
+
+    #[test]
+    fn small_solve_pivots_and_rejects_singular_systems() {
+        let mut m = [0.0, 2.0, 3.0, 1.0];
+        let mut b = [4.0, 5.0];
+        assert!(small_solve(&mut m, 2, &mut b));
+        assert!(
+            (b[0] - 1.0).abs() < 1e-12 && (b[1] - 2.0).abs() < 1e-12,
+            "{b:?}"
+        );
+        let mut s = [1.0, 2.0, 2.0, 4.0];
+        assert!(!small_solve(&mut s, 2, &mut [1.0, 1.0]));
+    }
+}
