@@ -96,6 +96,7 @@ impl Vector {
             line_samples: b["n_s"].as_u64().expect("n_s") as usize,
             eps: num(&b["eps"]),
             axis_weight: num(&b["axis_weight"]),
+            reach: None,
         };
         let ellipses: Vec<BarrierEllipse> = i["ellipses"]
             .as_array()
@@ -148,7 +149,7 @@ impl Vector {
             obstacles: &data.frames,
             paths: &[],
         }
-        .problem(&data.settings, nominal)
+        .problem(&data.settings, None, nominal)
         .expect("valid problem")
     }
 

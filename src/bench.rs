@@ -17,9 +17,10 @@ use crate::app::FirstPlanInput;
 use crate::belief::{estimate, map_estimate, ParticleFilter, Particles};
 use crate::eval::Provenance;
 use crate::output::plot::{write_figure, Drawable};
+use crate::planner::derivatives::{stage_derivatives, StageDerivatives};
 use crate::planner::{
-    controls_along_path, evaluate, solver_for, CostBreakdown, InitialPath, PlanRequest, Planner,
-    Problem, Start, Workspace,
+    controls_along_path, evaluate, solver_for, CostBreakdown, InitialPath, ObstacleIndex,
+    PlanRequest, Planner, Problem, Start, Workspace,
 };
 use crate::scenario::{self, Scenario};
 use crate::sim::{sense, LoopState};
@@ -183,10 +184,12 @@ fn shipped(text: &str, name: &str) -> Result<Scenario> {
 }
 
 /// The problem a plan builds for candidate `i` of the first plan (no warm start), built by
-/// the planner's own constructor ([`PlanRequest::problem`]), and its initial controls.
+/// the planner's own constructor ([`PlanRequest::problem`]) with the plan's spatial index
+/// ([`plan_index`]), and its initial controls.
 fn candidate_problem<'a>(
     sc: &'a Scenario,
     input: &'a FirstPlanInput,
+    index: Option<&'a ObstacleIndex>,
     i: usize,
 ) -> Result<(Problem<'a>, Vec<f64>)> {
     let model = sc.robot.model.as_ref();
@@ -215,8 +218,14 @@ fn candidate_problem<'a>(
             .points
     };
     let u = controls_along_path(model, &input.x_hat, &sc.goal.state, path, k, sc.dt);
-    let p = input.request(sc).problem(&sc.planner, &u)?;
+    let p = input.request(sc).problem(&sc.planner, index, &u)?;
     Ok((p, u))
+}
+
+/// The spatial index a plan of the scenario builds (none without obstacles).
+fn plan_index(sc: &Scenario) -> Option<ObstacleIndex> {
+    (!sc.barrier_frames.is_empty())
+        .then(|| ObstacleIndex::new(&sc.barrier_frames, &sc.planner.barrier))
 }
 
 /// A request like `input.request(sc)` restricted to the first `paths` initial paths.
@@ -321,6 +330,70 @@ fn cost_gradient_row(name: &str, p: &Problem, u: &[f64], budget: Budget) -> Benc
     )
 }
 
+/// Times one evaluation of the cost with the stage derivatives Newton uses per iteration.
+fn stage_derivatives_row(name: &str, p: &Problem, u: &[f64], budget: Budget) -> BenchRow {
+    let mut ws = Workspace::new(p.nx(), p.nu(), p.horizon);
+    let mut d = StageDerivatives::new(p.nx(), p.horizon);
+    measure(
+        name,
+        budget,
+        || (),
+        |()| stage_derivatives(p, u, &mut ws, &mut d).total,
+    )
+}
+
+/// Reach of the barrier (m) in the far-ellipse rows.
+pub const FAR_REACH: f64 = 1.0;
+/// Extra ellipses of the far-ellipse rows.
+pub const FAR_ELLIPSES: usize = 500;
+
+/// The barrier's cost against map size: the comparison scenario's chosen candidate with the
+/// barrier's reach set to [`FAR_REACH`], evaluated (cost + gradient, and the stage
+/// derivatives) as shipped and with [`FAR_ELLIPSES`] extra ellipses (copies of its own, on a
+/// 25 × 20 grid 0.6 m apart, 30 m from the path), through the plan's spatial index.
+fn far_ellipse_rows(budget: Budget) -> Result<Vec<BenchRow>> {
+    let mut sc = shipped(COMPARISON, "comparison")?;
+    sc.planner.barrier.reach = Some(FAR_REACH);
+    let input = FirstPlanInput::new(&sc, sc.seed)?;
+    let chosen = Planner::new(sc.planner.clone())
+        .plan(&input.request(&sc))?
+        .chosen;
+    let mut far = sc.barrier_frames.clone();
+    for ball in &mut far {
+        for frame in ball.iter_mut() {
+            let own = frame.clone();
+            for i in 0..FAR_ELLIPSES {
+                let Some(e) = own.get(i % own.len().max(1)) else {
+                    break;
+                };
+                let c = e.ellipse.center;
+                let to = [30.0 + 0.6 * (i % 25) as f64, 30.0 + 0.6 * (i / 25) as f64];
+                frame.push(e.moved([c[0], c[1]], to, 0.0));
+            }
+        }
+    }
+    let mut rows = Vec::new();
+    for (label, frames) in [("", &sc.barrier_frames), ("_500_far", &far)] {
+        let index = ObstacleIndex::new(frames, &sc.planner.barrier);
+        let mut with = sc.clone();
+        with.barrier_frames = frames.clone();
+        let (p, u0) = candidate_problem(&with, &input, Some(&index), chosen)?;
+        rows.push(cost_gradient_row(
+            &format!("barrier/cost_gradient_reach1m{label}"),
+            &p,
+            &u0,
+            budget,
+        ));
+        rows.push(stage_derivatives_row(
+            &format!("barrier/stage_derivatives_reach1m{label}"),
+            &p,
+            &u0,
+            budget,
+        ));
+    }
+    Ok(rows)
+}
+
 /// Times one bare solve of a problem from `u0` (the solver and its memory reused).
 fn solve_row(name: &str, sc: &Scenario, p: &Problem, u0: &[f64], budget: Budget) -> BenchRow {
     let mut solver = solver_for(&sc.planner.solver);
@@ -377,9 +450,10 @@ pub fn run_suite(quick: bool) -> Result<BenchReport> {
         let sc = shipped(text, name)?;
         let input = FirstPlanInput::new(&sc, sc.seed)?;
         let req = input.request(&sc);
+        let index = plan_index(&sc);
         // The candidate `slap plan` chooses; its initial path alone is "one candidate".
         let chosen = Planner::new(sc.planner.clone()).plan(&req)?.chosen;
-        let (p, u0) = candidate_problem(&sc, &input, chosen)?;
+        let (p, u0) = candidate_problem(&sc, &input, index.as_ref(), chosen)?;
         rows.push(cost_gradient_row(
             &format!("{name}/cost_gradient"),
             &p,
@@ -388,7 +462,7 @@ pub fn run_suite(quick: bool) -> Result<BenchReport> {
         ));
         if input.paths.len() > 1 {
             for i in 0..input.paths.len() {
-                let (p, u0) = candidate_problem(&sc, &input, i)?;
+                let (p, u0) = candidate_problem(&sc, &input, index.as_ref(), i)?;
                 rows.push(solve_row(
                     &format!("{name}/solve_candidate{i}"),
                     &sc,
@@ -415,6 +489,7 @@ pub fn run_suite(quick: bool) -> Result<BenchReport> {
             rows.push(plan_row(&format!("{name}/plan"), &sc, &req, budget)?);
         }
     }
+    rows.extend(far_ellipse_rows(budget)?);
     let dynamic = shipped(DYNAMIC, "dynamic")?;
     rows.push(closed_loop_row(
         "dynamic/closed_loop_step",
@@ -942,7 +1017,8 @@ pub fn replay_instance(
 ) -> Result<InstanceReport> {
     let sc = scenario::load(file)?;
     let input = FirstPlanInput::new(&sc, seed.unwrap_or(sc.seed))?;
-    let (p, u0) = candidate_problem(&sc, &input, candidate)?;
+    let index = plan_index(&sc);
+    let (p, u0) = candidate_problem(&sc, &input, index.as_ref(), candidate)?;
     let (nx, nu, k) = (p.nx(), p.nu(), p.horizon);
     let mut ws = Workspace::new(nx, nu, k);
     let n1 = p.goal.len();
@@ -1101,13 +1177,14 @@ mod tests {
         let plan = Planner::new(sc.planner.clone())
             .plan(&input.request(&sc))
             .unwrap();
+        let index = plan_index(&sc);
         for (i, c) in plan.candidates.iter().enumerate() {
-            let (p, u0) = candidate_problem(&sc, &input, i).unwrap();
+            let (p, u0) = candidate_problem(&sc, &input, index.as_ref(), i).unwrap();
             assert_eq!(u0, c.initial_controls.concat());
             let mut ws = Workspace::new(p.nx(), p.nu(), p.horizon);
             let cost = evaluate(&p, &c.controls.concat(), &mut ws, None);
             assert_eq!(cost, c.cost);
         }
-        assert!(candidate_problem(&sc, &input, plan.candidates.len()).is_err());
+        assert!(candidate_problem(&sc, &input, index.as_ref(), plan.candidates.len()).is_err());
     }
 }

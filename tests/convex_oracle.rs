@@ -180,7 +180,7 @@ fn slap_optimum(c: &Case) -> (f64, f64, f64) {
         obstacles: &[],
         paths: &[],
     }
-    .problem(&settings, &u)
+    .problem(&settings, None, &u)
     .unwrap();
     let mut start = Start::cold(u, 2);
     let rep = solver_for(&SolverSettings::default())

@@ -269,7 +269,7 @@ fn cost_gradient_with_time_varying_frames_matches_central_differences() {
         obstacles: &moving,
         paths: &[],
     };
-    let p = req.problem(&settings, &u).expect("valid problem");
+    let p = req.problem(&settings, None, &u).expect("valid problem");
     let mut ws = Workspace::new(2, 2, k);
     let mut g = vec![0.0; 2 * k];
     let c = evaluate(&p, &u, &mut ws, Some(&mut g));
@@ -292,7 +292,7 @@ fn cost_gradient_with_time_varying_frames_matches_central_differences() {
         obstacles: &still,
         ..req
     }
-    .problem(&settings, &u)
+    .problem(&settings, None, &u)
     .expect("valid problem");
     let c1 = evaluate(&single, &u, &mut ws, None);
     assert!((c1.obstacle - c.obstacle).abs() > 1e-3 * c.obstacle);

@@ -87,7 +87,7 @@ impl Data {
             obstacles: &self.frames,
             paths: &[],
         }
-        .problem(&self.settings, nominal)
+        .problem(&self.settings, None, nominal)
         .expect("valid problem")
     }
 }
@@ -198,6 +198,7 @@ fn newton_and_panoc_agree_on_static3() {
         line_samples: b["n_s"].as_u64().expect("n_s") as usize,
         eps: f(&b["eps"]),
         axis_weight: f(&b["axis_weight"]),
+        reach: None,
     };
     let es = v["ellipses"]
         .as_array()

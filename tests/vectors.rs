@@ -97,6 +97,7 @@ impl Instance {
             line_samples: b["n_s"].as_u64().unwrap() as usize,
             eps: f(&b["eps"]),
             axis_weight: f(&b["axis_weight"]),
+            reach: None,
         };
         let ellipses: Vec<BarrierEllipse> = i["ellipses"]
             .as_array()
@@ -150,7 +151,7 @@ impl Instance {
             obstacles: &d.frames,
             paths: &[],
         }
-        .problem(&d.settings, &self.u_init())
+        .problem(&d.settings, None, &self.u_init())
         .expect("valid problem")
     }
 

@@ -32,6 +32,12 @@ pub struct BarrierSettings {
     pub eps: f64,
     /// Weight of the inverse-square axis term, inside `M`.
     pub axis_weight: f64,
+    /// Reach `R` of the axis term (m): `None` (the default) is the paper's `‖x − a‖⁻²`,
+    /// felt at any distance; with `Some(R)` each axis point's term is windowed to
+    /// `(1 − ‖x − a‖²/R²)³₊ / ‖x − a‖²` (twice continuously differentiable, exactly zero
+    /// from `R` on), so a segment's barrier only involves the ellipses within reach and the
+    /// planner's spatial index skips the rest (`docs/barrier.md`).
+    pub reach: Option<f64>,
 }
 
 impl Default for BarrierSettings {
@@ -43,6 +49,7 @@ impl Default for BarrierSettings {
             line_samples: 4,
             eps: 1e-6,
             axis_weight: 1.0,
+            reach: None,
         }
     }
 }
@@ -92,10 +99,11 @@ impl BarrierEllipse {
     }
 }
 
-/// `Φ(x)` and, optionally, `∇Φ(x)` added into `grad`.
-pub fn phi(
+/// `Φ(x)` and, optionally, `∇Φ(x)` added into `grad`, over `ellipses` (a slice, or the
+/// ellipses a spatial index found near `x`).
+pub fn phi<'e>(
     x: &Vector2<f64>,
-    ellipses: &[BarrierEllipse],
+    ellipses: impl IntoIterator<Item = &'e BarrierEllipse>,
     s: &BarrierSettings,
     grad: Option<&mut Vector2<f64>>,
 ) -> f64 {
@@ -112,7 +120,10 @@ pub fn phi(
         if r > 0.0 {
             g -= pd * (2.0 * ex * s.q * rq / r);
         }
-        let [v, gx, gy] = axis_terms(x, &be.axis_points, s.axis_weight);
+        let [v, gx, gy] = match s.reach {
+            None => axis_terms(x, &be.axis_points, s.axis_weight),
+            Some(r) => axis_terms_windowed(x, &be.axis_points, s.axis_weight, 1.0 / (r * r)),
+        };
         val += v;
         g[0] += gx;
         g[1] += gy;
@@ -188,16 +199,69 @@ pub(crate) fn axis_terms_hessian(x: &Vector2<f64>, points: &[Vector2<f64>], w: f
     })
 }
 
+/// The windowed axis term of a finite reach `R` (`inv_r2 = 1/R²`) and its gradient:
+/// `w (1 − y)³₊ / s` with `s = ‖x − a‖²`, `y = s/R²`, and
+/// `∇ = 2 g'(s) v`, `g'(s) = −w (1 − y)²₊ (1 + 2y) / s²` (`v = x − a`).
+#[inline]
+pub(crate) fn axis_terms_windowed(
+    x: &Vector2<f64>,
+    points: &[Vector2<f64>],
+    w: f64,
+    inv_r2: f64,
+) -> [f64; 3] {
+    lane_sums(points, |a| {
+        let (vx, vy) = (x[0] - a[0], x[1] - a[1]);
+        let s = vx * vx + vy * vy;
+        let inv = 1.0 / s;
+        let y = s * inv_r2;
+        let om = (1.0 - y).max(0.0);
+        let d1 = -2.0 * w * om * om * (1.0 + 2.0 * y) * inv * inv;
+        [w * om * om * om * inv, d1 * vx, d1 * vy]
+    })
+}
+
+/// [`axis_terms_windowed`] with the Hessian `4 g''(s) v vᵀ + 2 g'(s) I`,
+/// `g''(s) = 2w (1 − y)₊ (1 + y + y²) / s³`: `[value, g_x, g_y, H_xx, H_yy, H_xy]`.
+#[inline]
+pub(crate) fn axis_terms_windowed_hessian(
+    x: &Vector2<f64>,
+    points: &[Vector2<f64>],
+    w: f64,
+    inv_r2: f64,
+) -> [f64; 6] {
+    lane_sums(points, |a| {
+        let (vx, vy) = (x[0] - a[0], x[1] - a[1]);
+        let s = vx * vx + vy * vy;
+        let inv = 1.0 / s;
+        let y = s * inv_r2;
+        let om = (1.0 - y).max(0.0);
+        let g1 = -w * om * om * (1.0 + 2.0 * y) * inv * inv;
+        let g2 = 2.0 * w * om * (1.0 + y + y * y) * inv * inv * inv;
+        let (h4, h2) = (4.0 * g2, 2.0 * g1);
+        [
+            w * om * om * om * inv,
+            h2 * vx,
+            h2 * vy,
+            h4 * vx * vx + h2,
+            h4 * vy * vy + h2,
+            h4 * vx * vy,
+        ]
+    })
+}
+
 /// Segment cost `cost_obst(x_a, x_b)` by the midpoint rule; gradients in `x_a` and `x_b` are
 /// added into `ga`, `gb` when given.
-pub fn segment_cost(
+pub fn segment_cost<'e, I>(
     xa: &Vector2<f64>,
     xb: &Vector2<f64>,
-    ellipses: &[BarrierEllipse],
+    ellipses: I,
     s: &BarrierSettings,
     grads: Option<(&mut Vector2<f64>, &mut Vector2<f64>)>,
-) -> f64 {
-    if ellipses.is_empty() {
+) -> f64
+where
+    I: IntoIterator<Item = &'e BarrierEllipse> + Clone,
+{
+    if ellipses.clone().into_iter().next().is_none() {
         return 0.0;
     }
     let delta = xb - xa;
@@ -209,7 +273,7 @@ pub fn segment_cost(
         None => {
             for k in 0..ns {
                 let tau = (k as f64 + 0.5) / ns as f64;
-                sum_phi += phi(&(xa + delta * tau), ellipses, s, None);
+                sum_phi += phi(&(xa + delta * tau), ellipses.clone(), s, None);
             }
             w * sum_phi
         }
@@ -219,7 +283,7 @@ pub fn segment_cost(
             for k in 0..ns {
                 let tau = (k as f64 + 0.5) / ns as f64;
                 let mut gp = Vector2::zeros();
-                sum_phi += phi(&(xa + delta * tau), ellipses, s, Some(&mut gp));
+                sum_phi += phi(&(xa + delta * tau), ellipses.clone(), s, Some(&mut gp));
                 sa += gp * (1.0 - tau);
                 sb += gp * tau;
             }
@@ -246,9 +310,9 @@ pub(crate) fn rot_and_derivative(theta: f64) -> (Matrix2<f64>, Matrix2<f64>) {
 ///   φ' = −q r^{q−1} e,  φ'' = e (q² r^{2q−2} − q(q−1) r^{q−2}),  e = exp(−r^q)
 /// ∇² ‖v‖⁻² = −2 I/‖v‖⁴ + 8 v vᵀ/‖v‖⁶,  v = x − a
 /// ```
-pub(crate) fn phi_hessian(
+pub(crate) fn phi_hessian<'e>(
     x: &Vector2<f64>,
-    ellipses: &[BarrierEllipse],
+    ellipses: impl IntoIterator<Item = &'e BarrierEllipse>,
     s: &BarrierSettings,
     g: &mut Vector2<f64>,
     h: &mut Matrix2<f64>,
@@ -276,7 +340,12 @@ pub(crate) fn phi_hessian(
             let phi2 = ex * (s.q * s.q * rq * rq - s.q * (s.q - 1.0) * rq) / (r * r);
             hl += pd * pd.transpose() * (4.0 * phi2);
         }
-        let [v, gx, gy, hxx, hyy, hxy] = axis_terms_hessian(x, &be.axis_points, s.axis_weight);
+        let [v, gx, gy, hxx, hyy, hxy] = match s.reach {
+            None => axis_terms_hessian(x, &be.axis_points, s.axis_weight),
+            Some(r) => {
+                axis_terms_windowed_hessian(x, &be.axis_points, s.axis_weight, 1.0 / (r * r))
+            }
+        };
         val += v;
         gl[0] += gx;
         gl[1] += gy;
@@ -300,14 +369,17 @@ pub(crate) fn phi_hessian(
 /// ```
 ///
 /// Returns the value and `(g_a, g_b, H_aa, H_ab, H_bb)`.
-pub(crate) fn segment_hessian(
+pub(crate) fn segment_hessian<'e, I>(
     xa: &Vector2<f64>,
     xb: &Vector2<f64>,
-    ellipses: &[BarrierEllipse],
+    ellipses: I,
     s: &BarrierSettings,
-) -> (f64, SegmentDerivatives) {
+) -> (f64, SegmentDerivatives)
+where
+    I: IntoIterator<Item = &'e BarrierEllipse> + Clone,
+{
     let mut out = SegmentDerivatives::default();
-    if ellipses.is_empty() {
+    if ellipses.clone().into_iter().next().is_none() {
         return (0.0, out);
     }
     let delta = xb - xa;
@@ -321,7 +393,7 @@ pub(crate) fn segment_hessian(
         let tau = (k as f64 + 0.5) / nsf;
         let mut g = Vector2::zeros();
         let mut h = Matrix2::zeros();
-        sum += phi_hessian(&(xa + delta * tau), ellipses, s, &mut g, &mut h);
+        sum += phi_hessian(&(xa + delta * tau), ellipses.clone(), s, &mut g, &mut h);
         ga += g * (1.0 - tau);
         gb += g * tau;
         haa += h * ((1.0 - tau) * (1.0 - tau));
@@ -368,13 +440,22 @@ mod tests {
     #[test]
     fn phi_gradient_matches_finite_differences_including_near_the_ellipse() {
         let es = ellipses();
-        let s = BarrierSettings::default();
-        for x in [
-            Vector2::new(0.3, 0.2),
-            Vector2::new(1.9, 1.2),
-            Vector2::new(1.33, 2.61),
-            Vector2::new(2.2, 2.6),
-        ] {
+        for (s, x) in [None, Some(1.5)]
+            .into_iter()
+            .map(|reach| BarrierSettings {
+                reach,
+                ..Default::default()
+            })
+            .flat_map(|s| {
+                [
+                    Vector2::new(0.3, 0.2),
+                    Vector2::new(1.9, 1.2),
+                    Vector2::new(1.33, 2.61),
+                    Vector2::new(2.2, 2.6),
+                ]
+                .map(|x| (s, x))
+            })
+        {
             let mut g = Vector2::zeros();
             phi(&x, &es, &s, Some(&mut g));
             for k in 0..2 {
@@ -396,15 +477,22 @@ mod tests {
     #[test]
     fn segment_gradient_matches_finite_differences() {
         let es = ellipses();
-        let s = BarrierSettings {
-            q: 1.5,
-            ..Default::default()
-        };
+        for reach in [None, Some(1.2)] {
+            let s = BarrierSettings {
+                q: 1.5,
+                reach,
+                ..Default::default()
+            };
+            segment_gradient_check(&es, &s);
+        }
+    }
+
+    fn segment_gradient_check(es: &[BarrierEllipse], s: &BarrierSettings) {
         let xa = Vector2::new(0.9, 1.5);
         let xb = Vector2::new(1.1, 1.75);
         let mut ga = Vector2::zeros();
         let mut gb = Vector2::zeros();
-        segment_cost(&xa, &xb, &es, &s, Some((&mut ga, &mut gb)));
+        segment_cost(&xa, &xb, es, s, Some((&mut ga, &mut gb)));
         let h = 1e-7;
         for k in 0..4 {
             let (mut ap, mut am, mut bp, mut bm) = (xa, xa, xb, xb);
@@ -415,8 +503,7 @@ mod tests {
                 bp[k - 2] += h;
                 bm[k - 2] -= h;
             }
-            let num = (segment_cost(&ap, &bp, &es, &s, None)
-                - segment_cost(&am, &bm, &es, &s, None))
+            let num = (segment_cost(&ap, &bp, es, s, None) - segment_cost(&am, &bm, es, s, None))
                 / (2.0 * h);
             let ana = if k < 2 { ga[k] } else { gb[k - 2] };
             assert!(
@@ -439,9 +526,13 @@ mod tests {
     #[test]
     fn phi_hessian_matches_differences_of_the_gradient() {
         let es = ellipses();
-        for q in [1.0, 1.5, 2.0, 3.0] {
+        for (q, reach) in [1.0, 1.5, 2.0, 3.0]
+            .into_iter()
+            .flat_map(|q| [(q, None), (q, Some(1.1))])
+        {
             let s = BarrierSettings {
                 q,
+                reach,
                 ..Default::default()
             };
             for x in [
@@ -479,18 +570,24 @@ mod tests {
 
     #[test]
     fn segment_hessian_matches_differences_of_the_gradient() {
-        let es = ellipses();
-        let s = BarrierSettings {
-            q: 1.5,
-            ..Default::default()
-        };
+        for reach in [None, Some(1.3)] {
+            let s = BarrierSettings {
+                q: 1.5,
+                reach,
+                ..Default::default()
+            };
+            segment_hessian_check(&ellipses(), &s);
+        }
+    }
+
+    fn segment_hessian_check(es: &[BarrierEllipse], s: &BarrierSettings) {
         let xa = Vector2::new(0.9, 1.5);
         let xb = Vector2::new(1.1, 1.75);
-        let (val, d) = segment_hessian(&xa, &xb, &es, &s);
-        assert!((val - segment_cost(&xa, &xb, &es, &s, None)).abs() <= 1e-12 * val);
+        let (val, d) = segment_hessian(&xa, &xb, es, s);
+        assert!((val - segment_cost(&xa, &xb, es, s, None)).abs() <= 1e-12 * val);
         let grad = |a: &Vector2<f64>, b: &Vector2<f64>| {
             let (mut ga, mut gb) = (Vector2::zeros(), Vector2::zeros());
-            segment_cost(a, b, &es, &s, Some((&mut ga, &mut gb)));
+            segment_cost(a, b, es, s, Some((&mut ga, &mut gb)));
             [ga[0], ga[1], gb[0], gb[1]]
         };
         let g0 = grad(&xa, &xb);
@@ -527,5 +624,27 @@ mod tests {
                 );
             }
         }
+    }
+
+    /// The windowed axis term is continuous with its first two derivatives at the reach
+    /// (it and they vanish there) and tends to the paper's `1/d²` far inside it.
+    #[test]
+    fn the_window_vanishes_smoothly_at_the_reach() {
+        let a = [Vector2::new(0.0, 0.0)];
+        let inv_r2 = 1.0 / 4.0;
+        for d in [2.0, 2.5, 40.0] {
+            let x = Vector2::new(d, 0.0);
+            let v = axis_terms_windowed_hessian(&x, &a, 1.0, inv_r2);
+            assert!(v.iter().all(|t| *t == 0.0), "{d}: {v:?}");
+        }
+        // Just inside: value ~ (1 − y)³, gradient ~ (1 − y)², Hessian ~ (1 − y).
+        let v = axis_terms_windowed_hessian(&Vector2::new(2.0 - 1e-6, 0.0), &a, 1.0, inv_r2);
+        assert!(
+            v[0].abs() < 1e-18 && v[1].abs() < 1e-12 && v[3].abs() < 1e-5,
+            "{v:?}"
+        );
+        let x = Vector2::new(1e-3, 0.0);
+        let [w, ..] = axis_terms_windowed(&x, &a, 1.0, inv_r2);
+        assert!((w * 1e-6 - 1.0).abs() < 1e-6, "{w}");
     }
 }

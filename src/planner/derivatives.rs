@@ -103,7 +103,8 @@ pub(crate) fn stage_derivatives(
             let xb = &ws.xs[t * nx..(t + 1) * nx];
             let (ca, dca) = ball_centre(p, xa, ball);
             let (cb, dcb) = ball_centre(p, xb, ball);
-            let (val, sd) = segment_hessian(&ca, &cb, es, &p.barrier);
+            let near = p.obstacles.near(bi, t - 1, &ca, &cb, &mut ws.near);
+            let (val, sd) = segment_hessian(&ca, &cb, near, &p.barrier);
             c.obstacle += val;
             // Jacobian of a ball centre in x: columns 0, 1 the identity, column h = dc.
             let jac = |dc: &Vector2<f64>, row: usize, col: usize| -> f64 {

@@ -15,6 +15,7 @@ mod body;
 pub mod candidate;
 pub(crate) mod derivatives;
 pub mod homotopy;
+pub mod index;
 pub mod obstacles;
 pub mod plan;
 pub mod problem;
@@ -26,6 +27,7 @@ pub use barrier::{BarrierEllipse, BarrierSettings};
 pub use candidate::{
     candidate_paths, controls_along_path, select, Candidate, CandidateLabel, InitialPath,
 };
+pub use index::ObstacleIndex;
 pub use obstacles::Obstacles;
 pub use plan::{enters_obstacle, Plan, PlanRequest, Planner};
 pub use problem::{evaluate, BodyBall, CostBreakdown, Problem, Workspace};

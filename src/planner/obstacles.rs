@@ -7,6 +7,7 @@
 //! check fails on any of them, so a cover is simply more ellipses in the frame.
 
 use super::barrier::BarrierEllipse;
+use super::index::ObstacleIndex;
 use super::problem::BodyBall;
 use crate::model::MotionModel;
 use nalgebra::Vector2;
@@ -15,22 +16,92 @@ use nalgebra::Vector2;
 pub const CHECK_SUBSTEPS: usize = 8;
 
 /// The barrier ellipses of one plan, `[ball][t][i]` for horizon steps `t = 0..K−1` (a single
-/// frame `[ball][0]` for static obstacles; frames past the last repeat it). Empty: no
-/// obstacles.
+/// frame `[ball][0]` for static obstacles; frames past the last repeat it), with an optional
+/// spatial index ([`ObstacleIndex`]) that lets the barrier and the check skip far ellipses.
+/// Empty: no obstacles.
 #[derive(Debug, Clone, Copy)]
 pub struct Obstacles<'a> {
     frames: &'a [Vec<Vec<BarrierEllipse>>],
+    index: Option<&'a ObstacleIndex>,
+}
+
+/// The ellipses a segment's barrier involves: all of a frame, or those a spatial index found
+/// within reach (in index order).
+#[derive(Debug, Clone)]
+pub(crate) enum Near<'a> {
+    /// Every ellipse of the frame, in order.
+    All(std::slice::Iter<'a, BarrierEllipse>),
+    /// The listed ellipses of the frame.
+    Listed {
+        frame: &'a [BarrierEllipse],
+        ids: std::slice::Iter<'a, u32>,
+    },
+}
+
+impl<'a> Iterator for Near<'a> {
+    type Item = &'a BarrierEllipse;
+    #[inline]
+    fn next(&mut self) -> Option<&'a BarrierEllipse> {
+        match self {
+            Near::All(it) => it.next(),
+            Near::Listed { frame, ids } => ids.next().and_then(|&i| frame.get(i as usize)),
+        }
+    }
 }
 
 impl<'a> Obstacles<'a> {
-    /// The obstacles given as frames `[ball][t][i]`.
+    /// The obstacles given as frames `[ball][t][i]`, without an index (every segment's
+    /// barrier sums over every ellipse of its frame).
     pub fn new(frames: &'a [Vec<Vec<BarrierEllipse>>]) -> Self {
-        Self { frames }
+        Self {
+            frames,
+            index: None,
+        }
+    }
+
+    /// The frames with their spatial index (built from these frames:
+    /// [`ObstacleIndex::fits`] is checked when a problem is validated).
+    pub fn indexed(frames: &'a [Vec<Vec<BarrierEllipse>>], index: &'a ObstacleIndex) -> Self {
+        Self {
+            frames,
+            index: Some(index),
+        }
     }
 
     /// No obstacles at all.
     pub fn none() -> Self {
-        Self { frames: &[] }
+        Self {
+            frames: &[],
+            index: None,
+        }
+    }
+
+    /// The spatial index, if any.
+    pub fn index(&self) -> Option<&'a ObstacleIndex> {
+        self.index
+    }
+
+    /// The ellipses of frame `t` of `ball` whose barrier reaches the segment `a→b`: through
+    /// the index when the barrier's reach is finite (ids into `scratch`), else all.
+    pub(crate) fn near<'s>(
+        &self,
+        ball: usize,
+        t: usize,
+        a: &Vector2<f64>,
+        b: &Vector2<f64>,
+        scratch: &'s mut Vec<u32>,
+    ) -> Near<'s>
+    where
+        'a: 's,
+    {
+        let frame = self.frame(ball, t);
+        match self.index {
+            Some(idx) if idx.near_segment(ball, t, a, b, scratch) => Near::Listed {
+                frame,
+                ids: scratch.iter(),
+            },
+            _ => Near::All(frame.iter()),
+        }
     }
 
     /// Whether there are no frames (no obstacles).
@@ -95,7 +166,16 @@ impl<'a> Obstacles<'a> {
                 let mut prev = centre(xa, 0.0, xb, ball.offset);
                 for s in 1..=CHECK_SUBSTEPS {
                     let cur = centre(xa, s as f64 / CHECK_SUBSTEPS as f64, xb, ball.offset);
-                    if es.iter().any(|e| e.ellipse.segment_intersects(&prev, &cur)) {
+                    let hit = |e: &BarrierEllipse| e.ellipse.segment_intersects(&prev, &cur);
+                    let found = match self.index {
+                        Some(idx) => idx
+                            .any_near(bi, t - 1, &prev, &cur, |i| {
+                                es.get(i as usize).is_some_and(hit)
+                            })
+                            .unwrap_or_else(|| es.iter().any(hit)),
+                        None => es.iter().any(hit),
+                    };
+                    if found {
                         return true;
                     }
                     prev = cur;
@@ -103,5 +183,231 @@ impl<'a> Obstacles<'a> {
             }
         }
         false
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::Ellipse;
+    use crate::model::{
+        Holonomic2d, InfoAggregation, Landmark, Mecanum, MecanumGeometry, NoiseGrowth, RangeBearing,
+    };
+    use crate::planner::derivatives::{stage_derivatives, StageDerivatives};
+    use crate::planner::{
+        evaluate, BarrierSettings, ObstacleIndex, PlanRequest, PlannerSettings, Workspace,
+    };
+    use nalgebra::{DMatrix, Matrix2};
+    use rand::{RngExt, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    fn sensor(heading: Option<usize>) -> RangeBearing {
+        let noise = NoiseGrowth {
+            sigma0: 0.01,
+            kappa: 0.05,
+        };
+        RangeBearing {
+            landmarks: vec![Landmark {
+                position: [1.0, 0.5],
+            }],
+            range: noise,
+            bearing: noise,
+            max_range: None,
+            heading_index: heading,
+            aggregation: InfoAggregation::Sum,
+        }
+    }
+
+    /// `n` random ellipses in `[lo, hi]²`, moving and turning over `frames` frames.
+    fn field(
+        rng: &mut ChaCha8Rng,
+        n: usize,
+        lo: f64,
+        hi: f64,
+        frames: usize,
+    ) -> Vec<Vec<BarrierEllipse>> {
+        let base: Vec<(BarrierEllipse, [f64; 2], f64)> = (0..n)
+            .map(|_| {
+                let c = Vector2::new(rng.random_range(lo..hi), rng.random_range(lo..hi));
+                let (a, b) = (rng.random_range(0.08..0.5), rng.random_range(0.08..0.5));
+                let e = Ellipse::new(c, Matrix2::new(1.0 / (a * a), 0.0, 0.0, 1.0 / (b * b)));
+                let be = BarrierEllipse::new(e.moved(c, rng.random_range(0.0..3.0)), 10);
+                let v = [rng.random_range(-0.05..0.05), rng.random_range(-0.05..0.05)];
+                (be, v, rng.random_range(-0.05..0.05))
+            })
+            .collect();
+        (0..frames)
+            .map(|t| {
+                let t = t as f64;
+                base.iter()
+                    .map(|(be, v, w)| {
+                        let c = [be.ellipse.center[0], be.ellipse.center[1]];
+                        be.moved(c, [c[0] + v[0] * t, c[1] + v[1] * t], w * t)
+                    })
+                    .collect()
+            })
+            .collect()
+    }
+
+    fn rel(a: f64, b: f64) -> f64 {
+        (a - b).abs() / a.abs().max(b.abs()).max(1e-300)
+    }
+
+    /// Culled (through the index) and full barrier agree to 1e-9 relative in the cost, the
+    /// gradient and the stage Hessians, and the dense check gives the same answer, on random
+    /// instances: point robot and two-ball mecanum base, static and moving frames, with the
+    /// reach finite (the index culls) and unbounded (it must not change anything).
+    #[test]
+    fn culled_and_full_barrier_agree_on_random_instances() {
+        let mut rng = ChaCha8Rng::seed_from_u64(21);
+        let holo = Holonomic2d {
+            process_noise: [0.0; 2],
+            u_max: 1.0,
+        };
+        let mec = Mecanum {
+            geometry: MecanumGeometry::YOUBOT,
+            process_noise: [0.0; 3],
+            omega_max: 12.0,
+        };
+        let (s2, s3) = (sensor(None), sensor(Some(2)));
+        let mut culled_somewhere = false;
+        for case in 0..12 {
+            let mecanum = case % 3 == 2;
+            let (model, sens): (&dyn MotionModel, &dyn crate::model::Sensor) =
+                if mecanum { (&mec, &s3) } else { (&holo, &s2) };
+            let (nx, nu, k) = (model.state_dim(), model.control_dim(), 25);
+            let frames_per_ball = if case % 2 == 0 { 1 } else { k };
+            let n = [5, 40, 200][case % 3];
+            let balls = if mecanum {
+                vec![
+                    BodyBall {
+                        offset: 0.14,
+                        radius: 0.2,
+                    },
+                    BodyBall {
+                        offset: -0.14,
+                        radius: 0.2,
+                    },
+                ]
+            } else {
+                vec![BodyBall {
+                    offset: 0.0,
+                    radius: 0.0,
+                }]
+            };
+            let one = field(&mut rng, n, -1.0, 6.0, frames_per_ball);
+            let frames: Vec<Vec<Vec<BarrierEllipse>>> = balls.iter().map(|_| one.clone()).collect();
+            let x0 = vec![0.0; nx];
+            let goal = [4.0, 3.5];
+            let s0 = DMatrix::identity(nx, nx) * 0.01;
+            let u: Vec<f64> = (0..k * nu)
+                .map(|i| {
+                    let base = if mecanum { 5.0 } else { 0.6 };
+                    base * (0.6 + 0.4 * ((i as f64) * 0.37 + case as f64).sin())
+                })
+                .collect();
+            for reach in [Some(rng.random_range(0.5..2.0)), None] {
+                let mut settings = PlannerSettings::new(nu);
+                settings.barrier = BarrierSettings {
+                    reach,
+                    q: [1.0, 1.5, 2.0][case % 3],
+                    ..BarrierSettings::default()
+                };
+                let req = PlanRequest {
+                    model,
+                    sensor: sens,
+                    dt: 0.5,
+                    horizon: k,
+                    x_hat: &x0,
+                    s0: &s0,
+                    goal: &goal,
+                    balls: &balls,
+                    obstacles: &frames,
+                    paths: &[],
+                };
+                let index = ObstacleIndex::new(&frames, &settings.barrier);
+                let full = req.problem(&settings, None, &u).expect("valid");
+                let culled = req.problem(&settings, Some(&index), &u).expect("valid");
+                let mut ws = Workspace::new(nx, nu, k);
+                let (mut gf, mut gc) = (vec![0.0; k * nu], vec![0.0; k * nu]);
+                let cf = evaluate(&full, &u, &mut ws, Some(&mut gf));
+                let enters_full = full.trajectory_enters_obstacle(&ws.xs);
+                let cc = evaluate(&culled, &u, &mut ws, Some(&mut gc));
+                let enters_culled = culled.trajectory_enters_obstacle(&ws.xs);
+                assert!(cf.obstacle > 0.0, "case {case}: the barrier must act");
+                assert!(
+                    rel(cf.total, cc.total) <= 1e-9,
+                    "case {case} {reach:?}: {cf:?} vs {cc:?}"
+                );
+                let gmax = gf.iter().fold(0.0_f64, |a, g| a.max(g.abs()));
+                for (a, b) in gf.iter().zip(&gc) {
+                    assert!(
+                        (a - b).abs() <= 1e-9 * gmax,
+                        "case {case} {reach:?}: {a} vs {b}"
+                    );
+                }
+                assert_eq!(enters_full, enters_culled, "case {case} {reach:?}");
+                let (mut df, mut dc) = (StageDerivatives::new(nx, k), StageDerivatives::new(nx, k));
+                let tf = stage_derivatives(&full, &u, &mut ws, &mut df).total;
+                let tc = stage_derivatives(&culled, &u, &mut ws, &mut dc).total;
+                assert!(rel(tf, tc) <= 1e-9, "case {case}: {tf} vs {tc}");
+                let hmax = df.hxx.iter().fold(0.0_f64, |a, h| a.max(h.abs()));
+                for (a, b) in df
+                    .hxx
+                    .iter()
+                    .zip(&dc.hxx)
+                    .chain(df.hcross.iter().zip(&dc.hcross))
+                {
+                    assert!((a - b).abs() <= 1e-9 * hmax, "case {case}: {a} vs {b}");
+                }
+                if reach.is_some() {
+                    // The index left out ellipses for some segment.
+                    let mut near = Vec::new();
+                    evaluate(&full, &u, &mut ws, None);
+                    culled_somewhere |= (1..=k).any(|t| {
+                        let (a, b) = (&ws.xs[(t - 1) * nx..], &ws.xs[t * nx..]);
+                        let (a, b) = (Vector2::new(a[0], a[1]), Vector2::new(b[0], b[1]));
+                        index.near_segment(0, t - 1, &a, &b, &mut near) && near.len() < n
+                    });
+                } else {
+                    assert_eq!(cf, cc, "case {case}: an unbounded reach must not cull");
+                }
+            }
+        }
+        assert!(culled_somewhere, "no instance exercised the culling");
+    }
+
+    /// On random trajectories through a dense field the indexed check agrees with the scan.
+    #[test]
+    fn indexed_and_scanned_collision_checks_agree() {
+        let mut rng = ChaCha8Rng::seed_from_u64(4);
+        let model = Holonomic2d {
+            process_noise: [0.0; 2],
+            u_max: 1.0,
+        };
+        let frames = vec![field(&mut rng, 300, 0.0, 8.0, 1)];
+        let index = ObstacleIndex::new(&frames, &BarrierSettings::default());
+        let balls = [BodyBall {
+            offset: 0.0,
+            radius: 0.0,
+        }];
+        let (mut hits, mut misses) = (0, 0);
+        for _ in 0..300 {
+            let mut xs = vec![rng.random_range(0.0..8.0), rng.random_range(0.0..8.0)];
+            for t in 0..5 {
+                let step = [rng.random_range(-0.3..0.3), rng.random_range(-0.3..0.3)];
+                xs.push(xs[2 * t] + step[0]);
+                xs.push(xs[2 * t + 1] + step[1]);
+            }
+            let full = Obstacles::new(&frames).trajectory_enters(&model, &xs, &balls);
+            let culled = Obstacles::indexed(&frames, &index).trajectory_enters(&model, &xs, &balls);
+            assert_eq!(full, culled, "{xs:?}");
+            if full {
+                hits += 1;
+            } else {
+                misses += 1;
+            }
+        }
+        assert!(hits > 20 && misses > 20, "{hits} hits, {misses} misses");
     }
 }

@@ -4,6 +4,7 @@
 
 use super::barrier::BarrierEllipse;
 use super::candidate::{controls_along_path, select, Candidate, CandidateLabel, InitialPath};
+use super::index::ObstacleIndex;
 use super::obstacles::Obstacles;
 use super::problem::{evaluate, BodyBall, Problem, Workspace};
 use super::settings::{PlannerSettings, SolverSettings};
@@ -42,13 +43,21 @@ pub struct PlanRequest<'a> {
 impl<'a> PlanRequest<'a> {
     /// The planning problem of one candidate (the one constructor of [`Problem`]): this
     /// request's model, sensor, estimate, goal, body and obstacle frames (borrowed, shared by
-    /// every candidate of a plan), the weights and barrier constants of `settings`, and
-    /// `S_1..S_K` propagated along the candidate's `nominal` controls (its initial guess; the
-    /// paper's ensemble of deviations).
+    /// every candidate of a plan) with their spatial `index` if given (built from these frames
+    /// and `settings.barrier`, [`ObstacleIndex::new`]; without one every segment's barrier sums
+    /// over every ellipse), the weights and barrier constants of `settings`, and `S_1..S_K`
+    /// propagated along the candidate's `nominal` controls (its initial guess; the paper's
+    /// ensemble of deviations).
     ///
     /// # Errors
-    /// As [`Problem::validate`]: inconsistent sizes, non-finite numbers, a goal out of reach.
-    pub fn problem<'p>(&self, settings: &'p PlannerSettings, nominal: &[f64]) -> Result<Problem<'p>>
+    /// [`Error::InvalidInput`] on inconsistent sizes or non-finite numbers (or an index built for
+    /// other frames), [`Error::GoalUnreachable`] when the goal is farther than `K·dt·v_max`.
+    pub fn problem<'p>(
+        &self,
+        settings: &'p PlannerSettings,
+        index: Option<&'p ObstacleIndex>,
+        nominal: &[f64],
+    ) -> Result<Problem<'p>>
     where
         'a: 'p,
     {
@@ -64,7 +73,10 @@ impl<'a> PlanRequest<'a> {
             effort_weight: &settings.effort_weight,
             moments,
             balls: self.balls,
-            obstacles: Obstacles::new(self.obstacles),
+            obstacles: match index {
+                Some(idx) => Obstacles::indexed(self.obstacles, idx),
+                None => Obstacles::new(self.obstacles),
+            },
             barrier: settings.barrier,
         };
         problem.validate()?;
@@ -182,6 +194,9 @@ impl Planner {
     pub fn plan(&mut self, req: &PlanRequest) -> Result<Plan> {
         let start = Instant::now();
         let (guesses, conditional_straight) = self.initial_guesses(req);
+        // One spatial index per plan, shared by every candidate.
+        let index = (!req.obstacles.is_empty())
+            .then(|| ObstacleIndex::new(req.obstacles, &self.settings.barrier));
         let mut done = Optimised::default();
         for guess in guesses {
             if conditional_straight && guess.label == CandidateLabel::Straight {
@@ -195,7 +210,7 @@ impl Planner {
                 }
                 self.since_straight = 0;
             }
-            self.optimise(req, guess, &mut done)?;
+            self.optimise(req, index.as_ref(), guess, &mut done)?;
         }
         if done.candidates.is_empty() {
             return Err(done
@@ -278,6 +293,7 @@ impl Planner {
     fn optimise(
         &mut self,
         req: &PlanRequest,
+        index: Option<&ObstacleIndex>,
         guess: InitialGuess,
         done: &mut Optimised,
     ) -> Result<()> {
@@ -288,7 +304,7 @@ impl Planner {
             mut start,
         } = guess;
         // S_t along this candidate's nominal (its initial guess).
-        let problem = req.problem(&self.settings, &start.controls)?;
+        let problem = req.problem(&self.settings, index, &start.controls)?;
         let ws = Workspace::reuse(&mut self.ws, &problem);
         let initial_cost = evaluate(&problem, &start.controls, ws, None);
         let initial_trajectory = rows(&ws.xs, nx);

@@ -150,6 +150,13 @@ impl<'a> Problem<'a> {
         if !self.obstacles.is_empty() && self.obstacles.balls() != self.balls.len() {
             return bad("obstacle frames must be given per body ball".into());
         }
+        if let Some(idx) = self.obstacles.index() {
+            if !idx.fits(self.obstacles.frames(), &self.barrier) {
+                return bad(
+                    "the spatial index was built for other frames or barrier constants".into(),
+                );
+            }
+        }
         if self.model.heading_index().is_none() && self.balls.iter().any(|b| b.offset != 0.0) {
             return bad("ball offsets need a model with a heading".into());
         }
@@ -212,6 +219,8 @@ pub struct Workspace {
     gx: Vec<f64>,
     lam: Vec<f64>,
     scratch: Vec<f64>,
+    /// Ellipse ids a spatial-index query found near a segment.
+    pub(crate) near: Vec<u32>,
 }
 
 impl Workspace {
@@ -227,6 +236,7 @@ impl Workspace {
             gx: vec![0.0; (horizon + 1) * nx],
             lam: vec![0.0; nx],
             scratch: vec![0.0; nx],
+            near: Vec::new(),
         }
     }
 
@@ -330,10 +340,11 @@ pub fn evaluate(
             }
             let (ca, dca) = ball_centre(p, &ws.xs[(t - 1) * nx..t * nx], ball);
             let (cb, dcb) = ball_centre(p, &ws.xs[t * nx..(t + 1) * nx], ball);
+            let near = p.obstacles.near(bi, t - 1, &ca, &cb, &mut ws.near);
             if want_grad {
                 let mut ga = Vector2::zeros();
                 let mut gb = Vector2::zeros();
-                c.obstacle += segment_cost(&ca, &cb, es, &p.barrier, Some((&mut ga, &mut gb)));
+                c.obstacle += segment_cost(&ca, &cb, near, &p.barrier, Some((&mut ga, &mut gb)));
                 for (tt, g, dc) in [(t - 1, ga, dca), (t, gb, dcb)] {
                     let gx = &mut ws.gx[tt * nx..(tt + 1) * nx];
                     gx[0] += g[0];
@@ -343,7 +354,7 @@ pub fn evaluate(
                     }
                 }
             } else {
-                c.obstacle += segment_cost(&ca, &cb, es, &p.barrier, None);
+                c.obstacle += segment_cost(&ca, &cb, near, &p.barrier, None);
             }
         }
     }

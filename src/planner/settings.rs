@@ -2,7 +2,7 @@
 
 use super::barrier::BarrierSettings;
 
-/// Which optimiser [`super::solve`] runs.
+/// Which optimiser [`super::solver_for`] builds.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum SolverMethod {

@@ -386,6 +386,8 @@ pub struct BarrierSpec {
     pub eps: Option<f64>,
     /// Weight of the axis term.
     pub axis_weight: Option<f64>,
+    /// Reach of the axis term (m). Default: unbounded (the paper's `1/d²`).
+    pub reach: Option<f64>,
     /// Inflation polygon vertex count k (≥ 8).
     pub inflate_k: Option<usize>,
     /// MVEE tolerance.

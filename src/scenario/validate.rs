@@ -614,6 +614,10 @@ pub fn validate(spec: &ScenarioSpec, file: &Path) -> Result<Scenario> {
             "planner.barrier.axis_weight",
             bs.axis_weight.unwrap_or(d.axis_weight),
         )?,
+        reach: match bs.reach {
+            Some(r) => Some(c.positive("planner.barrier.reach", r)?),
+            None => d.reach,
+        },
     };
     let ss = p.solver.clone().unwrap_or_default();
     let sd = SolverSettings::default();

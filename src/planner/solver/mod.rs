@@ -3,12 +3,12 @@
 //! from a starting point, and report how it went.
 //!
 //! - [`NewtonSolver`] (the default): a structure-exploiting interior-point Newton method
-//!   ([`newton`]: the loop; [`riccati`]: the O(K) step and the adjoint; [`interior`]: the
-//!   saturation's interior-point operations; [`line_search`]: the globalisation), with an
+//!   (`newton.rs`: the loop; `riccati.rs`: the O(K) step and the adjoint; `interior.rs`: the
+//!   saturation's interior-point operations; `line_search.rs`: the globalisation), with an
 //!   optional PANOC restart when it ends without a usable plan.
-//! - [`PanocSolver`] ([`panoc`]): OpEn's ALM + PANOC, first order.
+//! - [`PanocSolver`] (`panoc.rs`): OpEn's ALM + PANOC, first order.
 //!
-//! Both end with the same Gauss–Newton polish of the terminal constraint ([`polish`]).
+//! Both end with the same Gauss–Newton polish of the terminal constraint (`polish.rs`).
 //! Cost, gradient, `F1` and `JF1ᵀ d` are the exact functions of [`super::problem`]; no finite
 //! differences enter a gradient or a stopping test (see `docs/solver.md` for the one
 //! differenced second derivative in the Newton matrix).
