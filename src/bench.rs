@@ -1044,7 +1044,7 @@ pub fn replay_instance(
             let v = read_controls(path, k, nu)?;
             let c = evaluate(&p, &v, &mut ws, None);
             let mut r = vec![0.0; n1];
-            crate::planner::problem::terminal_from_last_rollout(&p, &ws, &mut r);
+            crate::planner::terminal_from_last_rollout(&p, &ws, &mut r);
             let sat = p.model.saturation();
             Some(ControlsEvaluation {
                 file: path.display().to_string(),

@@ -101,7 +101,7 @@ impl BarrierEllipse {
 
 /// `Φ(x)` and, optionally, `∇Φ(x)` added into `grad`, over `ellipses` (a slice, or the
 /// ellipses a spatial index found near `x`).
-pub fn phi<'e>(
+pub(crate) fn phi<'e>(
     x: &Vector2<f64>,
     ellipses: impl IntoIterator<Item = &'e BarrierEllipse>,
     s: &BarrierSettings,
@@ -251,7 +251,7 @@ pub(crate) fn axis_terms_windowed_hessian(
 
 /// Segment cost `cost_obst(x_a, x_b)` by the midpoint rule; gradients in `x_a` and `x_b` are
 /// added into `ga`, `gb` when given.
-pub fn segment_cost<'e, I>(
+pub(crate) fn segment_cost<'e, I>(
     xa: &Vector2<f64>,
     xb: &Vector2<f64>,
     ellipses: I,

@@ -107,7 +107,7 @@ pub struct Candidate {
 /// (`classes`: winding angles about the obstacle centres) than the warm start must cost less
 /// than `hysteresis ×` the warm start's cost to replace it; within one class the cheaper
 /// wins. `None` when no candidate is acceptable.
-pub fn select(
+pub(crate) fn select(
     candidates: &[Candidate],
     classes: &[Vec<f64>],
     hysteresis: f64,

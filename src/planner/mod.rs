@@ -1,35 +1,39 @@
 //! The planner (SPEC §3): the optimisation problem, its cost terms, the solver, the
 //! homotopy explorer and the policy that puts them together.
 //!
-//! - [`problem`]: the problem `J(u)`, its rollout and exact adjoint gradient, the terminal
-//!   constraint; [`barrier`]: the obstacle barrier (OBF) and its line integral;
-//!   [`obstacles`]: the ellipse frames a plan shares and the dense collision check;
-//!   `derivatives`: the second-order stage data for Newton.
-//! - [`solver`]: the [`Solver`] trait, the interior-point Newton solver and PANOC.
-//! - [`candidate`]: initial guesses, their labels, selection; [`plan`]: the policy
-//!   [`Planner::plan`]; [`status`]: how a solve or a plan ended.
+//! One concept per file, the modules private, the items a library user needs re-exported here:
+//!
+//! - `problem.rs`: [`Problem`] `J(u)`, its rollout and exact adjoint gradient ([`evaluate`]),
+//!   the terminal constraint; `barrier.rs`: the obstacle barrier (OBF) and its line integral
+//!   ([`BarrierSettings`], [`BarrierEllipse`]); `obstacles.rs`: the ellipse frames a plan
+//!   shares and the dense collision check ([`Obstacles`]); `index.rs`: their spatial index
+//!   ([`ObstacleIndex`]); `derivatives.rs`: the second-order stage data for Newton.
+//! - `solver/`: the [`Solver`] trait, [`NewtonSolver`] (interior point, Riccati step) and
+//!   [`PanocSolver`].
+//! - `candidate.rs`: initial guesses and their labels ([`CandidateLabel`]), selection;
+//!   `plan.rs`: the policy [`Planner::plan`] on a [`PlanRequest`]; `status.rs`: how a solve
+//!   or a plan ended ([`PlanStatus`]); `settings.rs`: [`PlannerSettings`].
 //! - [`homotopy`]: visibility graph, winding-angle classes, Yen + dedupe.
 
-pub mod barrier;
+mod barrier;
 mod body;
-pub mod candidate;
+mod candidate;
 pub(crate) mod derivatives;
 pub mod homotopy;
-pub mod index;
-pub mod obstacles;
-pub mod plan;
-pub mod problem;
-pub mod settings;
-pub mod solver;
-pub mod status;
+mod index;
+mod obstacles;
+mod plan;
+mod problem;
+mod settings;
+mod solver;
+mod status;
 
 pub use barrier::{BarrierEllipse, BarrierSettings};
-pub use candidate::{
-    candidate_paths, controls_along_path, select, Candidate, CandidateLabel, InitialPath,
-};
+pub use candidate::{candidate_paths, controls_along_path, Candidate, CandidateLabel, InitialPath};
 pub use index::ObstacleIndex;
-pub use obstacles::Obstacles;
-pub use plan::{enters_obstacle, Plan, PlanRequest, Planner};
+pub use obstacles::{Obstacles, CHECK_SUBSTEPS};
+pub use plan::{Plan, PlanRequest, Planner};
+pub(crate) use problem::terminal_from_last_rollout;
 pub use problem::{evaluate, BodyBall, CostBreakdown, Problem, Workspace};
 pub use settings::{HorizonMode, PlannerSettings, SolverMethod, SolverSettings};
 pub use solver::{solver_for, NewtonSolver, PanocSolver, SolveReport, Solver, Start};

@@ -152,17 +152,6 @@ fn rows(flat: &[f64], width: usize) -> Vec<Vec<f64>> {
     flat.chunks(width).map(|c| c.to_vec()).collect()
 }
 
-/// Whether the body balls' centres, interpolated densely along the trajectory, enter any
-/// barrier ellipse of the matching time frame; see [`Obstacles::trajectory_enters`].
-pub fn enters_obstacle(
-    model: &dyn MotionModel,
-    traj: &[Vec<f64>],
-    balls: &[BodyBall],
-    obstacles: &[Vec<Vec<BarrierEllipse>>],
-) -> bool {
-    Obstacles::new(obstacles).trajectory_enters(model, &traj.concat(), balls)
-}
-
 impl Planner {
     /// A planner with these settings and no warm start.
     pub fn new(settings: PlannerSettings) -> Self {

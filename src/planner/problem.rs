@@ -260,7 +260,7 @@ impl Workspace {
 }
 
 /// Rolls `u` out from `x̂_0`; with `jacobians`, also stores `A_t`, `B_t`.
-pub fn rollout(p: &Problem, u: &[f64], ws: &mut Workspace, jacobians: bool) {
+pub(crate) fn rollout(p: &Problem, u: &[f64], ws: &mut Workspace, jacobians: bool) {
     let (nx, nu) = (p.nx(), p.nu());
     ws.xs[..nx].copy_from_slice(p.x0);
     for t in 0..p.horizon {
@@ -386,13 +386,13 @@ pub fn evaluate(
 }
 
 /// Terminal residual `F1(u) = x̂_K[goal components] − x_g` (heading wrapped) into `out`.
-pub fn terminal_residual(p: &Problem, u: &[f64], ws: &mut Workspace, out: &mut [f64]) {
+pub(crate) fn terminal_residual(p: &Problem, u: &[f64], ws: &mut Workspace, out: &mut [f64]) {
     rollout(p, u, ws, false);
     terminal_from_rollout(p, ws, out);
 }
 
 /// Terminal residual `F1` of the last rollout held in `ws` (no new rollout).
-pub fn terminal_from_last_rollout(p: &Problem, ws: &Workspace, out: &mut [f64]) {
+pub(crate) fn terminal_from_last_rollout(p: &Problem, ws: &Workspace, out: &mut [f64]) {
     terminal_from_rollout(p, ws, out);
 }
 
@@ -407,7 +407,7 @@ fn terminal_from_rollout(p: &Problem, ws: &Workspace, out: &mut [f64]) {
 }
 
 /// Vector–Jacobian product `JF1(u)ᵀ d` into `out` (adjoint pass without stage costs).
-pub fn terminal_vjp(p: &Problem, u: &[f64], d: &[f64], ws: &mut Workspace, out: &mut [f64]) {
+pub(crate) fn terminal_vjp(p: &Problem, u: &[f64], d: &[f64], ws: &mut Workspace, out: &mut [f64]) {
     let (nx, nu, k) = (p.nx(), p.nu(), p.horizon);
     rollout(p, u, ws, true);
     ws.lam.iter_mut().for_each(|l| *l = 0.0);
