@@ -17,6 +17,9 @@ pub enum CandidateLabel {
     Straight,
     /// The initial path of homotopy class `i` (index into the request's paths).
     Class(usize),
+    /// The previous plan shifted by one step, returned as it is when the time budget ran out
+    /// ([`super::PlanStatus::WarmStartTail`]).
+    WarmStartTail,
 }
 
 impl fmt::Display for CandidateLabel {
@@ -25,6 +28,7 @@ impl fmt::Display for CandidateLabel {
             CandidateLabel::WarmStart => f.write_str("warm_start"),
             CandidateLabel::Straight => f.write_str("straight"),
             CandidateLabel::Class(i) => write!(f, "class_{i}"),
+            CandidateLabel::WarmStartTail => f.write_str("warm_start_tail"),
         }
     }
 }

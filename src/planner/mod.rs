@@ -35,6 +35,8 @@ pub use obstacles::{Obstacles, CHECK_SUBSTEPS};
 pub use plan::{Plan, PlanRequest, Planner};
 pub(crate) use problem::terminal_from_last_rollout;
 pub use problem::{evaluate, BodyBall, CostBreakdown, Problem, Workspace};
-pub use settings::{HorizonMode, PlannerSettings, SolverMethod, SolverSettings};
+pub use settings::{
+    HorizonMode, PlannerSettings, SolverMethod, SolverSettings, TIME_BUDGET_FRACTION,
+};
 pub use solver::{solver_for, NewtonSolver, PanocSolver, SolveReport, Solver, Start};
 pub use status::PlanStatus;

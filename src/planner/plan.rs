@@ -6,14 +6,14 @@ use super::barrier::BarrierEllipse;
 use super::candidate::{controls_along_path, select, Candidate, CandidateLabel, InitialPath};
 use super::index::ObstacleIndex;
 use super::obstacles::Obstacles;
-use super::problem::{evaluate, BodyBall, Problem, Workspace};
+use super::problem::{evaluate, terminal_from_last_rollout, BodyBall, Problem, Workspace};
 use super::settings::{PlannerSettings, SolverSettings};
-use super::solver::{solver_for, Solver, Start};
+use super::solver::{solver_for, SolveReport, Solver, Start};
 use super::status::PlanStatus;
 use crate::model::{MotionModel, Sensor};
 use crate::{Error, Result};
 use nalgebra::DMatrix;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 /// What the policy is given at one control step.
 pub struct PlanRequest<'a> {
@@ -98,8 +98,15 @@ pub struct Plan {
     pub moments: Vec<DMatrix<f64>>,
     /// Wall-clock time of the whole plan (ms).
     pub plan_time_ms: f64,
-    /// Candidates ruled out by a numerical failure of their solve, with the reason.
+    /// Candidates ruled out by a numerical failure of their solve, or not optimised because
+    /// the time budget was spent, with the reason.
     pub failures: Vec<String>,
+    /// The plan's time budget (ms): from its start to its deadline; `None` without one.
+    pub time_budget_ms: Option<f64>,
+    /// How far past its deadline the plan returned (ms; 0 when on time or without a deadline).
+    /// The planner stops solving ahead of the deadline by a reserve for the work after a
+    /// solve, so a positive value is scheduling jitter or a reserve estimate that was short.
+    pub budget_overrun_ms: f64,
 }
 
 impl Plan {
@@ -134,7 +141,13 @@ struct Optimised {
     moments: Vec<Vec<DMatrix<f64>>>,
     failures: Vec<String>,
     last_error: Option<Error>,
+    /// Whether the time budget cut a solve short or left a candidate out.
+    out_of_time: bool,
 }
+
+/// Reserve kept between a solve's deadline and the plan's for the work after each solve
+/// (polish, evaluation, dense check), at least this fraction of the budget.
+const RESERVE_FRACTION: f64 = 0.05;
 
 /// The planner: settings, reusable workspace and solver, and the warm start.
 pub struct Planner {
@@ -146,6 +159,8 @@ pub struct Planner {
     warm: Option<PreviousPlan>,
     /// Plans since the straight line was last optimised next to a warm start.
     since_straight: usize,
+    /// Recent time of the work after a solve (the deadline reserve).
+    finish_time: Duration,
 }
 
 fn rows(flat: &[f64], width: usize) -> Vec<Vec<f64>> {
@@ -161,6 +176,7 @@ impl Planner {
             solver: None,
             warm: None,
             since_straight: 0,
+            finish_time: Duration::ZERO,
         }
     }
 
@@ -177,15 +193,55 @@ impl Planner {
     /// collision-free plan that reaches the goal. A candidate of a different homotopy class
     /// than the warm start wins only if its cost is below `hysteresis ×` the warm start's.
     ///
+    /// With `settings.time_budget_ms` the plan is anytime ([`Self::plan_until`], the deadline
+    /// counted from this call).
+    ///
     /// # Errors
     /// [`Error::GoalUnreachable`] if the goal is farther than `K·dt·v_max`;
     /// [`Error::InvalidInput`] on inconsistent inputs; solver failures.
     pub fn plan(&mut self, req: &PlanRequest) -> Result<Plan> {
         let start = Instant::now();
+        let deadline = self
+            .settings
+            .time_budget_ms
+            .map(|ms| start + Duration::from_secs_f64(ms.max(0.0) / 1e3));
+        self.plan_until(req, deadline)
+    }
+
+    /// [`Self::plan`] with an explicit wall-clock `deadline` (e.g. counted from the start of
+    /// the control period, before estimation and homotopy exploration), `None` for none.
+    ///
+    /// Anytime: the candidates are optimised in order (the warm start first) and each solve
+    /// stops at the deadline minus a reserve for the work after it (the recent time of such
+    /// work, between 5 % and 50 % of the budget) with its last accepted iterate, which is then polished
+    /// and checked like any other; candidates not started in time are left out (listed in
+    /// `failures`). A plan is never returned unchecked: when no candidate is acceptable and
+    /// time ran out, the previous plan shifted by one step is returned if it is still
+    /// collision-free ([`PlanStatus::WarmStartTail`]), else the usual
+    /// [`PlanStatus::NoCollisionFreePlan`] / [`PlanStatus::GoalNotReached`]. The first
+    /// candidate always runs (with an expired deadline its solve stops at once).
+    ///
+    /// # Errors
+    /// As [`Self::plan`].
+    pub fn plan_until(&mut self, req: &PlanRequest, deadline: Option<Instant>) -> Result<Plan> {
+        let start = Instant::now();
         let (guesses, conditional_straight) = self.initial_guesses(req);
+        let tail = guesses
+            .first()
+            .filter(|g| g.label == CandidateLabel::WarmStart)
+            .map(|g| g.start.clone());
         // One spatial index per plan, shared by every candidate.
         let index = (!req.obstacles.is_empty())
             .then(|| ObstacleIndex::new(req.obstacles, &self.settings.barrier));
+        let reserve = deadline.map(|d| {
+            let budget = d.saturating_duration_since(start);
+            self.finish_time
+                .max(budget.mul_f64(RESERVE_FRACTION))
+                .min(budget / 2)
+        });
+        let solve_deadline = deadline
+            .zip(reserve)
+            .map(|(d, r)| d.checked_sub(r).unwrap_or(d));
         let mut done = Optimised::default();
         for guess in guesses {
             if conditional_straight && guess.label == CandidateLabel::Straight {
@@ -199,28 +255,106 @@ impl Planner {
                 }
                 self.since_straight = 0;
             }
-            self.optimise(req, index.as_ref(), guess, &mut done)?;
+            let started = !done.candidates.is_empty() || !done.failures.is_empty();
+            if started && solve_deadline.is_some_and(|d| Instant::now() >= d) {
+                done.out_of_time = true;
+                done.failures.push(format!(
+                    "candidate {}: not optimised, the time budget was spent",
+                    guess.label
+                ));
+                continue;
+            }
+            self.optimise(req, index.as_ref(), guess, solve_deadline, &mut done)?;
         }
-        if done.candidates.is_empty() {
-            return Err(done
-                .last_error
-                .unwrap_or_else(|| Error::Solver("no candidate to optimise".into())));
-        }
-        let (chosen, status) = self.choose(req, &done.candidates);
+        let (chosen, status) = match self.choose(req, &done.candidates) {
+            Some((c, s)) if s.is_usable() || !done.out_of_time => (c, s),
+            fallback => match tail
+                .filter(|_| done.out_of_time)
+                .and_then(|t| self.tail(req, index.as_ref(), t, &mut done))
+            {
+                Some(c) => (c, PlanStatus::WarmStartTail),
+                None => match fallback {
+                    Some(cs) => cs,
+                    None => {
+                        return Err(done
+                            .last_error
+                            .unwrap_or_else(|| Error::Solver("no candidate to optimise".into())))
+                    }
+                },
+            },
+        };
         let win = &done.candidates[chosen];
         self.warm = Some(PreviousPlan {
             controls: win.controls.concat(),
             multipliers: win.solve.multipliers.clone(),
             signature: win.signature.clone(),
         });
+        let finished = Instant::now();
         Ok(Plan {
             status,
             chosen,
             moments: done.moments.swap_remove(chosen),
             candidates: done.candidates,
-            plan_time_ms: start.elapsed().as_secs_f64() * 1e3,
+            plan_time_ms: (finished - start).as_secs_f64() * 1e3,
             failures: done.failures,
+            time_budget_ms: deadline
+                .map(|d| d.saturating_duration_since(start).as_secs_f64() * 1e3),
+            budget_overrun_ms: deadline.map_or(0.0, |d| {
+                finished.saturating_duration_since(d).as_secs_f64() * 1e3
+            }),
         })
+    }
+
+    /// The previous plan shifted by one step, as a candidate, if it is collision-free against
+    /// the current ellipses (its index in `done`); `None` otherwise.
+    fn tail(
+        &mut self,
+        req: &PlanRequest,
+        index: Option<&ObstacleIndex>,
+        start: Start,
+        done: &mut Optimised,
+    ) -> Option<usize> {
+        let (nx, nu) = (req.model.state_dim(), req.model.control_dim());
+        let problem = req.problem(&self.settings, index, &start.controls).ok()?;
+        let ws = Workspace::reuse(&mut self.ws, &problem);
+        let cost = evaluate(&problem, &start.controls, ws, None);
+        if !cost.total.is_finite() || problem.trajectory_enters_obstacle(&ws.xs) {
+            return None;
+        }
+        let trajectory = rows(&ws.xs, nx);
+        let mut resid = vec![0.0; req.goal.len()];
+        terminal_from_last_rollout(&problem, ws, &mut resid);
+        let sat = req.model.saturation();
+        let controls = rows(&start.controls, nu);
+        let report = SolveReport {
+            status: PlanStatus::WarmStartTail,
+            method: self.settings.solver.method,
+            newton_iterations_before_fallback: 0,
+            outer_iterations: 0,
+            inner_iterations: 0,
+            evaluations: 1,
+            solve_time_ms: 0.0,
+            multipliers: start.multipliers,
+            terminal_residual: resid.iter().map(|v| v * v).sum::<f64>().sqrt(),
+            max_saturation_violation: controls
+                .iter()
+                .map(|c| sat.violation(c))
+                .fold(0.0, f64::max),
+        };
+        done.candidates.push(Candidate {
+            label: CandidateLabel::WarmStartTail,
+            signature: None,
+            initial_controls: controls.clone(),
+            initial_trajectory: trajectory.clone(),
+            initial_cost: cost,
+            controls,
+            trajectory,
+            cost,
+            solve: report,
+            enters_obstacle: false,
+        });
+        done.moments.push(problem.moments);
+        Some(done.candidates.len() - 1)
     }
 
     /// The initial guesses of a plan: the warm start (shifted previous plan) if there is one,
@@ -284,6 +418,7 @@ impl Planner {
         req: &PlanRequest,
         index: Option<&ObstacleIndex>,
         guess: InitialGuess,
+        deadline: Option<Instant>,
         done: &mut Optimised,
     ) -> Result<()> {
         let (nx, nu) = (req.model.state_dim(), req.model.control_dim());
@@ -310,7 +445,7 @@ impl Planner {
         };
         // A numerical failure of one candidate (e.g. a non-finite barrier gradient where a
         // rollout meets an axis point) rules that candidate out, not the plan.
-        let report = match solver.solve(&problem, &mut start, None) {
+        let report = match solver.solve(&problem, &mut start, deadline) {
             Ok(r) => r,
             Err(e @ (Error::NonFinite { .. } | Error::Solver(_))) => {
                 done.failures.push(format!("candidate {label}: {e}"));
@@ -319,6 +454,8 @@ impl Planner {
             }
             Err(e) => return Err(e),
         };
+        let solved = Instant::now();
+        done.out_of_time |= report.status == PlanStatus::TimeLimit;
         let u = &start.controls;
         let cost = evaluate(&problem, u, ws, None);
         if !cost.total.is_finite() {
@@ -346,13 +483,19 @@ impl Planner {
             enters_obstacle: enters,
         });
         done.moments.push(problem.moments);
+        // The reserve follows the recent finishing times (halved each candidate, so one slow
+        // pass, e.g. preempted, does not shorten every later solve).
+        self.finish_time = solved.elapsed().max(self.finish_time / 2);
         Ok(())
     }
 
     /// The winner and the plan's status: by the class of each optimised trajectory about the
     /// obstacle centres, [`select`]; when no candidate is acceptable, the cheapest anyway with
-    /// a status that says it must not be used blindly.
-    fn choose(&self, req: &PlanRequest, candidates: &[Candidate]) -> (usize, PlanStatus) {
+    /// a status that says it must not be used blindly. `None` without candidates.
+    fn choose(&self, req: &PlanRequest, candidates: &[Candidate]) -> Option<(usize, PlanStatus)> {
+        if candidates.is_empty() {
+            return None;
+        }
         let s = &self.settings;
         let centres: Vec<[f64; 2]> = req
             .obstacles
@@ -371,22 +514,24 @@ impl Planner {
                 super::homotopy::winding_angles(&pts, &centres)
             })
             .collect();
-        match select(candidates, &classes, s.hysteresis, s.goal_tolerance) {
-            Some(b) => (b, candidates[b].solve.status),
-            None => {
-                let b = candidates
-                    .iter()
-                    .enumerate()
-                    .min_by(|a, b| a.1.cost.total.total_cmp(&b.1.cost.total))
-                    .map_or(0, |(i, _)| i);
-                let st = if candidates.iter().all(|c| c.enters_obstacle) {
-                    PlanStatus::NoCollisionFreePlan
-                } else {
-                    PlanStatus::GoalNotReached
-                };
-                (b, st)
-            }
-        }
+        Some(
+            match select(candidates, &classes, s.hysteresis, s.goal_tolerance) {
+                Some(b) => (b, candidates[b].solve.status),
+                None => {
+                    let b = candidates
+                        .iter()
+                        .enumerate()
+                        .min_by(|a, b| a.1.cost.total.total_cmp(&b.1.cost.total))
+                        .map_or(0, |(i, _)| i);
+                    let st = if candidates.iter().all(|c| c.enters_obstacle) {
+                        PlanStatus::NoCollisionFreePlan
+                    } else {
+                        PlanStatus::GoalNotReached
+                    };
+                    (b, st)
+                }
+            },
+        )
     }
 }
 
@@ -658,6 +803,109 @@ mod tests {
         );
         assert!(b.solve.max_saturation_violation < 1e-12);
         assert!(b.cost.total < b.initial_cost.total);
+    }
+
+    /// A spent budget: the first candidate still runs (its solve stops at once and the
+    /// polished guess is checked like any plan), the others are left out and listed, and the
+    /// plan says time ran out and by how much it overran.
+    #[test]
+    fn an_expired_budget_gives_a_checked_plan_and_skips_the_rest() {
+        let model = Holonomic2d {
+            process_noise: [0.01; 2],
+            u_max: 1.0,
+        };
+        let sens = sensor(None);
+        let s0 = DMatrix::identity(2, 2) * 0.02;
+        let balls = [BodyBall {
+            offset: 0.0,
+            radius: 0.0,
+        }];
+        let paths = [
+            InitialPath {
+                points: vec![[0.0, 0.0], [1.0, 1.8], [2.0, 2.0]],
+                signature: None,
+            },
+            InitialPath {
+                points: vec![[0.0, 0.0], [1.8, 0.4], [2.0, 2.0]],
+                signature: None,
+            },
+        ];
+        let req = PlanRequest {
+            model: &model,
+            sensor: &sens,
+            dt: 0.1,
+            horizon: 40,
+            x_hat: &[0.0, 0.0],
+            s0: &s0,
+            goal: &[2.0, 2.0],
+            balls: &balls,
+            obstacles: &[],
+            paths: &paths,
+        };
+        let mut settings = PlannerSettings::new(2);
+        settings.time_budget_ms = Some(1e-6);
+        let plan = Planner::new(settings).plan(&req).unwrap();
+        assert_eq!(plan.candidates.len(), 1);
+        assert_eq!(plan.candidates[0].solve.inner_iterations, 0);
+        assert_eq!(plan.status, PlanStatus::TimeLimit);
+        assert!(plan.best().solve.terminal_residual <= 1e-6);
+        assert_eq!(plan.failures.len(), 1, "{:?}", plan.failures);
+        assert!(plan.failures[0].contains("class_1: not optimised"));
+        assert!(plan.time_budget_ms.is_some_and(|b| b < 1e-3));
+        assert!(plan.budget_overrun_ms > 0.0);
+        // Without a budget the same request converges and reports none.
+        let plan = Planner::new(PlannerSettings::new(2)).plan(&req).unwrap();
+        assert_eq!(plan.status, PlanStatus::Converged);
+        assert_eq!((plan.time_budget_ms, plan.budget_overrun_ms), (None, 0.0));
+    }
+
+    /// When time runs out and no candidate is acceptable, the previous plan shifted by one
+    /// step is returned, checked, with its own label and status; it is not used when time did
+    /// not run out.
+    #[test]
+    fn out_of_time_without_an_acceptable_candidate_returns_the_warm_start_tail() {
+        let model = Holonomic2d {
+            process_noise: [0.01; 2],
+            u_max: 1.0,
+        };
+        let sens = sensor(None);
+        let s0 = DMatrix::identity(2, 2) * 0.02;
+        let balls = [BodyBall {
+            offset: 0.0,
+            radius: 0.0,
+        }];
+        let mk = |x: &'static [f64], k| PlanRequest {
+            model: &model,
+            sensor: &sens,
+            dt: 0.1,
+            horizon: k,
+            x_hat: x,
+            s0: &s0,
+            goal: &[2.0, 2.0],
+            balls: &balls,
+            obstacles: &[],
+            paths: &[],
+        };
+        let mut planner = Planner::new(PlannerSettings::new(2));
+        let first = planner.plan(&mk(&[0.0, 0.0], 40)).unwrap();
+        let x1: &'static [f64] = Box::leak(first.best().trajectory[1].clone().into_boxed_slice());
+        // No candidate can meet a zero goal tolerance exactly: without a budget that is
+        // goal_not_reached, with a spent one the tail.
+        let mut strict = planner.settings.clone();
+        strict.goal_tolerance = 0.0;
+        let mut no_budget = Planner::new(strict.clone());
+        no_budget.plan(&mk(&[0.0, 0.0], 40)).unwrap();
+        let p = no_budget.plan(&mk(x1, 39)).unwrap();
+        assert_eq!(p.status, PlanStatus::GoalNotReached);
+        strict.time_budget_ms = Some(1e-6);
+        planner.settings = strict;
+        let p = planner.plan(&mk(x1, 39)).unwrap();
+        assert_eq!(p.status, PlanStatus::WarmStartTail);
+        assert_eq!(p.best().label, CandidateLabel::WarmStartTail);
+        let shifted: Vec<Vec<f64>> = first.best().controls[1..].to_vec();
+        assert_eq!(p.best().controls, shifted);
+        assert!(!p.best().enters_obstacle);
+        assert_eq!(p.first_control(), &first.best().controls[1][..]);
     }
 
     #[test]

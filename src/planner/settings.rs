@@ -114,7 +114,16 @@ pub struct PlannerSettings {
     /// In the closed loop, switching to another homotopy class needs its cost to be below
     /// `hysteresis × cost of the current class` (≤ 1).
     pub hysteresis: f64,
+    /// Wall-clock budget of one plan (ms), `None` for none. When it runs out the planner
+    /// returns what it has, checked: the best collision-free iterate reaching the goal
+    /// ([`super::PlanStatus::TimeLimit`]), else the previous plan shifted by one step if it is
+    /// still collision-free ([`super::PlanStatus::WarmStartTail`]). Scenario files default to
+    /// [`TIME_BUDGET_FRACTION`] of the control period; [`PlannerSettings::new`] sets none.
+    pub time_budget_ms: Option<f64>,
 }
+
+/// Default plan budget of a scenario as a fraction of its control period `dt`.
+pub const TIME_BUDGET_FRACTION: f64 = 0.25;
 
 impl PlannerSettings {
     /// Defaults for a model with `nu` controls.
@@ -131,6 +140,7 @@ impl PlannerSettings {
             homotopy_classes: 3,
             homotopy_every: 10,
             hysteresis: 0.9,
+            time_budget_ms: None,
         }
     }
 

@@ -1,8 +1,8 @@
 //! How a solve and a plan ended: one status type for both.
 
 /// Outcome of a solve ([`super::Solver`]) and of a plan ([`super::Planner::plan`]). A solve
-/// ends with one of the first five; a plan carries its winner's, or one of the last two when
-/// no candidate is acceptable.
+/// ends with one of the first five; a plan carries its winner's, or one of the last three
+/// when no candidate is acceptable.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum PlanStatus {
@@ -21,6 +21,10 @@ pub enum PlanStatus {
     /// the goal enters an ellipse); as a plan status, the plan still reaches the goal and is
     /// collision-free (as above otherwise).
     NoAcceptableStep,
+    /// The time budget ran out before any candidate gave a usable plan, and the previous plan
+    /// shifted by one step (not optimised again) is returned: it is still collision-free
+    /// against the current ellipses; its terminal residual is reported.
+    WarmStartTail,
     /// Every candidate's optimised plan enters an obstacle ellipse.
     NoCollisionFreePlan,
     /// The best plan misses the goal by more than the goal tolerance.

@@ -363,6 +363,8 @@ pub struct PlannerSpec {
     pub hysteresis: Option<f64>,
     /// Terminal tolerance.
     pub goal_tolerance: Option<f64>,
+    /// Wall-clock budget of one plan (ms); `inf` for none. Default: a quarter of `dt`.
+    pub time_budget_ms: Option<f64>,
     /// Barrier constants.
     pub barrier: Option<BarrierSpec>,
     /// Solver settings.

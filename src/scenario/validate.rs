@@ -583,6 +583,17 @@ pub fn validate(spec: &ScenarioSpec, file: &Path) -> Result<Scenario> {
     if let Some(t) = p.goal_tolerance {
         planner.goal_tolerance = c.positive("planner.goal_tolerance", t)?;
     }
+    planner.time_budget_ms = match p.time_budget_ms {
+        Some(b) if b == f64::INFINITY => None,
+        Some(b) if b.is_nan() || b <= 0.0 => {
+            return c.fail(
+                "planner.time_budget_ms",
+                format!("must be positive (or inf for none), got {b}"),
+            );
+        }
+        Some(b) => Some(b),
+        None => Some(crate::planner::TIME_BUDGET_FRACTION * dt * 1e3),
+    };
     let bs = p.barrier.clone().unwrap_or_default();
     let d = BarrierSettings::default();
     planner.barrier = BarrierSettings {

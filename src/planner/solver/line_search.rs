@@ -12,6 +12,7 @@
 use super::newton::NewtonWorkspace;
 use crate::planner::derivatives::stage_derivatives;
 use crate::planner::problem::{terminal_from_last_rollout, Problem, Workspace};
+use std::time::Instant;
 
 /// Armijo constant.
 const ARMIJO: f64 = 1e-4;
@@ -34,11 +35,15 @@ pub(super) enum Search {
     /// No trial down to [`MIN_STEP`] was acceptable (the trials overwrote the rollout in
     /// `ws`).
     NoDecrease,
+    /// The deadline passed before a trial was accepted (the iterate is unchanged; the trials
+    /// may have overwritten the rollout in `ws`).
+    OutOfTime,
 }
 
 /// Searches along the Newton step `nw.riccati.step` from `u` for the barrier parameter `mu`:
 /// dual step, fraction to the boundary with `tau`, penalty update `ρ ← max(ρ, 2‖ν‖∞)` (kept
-/// even if the search fails) and backtracking. `evaluations` counts the trials.
+/// even if the search fails) and backtracking, no trial started past `deadline`.
+/// `evaluations` counts the trials.
 #[allow(clippy::too_many_arguments)]
 pub(super) fn search(
     p: &Problem,
@@ -50,6 +55,7 @@ pub(super) fn search(
     rho: &mut f64,
     j_cost: f64,
     guard: bool,
+    deadline: Option<Instant>,
     evaluations: &mut usize,
 ) -> Search {
     let (nu, k, mc) = (nw.nu, nw.horizon, nw.mc);
@@ -114,6 +120,9 @@ pub(super) fn search(
     }
     let mut alpha = alpha_max;
     while alpha >= MIN_STEP {
+        if deadline.is_some_and(|d| Instant::now() > d) {
+            return Search::OutOfTime;
+        }
         for ((x, u), d) in nw.trial.iter_mut().zip(u).zip(&nw.riccati.step) {
             *x = u + alpha * d;
         }

@@ -279,8 +279,11 @@ fn initialise(
 }
 
 /// Runs the interior-point Newton method from `u` (overwritten). `y0` seeds the terminal
-/// multipliers of the first optimality test; the solve stops at its iteration limit or, at
-/// the start of an iteration, past `deadline`.
+/// multipliers of the first optimality test. The solve stops at its iteration limit, or with
+/// [`PlanStatus::TimeLimit`] at `deadline`: no iteration starts when the longest one so far
+/// would end past it, and one that is still searching for a step at the deadline is
+/// abandoned (the iterate only changes when a step is accepted, so the returned iterate is
+/// the last accepted one: strictly feasible, and collision-free when the guard is on).
 ///
 /// # Errors
 /// [`Error::NonFinite`] when the cost or its derivatives are not finite at an accepted
@@ -307,8 +310,10 @@ pub(crate) fn solve_newton(
     };
     let mut st = initialise(p, u, y0, settings, nw, ws)?;
     out.guarded = st.guard;
+    let mut longest = Duration::ZERO;
     for _ in 0..settings.max_newton_iterations {
-        if deadline.is_some_and(|d| Instant::now() > d) {
+        let began = Instant::now();
+        if deadline.is_some_and(|d| began + longest > d) {
             out.status = PlanStatus::TimeLimit;
             break;
         }
@@ -341,10 +346,18 @@ pub(crate) fn solve_newton(
                 break;
             }
         }
-        if !step(p, u, nw, ws, &mut st, &mut out.evaluations) {
-            out.status = PlanStatus::NoAcceptableStep;
-            break;
+        match step(p, u, nw, ws, &mut st, deadline, &mut out.evaluations) {
+            Stepped::Accepted => {}
+            Stepped::NoAcceptableStep => {
+                out.status = PlanStatus::NoAcceptableStep;
+                break;
+            }
+            Stepped::OutOfTime => {
+                out.status = PlanStatus::TimeLimit;
+                break;
+            }
         }
+        longest = longest.max(began.elapsed());
         out.iterations += 1;
         if st.stall_run >= STALL_ITERATIONS {
             out.status = PlanStatus::Stalled;
@@ -356,21 +369,35 @@ pub(crate) fn solve_newton(
     Ok(out)
 }
 
+/// How one Newton step ended.
+enum Stepped {
+    /// A step was accepted: `u` and the state moved.
+    Accepted,
+    /// No shift up to `REG_MAX` gave an acceptable step.
+    NoAcceptableStep,
+    /// The deadline passed first (`u` unchanged).
+    OutOfTime,
+}
+
 /// One Newton step with inertia correction (Levenberg–Marquardt on the controls): Riccati
 /// step, line search, and on acceptance the update of `u`, slacks, multipliers and the
-/// stall counter. `false` when no shift up to `REG_MAX` gives an acceptable step.
+/// stall counter.
 fn step(
     p: &Problem,
     u: &mut [f64],
     nw: &mut NewtonWorkspace,
     ws: &mut Workspace,
     st: &mut Progress,
+    deadline: Option<Instant>,
     evaluations: &mut usize,
-) -> bool {
+) -> Stepped {
     let mu = st.mu;
     let tau = TAU_MIN.max(1.0 - mu);
     let mut reg = 0.0;
     while reg <= REG_MAX {
+        if deadline.is_some_and(|d| Instant::now() > d) {
+            return Stepped::OutOfTime;
+        }
         let qp = StageQp {
             u,
             ws,
@@ -397,6 +424,7 @@ fn step(
             &mut st.rho,
             st.j_cost,
             st.guard,
+            deadline,
             evaluations,
         );
         match found {
@@ -417,8 +445,9 @@ fn step(
                 };
                 accept(u, nw, st, alpha, alpha_z);
                 st.reg_last = reg;
-                return true;
+                return Stepped::Accepted;
             }
+            Search::OutOfTime => return Stepped::OutOfTime,
             Search::NotDescent => {}
             Search::NoDecrease => {
                 // Restore the Jacobians of the current iterate for the regularised retry.
@@ -428,7 +457,7 @@ fn step(
         }
         reg = next_reg(reg, st.reg_last);
     }
-    false
+    Stepped::NoAcceptableStep
 }
 
 /// Moves to the accepted trial: controls, stage derivatives, residual, cost and slacks from

@@ -1,0 +1,124 @@
+#!/usr/bin/env python3
+"""Replan statistics of the shipped scenarios (docs/performance.md, "Replans").
+
+Runs `slap run SCENARIO --seed S` for every `scenarios/*.toml` and seeds 1..N, reads each
+run.json and aggregates, per scenario, every planned step (the first plan included):
+wall-clock plan time (median, p95 nearest rank, max, first plan's max), Newton iterations of
+the chosen candidate (mean, p95, max, total), plan statuses, budget overruns (when run.json
+records them: a step's `plan.budget_overrun_ms` > 0), successes and collisions.
+
+Usage: scripts/replans.py [--seeds N] [--bin target/release/slap] [--json OUT] [--markdown]
+"""
+import argparse
+import glob
+import json
+import math
+import os
+import subprocess
+import sys
+import tempfile
+
+
+def nearest_rank(sorted_values, q):
+    if not sorted_values:
+        return float("nan")
+    rank = min(len(sorted_values), max(1, math.ceil(q * len(sorted_values))))
+    return sorted_values[rank - 1]
+
+
+def median(sorted_values):
+    n = len(sorted_values)
+    if n == 0:
+        return float("nan")
+    return sorted_values[n // 2] if n % 2 else 0.5 * (sorted_values[n // 2 - 1] + sorted_values[n // 2])
+
+
+def scenario_stats(binary, path, seeds, tmp):
+    name = os.path.splitext(os.path.basename(path))[0]
+    times, firsts, iters, statuses = [], [], [], {}
+    overruns, over_by, successes, collisions, runs = 0, [], 0, 0, 0
+    for seed in range(1, seeds + 1):
+        out = os.path.join(tmp, f"{name}-{seed}")
+        subprocess.run([binary, "run", path, "--seed", str(seed), "--out", out, "--force"],
+                       check=True, stdout=subprocess.DEVNULL)
+        with open(os.path.join(out, "run.json")) as f:
+            run = json.load(f)
+        runs += 1
+        successes += bool(run["summary"]["success"])
+        collisions += run["summary"]["collisions"]
+        first = True
+        for step in run["steps"]:
+            plan = step.get("plan")
+            if not plan:
+                continue
+            times.append(plan["plan_time_ms"])
+            if first:
+                firsts.append(plan["plan_time_ms"])
+                first = False
+            if plan.get("iterations") is not None:
+                iters.append(plan["iterations"])
+            statuses[plan["status"]] = statuses.get(plan["status"], 0) + 1
+            over = plan.get("budget_overrun_ms")
+            if over is not None and over > 0:
+                overruns += 1
+                over_by.append(over)
+    times.sort()
+    iters_sorted = sorted(iters)
+    return {
+        "scenario": name,
+        "runs": runs,
+        "successes": successes,
+        "collisions": collisions,
+        "plans": len(times),
+        "plan_ms_median": median(times),
+        "plan_ms_p95": nearest_rank(times, 0.95),
+        "plan_ms_max": times[-1] if times else float("nan"),
+        "first_plan_ms_max": max(firsts) if firsts else float("nan"),
+        "iterations_mean": sum(iters) / len(iters) if iters else float("nan"),
+        "iterations_p95": nearest_rank(iters_sorted, 0.95),
+        "iterations_max": iters_sorted[-1] if iters_sorted else 0,
+        "iterations_total": sum(iters),
+        "statuses": statuses,
+        "budget_overruns": overruns,
+        "budget_overrun_ms_max": max(over_by) if over_by else 0.0,
+    }
+
+
+def markdown(rows):
+    head = ("| scenario | runs (success, collisions) | plans | plan median [ms] | p95 [ms] | max [ms] "
+            "| first plan max [ms] | iterations mean / p95 / max (total) | budget overruns | statuses |")
+    lines = [head, "|---|---|---:|---:|---:|---:|---:|---|---:|---|"]
+    for r in rows:
+        st = ", ".join(f"{k} {v}" for k, v in sorted(r["statuses"].items()))
+        lines.append(
+            f"| {r['scenario']} | {r['runs']} ({r['successes']}, {r['collisions']}) | {r['plans']} "
+            f"| {r['plan_ms_median']:.2f} | {r['plan_ms_p95']:.2f} | {r['plan_ms_max']:.1f} "
+            f"| {r['first_plan_ms_max']:.1f} "
+            f"| {r['iterations_mean']:.1f} / {r['iterations_p95']} / {r['iterations_max']} ({r['iterations_total']}) "
+            f"| {r['budget_overruns']} | {st} |")
+    return "\n".join(lines)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seeds", type=int, default=20)
+    ap.add_argument("--bin", default="target/release/slap")
+    ap.add_argument("--json")
+    ap.add_argument("--markdown", action="store_true")
+    ap.add_argument("scenarios", nargs="*")
+    a = ap.parse_args()
+    paths = a.scenarios or sorted(glob.glob("scenarios/*.toml"))
+    with tempfile.TemporaryDirectory() as tmp:
+        rows = [scenario_stats(a.bin, p, a.seeds, tmp) for p in paths]
+    if a.json:
+        with open(a.json, "w") as f:
+            json.dump(rows, f, indent=1)
+    if a.markdown:
+        print(markdown(rows))
+    else:
+        for r in rows:
+            print(json.dumps(r))
+
+
+if __name__ == "__main__":
+    sys.exit(main())
