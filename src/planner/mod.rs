@@ -1,21 +1,42 @@
 //! The planner (SPEC §3): the optimisation problem, its cost terms, the solver, the
 //! homotopy explorer and the policy that puts them together.
+//!
+//! One concept per file, the modules private, the items a library user needs re-exported here:
+//!
+//! - `problem.rs`: [`Problem`] `J(u)`, its rollout and exact adjoint gradient ([`evaluate`]),
+//!   the terminal constraint; `barrier.rs`: the obstacle barrier (OBF) and its line integral
+//!   ([`BarrierSettings`], [`BarrierEllipse`]); `obstacles.rs`: the ellipse frames a plan
+//!   shares and the dense collision check ([`Obstacles`]); `index.rs`: their spatial index
+//!   ([`ObstacleIndex`]); `derivatives.rs`: the second-order stage data for Newton.
+//! - `solver/`: the [`Solver`] trait, [`NewtonSolver`] (interior point, Riccati step) and
+//!   [`PanocSolver`].
+//! - `candidate.rs`: initial guesses and their labels ([`CandidateLabel`]), selection;
+//!   `plan.rs`: the policy [`Planner::plan`] on a [`PlanRequest`]; `status.rs`: how a solve
+//!   or a plan ended ([`PlanStatus`]); `settings.rs`: [`PlannerSettings`].
+//! - [`homotopy`]: visibility graph, winding-angle classes, Yen + dedupe.
 
-pub mod barrier;
+mod barrier;
+mod body;
+mod candidate;
+pub(crate) mod derivatives;
 pub mod homotopy;
-pub mod newton;
-pub mod plan;
-pub mod problem;
-pub mod settings;
-pub mod solver;
+mod index;
+mod obstacles;
+mod plan;
+mod problem;
+mod settings;
+mod solver;
+mod status;
 
 pub use barrier::{BarrierEllipse, BarrierSettings};
-pub use plan::{
-    candidate_paths, controls_along_path, select, Candidate, InitialPath, Plan, PlanRequest,
-    PlanStatus, Planner,
+pub use candidate::{candidate_paths, controls_along_path, Candidate, CandidateLabel, InitialPath};
+pub use index::ObstacleIndex;
+pub use obstacles::{Obstacles, CHECK_SUBSTEPS};
+pub use plan::{Plan, PlanRequest, Planner};
+pub(crate) use problem::terminal_from_last_rollout;
+pub use problem::{evaluate, BodyBall, CostBreakdown, Problem, Workspace};
+pub use settings::{
+    HorizonMode, PlannerSettings, SolverMethod, SolverSettings, TIME_BUDGET_FRACTION,
 };
-pub use problem::{
-    evaluate, stage_derivatives, BodyBall, CostBreakdown, Problem, StageDerivatives, Workspace,
-};
-pub use settings::{HorizonMode, PlannerSettings};
-pub use solver::{solve, SolveReport, SolveStatus, SolverCache, SolverMethod, SolverSettings};
+pub use solver::{solver_for, NewtonSolver, PanocSolver, SolveReport, Solver, Start};
+pub use status::PlanStatus;

@@ -242,6 +242,7 @@ impl PlannerSpec {
             homotopy_classes: None,
             hysteresis: None,
             goal_tolerance: None,
+            time_budget_ms: None,
             barrier: None,
             solver: None,
         }

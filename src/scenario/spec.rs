@@ -442,6 +442,8 @@ pub struct PlannerSpec {
     /// Terminal tolerance.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub goal_tolerance: Option<f64>,
+    /// Wall-clock budget of one plan (ms); `inf` for none. Default: a quarter of `dt`.
+    pub time_budget_ms: Option<f64>,
     /// Barrier constants.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub barrier: Option<BarrierSpec>,
@@ -473,6 +475,8 @@ pub struct BarrierSpec {
     /// Weight of the axis term.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub axis_weight: Option<f64>,
+    /// Reach of the axis term (m). Default: unbounded (the paper's `1/d²`).
+    pub reach: Option<f64>,
     /// Inflation polygon vertex count k (≥ 8).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub inflate_k: Option<usize>,

@@ -222,7 +222,7 @@ pub fn validate_with(spec: &ScenarioSpec, file: &Path, plugins: &Plugins) -> Res
     let belief = belief(&c, spec, &robot.start)?;
     let goal = goal(&c, &spec.goal, nx)?;
     let sensor = sensor(&c, spec, model, plugins)?;
-    let planner = planner(&c, &spec.planner, nu)?;
+    let planner = planner(&c, &spec.planner, nu, dt)?;
     reachable(
         &c,
         model,
@@ -990,7 +990,7 @@ fn custom_sensor(
 }
 
 /// `[planner]` with `[planner.barrier]` and `[planner.solver]`.
-fn planner(c: &Check, p: &PlannerSpec, nu: usize) -> Result<PlannerSettings> {
+fn planner(c: &Check, p: &PlannerSpec, nu: usize, dt: f64) -> Result<PlannerSettings> {
     let mut planner = PlannerSettings::new(nu);
     planner.horizon = c.count(
         "planner.horizon",
@@ -1043,6 +1043,17 @@ fn planner(c: &Check, p: &PlannerSpec, nu: usize) -> Result<PlannerSettings> {
     if let Some(t) = p.goal_tolerance {
         planner.goal_tolerance = c.positive("planner.goal_tolerance", t)?;
     }
+    planner.time_budget_ms = match p.time_budget_ms {
+        Some(b) if b == f64::INFINITY => None,
+        Some(b) if b.is_nan() || b <= 0.0 => {
+            return c.fail(
+                "planner.time_budget_ms",
+                format!("must be positive (or inf for none), got {b}"),
+            );
+        }
+        Some(b) => Some(b),
+        None => Some(crate::planner::TIME_BUDGET_FRACTION * dt * 1e3),
+    };
     planner.barrier = barrier(c, &p.barrier.clone().unwrap_or_default())?;
     planner.solver = solver(c, &p.solver.clone().unwrap_or_default())?;
     Ok(planner)
@@ -1080,6 +1091,10 @@ fn barrier(c: &Check, bs: &BarrierSpec) -> Result<BarrierSettings> {
             "planner.barrier.axis_weight",
             bs.axis_weight.unwrap_or(d.axis_weight),
         )?,
+        reach: match bs.reach {
+            Some(r) => Some(c.positive("planner.barrier.reach", r)?),
+            None => d.reach,
+        },
     })
 }
 
