@@ -55,7 +55,8 @@ enum Command {
         #[arg(long)]
         jobs: Option<usize>,
         /// Planner: `slap` (as the scenario says), `no-info` (information cost off),
-        /// `shortest-path` (visibility path, tracking controller) or `gaussian` (EKF belief).
+        /// `shortest-path` (visibility path, tracking controller), `gaussian` (EKF belief) or
+        /// `mode-aware` (per-mode information and disambiguation, `[modes]`).
         #[arg(long, default_value = "slap")]
         planner: PlannerChoice,
         /// Output directory (default: out/<scenario name>/mc-<planner>).

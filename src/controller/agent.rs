@@ -9,12 +9,19 @@ use super::Agent;
 use crate::belief::{inconsistency_chi2, UpdateOptions};
 use crate::geometry::Ellipse;
 use crate::model::{MotionModel, Sensor};
-use crate::planner::{candidate_paths, BarrierEllipse, PlanRequest, PlanStatus, Planner};
+use crate::planner::{
+    candidate_paths, disambiguation_waypoints, find_modes, BarrierEllipse, InitialPath, ModeAware,
+    PlanRequest, PlanStatus, Planner,
+};
 use crate::scenario::Scenario;
 use crate::world::{Measurement, Tracker};
 use crate::{Error, Result};
+use nalgebra::DMatrix;
 use rand_chacha::ChaCha8Rng;
 use std::sync::Arc;
+
+/// Disambiguation waypoints offered as candidates per plan ([`PolicyKind::ModeAware`]).
+const WAYPOINT_CANDIDATES: usize = 2;
 
 /// Consecutive steps whose plan failed numerically before the controller gives up.
 pub const MAX_CONSECUTIVE_PLANNER_FAILURES: usize = 5;
@@ -28,6 +35,10 @@ pub enum PolicyKind {
     /// Shortest visibility path and a lookahead tracking controller on the estimate
     /// (the `shortest-path` baseline).
     ShortestPath,
+    /// The paper's planner with the mode-aware information term on a multi-modal particle
+    /// belief ([`crate::planner::ModeAware`]: per-mode information and disambiguation, with
+    /// waypoint candidates); the paper's cost otherwise.
+    ModeAware,
 }
 
 /// A controller variant: the default is the paper's agent. The evaluation's baselines
@@ -237,6 +248,84 @@ impl Controller {
     }
 
     /// The paper's planner's decision at step `t`.
+    /// The mode-aware information term of the current belief and its within-mode second
+    /// moment, for the [`PolicyKind::ModeAware`] variant on a particle belief with at least
+    /// two modes (`belief.mode_radius` apart); `None` otherwise (the paper's cost).
+    fn mode_aware_term(&self, x_hat: &[f64]) -> Option<(ModeAware, DMatrix<f64>)> {
+        if self.variant.policy != PolicyKind::ModeAware {
+            return None;
+        }
+        let Belief::Particles { particles, .. } = &self.belief else {
+            return None;
+        };
+        let sc = &self.scenario;
+        let model = self.model.as_ref();
+        let modes = find_modes(particles, model, sc.belief.mode_radius);
+        if modes.modes.len() < 2 {
+            return None;
+        }
+        let lambda = sc.planner.info_weight;
+        let weight = if lambda > 0.0 {
+            sc.modes.disambiguation_weight / lambda
+        } else {
+            0.0
+        };
+        let term = ModeAware::new(self.sensor.clone(), &modes, x_hat, model, weight);
+        Some((term, modes.within))
+    }
+
+    /// Initial paths through the disambiguation waypoints ([`disambiguation_waypoints`]),
+    /// routed around the obstacles by the homotopy explorer (one class per leg), within the
+    /// reach of a `k`-step plan.
+    fn waypoint_paths(
+        &self,
+        term: &ModeAware,
+        x_hat: &[f64],
+        k: usize,
+        now: f64,
+    ) -> Vec<InitialPath> {
+        let sc = &self.scenario;
+        let goal = [sc.goal.state[0], sc.goal.state[1]];
+        let reach = self
+            .model
+            .max_planar_speed()
+            .map_or(f64::INFINITY, |v| v * sc.dt * k as f64);
+        let ellipses = if sc.world.is_dynamic() {
+            self.present_homotopy_ellipses(now)
+        } else {
+            sc.homotopy_ellipses.clone()
+        };
+        let leg = |a: [f64; 2], b: [f64; 2]| -> Option<Vec<[f64; 2]>> {
+            if ellipses.is_empty() {
+                return Some(vec![a, b]);
+            }
+            candidate_paths(a, b, &ellipses, 1)
+                .0
+                .into_iter()
+                .next()
+                .map(|p| p.points)
+        };
+        disambiguation_waypoints(
+            term,
+            x_hat,
+            goal,
+            sc.modes.waypoint_standoff,
+            0.9 * reach,
+            WAYPOINT_CANDIDATES,
+        )
+        .into_iter()
+        .filter_map(|w| {
+            let mut points = leg([x_hat[0], x_hat[1]], w)?;
+            let rest = leg(w, goal)?;
+            points.extend_from_slice(&rest[1..]);
+            Some(InitialPath {
+                points,
+                signature: None,
+            })
+        })
+        .collect()
+    }
+
     fn plan(&mut self, t: usize, now: f64, x_hat: &[f64], k: usize) -> Result<Decision> {
         let sc = Arc::clone(&self.scenario);
         let model = self.model.as_ref();
@@ -282,9 +371,20 @@ impl Controller {
         } else {
             vec![]
         };
+        let mut paths = paths;
+        let mode_aware = self.mode_aware_term(x_hat);
+        let (sensor, s0) = match mode_aware {
+            Some((term, within)) => {
+                if explore || t % sc.planner.homotopy_every.max(1) == 0 || self.last_failed {
+                    paths.extend(self.waypoint_paths(&term, x_hat, k, now));
+                }
+                (Arc::new(term) as Arc<dyn Sensor>, within)
+            }
+            None => (self.sensor.clone(), s0),
+        };
         let req = PlanRequest {
             model,
-            sensor: self.sensor.as_ref(),
+            sensor: sensor.as_ref(),
             dt: sc.dt,
             horizon: k,
             x_hat,

@@ -34,6 +34,10 @@ pub enum PlannerChoice {
     /// The scenario's planner on a single-Gaussian belief updated by an EKF
     /// ([`crate::belief::GaussianBelief`]).
     Gaussian,
+    /// The scenario's planner with the mode-aware information term
+    /// ([`crate::planner::ModeAware`], `[modes]`); the paper's cost when the belief has one
+    /// mode.
+    ModeAware,
 }
 
 impl PlannerChoice {
@@ -46,15 +50,25 @@ impl PlannerChoice {
         sc
     }
 
-    /// Every planner, in the order of `slap compare`'s default list.
+    /// `slap compare`'s default list: the paper's planner and its three baselines.
     pub const ALL: [PlannerChoice; 4] =
         [Self::Slap, Self::NoInfo, Self::ShortestPath, Self::Gaussian];
+
+    /// Every planner, the extensions included (what `--planner` accepts).
+    pub const KNOWN: [PlannerChoice; 5] = [
+        Self::Slap,
+        Self::NoInfo,
+        Self::ShortestPath,
+        Self::Gaussian,
+        Self::ModeAware,
+    ];
 
     /// The closed-loop variant (controller, belief) this planner runs.
     pub fn variant(self) -> Variant {
         Variant {
             policy: match self {
                 Self::ShortestPath => PolicyKind::ShortestPath,
+                Self::ModeAware => PolicyKind::ModeAware,
                 _ => PolicyKind::Planner,
             },
             belief: match self {
@@ -65,13 +79,14 @@ impl PlannerChoice {
     }
 
     /// The name used on the command line and in records (`slap`, `no-info`,
-    /// `shortest-path`, `gaussian`).
+    /// `shortest-path`, `gaussian`, `mode-aware`).
     pub fn name(self) -> &'static str {
         match self {
             Self::Slap => "slap",
             Self::NoInfo => "no-info",
             Self::ShortestPath => "shortest-path",
             Self::Gaussian => "gaussian",
+            Self::ModeAware => "mode-aware",
         }
     }
 }
@@ -85,11 +100,14 @@ impl std::fmt::Display for PlannerChoice {
 impl std::str::FromStr for PlannerChoice {
     type Err = String;
     fn from_str(s: &str) -> std::result::Result<Self, String> {
-        Self::ALL
+        Self::KNOWN
             .into_iter()
             .find(|p| p.name() == s)
             .ok_or_else(|| {
-                format!("unknown planner `{s}` (expected slap, no-info, shortest-path or gaussian)")
+                format!(
+                    "unknown planner `{s}` (expected slap, no-info, shortest-path, gaussian or \
+                     mode-aware)"
+                )
             })
     }
 }
@@ -875,7 +893,7 @@ mod tests {
 
     #[test]
     fn planner_names_round_trip() {
-        for p in PlannerChoice::ALL {
+        for p in PlannerChoice::KNOWN {
             assert_eq!(p.name().parse::<PlannerChoice>(), Ok(p));
             assert_eq!(
                 serde_json::to_string(&p).unwrap(),

@@ -95,7 +95,9 @@ impl ReadingKind {
     /// The bearing noise, if the readings have a bearing.
     pub fn bearing(&self) -> Option<NoiseGrowth> {
         match *self {
-            ReadingKind::RangeBearing { bearing, .. } | ReadingKind::Bearing { bearing } => Some(bearing),
+            ReadingKind::RangeBearing { bearing, .. } | ReadingKind::Bearing { bearing } => {
+                Some(bearing)
+            }
             ReadingKind::Range { .. } => None,
         }
     }
@@ -488,6 +490,223 @@ impl LandmarkSensor {
     }
 }
 
+/// The parts of a landmark sensor [`LandmarkView::discrepancy`] reads (shared by
+/// [`LandmarkSensor`] and [`super::RangeBearing`]).
+pub(crate) struct LandmarkView<'a> {
+    pub landmarks: &'a [Landmark],
+    pub readings: ReadingKind,
+    pub visibility: Visibility,
+    pub heading_index: Option<usize>,
+    pub labelled: bool,
+}
+
+/// Width of the logistic edge of the smooth visibility, as a fraction of `max_range`.
+const VISIBILITY_EDGE_RANGE: f64 = 0.1;
+/// Width of the logistic edge of the smooth field of view (rad).
+const VISIBILITY_EDGE_ANGLE: f64 = 0.1;
+
+/// One landmark's predicted reading at a state, with derivatives: `h` (its components),
+/// `dh[c][k] = ∂h_c/∂x_k`, the smooth visibility `v ∈ (0, 1]` and `∇v`.
+struct Predicted {
+    h: [f64; 2],
+    dh: [[f64; MAX_LANDMARK_SENSOR_STATE]; 2],
+    v: f64,
+    dv: [f64; MAX_LANDMARK_SENSOR_STATE],
+}
+
+fn logistic(z: f64) -> f64 {
+    1.0 / (1.0 + (-z).exp())
+}
+
+impl LandmarkView<'_> {
+    fn predict(&self, x: &[f64], j: usize) -> Predicted {
+        let n = x.len();
+        let l = self.landmarks[j].position;
+        let (dx, dy) = (l[0] - x[0], l[1] - x[1]);
+        let d = (dx * dx + dy * dy).sqrt().max(MIN_DISTANCE);
+        let th = self.heading_index.map_or(0.0, |h| x[h]);
+        let beta = wrap_angle(dy.atan2(dx) - th);
+        let mut dd = [0.0; MAX_LANDMARK_SENSOR_STATE];
+        let mut db = [0.0; MAX_LANDMARK_SENSOR_STATE];
+        dd[0] = -dx / d;
+        dd[1] = -dy / d;
+        db[0] = dy / (d * d);
+        db[1] = -dx / (d * d);
+        if let Some(h) = self.heading_index {
+            db[h] = -1.0;
+        }
+        let mut p = Predicted {
+            h: [0.0; 2],
+            dh: [[0.0; MAX_LANDMARK_SENSOR_STATE]; 2],
+            v: 1.0,
+            dv: [0.0; MAX_LANDMARK_SENSOR_STATE],
+        };
+        let mut c = 0;
+        if self.readings.range().is_some() {
+            p.h[c] = d;
+            p.dh[c] = dd;
+            c += 1;
+        }
+        if self.readings.bearing().is_some() {
+            p.h[c] = beta;
+            p.dh[c] = db;
+        }
+        // v = s((r − d)/w_r) · s((f/2 − |β|)/w_β), s the logistic function.
+        let (mut vr, mut dvr) = (1.0, [0.0; MAX_LANDMARK_SENSOR_STATE]);
+        if let Some(r) = self.visibility.max_range {
+            let w = VISIBILITY_EDGE_RANGE * r;
+            vr = logistic((r - d) / w);
+            for k in 0..n {
+                dvr[k] = vr * (1.0 - vr) * (-dd[k] / w);
+            }
+        }
+        let (mut vf, mut dvf) = (1.0, [0.0; MAX_LANDMARK_SENSOR_STATE]);
+        if let Some(f) = self.visibility.field_of_view {
+            let w = VISIBILITY_EDGE_ANGLE;
+            vf = logistic((0.5 * f - beta.abs()) / w);
+            for k in 0..n {
+                dvf[k] = vf * (1.0 - vf) * (-beta.signum() * db[k] / w);
+            }
+        }
+        p.v = vr * vf;
+        for k in 0..n {
+            p.dv[k] = dvr[k] * vf + vr * dvf[k];
+        }
+        p
+    }
+
+    /// Kernel widths `ℓ_c = 2 σ_c(d_ref)`, `d_ref = max_range / 2` (1 m without a limit).
+    fn widths(&self) -> [f64; 2] {
+        let d_ref = self.visibility.max_range.map_or(1.0, |r| 0.5 * r);
+        let mut w = [1.0; 2];
+        let mut c = 0;
+        if let Some(r) = self.readings.range() {
+            w[c] = 2.0 * r.std_at(d_ref);
+            c += 1;
+        }
+        if let Some(b) = self.readings.bearing() {
+            w[c] = 2.0 * b.std_at(d_ref);
+        }
+        w
+    }
+
+    /// `k(p, q) = exp(−½ Σ_c ((p_c ⊖ q_c)/ℓ_c)²)` and `∂k/∂p_c` (`∂k/∂q_c = −∂k/∂p_c`).
+    fn kernel(&self, p: &[f64; 2], q: &[f64; 2], w: &[f64; 2]) -> (f64, [f64; 2]) {
+        let per = self.readings.per_landmark();
+        let bearing_slot = self
+            .readings
+            .bearing()
+            .map(|_| self.readings.bearing_slot());
+        let mut e = [0.0; 2];
+        let mut q2 = 0.0;
+        for c in 0..per {
+            let diff = if Some(c) == bearing_slot {
+                wrap_angle(p[c] - q[c])
+            } else {
+                p[c] - q[c]
+            };
+            e[c] = diff / (w[c] * w[c]);
+            q2 += diff * diff / (w[c] * w[c]);
+        }
+        let k = (-0.5 * q2).exp();
+        (k, [-k * e[0], -k * e[1]])
+    }
+
+    /// `Δ(a, b) = ½ MMD²` of the predicted reading sets (docs/belief.md):
+    ///
+    /// ```text
+    /// unlabelled:  MMD² = Σ_{j,l} [ v_j^a v_l^a k(h_j^a, h_l^a) + v_j^b v_l^b k(h_j^b, h_l^b)
+    ///                              − 2 v_j^a v_l^b k(h_j^a, h_l^b) ]
+    /// labelled:    MMD² = Σ_j ω_j (2 − 2 k(h_j^a, h_j^b)),   ω_j = ½ (v_j^a + v_j^b)
+    /// ```
+    ///
+    /// with the smooth visibility `v` and the Gaussian kernel `k` of width `2σ(d_ref)`. For
+    /// readings that differ by `δ` standard deviations (`δ` small) `Δ ≈ δ²/8`, the
+    /// Bhattacharyya distance of two equal-variance Gaussian readings; a landmark seen from
+    /// one state only, or read completely differently, adds up to 1. The gradients are
+    /// exact and added into `grad_a`, `grad_b`.
+    pub(crate) fn discrepancy(
+        &self,
+        a: &[f64],
+        b: &[f64],
+        grad_a: Option<&mut [f64]>,
+        grad_b: Option<&mut [f64]>,
+    ) -> f64 {
+        let n = a.len();
+        let nl = self.landmarks.len();
+        let per = self.readings.per_landmark();
+        let w = self.widths();
+        let pa: Vec<Predicted> = (0..nl).map(|j| self.predict(a, j)).collect();
+        let pb: Vec<Predicted> = (0..nl).map(|j| self.predict(b, j)).collect();
+        let mut ga = [0.0; MAX_LANDMARK_SENSOR_STATE];
+        let mut gb = [0.0; MAX_LANDMARK_SENSOR_STATE];
+        let mut mmd = 0.0;
+        // One kernel term c·v_p v_q k(h_p, h_q) with its gradient into gp (state of p) and
+        // gq (state of q); p and q may be the same state (then both go into one gradient).
+        let mut term = |c: f64, p: &Predicted, q: &Predicted, gp: &mut [f64], gq: &mut [f64]| {
+            let (k, dk) = self.kernel(&p.h, &q.h, &w);
+            mmd += c * p.v * q.v * k;
+            for i in 0..n {
+                let dhp: f64 = (0..per).map(|cc| dk[cc] * p.dh[cc][i]).sum();
+                let dhq: f64 = (0..per).map(|cc| -dk[cc] * q.dh[cc][i]).sum();
+                gp[i] += c * (p.dv[i] * q.v * k + p.v * q.v * dhp);
+                gq[i] += c * (p.v * q.dv[i] * k + p.v * q.v * dhq);
+            }
+        };
+        if self.labelled {
+            for j in 0..nl {
+                let (p, q) = (&pa[j], &pb[j]);
+                let (k, dk) = self.kernel(&p.h, &q.h, &w);
+                let omega = 0.5 * (p.v + q.v);
+                mmd += omega * (2.0 - 2.0 * k);
+                for i in 0..n {
+                    let dhp: f64 = (0..per).map(|cc| dk[cc] * p.dh[cc][i]).sum();
+                    let dhq: f64 = (0..per).map(|cc| -dk[cc] * q.dh[cc][i]).sum();
+                    ga[i] += 0.5 * p.dv[i] * (2.0 - 2.0 * k) - 2.0 * omega * dhp;
+                    gb[i] += 0.5 * q.dv[i] * (2.0 - 2.0 * k) - 2.0 * omega * dhq;
+                }
+            }
+        } else {
+            for j in 0..nl {
+                for l in 0..nl {
+                    let (mut g1, mut g2) = (
+                        [0.0; MAX_LANDMARK_SENSOR_STATE],
+                        [0.0; MAX_LANDMARK_SENSOR_STATE],
+                    );
+                    term(1.0, &pa[j], &pa[l], &mut g1, &mut g2);
+                    for i in 0..n {
+                        ga[i] += g1[i] + g2[i];
+                    }
+                    let (mut g1, mut g2) = (
+                        [0.0; MAX_LANDMARK_SENSOR_STATE],
+                        [0.0; MAX_LANDMARK_SENSOR_STATE],
+                    );
+                    term(1.0, &pb[j], &pb[l], &mut g1, &mut g2);
+                    for i in 0..n {
+                        gb[i] += g1[i] + g2[i];
+                    }
+                    let (mut g1, mut g2) = (
+                        [0.0; MAX_LANDMARK_SENSOR_STATE],
+                        [0.0; MAX_LANDMARK_SENSOR_STATE],
+                    );
+                    term(-2.0, &pa[j], &pb[l], &mut g1, &mut g2);
+                    for i in 0..n {
+                        ga[i] += g1[i];
+                        gb[i] += g2[i];
+                    }
+                }
+            }
+        }
+        if let Some(g) = grad_a {
+            g.iter_mut().zip(&ga[..n]).for_each(|(o, v)| *o += 0.5 * v);
+        }
+        if let Some(g) = grad_b {
+            g.iter_mut().zip(&gb[..n]).for_each(|(o, v)| *o += 0.5 * v);
+        }
+        0.5 * mmd
+    }
+}
+
 impl Sensor for LandmarkSensor {
     fn name(&self) -> &str {
         match (self.association, self.readings) {
@@ -750,6 +969,23 @@ impl Sensor for LandmarkSensor {
             out_mask[j * per..(j + 1) * per].fill(true);
         }
         Some((out, out_mask))
+    }
+
+    fn reading_discrepancy(
+        &self,
+        a: &[f64],
+        b: &[f64],
+        grad_a: Option<&mut [f64]>,
+        grad_b: Option<&mut [f64]>,
+    ) -> Option<f64> {
+        let view = LandmarkView {
+            landmarks: &self.landmarks,
+            readings: self.readings,
+            visibility: self.visibility,
+            heading_index: self.heading_index,
+            labelled: self.association == Association::Labelled,
+        };
+        Some(view.discrepancy(a, b, grad_a, grad_b))
     }
 
     fn info_cost(&self, x: &[f64], s: &DMatrix<f64>, grad: Option<&mut [f64]>) -> f64 {
@@ -1154,6 +1390,116 @@ mod tests {
         assert!(sensor(all_readings()[0], None, Association::Labelled)
             .associate(&[0.0, 0.0], &cov, &[0.0; 6], &[true; 6])
             .is_none());
+    }
+
+    /// Central differences of `reading_discrepancy` in `a` and `b` against its gradients.
+    fn discrepancy_gradient_error(s: &dyn Sensor, a: &[f64], b: &[f64]) -> f64 {
+        let n = a.len();
+        let (mut ga, mut gb) = (vec![0.0; n], vec![0.0; n]);
+        s.reading_discrepancy(a, b, Some(&mut ga), Some(&mut gb))
+            .unwrap();
+        let h = 1e-6;
+        let f = |a: &[f64], b: &[f64]| s.reading_discrepancy(a, b, None, None).unwrap();
+        let mut worst: f64 = 0.0;
+        for k in 0..n {
+            let (mut ap, mut am, mut bp, mut bm) = (a.to_vec(), a.to_vec(), b.to_vec(), b.to_vec());
+            ap[k] += h;
+            am[k] -= h;
+            bp[k] += h;
+            bm[k] -= h;
+            let na = (f(&ap, b) - f(&am, b)) / (2.0 * h);
+            let nb = (f(a, &bp) - f(a, &bm)) / (2.0 * h);
+            worst = worst.max((na - ga[k]).abs()).max((nb - gb[k]).abs());
+        }
+        worst
+    }
+
+    #[test]
+    fn reading_discrepancy_gradients_match_finite_differences() {
+        for readings in all_readings() {
+            for association in [Association::Labelled, UNLABELLED] {
+                for (heading, fov, a, b) in [
+                    (None, None, vec![0.3, 0.4], vec![1.1, -0.2]),
+                    (None, None, vec![2.0, 0.1], vec![2.3, -0.6]),
+                    (
+                        Some(2),
+                        Some(2.0),
+                        vec![0.3, 0.4, 0.2],
+                        vec![1.1, -0.2, -0.4],
+                    ),
+                    (
+                        Some(2),
+                        Some(1.5),
+                        vec![1.7, 0.9, 2.5],
+                        vec![1.2, 0.3, -2.9],
+                    ),
+                ] {
+                    let mut s = sensor(readings, heading, association);
+                    s.visibility = Visibility {
+                        max_range: Some(1.6),
+                        field_of_view: fov,
+                    };
+                    let e = discrepancy_gradient_error(&s, &a, &b);
+                    assert!(e < 1e-6, "{readings:?} {association:?} {a:?} {b:?}: {e:e}");
+                }
+            }
+        }
+        let rb = RangeBearing {
+            landmarks: landmarks(),
+            range: NOISE,
+            bearing: NOISE,
+            max_range: Some(1.6),
+            heading_index: None,
+            aggregation: InfoAggregation::Sum,
+        };
+        assert!(discrepancy_gradient_error(&rb, &[0.3, 0.4], &[1.1, -0.2]) < 1e-6);
+    }
+
+    #[test]
+    fn reading_discrepancy_sees_what_tells_modes_apart() {
+        // Range-only beacons on the x-axis: a point and its mirror image read alike.
+        let beacons = LandmarkSensor {
+            landmarks: vec![
+                Landmark {
+                    position: [0.0, 0.0],
+                },
+                Landmark {
+                    position: [2.0, 0.0],
+                },
+            ],
+            readings: ReadingKind::Range { range: NOISE },
+            visibility: Visibility::default(),
+            heading_index: None,
+            aggregation: InfoAggregation::Sum,
+            association: Association::Labelled,
+        };
+        let d = |a: [f64; 2], b: [f64; 2]| beacons.reading_discrepancy(&a, &b, None, None).unwrap();
+        assert!(d([0.7, 0.5], [0.7, -0.5]) < 1e-12);
+        // Moved together off the mirror line (the same displacement): told apart.
+        assert!(d([0.7, 1.0], [0.7, -0.0]) > 0.5);
+        // Small differences: the Bhattacharyya distance δ²/8 of two readings δ = 0.2
+        // standard deviations apart (σ at the reference distance 1 m without a range limit).
+        let one = LandmarkSensor {
+            landmarks: vec![Landmark {
+                position: [0.0, 0.0],
+            }],
+            ..beacons.clone()
+        };
+        let sigma = NOISE.std_at(1.0);
+        let v = one
+            .reading_discrepancy(&[1.0, 0.0], &[1.0 + 0.2 * sigma, 0.0], None, None)
+            .unwrap();
+        assert!((v - 0.04 / 8.0).abs() < 0.01 * 0.005, "{v}");
+        let s = aliased_row();
+        let dd = |a: [f64; 2], b: [f64; 2]| s.reading_discrepancy(&a, &b, None, None).unwrap();
+        // Aliased positions (one beacon apart, each seeing one beacon): the same readings, but
+        // for the logistic tails of the beacons beyond the range limit.
+        assert!(dd([0.0, -0.3], [1.0, -0.3]) < 2e-3);
+        // One sees a beacon, the other nothing: about ½ (one landmark, visibility 1 vs 0).
+        let v = dd([0.0, -0.3], [0.5, -0.55]);
+        assert!((0.35..0.55).contains(&v), "{v}");
+        // Identical states: zero.
+        assert!(dd([0.3, -0.2], [0.3, -0.2]).abs() < 1e-12);
     }
 
     #[test]

@@ -260,6 +260,23 @@ pub trait Sensor: Send + Sync {
         None
     }
 
+    /// How differently the readings at the states `a` and `b` look: a smooth discrepancy
+    /// `Δ(a, b) ≥ 0` (0 when a robot at `a` and one at `b` would read alike), with its exact
+    /// gradients added into `grad_a` and `grad_b`; the mode-aware planner's disambiguation
+    /// term (`crate::planner::ModeAware`). Provided: `None` (not defined, the term is off).
+    /// The landmark sensors define it as half the squared maximum mean discrepancy of the
+    /// predicted reading sets (docs/belief.md, "Reading discrepancy").
+    fn reading_discrepancy(
+        &self,
+        a: &[f64],
+        b: &[f64],
+        grad_a: Option<&mut [f64]>,
+        grad_b: Option<&mut [f64]>,
+    ) -> Option<f64> {
+        let _ = (a, b, grad_a, grad_b);
+        None
+    }
+
     /// Information cost `tr(W(x) S)` at the MAP state `x` for the deviation second moment
     /// `S` (`n_x × n_x`), and, when `grad` is given, its gradient in `x` added into `grad`.
     fn info_cost(&self, x: &[f64], s: &DMatrix<f64>, grad: Option<&mut [f64]>) -> f64;

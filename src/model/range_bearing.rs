@@ -171,6 +171,30 @@ impl Sensor for RangeBearing {
         "range_bearing"
     }
 
+    /// As for the labelled range-bearing [`super::LandmarkSensor`] with this `max_range`.
+    fn reading_discrepancy(
+        &self,
+        a: &[f64],
+        b: &[f64],
+        grad_a: Option<&mut [f64]>,
+        grad_b: Option<&mut [f64]>,
+    ) -> Option<f64> {
+        let view = super::landmarks::LandmarkView {
+            landmarks: &self.landmarks,
+            readings: super::ReadingKind::RangeBearing {
+                range: self.range,
+                bearing: self.bearing,
+            },
+            visibility: super::Visibility {
+                max_range: self.max_range,
+                field_of_view: None,
+            },
+            heading_index: self.heading_index,
+            labelled: true,
+        };
+        Some(view.discrepancy(a, b, grad_a, grad_b))
+    }
+
     fn landmarks(&self) -> Vec<[f64; 2]> {
         self.landmarks.iter().map(|l| l.position).collect()
     }

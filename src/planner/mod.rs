@@ -14,6 +14,8 @@
 //!   `plan.rs`: the policy [`Planner::plan`] on a [`PlanRequest`]; `status.rs`: how a solve
 //!   or a plan ended ([`PlanStatus`]); `settings.rs`: [`PlannerSettings`].
 //! - [`homotopy`]: visibility graph, winding-angle classes, Yen + dedupe.
+//! - `modes.rs`: the mode-aware information term ([`ModeAware`], [`find_modes`],
+//!   [`disambiguation_waypoints`]), entered through the sensor's information-cost hook.
 
 mod barrier;
 mod body;
@@ -21,6 +23,7 @@ mod candidate;
 pub(crate) mod derivatives;
 pub mod homotopy;
 mod index;
+mod modes;
 mod obstacles;
 mod plan;
 mod problem;
@@ -31,6 +34,9 @@ mod status;
 pub use barrier::{BarrierEllipse, BarrierSettings};
 pub use candidate::{candidate_paths, controls_along_path, Candidate, CandidateLabel, InitialPath};
 pub use index::ObstacleIndex;
+pub use modes::{
+    disambiguation_waypoints, find_modes, Mode, ModeAware, Modes, MAX_MODES, MIN_MODE_WEIGHT,
+};
 pub use obstacles::{Obstacles, CHECK_SUBSTEPS};
 pub use plan::{Plan, PlanRequest, Planner};
 pub(crate) use problem::terminal_from_last_rollout;

@@ -76,6 +76,7 @@ impl ScenarioSpec {
             tracker: None,
             output: OutputSpec::default(),
             faults: None,
+            modes: None,
         }
     }
 

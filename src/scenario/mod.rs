@@ -68,6 +68,8 @@ pub struct Scenario {
     pub homotopy_ellipses: Vec<crate::geometry::Ellipse>,
     /// Faults injected into the closed loop (none by default).
     pub faults: crate::sim::FaultSettings,
+    /// The mode-aware planner's settings (`[modes]`).
+    pub modes: ModeSettings,
 }
 
 impl std::fmt::Debug for Scenario {
@@ -149,6 +151,24 @@ pub struct BeliefConfig {
     /// Radius (m) of the true mode in the evaluation (`belief.mode_radius`): the belief mass
     /// within it of the true position is recorded every step.
     pub mode_radius: f64,
+}
+
+/// Settings of the mode-aware planner variant (`[modes]`, `crate::planner::ModeAware`).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct ModeSettings {
+    /// `λ_D`: weight of the disambiguation term (cost units per confused step).
+    pub disambiguation_weight: f64,
+    /// Distance (m) from a landmark of the disambiguation waypoints.
+    pub waypoint_standoff: f64,
+}
+
+impl Default for ModeSettings {
+    fn default() -> Self {
+        Self {
+            disambiguation_weight: 50.0,
+            waypoint_standoff: 0.3,
+        }
+    }
 }
 
 /// Goal region and stopping test.

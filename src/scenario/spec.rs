@@ -42,6 +42,22 @@ pub struct ScenarioSpec {
     /// Faults injected into the closed loop (`docs/scenario-format.md`, `[faults]`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub faults: Option<FaultsSpec>,
+    /// Settings of the mode-aware planner variant (`docs/scenario-format.md`, `[modes]`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub modes: Option<ModesSpec>,
+}
+
+/// `[modes]`: the mode-aware planner (`slap mc --planner mode-aware`).
+#[derive(Debug, Clone, PartialEq, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModesSpec {
+    /// `λ_D`, the weight of the disambiguation term (cost units per confused step).
+    /// Default 50.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub disambiguation_weight: Option<f64>,
+    /// Distance (m) from a landmark of the disambiguation waypoints. Default 0.3.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub waypoint_standoff: Option<f64>,
 }
 
 /// `[faults]`: faults injected into the closed loop. Times in seconds; a window

@@ -258,7 +258,9 @@ pub fn validate_with(spec: &ScenarioSpec, file: &Path, plugins: &Plugins) -> Res
         landmarks.len(),
         &obstacles.world,
     )?;
+    let modes = modes(&c, spec.modes.as_ref())?;
     Ok(Scenario {
+        modes,
         name: spec.name.clone(),
         source: file.to_path_buf(),
         seed: spec.seed,
@@ -276,6 +278,22 @@ pub fn validate_with(spec: &ScenarioSpec, file: &Path, plugins: &Plugins) -> Res
         tracker,
         homotopy_ellipses: obstacles.homotopy_ellipses,
         faults,
+    })
+}
+
+/// `[modes]`: the mode-aware planner's weights.
+fn modes(c: &Check, m: Option<&super::spec::ModesSpec>) -> Result<super::ModeSettings> {
+    let d = super::ModeSettings::default();
+    let Some(m) = m else { return Ok(d) };
+    Ok(super::ModeSettings {
+        disambiguation_weight: c.non_negative(
+            "modes.disambiguation_weight",
+            m.disambiguation_weight.unwrap_or(d.disambiguation_weight),
+        )?,
+        waypoint_standoff: c.positive(
+            "modes.waypoint_standoff",
+            m.waypoint_standoff.unwrap_or(d.waypoint_standoff),
+        )?,
     })
 }
 
