@@ -8,9 +8,9 @@
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use slap::app::FirstPlanInput;
 use slap::belief::{map_estimate, ParticleFilter};
 use slap::controller::Controller;
+use slap::controller::FirstPlanInput;
 use slap::planner::{PlanRequest, Planner};
 use slap::scenario::Scenario;
 use slap::sim::{sense, Simulation};

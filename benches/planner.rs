@@ -220,7 +220,7 @@ fn bench_scenarios(c: &mut Criterion) {
     for name in ["convex", "comparison", "youbot"] {
         let path = format!("{}/scenarios/{name}.toml", env!("CARGO_MANIFEST_DIR"));
         let sc = slap::scenario::load(std::path::Path::new(&path)).expect("shipped scenario");
-        let input = slap::app::FirstPlanInput::new(&sc, sc.seed).expect("prior");
+        let input = slap::controller::FirstPlanInput::new(&sc, sc.seed).expect("prior");
         let req = input.request(&sc);
         let (x_hat, goal) = (&input.x_hat, [sc.goal.state[0], sc.goal.state[1]]);
         let plan = Planner::new(sc.planner.clone()).plan(&req).expect("plan");

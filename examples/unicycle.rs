@@ -1,25 +1,28 @@
-//! A user-defined motion model — a unicycle — planned and filtered with the library alone.
+//! A user-defined motion model — a unicycle — in a scenario file, run by the library's own
+//! closed loop.
 //!
 //! `x = (p_x, p_y, θ)`, `u = (v, ω)`: `f(x, u) = x + (v cos θ, v sin θ, ω)·dt`. Implementing
-//! [`MotionModel`] (sizes, `f`, exact Jacobians, noise gain, saturation) is all it takes; the
-//! Jacobians are checked against finite differences with `slap::model::check`, then the
-//! robot runs a short closed loop: plan → apply the first control → observe → filter.
+//! [`MotionModel`] (sizes, `f`, exact Jacobians, noise gain, saturation) and registering it by
+//! name ([`Plugins::with_model`]) is all it takes: `examples/unicycle.toml` says
+//! `robot.model = "unicycle"` with its parameters in `[robot.params]`, validation holds the
+//! Jacobians against central finite differences at the start state
+//! (`slap::model::check`), and `slap::sim::run` plans, filters and records as for a shipped
+//! model.
 //!
 //! Run: `cargo run --release --example unicycle`
 
-use nalgebra::DMatrix;
-use rand::SeedableRng;
-use rand_chacha::ChaCha8Rng;
-use slap::belief::{estimate, Component, ComponentKind, Estimator, InitialBelief, ParticleFilter};
-use slap::model::check::check_motion_jacobians;
-use slap::model::{InfoAggregation, Landmark, MotionModel, NoiseGrowth, RangeBearing, Saturation};
-use slap::planner::{BodyBall, PlanRequest, Planner, PlannerSettings};
-use slap::sim::{sense, true_step};
+use slap::model::{MotionModel, Saturation};
+use slap::nalgebra::DMatrix;
+use slap::scenario::spec::RobotSpec;
+use slap::scenario::Plugins;
+use std::path::Path;
+use std::sync::Arc;
 
-/// Unicycle with speed and turn-rate bound `limit` (m/s and rad/s).
+/// Unicycle with a speed bound (m/s) and a turn-rate bound (rad/s).
 struct Unicycle {
-    sigma: f64,
-    limit: f64,
+    sigma: [f64; 3],
+    speed_limit: f64,
+    turn_limit: f64,
 }
 
 impl MotionModel for Unicycle {
@@ -54,106 +57,65 @@ impl MotionModel for Unicycle {
     fn noise_gain(&self, _x: &[f64], g: &mut DMatrix<f64>) {
         g.fill(0.0);
         for i in 0..3 {
-            g[(i, i)] = self.sigma;
+            g[(i, i)] = self.sigma[i];
         }
     }
     fn saturation(&self) -> Saturation {
-        Saturation::Box { limit: self.limit }
+        // One bound for both components; the planner projects onto the box.
+        Saturation::Box {
+            limit: self.speed_limit.min(self.turn_limit),
+        }
     }
     fn max_planar_speed(&self) -> Option<f64> {
-        Some(self.limit)
+        Some(self.speed_limit.min(self.turn_limit))
     }
     fn heading_index(&self) -> Option<usize> {
         Some(2)
     }
 }
 
-fn main() -> Result<(), slap::Error> {
-    let model = Unicycle {
-        sigma: 0.02,
-        limit: 1.0,
+/// Builds the unicycle from `[robot]`: the noise from `process_noise`, the bounds from
+/// `[robot.params]`.
+fn unicycle(robot: &RobotSpec) -> Result<Arc<dyn MotionModel>, String> {
+    let param = |key: &str| {
+        robot
+            .params
+            .as_ref()
+            .and_then(|p| p.get(key))
+            .and_then(|v| v.as_float())
+            .filter(|v| v.is_finite() && *v > 0.0)
+            .ok_or(format!("needs `{key}` > 0 in [robot.params]"))
     };
-    let err = check_motion_jacobians(&model, &[0.3, -0.2, 0.8], &[0.7, -0.4], 0.1);
-    assert!(err < 1e-8, "Jacobian error {err}");
-    println!("unicycle Jacobians match central differences (max error {err:.1e})");
+    let sigma = match &robot.process_noise {
+        slap::scenario::spec::Scalar::One(v) => [*v; 3],
+        slap::scenario::spec::Scalar::Each(v) if v.len() == 3 => [v[0], v[1], v[2]],
+        _ => return Err("process_noise needs 1 or 3 entries".into()),
+    };
+    Ok(Arc::new(Unicycle {
+        sigma,
+        speed_limit: param("speed_limit")?,
+        turn_limit: param("turn_limit")?,
+    }))
+}
 
-    let sensor = RangeBearing {
-        landmarks: vec![Landmark {
-            position: [1.5, -0.5],
-        }],
-        range: NoiseGrowth {
-            sigma0: 0.01,
-            kappa: 0.02,
-        },
-        bearing: NoiseGrowth {
-            sigma0: 0.01,
-            kappa: 0.02,
-        },
-        max_range: None,
-        heading_index: model.heading_index(),
-        aggregation: InfoAggregation::Sum,
-    };
-    let prior = InitialBelief {
-        components: vec![Component {
-            weight: 1.0,
-            kind: ComponentKind::Gaussian {
-                mean: vec![0.0, 0.0, 0.0],
-                std: vec![0.1, 0.1, 0.05],
-            },
-        }],
-    };
-    let mut rng = ChaCha8Rng::seed_from_u64(7);
-    let mut particles = prior.sample(300, &mut rng)?;
-    particles.normalize_states(&model);
-    let filter = ParticleFilter::default();
-    let mut settings = PlannerSettings::new(2);
-    settings.info_weight = 2.0;
-    let mut planner = Planner::new(settings);
-    let goal = [2.0, 1.0];
-    let balls = [BodyBall {
-        offset: 0.0,
-        radius: 0.0,
-    }];
-    let (dt, horizon) = (0.1, 40);
-    let mut x = vec![0.0, 0.0, 0.0];
-    for t in 0..horizon {
-        let x_hat = estimate(&particles, &model, Estimator::Map);
-        let s0 = particles.second_moment_about(&x_hat, &model);
-        let req = PlanRequest {
-            model: &model,
-            sensor: &sensor,
-            dt,
-            horizon: (horizon - t).max(5),
-            x_hat: &x_hat,
-            s0: &s0,
-            goal: &goal,
-            balls: &balls,
-            obstacles: &[],
-            paths: &[],
-        };
-        let plan = planner.plan(&req)?;
-        let u = plan.first_control().to_vec();
-        x = true_step(&model, &x, &u, dt, &mut rng);
-        let (z, mask) = sense(&sensor, &x, &mut rng);
-        filter.update(&mut particles, &model, &sensor, &u, dt, &z, &mask, &mut rng)?;
-        if t % 5 == 0 {
-            println!(
-                "t = {:4.1} s  x = ({:6.3}, {:6.3}, {:6.3})  plan {:?}, residual {:.1e}, {:.2} ms",
-                t as f64 * dt,
-                x[0],
-                x[1],
-                x[2],
-                plan.status,
-                plan.best().solve.terminal_residual,
-                plan.plan_time_ms
-            );
-        }
+fn main() -> Result<(), slap::Error> {
+    let plugins = Plugins::new().with_model("unicycle", unicycle);
+    let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/unicycle.toml");
+    // Validation runs the finite-difference check of the Jacobians (a wrong one is an error
+    // naming `robot.model`).
+    let scenario = slap::scenario::load_with(&file, &plugins)?;
+    let run = slap::sim::run(&scenario, 7)?;
+    for s in run.steps.iter().step_by(10) {
+        println!(
+            "t = {:4.1} s  x = ({:6.3}, {:6.3}, {:6.3})  goal probability {:.2}",
+            s.time, s.true_state[0], s.true_state[1], s.true_state[2], s.goal_probability
+        );
     }
-    let d = (x[0] - goal[0]).hypot(x[1] - goal[1]);
-    println!("distance to the goal after the loop: {d:.3} m");
-    assert!(
-        d < 0.3,
-        "the unicycle should end near the goal, is {d:.3} m away"
+    let s = &run.summary;
+    println!(
+        "success {}: {} steps, {:.3} m from the goal, estimation error {:.3} m",
+        s.success, s.steps, s.distance_to_goal, s.estimation_error
     );
+    assert!(s.success, "the unicycle should reach the goal: {s:?}");
     Ok(())
 }

@@ -84,7 +84,7 @@ cpu=$(grep -m1 'model name' /proc/cpuinfo 2>/dev/null | sed 's/.*: //' || echo u
         # compare.md without its title.
         tail -n +2 "docs/results/$name/compare.md"
         echo
-        echo "![$name: success and final error per planner](results/$name/compare.png)"
+        echo "![$name: success and estimation error per planner](results/$name/compare.png)"
     done
     echo
     echo "## Shard check"

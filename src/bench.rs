@@ -13,9 +13,9 @@
 //! flat in the particle count `N` once `S_t` is computed (`O(N n²)`, once per plan); the
 //! filter update is linear in `N`; the binned MAP estimate is `O(N)` plus a grid term.
 
-use crate::app::FirstPlanInput;
 use crate::belief::{estimate, map_estimate, ParticleFilter, Particles};
 use crate::controller::Controller;
+use crate::controller::FirstPlanInput;
 use crate::eval::Provenance;
 use crate::output::plot::{write_figure, Drawable};
 use crate::planner::problem::trajectory_enters_obstacle;

@@ -64,15 +64,45 @@ pub enum Error {
         /// What to pass instead (`--force`, `--resume`).
         hint: String,
     },
+    /// An output path that cannot hold the results (a file where a directory is needed, a
+    /// directory where a file is needed); refused before any work, nothing was written.
+    #[error("{}: {message}", path.display())]
+    OutputPath {
+        /// The offending path.
+        path: PathBuf,
+        /// What is wrong with it.
+        message: String,
+    },
     /// Reading or writing a file failed.
-    #[error("{}: {source}", path.display())]
+    #[error("{}{source}", path_prefix(path))]
     Io {
-        /// The file or directory.
+        /// The file or directory (empty when the error came without one, through `?` on a
+        /// plain [`std::io::Error`]).
         path: PathBuf,
         /// The underlying error.
         #[source]
         source: std::io::Error,
     },
+}
+
+/// `"path: "`, or nothing for an empty path.
+fn path_prefix(path: &std::path::Path) -> String {
+    if path.as_os_str().is_empty() {
+        String::new()
+    } else {
+        format!("{}: ", path.display())
+    }
+}
+
+/// A plain I/O error (no path known): `?` on `std::fs` calls in a function returning
+/// [`Result`].
+impl From<std::io::Error> for Error {
+    fn from(source: std::io::Error) -> Self {
+        Error::Io {
+            path: PathBuf::new(),
+            source,
+        }
+    }
 }
 
 /// `Result` with [`Error`].

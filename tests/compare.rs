@@ -35,7 +35,7 @@ fn json(path: &Path) -> Value {
     serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
 }
 
-/// `index → (seed, final_error, success)` of a planner's `runs.jsonl`.
+/// `index → (seed, estimation_error, success)` of a planner's `runs.jsonl`.
 fn runs(dir: &Path) -> BTreeMap<u64, (u64, Option<f64>, bool)> {
     std::fs::read_to_string(dir.join("runs.jsonl"))
         .unwrap()
@@ -46,7 +46,7 @@ fn runs(dir: &Path) -> BTreeMap<u64, (u64, Option<f64>, bool)> {
                 v["index"].as_u64().unwrap(),
                 (
                     v["seed"].as_u64().unwrap(),
-                    v["summary"]["final_error"].as_f64(),
+                    v["summary"]["estimation_error"].as_f64(),
                     v["summary"]["success"].as_bool().unwrap(),
                 ),
             )
@@ -88,7 +88,12 @@ fn compare_runs_every_planner_on_the_same_seeds_and_tabulates_them() {
         // The row is the planner's own Monte Carlo summary.
         let summary = json(&dir.join("summary.json"));
         assert_eq!(summary["planner"], name);
-        for key in ["success_rate", "collision_rate", "final_error", "steps"] {
+        for key in [
+            "success_rate",
+            "collision_rate",
+            "estimation_error",
+            "steps",
+        ] {
             assert_eq!(row[key], summary[key], "{name} {key}");
         }
         // Same seeds for every planner.
@@ -109,7 +114,9 @@ fn compare_runs_every_planner_on_the_same_seeds_and_tabulates_them() {
         let mean = d.iter().sum::<f64>() / d.len() as f64;
         let paired = &row["paired"];
         assert_eq!(paired["reference"], "slap");
-        let got = paired["final_error_difference"]["mean"].as_f64().unwrap();
+        let got = paired["estimation_error_difference"]["mean"]
+            .as_f64()
+            .unwrap();
         assert!((got - mean).abs() < 1e-12, "{name}: {got} vs {mean}");
         let only_this = these.iter().filter(|(i, v)| v.2 && !reference[i].2).count();
         assert_eq!(paired["success_only_this"], only_this, "{name}");

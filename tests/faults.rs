@@ -151,15 +151,15 @@ fn kidnap_with_a_sharp_sensor_is_recovered_by_particle_injection() {
         .unwrap();
         let injected = with_event(&with, "particles injected");
         println!(
-            "sharp kidnap seed {seed}: final error {:.3} m without injection, {:.3} m with \
+            "sharp kidnap seed {seed}: estimation error {:.3} m without injection, {:.3} m with \
              ({} injection steps, first {:?})",
-            plain.summary.final_error,
-            with.summary.final_error,
+            plain.summary.estimation_error,
+            with.summary.estimation_error,
             injected.len(),
             injected.first()
         );
         assert_eq!(plain.summary.injections, 0);
-        assert!(!plain.summary.success && plain.summary.final_error > 0.2);
+        assert!(!plain.summary.success && plain.summary.estimation_error > 0.2);
         // Injection starts at the first reading after the jump and ends once a particle
         // explains the readings again.
         assert_eq!(injected.first(), Some(&10), "seed {seed}");
@@ -170,7 +170,7 @@ fn kidnap_with_a_sharp_sensor_is_recovered_by_particle_injection() {
             assert_eq!(with.steps[*t].filter.unwrap().injected, n / 10);
         }
         assert!(
-            with.summary.success && with.summary.final_error < 0.1,
+            with.summary.success && with.summary.estimation_error < 0.1,
             "seed {seed}"
         );
     }
@@ -413,8 +413,8 @@ fn shipped_fault_scenarios_exercise_every_fault() {
     assert!(f.forced_depletions == 1 && f.planner_failures == 3);
     // The kidnap is absorbed by injection, and the run ends in the goal region.
     println!(
-        "faults_sensing: {} steps, {} injection steps, final error {:.3} m, success {}",
-        summary.steps, summary.injections, summary.final_error, summary.success
+        "faults_sensing: {} steps, {} injection steps, estimation error {:.3} m, success {}",
+        summary.steps, summary.injections, summary.estimation_error, summary.success
     );
     assert!(summary.injections > 0 && summary.success);
     let s = slap::scenario::load(&dir.join("faults_tracking.toml")).unwrap();

@@ -1,6 +1,6 @@
 //! Hostile input: generated and mutated scenario files through the library functions behind
 //! `slap check` ([`slap::scenario::from_bytes`], what `scenario::load` does after reading the
-//! file) and `slap plan` ([`slap::app::first_plan`]).
+//! file) and `slap plan` ([`slap::controller::first_plan`]).
 //!
 //! Two proptest strategies with fixed seeds (reproducible):
 //! * **structured**: a shipped scenario parsed into its TOML tree, then 0–4 edits — a key
@@ -71,6 +71,7 @@ fn kind(e: &Error) -> &'static str {
         Error::Solver(_) => "solver",
         Error::Io { .. } => "io",
         Error::OutputExists { .. } => "output_exists",
+        Error::OutputPath { .. } => "output_path",
     }
 }
 
@@ -122,7 +123,7 @@ fn check_and_plan(bytes: Vec<u8>, plan: bool) -> Result<Outcome, String> {
     if !plan {
         return Ok(Outcome::Checked);
     }
-    match slap::app::first_plan(&sc, sc.seed) {
+    match slap::controller::first_plan(&sc, sc.seed) {
         Ok((plan, ..)) => {
             let best = plan.best();
             if !(best.cost.total.is_finite() && finite(&best.controls) && finite(&best.trajectory))

@@ -131,7 +131,7 @@ fn a_model_that_turns_nan_stops_the_loop_naming_the_quantity_and_the_step() {
         assert!(s.control.iter().flatten().all(|v| v.is_finite()));
     }
     assert!(run.summary.path_length.is_finite() && run.summary.effort.is_finite());
-    assert!(run.summary.final_error.is_finite());
+    assert!(run.summary.estimation_error.is_finite());
     eprintln!(
         "broken model: {message} ({} steps recorded)",
         run.steps.len()

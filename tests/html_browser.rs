@@ -93,33 +93,29 @@ fn run_html_plays_in_headless_chromium() {
             std::env::var_os("SLAP_REQUIRE_BROWSER").is_none(),
             "SLAP_REQUIRE_BROWSER is set but no chromium was found on PATH"
         );
-        eprintln!("NOTICE: no chromium found; skipping the browser test of run.html");
+        // Written to the process's stderr, not through `eprintln!`, which the test harness
+        // captures and shows only for failures: the skip must be visible in `cargo test`.
+        use std::io::Write;
+        let _ = writeln!(
+            std::io::stderr(),
+            "NOTICE: no chromium found; skipping the browser test of run.html \
+             (set SLAP_REQUIRE_BROWSER=1 to make this a failure)"
+        );
         return;
     };
-    // A short run, under a name that would break a page that did not escape `</script>`.
+    // A short run. Scenario names are labels (no `/`), so the hostile `</script>` is put
+    // into the record's name directly: the page must survive any string in a record.
     let dir = temp_dir("run");
-    let scenario = CONVEX
-        .replacen(
-            "name = \"convex\"",
-            "name = \"convex </script><script>document.title='injected'</script>\"",
-            1,
-        )
-        .replacen("max_steps = 300", "max_steps = 25", 1);
+    let scenario = CONVEX.replacen("max_steps = 300", "max_steps = 25", 1);
     let file = dir.join("short.toml");
     std::fs::write(&file, scenario).unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_slap"))
-        .arg("run")
-        .arg(&file)
-        .arg("--html")
-        .arg("--out")
-        .arg(&dir)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let scenario = slap::scenario::load(&file).unwrap();
+    let mut run = slap::sim::run(&scenario, 1).unwrap();
+    run.scenario = "convex </script><script>document.title='injected'</script>".into();
+    let options = slap::output::html::HtmlOptions {
+        threshold: Some(scenario.goal.probability),
+    };
+    slap::output::html::write_run_html(&run, &options, &dir.join("run.html")).unwrap();
     let page = dir.join("run.html");
     let html = std::fs::read_to_string(&page).unwrap();
     assert!(!html.contains("http://") && !html.contains("https://"));

@@ -110,7 +110,7 @@ fn shards_merged_equal_the_whole_monte_carlo() {
     let w = full["success_rate"]["wilson95"].as_array().unwrap();
     let rate = full["success_rate"]["rate"].as_f64().unwrap();
     assert!(w[0].as_f64().unwrap() <= rate && rate <= w[1].as_f64().unwrap());
-    for key in ["final_error", "path_length", "effort", "steps"] {
+    for key in ["estimation_error", "path_length", "effort", "steps"] {
         assert_eq!(full[key]["n"], RUNS, "{key}");
         assert!(full[key]["ci95"].is_array(), "{key}");
     }

@@ -419,7 +419,7 @@ fn segment_hessian_matches_differences_of_the_gradient() {
 fn newton_converges_quickly_where_only_the_reduced_hessian_is_positive_definite() {
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios");
     let sc = slap::scenario::load(&dir.join("dynamic.toml")).expect("dynamic.toml");
-    let input = slap::app::FirstPlanInput::new(&sc, sc.seed).expect("prior");
+    let input = slap::controller::FirstPlanInput::new(&sc, sc.seed).expect("prior");
     let mut planner = slap::planner::Planner::new(sc.planner.clone());
     let plan = planner.plan(&input.request(&sc)).expect("plan");
     let best = plan.best();
@@ -438,7 +438,7 @@ fn newton_converges_quickly_where_only_the_reduced_hessian_is_positive_definite(
 fn newton_iterate_at_the_iteration_limit_is_kept_when_it_meets_the_goal() {
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios");
     let sc = slap::scenario::load(&dir.join("comparison.toml")).expect("comparison.toml");
-    let input = slap::app::FirstPlanInput::new(&sc, sc.seed).expect("prior");
+    let input = slap::controller::FirstPlanInput::new(&sc, sc.seed).expect("prior");
     let mut settings = sc.planner.clone();
     let mut full = slap::planner::Planner::new(settings.clone());
     let converged = full.plan(&input.request(&sc)).expect("plan");

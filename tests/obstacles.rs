@@ -96,7 +96,7 @@ fn goal_inside_an_obstacle_ellipse_is_an_error() {
 #[test]
 fn one_obstacle_gives_two_classes_on_opposite_sides() {
     let sc = load(&scenario_text([3.0, 0.0], &rect(1.2, -0.3, 1.8, 0.3), 30)).unwrap();
-    let (plan, ..) = slap::app::first_plan(&sc, 1).unwrap();
+    let (plan, ..) = slap::controller::first_plan(&sc, 1).unwrap();
     assert_eq!(plan.candidates.len(), 2, "two homotopy classes");
     let side = |c: &slap::planner::Candidate| {
         // Signed lateral position where the path passes the obstacle (x = 1.5).
@@ -130,7 +130,7 @@ fn walled_in_goal_is_a_clear_outcome_not_a_plan_through_a_wall() {
     ]
     .concat();
     let sc = load(&scenario_text([3.0, 0.0], &ring, 30)).unwrap();
-    let (plan, ..) = slap::app::first_plan(&sc, 1).unwrap();
+    let (plan, ..) = slap::controller::first_plan(&sc, 1).unwrap();
     assert_eq!(plan.status, PlanStatus::NoCollisionFreePlan);
     // In the loop the robot stops rather than drive through: no collision, no success.
     let run = slap::sim::run(&sc, 1).unwrap();

@@ -122,9 +122,9 @@ pub struct FilterReport {
     /// Whether systematic resampling ran.
     pub resampled: bool,
     /// Every likelihood underflowed; the predicted particles kept their previous weights
-    /// (see [`reweight`]).
+    /// (see [`reweight`](super::reweight)).
     pub depleted: bool,
-    /// `ln p̂(z_t | z_{1:t−1})` from [`reweight`] (`−∞` if every likelihood was exactly 0,
+    /// `ln p̂(z_t | z_{1:t−1})` from [`reweight`](super::reweight) (`−∞` if every likelihood was exactly 0,
     /// never NaN), before any injection.
     pub log_evidence: f64,
     /// The best particle's `χ²` over the visible readings, before any injection.
@@ -134,7 +134,7 @@ pub struct FilterReport {
     pub injected: usize,
 }
 
-/// Bootstrap SIR particle filter: [`predict`] → [`reweight`] → [`resample_systematic`] when
+/// Bootstrap SIR particle filter: [`predict`] → [`reweight`](super::reweight) → [`resample_systematic`] when
 /// the effective sample size is low.
 ///
 /// ```
@@ -183,7 +183,7 @@ impl ParticleFilter {
     ///
     /// # Errors
     /// [`Error::InvalidInput`] if sizes do not fit or inputs are not finite (see
-    /// [`predict`] and [`reweight`]); all inputs are checked before the particles change.
+    /// [`predict`] and [`reweight`](super::reweight)); all inputs are checked before the particles change.
     #[allow(clippy::too_many_arguments)] // the arguments are τ's inputs (b, u, z), the models and the rng
     pub fn update<R: Rng + ?Sized>(
         &self,

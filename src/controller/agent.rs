@@ -86,6 +86,10 @@ pub struct Controller {
     last_failed: bool,
     appeared: bool,
     numerical_failures: usize,
+    /// Consecutive decisions held still with no collision-free plan, and — once that reaches
+    /// `planner.max_held_steps` in a world that cannot change — why.
+    held_no_plan: usize,
+    stuck: Option<String>,
     injected: Injected,
 }
 
@@ -133,6 +137,8 @@ impl Controller {
             last_failed: false,
             appeared: false,
             numerical_failures: 0,
+            held_no_plan: 0,
+            stuck: None,
             injected: Injected::default(),
         })
     }
@@ -211,6 +217,38 @@ impl Controller {
         } else {
             k
         }
+    }
+
+    /// After `planner.max_held_steps` consecutive steps without a collision-free plan, in a
+    /// world where nothing moves and nothing is still to appear after `now`, the goal is
+    /// reported unreachable (waiting cannot change anything), with what the free-space
+    /// search from the estimate says.
+    fn check_stuck(&mut self, now: f64, x_hat: &[f64]) {
+        let sc = &self.scenario;
+        let settled = sc
+            .world
+            .obstacles
+            .iter()
+            .all(|o| o.motion.is_static() && o.appears_at <= now);
+        if self.stuck.is_some() || !settled || self.held_no_plan < sc.planner.max_held_steps {
+            return;
+        }
+        let ellipses = self.present_homotopy_ellipses(now);
+        let (paths, why) = candidate_paths(
+            [x_hat[0], x_hat[1]],
+            [sc.goal.state[0], sc.goal.state[1]],
+            &ellipses,
+            1,
+        );
+        let n = self.held_no_plan;
+        self.stuck = Some(match why {
+            Some(why) if paths.is_empty() => {
+                format!("no collision-free plan in {n} steps and no path in the free space from the estimate ({why})")
+            }
+            _ => format!(
+                "no collision-free plan in {n} steps although the free space has a path from the estimate"
+            ),
+        });
     }
 
     /// The shortest-path baseline's decision.
@@ -341,9 +379,14 @@ impl Controller {
             PlanStatus::NoCollisionFreePlan => {
                 events.push("no collision-free plan: safe fallback, zero control".into());
                 self.planner.reset();
+                self.held_no_plan += 1;
+                self.check_stuck(now, x_hat);
                 (vec![0.0; nu], Some(Hold::NoCollisionFreePlan))
             }
-            _ => (plan.first_control().to_vec(), None),
+            _ => {
+                self.held_no_plan = 0;
+                (plan.first_control().to_vec(), None)
+            }
         };
         let unconverged = plan.status != PlanStatus::Converged;
         if unconverged {
@@ -439,10 +482,14 @@ impl Agent for Controller {
             if rep.injected > 0 {
                 observed.events.push(format!(
                     "filter: no particle explains the reading (best χ² {:.1} > {:.1}): \
-                     {} particles injected",
+                     {} injected",
                     rep.min_chi2,
                     inconsistency_chi2(readings.mask.iter().filter(|m| **m).count()),
-                    rep.injected
+                    if rep.injected == 1 {
+                        "1 particle".to_string()
+                    } else {
+                        format!("{} particles", rep.injected)
+                    }
                 ));
             }
         }
@@ -515,8 +562,13 @@ impl Agent for Controller {
                 goal_probability: p,
             };
         }
-        match self.goal_blocker(now) {
-            Some(obstacle) => Status::Blocked { obstacle },
+        if let Some(obstacle) = self.goal_blocker(now) {
+            return Status::Blocked { obstacle };
+        }
+        match &self.stuck {
+            Some(reason) => Status::Unreachable {
+                reason: reason.clone(),
+            },
             None => Status::Running,
         }
     }

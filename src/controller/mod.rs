@@ -44,12 +44,14 @@
 mod agent;
 mod belief;
 mod decision;
+mod first_plan;
 mod shortest;
 pub mod streams;
 
 pub use agent::{check_finite, Controller, PolicyKind, Variant, MAX_CONSECUTIVE_PLANNER_FAILURES};
 pub use belief::{initial_particles, subsample, Belief, BeliefKind};
 pub use decision::{Decision, Hold, Observed, PlanSummary, Status};
+pub use first_plan::{first_plan, FirstPlanInput};
 pub use shortest::{scale_into, ShortestPathController, TrackingStep};
 
 use crate::model::Readings;

@@ -28,9 +28,9 @@ pub struct CompareOptions {
 pub struct Paired {
     /// The reference planner (the first of the list).
     pub reference: PlannerChoice,
-    /// Per run, `final_error(planner) − final_error(reference)` (m), over the runs where both
+    /// Per run, `estimation_error(planner) − estimation_error(reference)` (m), over the runs where both
     /// are finite; its mean and Student-t interval.
-    pub final_error_difference: MeanStats,
+    pub estimation_error_difference: MeanStats,
     /// Runs where this planner succeeded and the reference did not.
     pub success_only_this: usize,
     /// Runs where the reference succeeded and this planner did not.
@@ -55,7 +55,7 @@ pub struct PlannerRow {
     /// Why the runs stopped.
     pub stop_reasons: StopCounts,
     /// Final estimation error (m).
-    pub final_error: MeanStats,
+    pub estimation_error: MeanStats,
     /// True path length (m).
     pub path_length: MeanStats,
     /// Control effort `Σ uᵀVu`.
@@ -125,7 +125,7 @@ fn paired(reference: &McResult, this: &McResult) -> Paired {
         let Some(r) = by_index.get(&l.index) else {
             continue;
         };
-        diffs.push(match (l.summary.final_error, r.final_error) {
+        diffs.push(match (l.summary.estimation_error, r.estimation_error) {
             (Some(a), Some(b)) => Some(a - b),
             _ => None,
         });
@@ -137,7 +137,7 @@ fn paired(reference: &McResult, this: &McResult) -> Paired {
     }
     Paired {
         reference: reference.summary.experiment.planner,
-        final_error_difference: MeanStats::of(diffs),
+        estimation_error_difference: MeanStats::of(diffs),
         success_only_this: only_this,
         success_only_reference: only_ref,
         mcnemar_p: mcnemar_exact(only_this, only_ref),
@@ -204,7 +204,7 @@ pub fn compare(
                 success_rate: s.success_rate,
                 collision_rate: s.collision_rate,
                 stop_reasons: s.stop_reasons,
-                final_error: s.final_error,
+                estimation_error: s.estimation_error,
                 path_length: s.path_length,
                 effort: s.effort,
                 steps: s.steps,
@@ -250,7 +250,7 @@ impl Comparison {
         let mut t = String::new();
         let _ = writeln!(
             t,
-            "| planner | success [Wilson 95%] | collisions | final error [m], mean [95% t] | median | Δ error vs {reference} (paired) [95% t] | successes only this / only {reference} (McNemar p) | path length [m] | steps | plan time median / p95 [ms] |"
+            "| planner | success [Wilson 95%] | collisions | estimation error [m], mean [95% t] | median | Δ error vs {reference} (paired) [95% t] | successes only this / only {reference} (McNemar p) | path length [m] | steps | plan time median / p95 [ms] |"
         );
         let _ = writeln!(t, "|---|---|---|---|---|---|---|---|---|---|");
         for r in &self.planners {
@@ -258,8 +258,8 @@ impl Comparison {
             let (delta, disc) = match &r.paired {
                 Some(pd) => (
                     with_interval(
-                        pd.final_error_difference.mean,
-                        pd.final_error_difference.ci95,
+                        pd.estimation_error_difference.mean,
+                        pd.estimation_error_difference.ci95,
                         4,
                     ),
                     format!(
@@ -278,8 +278,8 @@ impl Comparison {
                 with_interval(p.rate, p.wilson95, 3),
                 r.collision_rate.count,
                 r.collision_rate.n,
-                with_interval(r.final_error.mean, r.final_error.ci95, 4),
-                num(r.final_error.median, 4),
+                with_interval(r.estimation_error.mean, r.estimation_error.ci95, 4),
+                num(r.estimation_error.median, 4),
                 with_interval(r.path_length.mean, r.path_length.ci95, 3),
                 with_interval(r.steps.mean, r.steps.ci95, 1),
                 r.plan_time_ms.median,
@@ -290,7 +290,7 @@ impl Comparison {
     }
 
     /// What the paired comparisons say, one mechanical sentence per planner and metric
-    /// (95% level): lower/higher final error when the paired interval excludes 0, and the
+    /// (95% level): lower/higher estimation error when the paired interval excludes 0, and the
     /// success difference with its exact McNemar p-value.
     pub fn reading(&self) -> String {
         let mut t = String::new();
@@ -301,20 +301,20 @@ impl Comparison {
         let _ = writeln!(t, "\nPaired against `{reference}` on the same seeds:\n");
         for r in &self.planners[1..] {
             let Some(pd) = &r.paired else { continue };
-            let d = &pd.final_error_difference;
+            let d = &pd.estimation_error_difference;
             let error = match d.ci95 {
                 Some([a, b]) if b < 0.0 => format!(
-                    "lower final error than `{reference}` (mean difference {:.4} m, 95% CI [{a:.4}, {b:.4}])",
+                    "lower estimation error than `{reference}` (mean difference {:.4} m, 95% CI [{a:.4}, {b:.4}])",
                     d.mean.unwrap_or(f64::NAN)
                 ),
                 Some([a, b]) if a > 0.0 => format!(
-                    "higher final error than `{reference}` (mean difference {:+.4} m, 95% CI [{a:.4}, {b:.4}])",
+                    "higher estimation error than `{reference}` (mean difference {:+.4} m, 95% CI [{a:.4}, {b:.4}])",
                     d.mean.unwrap_or(f64::NAN)
                 ),
                 Some([a, b]) => format!(
-                    "no detectable difference in final error from `{reference}` (95% CI of the mean difference [{a:.4}, {b:.4}] m contains 0)"
+                    "no detectable difference in estimation error from `{reference}` (95% CI of the mean difference [{a:.4}, {b:.4}] m contains 0)"
                 ),
-                None => "too few paired runs to compare final errors".into(),
+                None => "too few paired runs to compare estimation errors".into(),
             };
             let verdict = if pd.mcnemar_p < 0.05 {
                 "a difference at the 5% level"
@@ -342,14 +342,19 @@ impl Comparison {
         t.push_str(&self.table());
         let _ = writeln!(
             t,
-            "\n| planner | stopped by goal probability | max steps | planner errors |\n|---|---|---|---|"
+            "\n| planner | stopped by goal probability | max steps | goal blocked | stuck | planner errors |\n|---|---|---|---|---|---|"
         );
         for r in &self.planners {
             let s = &r.stop_reasons;
             let _ = writeln!(
                 t,
-                "| {} | {} | {} | {} |",
-                r.planner, s.goal_probability_reached, s.max_steps, s.planner_error
+                "| {} | {} | {} | {} | {} | {} |",
+                r.planner,
+                s.goal_probability_reached,
+                s.max_steps,
+                s.goal_blocked,
+                s.stuck,
+                s.planner_error
             );
         }
         t.push_str(&self.reading());

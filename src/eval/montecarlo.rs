@@ -8,11 +8,10 @@ use crate::controller::{BeliefKind, PolicyKind, Variant};
 use crate::scenario::Scenario;
 use crate::sim::{self, RunSummary, TimeStats};
 use crate::{Error, Result};
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
-use std::io::{IsTerminal, Write};
+use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 use std::time::Instant;
@@ -183,8 +182,13 @@ pub struct RunOutcome {
     pub steps: usize,
     /// Steps whose true motion met an obstacle.
     pub collisions: usize,
-    /// `‖p_true − p̂‖` at the end (m).
-    pub final_error: Option<f64>,
+    /// Estimation error `‖p_true − p̂‖` at the end (m) (`final_error` before 0.1.0's
+    /// renaming, still read).
+    #[serde(alias = "final_error")]
+    pub estimation_error: Option<f64>,
+    /// `‖p_true − p_goal‖` at the end (m); absent in records older than the field.
+    #[serde(default)]
+    pub distance_to_goal: Option<f64>,
     /// Goal probability at the end.
     pub final_goal_probability: Option<f64>,
     /// True path length (m).
@@ -267,6 +271,10 @@ pub struct StopCounts {
     pub goal_probability_reached: usize,
     /// Used up `max_steps`.
     pub max_steps: usize,
+    /// Used up `max_steps` with the goal blocked by an obstacle.
+    pub goal_blocked: usize,
+    /// Held still with no collision-free plan until `planner.max_held_steps`.
+    pub stuck: usize,
     /// Ended by a planner or filter failure.
     pub planner_error: usize,
 }
@@ -288,8 +296,10 @@ pub struct McSummary {
     pub collision_rate: Proportion,
     /// Why the runs stopped.
     pub stop_reasons: StopCounts,
-    /// Final estimation error `‖p_true − p̂‖` (m).
-    pub final_error: MeanStats,
+    /// Estimation error `‖p_true − p̂‖` at the end (m).
+    pub estimation_error: MeanStats,
+    /// Distance of the true final position from the goal (m).
+    pub distance_to_goal: MeanStats,
     /// True path length (m).
     pub path_length: MeanStats,
     /// Control effort `Σ u_tᵀ V u_t`.
@@ -323,6 +333,8 @@ pub fn summarize(
         match o.stop_reason.kind.as_str() {
             "goal_probability_reached" => stops.goal_probability_reached += 1,
             "max_steps" => stops.max_steps += 1,
+            "goal_blocked" => stops.goal_blocked += 1,
+            "stuck" => stops.stuck += 1,
             _ => stops.planner_error += 1,
         }
     }
@@ -337,7 +349,8 @@ pub fn summarize(
         success_rate: Proportion::of(outcomes.iter().map(|o| o.success)),
         collision_rate: Proportion::of(outcomes.iter().map(|o| o.collisions > 0)),
         stop_reasons: stops,
-        final_error: MeanStats::of(outcomes.iter().map(|o| o.final_error)),
+        estimation_error: MeanStats::of(outcomes.iter().map(|o| o.estimation_error)),
+        distance_to_goal: MeanStats::of(outcomes.iter().map(|o| o.distance_to_goal)),
         path_length: MeanStats::of(outcomes.iter().map(|o| o.path_length)),
         effort: MeanStats::of(outcomes.iter().map(|o| o.effort)),
         steps: MeanStats::of(outcomes.iter().map(|o| Some(o.steps as f64))),
@@ -601,17 +614,11 @@ pub fn monte_carlo_resuming(
         .filter(|i| !finished.contains(i))
         .collect();
     let stream = RunStream::create(dir.join(RUNS_FILE), &done.text)?;
-    let bar = if opts.progress && std::io::stderr().is_terminal() {
-        ProgressBar::with_draw_target(Some(todo.len() as u64), ProgressDrawTarget::stderr())
-    } else {
-        ProgressBar::hidden()
-    };
-    if let Ok(style) = ProgressStyle::with_template(
-        "{prefix} [{elapsed_precise}] {wide_bar} {pos}/{len} runs, eta {eta} {msg}",
-    ) {
-        bar.set_style(style);
-    }
-    bar.set_prefix(format!("{} ({})", experiment.scenario, experiment.planner));
+    let bar = progress::Bar::new(
+        opts.progress,
+        todo.len(),
+        format!("{} ({})", experiment.scenario, experiment.planner),
+    );
     let successes = std::sync::atomic::AtomicUsize::new(0);
     let result: Result<Vec<RunLine>> = pool.install(|| {
         todo.par_iter()
@@ -621,16 +628,12 @@ pub fn monte_carlo_resuming(
                 if line.summary.success {
                     successes.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
                 }
-                bar.inc(1);
-                bar.set_message(format!(
-                    "{} successes",
-                    successes.load(std::sync::atomic::Ordering::Relaxed)
-                ));
+                bar.advance(successes.load(std::sync::atomic::Ordering::Relaxed));
                 Ok(line)
             })
             .collect()
     });
-    bar.finish_and_clear();
+    bar.finish();
     let resumed = done.lines.len();
     let mut lines = done.lines;
     lines.extend(result?);
@@ -766,7 +769,7 @@ impl McSummary {
             "\n| metric | n | mean | 95% interval | std | median | min | max |\n|---|---|---|---|---|---|---|---|"
         );
         for (name, m, d) in [
-            ("final error [m]", &self.final_error, 4),
+            ("estimation error [m]", &self.estimation_error, 4),
             ("path length [m]", &self.path_length, 3),
             ("effort", &self.effort, 3),
             ("steps", &self.steps, 1),
@@ -786,8 +789,9 @@ impl McSummary {
         let s = &self.stop_reasons;
         let _ = writeln!(
             t,
-            "\nStop reasons: {} goal probability reached, {} max steps, {} planner errors.\n",
-            s.goal_probability_reached, s.max_steps, s.planner_error
+            "\nStop reasons: {} goal probability reached, {} max steps, {} goal blocked, {} stuck, \
+             {} planner errors.\n",
+            s.goal_probability_reached, s.max_steps, s.goal_blocked, s.stuck, s.planner_error
         );
         let tm = &self.timing;
         let _ = writeln!(
@@ -854,5 +858,51 @@ mod tests {
             );
         }
         assert!("ekf".parse::<PlannerChoice>().is_err());
+    }
+}
+
+/// The progress bar of a Monte Carlo on stderr: indicatif's with the `cli` feature (drawn
+/// only when stderr is a terminal), nothing without it.
+mod progress {
+    #[cfg(feature = "cli")]
+    pub(super) struct Bar(indicatif::ProgressBar);
+
+    #[cfg(feature = "cli")]
+    impl Bar {
+        pub(super) fn new(show: bool, total: usize, prefix: String) -> Self {
+            use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+            use std::io::IsTerminal;
+            let bar = if show && std::io::stderr().is_terminal() {
+                ProgressBar::with_draw_target(Some(total as u64), ProgressDrawTarget::stderr())
+            } else {
+                ProgressBar::hidden()
+            };
+            if let Ok(style) = ProgressStyle::with_template(
+                "{prefix} [{elapsed_precise}] {wide_bar} {pos}/{len} runs, eta {eta} {msg}",
+            ) {
+                bar.set_style(style);
+            }
+            bar.set_prefix(prefix);
+            Self(bar)
+        }
+        pub(super) fn advance(&self, successes: usize) {
+            self.0.inc(1);
+            self.0.set_message(format!("{successes} successes"));
+        }
+        pub(super) fn finish(&self) {
+            self.0.finish_and_clear();
+        }
+    }
+
+    #[cfg(not(feature = "cli"))]
+    pub(super) struct Bar;
+
+    #[cfg(not(feature = "cli"))]
+    impl Bar {
+        pub(super) fn new(_show: bool, _total: usize, _prefix: String) -> Self {
+            Self
+        }
+        pub(super) fn advance(&self, _successes: usize) {}
+        pub(super) fn finish(&self) {}
     }
 }

@@ -1,6 +1,6 @@
 //! Time-series and Monte Carlo figures: the uncertainty of a run (position variance and
 //! goal probability per step) and the outcome of a Monte Carlo (rates with their intervals,
-//! the distribution of final errors). Read records only.
+//! the distribution of estimation errors). Read records only.
 
 use super::plot::Drawable;
 use crate::eval::{McSummary, RunLine};
@@ -152,8 +152,8 @@ pub struct McFigure {
     /// `(label, rate, [lo, hi])` bars.
     pub rates: Vec<(String, f64, [f64; 2])>,
     /// Final errors (m), finite ones.
-    pub final_errors: Vec<f64>,
-    /// Mean final error and its 95% interval, if defined.
+    pub estimation_errors: Vec<f64>,
+    /// Mean estimation error and its 95% interval, if defined.
     pub mean_error: Option<(f64, Option<[f64; 2]>)>,
 }
 
@@ -174,14 +174,14 @@ impl McFigure {
                 e.scenario, e.planner, summary.runs
             ),
             rates,
-            final_errors: lines
+            estimation_errors: lines
                 .iter()
-                .filter_map(|l| l.summary.final_error.filter(|v| v.is_finite()))
+                .filter_map(|l| l.summary.estimation_error.filter(|v| v.is_finite()))
                 .collect(),
             mean_error: summary
-                .final_error
+                .estimation_error
                 .mean
-                .map(|m| (m, summary.final_error.ci95)),
+                .map(|m| (m, summary.estimation_error.ci95)),
         }
     }
 }
@@ -247,16 +247,20 @@ impl Drawable for McFigure {
                 label,
             )))?;
         }
-        // Histogram of final errors.
-        let max = self.final_errors.iter().copied().fold(0.0_f64, f64::max);
+        // Histogram of estimation errors.
+        let max = self
+            .estimation_errors
+            .iter()
+            .copied()
+            .fold(0.0_f64, f64::max);
         let width = if max > 0.0 { max * 1.05 } else { 1e-3 };
-        let bins = (self.final_errors.len() as f64)
+        let bins = (self.estimation_errors.len() as f64)
             .sqrt()
             .ceil()
             .clamp(5.0, 30.0) as usize;
         let bw = width / bins as f64;
         let mut counts = vec![0usize; bins];
-        for v in &self.final_errors {
+        for v in &self.estimation_errors {
             counts[((v / bw) as usize).min(bins - 1)] += 1;
         }
         let cmax = counts.iter().copied().max().unwrap_or(0).max(1) as f64;

@@ -18,8 +18,8 @@ pub struct PlannerColumn {
     pub name: String,
     /// `(successes, runs, rate, [lo, hi])`, if there were runs.
     pub success: Option<(usize, usize, f64, [f64; 2])>,
-    /// Finite final errors (m), in run-index order.
-    pub final_errors: Vec<f64>,
+    /// Finite estimation errors (m), in run-index order.
+    pub estimation_errors: Vec<f64>,
 }
 
 /// `compare.svg` / `compare.png`.
@@ -49,10 +49,10 @@ impl CompareFigure {
                             .rate
                             .zip(p.wilson95)
                             .map(|(rate, ci)| (p.count, p.n, rate, ci)),
-                        final_errors: r
+                        estimation_errors: r
                             .lines
                             .iter()
-                            .filter_map(|l| l.summary.final_error.filter(|v| v.is_finite()))
+                            .filter_map(|l| l.summary.estimation_error.filter(|v| v.is_finite()))
                             .collect(),
                     }
                 })
@@ -143,7 +143,7 @@ impl Drawable for CompareFigure {
         let all: Vec<f64> = self
             .columns
             .iter()
-            .flat_map(|c| c.final_errors.iter().copied())
+            .flat_map(|c| c.estimation_errors.iter().copied())
             .filter(|v| *v > 0.0)
             .map(f64::log10)
             .collect();
@@ -171,7 +171,7 @@ impl Drawable for CompareFigure {
             .draw()?;
         for (i, c) in self.columns.iter().enumerate() {
             let mut v: Vec<f64> = c
-                .final_errors
+                .estimation_errors
                 .iter()
                 .copied()
                 .filter(|e| *e > 0.0)

@@ -2,9 +2,12 @@
 //! reach back into the algorithms. Every file is written to a temporary name in the same
 //! directory and renamed, so a reader never sees a half-written file.
 
+#[cfg(feature = "plots")]
 pub mod charts;
+#[cfg(feature = "plots")]
 pub mod compare;
 pub mod html;
+#[cfg(feature = "plots")]
 pub mod plot;
 
 use crate::{Error, Result};

@@ -319,9 +319,58 @@ where
         .configure_series_labels()
         .background_style(WHITE.mix(0.6))
         .border_style(BLACK)
-        .position(SeriesLabelPosition::UpperLeft)
+        .position(legend_corner(fig, (x0, x1, y0, y1)))
         .draw()?;
     Ok(())
+}
+
+/// The corner of the plot box where the legend hides the least: each corner's box (40 % of
+/// the width, a height growing with the number of legend entries) is scored by the points
+/// it would cover — a landmark or the goal counts as much as 50 path or particle points,
+/// because hiding one hides a whole feature. Ties go to the upper left, then upper right,
+/// lower left, lower right.
+pub(crate) fn legend_corner(
+    fig: &Figure,
+    (x0, x1, y0, y1): (f64, f64, f64, f64),
+) -> SeriesLabelPosition {
+    let entries = 2 + fig.particles.len() + fig.paths.len();
+    let (w, h) = (
+        0.4 * (x1 - x0),
+        (0.05 + 0.045 * entries as f64).min(0.6) * (y1 - y0),
+    );
+    let corners = [
+        (SeriesLabelPosition::UpperLeft, x0, y1 - h),
+        (SeriesLabelPosition::UpperRight, x1 - w, y1 - h),
+        (SeriesLabelPosition::LowerLeft, x0, y0),
+        (SeriesLabelPosition::LowerRight, x1 - w, y0),
+    ];
+    let (g, r) = fig.goal;
+    let mut best = (SeriesLabelPosition::UpperLeft, f64::INFINITY);
+    for (position, left, bottom) in corners {
+        let inside =
+            |p: &[f64; 2]| p[0] >= left && p[0] <= left + w && p[1] >= bottom && p[1] <= bottom + h;
+        let count = |pts: &[[f64; 2]]| pts.iter().filter(|p| inside(p)).count() as f64;
+        let goal_hidden = [
+            [g[0], g[1]],
+            [g[0] - r, g[1]],
+            [g[0] + r, g[1]],
+            [g[0], g[1] - r],
+            [g[0], g[1] + r],
+        ];
+        let mut score = 50.0 * (count(&fig.landmarks) + count(&goal_hidden));
+        score += fig.particles.iter().map(|(_, p)| count(p)).sum::<f64>();
+        score += fig.paths.iter().map(|p| count(&p.points)).sum::<f64>();
+        score += fig
+            .polygons
+            .iter()
+            .chain(&fig.bodies)
+            .map(|p| count(p))
+            .sum::<f64>();
+        if score < best.1 {
+            best = (position, score);
+        }
+    }
+    best.0
 }
 
 /// Outline of the footprint at state `x` for drawing: a rectangle and a line from the centre
@@ -425,12 +474,12 @@ pub fn run_figure(run: &RunRecord) -> Figure<'static> {
     let s = &run.summary;
     Figure {
         title: format!(
-            "{} (seed {}): {} in {} steps, final error {:.3} m",
+            "{} (seed {}): {} in {} steps, {:.2} m from the goal",
             run.scenario,
             run.seed,
             if s.success { "success" } else { "no success" },
             s.steps,
-            s.final_error
+            s.distance_to_goal
         ),
         landmarks: run.world.landmarks.clone(),
         goal: (
@@ -460,5 +509,47 @@ pub fn run_figure(run: &RunRecord) -> Figure<'static> {
             }
             Footprint::Disc { .. } => vec![],
         },
+    }
+}
+
+#[cfg(test)]
+mod legend_tests {
+    use super::*;
+
+    fn figure(landmarks: Vec<[f64; 2]>) -> Figure<'static> {
+        Figure {
+            title: "t".into(),
+            landmarks,
+            goal: ([9.0, 1.0], 0.5),
+            particles: vec![],
+            paths: vec![],
+            polygons: vec![],
+            obstacle_snapshots: vec![],
+            ellipses: vec![],
+            bodies: vec![],
+        }
+    }
+
+    #[test]
+    fn the_legend_avoids_a_landmark_and_the_goal() {
+        let b = (0.0, 10.0, 0.0, 10.0);
+        // Landmark in the upper left, goal in the lower right.
+        let fig = figure(vec![[1.0, 9.5]]);
+        assert!(matches!(
+            legend_corner(&fig, b),
+            SeriesLabelPosition::UpperRight
+        ));
+        // Landmarks in both upper corners: a lower corner, the one without the goal.
+        let fig = figure(vec![[1.0, 9.5], [9.0, 9.5]]);
+        assert!(matches!(
+            legend_corner(&fig, b),
+            SeriesLabelPosition::LowerLeft
+        ));
+        // Nothing anywhere near a corner: the upper left.
+        let fig = figure(vec![[5.0, 5.0]]);
+        assert!(matches!(
+            legend_corner(&fig, b),
+            SeriesLabelPosition::UpperLeft
+        ));
     }
 }

@@ -41,6 +41,10 @@ pub struct PlannerSettings {
     /// In the closed loop, switching to another homotopy class needs its cost to be below
     /// `hysteresis × cost of the current class` (≤ 1).
     pub hysteresis: f64,
+    /// In the closed loop, after this many consecutive steps held still with no
+    /// collision-free plan, in a world where nothing moves or is still to appear, the
+    /// controller reports the goal unreachable and the run stops (waiting cannot help).
+    pub max_held_steps: usize,
 }
 
 impl PlannerSettings {
@@ -58,6 +62,7 @@ impl PlannerSettings {
             homotopy_classes: 3,
             homotopy_every: 10,
             hysteresis: 0.9,
+            max_held_steps: 20,
         }
     }
 

@@ -99,7 +99,7 @@ impl ScenarioSpec {
         toml::to_string(self).map_err(|e| Error::InvalidInput(format!("scenario as TOML: {e}")))
     }
 
-    /// Validates the spec into a runtime [`Scenario`] (errors name [`IN_CODE`] as the file).
+    /// Validates the spec into a runtime [`Scenario`] (errors name `IN_CODE` (`<scenario built in code>`) as the file).
     ///
     /// # Errors
     /// [`Error::Scenario`] naming the key and the problem.
@@ -237,6 +237,7 @@ impl PlannerSpec {
             effort_weight: None,
             homotopy_classes: None,
             hysteresis: None,
+            max_held_steps: None,
             goal_tolerance: None,
             barrier: None,
             solver: None,

@@ -7,11 +7,15 @@
 //! `docs/scenario-format.md`.
 
 mod build;
+mod free_path;
 mod obstacles;
 mod plugins;
 pub mod spec;
 mod validate;
+mod warnings;
 
+pub use build::IN_CODE;
+pub use free_path::{check_free_path, MAX_VERDICT_ELLIPSES};
 pub use obstacles::MAX_OBSTACLES;
 pub use plugins::{ModelFactory, Plugins, SensorContext, SensorFactory};
 pub use spec::ScenarioSpec;
@@ -20,6 +24,9 @@ pub use validate::{
     MAX_HOMOTOPY_CLASSES, MAX_HORIZON, MAX_INNER_ITERATIONS, MAX_LANDMARKS, MAX_LBFGS_MEMORY,
     MAX_OUTER_ITERATIONS, MAX_PARTICLES, MAX_POLYGON_VERTICES, MAX_STEPS,
     PLUGIN_DERIVATIVE_TOLERANCE,
+};
+pub use warnings::{
+    warnings, Warning, WARN_BEARING_SIGMA0_ABOVE, WARN_DT_ABOVE, WARN_PARTICLES_BELOW,
 };
 
 use crate::belief::{Estimator, FilterSettings, InitialBelief};

@@ -422,6 +422,10 @@ pub struct PlannerSpec {
     /// Class-switch hysteresis factor (≤ 1).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub hysteresis: Option<f64>,
+    /// Consecutive steps held still with no collision-free plan (in a world where nothing
+    /// moves) before the run stops as stuck. Default 20.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_held_steps: Option<usize>,
     /// Terminal tolerance.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub goal_tolerance: Option<f64>,

@@ -886,6 +886,10 @@ fn planner(c: &Check, p: &PlannerSpec, nu: usize) -> Result<PlannerSettings> {
         }
         planner.hysteresis = h;
     }
+    if let Some(n) = p.max_held_steps {
+        planner.max_held_steps =
+            c.count("planner.max_held_steps", n, 1, (MAX_STEPS, "MAX_STEPS"))?;
+    }
     if let Some(t) = p.goal_tolerance {
         planner.goal_tolerance = c.positive("planner.goal_tolerance", t)?;
     }

@@ -73,6 +73,14 @@ pub enum StopReason {
         /// Name of the obstacle.
         obstacle: String,
     },
+    /// The robot was held still for `planner.max_held_steps` steps in a row with no
+    /// collision-free plan in a world where nothing moves: waiting cannot help.
+    Stuck {
+        /// Consecutive steps held still.
+        steps: usize,
+        /// What the controller found (e.g. no path in the free space from the estimate).
+        reason: String,
+    },
     /// The planner failed; the message says why.
     PlannerError {
         /// The error.
@@ -113,21 +121,30 @@ impl TimeStats {
     }
 }
 
-/// Per-run summary.
+/// Per-run summary. The truth (`reached_goal`, `distance_to_goal`, `collisions`) and the
+/// belief (`believed_reached`, `final_goal_probability`) are reported apart; `success` needs
+/// both and no collision.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct RunSummary {
-    /// Stopped by the goal test with the true position inside the goal region.
+    /// The goal test stopped the run (`believed_reached`), the true final position is inside
+    /// the goal region (`reached_goal`), and the true body never met an obstacle
+    /// (`collisions == 0`).
     pub success: bool,
+    /// Whether the true final position is inside the goal region (ground truth).
+    pub reached_goal: bool,
+    /// Whether the goal probability passed the scenario's threshold (what the robot
+    /// believes; the run stopped there).
+    pub believed_reached: bool,
     /// Why it stopped.
     pub stop_reason: StopReason,
     /// Controls applied.
     pub steps: usize,
-    /// Steps whose motion met an obstacle.
+    /// Steps whose true motion met an obstacle.
     pub collisions: usize,
-    /// `‖p_true − p̂‖` at the end (m).
-    pub final_error: f64,
-    /// Whether the true final position is inside the goal region.
-    pub final_in_goal: bool,
+    /// Estimation error `‖p_true − p̂‖` at the end (m).
+    pub estimation_error: f64,
+    /// Distance of the true final position from the goal, `‖p_true − p_goal‖` (m).
+    pub distance_to_goal: f64,
     /// Goal probability at the end.
     pub final_goal_probability: f64,
     /// True path length (m).
@@ -140,10 +157,18 @@ pub struct RunSummary {
     pub depletions: usize,
     /// Steps at which the filter injected random particles (`belief.injection_fraction`).
     pub injections: usize,
-    /// Steps whose plan was not `converged`.
+    /// Plans that were followed although their solve did not converge (iteration limit,
+    /// terminal residual above tolerance, …). Steps held still are counted apart.
     pub unconverged_plans: usize,
-    /// Steps at which the robot held its position because the goal lay inside a predicted
-    /// obstacle ellipse at the end of the horizon.
+    /// Steps at which the robot was held still (zero control) instead of following a plan:
+    /// the sum of `no_plan_steps`, `planner_failure_steps` and `goal_blocked_steps`.
+    pub held_still_steps: usize,
+    /// Steps held still because no candidate plan was collision-free.
+    pub no_plan_steps: usize,
+    /// Steps held still after a (tolerated) numerical failure of the planner.
+    pub planner_failure_steps: usize,
+    /// Steps held still because the goal lay inside a predicted obstacle ellipse at the end
+    /// of the horizon.
     pub goal_blocked_steps: usize,
     /// Faults injected by the scenario's `[faults]` (all zero without).
     pub faults: FaultCounts,
@@ -261,6 +286,9 @@ pub struct RunRecord {
     pub summary: RunSummary,
     /// World geometry.
     pub world: WorldRecord,
+    /// What `slap check` warned about the scenario (suspicious units, degenerate settings);
+    /// never fatal.
+    pub warnings: Vec<crate::scenario::Warning>,
     /// Per-step records, the last one without plan or control.
     pub steps: Vec<StepRecord>,
 }

@@ -56,6 +56,10 @@ struct Tally {
     injections: usize,
     unconverged: usize,
     goal_blocked_steps: usize,
+    no_plan_steps: usize,
+    planner_failure_steps: usize,
+    /// Consecutive steps held still with no collision-free plan, up to now.
+    held_in_a_row: usize,
     plan_times: Vec<f64>,
 }
 
@@ -161,15 +165,27 @@ impl<'a, A: Agent> Simulation<'a, A> {
         if rec.goal_probability > sc.goal.probability {
             return (Some(rec), Some(StopReason::GoalProbabilityReached));
         }
+        if let Status::Unreachable { reason } = self.agent.status(now) {
+            let steps = self.tally.held_in_a_row;
+            return (Some(rec), Some(StopReason::Stuck { steps, reason }));
+        }
         if t >= sc.max_steps {
             return (Some(rec), Some(StopReason::MaxSteps));
         }
-        if let Some(e) = self.env.planner_failure(t) {
+        let injected = self.env.planner_failure(t);
+        let injecting = injected.is_some();
+        if let Some(e) = injected {
             self.agent.inject_planner_failure(e);
         }
         let decision = match self.agent.act(now) {
             Ok(d) => d,
-            Err(e) => return (Some(rec), planner_error(format!("step {t}: {e}"))),
+            Err(e) => {
+                // Only a plan can fail, so an injected failure was the plan's.
+                if injecting {
+                    self.env.count_planner_failure();
+                }
+                return (Some(rec), planner_error(format!("step {t}: {e}")));
+            }
         };
         self.tally_decision(&decision);
         rec.events.extend(decision.events);
@@ -231,9 +247,19 @@ impl<'a, A: Agent> Simulation<'a, A> {
         if let Some(ms) = d.plan_time_ms {
             self.tally.plan_times.push(ms);
         }
-        self.tally.unconverged += usize::from(d.unconverged);
-        self.tally.goal_blocked_steps +=
-            usize::from(matches!(d.hold, Some(Hold::GoalBlocked { .. })));
+        let t = &mut self.tally;
+        match &d.hold {
+            None => {
+                t.unconverged += usize::from(d.unconverged);
+                t.held_in_a_row = 0;
+            }
+            Some(Hold::NoCollisionFreePlan) => {
+                t.no_plan_steps += 1;
+                t.held_in_a_row += 1;
+            }
+            Some(Hold::PlannerFailed { .. }) => t.planner_failure_steps += 1,
+            Some(Hold::GoalBlocked { .. }) => t.goal_blocked_steps += 1,
+        }
         if d.injected_failure {
             self.env.count_planner_failure();
         }
@@ -251,17 +277,21 @@ impl<'a, A: Agent> Simulation<'a, A> {
         }
         let x = self.env.state();
         let goal = &sc.goal;
-        let final_error =
+        let estimation_error =
             (last.true_state[0] - last.estimate[0]).hypot(last.true_state[1] - last.estimate[1]);
-        let final_in_goal = (x[0] - goal.state[0]).hypot(x[1] - goal.state[1]) <= goal.radius;
+        let distance_to_goal = (x[0] - goal.state[0]).hypot(x[1] - goal.state[1]);
+        let reached_goal = distance_to_goal <= goal.radius;
+        let believed_reached = stop == StopReason::GoalProbabilityReached;
         let tally = &self.tally;
         let faults: FaultCounts = self.env.fault_counts();
         Some(RunSummary {
-            success: stop == StopReason::GoalProbabilityReached && final_in_goal,
+            success: believed_reached && reached_goal && tally.collisions == 0,
+            reached_goal,
+            believed_reached,
             steps: self.t,
             collisions: tally.collisions,
-            final_error,
-            final_in_goal,
+            estimation_error,
+            distance_to_goal,
             final_goal_probability: last.goal_probability,
             path_length: tally.path_length,
             effort: tally.effort,
@@ -269,6 +299,11 @@ impl<'a, A: Agent> Simulation<'a, A> {
             depletions: tally.depletions,
             injections: tally.injections,
             unconverged_plans: tally.unconverged,
+            held_still_steps: tally.no_plan_steps
+                + tally.planner_failure_steps
+                + tally.goal_blocked_steps,
+            no_plan_steps: tally.no_plan_steps,
+            planner_failure_steps: tally.planner_failure_steps,
             goal_blocked_steps: tally.goal_blocked_steps,
             faults,
             stop_reason: stop,
@@ -383,6 +418,7 @@ pub fn record(
                 })
                 .unwrap_or_default(),
         },
+        warnings: crate::scenario::warnings(scenario),
         steps,
     }
 }

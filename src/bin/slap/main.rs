@@ -7,7 +7,9 @@
 
 use clap::{Parser, Subcommand};
 use slap::eval::{PlannerChoice, Shard};
-use slap::{app, Error};
+use slap::Error;
+
+mod app;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -20,6 +22,10 @@ use std::process::ExitCode;
 struct Cli {
     #[command(subcommand)]
     command: Command,
+    /// Treat the scenario's warnings (suspicious units, degenerate settings) as errors
+    /// (exit 2), for scripted use.
+    #[arg(long, global = true)]
+    deny_warnings: bool,
 }
 
 #[derive(Subcommand)]
@@ -183,7 +189,8 @@ fn exit_code(e: &Error) -> u8 {
         | Error::InvalidInput(_)
         | Error::GoalUnreachable { .. }
         | Error::Geometry(_)
-        | Error::OutputExists { .. } => 2,
+        | Error::OutputExists { .. }
+        | Error::OutputPath { .. } => 2,
         _ => 1,
     }
 }
@@ -197,6 +204,7 @@ fn say(text: &str) {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    let deny = cli.deny_warnings;
     let result = match cli.command {
         Command::Run {
             file,
@@ -204,7 +212,7 @@ fn main() -> ExitCode {
             out,
             html,
             force,
-        } => app::run_command(&file, seed, out.as_deref(), html, force).map(|s| say(&s)),
+        } => app::run_command(&file, seed, out.as_deref(), html, force, deny).map(|s| say(&s)),
         Command::Mc {
             file,
             runs,
@@ -224,6 +232,7 @@ fn main() -> ExitCode {
                 progress: true,
                 force,
                 resume,
+                deny_warnings: deny,
             };
             app::mc_command(&file, &args).map(|s| say(&s))
         }
@@ -242,6 +251,7 @@ fn main() -> ExitCode {
                 out,
                 progress: true,
                 force,
+                deny_warnings: deny,
             };
             app::compare_command(&file, &args).map(|s| say(&s))
         }
@@ -253,7 +263,7 @@ fn main() -> ExitCode {
             seed,
             out,
             force,
-        } => app::plan_command(&file, seed, out.as_deref(), force).map(|s| say(&s)),
+        } => app::plan_command(&file, seed, out.as_deref(), force, deny).map(|s| say(&s)),
         Command::Bench {
             json,
             quick,
@@ -277,12 +287,12 @@ fn main() -> ExitCode {
             };
             slap::bench::bench_command(&mode, json, quick).map(|s| say(&s))
         }
-        Command::Check { file } => app::check_command(&file).map(|s| say(&s)),
+        Command::Check { file } => app::check_command(&file, deny).map(|s| say(&s)),
         Command::Demo {
             scenarios,
             out,
             force,
-        } => app::demo_command(&scenarios, &out, force).map(|s| say(&s)),
+        } => app::demo_command(&scenarios, &out, force, deny).map(|s| say(&s)),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

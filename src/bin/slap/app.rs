@@ -1,19 +1,17 @@
-//! The commands behind the CLI, as library functions returning the text they print (so they
-//! are testable without a process).
+//! The commands behind the CLI, as functions returning the text they print.
 
-use crate::belief::estimate;
-use crate::eval::{self, Experiment, McOptions, McResult, PlannerChoice, Shard};
-use crate::output::charts::{McFigure, UncertaintyFigure};
-use crate::output::html::{write_run_html, HtmlOptions};
-use crate::output::plot::{bodies_along, draw_svg, run_figure, write_figure, Figure, PathLayer};
-use crate::output::{write_atomic, write_json};
-use crate::planner::{candidate_paths, Plan, PlanRequest, Planner};
-use crate::scenario::{self, Scenario};
-use crate::sim::record::EllipseRecord;
-use crate::sim::{self, RunRecord};
-use crate::{Error, Result};
 use plotters::style::RGBColor;
 use serde::Serialize;
+use slap::controller::first_plan;
+use slap::eval::{self, Experiment, McOptions, McResult, PlannerChoice, Shard};
+use slap::output::charts::{McFigure, UncertaintyFigure};
+use slap::output::html::{write_run_html, HtmlOptions};
+use slap::output::plot::{bodies_along, draw_svg, run_figure, write_figure, Figure, PathLayer};
+use slap::output::{write_atomic, write_json};
+use slap::scenario::{self, Scenario};
+use slap::sim::record::EllipseRecord;
+use slap::sim::{self, RunRecord, StopReason};
+use slap::{Error, Result};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -53,6 +51,16 @@ const FORCE_HINT: &str = "pass --force to overwrite it, or choose another --out"
 /// # Errors
 /// [`Error::OutputExists`] naming `dir`, the first such file and `hint`.
 pub fn guard_output(dir: &Path, files: &[String], force: bool, hint: &str) -> Result<()> {
+    writable_dir(dir)?;
+    for f in files {
+        let path = dir.join(f);
+        if path.is_dir() {
+            return Err(Error::OutputPath {
+                path,
+                message: "is a directory, but the command writes a file of that name here".into(),
+            });
+        }
+    }
     if force {
         return Ok(());
     }
@@ -66,38 +74,162 @@ pub fn guard_output(dir: &Path, files: &[String], force: bool, hint: &str) -> Re
     }
 }
 
+/// Refuses an output directory that cannot be one: the path, or the nearest of its
+/// ancestors that exists, is not a directory (checked before any work).
+///
+/// # Errors
+/// [`Error::OutputPath`] naming the offending path.
+pub fn writable_dir(dir: &Path) -> Result<()> {
+    let mut p = Some(dir);
+    while let Some(q) = p {
+        if q.as_os_str().is_empty() {
+            break;
+        }
+        if let Ok(meta) = std::fs::metadata(q) {
+            if meta.is_dir() {
+                return Ok(());
+            }
+            let message = if q == dir {
+                "exists and is not a directory: --out names the directory the results go to"
+                    .to_string()
+            } else {
+                format!(
+                    "is not a directory, so the output directory {} cannot be created under it",
+                    dir.display()
+                )
+            };
+            return Err(Error::OutputPath {
+                path: q.to_path_buf(),
+                message,
+            });
+        }
+        p = q.parent();
+    }
+    Ok(())
+}
+
+/// Loads a scenario for a command: validation, the free-space verdict
+/// ([`scenario::check_free_path`]) and the warnings; with `deny_warnings` a warning is an
+/// error (exit 2).
+///
+/// # Errors
+/// Scenario errors; the first warning when denied.
+pub fn load(file: &Path, deny_warnings: bool) -> Result<Scenario> {
+    let sc = scenario::load(file)?;
+    scenario::check_free_path(&sc)?;
+    if deny_warnings {
+        if let Some(w) = scenario::warnings(&sc).into_iter().next() {
+            return Err(Error::Scenario {
+                file: file.to_path_buf(),
+                key: w.key,
+                message: format!("{} (a warning, denied by --deny-warnings)", w.message),
+            });
+        }
+    }
+    Ok(sc)
+}
+
+/// `"1 particle"`, `"2 particles"`.
+fn count(n: usize, noun: &str) -> String {
+    if n == 1 {
+        format!("1 {noun}")
+    } else {
+        format!("{n} {noun}s")
+    }
+}
+
 fn names(files: &[&str]) -> Vec<String> {
     files.iter().map(|f| (*f).to_string()).collect()
 }
 
-/// One-screen summary of a run.
+/// What a stop reason means, in words.
+fn stop_words(stop: &StopReason) -> String {
+    match stop {
+        StopReason::GoalProbabilityReached => "the goal probability passed the threshold".into(),
+        StopReason::MaxSteps => "max_steps used up".into(),
+        StopReason::GoalBlocked { obstacle } => {
+            format!("max_steps used up with the goal blocked by obstacle `{obstacle}`")
+        }
+        StopReason::Stuck { steps, reason } => {
+            format!("stuck: held still {steps} steps in a row; {reason}")
+        }
+        StopReason::PlannerError { message } => format!("planner error: {message}"),
+    }
+}
+
+/// One-screen summary of a run: the truth and the belief on separate lines.
 pub fn summarize(run: &RunRecord) -> String {
     let s = &run.summary;
+    let yes = |b: bool| if b { "yes" } else { "no" };
     let mut t = String::new();
     let _ = writeln!(
         t,
         "scenario {} (model {}, seed {})",
         run.scenario, run.model, run.seed
     );
-    let _ = writeln!(t, "  success          {}", s.success);
-    let _ = writeln!(t, "  stop reason      {:?}", s.stop_reason);
+    for w in &run.warnings {
+        let _ = writeln!(t, "  warning          {w}");
+    }
+    let verdict = if s.success {
+        "yes".to_string()
+    } else {
+        let mut why = Vec::new();
+        if !s.believed_reached {
+            why.push("the goal test never passed");
+        }
+        if !s.reached_goal {
+            why.push("the true position is outside the goal region");
+        }
+        if s.collisions > 0 {
+            why.push("the body met an obstacle");
+        }
+        format!("no ({})", why.join("; "))
+    };
+    let _ = writeln!(t, "  success          {verdict}");
+    let _ = writeln!(t, "  stopped          {}", stop_words(&s.stop_reason));
+    let _ = writeln!(
+        t,
+        "  reached the goal {} (truth: {:.3} m from the goal, region radius {:.3} m)",
+        yes(s.reached_goal),
+        s.distance_to_goal,
+        run.world.goal_radius
+    );
+    let _ = writeln!(
+        t,
+        "  believed reached {} (goal probability {:.3})",
+        yes(s.believed_reached),
+        s.final_goal_probability.max(0.0)
+    );
     let _ = writeln!(
         t,
         "  steps            {} ({:.1} s)",
         s.steps,
         s.steps as f64 * run.dt
     );
-    let _ = writeln!(t, "  goal probability {:.3}", s.final_goal_probability);
-    let _ = writeln!(t, "  final error      {:.4} m", s.final_error);
+    let _ = writeln!(
+        t,
+        "  estimation error {:.4} m (true position − estimate, at the end)",
+        s.estimation_error
+    );
     let _ = writeln!(t, "  path length      {:.3} m", s.path_length);
     let _ = writeln!(t, "  effort           {:.3}", s.effort);
-    let _ = writeln!(t, "  collisions       {}", s.collisions);
-    if s.depletions > 0 || s.unconverged_plans > 0 {
+    let _ = writeln!(t, "  collisions       {} steps", s.collisions);
+    if s.held_still_steps > 0 {
         let _ = writeln!(
             t,
-            "  filter depleted  {} steps; plans not converged {}",
-            s.depletions, s.unconverged_plans
+            "  held still       {} steps (no collision-free plan {}, planner failure {}, goal blocked {})",
+            s.held_still_steps, s.no_plan_steps, s.planner_failure_steps, s.goal_blocked_steps
         );
+    }
+    if s.unconverged_plans > 0 {
+        let _ = writeln!(
+            t,
+            "  plans followed without converging {}",
+            s.unconverged_plans
+        );
+    }
+    if s.depletions > 0 {
+        let _ = writeln!(t, "  filter depleted  {} steps", s.depletions);
     }
     if s.injections > 0 {
         let _ = writeln!(
@@ -119,9 +251,6 @@ pub fn summarize(run: &RunRecord) -> String {
             f.planner_failures
         );
     }
-    if s.goal_blocked_steps > 0 {
-        let _ = writeln!(t, "  goal blocked     {} steps", s.goal_blocked_steps);
-    }
     let _ = write!(
         t,
         "  plan time        median {:.3} ms, p95 {:.3} ms, max {:.3} ms",
@@ -142,8 +271,9 @@ pub fn run_command(
     out: Option<&Path>,
     html: bool,
     force: bool,
+    deny_warnings: bool,
 ) -> Result<String> {
-    let sc = scenario::load(file)?;
+    let sc = load(file, deny_warnings)?;
     let dir = out_dir(out, &sc);
     guard_output(&dir, &names(&RUN_FILES), force, FORCE_HINT)?;
     let run = sim::run(&sc, seed.unwrap_or(sc.seed))?;
@@ -188,6 +318,8 @@ pub struct McArgs {
     /// Continue the Monte Carlo in the directory from its `runs.jsonl` (see
     /// [`eval::read_resumable`]).
     pub resume: bool,
+    /// Refuse a scenario with warnings.
+    pub deny_warnings: bool,
 }
 
 /// Writes `summary.json`, `summary.md` and `mc.svg`/`.png` of a Monte Carlo into `dir`.
@@ -226,7 +358,7 @@ fn describe_mc(mc: &McResult, dir: &Path) -> String {
         String::new()
     };
     format!(
-        "scenario {} ({} planner): {} runs{missing}{resumed}\n  success rate     {} ({}/{}, Wilson 95%)\n  collision rate   {}\n  final error      {} m (mean, 95% t)\n  path length      {} m\n  effort           {}\n  steps            {}\n  plan time        median {:.3} ms, p95 {:.3} ms over {} plans\n  wrote {}/runs.jsonl, summary.json, summary.md, mc.svg, mc.png",
+        "scenario {} ({} planner): {} runs{missing}{resumed}\n  success rate     {} ({}/{}, Wilson 95%)\n  collision rate   {}\n  estimation error      {} m (mean, 95% t)\n  path length      {} m\n  effort           {}\n  steps            {}\n  plan time        median {:.3} ms, p95 {:.3} ms over {} plans\n  wrote {}/runs.jsonl, summary.json, summary.md, mc.svg, mc.png",
         s.experiment.scenario,
         s.experiment.planner,
         s.runs,
@@ -234,7 +366,7 @@ fn describe_mc(mc: &McResult, dir: &Path) -> String {
         s.success_rate.count,
         s.success_rate.n,
         rate(&s.collision_rate),
-        mean(&s.final_error, 4),
+        mean(&s.estimation_error, 4),
         mean(&s.path_length, 3),
         mean(&s.effort, 3),
         mean(&s.steps, 1),
@@ -266,7 +398,7 @@ pub fn mc_command(file: &Path, args: &McArgs) -> Result<String> {
         path: file.to_path_buf(),
         source,
     })?;
-    let sc = scenario::load(file)?;
+    let sc = load(file, args.deny_warnings)?;
     let experiment = Experiment {
         scenario: sc.name.clone(),
         scenario_hash: eval::scenario_hash(&bytes),
@@ -357,6 +489,8 @@ pub struct CompareArgs {
     pub progress: bool,
     /// Overwrite the files of an earlier comparison in the directory.
     pub force: bool,
+    /// Refuse a scenario with warnings.
+    pub deny_warnings: bool,
 }
 
 /// `slap compare`: `slap mc` for each planner with the same seeds (into `DIR/<planner>/`,
@@ -374,7 +508,7 @@ pub fn compare_command(file: &Path, args: &CompareArgs) -> Result<String> {
         path: file.to_path_buf(),
         source,
     })?;
-    let sc = scenario::load(file)?;
+    let sc = load(file, args.deny_warnings)?;
     let dir = args
         .out
         .clone()
@@ -402,7 +536,7 @@ pub fn compare_command(file: &Path, args: &CompareArgs) -> Result<String> {
     write_json(&dir.join("compare.json"), &cmp)?;
     write_atomic(&dir.join("compare.md"), cmp.to_markdown().as_bytes())?;
     write_figure(
-        &crate::output::compare::CompareFigure::of(&cmp, &results),
+        &slap::output::compare::CompareFigure::of(&cmp, &results),
         &dir.join("compare"),
     )?;
     Ok(format!(
@@ -425,27 +559,27 @@ struct Instance<'a> {
     s0: Vec<Vec<f64>>,
     moments: Vec<Vec<Vec<f64>>>,
     goal: &'a [f64],
-    saturation: crate::model::Saturation,
+    saturation: slap::model::Saturation,
     info_weight: f64,
     effort_weight: &'a [f64],
     landmarks: Vec<[f64; 2]>,
     /// `None` for a sensor other than the shipped range-bearing one.
-    info_aggregation: Option<crate::model::InfoAggregation>,
-    barrier: crate::planner::BarrierSettings,
-    balls: &'a [crate::planner::BodyBall],
+    info_aggregation: Option<slap::model::InfoAggregation>,
+    barrier: slap::planner::BarrierSettings,
+    balls: &'a [slap::planner::BodyBall],
     particles: Vec<Vec<f64>>,
     weights: &'a [f64],
     /// `None` for a sensor other than the shipped range-bearing one.
     sensor: Option<SensorRecord>,
     obstacles: Vec<Vec<Vec<BarrierEllipseRecord>>>,
-    solver: &'a crate::planner::SolverSettings,
+    solver: &'a slap::planner::SolverSettings,
 }
 
 /// The sensor's noise model in `plan.json` (the planner's cost uses only the landmarks).
 #[derive(Serialize)]
 struct SensorRecord {
-    range: crate::model::NoiseGrowth,
-    bearing: crate::model::NoiseGrowth,
+    range: slap::model::NoiseGrowth,
+    bearing: slap::model::NoiseGrowth,
     max_range: Option<f64>,
     heading_index: Option<usize>,
 }
@@ -458,8 +592,8 @@ struct BarrierEllipseRecord {
     axis_points: Vec<[f64; 2]>,
 }
 
-impl From<&crate::planner::BarrierEllipse> for BarrierEllipseRecord {
-    fn from(b: &crate::planner::BarrierEllipse) -> Self {
+impl From<&slap::planner::BarrierEllipse> for BarrierEllipseRecord {
+    fn from(b: &slap::planner::BarrierEllipse) -> Self {
         let (c, p) = (b.ellipse.center, b.ellipse.p);
         Self {
             center: [c[0], c[1]],
@@ -473,15 +607,15 @@ impl From<&crate::planner::BarrierEllipse> for BarrierEllipseRecord {
 struct PlanFile<'a> {
     scenario: &'a str,
     seed: u64,
-    status: crate::planner::PlanStatus,
-    cost: crate::planner::CostBreakdown,
+    status: slap::planner::PlanStatus,
+    cost: slap::planner::CostBreakdown,
     terminal_residual: f64,
     max_saturation_violation: f64,
     plan_time_ms: f64,
     controls: &'a [Vec<f64>],
     map_trajectory: &'a [Vec<f64>],
     chosen: usize,
-    candidates: &'a [crate::planner::Candidate],
+    candidates: &'a [slap::planner::Candidate],
     instance: Instance<'a>,
 }
 
@@ -489,79 +623,6 @@ fn matrix_rows(m: &nalgebra::DMatrix<f64>) -> Vec<Vec<f64>> {
     (0..m.nrows())
         .map(|r| (0..m.ncols()).map(|c| m[(r, c)]).collect())
         .collect()
-}
-
-/// Makes the first plan of a scenario from its initial belief (seeded as in `run`).
-///
-/// # Errors
-/// Sampling and planning errors.
-pub fn first_plan(
-    sc: &Scenario,
-    seed: u64,
-) -> Result<(
-    Plan,
-    crate::belief::Particles,
-    Vec<f64>,
-    nalgebra::DMatrix<f64>,
-)> {
-    let input = FirstPlanInput::new(sc, seed)?;
-    let plan = Planner::new(sc.planner.clone()).plan(&input.request(sc))?;
-    Ok((plan, input.particles, input.x_hat, input.s0))
-}
-
-/// What the first plan of a scenario starts from: the initial particles (seeded as in
-/// `run`), the estimate, `S_0` and the homotopy paths. Shared by `slap plan` and the
-/// benchmarks.
-pub struct FirstPlanInput {
-    /// Initial particles.
-    pub particles: crate::belief::Particles,
-    /// Point estimate `x̂`.
-    pub x_hat: Vec<f64>,
-    /// `S_0` about `x̂`.
-    pub s0: nalgebra::DMatrix<f64>,
-    /// Initial paths, one per homotopy class (empty without obstacles).
-    pub paths: Vec<crate::planner::InitialPath>,
-}
-
-impl FirstPlanInput {
-    /// Samples the prior and prepares the request data.
-    ///
-    /// # Errors
-    /// Sampling errors.
-    pub fn new(sc: &Scenario, seed: u64) -> Result<Self> {
-        let model = sc.robot.model.as_ref();
-        let particles = crate::controller::initial_particles(sc, seed)?;
-        let x_hat = estimate(&particles, model, sc.belief.estimator);
-        let s0 = particles.second_moment_about(&x_hat, model);
-        let (paths, _) = candidate_paths(
-            [x_hat[0], x_hat[1]],
-            [sc.goal.state[0], sc.goal.state[1]],
-            &sc.homotopy_ellipses,
-            sc.planner.homotopy_classes,
-        );
-        Ok(Self {
-            particles,
-            x_hat,
-            s0,
-            paths,
-        })
-    }
-
-    /// The plan request over the scenario's full horizon.
-    pub fn request<'a>(&'a self, sc: &'a Scenario) -> PlanRequest<'a> {
-        PlanRequest {
-            model: sc.robot.model.as_ref(),
-            sensor: sc.sensor.as_ref(),
-            dt: sc.dt,
-            horizon: sc.planner.horizon,
-            x_hat: &self.x_hat,
-            s0: &self.s0,
-            goal: &sc.goal.state,
-            balls: &sc.robot.balls,
-            obstacles: &sc.barrier_frames,
-            paths: &self.paths,
-        }
-    }
 }
 
 /// `slap plan`: one plan from the initial belief; writes `plan.json` and `plan.svg`. Without
@@ -574,8 +635,9 @@ pub fn plan_command(
     seed: Option<u64>,
     out: Option<&Path>,
     force: bool,
+    deny_warnings: bool,
 ) -> Result<String> {
-    let sc = scenario::load(file)?;
+    let sc = load(file, deny_warnings)?;
     guard_output(&out_dir(out, &sc), &names(&PLAN_FILES), force, FORCE_HINT)?;
     let seed = seed.unwrap_or(sc.seed);
     let (plan, particles, x_hat, s0) = first_plan(&sc, seed)?;
@@ -702,7 +764,7 @@ pub fn plan_command(
     };
     draw_svg(&fig, &dir.join("plan.svg"))?;
     Ok(format!(
-        "scenario {}: plan {:?}, cost {:.6} (info {:.6}, effort {:.6}, obstacle {:.6}), residual {:.2e}, saturation violation {:.2e}, {} candidates, {} iterations, {:.3} ms\n  wrote {}/plan.json, plan.svg",
+        "scenario {}: plan {:?}, cost {:.6} (info {:.6}, effort {:.6}, obstacle {:.6}), residual {:.2e}, saturation violation {:.2e}, {}, {}, {:.3} ms\n  wrote {}/plan.json, plan.svg",
         sc.name,
         plan.status,
         best.cost.total,
@@ -711,8 +773,8 @@ pub fn plan_command(
         best.cost.obstacle,
         best.solve.terminal_residual,
         best.solve.max_saturation_violation,
-        plan.candidates.len(),
-        best.solve.inner_iterations,
+        count(plan.candidates.len(), "candidate"),
+        count(best.solve.inner_iterations, "iteration"),
         plan.plan_time_ms,
         dir.display()
     ))
@@ -722,17 +784,22 @@ pub fn plan_command(
 ///
 /// # Errors
 /// The scenario's first problem.
-pub fn check_command(file: &Path) -> Result<String> {
-    let sc = scenario::load(file)?;
-    Ok(format!(
-        "{}: ok (model {}, {} particles, {} landmarks, horizon {}, {} steps max)",
+pub fn check_command(file: &Path, deny_warnings: bool) -> Result<String> {
+    let sc = load(file, deny_warnings)?;
+    let mut t = format!(
+        "{}: ok (model {}, {}, {}, {}, horizon {}, {} max)",
         file.display(),
         sc.robot.model.name(),
-        sc.belief.particles,
-        sc.landmarks.len(),
+        count(sc.belief.particles, "particle"),
+        count(sc.landmarks.len(), "landmark"),
+        count(sc.world.obstacles.len(), "obstacle"),
         sc.planner.horizon,
-        sc.max_steps
-    ))
+        count(sc.max_steps, "step")
+    );
+    for w in scenario::warnings(&sc) {
+        let _ = write!(t, "\n  warning: {w}");
+    }
+    Ok(t)
 }
 
 /// `slap demo`: every `*.toml` under `scenarios` (sorted), each into `out/<name>/` as
@@ -742,7 +809,12 @@ pub fn check_command(file: &Path) -> Result<String> {
 /// # Errors
 /// I/O errors listing the directory; [`Error::OutputExists`]; a failing scenario is reported
 /// and the others still run, then the command fails.
-pub fn demo_command(scenarios: &Path, out: &Path, force: bool) -> Result<String> {
+pub fn demo_command(
+    scenarios: &Path,
+    out: &Path,
+    force: bool,
+    deny_warnings: bool,
+) -> Result<String> {
     let io = |source| Error::Io {
         path: scenarios.to_path_buf(),
         source,
@@ -769,7 +841,7 @@ pub fn demo_command(scenarios: &Path, out: &Path, force: bool) -> Result<String>
     let mut text = String::new();
     let mut failures = Vec::new();
     for f in &files {
-        match run_command(f, None, Some(&out.join(stem(f))), true, true) {
+        match run_command(f, None, Some(&out.join(stem(f))), true, true, deny_warnings) {
             Ok(s) => {
                 let _ = writeln!(text, "{s}");
             }
