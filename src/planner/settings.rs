@@ -120,6 +120,10 @@ pub struct PlannerSettings {
     /// still collision-free ([`super::PlanStatus::WarmStartTail`]). Scenario files default to
     /// [`TIME_BUDGET_FRACTION`] of the control period; [`PlannerSettings::new`] sets none.
     pub time_budget_ms: Option<f64>,
+    /// In the closed loop, after this many consecutive steps held still with no
+    /// collision-free plan, in a world where nothing moves or is still to appear, the
+    /// controller reports the goal unreachable and the run stops (waiting cannot help).
+    pub max_held_steps: usize,
 }
 
 /// Default plan budget of a scenario as a fraction of its control period `dt`.
@@ -141,6 +145,7 @@ impl PlannerSettings {
             homotopy_every: 10,
             hysteresis: 0.9,
             time_budget_ms: None,
+            max_held_steps: 20,
         }
     }
 
