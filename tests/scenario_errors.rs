@@ -1830,7 +1830,130 @@ fn all_cases() -> Vec<Case> {
     syntax(&mut c);
     dynamic(&mut c);
     extents(&mut c);
+    sensor_kinds(&mut c);
     c.0
+}
+
+/// The range-only, bearing-only and unlabelled sensor kinds, the field of view, the detection
+/// probability and the mode-aware planner's `[modes]` (issue 14).
+fn sensor_kinds(c: &mut Cases) {
+    let pos = "must be positive";
+    let kind = |text: &str, k: &str| add(text, SENSOR, &format!("kind = \"{k}\""));
+    c.push(
+        "range_only with a bearing",
+        kind(CONVEX, "range_only"),
+        "sensor.bearing",
+        "does not apply: the range_only sensor has no such reading",
+    );
+    c.push(
+        "bearing_only with a range",
+        kind(CONVEX, "bearing_only"),
+        "sensor.range",
+        "does not apply: the bearing_only sensor has no such reading",
+    );
+    c.push(
+        "range_only without range",
+        kind(
+            &del(&del(CONVEX, SENSOR, "range"), SENSOR, "bearing"),
+            "range_only",
+        ),
+        "sensor.range",
+        "missing: `{ sigma0 = .., kappa = .. }` of the range_only sensor",
+    );
+    c.push(
+        "bearing_only without bearing",
+        kind(
+            &del(&del(CONVEX, SENSOR, "range"), SENSOR, "bearing"),
+            "bearing_only",
+        ),
+        "sensor.bearing",
+        "missing",
+    );
+    c.push(
+        "unlabelled without max_range",
+        kind(CONVEX, "unlabelled"),
+        "sensor.max_range",
+        "unlabelled landmarks need a range limit",
+    );
+    let unlabelled = add(&kind(CONVEX, "unlabelled"), SENSOR, "max_range = 2.0");
+    c.push(
+        "unlabelled detection_probability 1",
+        add(&unlabelled, SENSOR, "detection_probability = 1.0"),
+        "sensor.detection_probability",
+        "must lie in (0, 1)",
+    );
+    c.push(
+        "unlabelled detection_probability 0",
+        add(&unlabelled, SENSOR, "detection_probability = 0.0"),
+        "sensor.detection_probability",
+        pos,
+    );
+    c.push(
+        "unlabelled detection_probability nan",
+        add(&unlabelled, SENSOR, "detection_probability = nan"),
+        "sensor.detection_probability",
+        "finite",
+    );
+    c.push(
+        "detection_probability on a labelled sensor",
+        add(CONVEX, SENSOR, "detection_probability = 0.9"),
+        "sensor.detection_probability",
+        "only applies to kind = \"unlabelled\"",
+    );
+    c.push(
+        "sensor.kind unknown",
+        kind(CONVEX, "sonar"),
+        "sensor.kind",
+        "unknown sensor \"sonar\"",
+    );
+    c.push(
+        "sensor.params on a shipped kind",
+        append(CONVEX, "[sensor.params]\ngain = 1.0"),
+        "sensor.params",
+        "only applies to a registered sensor kind",
+    );
+    c.push(
+        "field_of_view on the point robot",
+        add(CONVEX, SENSOR, "field_of_view = 2.0"),
+        "sensor.field_of_view",
+        "needs a robot model with a heading",
+    );
+    c.push(
+        "mecanum: field_of_view beyond 2 pi",
+        add(YOUBOT, SENSOR, "field_of_view = 7.0"),
+        "sensor.field_of_view",
+        "at most 2π",
+    );
+    c.push(
+        "mecanum: field_of_view zero",
+        add(YOUBOT, SENSOR, "field_of_view = 0.0"),
+        "sensor.field_of_view",
+        pos,
+    );
+    c.push(
+        "mecanum: field_of_view inf",
+        add(YOUBOT, SENSOR, "field_of_view = inf"),
+        "sensor.field_of_view",
+        "finite",
+    );
+    c.push(
+        "modes.disambiguation_weight negative",
+        append(CONVEX, "[modes]\ndisambiguation_weight = -1.0"),
+        "modes.disambiguation_weight",
+        "must be ≥ 0",
+    );
+    c.push(
+        "modes.waypoint_standoff zero",
+        append(CONVEX, "[modes]\nwaypoint_standoff = 0.0"),
+        "modes.waypoint_standoff",
+        pos,
+    );
+    c.push(
+        "unknown modes key",
+        append(CONVEX, "[modes]\nradius = 1.0"),
+        "modes.radius",
+        "unknown",
+    );
 }
 
 /// World-size and barrier-exponent bounds (found by tests/fuzz.rs: beyond them the plan's
@@ -1961,6 +2084,14 @@ fn shipped_scenarios_are_valid() {
         (include_str!("../scenarios/dynamic.toml"), "dynamic.toml"),
         (include_str!("../scenarios/spiral.toml"), "spiral.toml"),
         (include_str!("../scenarios/appear.toml"), "appear.toml"),
+        (
+            include_str!("../scenarios/mirror_beacons.toml"),
+            "mirror_beacons.toml",
+        ),
+        (
+            include_str!("../scenarios/twin_corridor.toml"),
+            "twin_corridor.toml",
+        ),
     ] {
         let path = PathBuf::from(name);
         if let Err(e) = scenario::from_toml(text, &path) {
