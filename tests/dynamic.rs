@@ -162,13 +162,15 @@ fn barrier_frames_follow_the_predictions() {
         obstacles: obstacles.clone(),
         inflate_k: 8,
         mvee_tolerance: 1e-7,
+        cover: Default::default(),
     };
     let balls = [BodyBall {
         offset: 0.0,
-        radius: 0.0,
+        radius: 0.05,
     }];
-    let rest_frames = world.barrier_frames(&balls, 4).unwrap();
-    let rest: Vec<Vec<BarrierEllipse>> = rest_frames.iter().map(|f| f[0].clone()).collect();
+    let sets = world.ellipses(&balls, 4).unwrap();
+    assert_eq!(sets.owner, vec![0, 1], "one ellipse per square");
+    let rest: Vec<Vec<BarrierEllipse>> = sets.barrier_frames.iter().map(|f| f[0].clone()).collect();
     let mut tracker = Tracker::new(TrackerSettings::default(), 2);
     let mut rng = ChaCha8Rng::seed_from_u64(3);
     for k in 0..20 {
@@ -177,7 +179,7 @@ fn barrier_frames_follow_the_predictions() {
         tracker.update(t, &z);
     }
     let now = 1.9;
-    let frames = tracker.barrier_frames(&obstacles, &rest, now, 6, 0.1);
+    let frames = tracker.barrier_frames(&obstacles, &sets.owner, &rest, now, 6, 0.1);
     assert_eq!(frames.len(), 1);
     assert_eq!(frames[0].len(), 6);
     let tr = tracker.tracks[0].as_ref().unwrap();
@@ -185,11 +187,14 @@ fn barrier_frames_follow_the_predictions() {
         assert_eq!(f.len(), 1, "the late obstacle is not known yet");
         let p = tr.predict(now + t as f64 * 0.1);
         let e = &f[0];
-        // The square's MVEE is centred on its centroid: the centre is the prediction, and P
-        // is the rest P conjugated by Rot(α̂).
-        assert!((e.ellipse.center - Vector2::new(p.centre[0], p.centre[1])).norm() < 1e-9);
+        // The rest ellipse moved rigidly: its centre's offset from the square's centroid
+        // turned by α̂ and added to the prediction, and P conjugated by Rot(α̂).
         let (s, c) = p.angle.sin_cos();
         let r = Matrix2::new(c, -s, s, c);
+        let centroid = obstacles[0].polygon.centroid();
+        let offset = rest[0][0].ellipse.center - Vector2::new(centroid[0], centroid[1]);
+        let want_centre = Vector2::new(p.centre[0], p.centre[1]) + r * offset;
+        assert!((e.ellipse.center - want_centre).norm() < 1e-9);
         let want = r * rest[0][0].ellipse.p * r.transpose();
         assert!((e.ellipse.p - want).norm() < 1e-9);
         // Every axis point stays on the moved ellipse's axes (r ≤ 1 inside).

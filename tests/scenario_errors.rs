@@ -690,8 +690,8 @@ fn unknown_keys(c: &mut Cases) {
     );
     c.push(
         "unknown top-level table",
-        append(CONVEX, "[world]\nsize = 3"),
-        "world",
+        append(CONVEX, "[environment]\nsize = 3"),
+        "environment",
         u,
     );
     c.push(

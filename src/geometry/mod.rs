@@ -7,12 +7,19 @@
 //! hull, then an exact-enclosure rescale); [`obstacle_ellipse`] runs all three. The maths and
 //! references are in `docs/geometry.md`. Coordinates are metres throughout.
 
+mod cover;
+mod decompose;
 mod ellipse;
 mod hull;
 mod inflate;
 mod mvee;
 mod polygon;
 
+pub use cover::{
+    cover, Cover, CoverQuality, CoverSettings, DEFAULT_COVER_EXCESS, DEFAULT_COVER_MAX_ELLIPSES,
+    DEFAULT_COVER_RATIO,
+};
+pub use decompose::{convex_pieces, is_convex, ring_area};
 pub use ellipse::{Axes, Ellipse};
 pub use hull::convex_hull;
 pub use inflate::{inflate, DEFAULT_INFLATE_K, MIN_INFLATE_K};
@@ -90,6 +97,20 @@ pub enum GeometryError {
         gap: f64,
         /// Requested tolerance.
         tol: f64,
+    },
+    /// A triangulation did not tile the region: the triangles' total area differs from the
+    /// region's (a ring that is not simple, a hole outside the outer ring, overlapping holes).
+    #[error(
+        "obstacle `{obstacle}`: the triangulation covers {got} m² of a region of {expected} m² \
+         (a ring that is not simple, or holes outside the outer ring or overlapping)"
+    )]
+    Triangulation {
+        /// Obstacle name.
+        obstacle: String,
+        /// Area of the region, outer ring minus holes (m²).
+        expected: f64,
+        /// Total area of the triangles (m²).
+        got: f64,
     },
     /// A numeric parameter is out of range (tolerance, inflation radius, `k`, transform).
     #[error("obstacle `{obstacle}`: parameter `{parameter}` = {value} is invalid: {reason}")]

@@ -57,8 +57,12 @@ pub struct Scenario {
     pub barrier_frames: Vec<Vec<Vec<crate::planner::BarrierEllipse>>>,
     /// Obstacle tracker settings (used when [`crate::world::World::is_dynamic`]).
     pub tracker: crate::world::TrackerSettings,
-    /// Ellipses the homotopy explorer plans around (every obstacle as written).
+    /// Ellipses the homotopy explorer plans around (every obstacle's cover as written).
     pub homotopy_ellipses: Vec<crate::geometry::Ellipse>,
+    /// `ellipse_owner[j]`: the obstacle (index into `world.obstacles`) that ellipse `j` of
+    /// every barrier frame and of `homotopy_ellipses` belongs to; an obstacle's cover may
+    /// have several ellipses (`docs/geometry.md`, covers).
+    pub ellipse_owner: Vec<usize>,
     /// Faults injected into the closed loop (none by default).
     pub faults: crate::sim::FaultSettings,
 }
@@ -186,6 +190,7 @@ const TABLES: &[&str] = &[
     "planner.barrier",
     "planner.solver",
     "tracker",
+    "world",
     "output",
     "faults",
     "faults.outliers",

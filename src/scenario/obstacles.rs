@@ -2,7 +2,10 @@
 //! ellipses, and the checks that the start and the goal are clear of them.
 
 use super::spec::{MotionKindSpec, MotionSpec, ScenarioSpec};
-use crate::geometry::{Ellipse, Polygon, DEFAULT_INFLATE_K, DEFAULT_MVEE_TOL, MIN_INFLATE_K};
+use crate::geometry::{
+    CoverSettings, Ellipse, Polygon, DEFAULT_COVER_EXCESS, DEFAULT_COVER_MAX_ELLIPSES,
+    DEFAULT_COVER_RATIO, DEFAULT_INFLATE_K, DEFAULT_MVEE_TOL, MIN_INFLATE_K,
+};
 use crate::model::MotionModel;
 use crate::planner::{BarrierEllipse, BodyBall};
 use crate::scenario::Footprint;
@@ -19,6 +22,46 @@ pub(crate) struct ObstacleSetup {
     pub world: World,
     pub barrier_frames: Vec<Vec<Vec<BarrierEllipse>>>,
     pub homotopy_ellipses: Vec<Ellipse>,
+    pub ellipse_owner: Vec<usize>,
+}
+
+/// Largest number of ellipses in one obstacle's cover that a scenario may ask for.
+pub const MAX_COVER_ELLIPSES: usize = 1_000;
+
+/// The `[world]` cover bounds, validated.
+fn cover_settings(
+    spec: &ScenarioSpec,
+    fail: &dyn Fn(String, String) -> Error,
+) -> Result<CoverSettings> {
+    let w = spec.world.clone().unwrap_or_default();
+    let max_ratio = w.cover_ratio.unwrap_or(DEFAULT_COVER_RATIO);
+    if !(max_ratio.is_finite() && max_ratio >= 1.0) {
+        return Err(fail(
+            "world.cover_ratio".into(),
+            format!("must be a finite number ≥ 1 (area of the cover over the inflated obstacle), got {max_ratio}"),
+        ));
+    }
+    let max_excess = w.cover_excess.unwrap_or(DEFAULT_COVER_EXCESS);
+    if !(max_excess.is_finite() && max_excess > 0.0) {
+        return Err(fail(
+            "world.cover_excess".into(),
+            format!("must be a finite distance > 0 (m), got {max_excess}"),
+        ));
+    }
+    let max_ellipses = w.cover_max_ellipses.unwrap_or(DEFAULT_COVER_MAX_ELLIPSES);
+    if !(1..=MAX_COVER_ELLIPSES).contains(&max_ellipses) {
+        return Err(fail(
+            "world.cover_max_ellipses".into(),
+            format!(
+                "must lie in 1..={MAX_COVER_ELLIPSES} (MAX_COVER_ELLIPSES), got {max_ellipses}"
+            ),
+        ));
+    }
+    Ok(CoverSettings {
+        max_ratio,
+        max_excess,
+        max_ellipses,
+    })
 }
 
 #[allow(clippy::too_many_arguments)] // the scenario pieces the obstacle checks need
@@ -61,6 +104,7 @@ pub(crate) fn setup(
             format!("must lie in (0, 1), got {mvee_tolerance}"),
         ));
     }
+    let cover = cover_settings(spec, &fail)?;
     let mut obstacles = Vec::with_capacity(spec.obstacles.len());
     for (i, o) in spec.obstacles.iter().enumerate() {
         let name = o.name.clone().unwrap_or_else(|| format!("obstacle_{i}"));
@@ -90,12 +134,10 @@ pub(crate) fn setup(
         obstacles,
         inflate_k,
         mvee_tolerance,
+        cover,
     };
     let geometry_err = |e: crate::geometry::GeometryError| fail("obstacles".into(), e.to_string());
-    let barrier_frames = world
-        .barrier_frames(balls, axis_points)
-        .map_err(geometry_err)?;
-    let homotopy_ellipses = world.homotopy_ellipses(balls).map_err(geometry_err)?;
+    let sets = world.ellipses(balls, axis_points).map_err(geometry_err)?;
     // The true start must be clear of every true polygon present at t = 0.
     if world.motion_collides(footprint, model, start, start, 0.0, 0.0) {
         return Err(fail(
@@ -106,8 +148,8 @@ pub(crate) fn setup(
     // The goal must be outside every barrier ellipse: the terminal constraint puts x̂_K there.
     let g = Vector2::new(goal[0], goal[1]);
     // Moving and appearing obstacles may cross it; a run reports a goal they block.
-    for (bi, frames) in barrier_frames.iter().enumerate() {
-        for (i, e) in frames[0].iter().enumerate() {
+    for (bi, frames) in sets.barrier_frames.iter().enumerate() {
+        for (e, &i) in frames[0].iter().zip(&sets.owner) {
             if world.obstacles[i].is_map() && e.ellipse.value(&g) <= 1.0 {
                 let name = world.obstacles[i].polygon.name();
                 return Err(fail(
@@ -122,8 +164,9 @@ pub(crate) fn setup(
     }
     Ok(ObstacleSetup {
         world,
-        barrier_frames,
-        homotopy_ellipses,
+        barrier_frames: sets.barrier_frames,
+        homotopy_ellipses: sets.homotopy,
+        ellipse_owner: sets.owner,
     })
 }
 

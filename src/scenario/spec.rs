@@ -31,6 +31,8 @@ pub struct ScenarioSpec {
     /// Obstacles (polygons).
     #[serde(default)]
     pub obstacles: Vec<ObstacleSpec>,
+    /// The map the obstacles come from, and how they are covered by ellipses.
+    pub world: Option<WorldSpec>,
     /// Planner.
     pub planner: PlannerSpec,
     /// The obstacle tracker (moving or appearing obstacles).
@@ -290,6 +292,23 @@ pub struct ObstacleSpec {
     pub motion: Option<MotionSpec>,
     /// Time it appears (s); absent: there from the start.
     pub appears_at: Option<f64>,
+}
+
+/// `[world]`: obstacles from a map file (added to `[[obstacles]]`) and the bounds on every
+/// obstacle's cover by ellipses (`docs/scenario-format.md`, `docs/geometry.md`).
+#[derive(Debug, Clone, Default, Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct WorldSpec {
+    /// Largest `area(∪E) / area(Q ⊕ D(ρ))` of an obstacle's cover. Default 1.5.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub cover_ratio: Option<f64>,
+    /// Largest distance (m) a cover ellipse may reach beyond the inflated obstacle.
+    /// Default 0.3.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub cover_excess: Option<f64>,
+    /// Largest number of ellipses in one obstacle's cover. Default 64.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub cover_max_ellipses: Option<usize>,
 }
 
 /// `obstacles[i].motion = { kind = .., … }`: the keys that apply depend on `kind`.

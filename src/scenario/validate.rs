@@ -788,6 +788,7 @@ pub fn validate(spec: &ScenarioSpec, file: &Path) -> Result<Scenario> {
         barrier_frames: obstacles.barrier_frames,
         tracker,
         homotopy_ellipses: obstacles.homotopy_ellipses,
+        ellipse_owner: obstacles.ellipse_owner,
         faults,
     })
 }

@@ -223,8 +223,12 @@ pub struct ObstacleRecord {
     pub name: String,
     /// True polygon `[[x, y], …]` (m).
     pub polygon: Vec<[f64; 2]>,
-    /// Its ellipse.
+    /// Its ellipse: the first of its cover (the only one unless `ellipses` is present),
+    /// inflated for the homotopy explorer.
     pub ellipse: EllipseRecord,
+    /// Every ellipse of its cover when it has more than one (absent otherwise).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub ellipses: Vec<EllipseRecord>,
     /// Its motion (`{"kind": "static"}` for a fixed one).
     pub motion: crate::world::Motion,
     /// Time it appears (s).

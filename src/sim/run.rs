@@ -167,12 +167,14 @@ pub(super) fn needed_horizon(model: &dyn MotionModel, x: &[f64], goal: &[f64], d
     }
 }
 
-/// The first obstacle whose predicted barrier ellipse (for any body ball) at time `time`
-/// (s) contains the goal position, by name. Map obstacles never do (validated).
+/// The first obstacle one of whose predicted barrier ellipses (for any body ball) at time
+/// `time` (s) contains the goal position, by name. Map obstacles never do (validated).
+/// Ellipse `j` of `rest[ball]` belongs to obstacle `owner[j]`.
 fn goal_blocker(
     world: &World,
     tracker: &Tracker,
     rest: &[Vec<BarrierEllipse>],
+    owner: &[usize],
     goal: [f64; 2],
     time: f64,
 ) -> Option<String> {
@@ -181,27 +183,28 @@ fn goal_blocker(
         let p = tracker.tracks.get(i)?.as_ref()?.predict(time);
         let c = o.polygon.centroid();
         rest.iter()
-            .filter_map(|ball| ball.get(i))
-            .any(|e| e.moved(c, p.centre, p.angle).ellipse.value(&g) <= 1.0)
+            .flat_map(|ball| ball.iter().zip(owner))
+            .filter(|(_, &k)| k == i)
+            .any(|(e, _)| e.moved(c, p.centre, p.angle).ellipse.value(&g) <= 1.0)
             .then(|| o.polygon.name().to_string())
     })
 }
 
 /// The ellipses the homotopy explorer plans around at time `now` (s) in a world whose
-/// obstacles do not move but may appear: the map obstacles as written and the tracked ones
-/// at their estimated pose.
+/// obstacles do not move but may appear: the map obstacles' covers as written and the
+/// tracked ones' at their estimated pose (ellipse `j` of `rest` belongs to obstacle
+/// `owner[j]`).
 fn present_homotopy_ellipses(
     world: &World,
     tracker: &Tracker,
     rest: &[Ellipse],
+    owner: &[usize],
     now: f64,
 ) -> Vec<Ellipse> {
-    world
-        .obstacles
-        .iter()
-        .zip(rest)
-        .enumerate()
-        .filter_map(|(i, (o, e))| {
+    rest.iter()
+        .zip(owner)
+        .filter_map(|(e, &i)| {
+            let o = world.obstacles.get(i)?;
             if o.is_map() {
                 return Some(*e);
             }
@@ -252,6 +255,7 @@ pub fn run_variant(scenario: &Scenario, seed: u64, variant: LoopVariant) -> Resu
     let dynamic = world.is_dynamic();
     let moving = world.obstacles.iter().any(|o| !o.motion.is_static());
     let mut tracker = Tracker::new(scenario.tracker, world.obstacles.len());
+    let owner = scenario.ellipse_owner.as_slice();
     // Ellipses of every obstacle as written, per ball: the tracker moves them frame by frame.
     let rest: Vec<Vec<BarrierEllipse>> = scenario
         .barrier_frames
@@ -359,7 +363,7 @@ pub fn run_variant(scenario: &Scenario, seed: u64, variant: LoopVariant) -> Resu
         // there, so hold position and wait for it to clear (SPEC §5).
         let end = now + k.saturating_sub(1) as f64 * dt;
         let blocker = if dynamic {
-            goal_blocker(world, &tracker, &rest, goal_xy, end)
+            goal_blocker(world, &tracker, &rest, owner, goal_xy, end)
         } else {
             None
         };
@@ -372,7 +376,7 @@ pub fn run_variant(scenario: &Scenario, seed: u64, variant: LoopVariant) -> Resu
         } else if let Some(sp) = shortest.as_mut() {
             let t0 = std::time::Instant::now();
             let ellipses =
-                present_homotopy_ellipses(world, &tracker, &scenario.homotopy_ellipses, now);
+                present_homotopy_ellipses(world, &tracker, &scenario.homotopy_ellipses, owner, now);
             let step = sp.step(model, &x_hat, goal_xy, &ellipses, dt);
             let ms = t0.elapsed().as_secs_f64() * 1e3;
             plan_times.push(ms);
@@ -381,7 +385,7 @@ pub fn run_variant(scenario: &Scenario, seed: u64, variant: LoopVariant) -> Resu
             step.control
         } else {
             let frames_now = if dynamic {
-                tracker.barrier_frames(&world.obstacles, &rest, now, k, dt)
+                tracker.barrier_frames(&world.obstacles, owner, &rest, now, k, dt)
             } else {
                 Vec::new()
             };
@@ -403,6 +407,7 @@ pub fn run_variant(scenario: &Scenario, seed: u64, variant: LoopVariant) -> Resu
                         world,
                         &tracker,
                         &scenario.homotopy_ellipses,
+                        owner,
                         now,
                     );
                     &present
@@ -598,7 +603,8 @@ pub fn run_variant(scenario: &Scenario, seed: u64, variant: LoopVariant) -> Resu
         t += 1;
     }
     if stop == StopReason::MaxSteps && dynamic {
-        if let Some(obstacle) = goal_blocker(world, &tracker, &rest, goal_xy, t as f64 * dt) {
+        if let Some(obstacle) = goal_blocker(world, &tracker, &rest, owner, goal_xy, t as f64 * dt)
+        {
             stop = StopReason::GoalBlocked { obstacle };
         }
     }
@@ -641,21 +647,31 @@ pub fn run_variant(scenario: &Scenario, seed: u64, variant: LoopVariant) -> Resu
                 .world
                 .obstacles
                 .iter()
-                .zip(scenario.homotopy_ellipses.iter())
-                .map(|(o, e)| ObstacleRecord {
-                    name: o.polygon.name().to_string(),
-                    polygon: o.polygon.vertices().to_vec(),
-                    ellipse: EllipseRecord::from(e),
-                    motion: o.motion.clone(),
-                    appears_at: o.appears_at,
+                .enumerate()
+                .map(|(i, o)| {
+                    let cover: Vec<EllipseRecord> = scenario
+                        .homotopy_ellipses
+                        .iter()
+                        .zip(owner)
+                        .filter(|(_, &k)| k == i)
+                        .map(|(e, _)| EllipseRecord::from(e))
+                        .collect();
+                    ObstacleRecord {
+                        name: o.polygon.name().to_string(),
+                        polygon: o.polygon.vertices().to_vec(),
+                        ellipse: cover[0].clone(),
+                        ellipses: if cover.len() > 1 { cover } else { vec![] },
+                        motion: o.motion.clone(),
+                        appears_at: o.appears_at,
+                    }
                 })
                 .collect(),
             barrier_ellipses: rest
                 .first()
                 .map(|es| {
                     es.iter()
-                        .zip(&world.obstacles)
-                        .filter(|(_, o)| o.is_map())
+                        .zip(owner)
+                        .filter(|(_, &i)| world.obstacles[i].is_map())
                         .map(|(b, _)| EllipseRecord::from(&b.ellipse))
                         .collect()
                 })

@@ -104,7 +104,7 @@ impl<'a> LoopState<'a> {
                 .max(needed_horizon(model, &x_hat, &sc.goal.state, dt));
         let frames = if dynamic {
             self.tracker
-                .barrier_frames(&world.obstacles, &self.rest, now, k, dt)
+                .barrier_frames(&world.obstacles, &sc.ellipse_owner, &self.rest, now, k, dt)
         } else {
             Vec::new()
         };

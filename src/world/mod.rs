@@ -11,7 +11,7 @@ pub use tracker::{
     true_polygons, Measurement, Prediction, Track, Tracker, TrackerSettings, INITIAL_RATE_STD,
 };
 
-use crate::geometry::{obstacle_ellipse, Ellipse, GeometryError, Polygon};
+use crate::geometry::{cover, Cover, CoverQuality, CoverSettings, Ellipse, GeometryError, Polygon};
 use crate::model::MotionModel;
 use crate::planner::{BarrierEllipse, BodyBall};
 use crate::scenario::Footprint;
@@ -25,6 +25,27 @@ pub struct World {
     pub inflate_k: usize,
     /// MVEE tolerance.
     pub mvee_tolerance: f64,
+    /// Bounds on each obstacle's cover by ellipses ([`crate::geometry::cover`]).
+    pub cover: CoverSettings,
+}
+
+/// The ellipses the planner and the homotopy explorer see: every obstacle's cover, flattened
+/// in obstacle order, with the obstacle each ellipse belongs to. Ellipse `j` of every list
+/// covers the same piece of obstacle `owner[j]` (inflated by a different radius).
+#[derive(Debug, Clone, PartialEq)]
+pub struct WorldEllipses {
+    /// Barrier frames `[ball][t = 0][j]`: the covers inflated by each ball's radius, with
+    /// `m + 1` axis points each. Empty without obstacles.
+    pub barrier_frames: Vec<Vec<Vec<BarrierEllipse>>>,
+    /// The covers inflated by the radius of the smallest disc about the centre that covers
+    /// every body ball: what the homotopy explorer plans the centre's path around.
+    pub homotopy: Vec<Ellipse>,
+    /// `owner[j]`: the obstacle ellipse `j` belongs to (index into [`World::obstacles`]).
+    pub owner: Vec<usize>,
+    /// Per obstacle, the fit of its cover at each ball radius and then the homotopy radius.
+    pub quality: Vec<Vec<CoverQuality>>,
+    /// Obstacles whose cover ran out of ellipses before meeting the bounds.
+    pub unmet: Vec<usize>,
 }
 
 /// Sub-steps per control step at which collisions are judged along the motion.
@@ -37,6 +58,7 @@ impl World {
             obstacles: vec![],
             inflate_k: 8,
             mvee_tolerance: 1e-5,
+            cover: CoverSettings::default(),
         }
     }
 
@@ -46,56 +68,97 @@ impl World {
         self.obstacles.iter().any(|o| !o.is_map())
     }
 
-    /// MVEE of every obstacle, as written (at rest), inflated by `radius` (m) (SPEC §4).
+    /// The cover of every obstacle, as written (at rest), for the inflation radii `radii`
+    /// (m) (SPEC §4, `docs/geometry.md`): the same pieces for every radius.
     ///
     /// # Errors
     /// Degenerate geometry, naming the obstacle.
-    pub fn ellipses(&self, radius: f64) -> Result<Vec<Ellipse>, GeometryError> {
+    pub fn covers(&self, radii: &[f64]) -> Result<Vec<Cover>, GeometryError> {
         self.obstacles
             .iter()
             .map(|o| {
-                obstacle_ellipse(&o.polygon, radius, self.inflate_k, self.mvee_tolerance)
-                    .map(|(e, _)| e)
+                cover(
+                    &o.polygon,
+                    radii,
+                    self.inflate_k,
+                    self.mvee_tolerance,
+                    &self.cover,
+                )
             })
             .collect()
     }
 
-    /// Barrier frames `[ball][t = 0][i]`: for each body ball, the ellipses of the obstacles
-    /// inflated by that ball's radius, with `m + 1` axis points each. Empty without obstacles.
+    /// The radius of the smallest disc about the centre that covers every body ball.
+    pub fn homotopy_radius(balls: &[BodyBall]) -> f64 {
+        balls
+            .iter()
+            .map(|b| b.offset.abs() + b.radius)
+            .fold(0.0, f64::max)
+    }
+
+    /// The barrier frames and the homotopy ellipses of every obstacle's cover (see
+    /// [`WorldEllipses`]), with `axis_points + 1` points on each barrier ellipse's axes.
     ///
     /// # Errors
     /// Degenerate geometry.
-    pub fn barrier_frames(
+    pub fn ellipses(
         &self,
         balls: &[BodyBall],
         axis_points: usize,
-    ) -> Result<Vec<Vec<Vec<BarrierEllipse>>>, GeometryError> {
-        if self.obstacles.is_empty() {
-            return Ok(vec![]);
+    ) -> Result<WorldEllipses, GeometryError> {
+        let mut radii: Vec<f64> = balls.iter().map(|b| b.radius).collect();
+        radii.push(Self::homotopy_radius(balls));
+        // Each distinct radius once, in the order of first appearance.
+        let mut distinct: Vec<f64> = Vec::with_capacity(radii.len());
+        for &r in &radii {
+            if !distinct.contains(&r) {
+                distinct.push(r);
+            }
         }
-        balls
+        let slot: Vec<usize> = radii
             .iter()
-            .map(|b| {
-                let es = self.ellipses(b.radius)?;
-                Ok(vec![es
-                    .into_iter()
-                    .map(|e| BarrierEllipse::new(e, axis_points))
-                    .collect()])
-            })
-            .collect()
-    }
-
-    /// The ellipses the homotopy explorer plans the centre's path around: obstacles inflated
-    /// by the radius of the smallest disc about the centre that covers every body ball.
-    ///
-    /// # Errors
-    /// Degenerate geometry.
-    pub fn homotopy_ellipses(&self, balls: &[BodyBall]) -> Result<Vec<Ellipse>, GeometryError> {
-        let r = balls
+            .map(|r| distinct.iter().position(|d| d == r).unwrap_or(0))
+            .collect();
+        let covers = self.covers(&distinct)?;
+        let owner: Vec<usize> = covers
             .iter()
-            .map(|b| b.offset.abs() + b.radius)
-            .fold(0.0, f64::max);
-        self.ellipses(r)
+            .enumerate()
+            .flat_map(|(i, c)| std::iter::repeat_n(i, c.pieces.len()))
+            .collect();
+        let flat = |r: usize| -> Vec<Ellipse> {
+            covers
+                .iter()
+                .flat_map(|c| c.ellipses[r].iter().copied())
+                .collect()
+        };
+        let barrier_frames = if self.obstacles.is_empty() {
+            vec![]
+        } else {
+            slot[..balls.len()]
+                .iter()
+                .map(|&r| {
+                    vec![flat(r)
+                        .into_iter()
+                        .map(|e| BarrierEllipse::new(e, axis_points))
+                        .collect()]
+                })
+                .collect()
+        };
+        Ok(WorldEllipses {
+            barrier_frames,
+            homotopy: flat(slot[balls.len()]),
+            owner,
+            quality: covers
+                .iter()
+                .map(|c| slot.iter().map(|&r| c.quality[r]).collect())
+                .collect(),
+            unmet: covers
+                .iter()
+                .enumerate()
+                .filter(|(_, c)| !c.met)
+                .map(|(i, _)| i)
+                .collect(),
+        })
     }
 
     /// The true polygons present at time `t` (s).
@@ -206,6 +269,7 @@ mod tests {
             obstacles: vec![Obstacle::fixed(p)],
             inflate_k: 8,
             mvee_tolerance: 1e-7,
+            cover: CoverSettings::default(),
         }
     }
 
@@ -257,7 +321,9 @@ mod tests {
     #[test]
     fn inflated_ellipses_enclose_the_polygon_with_margin() {
         let w = square();
-        let es = w.ellipses(0.2).unwrap();
+        let covers = w.covers(&[0.2]).unwrap();
+        let es = &covers[0].ellipses[0];
+        assert_eq!(es.len(), 1, "a square keeps its one ellipse");
         for v in w.obstacles[0].polygon.vertices() {
             // Vertex pushed outward by 0.19 along the diagonal stays inside.
             let d = [v[0] - 1.5, v[1] - 1.5];

@@ -257,16 +257,18 @@ impl Tracker {
             .collect()
     }
 
-    /// Barrier frames `[ball][t][i]` for horizon steps `t = 0..horizon` at times
-    /// `now + t·dt` (SPEC §3 dynamic obstacles): map obstacles keep their ellipse at rest;
-    /// tracked ones move their ellipse at rest rigidly to the predicted pose
+    /// Barrier frames `[ball][t][j]` for horizon steps `t = 0..horizon` at times
+    /// `now + t·dt` (SPEC §3 dynamic obstacles): map obstacles keep their ellipses at rest;
+    /// tracked ones move their ellipses at rest rigidly to the predicted pose
     /// ([`BarrierEllipse::moved`], `P' = Rot(α) P Rot(α)ᵀ`, axis points along); obstacles not
-    /// tracked yet are left out. `rest[ball][i]` are the ellipses of the polygons as written
-    /// (inflated by the ball's radius); the centroids of the polygons as written are the
-    /// pivots of the rigid motion.
+    /// tracked yet are left out. `rest[ball][j]` are the cover ellipses of the polygons as
+    /// written (inflated by the ball's radius), ellipse `j` belonging to obstacle `owner[j]`;
+    /// every ellipse of an obstacle moves with it, about the centroid of its polygon as
+    /// written.
     pub fn barrier_frames(
         &self,
         obstacles: &[Obstacle],
+        owner: &[usize],
         rest: &[Vec<BarrierEllipse>],
         now: f64,
         horizon: usize,
@@ -279,8 +281,8 @@ impl Tracker {
                     .map(|t| {
                         let time = now + t as f64 * dt;
                         ball.iter()
-                            .enumerate()
-                            .filter_map(|(i, e)| {
+                            .zip(owner)
+                            .filter_map(|(e, &i)| {
                                 let o = obstacles.get(i)?;
                                 if o.is_map() {
                                     return Some(e.clone());
