@@ -794,3 +794,54 @@ pub fn demo_command(scenarios: &Path, out: &Path, force: bool) -> Result<String>
         )))
     }
 }
+
+/// `slap import gazebo|map`: writes a complete, validated scenario file to `out` (refused if
+/// it exists, unless `force`) and says what it holds.
+///
+/// # Errors
+/// Import and validation errors; [`Error::OutputExists`]; I/O errors.
+pub fn import_command(
+    opts: &crate::import::ImportOptions,
+    out: &Path,
+    force: bool,
+) -> Result<String> {
+    if out.exists() && !force {
+        return Err(Error::OutputExists {
+            dir: out.parent().map(Path::to_path_buf).unwrap_or_default(),
+            file: out
+                .file_name()
+                .map(|f| f.to_string_lossy().into_owned())
+                .unwrap_or_default(),
+            hint: "pass --force to overwrite it".into(),
+        });
+    }
+    let (spec, report) = crate::import::import_scenario(opts, out)?;
+    let origin = match &opts.source {
+        crate::import::ImportSource::Gazebo(p) | crate::import::ImportSource::Map(p) => {
+            p.display().to_string()
+        }
+    };
+    crate::import::write_scenario(&spec, out, &origin)?;
+    let mut msg = format!(
+        "{}: {} obstacles ({} ellipses), start {:?}, goal {:?}, {} landmarks, body radius {} m, horizon {} steps of {} s",
+        out.display(),
+        report.obstacles,
+        report.ellipses,
+        opts.start,
+        opts.goal,
+        opts.landmarks.len(),
+        opts.body_radius,
+        spec.planner.horizon,
+        spec.dt,
+    );
+    if !report.skipped.is_empty() {
+        msg.push_str(&format!("\nskipped {} geometries:", report.skipped.len()));
+        for s in report.skipped.iter().take(20) {
+            msg.push_str(&format!("\n  {s}"));
+        }
+        if report.skipped.len() > 20 {
+            msg.push_str(&format!("\n  … and {} more", report.skipped.len() - 20));
+        }
+    }
+    Ok(msg)
+}

@@ -47,6 +47,9 @@ pub enum Error {
         /// The offending value.
         value: f64,
     },
+    /// A map or world file that cannot be imported (`slap import`, `[world]`).
+    #[error(transparent)]
+    Import(#[from] crate::import::ImportError),
     /// Degenerate obstacle geometry.
     #[error(transparent)]
     Geometry(#[from] crate::geometry::GeometryError),

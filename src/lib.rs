@@ -41,6 +41,7 @@ pub mod bench;
 pub mod error;
 pub mod eval;
 pub mod geometry;
+pub mod import;
 pub mod model;
 pub mod output;
 pub mod planner;

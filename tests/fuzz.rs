@@ -71,6 +71,7 @@ fn kind(e: &Error) -> &'static str {
         Error::Solver(_) => "solver",
         Error::Io { .. } => "io",
         Error::OutputExists { .. } => "output_exists",
+        Error::Import(_) => "import",
     }
 }
 

@@ -157,6 +157,12 @@ enum Command {
         #[arg(long, default_value_t = 51, requires = "instance")]
         repeats: usize,
     },
+    /// Write a complete scenario file around a Gazebo world or a ROS occupancy-grid map
+    /// (see docs/scenario-format.md, `[world]`).
+    Import {
+        #[command(subcommand)]
+        source: ImportCommand,
+    },
     /// Validate a scenario file only.
     Check {
         /// Scenario file (TOML).
@@ -177,12 +183,80 @@ enum Command {
     },
 }
 
+/// `slap import gazebo|map`.
+#[derive(Subcommand)]
+enum ImportCommand {
+    /// A Gazebo world (SDF): each model's collision footprint becomes an obstacle.
+    Gazebo {
+        /// World file (.world / .sdf).
+        file: PathBuf,
+        #[command(flatten)]
+        args: ImportArgs,
+    },
+    /// A ROS map_server YAML file and its image: the scenario names the map in `[world]`.
+    Map {
+        /// Map YAML file.
+        file: PathBuf,
+        #[command(flatten)]
+        args: ImportArgs,
+        /// What unknown cells count as: `occupied` or `free`.
+        #[arg(long, default_value = "occupied", value_parser = ["occupied", "free"])]
+        unknown: String,
+    },
+}
+
+#[derive(clap::Args)]
+struct ImportArgs {
+    /// Start position (m).
+    #[arg(long, num_args = 2, value_names = ["X", "Y"], allow_negative_numbers = true, required = true)]
+    start: Vec<f64>,
+    /// Goal position (m).
+    #[arg(long, num_args = 2, value_names = ["X", "Y"], allow_negative_numbers = true, required = true)]
+    goal: Vec<f64>,
+    /// A landmark position (m); repeat for more.
+    #[arg(long, num_args = 2, value_names = ["X", "Y"], allow_negative_numbers = true, action = clap::ArgAction::Append)]
+    landmark: Vec<f64>,
+    /// Body radius of the point robot (m).
+    #[arg(long, default_value_t = slap::import::DEFAULT_BODY_RADIUS)]
+    body_radius: f64,
+    /// Scenario name (default: the file's stem).
+    #[arg(long)]
+    name: Option<String>,
+    /// Scenario file to write.
+    #[arg(long)]
+    out: PathBuf,
+    /// Overwrite an existing file.
+    #[arg(long)]
+    force: bool,
+}
+
+fn import_options(
+    source: slap::import::ImportSource,
+    a: &ImportArgs,
+    unknown: &str,
+) -> slap::import::ImportOptions {
+    slap::import::ImportOptions {
+        source,
+        start: [a.start[0], a.start[1]],
+        goal: [a.goal[0], a.goal[1]],
+        landmarks: a.landmark.chunks_exact(2).map(|c| [c[0], c[1]]).collect(),
+        body_radius: a.body_radius,
+        unknown: if unknown == "free" {
+            slap::import::UnknownCells::Free
+        } else {
+            slap::import::UnknownCells::Occupied
+        },
+        name: a.name.clone(),
+    }
+}
+
 fn exit_code(e: &Error) -> u8 {
     match e {
         Error::Scenario { .. }
         | Error::InvalidInput(_)
         | Error::GoalUnreachable { .. }
         | Error::Geometry(_)
+        | Error::Import(slap::import::ImportError::Invalid { .. })
         | Error::OutputExists { .. } => 2,
         _ => 1,
     }
@@ -276,6 +350,27 @@ fn main() -> ExitCode {
                 (None, None) => slap::bench::BenchMode::Suite,
             };
             slap::bench::bench_command(&mode, json, quick).map(|s| say(&s))
+        }
+        Command::Import { source } => {
+            let (opts, args) = match &source {
+                ImportCommand::Gazebo { file, args } => (
+                    import_options(
+                        slap::import::ImportSource::Gazebo(file.clone()),
+                        args,
+                        "occupied",
+                    ),
+                    args,
+                ),
+                ImportCommand::Map {
+                    file,
+                    args,
+                    unknown,
+                } => (
+                    import_options(slap::import::ImportSource::Map(file.clone()), args, unknown),
+                    args,
+                ),
+            };
+            app::import_command(&opts, &args.out, args.force).map(|s| say(&s))
         }
         Command::Check { file } => app::check_command(&file).map(|s| say(&s)),
         Command::Demo {

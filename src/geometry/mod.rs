@@ -10,6 +10,7 @@
 mod cover;
 mod decompose;
 mod ellipse;
+mod grid;
 mod hull;
 mod inflate;
 mod mvee;
@@ -21,6 +22,7 @@ pub use cover::{
 };
 pub use decompose::{convex_pieces, is_convex, ring_area};
 pub use ellipse::{Axes, Ellipse};
+pub use grid::{GridObstacles, OccupancyGrid};
 pub use hull::convex_hull;
 pub use inflate::{inflate, DEFAULT_INFLATE_K, MIN_INFLATE_K};
 pub use mvee::{mvee, obstacle_ellipse, MveeResult, DEFAULT_MVEE_TOL, MVEE_MAX_ITERATIONS};

@@ -12,7 +12,7 @@ mod plugins;
 pub mod spec;
 mod validate;
 
-pub use obstacles::MAX_OBSTACLES;
+pub use obstacles::{MAX_COVER_ELLIPSES, MAX_MAP_OBSTACLES, MAX_OBSTACLES};
 pub use plugins::{ModelFactory, Plugins, SensorContext, SensorFactory};
 pub use spec::ScenarioSpec;
 pub use validate::{

@@ -25,6 +25,94 @@ pub(crate) struct ObstacleSetup {
     pub ellipse_owner: Vec<usize>,
 }
 
+/// Largest number of obstacles a `[world]` map or Gazebo file may add (convex map pieces
+/// or model footprints); beyond `MAX_OBSTACLES` because they come from a file, not by hand.
+pub const MAX_MAP_OBSTACLES: usize = 20_000;
+
+/// The obstacles of `[world] map` and `[world] gazebo`, appended to `obstacles` (static map
+/// obstacles), after the start and the goal are checked against the map's cells.
+fn map_obstacles(
+    spec: &ScenarioSpec,
+    file: &Path,
+    footprint: &Footprint,
+    start: &[f64],
+    goal: &[f64],
+    fail: &dyn Fn(String, String) -> Error,
+    obstacles: &mut Vec<Obstacle>,
+) -> Result<()> {
+    let Some(w) = &spec.world else {
+        return Ok(());
+    };
+    let dir = file.parent().unwrap_or(Path::new("."));
+    let before = obstacles.len();
+    let body = match *footprint {
+        Footprint::Disc { radius } => radius,
+        Footprint::Rectangle { length, width } => 0.5 * length.hypot(width),
+    };
+    if let Some(map) = &w.map {
+        let path = dir.join(map);
+        let m = crate::import::read_map(&path, w.unknown.unwrap_or_default())?;
+        let tolerance = w.simplify_tolerance.unwrap_or(m.grid.resolution);
+        if !(tolerance.is_finite() && tolerance >= 0.0) {
+            return Err(fail(
+                "world.simplify_tolerance".into(),
+                format!("must be a finite distance ≥ 0 (m), got {tolerance}"),
+            ));
+        }
+        // The start and the goal against the map itself: inside it, and the body clear of
+        // every occupied cell (unknown cells included when they count as occupied).
+        let g = &m.grid;
+        for (key, p) in [("robot.start", start), ("goal.state", goal)] {
+            let q = g.to_grid([p[0], p[1]]);
+            if !(q[0] >= 0.0 && q[1] >= 0.0 && q[0] <= g.width as f64 && q[1] <= g.height as f64) {
+                let (a, b) = (
+                    g.to_world(0.0, 0.0),
+                    g.to_world(g.width as f64, g.height as f64),
+                );
+                return Err(fail(
+                    key.into(),
+                    format!(
+                        "{:?} lies outside the map `{map}` (from {a:?} to {b:?})",
+                        &p[..2]
+                    ),
+                ));
+            }
+            if let Some(d) = g.distance_to_occupied([p[0], p[1]], body) {
+                return Err(fail(
+                    key.into(),
+                    format!(
+                        "the body (radius {body} m) at {:?} overlaps occupied cells of the map `{map}` (nearest {d:.3} m away)",
+                        &p[..2]
+                    ),
+                ));
+            }
+        }
+        let pieces = crate::import::map_obstacles(&m, tolerance)?;
+        for (k, (component, ring)) in pieces.pieces.into_iter().enumerate() {
+            let polygon = Polygon::new(&format!("map_{component}_{k}"), ring)
+                .map_err(|e| fail("world.map".into(), e.to_string()))?;
+            obstacles.push(Obstacle::fixed(polygon));
+        }
+    }
+    if let Some(world) = &w.gazebo {
+        let path = dir.join(world);
+        let gz = crate::import::read_gazebo(&path)?;
+        for o in gz.obstacles {
+            let polygon = Polygon::new(&o.name, o.polygon)
+                .map_err(|e| fail("world.gazebo".into(), e.to_string()))?;
+            obstacles.push(Obstacle::fixed(polygon));
+        }
+    }
+    let added = obstacles.len() - before;
+    if added > MAX_MAP_OBSTACLES {
+        return Err(fail(
+            "world".into(),
+            format!("the map gives {added} obstacles, beyond the limit {MAX_MAP_OBSTACLES} (the compile-time constant slap::scenario::MAX_MAP_OBSTACLES); raise world.simplify_tolerance or coarsen the map"),
+        ));
+    }
+    Ok(())
+}
+
 /// Largest number of ellipses in one obstacle's cover that a scenario may ask for.
 pub const MAX_COVER_ELLIPSES: usize = 1_000;
 
@@ -130,6 +218,7 @@ pub(crate) fn setup(
             appears_at,
         });
     }
+    map_obstacles(spec, file, footprint, start, goal, &fail, &mut obstacles)?;
     let world = World {
         obstacles,
         inflate_k,

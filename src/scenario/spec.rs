@@ -345,6 +345,21 @@ pub struct ObstacleSpec {
 #[derive(Debug, Clone, PartialEq, Default, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct WorldSpec {
+    /// A ROS `map_server` YAML file (relative to the scenario file): its occupied cells
+    /// become obstacles.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub map: Option<String>,
+    /// A Gazebo world file (relative to the scenario file): its models' collision
+    /// footprints become obstacles.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub gazebo: Option<String>,
+    /// Unknown map cells: `"occupied"` (default) or `"free"`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub unknown: Option<crate::import::UnknownCells>,
+    /// Largest distance (m) by which a map obstacle's outline may grow when simplified.
+    /// Default: the map's resolution.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub simplify_tolerance: Option<f64>,
     /// Largest `area(∪E) / area(Q ⊕ D(ρ))` of an obstacle's cover. Default 1.5.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub cover_ratio: Option<f64>,
