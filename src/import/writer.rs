@@ -171,7 +171,8 @@ fn relative_to(target: &Path, file: &Path) -> String {
     let tc: Vec<_> = t.components().collect();
     let dc: Vec<_> = dir.components().collect();
     let common = tc.iter().zip(&dc).take_while(|(a, b)| a == b).count();
-    if common == 0 {
+    // Only the root in common: an absolute path reads better than a climb to the root.
+    if common <= usize::from(t.has_root()) {
         return t.to_string_lossy().into_owned();
     }
     let mut rel = PathBuf::new();

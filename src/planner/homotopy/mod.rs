@@ -28,6 +28,7 @@
 
 mod resample;
 mod signature;
+mod sparse;
 mod visibility;
 
 use std::f64::consts::TAU;
@@ -60,6 +61,15 @@ pub struct HomotopySettings {
     /// Budget of Yen paths (count, ≥ `classes`): Yen is run with `4k, 8k, …` paths up to this
     /// cap until `k` distinct classes are found or the graph has no more paths. Default 256.
     pub max_yen_paths: usize,
+    /// With more ellipses than this (count), the sparse explorer runs instead (a tangent
+    /// graph with local edges and penalised shortest paths, see `docs/homotopy.md`).
+    /// Default 32.
+    pub sparse_above: usize,
+    /// Sparse explorer: ring nodes are joined to ring nodes within this many median ring
+    /// diameters (dimensionless, > 0). Default 2.5.
+    pub sparse_reach: f64,
+    /// Sparse explorer: shortest-path searches at most (count, ≥ 1). Default 12.
+    pub sparse_tries: usize,
 }
 
 impl Default for HomotopySettings {
@@ -71,6 +81,9 @@ impl Default for HomotopySettings {
             signature_tolerance: DEFAULT_SIGNATURE_TOLERANCE,
             edges: VisibilityEdges::Tangent,
             max_yen_paths: 256,
+            sparse_above: 32,
+            sparse_reach: 2.5,
+            sparse_tries: 12,
         }
     }
 }
@@ -243,6 +256,9 @@ pub fn explore(
     }
 
     let centres: Vec<[f64; 2]> = ellipses.iter().map(|e| [e.center.x, e.center.y]).collect();
+    if ellipses.len() > settings.sparse_above {
+        return explore_sparse(start, goal, ellipses, &centres, settings);
+    }
     let build = |edges| {
         VisibilityGraph::build(
             start,
@@ -269,6 +285,127 @@ pub fn explore(
         });
     }
     Ok(classes)
+}
+
+/// The explorer for many ellipses (`sparse.rs`): the sparse tangent graph, then up to
+/// `sparse_tries` shortest paths, each with the corridors of the paths before it made dearer;
+/// the reach doubles (up to the whole map) while the graph does not connect start and goal.
+fn explore_sparse(
+    start: [f64; 2],
+    goal: [f64; 2],
+    ellipses: &[Ellipse],
+    centres: &[[f64; 2]],
+    settings: &HomotopySettings,
+) -> Result<Vec<HomotopyPath>, HomotopyError> {
+    let mut diameters: Vec<f64> = ellipses
+        .iter()
+        .map(|e| 2.0 * (1.0 + settings.margin) * e.axes().semi_major)
+        .collect();
+    diameters.sort_by(f64::total_cmp);
+    let median = diameters.get(diameters.len() / 2).copied().unwrap_or(1.0);
+    let (mut lo, mut hi) = (start, start);
+    for p in centres.iter().chain([&goal]) {
+        for k in 0..2 {
+            lo[k] = lo[k].min(p[k]);
+            hi[k] = hi[k].max(p[k]);
+        }
+    }
+    let span =
+        (hi[0] - lo[0]).hypot(hi[1] - lo[1]) + 2.0 * diameters.last().copied().unwrap_or(0.0);
+    let mut reach = settings.sparse_reach * median;
+    loop {
+        let graph = VisibilityGraph::build_sparse(
+            start,
+            goal,
+            ellipses,
+            settings.nodes_per_ellipse,
+            settings.margin,
+            reach,
+        );
+        let classes = penalised_search(&graph, centres, median, settings);
+        if !classes.is_empty() {
+            return Ok(classes);
+        }
+        if reach >= span {
+            return Err(HomotopyError::NoPath {
+                ellipses: ellipses.len(),
+                nodes: graph.nodes().len(),
+                edges: graph.edge_count(),
+            });
+        }
+        reach = (2.0 * reach).min(span);
+    }
+}
+
+/// Shortest paths with growing penalties on the corridors (half-width `corridor`, m) of the
+/// paths found so far; the distinct loop-free classes among them, shortest first.
+fn penalised_search(
+    graph: &VisibilityGraph,
+    centres: &[[f64; 2]],
+    corridor: f64,
+    settings: &HomotopySettings,
+) -> Vec<HomotopyPath> {
+    let nodes = graph.nodes();
+    let adjacency: Vec<Vec<(usize, f64)>> = (0..nodes.len())
+        .map(|i| graph.neighbours(i).to_vec())
+        .collect();
+    let points: Vec<Vector2<f64>> = nodes.iter().map(|p| Vector2::from(*p)).collect();
+    let grid = sparse::PointGrid::new(&points, corridor);
+    let mut penalty = vec![0.0; nodes.len()];
+    let mut classes: Vec<HomotopyPath> = Vec::new();
+    let mut near = Vec::new();
+    for _ in 0..settings.sparse_tries.max(1) {
+        let Some(path) = sparse::shortest_path(
+            &adjacency,
+            &penalty,
+            VisibilityGraph::START,
+            VisibilityGraph::GOAL,
+        ) else {
+            break;
+        };
+        let pts: Vec<[f64; 2]> = path.iter().map(|&i| nodes[i]).collect();
+        let signature = winding_angles(&pts, centres);
+        let new_class = signature.iter().all(|w| w.abs() < TAU)
+            && !classes
+                .iter()
+                .any(|c| same_class(&c.signature, &signature, settings.signature_tolerance));
+        if new_class {
+            let length = pts
+                .windows(2)
+                .map(|w| (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]))
+                .sum();
+            classes.push(HomotopyPath {
+                points: pts.clone(),
+                length,
+                signature,
+            });
+            if classes.len() == settings.classes {
+                break;
+            }
+        }
+        // Make the corridor of this path dearer.
+        for w in path.windows(2) {
+            let (a, b) = (points[w[0]], points[w[1]]);
+            let mid = (a + b) * 0.5;
+            grid.near(&mid, 0.5 * (b - a).norm() + corridor, &mut near);
+            for &j in &near {
+                let p = points[j];
+                let d = b - a;
+                let len2 = d.norm_squared();
+                let s = if len2 > 0.0 {
+                    ((p - a).dot(&d) / len2).clamp(0.0, 1.0)
+                } else {
+                    0.0
+                };
+                if (a + d * s - p).norm() <= corridor {
+                    penalty[j] += 1.0;
+                }
+            }
+        }
+        penalty[VisibilityGraph::GOAL] = 0.0;
+    }
+    classes.sort_by(|a, b| a.length.total_cmp(&b.length));
+    classes
 }
 
 /// Yen with a growing number of paths (`4k, 8k, …` up to the cap) until `k` classes are

@@ -163,6 +163,92 @@ impl VisibilityGraph {
         }
     }
 
+    /// The sparse tangent graph for many ellipses (`super::sparse`): ring nodes joined only
+    /// to ring nodes within `reach` (m), the start and the goal to every node they see,
+    /// segment tests through a grid over the ellipses. Every edge is tangent at its ring
+    /// ends and meets no ellipse, as in [`VisibilityGraph::build`].
+    pub fn build_sparse(
+        start: [f64; 2],
+        goal: [f64; 2],
+        ellipses: &[Ellipse],
+        nodes_per_ellipse: usize,
+        margin: f64,
+        reach: f64,
+    ) -> Self {
+        let index = super::sparse::EllipseIndex::new(ellipses);
+        let scale = 1.0 + margin;
+        let rings: Vec<Vec<Vector2<f64>>> = ellipses
+            .iter()
+            .map(|e| {
+                (0..nodes_per_ellipse)
+                    .map(|j| {
+                        e.boundary_point(
+                            std::f64::consts::TAU * j as f64 / nodes_per_ellipse as f64,
+                            scale,
+                        )
+                    })
+                    .collect()
+            })
+            .collect();
+        let mut points: Vec<Vector2<f64>> = vec![Vector2::from(start), Vector2::from(goal)];
+        let mut origins = vec![Origin::Endpoint; 2];
+        let mut seen = Vec::new();
+        for (ellipse, ring) in rings.iter().enumerate() {
+            for (slot, p) in ring.iter().enumerate() {
+                // Inside another ellipse? A zero-length segment test through the index.
+                let free = p.iter().all(|v| v.is_finite()) && !index.blocks(p, p, &mut seen);
+                if free {
+                    points.push(*p);
+                    origins.push(Origin::Ring { ellipse, slot });
+                }
+            }
+        }
+        let tangent_at = |origin: Origin, at: &Vector2<f64>, d: &Vector2<f64>| match origin {
+            Origin::Endpoint => true,
+            Origin::Ring { ellipse, slot } => {
+                let ring = &rings[ellipse];
+                let n = ring.len();
+                let side = |q: &Vector2<f64>| d.perp(&(q - at));
+                side(&ring[(slot + n - 1) % n]) * side(&ring[(slot + 1) % n]) >= 0.0
+            }
+        };
+        let grid = super::sparse::PointGrid::new(&points, reach);
+        let mut adjacency = vec![Vec::new(); points.len()];
+        let mut near = Vec::new();
+        let connect =
+            |i: usize, j: usize, adjacency: &mut Vec<Vec<(usize, f64)>>, seen: &mut Vec<u32>| {
+                let (a, b) = (&points[i], &points[j]);
+                let d = b - a;
+                if !(tangent_at(origins[i], a, &d) && tangent_at(origins[j], b, &d)) {
+                    return;
+                }
+                if index.blocks(a, b, seen) {
+                    return;
+                }
+                let cost = d.norm();
+                adjacency[i].push((j, cost));
+                adjacency[j].push((i, cost));
+            };
+        // The start and the goal see every node (and each other).
+        for i in [Self::START, Self::GOAL] {
+            for j in (i + 1)..points.len() {
+                connect(i, j, &mut adjacency, &mut seen);
+            }
+        }
+        for i in 2..points.len() {
+            grid.near(&points[i], reach, &mut near);
+            for &j in near.iter() {
+                if j > i && (points[j] - points[i]).norm() <= reach {
+                    connect(i, j, &mut adjacency, &mut seen);
+                }
+            }
+        }
+        Self {
+            nodes: points.iter().map(|p| [p.x, p.y]).collect(),
+            adjacency,
+        }
+    }
+
     /// Node positions (m), indexed as in [`VisibilityGraph::neighbours`].
     pub fn nodes(&self) -> &[[f64; 2]] {
         &self.nodes
