@@ -153,3 +153,29 @@ fn a_barn_world_imports_from_gazebo_and_as_a_fine_costmap() {
         report.obstacles, report.ellipses
     );
 }
+
+#[test]
+fn a_missing_or_broken_map_names_the_file_and_line() {
+    let d = temp("broken");
+    let base = std::fs::read_to_string(repo("maps/tb3_sandbox.toml")).unwrap();
+    let text = base.replace("map = \"tb3_sandbox.yaml\"", "map = \"nope.yaml\"");
+    let e = scenario::from_toml(&text, &d.join("s.toml")).unwrap_err();
+    assert!(
+        matches!(e, slap::Error::Import(slap::import::ImportError::Io { .. })),
+        "{e}"
+    );
+    assert!(e.to_string().contains("nope.yaml"), "{e}");
+    std::fs::write(
+        d.join("bad.yaml"),
+        "image: x.pgm\nresolution: fine\norigin: [0, 0, 0]\n",
+    )
+    .unwrap();
+    let text = base.replace("map = \"tb3_sandbox.yaml\"", "map = \"bad.yaml\"");
+    let e = scenario::from_toml(&text, &d.join("s.toml"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("bad.yaml") && e.contains("line 2: `resolution`"),
+        "{e}"
+    );
+}

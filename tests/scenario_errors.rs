@@ -680,6 +680,40 @@ fn wrong_types(c: &mut Cases) {
     );
 }
 
+/// `[world]`: cover bounds and map options.
+fn world(c: &mut Cases) {
+    c.push(
+        "cover_ratio below one",
+        append(CONVEX, "[world]\ncover_ratio = 0.9"),
+        "world.cover_ratio",
+        "must be a finite number ≥ 1",
+    );
+    c.push(
+        "cover_excess zero",
+        append(CONVEX, "[world]\ncover_excess = 0.0"),
+        "world.cover_excess",
+        "must be a finite distance > 0",
+    );
+    c.push(
+        "cover_max_ellipses zero",
+        append(CONVEX, "[world]\ncover_max_ellipses = 0"),
+        "world.cover_max_ellipses",
+        "must lie in 1..=1000",
+    );
+    c.push(
+        "world unknown key",
+        append(CONVEX, "[world]\nresolution = 0.05"),
+        "world.resolution",
+        "unknown field",
+    );
+    c.push(
+        "world unknown cells misspelt",
+        append(CONVEX, "[world]\nunknown = \"maybe\""),
+        "world.unknown",
+        "unknown variant",
+    );
+}
+
 fn unknown_keys(c: &mut Cases) {
     let u = "unknown field";
     c.push(
@@ -1830,6 +1864,7 @@ fn all_cases() -> Vec<Case> {
     syntax(&mut c);
     dynamic(&mut c);
     extents(&mut c);
+    world(&mut c);
     c.0
 }
 
