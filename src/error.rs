@@ -49,7 +49,7 @@ pub enum Error {
     },
     /// A map or world file that cannot be imported (`slap import`, `[world]`).
     #[error(transparent)]
-    Import(#[from] crate::import::ImportError),
+    Import(#[from] ImportError),
     /// Degenerate obstacle geometry.
     #[error(transparent)]
     Geometry(#[from] crate::geometry::GeometryError),
@@ -67,10 +67,20 @@ pub enum Error {
         /// What to pass instead (`--force`, `--resume`).
         hint: String,
     },
+    /// An output path that cannot hold the results (a file where a directory is needed, a
+    /// directory where a file is needed); refused before any work, nothing was written.
+    #[error("{}: {message}", path.display())]
+    OutputPath {
+        /// The offending path.
+        path: PathBuf,
+        /// What is wrong with it.
+        message: String,
+    },
     /// Reading or writing a file failed.
-    #[error("{}: {source}", path.display())]
+    #[error("{}{source}", path_prefix(path))]
     Io {
-        /// The file or directory.
+        /// The file or directory (empty when the error came without one, through `?` on a
+        /// plain [`std::io::Error`]).
         path: PathBuf,
         /// The underlying error.
         #[source]
@@ -78,5 +88,64 @@ pub enum Error {
     },
 }
 
+/// `"path: "`, or nothing for an empty path.
+fn path_prefix(path: &std::path::Path) -> String {
+    if path.as_os_str().is_empty() {
+        String::new()
+    } else {
+        format!("{}: ", path.display())
+    }
+}
+
+/// A plain I/O error (no path known): `?` on `std::fs` calls in a function returning
+/// [`Result`].
+impl From<std::io::Error> for Error {
+    fn from(source: std::io::Error) -> Self {
+        Error::Io {
+            path: PathBuf::new(),
+            source,
+        }
+    }
+}
+
 /// `Result` with [`Error`].
 pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+/// A map or world file that cannot be imported (`slap::import`). Defined here, with
+/// [`Error`], so that the error type depends on no module above it.
+#[derive(Debug, thiserror::Error)]
+pub enum ImportError {
+    /// The file cannot be read.
+    #[error("{}: {source}", path.display())]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The underlying error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The file is malformed or inconsistent; `at` names the key, line or element.
+    #[error("{}: {at}: {message}", file.display())]
+    Invalid {
+        /// The file.
+        file: PathBuf,
+        /// Where: `line 3`, `` `resolution` ``, `model 'box_2' <box><size>`, `header`, …
+        at: String,
+        /// What is wrong.
+        message: String,
+    },
+}
+
+impl ImportError {
+    pub(crate) fn invalid(
+        file: &std::path::Path,
+        at: impl Into<String>,
+        message: impl Into<String>,
+    ) -> Self {
+        Self::Invalid {
+            file: file.to_path_buf(),
+            at: at.into(),
+            message: message.into(),
+        }
+    }
+}

@@ -5,10 +5,9 @@
 use std::path::{Path, PathBuf};
 
 use slap::geometry::OccupancyGrid;
-use slap::import::{
-    import_scenario, read_gazebo, read_map, ImportOptions, ImportSource, UnknownCells,
-};
+use slap::import::{read_gazebo, read_map, UnknownCells};
 use slap::scenario;
+use slap::scenario::{import_scenario, ImportOptions, ImportSource};
 
 fn repo(p: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join(p)

@@ -1,12 +1,12 @@
-//! `slap import`: a complete scenario file around a Gazebo world or a ROS map.
+//! `slap import`: a complete scenario file around a Gazebo world or a ROS map (the readers
+//! are `crate::import`, below the scenario layer; this writer builds the scenario).
 
 use std::path::{Path, PathBuf};
 
-use crate::scenario::spec::{LandmarkSpec, ObstacleSpec, ScenarioSpec, WorldSpec};
+use super::spec::{LandmarkSpec, ObstacleSpec, ScenarioSpec, WorldSpec};
 use crate::{Error, Result};
 
-use super::gazebo::read_gazebo;
-use super::map::UnknownCells;
+use crate::import::{read_gazebo, UnknownCells};
 
 /// Where the obstacles come from.
 #[derive(Debug, Clone, PartialEq)]
@@ -101,7 +101,7 @@ pub fn import_scenario(opts: &ImportOptions, out: &Path) -> Result<(ScenarioSpec
         .collect();
     spec.obstacles.append(&mut spec_obstacles);
     spec.world = world;
-    let scenario = crate::scenario::validate(&spec, out)?;
+    let scenario = super::validate(&spec, out)?;
     Ok((
         spec,
         ImportReport {

@@ -7,7 +7,9 @@
 
 use clap::{Parser, Subcommand};
 use slap::eval::{PlannerChoice, Shard};
-use slap::{app, Error};
+use slap::Error;
+
+mod app;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -20,6 +22,10 @@ use std::process::ExitCode;
 struct Cli {
     #[command(subcommand)]
     command: Command,
+    /// Treat the scenario's warnings (suspicious units, degenerate settings) as errors
+    /// (exit 2), for scripted use.
+    #[arg(long, global = true)]
+    deny_warnings: bool,
 }
 
 #[derive(Subcommand)]
@@ -217,7 +223,7 @@ struct ImportArgs {
     #[arg(long, num_args = 2, value_names = ["X", "Y"], allow_negative_numbers = true, action = clap::ArgAction::Append)]
     landmark: Vec<f64>,
     /// Body radius of the point robot (m).
-    #[arg(long, default_value_t = slap::import::DEFAULT_BODY_RADIUS)]
+    #[arg(long, default_value_t = slap::scenario::DEFAULT_BODY_RADIUS)]
     body_radius: f64,
     /// Scenario name (default: the file's stem).
     #[arg(long)]
@@ -231,11 +237,11 @@ struct ImportArgs {
 }
 
 fn import_options(
-    source: slap::import::ImportSource,
+    source: slap::scenario::ImportSource,
     a: &ImportArgs,
     unknown: &str,
-) -> slap::import::ImportOptions {
-    slap::import::ImportOptions {
+) -> slap::scenario::ImportOptions {
+    slap::scenario::ImportOptions {
         source,
         start: [a.start[0], a.start[1]],
         goal: [a.goal[0], a.goal[1]],
@@ -257,7 +263,8 @@ fn exit_code(e: &Error) -> u8 {
         | Error::GoalUnreachable { .. }
         | Error::Geometry(_)
         | Error::Import(slap::import::ImportError::Invalid { .. })
-        | Error::OutputExists { .. } => 2,
+        | Error::OutputExists { .. }
+        | Error::OutputPath { .. } => 2,
         _ => 1,
     }
 }
@@ -271,6 +278,7 @@ fn say(text: &str) {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    let deny = cli.deny_warnings;
     let result = match cli.command {
         Command::Run {
             file,
@@ -278,7 +286,7 @@ fn main() -> ExitCode {
             out,
             html,
             force,
-        } => app::run_command(&file, seed, out.as_deref(), html, force).map(|s| say(&s)),
+        } => app::run_command(&file, seed, out.as_deref(), html, force, deny).map(|s| say(&s)),
         Command::Mc {
             file,
             runs,
@@ -298,6 +306,7 @@ fn main() -> ExitCode {
                 progress: true,
                 force,
                 resume,
+                deny_warnings: deny,
             };
             app::mc_command(&file, &args).map(|s| say(&s))
         }
@@ -316,6 +325,7 @@ fn main() -> ExitCode {
                 out,
                 progress: true,
                 force,
+                deny_warnings: deny,
             };
             app::compare_command(&file, &args).map(|s| say(&s))
         }
@@ -327,7 +337,7 @@ fn main() -> ExitCode {
             seed,
             out,
             force,
-        } => app::plan_command(&file, seed, out.as_deref(), force).map(|s| say(&s)),
+        } => app::plan_command(&file, seed, out.as_deref(), force, deny).map(|s| say(&s)),
         Command::Bench {
             json,
             quick,
@@ -355,7 +365,7 @@ fn main() -> ExitCode {
             let (opts, args) = match &source {
                 ImportCommand::Gazebo { file, args } => (
                     import_options(
-                        slap::import::ImportSource::Gazebo(file.clone()),
+                        slap::scenario::ImportSource::Gazebo(file.clone()),
                         args,
                         "occupied",
                     ),
@@ -366,18 +376,22 @@ fn main() -> ExitCode {
                     args,
                     unknown,
                 } => (
-                    import_options(slap::import::ImportSource::Map(file.clone()), args, unknown),
+                    import_options(
+                        slap::scenario::ImportSource::Map(file.clone()),
+                        args,
+                        unknown,
+                    ),
                     args,
                 ),
             };
             app::import_command(&opts, &args.out, args.force).map(|s| say(&s))
         }
-        Command::Check { file } => app::check_command(&file).map(|s| say(&s)),
+        Command::Check { file } => app::check_command(&file, deny).map(|s| say(&s)),
         Command::Demo {
             scenarios,
             out,
             force,
-        } => app::demo_command(&scenarios, &out, force).map(|s| say(&s)),
+        } => app::demo_command(&scenarios, &out, force, deny).map(|s| say(&s)),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
