@@ -71,15 +71,17 @@
 //!
 //! ## Modules
 //!
-//! They mirror the method, in layer order (each uses only those before it):
-//! [`model`] (motion and sensing, [`model::MotionModel`], [`model::Sensor`]) and
-//! [`geometry`] (polygons, MVEE ellipses); [`belief`] (particles, the filter, estimators)
-//! and [`world`] (obstacles, their motion, the tracker); [`planner`] (the optimisation
-//! problem, its solver, the homotopy explorer); [`scenario`] (files validated into runtime
+//! They mirror the method, in layer order (each uses only those before it, `ARCHITECTURE.md`,
+//! checked by `tests/layers.rs`): [`model`] (motion and sensing, [`model::MotionModel`],
+//! [`model::Sensor`], the body) and [`geometry`] (polygons, MVEE ellipses); [`error`] and
+//! [`files`] (atomic writes); [`belief`] (particles, the filter, estimators) and
+//! [`planner`] (the optimisation problem, its solver, the homotopy explorer); [`world`]
+//! (obstacles, their motion, the tracker); [`scenario`] (files validated into runtime
 //! types, [`scenario::Plugins`] for your own models); [`controller`] (the agent);
 //! [`sim`] (the simulated world, the loop, run records); [`eval`] (Monte Carlo,
-//! statistics, comparisons); [`output`] (JSON, HTML, plots with the `plots` feature).
-//! Errors are one type, [`Error`], that names the file, key or quantity involved.
+//! statistics, comparisons); [`output`] (JSON, HTML, plots with the `plots` feature);
+//! [`bench`] (the timing suite). Errors are one type, [`Error`], that names the file, key
+//! or quantity involved.
 //!
 //! Cargo features: `cli` (default; the `slap` program, progress bars, and `plots`) and
 //! `plots` (SVG/PNG figures). `default-features = false` builds the library alone.
@@ -107,6 +109,7 @@ pub mod bench;
 pub mod controller;
 pub mod error;
 pub mod eval;
+pub mod files;
 pub mod geometry;
 pub mod model;
 pub mod output;

@@ -387,7 +387,7 @@ impl RunStream {
     /// Starts `path` with `prefix` (whole lines of earlier runs; empty for a fresh Monte
     /// Carlo), written to a temporary name and renamed, then opens it for appending.
     fn create(path: PathBuf, prefix: &str) -> Result<Self> {
-        crate::output::write_atomic(&path, prefix.as_bytes())?;
+        crate::files::write_atomic(&path, prefix.as_bytes())?;
         let file = std::fs::OpenOptions::new()
             .append(true)
             .open(&path)

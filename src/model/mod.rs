@@ -21,6 +21,25 @@ pub use holonomic::Holonomic2d;
 pub use mecanum::{Mecanum, MecanumGeometry};
 pub use range_bearing::{InfoAggregation, Landmark, NoiseGrowth, RangeBearing};
 
+/// The true body of a robot, used to judge collisions (the scenario's `robot.radius` or the
+/// mecanum base's `footprint`; the planner's barrier uses the covering balls instead).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum Footprint {
+    /// A disc at the position (radius 0: a point).
+    Disc {
+        /// Radius (m).
+        radius: f64,
+    },
+    /// A rectangle centred at the position, long side along the heading.
+    Rectangle {
+        /// Length along the heading (m).
+        length: f64,
+        /// Width (m).
+        width: f64,
+    },
+}
+
 use nalgebra::DMatrix;
 
 /// Per-step control bound (saturation), enforced by the planner as a projection.

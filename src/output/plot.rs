@@ -2,7 +2,7 @@
 //! paths, planned trajectories. Reads records only. Every figure renders to SVG and to PNG
 //! with the same look (the PNG's text in the shipped DejaVu Sans, so no system fonts).
 
-use crate::scenario::Footprint;
+use crate::model::Footprint;
 use crate::sim::RunRecord;
 use crate::{Error, Result};
 use plotters::prelude::*;

@@ -7,6 +7,7 @@
 //! `docs/scenario-format.md`.
 
 mod build;
+pub mod faults;
 mod free_path;
 mod obstacles;
 mod plugins;
@@ -14,6 +15,7 @@ pub mod spec;
 mod validate;
 mod warnings;
 
+pub use crate::model::Footprint;
 pub use build::IN_CODE;
 pub use free_path::{check_free_path, MAX_VERDICT_ELLIPSES};
 pub use obstacles::MAX_OBSTACLES;
@@ -74,7 +76,7 @@ pub struct Scenario {
     /// Ellipses the homotopy explorer plans around (every obstacle as written).
     pub homotopy_ellipses: Vec<crate::geometry::Ellipse>,
     /// Faults injected into the closed loop (none by default).
-    pub faults: crate::sim::FaultSettings,
+    pub faults: faults::FaultSettings,
 }
 
 impl std::fmt::Debug for Scenario {
@@ -119,24 +121,6 @@ impl std::fmt::Debug for Robot {
             .field("footprint", &self.footprint)
             .finish()
     }
-}
-
-/// The true body used to judge collisions.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
-#[serde(tag = "kind", rename_all = "snake_case")]
-pub enum Footprint {
-    /// A disc at the position (radius 0: a point).
-    Disc {
-        /// Radius (m).
-        radius: f64,
-    },
-    /// A rectangle centred at the position, long side along the heading.
-    Rectangle {
-        /// Length along the heading (m).
-        length: f64,
-        /// Width (m).
-        width: f64,
-    },
 }
 
 /// Initial belief and filter settings.

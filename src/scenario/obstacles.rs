@@ -3,9 +3,9 @@
 
 use super::spec::{MotionKindSpec, MotionSpec, ScenarioSpec};
 use crate::geometry::{Ellipse, Polygon, DEFAULT_INFLATE_K, DEFAULT_MVEE_TOL, MIN_INFLATE_K};
+use crate::model::Footprint;
 use crate::model::MotionModel;
 use crate::planner::{BarrierEllipse, BodyBall};
-use crate::scenario::Footprint;
 use crate::world::{Motion, Obstacle, World};
 use crate::{Error, Result};
 use nalgebra::Vector2;

@@ -249,7 +249,7 @@ pub fn validate_with(spec: &ScenarioSpec, file: &Path, plugins: &Plugins) -> Res
         planner.barrier.axis_points,
     )?;
     let landmarks = sensor.landmarks();
-    let faults = crate::sim::FaultSettings::validate(
+    let faults = super::faults::FaultSettings::validate(
         spec.faults.as_ref(),
         file,
         dt,

@@ -12,9 +12,9 @@ pub use tracker::{
 };
 
 use crate::geometry::{obstacle_ellipse, Ellipse, GeometryError, Polygon};
+use crate::model::Footprint;
 use crate::model::MotionModel;
 use crate::planner::{BarrierEllipse, BodyBall};
-use crate::scenario::Footprint;
 
 /// Obstacles and how they become ellipses.
 #[derive(Debug, Clone, PartialEq)]
