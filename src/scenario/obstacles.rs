@@ -6,9 +6,9 @@ use crate::geometry::{
     CoverSettings, Ellipse, Polygon, DEFAULT_COVER_EXCESS, DEFAULT_COVER_MAX_ELLIPSES,
     DEFAULT_COVER_RATIO, DEFAULT_INFLATE_K, DEFAULT_MVEE_TOL, MIN_INFLATE_K,
 };
+use crate::model::Footprint;
 use crate::model::MotionModel;
 use crate::planner::{BarrierEllipse, BodyBall};
-use crate::scenario::Footprint;
 use crate::world::{Motion, Obstacle, World};
 use crate::{Error, Result};
 use nalgebra::Vector2;
