@@ -31,6 +31,9 @@ pub struct ScenarioSpec {
     /// Obstacles (polygons).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub obstacles: Vec<ObstacleSpec>,
+    /// The map the obstacles come from, and how they are covered by ellipses.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub world: Option<WorldSpec>,
     /// Planner.
     pub planner: PlannerSpec,
     /// The obstacle tracker (moving or appearing obstacles).
@@ -368,6 +371,38 @@ pub struct ObstacleSpec {
     /// Time it appears (s); absent: there from the start.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub appears_at: Option<f64>,
+}
+
+/// `[world]`: obstacles from a map file (added to `[[obstacles]]`) and the bounds on every
+/// obstacle's cover by ellipses (`docs/scenario-format.md`, `docs/geometry.md`).
+#[derive(Debug, Clone, PartialEq, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct WorldSpec {
+    /// A ROS `map_server` YAML file (relative to the scenario file): its occupied cells
+    /// become obstacles.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub map: Option<String>,
+    /// A Gazebo world file (relative to the scenario file): its models' collision
+    /// footprints become obstacles.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub gazebo: Option<String>,
+    /// Unknown map cells: `"occupied"` (default) or `"free"`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub unknown: Option<crate::import::UnknownCells>,
+    /// Largest distance (m) by which a map obstacle's outline may grow when simplified.
+    /// Default: the map's resolution.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub simplify_tolerance: Option<f64>,
+    /// Largest `area(∪E) / area(Q ⊕ D(ρ))` of an obstacle's cover. Default 1.5.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub cover_ratio: Option<f64>,
+    /// Largest distance (m) a cover ellipse may reach beyond the inflated obstacle.
+    /// Default 0.3.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub cover_excess: Option<f64>,
+    /// Largest number of ellipses in one obstacle's cover. Default 64.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub cover_max_ellipses: Option<usize>,
 }
 
 /// `obstacles[i].motion = { kind = .., … }`: the keys that apply depend on `kind`.

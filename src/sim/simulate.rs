@@ -409,13 +409,23 @@ pub fn record(
             obstacles: world
                 .obstacles
                 .iter()
-                .zip(scenario.homotopy_ellipses.iter())
-                .map(|(o, e)| ObstacleRecord {
-                    name: o.polygon.name().to_string(),
-                    polygon: o.polygon.vertices().to_vec(),
-                    ellipse: EllipseRecord::from(e),
-                    motion: o.motion.clone(),
-                    appears_at: o.appears_at,
+                .enumerate()
+                .map(|(i, o)| {
+                    let cover: Vec<EllipseRecord> = scenario
+                        .homotopy_ellipses
+                        .iter()
+                        .zip(&scenario.ellipse_owner)
+                        .filter(|(_, &k)| k == i)
+                        .map(|(e, _)| EllipseRecord::from(e))
+                        .collect();
+                    ObstacleRecord {
+                        name: o.polygon.name().to_string(),
+                        polygon: o.polygon.vertices().to_vec(),
+                        ellipse: cover.first().cloned().unwrap_or_default(),
+                        ellipses: if cover.len() > 1 { cover } else { vec![] },
+                        motion: o.motion.clone(),
+                        appears_at: o.appears_at,
+                    }
                 })
                 .collect(),
             barrier_ellipses: scenario
@@ -424,8 +434,8 @@ pub fn record(
                 .and_then(|f| f.first())
                 .map(|es| {
                     es.iter()
-                        .zip(&world.obstacles)
-                        .filter(|(_, o)| o.is_map())
+                        .zip(&scenario.ellipse_owner)
+                        .filter(|(_, &i)| world.obstacles.get(i).is_some_and(|o| o.is_map()))
                         .map(|(b, _)| EllipseRecord::from(&b.ellipse))
                         .collect()
                 })
