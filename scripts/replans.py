@@ -8,6 +8,10 @@ the chosen candidate (mean, p95, max, total), plan statuses, budget overruns (wh
 records them: a step's `plan.budget_overrun_ms` > 0), successes and collisions.
 
 Usage: scripts/replans.py [--seeds N] [--bin target/release/slap] [--json OUT] [--markdown]
+                          [--no-budget] [SCENARIO.toml ...]
+
+--no-budget runs copies of the scenarios with `planner.time_budget_ms = inf`: the solver's
+work (iterations) is then deterministic and independent of the machine's speed and load.
 """
 import argparse
 import glob
@@ -31,6 +35,21 @@ def median(sorted_values):
     if n == 0:
         return float("nan")
     return sorted_values[n // 2] if n % 2 else 0.5 * (sorted_values[n // 2 - 1] + sorted_values[n // 2])
+
+
+def without_budget(path, tmp):
+    """A copy of the scenario file with `time_budget_ms = inf` in its [planner] table."""
+    with open(path) as f:
+        lines = f.read().split("\n")
+    out = []
+    for line in lines:
+        out.append(line)
+        if line.strip() == "[planner]":
+            out.append("time_budget_ms = inf")
+    copy = os.path.join(tmp, os.path.basename(path))
+    with open(copy, "w") as f:
+        f.write("\n".join(out))
+    return copy
 
 
 def scenario_stats(binary, path, seeds, tmp):
@@ -105,10 +124,13 @@ def main():
     ap.add_argument("--bin", default="target/release/slap")
     ap.add_argument("--json")
     ap.add_argument("--markdown", action="store_true")
+    ap.add_argument("--no-budget", action="store_true")
     ap.add_argument("scenarios", nargs="*")
     a = ap.parse_args()
     paths = a.scenarios or sorted(glob.glob("scenarios/*.toml"))
     with tempfile.TemporaryDirectory() as tmp:
+        if a.no_budget:
+            paths = [without_budget(p, tmp) for p in paths]
         rows = [scenario_stats(a.bin, p, a.seeds, tmp) for p in paths]
     if a.json:
         with open(a.json, "w") as f:

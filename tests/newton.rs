@@ -365,3 +365,55 @@ fn newton_iterate_at_the_iteration_limit_is_kept_when_it_meets_the_goal() {
         assert!(c.cost.total >= reference.cost.total - 1e-9, "{}", c.label);
     }
 }
+
+/// The youBot's heading curvature `λᵀ∂²f` (exact Newton, `exact_hessian`, the default) on the
+/// first plans of the two youBot scenarios: the Hessian with it is indefinite away from the
+/// minimum (the inertia correction handles that), both variants converge to the same local
+/// minimum, and the exact one needs no more iterations than Gauss–Newton in total.
+#[test]
+fn exact_newton_on_the_mecanum_base_matches_gauss_newton_in_fewer_iterations() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios");
+    let (mut exact_total, mut gn_total) = (0, 0);
+    for name in ["youbot.toml", "youbot_convex.toml"] {
+        let sc = slap::scenario::load(&dir.join(name)).expect(name);
+        let input = slap::app::FirstPlanInput::new(&sc, sc.seed).expect("prior");
+        let mut plans = Vec::new();
+        for exact in [true, false] {
+            let mut settings = sc.planner.clone();
+            settings.solver.exact_hessian = exact;
+            settings.time_budget_ms = None;
+            let mut planner = slap::planner::Planner::new(settings);
+            plans.push(planner.plan(&input.request(&sc)).expect("plan"));
+        }
+        for (e, g) in plans[0].candidates.iter().zip(&plans[1].candidates) {
+            eprintln!(
+                "{name} {}: exact {} it ({:?}, cost {}), gauss-newton {} it ({:?}, cost {})",
+                e.label,
+                e.solve.inner_iterations,
+                e.solve.status,
+                e.cost.total,
+                g.solve.inner_iterations,
+                g.solve.status,
+                g.cost.total
+            );
+            assert_eq!(e.solve.method, SolverMethod::Newton, "{name} {}", e.label);
+            if e.solve.status == PlanStatus::Converged && g.solve.status == PlanStatus::Converged {
+                let rel = (e.cost.total - g.cost.total).abs() / g.cost.total.abs().max(1.0);
+                assert!(
+                    rel < 1e-6,
+                    "{name} {}: {} vs {}",
+                    e.label,
+                    e.cost.total,
+                    g.cost.total
+                );
+            }
+            exact_total += e.solve.inner_iterations;
+            gn_total += g.solve.inner_iterations;
+        }
+    }
+    eprintln!("iterations: exact {exact_total}, gauss-newton {gn_total}");
+    assert!(
+        exact_total <= gn_total,
+        "exact {exact_total} vs gauss-newton {gn_total}"
+    );
+}

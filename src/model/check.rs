@@ -54,6 +54,60 @@ pub fn check_motion_jacobians<M: MotionModel + ?Sized>(
     worst
 }
 
+/// Largest error of [`MotionModel::add_curvature`] (`Σ_i λ_i ∇²f_i`) against central
+/// differences of the Jacobians contracted with `lam`, at `(x, u)`.
+pub fn check_motion_curvature<M: MotionModel + ?Sized>(
+    m: &M,
+    x: &[f64],
+    u: &[f64],
+    dt: f64,
+    lam: &[f64],
+) -> f64 {
+    let (nx, nu) = (m.state_dim(), m.control_dim());
+    let (mut hxx, mut hux, mut huu) = (vec![0.0; nx * nx], vec![0.0; nu * nx], vec![0.0; nu * nu]);
+    m.add_curvature(x, u, dt, lam, &mut hxx, &mut hux, &mut huu);
+    let (mut ap, mut bp) = (DMatrix::zeros(nx, nx), DMatrix::zeros(nx, nu));
+    let (mut am, mut bm) = (DMatrix::zeros(nx, nx), DMatrix::zeros(nx, nu));
+    let mut worst: f64 = 0.0;
+    for k in 0..nx + nu {
+        let (mut xp, mut xm, mut up, mut um) = (x.to_vec(), x.to_vec(), u.to_vec(), u.to_vec());
+        if k < nx {
+            xp[k] += H;
+            xm[k] -= H;
+        } else {
+            up[k - nx] += H;
+            um[k - nx] -= H;
+        }
+        m.jacobians(&xp, &up, dt, &mut ap, &mut bp);
+        m.jacobians(&xm, &um, dt, &mut am, &mut bm);
+        let da = |j: usize| {
+            (0..nx)
+                .map(|i| lam[i] * (ap[(i, j)] - am[(i, j)]))
+                .sum::<f64>()
+                / (2.0 * H)
+        };
+        let db = |j: usize| {
+            (0..nx)
+                .map(|i| lam[i] * (bp[(i, j)] - bm[(i, j)]))
+                .sum::<f64>()
+                / (2.0 * H)
+        };
+        if k < nx {
+            for j in 0..nx {
+                worst = worst.max(rel_err(hxx[j * nx + k], da(j)));
+            }
+            for j in 0..nu {
+                worst = worst.max(rel_err(hux[j * nx + k], db(j)));
+            }
+        } else {
+            for j in 0..nu {
+                worst = worst.max(rel_err(huu[j * nu + k - nx], db(j)));
+            }
+        }
+    }
+    worst
+}
+
 /// Largest error of `H = ∂h/∂x` against central differences at `x` (residuals wrapped).
 pub fn check_sensor_jacobian<S: Sensor + ?Sized>(s: &S, x: &[f64]) -> f64 {
     let (nz, nx) = (s.dim_z(), x.len());

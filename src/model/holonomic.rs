@@ -42,6 +42,20 @@ impl MotionModel for Holonomic2d {
         b[(0, 0)] = dt;
         b[(1, 1)] = dt;
     }
+    fn add_curvature(
+        &self,
+        _x: &[f64],
+        _u: &[f64],
+        _dt: f64,
+        _lam: &[f64],
+        _hxx: &mut [f64],
+        _hux: &mut [f64],
+        _huu: &mut [f64],
+    ) {
+    }
+    fn is_affine(&self) -> bool {
+        true
+    }
     fn noise_gain(&self, _x: &[f64], g: &mut DMatrix<f64>) {
         g.fill(0.0);
         g[(0, 0)] = self.process_noise[0];

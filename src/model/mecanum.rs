@@ -99,6 +99,28 @@ impl MotionModel for Mecanum {
             b[(2, j)] = m[2][j] * dt;
         }
     }
+    /// The heading couples the planar motion and the controls through `Rot(θ)` (`f` is linear
+    /// in `u`, so `huu` gets nothing):
+    /// `∂²f_{0,1}/∂θ² = −Rot(θ) v_b dt`, `∂²f_{0,1}/∂θ∂u_j = Rot'(θ) M_{·j} dt`.
+    fn add_curvature(
+        &self,
+        x: &[f64],
+        u: &[f64],
+        dt: f64,
+        lam: &[f64],
+        hxx: &mut [f64],
+        hux: &mut [f64],
+        _huu: &mut [f64],
+    ) {
+        let v = self.geometry.twist(u);
+        let m = self.geometry.twist_matrix();
+        let (s, c) = x[2].sin_cos();
+        hxx[2 * 3 + 2] += (lam[0] * (-c * v[0] + s * v[1]) + lam[1] * (-s * v[0] - c * v[1])) * dt;
+        for j in 0..4 {
+            hux[j * 3 + 2] +=
+                (lam[0] * (-s * m[0][j] - c * m[1][j]) + lam[1] * (c * m[0][j] - s * m[1][j])) * dt;
+        }
+    }
     fn noise_gain(&self, _x: &[f64], g: &mut DMatrix<f64>) {
         g.fill(0.0);
         for i in 0..3 {
@@ -123,7 +145,7 @@ impl MotionModel for Mecanum {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::check::check_motion_jacobians;
+    use crate::model::check::{check_motion_curvature, check_motion_jacobians};
 
     fn youbot() -> Mecanum {
         Mecanum {
@@ -143,6 +165,38 @@ mod tests {
         ] {
             let err = check_motion_jacobians(&m, &x, &u, 0.1);
             assert!(err < 1e-8, "max Jacobian error {err} at {x:?} {u:?}");
+        }
+    }
+
+    /// The analytic costate-weighted curvature against differences of the Jacobians, and
+    /// the trait's provided finite-difference version against the analytic one.
+    #[test]
+    fn curvature_matches_finite_differences() {
+        let m = youbot();
+        for (x, u, lam) in [
+            ([0.3, -1.2, 0.4], [1.0, -2.0, 3.0, 0.5], [0.7, -1.3, 0.2]),
+            ([0.0, 0.0, -2.9], [5.0, 5.0, -5.0, 2.0], [-2.0, 0.4, 1.0]),
+        ] {
+            let err = check_motion_curvature(&m, &x, &u, 0.2, &lam);
+            assert!(err < 1e-8, "curvature error {err} at {x:?} {u:?}");
+            let (mut a, mut b, mut c) = ([0.0; 9], [0.0; 12], [0.0; 16]);
+            m.add_curvature(&x, &u, 0.2, &lam, &mut a, &mut b, &mut c);
+            assert!(
+                a.iter().chain(&b).any(|v| v.abs() > 1e-3),
+                "no curvature at {x:?}"
+            );
+            let (mut fa, mut fb, mut fc) = ([0.0; 9], [0.0; 12], [0.0; 16]);
+            crate::model::curvature_by_differences(
+                &m, &x, &u, 0.2, &lam, &mut fa, &mut fb, &mut fc,
+            );
+            for (p, q) in a
+                .iter()
+                .chain(&b)
+                .chain(&c)
+                .zip(fa.iter().chain(&fb).chain(&fc))
+            {
+                assert!((p - q).abs() < 1e-7, "{p} vs {q}");
+            }
         }
     }
 

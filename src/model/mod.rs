@@ -95,6 +95,31 @@ pub trait MotionModel: Send + Sync {
     /// An upper bound on the planar speed `‖ṗ‖` (m/s) under saturation, used to reject an
     /// unreachable goal before solving. `None` when the model cannot bound it.
     fn max_planar_speed(&self) -> Option<f64>;
+    /// Adds the costate-weighted second derivatives of the step, `Σ_i λ_i ∇²f_i(x, u)`, into
+    /// `hxx` (`n_x × n_x`), `hux` (`n_u × n_x`, rows `u`) and `huu` (`n_u × n_u`), row-major:
+    /// the part of the Lagrangian's Hessian that a Gauss–Newton step drops, used by the
+    /// planner's Newton method (`docs/solver.md`).
+    ///
+    /// Provided: central differences of [`MotionModel::jacobians`] (step `1e-6·max(1, |·|)`),
+    /// symmetrised; exact for a model affine in `(x, u)`. Override it with the analytic
+    /// derivatives where they are cheap, and [`MotionModel::is_affine`] for a linear model.
+    #[allow(clippy::too_many_arguments)]
+    fn add_curvature(
+        &self,
+        x: &[f64],
+        u: &[f64],
+        dt: f64,
+        lam: &[f64],
+        hxx: &mut [f64],
+        hux: &mut [f64],
+        huu: &mut [f64],
+    ) {
+        curvature_by_differences(self, x, u, dt, lam, hxx, hux, huu);
+    }
+    /// Whether `f` is affine in `(x, u)`, so [`MotionModel::add_curvature`] adds nothing.
+    fn is_affine(&self) -> bool {
+        false
+    }
     /// Index of the heading component, if the state has one (angles are wrapped there).
     fn heading_index(&self) -> Option<usize> {
         None
@@ -249,6 +274,79 @@ pub fn wrap_angle(a: f64) -> f64 {
         r += 2.0 * PI;
     }
     r
+}
+
+/// `Σ_i λ_i ∇²f_i` by central differences of the Jacobians (the provided
+/// [`MotionModel::add_curvature`]): column `k` of each block is the difference of `λᵀA` or
+/// `λᵀB` along `x_k` or `u_k`; the diagonal blocks are symmetrised.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn curvature_by_differences<M: MotionModel + ?Sized>(
+    m: &M,
+    x: &[f64],
+    u: &[f64],
+    dt: f64,
+    lam: &[f64],
+    hxx: &mut [f64],
+    hux: &mut [f64],
+    huu: &mut [f64],
+) {
+    let (nx, nu) = (m.state_dim(), m.control_dim());
+    let (mut ap, mut bp) = (DMatrix::zeros(nx, nx), DMatrix::zeros(nx, nu));
+    let (mut am, mut bm) = (DMatrix::zeros(nx, nx), DMatrix::zeros(nx, nu));
+    let (mut dxx, mut dux, mut duu) = (vec![0.0; nx * nx], vec![0.0; nu * nx], vec![0.0; nu * nu]);
+    for k in 0..nx + nu {
+        let (mut xp, mut xm, mut up, mut um) = (x.to_vec(), x.to_vec(), u.to_vec(), u.to_vec());
+        let h = if k < nx {
+            let h = 1e-6 * x[k].abs().max(1.0);
+            xp[k] += h;
+            xm[k] -= h;
+            h
+        } else {
+            let h = 1e-6 * u[k - nx].abs().max(1.0);
+            up[k - nx] += h;
+            um[k - nx] -= h;
+            h
+        };
+        m.jacobians(&xp, &up, dt, &mut ap, &mut bp);
+        m.jacobians(&xm, &um, dt, &mut am, &mut bm);
+        let da = |j: usize| {
+            (0..nx)
+                .map(|i| lam[i] * (ap[(i, j)] - am[(i, j)]))
+                .sum::<f64>()
+                / (2.0 * h)
+        };
+        let db = |j: usize| {
+            (0..nx)
+                .map(|i| lam[i] * (bp[(i, j)] - bm[(i, j)]))
+                .sum::<f64>()
+                / (2.0 * h)
+        };
+        if k < nx {
+            for j in 0..nx {
+                dxx[j * nx + k] = da(j);
+            }
+            for j in 0..nu {
+                dux[j * nx + k] = db(j);
+            }
+        } else {
+            for j in 0..nu {
+                duu[j * nu + (k - nx)] = db(j);
+            }
+        }
+    }
+    for i in 0..nx {
+        for j in 0..nx {
+            hxx[i * nx + j] += 0.5 * (dxx[i * nx + j] + dxx[j * nx + i]);
+        }
+    }
+    for (h, d) in hux.iter_mut().zip(&dux) {
+        *h += d;
+    }
+    for i in 0..nu {
+        for j in 0..nu {
+            huu[i * nu + j] += 0.5 * (duu[i * nu + j] + duu[j * nu + i]);
+        }
+    }
 }
 
 #[cfg(test)]

@@ -23,6 +23,10 @@ pub struct SolverSettings {
     pub max_newton_iterations: usize,
     /// Initial barrier parameter `μ_0` of the Newton method (cost units).
     pub barrier_initial: f64,
+    /// Newton's Hessian includes the dynamics' costate-weighted curvature `λᵀ∂²f`
+    /// ([`crate::model::MotionModel::add_curvature`]; exact Newton) instead of dropping it
+    /// (Gauss–Newton). No effect for affine models (the point robot).
+    pub exact_hessian: bool,
     /// Inner (PANOC) tolerance on the fixed-point residual.
     pub tolerance: f64,
     /// Tolerance on the terminal constraint in the ALM, `‖F1(u)‖` (state units).
@@ -61,6 +65,7 @@ impl Default for SolverSettings {
             method: SolverMethod::Newton,
             max_newton_iterations: 100,
             barrier_initial: 0.1,
+            exact_hessian: true,
             tolerance: 1e-8,
             constraint_tolerance: 1e-9,
             max_outer_iterations: 60,

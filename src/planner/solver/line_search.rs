@@ -40,24 +40,38 @@ pub(super) enum Search {
     OutOfTime,
 }
 
-/// Searches along the Newton step `nw.riccati.step` from `u` for the barrier parameter `mu`:
-/// dual step, fraction to the boundary with `tau`, penalty update `ρ ← max(ρ, 2‖ν‖∞)` (kept
-/// even if the search fails) and backtracking, no trial started past `deadline`.
-/// `evaluations` counts the trials.
-#[allow(clippy::too_many_arguments)]
-pub(super) fn search(
-    p: &Problem,
+/// What the search needs to know about a Newton step `d = nw.riccati.step` at `u`.
+pub(super) struct Direction {
+    /// Largest step length keeping slacks at a fraction `τ` of their value.
+    pub alpha_max: f64,
+    /// Step length of the constraint multipliers `z` (fraction to the boundary).
+    pub alpha_z: f64,
+    /// Merit `φ_μ(u) + ρ‖F1(u)‖₁` at `u`.
+    pub merit0: f64,
+    /// `∇φ_μᵀd`.
+    pub gd: f64,
+    /// `‖F1(u)‖₁`.
+    pub l1: f64,
+}
+
+impl Direction {
+    /// The merit's directional derivative `∇φ_μᵀd − ρ‖F1‖₁`.
+    pub fn slope(&self, rho: f64) -> f64 {
+        self.gd - rho * self.l1
+    }
+}
+
+/// The dual step `δz`, the fraction-to-the-boundary lengths and the merit's value and
+/// gradient along the Newton step, with the penalty update `ρ ← max(ρ, 2‖ν‖∞)`; `None` when
+/// the step is not a descent direction of the merit.
+pub(super) fn direction(
     u: &[f64],
-    ws: &mut Workspace,
     nw: &mut NewtonWorkspace,
     mu: f64,
     tau: f64,
     rho: &mut f64,
     j_cost: f64,
-    guard: bool,
-    deadline: Option<Instant>,
-    evaluations: &mut usize,
-) -> Search {
+) -> Option<Direction> {
     let (nu, k, mc) = (nw.nu, nw.horizon, nw.mc);
     let set = nw.set;
     let step = &nw.riccati.step;
@@ -108,17 +122,45 @@ pub(super) fn search(
             &mut nw.rhs_u[t * nu..(t + 1) * nu],
         );
     }
-    let slope: f64 = nw
+    let gd: f64 = nw
         .rhs_u
         .iter()
         .zip(&nw.riccati.step)
         .map(|(g, d)| g * d)
-        .sum::<f64>()
-        - *rho * l1;
-    if slope.is_nan() || slope > 0.0 {
+        .sum::<f64>();
+    let dir = Direction {
+        alpha_max,
+        alpha_z,
+        merit0,
+        gd,
+        l1,
+    };
+    let slope = dir.slope(*rho);
+    (!slope.is_nan() && slope <= 0.0).then_some(dir)
+}
+
+/// Searches along the Newton step `nw.riccati.step` from `u` for the barrier parameter `mu`:
+/// [`direction`], then backtracking from the fraction-to-the-boundary length on the Armijo
+/// condition, no trial started past `deadline`. `evaluations` counts the trials.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn search(
+    p: &Problem,
+    u: &[f64],
+    ws: &mut Workspace,
+    nw: &mut NewtonWorkspace,
+    mu: f64,
+    tau: f64,
+    rho: &mut f64,
+    j_cost: f64,
+    guard: bool,
+    deadline: Option<Instant>,
+    evaluations: &mut usize,
+) -> Search {
+    let Some(dir) = direction(u, nw, mu, tau, rho, j_cost) else {
         return Search::NotDescent;
-    }
-    let mut alpha = alpha_max;
+    };
+    let (merit0, slope) = (dir.merit0, dir.slope(*rho));
+    let mut alpha = dir.alpha_max;
     while alpha >= MIN_STEP {
         if deadline.is_some_and(|d| Instant::now() > d) {
             return Search::OutOfTime;
@@ -131,7 +173,7 @@ pub(super) fn search(
             if m <= merit0 + ARMIJO * alpha * slope + 10.0 * f64::EPSILON * merit0.abs() {
                 return Search::Accepted {
                     alpha,
-                    alpha_z,
+                    alpha_z: dir.alpha_z,
                     merit0,
                     merit: m,
                 };
@@ -147,7 +189,7 @@ pub(super) fn search(
 /// an obstacle ellipse. Fills `nw.slack_trial`, `nw.resid_trial` and the
 /// trial's stage derivatives `nw.sd_trial` (reused as the next iterate's when accepted, and
 /// the same arithmetic as the current iterate's merit).
-fn merit_at_trial(
+pub(super) fn merit_at_trial(
     p: &Problem,
     ws: &mut Workspace,
     nw: &mut NewtonWorkspace,

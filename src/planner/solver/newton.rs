@@ -31,7 +31,7 @@
 use super::interior::InteriorSet;
 use super::line_search::{search, Search};
 use super::panoc::PanocSolver;
-use super::riccati::{Adjoint, Riccati, StageQp};
+use super::riccati::{Adjoint, Curvature, Riccati, StageQp};
 use super::{report, SolveReport, Solver, Start};
 use crate::planner::derivatives::{stage_derivatives, StageDerivatives};
 use crate::planner::problem::{terminal_residual, Problem, Workspace};
@@ -116,6 +116,8 @@ pub(crate) struct NewtonWorkspace {
     pub(super) resid_trial: Vec<f64>,
     pub(super) riccati: Riccati,
     pub(super) adjoint: Adjoint,
+    /// The dynamics' curvature at the iterate (models that are not affine).
+    curvature: Option<Curvature>,
 }
 
 impl NewtonWorkspace {
@@ -144,6 +146,7 @@ impl NewtonWorkspace {
             resid_trial: vec![0.0; n1],
             riccati: Riccati::new(nx, nu, k, n1),
             adjoint: Adjoint::new(nx, nu, k),
+            curvature: (!p.model.is_affine()).then(|| Curvature::new(nx, nu, k)),
         }
     }
 
@@ -176,6 +179,7 @@ struct Progress {
     stall_run: usize,
     j_cost: f64,
     guard: bool,
+    exact_hessian: bool,
 }
 
 /// IPOPT's scaled optimality errors at the current iterate.
@@ -275,6 +279,7 @@ fn initialise(
         stall_run: 0,
         j_cost,
         guard,
+        exact_hessian: settings.exact_hessian,
     })
 }
 
@@ -321,6 +326,9 @@ pub(crate) fn solve_newton(
             .run(u, p.effort_weight, ws, &nw.sd, &st.multipliers);
         if nw.adjoint.grad.iter().any(|g| !g.is_finite()) {
             return Err(non_finite("gradient", f64::NAN));
+        }
+        if settings.exact_hessian {
+            model_curvature(p, u, ws, nw);
         }
         let opt = Optimality::of(nw, u, &st.multipliers);
         if opt.err(nw, 0.0) <= tol && opt.primal_inf <= settings.constraint_tolerance {
@@ -369,6 +377,29 @@ pub(crate) fn solve_newton(
     Ok(out)
 }
 
+/// `Σ_i λ_{t+1,i} ∇²f_i(x_t, u_t)` at the iterate (rollout in `ws`, costates from the
+/// adjoint pass) into `nw.curvature`; nothing for an affine model.
+fn model_curvature(p: &Problem, u: &[f64], ws: &Workspace, nw: &mut NewtonWorkspace) {
+    let Some(c) = nw.curvature.as_mut() else {
+        return;
+    };
+    let (nx, nu) = (nw.nx, nw.nu);
+    c.xx.iter_mut().for_each(|v| *v = 0.0);
+    c.ux.iter_mut().for_each(|v| *v = 0.0);
+    c.uu.iter_mut().for_each(|v| *v = 0.0);
+    for t in 0..nw.horizon {
+        p.model.add_curvature(
+            ws.state(t),
+            &u[t * nu..(t + 1) * nu],
+            p.dt,
+            &nw.adjoint.costate[t * nx..(t + 1) * nx],
+            &mut c.xx[t * nx * nx..(t + 1) * nx * nx],
+            &mut c.ux[t * nu * nx..(t + 1) * nu * nx],
+            &mut c.uu[t * nu * nu..(t + 1) * nu * nu],
+        );
+    }
+}
+
 /// How one Newton step ended.
 enum Stepped {
     /// A step was accepted: `u` and the state moved.
@@ -409,6 +440,7 @@ fn step(
             mu,
             reg,
             resid: &nw.resid,
+            curvature: nw.curvature.as_ref().filter(|_| st.exact_hessian),
         };
         if !nw.riccati.solve(&qp) {
             reg = next_reg(reg, st.reg_last);

@@ -56,6 +56,30 @@ pub(crate) struct StageQp<'a> {
     pub reg: f64,
     /// Terminal residual `F1(u)`.
     pub resid: &'a [f64],
+    /// The model's costate-weighted curvature `Σ_i λ_i ∇²f_i` per stage (exact Newton), or
+    /// `None` (Gauss–Newton in the dynamics).
+    pub curvature: Option<&'a Curvature>,
+}
+
+/// The costate-weighted second derivatives of the dynamics per stage,
+/// `Σ_i λ_{t+1,i} ∇²f_i(x_t, u_t)`: blocks `xx` (`n_x²`), `ux` (`n_u n_x`), `uu` (`n_u²`) per
+/// stage, row-major, flat over `t = 0..K−1`.
+#[derive(Debug, Clone)]
+pub(crate) struct Curvature {
+    pub xx: Vec<f64>,
+    pub ux: Vec<f64>,
+    pub uu: Vec<f64>,
+}
+
+impl Curvature {
+    /// Zeroed blocks for `n_x`, `n_u`, `K`.
+    pub(crate) fn new(nx: usize, nu: usize, k: usize) -> Self {
+        Self {
+            xx: vec![0.0; k * nx * nx],
+            ux: vec![0.0; k * nu * nx],
+            uu: vec![0.0; k * nu * nu],
+        }
+    }
 }
 
 /// Buffers of the Riccati recursion for `1 + n_goal` right-hand sides, and its result: the
@@ -199,11 +223,15 @@ impl Riccati {
                 self.w[i * nx + j] = s;
             }
         }
-        // Q_xx = h_xx + Aᵀ W + Hc A.
+        // Q_xx = h_xx (+ λᵀf_xx) + Aᵀ W + Hc A.
         let hx = &qp.sd.hxx[t * nx * nx..(t + 1) * nx * nx];
+        let cxx = qp.curvature.map(|c| &c.xx[t * nx * nx..(t + 1) * nx * nx]);
         for i in 0..nx {
             for j in 0..nx {
                 let mut s = hx[i * nx + j];
+                if let Some(c) = cxx {
+                    s += c[i * nx + j];
+                }
                 for l in 0..nx {
                     s += a[(l, i)] * self.w[l * nx + j] + hc[i * nx + l] * a[(l, j)];
                 }
@@ -229,6 +257,19 @@ impl Riccati {
                     s += b[(l, i)] * pb;
                 }
                 self.quu[i * nu + j] = s;
+            }
+        }
+        // + λᵀf_ux, λᵀf_uu.
+        if let Some(c) = qp.curvature {
+            let (cux, cuu) = (
+                &c.ux[t * nu * nx..(t + 1) * nu * nx],
+                &c.uu[t * nu * nu..(t + 1) * nu * nu],
+            );
+            for (q, v) in self.qux.iter_mut().zip(cux) {
+                *q += v;
+            }
+            for (q, v) in self.quu.iter_mut().zip(cuu) {
+                *q += v;
             }
         }
         let ut = &qp.u[t * nu..(t + 1) * nu];
@@ -402,6 +443,8 @@ pub(crate) struct Adjoint {
     horizon: usize,
     lam: Vec<f64>,
     lam_next: Vec<f64>,
+    /// The Lagrangian's costate `λ_{t+1}` (cost plus `JF1ᵀν`) of each stage `t`, flat.
+    pub costate: Vec<f64>,
     /// `∇J(u)`.
     pub grad: Vec<f64>,
     /// `JF1(u)ᵀ ν`.
@@ -417,6 +460,7 @@ impl Adjoint {
             horizon: k,
             lam: vec![0.0; 2 * nx],
             lam_next: vec![0.0; 2 * nx],
+            costate: vec![0.0; k * nx],
             grad: vec![0.0; k * nu],
             vjp: vec![0.0; k * nu],
         }
@@ -467,6 +511,9 @@ impl Adjoint {
         for t in (0..k).rev() {
             let a = ws.jacobian_a(t);
             let b = ws.jacobian_b(t);
+            for i in 0..nx {
+                self.costate[t * nx + i] = self.lam[i] + self.lam[nx + i];
+            }
             for j in 0..nu {
                 let (mut g, mut v) = (2.0 * effort[j] * u[t * nu + j], 0.0);
                 for i in 0..nx {
