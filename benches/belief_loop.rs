@@ -8,11 +8,12 @@
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use slap::app::FirstPlanInput;
 use slap::belief::{map_estimate, ParticleFilter};
+use slap::controller::Controller;
+use slap::controller::FirstPlanInput;
 use slap::planner::{PlanRequest, Planner};
 use slap::scenario::Scenario;
-use slap::sim::{sense, LoopState};
+use slap::sim::{sense, Simulation};
 use std::hint::black_box;
 
 fn scenario(name: &str) -> Scenario {
@@ -29,7 +30,7 @@ fn bench_filter(c: &mut Criterion) {
     let u = [0.3, 0.3];
     let mut x = [0.0; 2];
     model.step(&sc.robot.start, &u, sc.dt, &mut x);
-    let (z, mask) = sense(&sc.sensor, &x, &mut ChaCha8Rng::seed_from_u64(8));
+    let (z, mask) = sense(sc.sensor.as_ref(), &x, &mut ChaCha8Rng::seed_from_u64(8));
     let mut g = c.benchmark_group("filter");
     g.sample_size(20);
     for n in NS {
@@ -44,7 +45,16 @@ fn bench_filter(c: &mut Criterion) {
                 || particles.clone(),
                 |mut p| {
                     filter
-                        .update(&mut p, model, &sc.sensor, &u, sc.dt, &z, &mask, &mut rng)
+                        .update(
+                            &mut p,
+                            model,
+                            sc.sensor.as_ref(),
+                            &u,
+                            sc.dt,
+                            &z,
+                            &mask,
+                            &mut rng,
+                        )
                         .map(|r| r.ess_before_resample)
                 },
                 BatchSize::LargeInput,
@@ -103,11 +113,12 @@ fn bench_closed_loop(c: &mut Criterion) {
     g.bench_function("closed_loop_step", |b| {
         b.iter_batched(
             || {
-                let mut s = LoopState::new(&sc, sc.seed).expect("state");
+                let agent = Controller::new(&sc, sc.seed).expect("controller");
+                let mut s = Simulation::new(&sc, sc.seed, agent);
                 s.step().expect("first step");
                 s
             },
-            |mut s| s.step().map(|o| o.status),
+            |mut s| s.step().and_then(|r| r.plan.map(|p| p.status)),
             BatchSize::LargeInput,
         )
     });

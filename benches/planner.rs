@@ -1,4 +1,4 @@
-//! Planner timings on the shared vectors (`../shared/vectors`, SPEC §3): one cost+gradient
+//! Planner timings on the shared vectors (`tests/data/vectors`, SPEC §3): one cost+gradient
 //! evaluation, one full solve (Newton, the default), a before/after table against PANOC, and
 //! a K-scaling sweep of the convex instance (K = 30…480 at the same path length and duration,
 //! `dt = 4 s / K`), printed as medians with iteration counts.
@@ -46,7 +46,7 @@ fn pair(v: &Value) -> [f64; 2] {
 impl Vector {
     fn load(name: &str) -> Self {
         let path = format!(
-            "{}/../shared/vectors/{name}.instance.json",
+            "{}/tests/data/vectors/{name}.instance.json",
             env!("CARGO_MANIFEST_DIR")
         );
         let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path}: {e}"));
@@ -252,7 +252,7 @@ fn bench_scenarios(c: &mut Criterion) {
     for name in ["convex", "comparison", "youbot"] {
         let path = format!("{}/scenarios/{name}.toml", env!("CARGO_MANIFEST_DIR"));
         let sc = slap::scenario::load(std::path::Path::new(&path)).expect("shipped scenario");
-        let input = slap::app::FirstPlanInput::new(&sc, sc.seed).expect("prior");
+        let input = slap::controller::FirstPlanInput::new(&sc, sc.seed).expect("prior");
         let req = input.request(&sc);
         let (x_hat, goal) = (&input.x_hat, [sc.goal.state[0], sc.goal.state[1]]);
         let plan = Planner::new(sc.planner.clone()).plan(&req).expect("plan");

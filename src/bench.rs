@@ -13,8 +13,9 @@
 //! flat in the particle count `N` once `S_t` is computed (`O(N n²)`, once per plan); the
 //! filter update is linear in `N`; the binned MAP estimate is `O(N)` plus a grid term.
 
-use crate::app::FirstPlanInput;
 use crate::belief::{estimate, map_estimate, ParticleFilter, Particles};
+use crate::controller::Controller;
+use crate::controller::FirstPlanInput;
 use crate::eval::Provenance;
 use crate::output::plot::{write_figure, Drawable};
 use crate::planner::derivatives::{stage_derivatives, StageDerivatives};
@@ -23,7 +24,7 @@ use crate::planner::{
     PlanRequest, Planner, Problem, Start, Workspace,
 };
 use crate::scenario::{self, Scenario};
-use crate::sim::{sense, LoopState};
+use crate::sim::{sense, Simulation};
 use crate::{Error, Result};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -260,7 +261,7 @@ fn filter_case(sc: &Scenario, n: usize) -> Result<FilterCase> {
     let u = vec![0.3; model.control_dim()];
     let mut x = vec![0.0; model.state_dim()];
     model.step(&sc.robot.start, &u, sc.dt, &mut x);
-    let (z, mask) = sense(&sc.sensor, &x, &mut ChaCha8Rng::seed_from_u64(8));
+    let (z, mask) = sense(sc.sensor.as_ref(), &x, &mut ChaCha8Rng::seed_from_u64(8));
     Ok(FilterCase {
         particles,
         u,
@@ -283,7 +284,14 @@ fn filter_row(name: &str, sc: &Scenario, n: usize, budget: Budget) -> Result<Ben
         || case.particles.clone(),
         |mut p| {
             let r = filter.update(
-                &mut p, model, &sc.sensor, &case.u, sc.dt, &case.z, &case.mask, &mut rng,
+                &mut p,
+                model,
+                sc.sensor.as_ref(),
+                &case.u,
+                sc.dt,
+                &case.z,
+                &case.mask,
+                &mut rng,
             );
             if let Err(e) = r {
                 failure = Some(e);
@@ -416,10 +424,13 @@ fn closed_loop_row(name: &str, sc: &Scenario, steps: usize, budget: Budget) -> R
     while times.len() < budget.min_iters
         || (start.elapsed() < budget.time && times.len() < budget.max_iters)
     {
-        let mut state = LoopState::new(sc, sc.seed)?;
+        let agent = Controller::new(sc, sc.seed)?;
+        let mut sim = Simulation::new(sc, sc.seed, agent);
         for _ in 0..steps {
             let t0 = Instant::now();
-            black_box(state.step()?);
+            if black_box(sim.step()).is_none() {
+                break;
+            }
             if !first {
                 times.push(t0.elapsed().as_secs_f64() * 1e3);
             }
@@ -427,6 +438,14 @@ fn closed_loop_row(name: &str, sc: &Scenario, steps: usize, budget: Budget) -> R
             if times.len() >= budget.max_iters.max(budget.min_iters) {
                 break;
             }
+        }
+        if let Some(crate::sim::StopReason::PlannerError { message }) = sim.stop_reason() {
+            return Err(Error::Solver(format!("{name}: {message}")));
+        }
+        if sim.stop_reason().is_some() && times.is_empty() {
+            return Err(Error::InvalidInput(format!(
+                "{name}: the closed loop stops before a second step"
+            )));
         }
     }
     let (median_ms, p95_ms) = median_p95(&mut times);
@@ -545,7 +564,7 @@ pub fn format_table(r: &BenchReport) -> String {
     let _ = write!(
         t,
         "filter: {} landmark(s) (comparison scenario); map: 3-D particles (youbot prior); dynamic: a step over the first 10 steps of a run",
-        shipped(COMPARISON, "comparison").map_or(0, |s| s.sensor.landmarks.len())
+        shipped(COMPARISON, "comparison").map_or(0, |s| s.landmarks.len())
     );
     t
 }
@@ -1172,7 +1191,9 @@ mod tests {
     fn candidate_problem_is_the_planners_problem() {
         // The replayed instance must be the one `slap plan` solves: same initial guess and
         // the same optimum cost as the planner's candidate.
-        let sc = shipped(COMPARISON, "comparison").unwrap();
+        let mut sc = shipped(COMPARISON, "comparison").unwrap();
+        // No deadline: every candidate is optimised, whatever the machine's load.
+        sc.planner.time_budget_ms = None;
         let input = FirstPlanInput::new(&sc, sc.seed).unwrap();
         let plan = Planner::new(sc.planner.clone())
             .plan(&input.request(&sc))

@@ -131,7 +131,7 @@ fn a_model_that_turns_nan_stops_the_loop_naming_the_quantity_and_the_step() {
         assert!(s.control.iter().flatten().all(|v| v.is_finite()));
     }
     assert!(run.summary.path_length.is_finite() && run.summary.effort.is_finite());
-    assert!(run.summary.final_error.is_finite());
+    assert!(run.summary.estimation_error.is_finite());
     eprintln!(
         "broken model: {message} ({} steps recorded)",
         run.steps.len()
@@ -162,7 +162,7 @@ fn the_filter_names_the_particle_whose_prediction_or_likelihood_is_nan() {
     );
 
     // Reweighting with a sensor whose σ is NaN at particle 1: plain and robust likelihood.
-    let sensor = NanNoise(sc.sensor.clone());
+    let sensor = NanNoise(sc.sensor.as_range_bearing().unwrap().clone());
     let z = {
         let mut z = vec![0.0; sensor.dim_z()];
         sensor.observe(&[0.0, 0.0], &mut z);

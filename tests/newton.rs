@@ -163,7 +163,7 @@ fn newton_and_panoc_agree_on_random_convex_point_robot_instances() {
 fn static3() -> (Holonomic2d, RangeBearing, serde_json::Value) {
     let path = concat!(
         env!("CARGO_MANIFEST_DIR"),
-        "/../shared/vectors/static3.instance.json"
+        "/tests/data/vectors/static3.instance.json"
     );
     let text = std::fs::read_to_string(path).expect("static3 vector");
     let v: serde_json::Value = serde_json::from_str(&text).expect("json");
@@ -330,7 +330,7 @@ fn iterations_and_evaluations_stay_bounded_as_the_horizon_grows() {
 fn newton_converges_quickly_where_only_the_reduced_hessian_is_positive_definite() {
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios");
     let sc = slap::scenario::load(&dir.join("dynamic.toml")).expect("dynamic.toml");
-    let input = slap::app::FirstPlanInput::new(&sc, sc.seed).expect("prior");
+    let input = slap::controller::FirstPlanInput::new(&sc, sc.seed).expect("prior");
     let mut planner = slap::planner::Planner::new(sc.planner.clone());
     let plan = planner.plan(&input.request(&sc)).expect("plan");
     let best = plan.best();
@@ -349,7 +349,7 @@ fn newton_converges_quickly_where_only_the_reduced_hessian_is_positive_definite(
 fn newton_iterate_at_the_iteration_limit_is_kept_when_it_meets_the_goal() {
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios");
     let sc = slap::scenario::load(&dir.join("comparison.toml")).expect("comparison.toml");
-    let input = slap::app::FirstPlanInput::new(&sc, sc.seed).expect("prior");
+    let input = slap::controller::FirstPlanInput::new(&sc, sc.seed).expect("prior");
     let mut settings = sc.planner.clone();
     let mut full = slap::planner::Planner::new(settings.clone());
     let converged = full.plan(&input.request(&sc)).expect("plan");
@@ -376,7 +376,7 @@ fn exact_newton_on_the_mecanum_base_matches_gauss_newton_in_fewer_iterations() {
     let (mut exact_total, mut gn_total) = (0, 0);
     for name in ["youbot.toml", "youbot_convex.toml"] {
         let sc = slap::scenario::load(&dir.join(name)).expect(name);
-        let input = slap::app::FirstPlanInput::new(&sc, sc.seed).expect("prior");
+        let input = slap::controller::FirstPlanInput::new(&sc, sc.seed).expect("prior");
         let mut plans = Vec::new();
         for exact in [true, false] {
             let mut settings = sc.planner.clone();

@@ -171,6 +171,20 @@ pub trait MotionModel: Send + Sync {
 /// The planner only needs [`Sensor::info_cost`]: `cost_info(x) = tr(W(x) S)` with
 /// `W = Hᵀ R H` (SPEC §3) and its exact gradient in `x`.
 pub trait Sensor: Send + Sync {
+    /// Short name used in outputs and messages, e.g. `"range_bearing"`.
+    fn name(&self) -> &str {
+        "sensor"
+    }
+    /// Planar positions of the landmarks the sensor observes (m), for records, plots and
+    /// scenario checks. Provided: none.
+    fn landmarks(&self) -> Vec<[f64; 2]> {
+        Vec::new()
+    }
+    /// The sensor as the shipped [`RangeBearing`] model, if it is one (the IPOPT
+    /// reference of `slap plan` rebuilds that model only). Provided: `None`.
+    fn as_range_bearing(&self) -> Option<&RangeBearing> {
+        None
+    }
     /// Dimension of `z` (all readings, visible or not).
     fn dim_z(&self) -> usize;
     /// Noiseless reading `z = h(x)`.
@@ -254,6 +268,40 @@ pub trait Sensor: Send + Sync {
                 hess[i * n + r] += d;
             }
         }
+    }
+}
+
+/// The readings of one sensor update, in the sensor's layout: `z` has
+/// [`Sensor::dim_z`] numbers and `mask[k]` says whether reading `k` was received (a
+/// landmark out of range, a dropout or an unsent reading is `false`; its `z[k]` is ignored).
+/// For [`RangeBearing`], readings `2j` and `2j + 1` are the range (m) and bearing (rad) of
+/// landmark `j`.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Readings {
+    /// The values.
+    pub z: Vec<f64>,
+    /// Which values were received.
+    pub mask: Vec<bool>,
+}
+
+impl Readings {
+    /// Nothing received (a sensor of `dim_z` readings).
+    pub fn none(dim_z: usize) -> Self {
+        Self {
+            z: vec![0.0; dim_z],
+            mask: vec![false; dim_z],
+        }
+    }
+
+    /// Every reading of `z` received.
+    pub fn all(z: Vec<f64>) -> Self {
+        let mask = vec![true; z.len()];
+        Self { z, mask }
+    }
+
+    /// How many readings were received.
+    pub fn received(&self) -> usize {
+        self.mask.iter().filter(|m| **m).count()
     }
 }
 

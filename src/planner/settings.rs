@@ -122,12 +122,19 @@ pub struct PlannerSettings {
     /// Wall-clock budget of one plan (ms), `None` for none. When it runs out the planner
     /// returns what it has, checked: the best collision-free iterate reaching the goal
     /// ([`super::PlanStatus::TimeLimit`]), else the previous plan shifted by one step if it is
-    /// still collision-free ([`super::PlanStatus::WarmStartTail`]). Scenario files default to
-    /// [`TIME_BUDGET_FRACTION`] of the control period; [`PlannerSettings::new`] sets none.
+    /// still collision-free ([`super::PlanStatus::WarmStartTail`]). Default none (scenario
+    /// files and [`PlannerSettings::new`]): a wall-clock deadline makes a run depend on the
+    /// machine's speed and load, and runs are bit-reproducible only without one; set it (e.g.
+    /// [`TIME_BUDGET_FRACTION`] of the control period) for real-time use (`docs/deviations.md`).
     pub time_budget_ms: Option<f64>,
+    /// In the closed loop, after this many consecutive steps held still with no
+    /// collision-free plan, in a world where nothing moves or is still to appear, the
+    /// controller reports the goal unreachable and the run stops (waiting cannot help).
+    pub max_held_steps: usize,
 }
 
-/// Default plan budget of a scenario as a fraction of its control period `dt`.
+/// Recommended plan budget as a fraction of the control period `dt` (`scripts/replans.py
+/// --budget-fraction`); not applied by default.
 pub const TIME_BUDGET_FRACTION: f64 = 0.25;
 
 impl PlannerSettings {
@@ -146,6 +153,7 @@ impl PlannerSettings {
             homotopy_every: 10,
             hysteresis: 0.9,
             time_budget_ms: None,
+            max_held_steps: 20,
         }
     }
 
