@@ -45,6 +45,7 @@ pub mod geometry;
 pub mod model;
 pub mod output;
 pub mod planner;
+pub mod protocol;
 pub mod scenario;
 pub mod sim;
 pub mod world;

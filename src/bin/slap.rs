@@ -5,6 +5,9 @@
 #![forbid(unsafe_code)]
 #![deny(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
+#[path = "slap/serve.rs"]
+mod serve;
+
 use clap::{Parser, Subcommand};
 use slap::eval::{PlannerChoice, Shard};
 use slap::{app, Error};
@@ -157,6 +160,12 @@ enum Command {
         #[arg(long, default_value_t = 51, requires = "instance")]
         repeats: usize,
     },
+    /// Serve the scenario's controller over a JSON-lines protocol on stdin/stdout
+    /// (docs/protocol.md): one request per line, one response per line.
+    Serve {
+        /// Scenario file (TOML).
+        file: PathBuf,
+    },
     /// Validate a scenario file only.
     Check {
         /// Scenario file (TOML).
@@ -277,6 +286,7 @@ fn main() -> ExitCode {
             };
             slap::bench::bench_command(&mode, json, quick).map(|s| say(&s))
         }
+        Command::Serve { file } => serve::serve_command(&file),
         Command::Check { file } => app::check_command(&file).map(|s| say(&s)),
         Command::Demo {
             scenarios,
