@@ -141,12 +141,17 @@ pub fn run_command(
     seed: Option<u64>,
     out: Option<&Path>,
     html: bool,
+    mcap: Option<&Path>,
     force: bool,
 ) -> Result<String> {
     let sc = scenario::load(file)?;
     let dir = out_dir(out, &sc);
     guard_output(&dir, &names(&RUN_FILES), force, FORCE_HINT)?;
-    let run = sim::run(&sc, seed.unwrap_or(sc.seed))?;
+    let seed = seed.unwrap_or(sc.seed);
+    let (run, log) = match mcap {
+        Some(path) => run_with_mcap(&sc, seed, path, force)?,
+        None => (sim::run(&sc, seed)?, String::new()),
+    };
     write_json(&dir.join("run.json"), &run)?;
     write_figure(&run_figure(&run), &dir.join("run"))?;
     write_figure(
@@ -162,9 +167,61 @@ pub fn run_command(
         wrote.push_str(", run.html");
     }
     Ok(format!(
-        "{}\n  wrote {}/{wrote}",
+        "{}\n  wrote {}/{wrote}{log}",
         summarize(&run),
         dir.display()
+    ))
+}
+
+/// A run of `sc` with `seed` that streams its MCAP log to `path` (refused if `path` exists,
+/// unless `force`); the run and a line saying what was written.
+#[cfg(feature = "mcap")]
+fn run_with_mcap(
+    sc: &Scenario,
+    seed: u64,
+    path: &Path,
+    force: bool,
+) -> Result<(RunRecord, String)> {
+    use crate::output::mcap::{LogHeader, McapFile};
+    if path.exists() && !force {
+        return Err(Error::OutputExists {
+            dir: path.parent().map(Path::to_path_buf).unwrap_or_default(),
+            file: path
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default(),
+            hint: "pass --force to overwrite it, or choose another --mcap file".into(),
+        });
+    }
+    let mut log = McapFile::create(path, LogHeader::new(sc, seed))?;
+    match sim::run_observed(sc, seed, &mut log) {
+        Ok(run) => {
+            let stats = log.finish()?;
+            let line = format!(
+                "\n  wrote {} ({} messages, {} steps)",
+                path.display(),
+                stats.messages,
+                stats.steps
+            );
+            Ok((run, line))
+        }
+        Err(e) => {
+            log.abandon();
+            Err(e)
+        }
+    }
+}
+
+/// Without the `mcap` feature: an error saying how to get it.
+#[cfg(not(feature = "mcap"))]
+fn run_with_mcap(
+    _sc: &Scenario,
+    _seed: u64,
+    _path: &Path,
+    _force: bool,
+) -> Result<(RunRecord, String)> {
+    Err(Error::InvalidInput(
+        "--mcap needs slap built with the `mcap` feature".into(),
     ))
 }
 
@@ -769,7 +826,7 @@ pub fn demo_command(scenarios: &Path, out: &Path, force: bool) -> Result<String>
     let mut text = String::new();
     let mut failures = Vec::new();
     for f in &files {
-        match run_command(f, None, Some(&out.join(stem(f))), true, true) {
+        match run_command(f, None, Some(&out.join(stem(f))), true, None, true) {
             Ok(s) => {
                 let _ = writeln!(text, "{s}");
             }

@@ -41,6 +41,9 @@ enum Command {
         /// Also write DIR/run.html, a self-contained animation of the run.
         #[arg(long)]
         html: bool,
+        /// Also write the run as an MCAP log (Foxglove schemas; docs/mcap.md) to this file.
+        #[arg(long, value_name = "FILE")]
+        mcap: Option<PathBuf>,
         /// Overwrite the files of an earlier run in the output directory (refused
         /// without it).
         #[arg(long)]
@@ -212,8 +215,10 @@ fn main() -> ExitCode {
             seed,
             out,
             html,
+            mcap,
             force,
-        } => app::run_command(&file, seed, out.as_deref(), html, force).map(|s| say(&s)),
+        } => app::run_command(&file, seed, out.as_deref(), html, mcap.as_deref(), force)
+            .map(|s| say(&s)),
         Command::Mc {
             file,
             runs,

@@ -5,6 +5,8 @@
 pub mod charts;
 pub mod compare;
 pub mod html;
+#[cfg(feature = "mcap")]
+pub mod mcap;
 pub mod plot;
 
 use crate::{Error, Result};

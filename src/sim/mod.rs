@@ -11,4 +11,6 @@ mod simulate;
 pub use environment::{sense, true_step, Environment, Motion};
 pub use faults::{FaultSettings, Faults};
 pub use record::{FaultCounts, RunRecord, RunSummary, StepPlan, StepRecord, StopReason, TimeStats};
-pub use simulate::{record, run, run_variant, simulate, Observer, Recorder, Simulation};
+pub use simulate::{
+    record, run, run_observed, run_variant, simulate, world_record, Observer, Recorder, Simulation,
+};

@@ -338,6 +338,36 @@ pub fn run_variant(scenario: &Scenario, seed: u64, variant: Variant) -> Result<R
     Ok(record(scenario, seed, summary, recorder.steps))
 }
 
+/// [`run`] that also hands every step record to `observer` as it is completed (a log
+/// written while the run goes on, e.g. [`crate::output`]'s MCAP log).
+///
+/// # Errors
+/// As [`run_variant`], and the observer's errors.
+pub fn run_observed(
+    scenario: &Scenario,
+    seed: u64,
+    observer: &mut dyn Observer,
+) -> Result<RunRecord> {
+    /// Keeps every record and forwards it.
+    struct Tee<'o> {
+        recorder: Recorder,
+        other: &'o mut dyn Observer,
+    }
+    impl Observer for Tee<'_> {
+        fn on_step(&mut self, record: &StepRecord) -> Result<()> {
+            self.other.on_step(record)?;
+            self.recorder.on_step(record)
+        }
+    }
+    let agent = Controller::new(scenario, seed)?;
+    let mut tee = Tee {
+        recorder: Recorder::default(),
+        other: observer,
+    };
+    let (summary, _) = simulate(scenario, seed, agent, &mut tee)?;
+    Ok(record(scenario, seed, summary, tee.recorder.steps))
+}
+
 /// The [`RunRecord`] of a run of `scenario`.
 pub fn record(
     scenario: &Scenario,
@@ -345,7 +375,6 @@ pub fn record(
     summary: RunSummary,
     steps: Vec<StepRecord>,
 ) -> RunRecord {
-    let world = &scenario.world;
     RunRecord {
         scenario: scenario.name.clone(),
         model: scenario.robot.model.name().to_string(),
@@ -353,36 +382,43 @@ pub fn record(
         dt: scenario.dt,
         version: env!("CARGO_PKG_VERSION").to_string(),
         summary,
-        world: WorldRecord {
-            landmarks: scenario.landmarks.clone(),
-            goal: scenario.goal.state.clone(),
-            goal_radius: scenario.goal.radius,
-            footprint: scenario.robot.footprint,
-            obstacles: world
-                .obstacles
-                .iter()
-                .zip(scenario.homotopy_ellipses.iter())
-                .map(|(o, e)| ObstacleRecord {
-                    name: o.polygon.name().to_string(),
-                    polygon: o.polygon.vertices().to_vec(),
-                    ellipse: EllipseRecord::from(e),
-                    motion: o.motion.clone(),
-                    appears_at: o.appears_at,
-                })
-                .collect(),
-            barrier_ellipses: scenario
-                .barrier_frames
-                .first()
-                .and_then(|f| f.first())
-                .map(|es| {
-                    es.iter()
-                        .zip(&world.obstacles)
-                        .filter(|(_, o)| o.is_map())
-                        .map(|(b, _)| EllipseRecord::from(&b.ellipse))
-                        .collect()
-                })
-                .unwrap_or_default(),
-        },
+        world: world_record(scenario),
         steps,
+    }
+}
+
+/// The static geometry of `scenario` as run records keep it (landmarks, goal, obstacles and
+/// their ellipses), known before the run starts.
+pub fn world_record(scenario: &Scenario) -> WorldRecord {
+    let world = &scenario.world;
+    WorldRecord {
+        landmarks: scenario.landmarks.clone(),
+        goal: scenario.goal.state.clone(),
+        goal_radius: scenario.goal.radius,
+        footprint: scenario.robot.footprint,
+        obstacles: world
+            .obstacles
+            .iter()
+            .zip(scenario.homotopy_ellipses.iter())
+            .map(|(o, e)| ObstacleRecord {
+                name: o.polygon.name().to_string(),
+                polygon: o.polygon.vertices().to_vec(),
+                ellipse: EllipseRecord::from(e),
+                motion: o.motion.clone(),
+                appears_at: o.appears_at,
+            })
+            .collect(),
+        barrier_ellipses: scenario
+            .barrier_frames
+            .first()
+            .and_then(|f| f.first())
+            .map(|es| {
+                es.iter()
+                    .zip(&world.obstacles)
+                    .filter(|(_, o)| o.is_map())
+                    .map(|(b, _)| EllipseRecord::from(&b.ellipse))
+                    .collect()
+            })
+            .unwrap_or_default(),
     }
 }
