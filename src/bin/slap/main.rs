@@ -5,12 +5,12 @@
 #![forbid(unsafe_code)]
 #![deny(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
-#[path = "slap/serve.rs"]
-mod serve;
-
 use clap::{Parser, Subcommand};
 use slap::eval::{PlannerChoice, Shard};
-use slap::{app, Error};
+use slap::Error;
+
+mod app;
+mod serve;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -23,6 +23,10 @@ use std::process::ExitCode;
 struct Cli {
     #[command(subcommand)]
     command: Command,
+    /// Treat the scenario's warnings (suspicious units, degenerate settings) as errors
+    /// (exit 2), for scripted use.
+    #[arg(long, global = true)]
+    deny_warnings: bool,
 }
 
 #[derive(Subcommand)]
@@ -195,7 +199,8 @@ fn exit_code(e: &Error) -> u8 {
         | Error::InvalidInput(_)
         | Error::GoalUnreachable { .. }
         | Error::Geometry(_)
-        | Error::OutputExists { .. } => 2,
+        | Error::OutputExists { .. }
+        | Error::OutputPath { .. } => 2,
         _ => 1,
     }
 }
@@ -209,6 +214,7 @@ fn say(text: &str) {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    let deny = cli.deny_warnings;
     let result = match cli.command {
         Command::Run {
             file,
@@ -217,8 +223,16 @@ fn main() -> ExitCode {
             html,
             mcap,
             force,
-        } => app::run_command(&file, seed, out.as_deref(), html, mcap.as_deref(), force)
-            .map(|s| say(&s)),
+        } => app::run_command(
+            &file,
+            seed,
+            out.as_deref(),
+            html,
+            mcap.as_deref(),
+            force,
+            deny,
+        )
+        .map(|s| say(&s)),
         Command::Mc {
             file,
             runs,
@@ -238,6 +252,7 @@ fn main() -> ExitCode {
                 progress: true,
                 force,
                 resume,
+                deny_warnings: deny,
             };
             app::mc_command(&file, &args).map(|s| say(&s))
         }
@@ -256,6 +271,7 @@ fn main() -> ExitCode {
                 out,
                 progress: true,
                 force,
+                deny_warnings: deny,
             };
             app::compare_command(&file, &args).map(|s| say(&s))
         }
@@ -267,7 +283,7 @@ fn main() -> ExitCode {
             seed,
             out,
             force,
-        } => app::plan_command(&file, seed, out.as_deref(), force).map(|s| say(&s)),
+        } => app::plan_command(&file, seed, out.as_deref(), force, deny).map(|s| say(&s)),
         Command::Bench {
             json,
             quick,
@@ -292,12 +308,12 @@ fn main() -> ExitCode {
             slap::bench::bench_command(&mode, json, quick).map(|s| say(&s))
         }
         Command::Serve { file } => serve::serve_command(&file),
-        Command::Check { file } => app::check_command(&file).map(|s| say(&s)),
+        Command::Check { file } => app::check_command(&file, deny).map(|s| say(&s)),
         Command::Demo {
             scenarios,
             out,
             force,
-        } => app::demo_command(&scenarios, &out, force).map(|s| say(&s)),
+        } => app::demo_command(&scenarios, &out, force, deny).map(|s| say(&s)),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
