@@ -1,0 +1,34 @@
+#!/usr/bin/env bash
+# The Python package (python/) as a new user gets it: a fresh virtual environment in a
+# temporary directory, `pip install ./python` (pip fetches maturin and builds the extension
+# in release mode), then the package's pytest suite. Works on a clean clone; .ci/run calls it.
+#
+# The extension is compiled into $CARGO_TARGET_DIR if set (CI points it at the checkout's
+# target directory, where cargo keeps it apart from the root crate's artifacts), else into
+# python/target.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+repo="$(pwd)"
+python="${PYTHON:-python3}"
+start=$(date +%s)
+
+if ! "$python" -c 'import ensurepip, venv' 2>/dev/null; then
+    if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
+        apt-get update && apt-get install -y python3-venv
+    else
+        echo "scripts/python_test.sh: $python cannot make a virtual environment; install python3-venv" >&2
+        exit 1
+    fi
+fi
+
+scratch="$(mktemp -d)"
+trap 'rm -rf "$scratch"' EXIT
+"$python" -m venv "$scratch/venv"
+pip="$scratch/venv/bin/pip"
+export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$repo/python/target}"
+"$pip" install --quiet --disable-pip-version-check pytest numpy
+"$pip" install --disable-pip-version-check "$repo/python"
+# Run from outside the source tree, so `import slap` is the installed package.
+cd "$scratch"
+"$scratch/venv/bin/python" -m pytest -q -p no:cacheprovider "$repo/python/tests"
+echo "scripts/python_test.sh: $(( $(date +%s) - start )) s"
