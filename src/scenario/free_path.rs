@@ -43,13 +43,15 @@ fn settings() -> HomotopySettings {
 /// inside an obstacle's barrier ellipse, and with key `obstacles` naming the obstacles that
 /// wall the goal off when no path exists.
 pub fn check_free_path(sc: &Scenario) -> Result<()> {
+    // Ellipse `j` covers obstacle `ellipse_owner[j]` (an obstacle's cover may have several).
     let fixed: Vec<(String, Ellipse)> = sc
-        .world
-        .obstacles
+        .homotopy_ellipses
         .iter()
-        .zip(&sc.homotopy_ellipses)
-        .filter(|(o, _)| o.is_map())
-        .map(|(o, e)| (o.polygon.name().to_string(), *e))
+        .zip(&sc.ellipse_owner)
+        .filter_map(|(e, &i)| {
+            let o = sc.world.obstacles.get(i)?;
+            o.is_map().then(|| (o.polygon.name().to_string(), *e))
+        })
         .collect();
     if fixed.is_empty() || fixed.len() > MAX_VERDICT_ELLIPSES {
         return Ok(());
@@ -129,7 +131,12 @@ fn blockers(start: [f64; 2], goal: [f64; 2], fixed: &[(String, Ellipse)]) -> Vec
             .map(|(_, (_, e))| *e)
             .collect();
         if explore(start, goal, &rest, &settings()).is_ok() {
-            names.extend(group.iter().map(|&i| format!("`{}`", fixed[i].0)));
+            for &i in group {
+                let name = format!("`{}`", fixed[i].0);
+                if !names.contains(&name) {
+                    names.push(name);
+                }
+            }
         }
     }
     names
