@@ -47,6 +47,9 @@ pub enum Error {
         /// The offending value.
         value: f64,
     },
+    /// A map or world file that cannot be imported (`slap import`, `[world]`).
+    #[error(transparent)]
+    Import(#[from] ImportError),
     /// Degenerate obstacle geometry.
     #[error(transparent)]
     Geometry(#[from] crate::geometry::GeometryError),
@@ -107,3 +110,42 @@ impl From<std::io::Error> for Error {
 
 /// `Result` with [`Error`].
 pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+/// A map or world file that cannot be imported (`slap::import`). Defined here, with
+/// [`Error`], so that the error type depends on no module above it.
+#[derive(Debug, thiserror::Error)]
+pub enum ImportError {
+    /// The file cannot be read.
+    #[error("{}: {source}", path.display())]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The underlying error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The file is malformed or inconsistent; `at` names the key, line or element.
+    #[error("{}: {at}: {message}", file.display())]
+    Invalid {
+        /// The file.
+        file: PathBuf,
+        /// Where: `line 3`, `` `resolution` ``, `model 'box_2' <box><size>`, `header`, …
+        at: String,
+        /// What is wrong.
+        message: String,
+    },
+}
+
+impl ImportError {
+    pub(crate) fn invalid(
+        file: &std::path::Path,
+        at: impl Into<String>,
+        message: impl Into<String>,
+    ) -> Self {
+        Self::Invalid {
+            file: file.to_path_buf(),
+            at: at.into(),
+            message: message.into(),
+        }
+    }
+}

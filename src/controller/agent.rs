@@ -158,36 +158,39 @@ impl Controller {
         &self.tracker
     }
 
-    /// The name of the first obstacle whose predicted barrier ellipse (for any body ball)
-    /// contains the goal position at time `time` (s). Map obstacles never do (validated).
+    /// The name of the first obstacle one of whose predicted barrier ellipses (for any body
+    /// ball) contains the goal position at time `time` (s). Map obstacles never do
+    /// (validated). Ellipse `j` of a ball's list belongs to obstacle `ellipse_owner[j]`.
     pub fn goal_blocker(&self, time: f64) -> Option<String> {
         let sc = &self.scenario;
         if !sc.world.is_dynamic() {
             return None;
         }
         let g = nalgebra::Vector2::new(sc.goal.state[0], sc.goal.state[1]);
+        let owner = &sc.ellipse_owner;
         sc.world.obstacles.iter().enumerate().find_map(|(i, o)| {
             let p = self.tracker.tracks.get(i)?.as_ref()?.predict(time);
             let c = o.polygon.centroid();
             self.rest
                 .iter()
-                .filter_map(|ball| ball.get(i))
-                .any(|e| e.moved(c, p.centre, p.angle).ellipse.value(&g) <= 1.0)
+                .flat_map(|ball| ball.iter().zip(owner))
+                .filter(|(_, &k)| k == i)
+                .any(|(e, _)| e.moved(c, p.centre, p.angle).ellipse.value(&g) <= 1.0)
                 .then(|| o.polygon.name().to_string())
         })
     }
 
     /// The ellipses the homotopy explorer plans around at time `now` (s) in a world whose
-    /// obstacles do not move but may appear: the map obstacles as written and the tracked
-    /// ones at their estimated pose.
+    /// obstacles do not move but may appear: the map obstacles' covers as written and the
+    /// tracked ones' at their estimated pose (ellipse `j` belongs to obstacle
+    /// `ellipse_owner[j]`).
     fn present_homotopy_ellipses(&self, now: f64) -> Vec<Ellipse> {
         let sc = &self.scenario;
-        sc.world
-            .obstacles
+        sc.homotopy_ellipses
             .iter()
-            .zip(&sc.homotopy_ellipses)
-            .enumerate()
-            .filter_map(|(i, (o, e))| {
+            .zip(&sc.ellipse_owner)
+            .filter_map(|(e, &i)| {
+                let o = sc.world.obstacles.get(i)?;
                 if o.is_map() {
                     return Some(*e);
                 }
@@ -285,8 +288,14 @@ impl Controller {
         let mut events = Vec::new();
         let s0 = self.belief.second_moment_about(x_hat, model);
         let frames_now = if dynamic {
-            self.tracker
-                .barrier_frames(&world.obstacles, &self.rest, now, k, sc.dt)
+            self.tracker.barrier_frames(
+                &world.obstacles,
+                &sc.ellipse_owner,
+                &self.rest,
+                now,
+                k,
+                sc.dt,
+            )
         } else {
             Vec::new()
         };
