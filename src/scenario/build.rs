@@ -72,6 +72,7 @@ impl ScenarioSpec {
             sensor: SensorSpec::range_bearing(0.01, 0.05),
             landmarks: Vec::new(),
             obstacles: Vec::new(),
+            world: None,
             planner: PlannerSpec::with_horizon(Self::default_horizon(distance, speed, dt)),
             tracker: None,
             output: OutputSpec::default(),

@@ -7,16 +7,23 @@
 //! `docs/scenario-format.md`.
 
 mod build;
+pub mod faults;
 mod free_path;
+mod imported;
 mod obstacles;
 mod plugins;
 pub mod spec;
 mod validate;
 mod warnings;
 
+pub use crate::model::Footprint;
 pub use build::IN_CODE;
 pub use free_path::{check_free_path, MAX_VERDICT_ELLIPSES};
-pub use obstacles::MAX_OBSTACLES;
+pub use imported::{
+    import_scenario, write_scenario, ImportOptions, ImportReport, ImportSource,
+    DEFAULT_BODY_RADIUS, IMPORT_DT,
+};
+pub use obstacles::{MAX_COVER_ELLIPSES, MAX_MAP_OBSTACLES, MAX_OBSTACLES};
 pub use plugins::{ModelFactory, Plugins, SensorContext, SensorFactory};
 pub use spec::ScenarioSpec;
 pub use validate::{
@@ -71,10 +78,14 @@ pub struct Scenario {
     pub barrier_frames: Vec<Vec<Vec<crate::planner::BarrierEllipse>>>,
     /// Obstacle tracker settings (used when [`crate::world::World::is_dynamic`]).
     pub tracker: crate::world::TrackerSettings,
-    /// Ellipses the homotopy explorer plans around (every obstacle as written).
+    /// Ellipses the homotopy explorer plans around (every obstacle's cover as written).
     pub homotopy_ellipses: Vec<crate::geometry::Ellipse>,
+    /// `ellipse_owner[j]`: the obstacle (index into `world.obstacles`) that ellipse `j` of
+    /// every barrier frame and of `homotopy_ellipses` belongs to; an obstacle's cover may
+    /// have several ellipses (`docs/geometry.md`, covers).
+    pub ellipse_owner: Vec<usize>,
     /// Faults injected into the closed loop (none by default).
-    pub faults: crate::sim::FaultSettings,
+    pub faults: faults::FaultSettings,
 }
 
 impl std::fmt::Debug for Scenario {
@@ -119,24 +130,6 @@ impl std::fmt::Debug for Robot {
             .field("footprint", &self.footprint)
             .finish()
     }
-}
-
-/// The true body used to judge collisions.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
-#[serde(tag = "kind", rename_all = "snake_case")]
-pub enum Footprint {
-    /// A disc at the position (radius 0: a point).
-    Disc {
-        /// Radius (m).
-        radius: f64,
-    },
-    /// A rectangle centred at the position, long side along the heading.
-    Rectangle {
-        /// Length along the heading (m).
-        length: f64,
-        /// Width (m).
-        width: f64,
-    },
 }
 
 /// Initial belief and filter settings.
@@ -235,6 +228,7 @@ const TABLES: &[&str] = &[
     "planner.barrier",
     "planner.solver",
     "tracker",
+    "world",
     "output",
     "faults",
     "faults.outliers",

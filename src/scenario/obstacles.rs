@@ -2,10 +2,13 @@
 //! ellipses, and the checks that the start and the goal are clear of them.
 
 use super::spec::{MotionKindSpec, MotionSpec, ScenarioSpec};
-use crate::geometry::{Ellipse, Polygon, DEFAULT_INFLATE_K, DEFAULT_MVEE_TOL, MIN_INFLATE_K};
+use crate::geometry::{
+    CoverSettings, Ellipse, Polygon, DEFAULT_COVER_EXCESS, DEFAULT_COVER_MAX_ELLIPSES,
+    DEFAULT_COVER_RATIO, DEFAULT_INFLATE_K, DEFAULT_MVEE_TOL, MIN_INFLATE_K,
+};
+use crate::model::Footprint;
 use crate::model::MotionModel;
 use crate::planner::{BarrierEllipse, BodyBall};
-use crate::scenario::Footprint;
 use crate::world::{Motion, Obstacle, World};
 use crate::{Error, Result};
 use nalgebra::Vector2;
@@ -19,6 +22,134 @@ pub(crate) struct ObstacleSetup {
     pub world: World,
     pub barrier_frames: Vec<Vec<Vec<BarrierEllipse>>>,
     pub homotopy_ellipses: Vec<Ellipse>,
+    pub ellipse_owner: Vec<usize>,
+}
+
+/// Largest number of obstacles a `[world]` map or Gazebo file may add (convex map pieces
+/// or model footprints); beyond `MAX_OBSTACLES` because they come from a file, not by hand.
+pub const MAX_MAP_OBSTACLES: usize = 20_000;
+
+/// The obstacles of `[world] map` and `[world] gazebo`, appended to `obstacles` (static map
+/// obstacles), after the start and the goal are checked against the map's cells.
+fn map_obstacles(
+    spec: &ScenarioSpec,
+    file: &Path,
+    footprint: &Footprint,
+    start: &[f64],
+    goal: &[f64],
+    fail: &dyn Fn(String, String) -> Error,
+    obstacles: &mut Vec<Obstacle>,
+) -> Result<()> {
+    let Some(w) = &spec.world else {
+        return Ok(());
+    };
+    let dir = file.parent().unwrap_or(Path::new("."));
+    let before = obstacles.len();
+    let body = match *footprint {
+        Footprint::Disc { radius } => radius,
+        Footprint::Rectangle { length, width } => 0.5 * length.hypot(width),
+    };
+    if let Some(map) = &w.map {
+        let path = dir.join(map);
+        let m = crate::import::read_map(&path, w.unknown.unwrap_or_default())?;
+        let tolerance = w.simplify_tolerance.unwrap_or(m.grid.resolution);
+        if !(tolerance.is_finite() && tolerance >= 0.0) {
+            return Err(fail(
+                "world.simplify_tolerance".into(),
+                format!("must be a finite distance ≥ 0 (m), got {tolerance}"),
+            ));
+        }
+        // The start and the goal against the map itself: inside it, and the body clear of
+        // every occupied cell (unknown cells included when they count as occupied).
+        let g = &m.grid;
+        for (key, p) in [("robot.start", start), ("goal.state", goal)] {
+            let q = g.to_grid([p[0], p[1]]);
+            if !(q[0] >= 0.0 && q[1] >= 0.0 && q[0] <= g.width as f64 && q[1] <= g.height as f64) {
+                let (a, b) = (
+                    g.to_world(0.0, 0.0),
+                    g.to_world(g.width as f64, g.height as f64),
+                );
+                return Err(fail(
+                    key.into(),
+                    format!(
+                        "{:?} lies outside the map `{map}` (from {a:?} to {b:?})",
+                        &p[..2]
+                    ),
+                ));
+            }
+            if let Some(d) = g.distance_to_occupied([p[0], p[1]], body) {
+                return Err(fail(
+                    key.into(),
+                    format!(
+                        "the body (radius {body} m) at {:?} overlaps occupied cells of the map `{map}` (nearest {d:.3} m away)",
+                        &p[..2]
+                    ),
+                ));
+            }
+        }
+        let pieces = crate::import::map_obstacles(&m, tolerance)?;
+        for (k, (component, ring)) in pieces.pieces.into_iter().enumerate() {
+            let polygon = Polygon::new(&format!("map_{component}_{k}"), ring)
+                .map_err(|e| fail("world.map".into(), e.to_string()))?;
+            obstacles.push(Obstacle::fixed(polygon));
+        }
+    }
+    if let Some(world) = &w.gazebo {
+        let path = dir.join(world);
+        let gz = crate::import::read_gazebo(&path)?;
+        for o in gz.obstacles {
+            let polygon = Polygon::new(&o.name, o.polygon)
+                .map_err(|e| fail("world.gazebo".into(), e.to_string()))?;
+            obstacles.push(Obstacle::fixed(polygon));
+        }
+    }
+    let added = obstacles.len() - before;
+    if added > MAX_MAP_OBSTACLES {
+        return Err(fail(
+            "world".into(),
+            format!("the map gives {added} obstacles, beyond the limit {MAX_MAP_OBSTACLES} (the compile-time constant slap::scenario::MAX_MAP_OBSTACLES); raise world.simplify_tolerance or coarsen the map"),
+        ));
+    }
+    Ok(())
+}
+
+/// Largest number of ellipses in one obstacle's cover that a scenario may ask for.
+pub const MAX_COVER_ELLIPSES: usize = 1_000;
+
+/// The `[world]` cover bounds, validated.
+fn cover_settings(
+    spec: &ScenarioSpec,
+    fail: &dyn Fn(String, String) -> Error,
+) -> Result<CoverSettings> {
+    let w = spec.world.clone().unwrap_or_default();
+    let max_ratio = w.cover_ratio.unwrap_or(DEFAULT_COVER_RATIO);
+    if !(max_ratio.is_finite() && max_ratio >= 1.0) {
+        return Err(fail(
+            "world.cover_ratio".into(),
+            format!("must be a finite number ≥ 1 (area of the cover over the inflated obstacle), got {max_ratio}"),
+        ));
+    }
+    let max_excess = w.cover_excess.unwrap_or(DEFAULT_COVER_EXCESS);
+    if !(max_excess.is_finite() && max_excess > 0.0) {
+        return Err(fail(
+            "world.cover_excess".into(),
+            format!("must be a finite distance > 0 (m), got {max_excess}"),
+        ));
+    }
+    let max_ellipses = w.cover_max_ellipses.unwrap_or(DEFAULT_COVER_MAX_ELLIPSES);
+    if !(1..=MAX_COVER_ELLIPSES).contains(&max_ellipses) {
+        return Err(fail(
+            "world.cover_max_ellipses".into(),
+            format!(
+                "must lie in 1..={MAX_COVER_ELLIPSES} (MAX_COVER_ELLIPSES), got {max_ellipses}"
+            ),
+        ));
+    }
+    Ok(CoverSettings {
+        max_ratio,
+        max_excess,
+        max_ellipses,
+    })
 }
 
 #[allow(clippy::too_many_arguments)] // the scenario pieces the obstacle checks need
@@ -61,6 +192,7 @@ pub(crate) fn setup(
             format!("must lie in (0, 1), got {mvee_tolerance}"),
         ));
     }
+    let cover = cover_settings(spec, &fail)?;
     let mut obstacles = Vec::with_capacity(spec.obstacles.len());
     for (i, o) in spec.obstacles.iter().enumerate() {
         let name = o.name.clone().unwrap_or_else(|| format!("obstacle_{i}"));
@@ -86,16 +218,15 @@ pub(crate) fn setup(
             appears_at,
         });
     }
+    map_obstacles(spec, file, footprint, start, goal, &fail, &mut obstacles)?;
     let world = World {
         obstacles,
         inflate_k,
         mvee_tolerance,
+        cover,
     };
     let geometry_err = |e: crate::geometry::GeometryError| fail("obstacles".into(), e.to_string());
-    let barrier_frames = world
-        .barrier_frames(balls, axis_points)
-        .map_err(geometry_err)?;
-    let homotopy_ellipses = world.homotopy_ellipses(balls).map_err(geometry_err)?;
+    let sets = world.ellipses(balls, axis_points).map_err(geometry_err)?;
     // The true start must be clear of every true polygon present at t = 0.
     if world.motion_collides(footprint, model, start, start, 0.0, 0.0) {
         return Err(fail(
@@ -106,8 +237,8 @@ pub(crate) fn setup(
     // The goal must be outside every barrier ellipse: the terminal constraint puts x̂_K there.
     let g = Vector2::new(goal[0], goal[1]);
     // Moving and appearing obstacles may cross it; a run reports a goal they block.
-    for (bi, frames) in barrier_frames.iter().enumerate() {
-        for (i, e) in frames[0].iter().enumerate() {
+    for (bi, frames) in sets.barrier_frames.iter().enumerate() {
+        for (e, &i) in frames[0].iter().zip(&sets.owner) {
             if world.obstacles[i].is_map() && e.ellipse.value(&g) <= 1.0 {
                 let name = world.obstacles[i].polygon.name();
                 return Err(fail(
@@ -122,8 +253,9 @@ pub(crate) fn setup(
     }
     Ok(ObstacleSetup {
         world,
-        barrier_frames,
-        homotopy_ellipses,
+        barrier_frames: sets.barrier_frames,
+        homotopy_ellipses: sets.homotopy,
+        ellipse_owner: sets.owner,
     })
 }
 

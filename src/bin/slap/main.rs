@@ -10,6 +10,7 @@ use slap::eval::{PlannerChoice, Shard};
 use slap::Error;
 
 mod app;
+mod serve;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -44,6 +45,9 @@ enum Command {
         /// Also write DIR/run.html, a self-contained animation of the run.
         #[arg(long)]
         html: bool,
+        /// Also write the run as an MCAP log (Foxglove schemas; docs/mcap.md) to this file.
+        #[arg(long, value_name = "FILE")]
+        mcap: Option<PathBuf>,
         /// Overwrite the files of an earlier run in the output directory (refused
         /// without it).
         #[arg(long)]
@@ -163,6 +167,18 @@ enum Command {
         #[arg(long, default_value_t = 51, requires = "instance")]
         repeats: usize,
     },
+    /// Serve the scenario's controller over a JSON-lines protocol on stdin/stdout
+    /// (docs/protocol.md): one request per line, one response per line.
+    Serve {
+        /// Scenario file (TOML).
+        file: PathBuf,
+    },
+    /// Write a complete scenario file around a Gazebo world or a ROS occupancy-grid map
+    /// (see docs/scenario-format.md, `[world]`).
+    Import {
+        #[command(subcommand)]
+        source: ImportCommand,
+    },
     /// Validate a scenario file only.
     Check {
         /// Scenario file (TOML).
@@ -183,12 +199,80 @@ enum Command {
     },
 }
 
+/// `slap import gazebo|map`.
+#[derive(Subcommand)]
+enum ImportCommand {
+    /// A Gazebo world (SDF): each model's collision footprint becomes an obstacle.
+    Gazebo {
+        /// World file (.world / .sdf).
+        file: PathBuf,
+        #[command(flatten)]
+        args: ImportArgs,
+    },
+    /// A ROS map_server YAML file and its image: the scenario names the map in `[world]`.
+    Map {
+        /// Map YAML file.
+        file: PathBuf,
+        #[command(flatten)]
+        args: ImportArgs,
+        /// What unknown cells count as: `occupied` or `free`.
+        #[arg(long, default_value = "occupied", value_parser = ["occupied", "free"])]
+        unknown: String,
+    },
+}
+
+#[derive(clap::Args)]
+struct ImportArgs {
+    /// Start position (m).
+    #[arg(long, num_args = 2, value_names = ["X", "Y"], allow_negative_numbers = true, required = true)]
+    start: Vec<f64>,
+    /// Goal position (m).
+    #[arg(long, num_args = 2, value_names = ["X", "Y"], allow_negative_numbers = true, required = true)]
+    goal: Vec<f64>,
+    /// A landmark position (m); repeat for more.
+    #[arg(long, num_args = 2, value_names = ["X", "Y"], allow_negative_numbers = true, action = clap::ArgAction::Append)]
+    landmark: Vec<f64>,
+    /// Body radius of the point robot (m).
+    #[arg(long, default_value_t = slap::scenario::DEFAULT_BODY_RADIUS)]
+    body_radius: f64,
+    /// Scenario name (default: the file's stem).
+    #[arg(long)]
+    name: Option<String>,
+    /// Scenario file to write.
+    #[arg(long)]
+    out: PathBuf,
+    /// Overwrite an existing file.
+    #[arg(long)]
+    force: bool,
+}
+
+fn import_options(
+    source: slap::scenario::ImportSource,
+    a: &ImportArgs,
+    unknown: &str,
+) -> slap::scenario::ImportOptions {
+    slap::scenario::ImportOptions {
+        source,
+        start: [a.start[0], a.start[1]],
+        goal: [a.goal[0], a.goal[1]],
+        landmarks: a.landmark.chunks_exact(2).map(|c| [c[0], c[1]]).collect(),
+        body_radius: a.body_radius,
+        unknown: if unknown == "free" {
+            slap::import::UnknownCells::Free
+        } else {
+            slap::import::UnknownCells::Occupied
+        },
+        name: a.name.clone(),
+    }
+}
+
 fn exit_code(e: &Error) -> u8 {
     match e {
         Error::Scenario { .. }
         | Error::InvalidInput(_)
         | Error::GoalUnreachable { .. }
         | Error::Geometry(_)
+        | Error::Import(slap::import::ImportError::Invalid { .. })
         | Error::OutputExists { .. }
         | Error::OutputPath { .. } => 2,
         _ => 1,
@@ -211,8 +295,18 @@ fn main() -> ExitCode {
             seed,
             out,
             html,
+            mcap,
             force,
-        } => app::run_command(&file, seed, out.as_deref(), html, force, deny).map(|s| say(&s)),
+        } => app::run_command(
+            &file,
+            seed,
+            out.as_deref(),
+            html,
+            mcap.as_deref(),
+            force,
+            deny,
+        )
+        .map(|s| say(&s)),
         Command::Mc {
             file,
             runs,
@@ -286,6 +380,32 @@ fn main() -> ExitCode {
                 (None, None) => slap::bench::BenchMode::Suite,
             };
             slap::bench::bench_command(&mode, json, quick).map(|s| say(&s))
+        }
+        Command::Serve { file } => serve::serve_command(&file),
+        Command::Import { source } => {
+            let (opts, args) = match &source {
+                ImportCommand::Gazebo { file, args } => (
+                    import_options(
+                        slap::scenario::ImportSource::Gazebo(file.clone()),
+                        args,
+                        "occupied",
+                    ),
+                    args,
+                ),
+                ImportCommand::Map {
+                    file,
+                    args,
+                    unknown,
+                } => (
+                    import_options(
+                        slap::scenario::ImportSource::Map(file.clone()),
+                        args,
+                        unknown,
+                    ),
+                    args,
+                ),
+            };
+            app::import_command(&opts, &args.out, args.force).map(|s| say(&s))
         }
         Command::Check { file } => app::check_command(&file, deny).map(|s| say(&s)),
         Command::Demo {
