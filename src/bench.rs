@@ -1191,7 +1191,9 @@ mod tests {
     fn candidate_problem_is_the_planners_problem() {
         // The replayed instance must be the one `slap plan` solves: same initial guess and
         // the same optimum cost as the planner's candidate.
-        let sc = shipped(COMPARISON, "comparison").unwrap();
+        let mut sc = shipped(COMPARISON, "comparison").unwrap();
+        // No deadline: every candidate is optimised, whatever the machine's load.
+        sc.planner.time_budget_ms = None;
         let input = FirstPlanInput::new(&sc, sc.seed).unwrap();
         let plan = Planner::new(sc.planner.clone())
             .plan(&input.request(&sc))

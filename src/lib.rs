@@ -115,6 +115,7 @@ pub mod import;
 pub mod model;
 pub mod output;
 pub mod planner;
+pub mod protocol;
 pub mod scenario;
 pub mod sim;
 pub mod world;

@@ -10,10 +10,14 @@
 3. It validates the model: at slap's initial guess and at slap's solution the CasADi cost
    must equal slap's cost to `--validate-rtol` (default 1e-9) relative, else it stops.
 4. It solves with IPOPT (multiple shooting, exact Hessian) from slap's initial guess,
-   repeatedly, and takes IPOPT's own `t_wall_total`.
+   repeatedly, in two set-ups: CasADi's SX virtual machine, and the same SX functions
+   JIT-compiled to C (`jit`, `compiler = shell`, gcc `-O3`; the build time is reported
+   separately). It takes IPOPT's own `t_wall_total` and `t_proc_total` (CPU time).
 5. It feeds IPOPT's controls back to slap (`slap bench --instance SCENARIO --controls ...`),
    which re-evaluates them with slap's cost function and times slap's solve of the same
-   candidate (median of repeated solves).
+   candidate (median of repeated solves, wall clock). slap's CPU time per solve is the
+   marginal CPU time of the `slap bench --instance` child between two repeat counts
+   (`--slap-repeats` and 5× that): set-up cancels, so the ratio holds on a loaded machine.
 
 Prints a Markdown table row and writes DIR/ipopt_comparison.json.
 """
@@ -21,8 +25,10 @@ import argparse
 import json
 import math
 import statistics
+import resource
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import casadi as ca
@@ -214,15 +220,30 @@ def main():
         "ipopt.hessian_approximation": "exact",
         "ipopt.max_iter": 3000,
     }
-    solver = ca.nlpsol("ipopt", "ipopt", nlp, opts | {"ipopt.sb": "yes"})
     U0 = np.array(cand["initial_controls"])
     X0 = np.array(rollout(inst["x_hat"], U0.tolist(), inst["dt"]))
     w0 = np.concatenate([U0.ravel(), X0.ravel()])  # column-major reshape of 2×K is row order of K×2
-    times, sol, stats = [], None, None
-    for _ in range(max(a.repeats, 1)):
-        sol = solver(x0=w0, lbg=lbg, ubg=ubg, lbx=lbx, ubx=ubx)
-        stats = solver.stats()
-        times.append(stats["t_wall_total"] * 1e3)
+    setups = {}
+    for name, extra in [
+        ("sx", {}),
+        ("jit", {"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O3"], "verbose": False}}),
+    ]:
+        t0 = time.perf_counter()
+        solver = ca.nlpsol("ipopt", "ipopt", nlp, opts | {"ipopt.sb": "yes"} | extra)
+        build_s = time.perf_counter() - t0
+        walls, cpus, sol, stats = [], [], None, None
+        for _ in range(max(a.repeats, 1)):
+            sol = solver(x0=w0, lbg=lbg, ubg=ubg, lbx=lbx, ubx=ubx)
+            stats = solver.stats()
+            walls.append(stats["t_wall_total"] * 1e3)
+            cpus.append(stats["t_proc_total"] * 1e3)
+        setups[name] = {"build_s": build_s, "t_wall_median_ms": statistics.median(walls),
+                        "t_proc_median_ms": statistics.median(cpus), "t_wall_all_ms": walls,
+                        "t_proc_all_ms": cpus, "iterations": stats["iter_count"],
+                        "status": stats["return_status"], "cost_casadi": float(sol["f"])}
+        print(f"IPOPT {name}: build {build_s:.2f} s, wall {setups[name]['t_wall_median_ms']:.2f} ms, "
+              f"cpu {setups[name]['t_proc_median_ms']:.2f} ms, {stats['iter_count']} iterations")
+    times = setups["sx"]["t_wall_all_ms"]
     w = np.array(sol["x"]).ravel()
     U_ip = w[: 2 * K].reshape(K, 2)
     f_ip = float(sol["f"])
@@ -230,11 +251,18 @@ def main():
     ctrl_file.write_text(json.dumps({"controls": U_ip.tolist()}))
 
     # 3. slap re-evaluates IPOPT's controls and times its own solve of the same candidate.
-    r = subprocess.run(
-        [a.slap, "bench", "--instance", a.scenario, "--candidate", str(ci), "--controls", str(ctrl_file),
-         "--repeats", str(a.slap_repeats)],
-        check=True, capture_output=True, text=True)
-    ours = json.loads(r.stdout)
+    def slap_bench(repeats):
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
+        r = subprocess.run(
+            [a.slap, "bench", "--instance", a.scenario, "--candidate", str(ci), "--controls", str(ctrl_file),
+             "--repeats", str(repeats)],
+            check=True, capture_output=True, text=True)
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        cpu = (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime)
+        return json.loads(r.stdout), cpu
+    ours, cpu_short = slap_bench(a.slap_repeats)
+    _, cpu_long = slap_bench(5 * a.slap_repeats)
+    slap_cpu_ms = (cpu_long - cpu_short) * 1e3 / (4 * a.slap_repeats)
     ev = ours["controls_evaluation"]
     result = {
         "scenario": plan["scenario"],
@@ -246,6 +274,7 @@ def main():
         "model_checks": checks,
         "slap": {"cost": ours["cost"]["total"], "solve_median_ms": ours["solve_median_ms"],
                  "solve_p95_ms": ours["solve_p95_ms"], "repeats": ours["repeats"],
+                 "solve_cpu_ms": slap_cpu_ms,
                  "iterations": ours["iterations"], "status": ours["status"],
                  "terminal_residual": ours["terminal_residual"]},
         "ipopt": {"cost_casadi": f_ip, "cost_slap": ev["cost"]["total"],
@@ -254,17 +283,24 @@ def main():
                   "enters_obstacle": ev["enters_obstacle"],
                   "t_wall_median_ms": statistics.median(times), "t_wall_all_ms": times,
                   "iterations": stats["iter_count"], "status": stats["return_status"],
-                  "casadi": ca.__version__},
+                  "casadi": ca.__version__, "setups": setups},
         "provenance": {k: ours[k] for k in ("version", "git_revision", "host", "cpu", "date")},
     }
     s, ip = result["slap"], result["ipopt"]
     result["speedup"] = ip["t_wall_median_ms"] / s["solve_median_ms"]
+    result["speedup_cpu"] = {k: v["t_proc_median_ms"] / slap_cpu_ms for k, v in setups.items()}
+    result["cost_rel_diff_jit"] = (s["cost"] - setups["jit"]["cost_casadi"]) / abs(setups["jit"]["cost_casadi"])
     result["cost_rel_diff"] = (s["cost"] - ip["cost_slap"]) / abs(ip["cost_slap"])
     (out / "ipopt_comparison.json").write_text(json.dumps(result, indent=2))
     print("| scenario | K | N | slap cost | IPOPT cost (CasADi / slap's cost) | rel. diff | slap ms (median) | IPOPT ms (t_wall median) | IPOPT iters | speed-up |")
     print(f"| {plan['scenario']} ({cand['label']}) | {K} | {result['particles']} | {s['cost']:.10g} | "
           f"{ip['cost_casadi']:.10g} / {ip['cost_slap']:.10g} | {result['cost_rel_diff']:.1e} | "
           f"{s['solve_median_ms']:.3f} | {ip['t_wall_median_ms']:.2f} | {ip['iterations']} | {result['speedup']:.1f}× |")
+    j = setups["jit"]
+    print("| scenario | slap CPU ms/solve | IPOPT SX CPU ms | IPOPT JIT CPU ms (build s) | CPU speed-up SX / JIT | JIT cost rel. diff |")
+    print(f"| {plan['scenario']} ({cand['label']}) | {slap_cpu_ms:.3f} | {setups['sx']['t_proc_median_ms']:.2f} | "
+          f"{j['t_proc_median_ms']:.2f} ({j['build_s']:.1f}) | {result['speedup_cpu']['sx']:.1f}× / "
+          f"{result['speedup_cpu']['jit']:.1f}× | {result['cost_rel_diff_jit']:.1e} |")
 
 
 if __name__ == "__main__":

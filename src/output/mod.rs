@@ -7,6 +7,8 @@ pub mod charts;
 #[cfg(feature = "plots")]
 pub mod compare;
 pub mod html;
+#[cfg(feature = "mcap")]
+pub mod mcap;
 #[cfg(feature = "plots")]
 pub mod plot;
 

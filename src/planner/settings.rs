@@ -23,6 +23,10 @@ pub struct SolverSettings {
     pub max_newton_iterations: usize,
     /// Initial barrier parameter `μ_0` of the Newton method (cost units).
     pub barrier_initial: f64,
+    /// Newton's Hessian includes the dynamics' costate-weighted curvature `λᵀ∂²f`
+    /// ([`crate::model::MotionModel::add_curvature`]; exact Newton) instead of dropping it
+    /// (Gauss–Newton). No effect for affine models (the point robot).
+    pub exact_hessian: bool,
     /// Inner (PANOC) tolerance on the fixed-point residual.
     pub tolerance: f64,
     /// Tolerance on the terminal constraint in the ALM, `‖F1(u)‖` (state units).
@@ -61,6 +65,7 @@ impl Default for SolverSettings {
             method: SolverMethod::Newton,
             max_newton_iterations: 100,
             barrier_initial: 0.1,
+            exact_hessian: true,
             tolerance: 1e-8,
             constraint_tolerance: 1e-9,
             max_outer_iterations: 60,
@@ -117,8 +122,10 @@ pub struct PlannerSettings {
     /// Wall-clock budget of one plan (ms), `None` for none. When it runs out the planner
     /// returns what it has, checked: the best collision-free iterate reaching the goal
     /// ([`super::PlanStatus::TimeLimit`]), else the previous plan shifted by one step if it is
-    /// still collision-free ([`super::PlanStatus::WarmStartTail`]). Scenario files default to
-    /// [`TIME_BUDGET_FRACTION`] of the control period; [`PlannerSettings::new`] sets none.
+    /// still collision-free ([`super::PlanStatus::WarmStartTail`]). Default none (scenario
+    /// files and [`PlannerSettings::new`]): a wall-clock deadline makes a run depend on the
+    /// machine's speed and load, and runs are bit-reproducible only without one; set it (e.g.
+    /// [`TIME_BUDGET_FRACTION`] of the control period) for real-time use (`docs/deviations.md`).
     pub time_budget_ms: Option<f64>,
     /// In the closed loop, after this many consecutive steps held still with no
     /// collision-free plan, in a world where nothing moves or is still to appear, the
@@ -126,7 +133,8 @@ pub struct PlannerSettings {
     pub max_held_steps: usize,
 }
 
-/// Default plan budget of a scenario as a fraction of its control period `dt`.
+/// Recommended plan budget as a fraction of the control period `dt` (`scripts/replans.py
+/// --budget-fraction`); not applied by default.
 pub const TIME_BUDGET_FRACTION: f64 = 0.25;
 
 impl PlannerSettings {

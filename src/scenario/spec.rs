@@ -497,7 +497,8 @@ pub struct PlannerSpec {
     /// Terminal tolerance.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub goal_tolerance: Option<f64>,
-    /// Wall-clock budget of one plan (ms); `inf` for none. Default: a quarter of `dt`.
+    /// Wall-clock budget of one plan (ms); `inf` for none. Default: none.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub time_budget_ms: Option<f64>,
     /// Barrier constants.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -531,6 +532,7 @@ pub struct BarrierSpec {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub axis_weight: Option<f64>,
     /// Reach of the axis term (m). Default: unbounded (the paper's `1/d²`).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub reach: Option<f64>,
     /// Inflation polygon vertex count k (≥ 8).
     #[serde(skip_serializing_if = "Option::is_none")]

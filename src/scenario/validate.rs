@@ -222,7 +222,7 @@ pub fn validate_with(spec: &ScenarioSpec, file: &Path, plugins: &Plugins) -> Res
     let belief = belief(&c, spec, &robot.start)?;
     let goal = goal(&c, &spec.goal, nx)?;
     let sensor = sensor(&c, spec, model, plugins)?;
-    let planner = planner(&c, &spec.planner, nu, dt)?;
+    let planner = planner(&c, &spec.planner, nu)?;
     reachable(
         &c,
         model,
@@ -1009,7 +1009,7 @@ fn custom_sensor(
 }
 
 /// `[planner]` with `[planner.barrier]` and `[planner.solver]`.
-fn planner(c: &Check, p: &PlannerSpec, nu: usize, dt: f64) -> Result<PlannerSettings> {
+fn planner(c: &Check, p: &PlannerSpec, nu: usize) -> Result<PlannerSettings> {
     let mut planner = PlannerSettings::new(nu);
     planner.horizon = c.count(
         "planner.horizon",
@@ -1075,7 +1075,7 @@ fn planner(c: &Check, p: &PlannerSpec, nu: usize, dt: f64) -> Result<PlannerSett
             );
         }
         Some(b) => Some(b),
-        None => Some(crate::planner::TIME_BUDGET_FRACTION * dt * 1e3),
+        None => None,
     };
     planner.barrier = barrier(c, &p.barrier.clone().unwrap_or_default())?;
     planner.solver = solver(c, &p.solver.clone().unwrap_or_default())?;

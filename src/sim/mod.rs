@@ -14,4 +14,6 @@ pub use record::{
     FaultCounts, RunRecord, RunSummary, StepPlan, StepRecord, StopReason, TimeStats,
     DISAMBIGUATED_WEIGHT,
 };
-pub use simulate::{record, run, run_variant, simulate, Observer, Recorder, Simulation};
+pub use simulate::{
+    record, run, run_observed, run_variant, simulate, world_record, Observer, Recorder, Simulation,
+};

@@ -10,6 +10,7 @@ use slap::eval::{PlannerChoice, Shard};
 use slap::Error;
 
 mod app;
+mod serve;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -44,6 +45,9 @@ enum Command {
         /// Also write DIR/run.html, a self-contained animation of the run.
         #[arg(long)]
         html: bool,
+        /// Also write the run as an MCAP log (Foxglove schemas; docs/mcap.md) to this file.
+        #[arg(long, value_name = "FILE")]
+        mcap: Option<PathBuf>,
         /// Overwrite the files of an earlier run in the output directory (refused
         /// without it).
         #[arg(long)]
@@ -163,6 +167,12 @@ enum Command {
         /// With --instance: number of timed solves.
         #[arg(long, default_value_t = 51, requires = "instance")]
         repeats: usize,
+    },
+    /// Serve the scenario's controller over a JSON-lines protocol on stdin/stdout
+    /// (docs/protocol.md): one request per line, one response per line.
+    Serve {
+        /// Scenario file (TOML).
+        file: PathBuf,
     },
     /// Write a complete scenario file around a Gazebo world or a ROS occupancy-grid map
     /// (see docs/scenario-format.md, `[world]`).
@@ -286,8 +296,18 @@ fn main() -> ExitCode {
             seed,
             out,
             html,
+            mcap,
             force,
-        } => app::run_command(&file, seed, out.as_deref(), html, force, deny).map(|s| say(&s)),
+        } => app::run_command(
+            &file,
+            seed,
+            out.as_deref(),
+            html,
+            mcap.as_deref(),
+            force,
+            deny,
+        )
+        .map(|s| say(&s)),
         Command::Mc {
             file,
             runs,
@@ -362,6 +382,7 @@ fn main() -> ExitCode {
             };
             slap::bench::bench_command(&mode, json, quick).map(|s| say(&s))
         }
+        Command::Serve { file } => serve::serve_command(&file),
         Command::Import { source } => {
             let (opts, args) = match &source {
                 ImportCommand::Gazebo { file, args } => (
