@@ -39,6 +39,7 @@ pub use modes::{
 };
 pub use obstacles::{Obstacles, CHECK_SUBSTEPS};
 pub use plan::{Plan, PlanRequest, Planner};
+#[cfg(feature = "plots")]
 pub(crate) use problem::terminal_from_last_rollout;
 pub use problem::{evaluate, BodyBall, CostBreakdown, Problem, Workspace};
 pub use settings::{
