@@ -80,7 +80,7 @@
 //! types, [`scenario::Plugins`] for your own models); [`controller`] (the agent);
 //! [`sim`] (the simulated world, the loop, run records); [`eval`] (Monte Carlo,
 //! statistics, comparisons); [`output`] (JSON, HTML, plots with the `plots` feature);
-//! [`bench`] (the timing suite). Errors are one type, [`Error`], that names the file, key
+//! [`bench`](mod@bench) (the timing suite). Errors are one type, [`Error`], that names the file, key
 //! or quantity involved.
 //!
 //! Cargo features: `cli` (default; the `slap` program, progress bars, and `plots`) and

@@ -7,7 +7,7 @@
 //! - [`read_map`]: a `map_server` YAML file and its image, thresholded into occupied cells
 //!   (unknown cells as occupied or free, [`UnknownCells`]); [`map_obstacles`] turns the cells
 //!   into convex pieces ([`crate::geometry::OccupancyGrid::obstacles`]);
-//! - [`write_scenario`]: a complete scenario file around imported obstacles (`slap import`).
+//! - [`write_scenario`](crate::scenario::write_scenario): a complete scenario file around imported obstacles (`slap import`).
 //!
 //! Every problem with a file is an [`ImportError`] naming the file, the key or line, and
 //! what is wrong.
