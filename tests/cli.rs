@@ -2,8 +2,11 @@
 //! file and the key, never a panic; `check` and `plan` succeed on a shipped scenario and
 //! `plan.json` has the documented keys (docs/output-format.md).
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output};
+
+mod common;
+use common::temp_dir;
 
 const CONVEX: &str = include_str!("../scenarios/convex.toml");
 
@@ -13,17 +16,6 @@ fn slap(args: &[&std::ffi::OsStr]) -> Output {
         .current_dir(env!("CARGO_MANIFEST_DIR"))
         .output()
         .unwrap()
-}
-
-/// A fresh directory under the system temp dir, unique to this process and call.
-fn temp_dir(tag: &str) -> PathBuf {
-    let nanos = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map(|d| d.as_nanos())
-        .unwrap_or_default();
-    let dir = std::env::temp_dir().join(format!("slap-cli-{tag}-{}-{nanos}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
 }
 
 fn replace_once(text: &str, from: &str, to: &str) -> String {

@@ -9,23 +9,15 @@ use slap::controller::Variant;
 use slap::eval::PlannerChoice;
 use slap::sim::run_variant;
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
+
+mod common;
+use common::temp_dir;
 
 const CONVEX: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios/convex.toml");
 const COMPARISON: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios/comparison.toml");
 const RUNS: usize = 3;
-
-fn temp_dir(tag: &str) -> PathBuf {
-    let nanos = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map(|d| d.as_nanos())
-        .unwrap_or_default();
-    let dir =
-        std::env::temp_dir().join(format!("slap-compare-{tag}-{}-{nanos}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
 
 fn slap() -> Command {
     Command::new(env!("CARGO_BIN_EXE_slap"))

@@ -10,17 +10,10 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-const CONVEX: &str = include_str!("../scenarios/convex.toml");
+mod common;
+use common::temp_dir;
 
-fn temp_dir(tag: &str) -> PathBuf {
-    let nanos = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map(|d| d.as_nanos())
-        .unwrap_or_default();
-    let dir = std::env::temp_dir().join(format!("slap-html-{tag}-{}-{nanos}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
+const CONVEX: &str = include_str!("../scenarios/convex.toml");
 
 /// `$SLAP_CHROMIUM`, else the first of the usual names found on `PATH`.
 fn find_chromium() -> Option<PathBuf> {

@@ -19,7 +19,6 @@ const LAYERS: &[&[&str]] = &[
     &["eval"],
     &["output"],
     &["protocol"],
-    &["bench"],
 ];
 
 fn layer(module: &str) -> Option<usize> {

@@ -10,6 +10,9 @@ use slap::scenario::{self, MAX_HORIZON, MAX_LANDMARKS, MAX_PARTICLES, MAX_STEPS}
 use slap::Error;
 use std::path::{Path, PathBuf};
 
+mod common;
+use common::temp_dir;
+
 const CONVEX: &str = include_str!("../scenarios/convex.toml");
 const YOUBOT: &str = include_str!("../scenarios/youbot_convex.toml");
 
@@ -2190,19 +2193,6 @@ fn every_malformed_scenario_names_file_and_key() {
         cases.len(),
         failures.join("\n")
     );
-}
-
-fn temp_dir(tag: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!(
-        "slap-scenario-errors-{tag}-{}-{:?}",
-        std::process::id(),
-        std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .map(|d| d.as_nanos())
-            .unwrap_or_default()
-    ));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
 }
 
 #[test]

@@ -102,7 +102,7 @@ pub fn run_html(run: &RunRecord, options: &HtmlOptions) -> Result<String> {
 /// # Errors
 /// Serialisation and I/O errors.
 pub fn write_run_html(run: &RunRecord, options: &HtmlOptions, path: &Path) -> Result<()> {
-    super::write_atomic(path, run_html(run, options)?.as_bytes())
+    crate::files::write_atomic(path, run_html(run, options)?.as_bytes())
 }
 
 #[cfg(test)]

@@ -11,5 +11,3 @@ pub mod html;
 pub mod mcap;
 #[cfg(feature = "plots")]
 pub mod plot;
-
-pub use crate::files::{write_atomic, write_json};

@@ -121,7 +121,7 @@ fn bounds(fig: &Figure) -> (f64, f64, f64, f64) {
 /// # Errors
 /// [`Error::Io`] if drawing or writing fails.
 pub fn draw_svg(fig: &Figure, path: &Path) -> Result<()> {
-    super::write_atomic(path, render_svg(fig, path)?.as_bytes())
+    crate::files::write_atomic(path, render_svg(fig, path)?.as_bytes())
 }
 
 /// A figure that can draw itself on any plotters backend (so SVG and PNG look the same).
@@ -203,8 +203,8 @@ pub fn render_png(fig: &impl Drawable, path: &Path) -> Result<Vec<u8>> {
 pub fn write_figure(fig: &impl Drawable, stem: &Path) -> Result<()> {
     let svg = stem.with_extension("svg");
     let png = stem.with_extension("png");
-    super::write_atomic(&svg, render_svg(fig, &svg)?.as_bytes())?;
-    super::write_atomic(&png, &render_png(fig, &png)?)
+    crate::files::write_atomic(&svg, render_svg(fig, &svg)?.as_bytes())?;
+    crate::files::write_atomic(&png, &render_png(fig, &png)?)
 }
 
 fn draw<DB: DrawingBackend>(

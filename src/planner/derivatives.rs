@@ -15,7 +15,7 @@ use nalgebra::Vector2;
 /// off-diagonal blocks, from the segment integrals). Holds `(K + 1)(n_x + n_x²) + K n_x²`
 /// floats and a few scratch vectors.
 #[derive(Debug, Clone)]
-pub(crate) struct StageDerivatives {
+pub struct StageDerivatives {
     nx: usize,
     horizon: usize,
     /// `∂ℓ/∂x_t`, `t = 0..K`, flat (`(K + 1)·n_x`).
@@ -30,7 +30,7 @@ pub(crate) struct StageDerivatives {
 
 impl StageDerivatives {
     /// Buffers for `n_x`, `K`.
-    pub(crate) fn new(nx: usize, horizon: usize) -> Self {
+    pub fn new(nx: usize, horizon: usize) -> Self {
         Self {
             nx,
             horizon,
@@ -48,17 +48,17 @@ impl StageDerivatives {
     }
 }
 
-/// Cost `J(u)` like [`evaluate`], and the stage derivatives of its state terms into `d`;
+/// Cost `J(u)` like [`evaluate`](super::evaluate), and the stage derivatives of its state terms into `d`;
 /// rolls out with Jacobians, so `ws.jacobian_a(t)`, `ws.jacobian_b(t)` hold `A_t`, `B_t`.
 ///
-/// Obstacle terms: exact analytic Hessians ([`segment_hessian`]), chained through the ball
+/// Obstacle terms: exact analytic Hessians (`segment_hessian`), chained through the ball
 /// centre `c(x) = p + Rot(θ)o` with its curvature `∂²c/∂θ² = −Rot(θ)o`. Information term:
 /// exact gradient from [`crate::model::Sensor::info_cost`] and Hessian from
 /// [`crate::model::Sensor::info_hessian`]
 /// (analytic for [`crate::model::RangeBearing`]; a sensor without one falls back to the
 /// trait's central difference of the exact gradient). Only the Newton matrix uses the
 /// Hessian, never the gradient or the stopping test.
-pub(crate) fn stage_derivatives(
+pub fn stage_derivatives(
     p: &Problem,
     u: &[f64],
     ws: &mut Workspace,

@@ -20,7 +20,10 @@
 mod barrier;
 mod body;
 mod candidate;
-pub(crate) mod derivatives;
+// Public for the binary's `slap bench` timing suite (it times the stage derivatives and
+// replays control files), hidden from the documentation and not part of the API.
+#[doc(hidden)]
+pub mod derivatives;
 pub mod homotopy;
 mod index;
 mod modes;
@@ -40,7 +43,8 @@ pub use modes::{
 pub use obstacles::{Obstacles, CHECK_SUBSTEPS};
 pub use plan::{Plan, PlanRequest, Planner};
 #[cfg(feature = "plots")]
-pub(crate) use problem::terminal_from_last_rollout;
+#[doc(hidden)]
+pub use problem::terminal_from_last_rollout;
 pub use problem::{evaluate, BodyBall, CostBreakdown, Problem, Workspace};
 pub use settings::{
     HorizonMode, PlannerSettings, SolverMethod, SolverSettings, TIME_BUDGET_FRACTION,

@@ -155,7 +155,7 @@ pub struct Planner {
     pub settings: PlannerSettings,
     ws: Option<Workspace>,
     /// The solver and the settings it was built with (rebuilt when `settings.solver` changes).
-    solver: Option<(SolverSettings, Box<dyn Solver + Send>)>,
+    solver: Option<(SolverSettings, Box<dyn Solver + Send + Sync>)>,
     warm: Option<PreviousPlan>,
     /// Plans since the straight line was last optimised next to a warm start.
     since_straight: usize,

@@ -392,7 +392,7 @@ pub(crate) fn terminal_residual(p: &Problem, u: &[f64], ws: &mut Workspace, out:
 }
 
 /// Terminal residual `F1` of the last rollout held in `ws` (no new rollout).
-pub(crate) fn terminal_from_last_rollout(p: &Problem, ws: &Workspace, out: &mut [f64]) {
+pub fn terminal_from_last_rollout(p: &Problem, ws: &Workspace, out: &mut [f64]) {
     terminal_from_rollout(p, ws, out);
 }
 

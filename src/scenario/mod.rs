@@ -16,7 +16,7 @@ pub mod spec;
 mod validate;
 mod warnings;
 
-pub use crate::model::Footprint;
+use crate::model::Footprint;
 pub use build::IN_CODE;
 pub use free_path::{check_free_path, MAX_VERDICT_ELLIPSES};
 pub use imported::{

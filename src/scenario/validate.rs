@@ -6,8 +6,9 @@ use super::spec::{
     ModelKind, NoiseSpec, PlannerSpec, RobotSpec, Scalar, ScenarioSpec, SensorKind, SensorSpec,
     SolverSpec, TrackerSpec,
 };
-use super::{BeliefConfig, Footprint, Goal, Robot, Scenario};
+use super::{BeliefConfig, Goal, Robot, Scenario};
 use crate::belief::{Component, ComponentKind, Estimator, FilterSettings, InitialBelief};
+use crate::model::Footprint;
 use crate::model::{
     Association, Holonomic2d, InfoAggregation, Landmark, LandmarkSensor, Mecanum, MecanumGeometry,
     MotionModel, NoiseGrowth, RangeBearing, ReadingKind, Saturation, Sensor, Visibility,

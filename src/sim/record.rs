@@ -222,7 +222,7 @@ pub struct WorldRecord {
     /// Goal radius (m).
     pub goal_radius: f64,
     /// The true footprint.
-    pub footprint: crate::scenario::Footprint,
+    pub footprint: crate::model::Footprint,
     /// Obstacles: true polygon and the ellipse the homotopy explorer plans the centre around.
     pub obstacles: Vec<ObstacleRecord>,
     /// The barrier ellipses of the first body ball (what the planner avoids).

@@ -3,13 +3,17 @@
 //! Exit codes: 0 success, 1 runtime failure, 2 invalid input (scenario file, arguments).
 
 #![forbid(unsafe_code)]
-#![deny(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+#![cfg_attr(
+    not(test),
+    deny(clippy::unwrap_used, clippy::expect_used, clippy::panic)
+)]
 
 use clap::{Parser, Subcommand};
 use slap::eval::{PlannerChoice, Shard};
 use slap::Error;
 
 mod app;
+mod bench;
 mod serve;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -370,17 +374,17 @@ fn main() -> ExitCode {
             repeats,
         } => {
             let mode = match (scaling, instance) {
-                (Some(dir), _) => slap::bench::BenchMode::Scaling(dir),
-                (None, Some(file)) => slap::bench::BenchMode::Instance {
+                (Some(dir), _) => bench::BenchMode::Scaling(dir),
+                (None, Some(file)) => bench::BenchMode::Instance {
                     file,
                     seed,
                     candidate,
                     controls,
                     repeats,
                 },
-                (None, None) => slap::bench::BenchMode::Suite,
+                (None, None) => bench::BenchMode::Suite,
             };
-            slap::bench::bench_command(&mode, json, quick).map(|s| say(&s))
+            bench::bench_command(&mode, json, quick).map(|s| say(&s))
         }
         Command::Serve { file } => serve::serve_command(&file),
         Command::Import { source } => {

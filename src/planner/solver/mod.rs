@@ -68,7 +68,7 @@ pub trait Solver {
 }
 
 /// The solver `settings.method` names.
-pub fn solver_for(settings: &SolverSettings) -> Box<dyn Solver + Send> {
+pub fn solver_for(settings: &SolverSettings) -> Box<dyn Solver + Send + Sync> {
     match settings.method {
         SolverMethod::Newton => Box::new(NewtonSolver::new(*settings)),
         SolverMethod::Panoc => Box::new(PanocSolver::new(*settings)),

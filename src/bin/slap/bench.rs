@@ -13,31 +13,31 @@
 //! flat in the particle count `N` once `S_t` is computed (`O(N n²)`, once per plan); the
 //! filter update is linear in `N`; the binned MAP estimate is `O(N)` plus a grid term.
 
-use crate::belief::{estimate, map_estimate, ParticleFilter, Particles};
-use crate::controller::Controller;
-use crate::controller::FirstPlanInput;
-use crate::eval::Provenance;
-use crate::output::plot::{write_figure, Drawable};
-use crate::planner::derivatives::{stage_derivatives, StageDerivatives};
-use crate::planner::{
-    controls_along_path, evaluate, solver_for, CostBreakdown, InitialPath, ObstacleIndex,
-    PlanRequest, Planner, Problem, Start, Workspace,
-};
-use crate::scenario::{self, Scenario};
-use crate::sim::{sense, Simulation};
-use crate::{Error, Result};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
+use slap::belief::{estimate, map_estimate, ParticleFilter, Particles};
+use slap::controller::Controller;
+use slap::controller::FirstPlanInput;
+use slap::eval::Provenance;
+use slap::output::plot::{write_figure, Drawable};
+use slap::planner::derivatives::{stage_derivatives, StageDerivatives};
+use slap::planner::{
+    controls_along_path, evaluate, solver_for, CostBreakdown, InitialPath, ObstacleIndex,
+    PlanRequest, Planner, Problem, Start, Workspace,
+};
+use slap::scenario::{self, Scenario};
+use slap::sim::{sense, Simulation};
+use slap::{Error, Result};
 use std::fmt::Write as _;
 use std::hint::black_box;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
-const CONVEX: &str = include_str!("../scenarios/convex.toml");
-const COMPARISON: &str = include_str!("../scenarios/comparison.toml");
-const DYNAMIC: &str = include_str!("../scenarios/dynamic.toml");
-const YOUBOT: &str = include_str!("../scenarios/youbot.toml");
+const CONVEX: &str = include_str!("../../../scenarios/convex.toml");
+const COMPARISON: &str = include_str!("../../../scenarios/comparison.toml");
+const DYNAMIC: &str = include_str!("../../../scenarios/dynamic.toml");
+const YOUBOT: &str = include_str!("../../../scenarios/youbot.toml");
 
 /// Particle counts of the filter and MAP rows of the suite.
 pub const SUITE_PARTICLES: [usize; 4] = [100, 1_000, 10_000, 100_000];
@@ -439,7 +439,7 @@ fn closed_loop_row(name: &str, sc: &Scenario, steps: usize, budget: Budget) -> R
                 break;
             }
         }
-        if let Some(crate::sim::StopReason::PlannerError { message }) = sim.stop_reason() {
+        if let Some(slap::sim::StopReason::PlannerError { message }) = sim.stop_reason() {
             return Err(Error::Solver(format!("{name}: {message}")));
         }
         if sim.stop_reason().is_some() && times.is_empty() {
@@ -1063,7 +1063,7 @@ pub fn replay_instance(
             let v = read_controls(path, k, nu)?;
             let c = evaluate(&p, &v, &mut ws, None);
             let mut r = vec![0.0; n1];
-            crate::planner::terminal_from_last_rollout(&p, &ws, &mut r);
+            slap::planner::terminal_from_last_rollout(&p, &ws, &mut r);
             let sat = p.model.saturation();
             Some(ControlsEvaluation {
                 file: path.display().to_string(),
@@ -1137,7 +1137,7 @@ pub fn bench_command(mode: &BenchMode, json: bool, quick: bool) -> Result<String
         }
         BenchMode::Scaling(dir) => {
             let r = run_scaling(quick)?;
-            crate::output::write_json(&dir.join("scaling.json"), &r)?;
+            slap::files::write_json(&dir.join("scaling.json"), &r)?;
             write_figure(&ScalingFigure { report: &r }, &dir.join("scaling"))?;
             let wrote = format!(
                 "  wrote {}/scaling.json, scaling.svg, scaling.png",
