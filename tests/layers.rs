@@ -226,3 +226,101 @@ fn an_upward_import_and_a_circle_are_caught() {
     );
     assert!(common::repo("ARCHITECTURE.md").exists());
 }
+
+/// Longest function body allowed in `src/` (lines from `fn` to its closing brace).
+const MAX_FUNCTION_LINES: usize = 150;
+
+/// Functions over the limit that stay, with why (`file:name`).
+const LONG_FUNCTIONS: &[(&str, &str)] = &[(
+    "controller/agent.rs:plan",
+    "156 lines; split once the robustness branch, which changes it, is merged",
+)];
+
+/// `(name, first line, lines)` of every `fn` in `source` longer than `limit` lines.
+fn long_functions(source: &str, limit: usize) -> Vec<(String, usize, usize)> {
+    // Strings and comments out, then the brace character literals.
+    let code = code_only(source)
+        .replace("'{'", "' '")
+        .replace("'}'", "' '");
+    let lines: Vec<&str> = code.lines().collect();
+    let mut out = Vec::new();
+    for (i, line) in lines.iter().enumerate() {
+        let Some(at) = line.find("fn ") else { continue };
+        if at > 0 && !line[..at].ends_with([' ', '(', '>']) {
+            continue;
+        }
+        let name: String = line[at + 3..]
+            .chars()
+            .take_while(|c| c.is_alphanumeric() || *c == '_')
+            .collect();
+        if name.is_empty() {
+            continue;
+        }
+        let (mut depth, mut opened) = (0i64, false);
+        for (j, l) in lines.iter().enumerate().skip(i) {
+            for c in l.chars() {
+                match c {
+                    '{' => {
+                        depth += 1;
+                        opened = true;
+                    }
+                    '}' => depth -= 1,
+                    _ => {}
+                }
+            }
+            if !opened && l.trim_end().ends_with(';') {
+                break; // a declaration without a body (a trait method)
+            }
+            if opened && depth <= 0 {
+                if j - i + 1 > limit {
+                    out.push((name.clone(), i + 1, j - i + 1));
+                }
+                break;
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn no_function_in_src_is_longer_than_the_limit() {
+    let src = common::repo("src");
+    let mut problems = Vec::new();
+    let mut used = BTreeSet::new();
+    for file in common::files_under(&src)
+        .into_iter()
+        .filter(|f| f.extension().is_some_and(|e| e == "rs"))
+    {
+        let source = std::fs::read_to_string(src.join(&file)).unwrap();
+        for (name, line, n) in long_functions(&source, MAX_FUNCTION_LINES) {
+            let key = format!("{}:{name}", file.display());
+            if LONG_FUNCTIONS.iter().any(|(k, _)| *k == key) {
+                used.insert(key);
+            } else {
+                problems.push(format!(
+                    "src/{}:{line}: `{name}` has {n} lines (at most {MAX_FUNCTION_LINES})",
+                    file.display()
+                ));
+            }
+        }
+    }
+    for (k, _) in LONG_FUNCTIONS {
+        if !used.contains(*k) {
+            problems.push(format!(
+                "LONG_FUNCTIONS lists `{k}`, which is no longer long"
+            ));
+        }
+    }
+    assert!(problems.is_empty(), "{}", problems.join("\n"));
+}
+
+#[test]
+fn a_long_function_is_found_and_braces_in_strings_do_not_count() {
+    let body = "    let x = 1;\n".repeat(10);
+    let source = format!(
+        "fn short() {{}}\npub(crate) fn long(a: &str) -> usize {{\n    let s = \"{{{{\";\n    let c = '}}';\n{body}    0\n}}\ntrait T {{ fn m(&self); }}\n"
+    );
+    let found = long_functions(&source, 10);
+    assert_eq!(found, vec![("long".to_string(), 2, 15)]);
+    assert!(long_functions(&source, 15).is_empty());
+}

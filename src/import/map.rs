@@ -63,174 +63,13 @@ pub fn read_map(yaml: &Path, unknown: UnknownCells) -> Result<MapFile, ImportErr
         path: yaml.to_path_buf(),
         source,
     })?;
-    let keys = parse_yaml(yaml, &text)?;
-    let get = |k: &str| keys.iter().find(|(key, _, _)| key == k);
-    let missing = |k: &str| {
-        ImportError::invalid(
-            yaml,
-            format!("`{k}`"),
-            "missing (a map_server YAML needs image, resolution and origin)",
-        )
+    let keys = Keys {
+        yaml,
+        keys: parse_yaml(yaml, &text)?,
     };
-    const KNOWN: [&str; 7] = [
-        "image",
-        "resolution",
-        "origin",
-        "negate",
-        "occupied_thresh",
-        "free_thresh",
-        "mode",
-    ];
-    if let Some((k, line, _)) = keys.iter().find(|(k, _, _)| !KNOWN.contains(&k.as_str())) {
-        return Err(ImportError::invalid(
-            yaml,
-            format!("line {line}"),
-            format!("unknown key `{k}`, expected one of {}", KNOWN.join(", ")),
-        ));
-    }
-    let number = |k: &str, default: Option<f64>| -> Result<f64, ImportError> {
-        match get(k) {
-            Some((_, line, Value::Scalar(s))) => s
-                .parse::<f64>()
-                .ok()
-                .filter(|v| v.is_finite())
-                .ok_or_else(|| {
-                    ImportError::invalid(
-                        yaml,
-                        format!("line {line}: `{k}`"),
-                        format!("expected a number, got `{s}`"),
-                    )
-                }),
-            Some((_, line, Value::List(_))) => Err(ImportError::invalid(
-                yaml,
-                format!("line {line}: `{k}`"),
-                "expected a number, got a list",
-            )),
-            None => default.ok_or_else(|| missing(k)),
-        }
-    };
-    let image = match get("image") {
-        Some((_, _, Value::Scalar(s))) if !s.is_empty() => s.clone(),
-        Some((_, line, _)) => {
-            return Err(ImportError::invalid(
-                yaml,
-                format!("line {line}: `image`"),
-                "expected a file name",
-            ))
-        }
-        None => return Err(missing("image")),
-    };
-    let resolution = number("resolution", None)?;
-    if resolution <= 0.0 {
-        let line = get("resolution").map_or(0, |k| k.1);
-        return Err(ImportError::invalid(
-            yaml,
-            format!("line {line}: `resolution`"),
-            format!("must be > 0 (m per cell), got {resolution}"),
-        ));
-    }
-    let origin = match get("origin") {
-        Some((_, line, Value::List(items))) => {
-            if items.len() != 3 && items.len() != 2 {
-                return Err(ImportError::invalid(
-                    yaml,
-                    format!("line {line}: `origin`"),
-                    format!("expected [x, y, yaw], got {} entries", items.len()),
-                ));
-            }
-            let mut v = [0.0; 3];
-            for (i, s) in items.iter().enumerate() {
-                v[i] = s
-                    .parse::<f64>()
-                    .ok()
-                    .filter(|x| x.is_finite())
-                    .ok_or_else(|| {
-                        ImportError::invalid(
-                            yaml,
-                            format!("line {line}: `origin[{i}]`"),
-                            format!("expected a number, got `{s}`"),
-                        )
-                    })?;
-            }
-            v
-        }
-        Some((_, line, Value::Scalar(s))) => {
-            return Err(ImportError::invalid(
-                yaml,
-                format!("line {line}: `origin`"),
-                format!("expected [x, y, yaw], got `{s}`"),
-            ))
-        }
-        None => return Err(missing("origin")),
-    };
-    let negate = match get("negate") {
-        None => false,
-        Some((_, line, Value::Scalar(s))) => match s.as_str() {
-            "0" | "false" | "False" => false,
-            "1" | "true" | "True" => true,
-            _ => {
-                return Err(ImportError::invalid(
-                    yaml,
-                    format!("line {line}: `negate`"),
-                    format!("expected 0 or 1, got `{s}`"),
-                ))
-            }
-        },
-        Some((_, line, _)) => {
-            return Err(ImportError::invalid(
-                yaml,
-                format!("line {line}: `negate`"),
-                "expected 0 or 1",
-            ))
-        }
-    };
-    let occupied_thresh = number("occupied_thresh", Some(0.65))?;
-    let free_thresh = number("free_thresh", Some(0.25))?;
-    for (k, v) in [
-        ("occupied_thresh", occupied_thresh),
-        ("free_thresh", free_thresh),
-    ] {
-        if !(0.0..=1.0).contains(&v) {
-            let line = get(k).map_or(0, |e| e.1);
-            return Err(ImportError::invalid(
-                yaml,
-                format!("line {line}: `{k}`"),
-                format!("must lie in [0, 1], got {v}"),
-            ));
-        }
-    }
-    if free_thresh >= occupied_thresh {
-        let line = get("free_thresh").map_or(0, |e| e.1);
-        return Err(ImportError::invalid(
-            yaml,
-            format!("line {line}: `free_thresh`"),
-            format!("must be below occupied_thresh = {occupied_thresh}, got {free_thresh}"),
-        ));
-    }
-    let mode = match get("mode") {
-        None => Mode::Trinary,
-        Some((_, line, Value::Scalar(s))) => match s.as_str() {
-            "trinary" => Mode::Trinary,
-            "scale" => Mode::Scale,
-            "raw" => Mode::Raw,
-            _ => {
-                return Err(ImportError::invalid(
-                    yaml,
-                    format!("line {line}: `mode`"),
-                    format!("expected trinary, scale or raw, got `{s}`"),
-                ))
-            }
-        },
-        Some((_, line, _)) => {
-            return Err(ImportError::invalid(
-                yaml,
-                format!("line {line}: `mode`"),
-                "expected trinary, scale or raw",
-            ))
-        }
-    };
+    let header = keys.header()?;
     let image_path = {
-        let p = Path::new(&image);
+        let p = Path::new(&header.image);
         if p.is_absolute() {
             p.to_path_buf()
         } else {
@@ -245,37 +84,249 @@ pub fn read_map(yaml: &Path, unknown: UnknownCells) -> Result<MapFile, ImportErr
             "the image has no pixels",
         ));
     }
-    let mut occupied = vec![false; img.width * img.height];
-    let mut unknown_cells = 0;
-    for row in 0..img.height {
-        // Image row 0 is the top of the map; grid row 0 the bottom.
-        let src = &img.values[(img.height - 1 - row) * img.width..(img.height - row) * img.width];
-        for (col, &v) in src.iter().enumerate() {
-            let state = classify(v, img.max, mode, negate, occupied_thresh, free_thresh);
-            let occ = match state {
-                Cell::Occupied => true,
-                Cell::Free => false,
-                Cell::Unknown => {
-                    unknown_cells += 1;
-                    unknown == UnknownCells::Occupied
-                }
-            };
-            occupied[row * img.width + col] = occ;
-        }
-    }
+    let (occupied, unknown_cells) = header.cells(&img, unknown);
     Ok(MapFile {
         yaml: yaml.to_path_buf(),
         image: image_path,
         grid: OccupancyGrid {
             width: img.width,
             height: img.height,
-            resolution,
-            origin: [origin[0], origin[1]],
-            yaw: origin[2],
+            resolution: header.resolution,
+            origin: [header.origin[0], header.origin[1]],
+            yaw: header.origin[2],
             occupied,
         },
         unknown_cells,
     })
+}
+
+/// The keys of a map YAML file, read and checked.
+struct Header {
+    image: String,
+    resolution: f64,
+    origin: [f64; 3],
+    negate: bool,
+    occupied_thresh: f64,
+    free_thresh: f64,
+    mode: Mode,
+}
+
+impl Header {
+    /// Each cell occupied or not (grid row 0 at the bottom), and the number of unknown ones.
+    fn cells(&self, img: &Image, unknown: UnknownCells) -> (Vec<bool>, usize) {
+        let mut occupied = vec![false; img.width * img.height];
+        let mut unknown_cells = 0;
+        for row in 0..img.height {
+            // Image row 0 is the top of the map; grid row 0 the bottom.
+            let src =
+                &img.values[(img.height - 1 - row) * img.width..(img.height - row) * img.width];
+            for (col, &v) in src.iter().enumerate() {
+                let state = classify(
+                    v,
+                    img.max,
+                    self.mode,
+                    self.negate,
+                    self.occupied_thresh,
+                    self.free_thresh,
+                );
+                occupied[row * img.width + col] = match state {
+                    Cell::Occupied => true,
+                    Cell::Free => false,
+                    Cell::Unknown => {
+                        unknown_cells += 1;
+                        unknown == UnknownCells::Occupied
+                    }
+                };
+            }
+        }
+        (occupied, unknown_cells)
+    }
+}
+
+/// The parsed `key: value` lines of a map YAML file, with the checks of each key.
+struct Keys<'a> {
+    yaml: &'a Path,
+    keys: Vec<(String, usize, Value)>,
+}
+
+/// The keys a `map_server` YAML file may have.
+const MAP_KEYS: [&str; 7] = [
+    "image",
+    "resolution",
+    "origin",
+    "negate",
+    "occupied_thresh",
+    "free_thresh",
+    "mode",
+];
+
+impl Keys<'_> {
+    fn get(&self, k: &str) -> Option<&(String, usize, Value)> {
+        self.keys.iter().find(|(key, _, _)| key == k)
+    }
+
+    fn line(&self, k: &str) -> usize {
+        self.get(k).map_or(0, |e| e.1)
+    }
+
+    fn invalid(&self, at: String, problem: impl Into<String>) -> ImportError {
+        ImportError::invalid(self.yaml, at, problem)
+    }
+
+    fn missing(&self, k: &str) -> ImportError {
+        self.invalid(
+            format!("`{k}`"),
+            "missing (a map_server YAML needs image, resolution and origin)",
+        )
+    }
+
+    /// Every key checked, with the defaults of the optional ones.
+    fn header(&self) -> Result<Header, ImportError> {
+        if let Some((k, line, _)) = self
+            .keys
+            .iter()
+            .find(|(k, _, _)| !MAP_KEYS.contains(&k.as_str()))
+        {
+            return Err(self.invalid(
+                format!("line {line}"),
+                format!("unknown key `{k}`, expected one of {}", MAP_KEYS.join(", ")),
+            ));
+        }
+        let image = match self.get("image") {
+            Some((_, _, Value::Scalar(s))) if !s.is_empty() => s.clone(),
+            Some((_, line, _)) => {
+                return Err(self.invalid(format!("line {line}: `image`"), "expected a file name"))
+            }
+            None => return Err(self.missing("image")),
+        };
+        let resolution = self.number("resolution", None)?;
+        if resolution <= 0.0 {
+            return Err(self.invalid(
+                format!("line {}: `resolution`", self.line("resolution")),
+                format!("must be > 0 (m per cell), got {resolution}"),
+            ));
+        }
+        let origin = self.origin()?;
+        let negate = self.negate()?;
+        let occupied_thresh = self.number("occupied_thresh", Some(0.65))?;
+        let free_thresh = self.number("free_thresh", Some(0.25))?;
+        for (k, v) in [
+            ("occupied_thresh", occupied_thresh),
+            ("free_thresh", free_thresh),
+        ] {
+            if !(0.0..=1.0).contains(&v) {
+                return Err(self.invalid(
+                    format!("line {}: `{k}`", self.line(k)),
+                    format!("must lie in [0, 1], got {v}"),
+                ));
+            }
+        }
+        if free_thresh >= occupied_thresh {
+            return Err(self.invalid(
+                format!("line {}: `free_thresh`", self.line("free_thresh")),
+                format!("must be below occupied_thresh = {occupied_thresh}, got {free_thresh}"),
+            ));
+        }
+        Ok(Header {
+            image,
+            resolution,
+            origin,
+            negate,
+            occupied_thresh,
+            free_thresh,
+            mode: self.mode()?,
+        })
+    }
+
+    /// A finite number; `default` when the key is absent (else it is missing).
+    fn number(&self, k: &str, default: Option<f64>) -> Result<f64, ImportError> {
+        match self.get(k) {
+            Some((_, line, Value::Scalar(s))) => s
+                .parse::<f64>()
+                .ok()
+                .filter(|v| v.is_finite())
+                .ok_or_else(|| {
+                    self.invalid(
+                        format!("line {line}: `{k}`"),
+                        format!("expected a number, got `{s}`"),
+                    )
+                }),
+            Some((_, line, Value::List(_))) => Err(self.invalid(
+                format!("line {line}: `{k}`"),
+                "expected a number, got a list",
+            )),
+            None => default.ok_or_else(|| self.missing(k)),
+        }
+    }
+
+    /// `origin: [x, y, yaw]` (a missing yaw is 0).
+    fn origin(&self) -> Result<[f64; 3], ImportError> {
+        match self.get("origin") {
+            Some((_, line, Value::List(items))) => {
+                if items.len() != 3 && items.len() != 2 {
+                    return Err(self.invalid(
+                        format!("line {line}: `origin`"),
+                        format!("expected [x, y, yaw], got {} entries", items.len()),
+                    ));
+                }
+                let mut v = [0.0; 3];
+                for (i, s) in items.iter().enumerate() {
+                    v[i] = s
+                        .parse::<f64>()
+                        .ok()
+                        .filter(|x| x.is_finite())
+                        .ok_or_else(|| {
+                            self.invalid(
+                                format!("line {line}: `origin[{i}]`"),
+                                format!("expected a number, got `{s}`"),
+                            )
+                        })?;
+                }
+                Ok(v)
+            }
+            Some((_, line, Value::Scalar(s))) => Err(self.invalid(
+                format!("line {line}: `origin`"),
+                format!("expected [x, y, yaw], got `{s}`"),
+            )),
+            None => Err(self.missing("origin")),
+        }
+    }
+
+    fn negate(&self) -> Result<bool, ImportError> {
+        match self.get("negate") {
+            None => Ok(false),
+            Some((_, line, Value::Scalar(s))) => match s.as_str() {
+                "0" | "false" | "False" => Ok(false),
+                "1" | "true" | "True" => Ok(true),
+                _ => Err(self.invalid(
+                    format!("line {line}: `negate`"),
+                    format!("expected 0 or 1, got `{s}`"),
+                )),
+            },
+            Some((_, line, _)) => {
+                Err(self.invalid(format!("line {line}: `negate`"), "expected 0 or 1"))
+            }
+        }
+    }
+
+    fn mode(&self) -> Result<Mode, ImportError> {
+        match self.get("mode") {
+            None => Ok(Mode::Trinary),
+            Some((_, line, Value::Scalar(s))) => match s.as_str() {
+                "trinary" => Ok(Mode::Trinary),
+                "scale" => Ok(Mode::Scale),
+                "raw" => Ok(Mode::Raw),
+                _ => Err(self.invalid(
+                    format!("line {line}: `mode`"),
+                    format!("expected trinary, scale or raw, got `{s}`"),
+                )),
+            },
+            Some((_, line, _)) => Err(self.invalid(
+                format!("line {line}: `mode`"),
+                "expected trinary, scale or raw",
+            )),
+        }
+    }
 }
 
 /// The map's occupied cells as convex obstacle pieces, simplified by at most `tolerance`
