@@ -64,45 +64,17 @@ pub fn check_motion_curvature<M: MotionModel + ?Sized>(
     lam: &[f64],
 ) -> f64 {
     let (nx, nu) = (m.state_dim(), m.control_dim());
-    let (mut hxx, mut hux, mut huu) = (vec![0.0; nx * nx], vec![0.0; nu * nx], vec![0.0; nu * nu]);
+    let zeros = || (vec![0.0; nx * nx], vec![0.0; nu * nx], vec![0.0; nu * nu]);
+    let (mut hxx, mut hux, mut huu) = zeros();
     m.add_curvature(x, u, dt, lam, &mut hxx, &mut hux, &mut huu);
-    let (mut ap, mut bp) = (DMatrix::zeros(nx, nx), DMatrix::zeros(nx, nu));
-    let (mut am, mut bm) = (DMatrix::zeros(nx, nx), DMatrix::zeros(nx, nu));
+    // The reference is the provided implementation of the trait method: central
+    // differences of the Jacobians, the diagonal blocks symmetrised.
+    let (mut dxx, mut dux, mut duu) = zeros();
+    super::curvature_by_differences(m, x, u, dt, lam, &mut dxx, &mut dux, &mut duu);
     let mut worst: f64 = 0.0;
-    for k in 0..nx + nu {
-        let (mut xp, mut xm, mut up, mut um) = (x.to_vec(), x.to_vec(), u.to_vec(), u.to_vec());
-        if k < nx {
-            xp[k] += H;
-            xm[k] -= H;
-        } else {
-            up[k - nx] += H;
-            um[k - nx] -= H;
-        }
-        m.jacobians(&xp, &up, dt, &mut ap, &mut bp);
-        m.jacobians(&xm, &um, dt, &mut am, &mut bm);
-        let da = |j: usize| {
-            (0..nx)
-                .map(|i| lam[i] * (ap[(i, j)] - am[(i, j)]))
-                .sum::<f64>()
-                / (2.0 * H)
-        };
-        let db = |j: usize| {
-            (0..nx)
-                .map(|i| lam[i] * (bp[(i, j)] - bm[(i, j)]))
-                .sum::<f64>()
-                / (2.0 * H)
-        };
-        if k < nx {
-            for j in 0..nx {
-                worst = worst.max(rel_err(hxx[j * nx + k], da(j)));
-            }
-            for j in 0..nu {
-                worst = worst.max(rel_err(hux[j * nx + k], db(j)));
-            }
-        } else {
-            for j in 0..nu {
-                worst = worst.max(rel_err(huu[j * nu + k - nx], db(j)));
-            }
+    for (have, want) in [(&hxx, &dxx), (&hux, &dux), (&huu, &duu)] {
+        for (h, d) in have.iter().zip(want.iter()) {
+            worst = worst.max(rel_err(*h, *d));
         }
     }
     worst

@@ -168,6 +168,75 @@ mod tests {
         }
     }
 
+    /// The youBot with one curvature entry off by `err`: the check must see it.
+    struct OffCurvature(Mecanum, f64);
+
+    impl MotionModel for OffCurvature {
+        fn name(&self) -> &str {
+            "off"
+        }
+        fn state_dim(&self) -> usize {
+            self.0.state_dim()
+        }
+        fn control_dim(&self) -> usize {
+            self.0.control_dim()
+        }
+        fn noise_dim(&self) -> usize {
+            self.0.noise_dim()
+        }
+        fn step(&self, x: &[f64], u: &[f64], dt: f64, next: &mut [f64]) {
+            self.0.step(x, u, dt, next)
+        }
+        fn jacobians(
+            &self,
+            x: &[f64],
+            u: &[f64],
+            dt: f64,
+            a: &mut DMatrix<f64>,
+            b: &mut DMatrix<f64>,
+        ) {
+            self.0.jacobians(x, u, dt, a, b)
+        }
+        fn noise_gain(&self, x: &[f64], g: &mut DMatrix<f64>) {
+            self.0.noise_gain(x, g)
+        }
+        fn saturation(&self) -> crate::model::Saturation {
+            self.0.saturation()
+        }
+        fn max_planar_speed(&self) -> Option<f64> {
+            self.0.max_planar_speed()
+        }
+        fn heading_index(&self) -> Option<usize> {
+            self.0.heading_index()
+        }
+        #[allow(clippy::too_many_arguments)]
+        fn add_curvature(
+            &self,
+            x: &[f64],
+            u: &[f64],
+            dt: f64,
+            lam: &[f64],
+            hxx: &mut [f64],
+            hux: &mut [f64],
+            huu: &mut [f64],
+        ) {
+            self.0.add_curvature(x, u, dt, lam, hxx, hux, huu);
+            hux[5] += self.1;
+        }
+    }
+
+    #[test]
+    fn the_curvature_check_sees_a_wrong_entry() {
+        let (x, u, lam) = ([0.3, -1.2, 0.4], [1.0, -2.0, 3.0, 0.5], [0.7, -1.3, 0.2]);
+        let right = check_motion_curvature(&OffCurvature(youbot(), 0.0), &x, &u, 0.2, &lam);
+        let wrong = check_motion_curvature(&OffCurvature(youbot(), 1e-4), &x, &u, 0.2, &lam);
+        assert!(right < 1e-8, "{right}");
+        assert!(
+            wrong > 1e-6,
+            "an error of 1e-4 in one entry reads as {wrong}"
+        );
+    }
+
     /// The analytic costate-weighted curvature against differences of the Jacobians, and
     /// the trait's provided finite-difference version against the analytic one.
     #[test]
