@@ -542,6 +542,21 @@ mod tests {
         Holonomic2d, InfoAggregation, Landmark, Mecanum, MecanumGeometry, NoiseGrowth, RangeBearing,
     };
 
+    /// The point robot of these tests: 1 m/s, σ_w = 0.01.
+    fn point_robot() -> Holonomic2d {
+        Holonomic2d {
+            process_noise: [0.01; 2],
+            u_max: 1.0,
+        }
+    }
+
+    /// A point body: one ball of radius 0 at the position.
+    const POINT_BODY: [BodyBall; 1] = [BodyBall {
+        offset: 0.0,
+        radius: 0.0,
+    }];
+
+    /// One range-bearing landmark at (1, 0.5), light-dark noise σ0 = 0.01, κ = 0.05.
     fn sensor(heading: Option<usize>) -> RangeBearing {
         RangeBearing {
             landmarks: vec![Landmark {
@@ -607,16 +622,10 @@ mod tests {
 
     #[test]
     fn a_candidate_whose_rollout_is_not_finite_is_ruled_out_not_the_plan() {
-        let model = Fragile(Holonomic2d {
-            process_noise: [0.01; 2],
-            u_max: 1.0,
-        });
+        let model = Fragile(point_robot());
         let sens = sensor(None);
         let s0 = DMatrix::from_row_slice(2, 2, &[0.05, 0.0, 0.0, 0.05]);
-        let balls = [BodyBall {
-            offset: 0.0,
-            radius: 0.0,
-        }];
+        let balls = POINT_BODY;
         // The first path starts with a long step in −x (rollout not finite), the second is
         // the straight line.
         let paths = [
@@ -664,20 +673,14 @@ mod tests {
 
     #[test]
     fn point_robot_plan_reaches_goal_and_bends_toward_landmark() {
-        let model = Holonomic2d {
-            process_noise: [0.01; 2],
-            u_max: 1.0,
-        };
+        let model = point_robot();
         let sens = sensor(None);
         let s0 = DMatrix::from_row_slice(2, 2, &[0.05, 0.0, 0.0, 0.05]);
         let mut with_info = PlannerSettings::new(2);
         with_info.info_weight = 1.0;
         let mut no_info = with_info.clone();
         no_info.info_weight = 0.0;
-        let balls = [BodyBall {
-            offset: 0.0,
-            radius: 0.0,
-        }];
+        let balls = POINT_BODY;
         let req = PlanRequest {
             model: &model,
             sensor: &sens,
@@ -721,16 +724,10 @@ mod tests {
 
     #[test]
     fn unreachable_goal_is_a_typed_error() {
-        let model = Holonomic2d {
-            process_noise: [0.01; 2],
-            u_max: 1.0,
-        };
+        let model = point_robot();
         let sens = sensor(None);
         let s0 = DMatrix::identity(2, 2) * 0.01;
-        let balls = [BodyBall {
-            offset: 0.0,
-            radius: 0.0,
-        }];
+        let balls = POINT_BODY;
         let req = PlanRequest {
             model: &model,
             sensor: &sens,
@@ -810,16 +807,10 @@ mod tests {
     /// plan says time ran out and by how much it overran.
     #[test]
     fn an_expired_budget_gives_a_checked_plan_and_skips_the_rest() {
-        let model = Holonomic2d {
-            process_noise: [0.01; 2],
-            u_max: 1.0,
-        };
+        let model = point_robot();
         let sens = sensor(None);
         let s0 = DMatrix::identity(2, 2) * 0.02;
-        let balls = [BodyBall {
-            offset: 0.0,
-            radius: 0.0,
-        }];
+        let balls = POINT_BODY;
         let paths = [
             InitialPath {
                 points: vec![[0.0, 0.0], [1.0, 1.8], [2.0, 2.0]],
@@ -864,16 +855,10 @@ mod tests {
     /// not run out.
     #[test]
     fn out_of_time_without_an_acceptable_candidate_returns_the_warm_start_tail() {
-        let model = Holonomic2d {
-            process_noise: [0.01; 2],
-            u_max: 1.0,
-        };
+        let model = point_robot();
         let sens = sensor(None);
         let s0 = DMatrix::identity(2, 2) * 0.02;
-        let balls = [BodyBall {
-            offset: 0.0,
-            radius: 0.0,
-        }];
+        let balls = POINT_BODY;
         let mk = |x: &'static [f64], k| PlanRequest {
             model: &model,
             sensor: &sens,
@@ -910,16 +895,10 @@ mod tests {
 
     #[test]
     fn warm_start_is_used_on_the_next_plan() {
-        let model = Holonomic2d {
-            process_noise: [0.01; 2],
-            u_max: 1.0,
-        };
+        let model = point_robot();
         let sens = sensor(None);
         let s0 = DMatrix::identity(2, 2) * 0.02;
-        let balls = [BodyBall {
-            offset: 0.0,
-            radius: 0.0,
-        }];
+        let balls = POINT_BODY;
         let mut planner = Planner::new(PlannerSettings::new(2));
         let mk = |x: &'static [f64], k| PlanRequest {
             model: &model,
