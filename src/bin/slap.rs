@@ -7,6 +7,7 @@
 
 use clap::{Parser, Subcommand};
 use slap::eval::{PlannerChoice, Shard};
+use slap::scenario::generate::Family;
 use slap::{app, Error};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -157,6 +158,27 @@ enum Command {
         #[arg(long, default_value_t = 51, requires = "instance")]
         repeats: usize,
     },
+    /// Generate N scenarios of a family for the robustness suite (docs/robustness.md):
+    /// DIR/<family>-s<seed>-<index>.toml and DIR/manifest.json, the same on every machine
+    /// for a family, seed and index.
+    Gen {
+        /// Family: convex, convex-far-landmarks, static, walls, clutter, dynamic, two-mode,
+        /// lu-shapes or near-obstacles.
+        family: Family,
+        /// Number of scenarios (indices 0..N).
+        #[arg(long)]
+        count: usize,
+        /// Seed of the family's draws.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Output directory.
+        #[arg(long)]
+        out: PathBuf,
+        /// Overwrite the files of an earlier generation in the directory (refused without
+        /// it).
+        #[arg(long)]
+        force: bool,
+    },
     /// Validate a scenario file only.
     Check {
         /// Scenario file (TOML).
@@ -277,6 +299,13 @@ fn main() -> ExitCode {
             };
             slap::bench::bench_command(&mode, json, quick).map(|s| say(&s))
         }
+        Command::Gen {
+            family,
+            count,
+            seed,
+            out,
+            force,
+        } => app::gen_command(family, count, seed, &out, force).map(|s| say(&s)),
         Command::Check { file } => app::check_command(&file).map(|s| say(&s)),
         Command::Demo {
             scenarios,

@@ -7,6 +7,7 @@
 //! `docs/scenario-format.md`.
 
 mod build;
+pub mod generate;
 mod obstacles;
 mod plugins;
 pub mod spec;
