@@ -28,9 +28,9 @@ FIELDS = {
     "stop": [("summary", "stop_reason", "kind"), ("summary", "stop_reason")],
     "steps": [("summary", "steps")],
     "collisions": [("summary", "collisions"), ("summary", "collision_steps")],
-    "final_in_goal": [("summary", "final_in_goal")],
+    "final_in_goal": [("summary", "reached_goal"), ("summary", "final_in_goal")],
     "final_goal_probability": [("summary", "final_goal_probability")],
-    "final_error": [("summary", "final_error")],
+    "final_error": [("summary", "estimation_error"), ("summary", "final_error")],
     "stop_message": [("summary", "stop_reason", "message")],
     "dt": [("dt",)],
     "steps_list": [("steps",)],
@@ -296,6 +296,7 @@ def extract(run_dir, scenario_file, manifest_file, run_seed, wall, cpu, rc):
 
 CLASSES = [
     ("parks", "parks below the goal probability"),
+    ("parks_named", "parks below the goal probability, named (`goal_uncertain`)"),
     ("wrong_mode", "wrong prior mode into an obstacle"),
     ("start_in_ellipse", "start inside a barrier ellipse"),
     ("grazing", "grazing collision from estimate error"),
@@ -319,7 +320,8 @@ step in contact):
    has ≥ 2 components and the estimate is off the truth by ≥ max(0.2 m, half the smallest
    distance between component centres); **grazing collision from estimate error** if the
    estimate is outside every ellipse; else **other (estimate inside an ellipse)**.
-4. Without a collision: **parks below the goal probability** if the run ended at
+4. Without a collision: **parks below the goal probability, named** if the run stopped
+   with the verdict `goal_uncertain`; **parks below the goal probability** if the run ended at
    `max_steps` with the estimate within 2 goal radii of the goal for its last 10 steps;
    **ellipse swallows free space** if no grid path (5 cm) from the true start to the goal
    avoids the map barrier ellipses although the true polygons leave one, or it is more than
@@ -352,6 +354,9 @@ def classify(r):
         if not r.get("estimate_in_ellipse_at_collision"):
             return "grazing", f"estimate {err:.2f} m off, outside every ellipse"
         return "other", f"estimate inside an ellipse at the collision ({err:.2f} m off)"
+    if r["stop"] == "goal_uncertain":
+        return "parks_named", (f"goal probability {r['final_goal_probability']:.2f} < "
+                               f"{r['goal_probability_threshold']}; goal {r['goal_landmark_distance'] or math.inf:.1f} m from a landmark")
     if r["stop"] == STOP_MAX and r["parked_at_goal"]:
         return "parks", (f"goal probability {r['final_goal_probability']:.2f} < "
                          f"{r['goal_probability_threshold']}; goal {r['goal_landmark_distance'] or math.inf:.1f} m from a landmark")
@@ -474,8 +479,8 @@ def report(dirs, labels, out):
     w("several generator seeds, each a fixed list of scenarios drawn as a new user would write")
     w("them; every scenario is run closed-loop with a few run seeds (`slap run --seed`).")
     w("A **success** is collision-free: stopped by the goal test with the true final position in")
-    w("the goal region *and* no step in contact (`summary.success` of today's records ignores")
-    w("collisions; the column *reported* shows it). Intervals are Wilson 95 % over runs (runs of")
+    w("the goal region *and* no step in contact (`summary.success` requires no collision since")
+    w("issue 11; the column *reported* shows it). Intervals are Wilson 95 % over runs (runs of")
     w("one scenario with different seeds are not independent, so they are optimistic).")
     w("*Solvable* scenarios are those the generator's test (`solvable.rs`: a path for the body")
     w("on the true polygons from the start and every prior mode, within `max_steps`, something")

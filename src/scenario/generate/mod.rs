@@ -9,7 +9,8 @@
 //!
 //! Each index draws *attempts* from its own random stream, `run_seed(run_seed(seed, index),
 //! attempt)` on the family's ChaCha8 stream, until one validates. An attempt the family
-//! cannot lay out, or that [`ScenarioSpec::validate`] refuses (e.g. the goal inside an
+//! cannot lay out, or that [`ScenarioSpec::validate`] or [`crate::scenario::check_free_path`]
+//! refuses (e.g. the goal inside an
 //! obstacle's barrier ellipse), is recorded in [`ManifestEntry::refused`] with the reason:
 //! those refusals are part of what the suite measures. Hard but valid scenarios are never
 //! filtered out.
@@ -263,7 +264,12 @@ pub fn generate(family: Family, seed: u64, index: usize) -> Result<Generated> {
             }
         };
         let spec = common::assemble(&mut d, &name, &c, layout);
-        match spec.validate() {
+        // What `slap check` and `slap run` refuse: the spec's validation, then the
+        // free-space verdict (a start inside a barrier ellipse, a goal walled off).
+        match spec
+            .validate()
+            .and_then(|sc| crate::scenario::check_free_path(&sc).map(|()| sc))
+        {
             Ok(sc) => {
                 let solvability = solvable::solvability(&spec, &sc);
                 let entry = ManifestEntry {
