@@ -19,6 +19,27 @@ use std::sync::Arc;
 /// Consecutive steps whose plan failed numerically before the controller gives up.
 pub const MAX_CONSECUTIVE_PLANNER_FAILURES: usize = 5;
 
+/// A rise of the goal probability by less than this, while the estimate is parked at the
+/// goal, does not count as progress ([`Status::Uncertain`]).
+pub const GOAL_PROGRESS: f64 = 0.01;
+
+/// The estimate counts as parked at the goal within this many goal radii of it.
+pub const PARKED_RADII: f64 = 2.0;
+
+/// Steps parked at the goal without progress before the goal is reported uncertain
+/// ([`Status::Uncertain`]): this many times `planner.max_held_steps`.
+pub const PARKED_PATIENCE: usize = 2;
+
+/// While the estimate is parked at the goal: the best goal probability and the steps since
+/// it last rose by [`GOAL_PROGRESS`].
+#[derive(Debug, Clone, Copy, Default)]
+struct Parked {
+    best: f64,
+    since_best: usize,
+    /// Steps parked in all.
+    steps: usize,
+}
+
 /// Who picks the control.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum PolicyKind {
@@ -90,6 +111,14 @@ pub struct Controller {
     /// `planner.max_held_steps` in a world that cannot change — why.
     held_no_plan: usize,
     stuck: Option<String>,
+    /// The estimate parked at the goal (`None`: away from it), and the verdict once the goal
+    /// probability stopped rising there.
+    parked: Option<Parked>,
+    uncertain: Option<Status>,
+    /// Whether the last decision held still because the goal was blocked.
+    last_blocked: bool,
+    /// Whether arrival is overdue and the horizon has been cut (announced once).
+    overdue: bool,
     injected: Injected,
 }
 
@@ -139,6 +168,10 @@ impl Controller {
             numerical_failures: 0,
             held_no_plan: 0,
             stuck: None,
+            parked: None,
+            uncertain: None,
+            last_blocked: false,
+            overdue: false,
             injected: Injected::default(),
         })
     }
@@ -204,19 +237,32 @@ impl Controller {
     }
 
     /// The horizon of the plan at step `t` from `x_hat`: the schedule's, extended when the
-    /// estimate moved out of reach.
-    fn horizon(&self, t: usize, x_hat: &[f64], events: &mut Vec<String>) -> usize {
-        let sc = &self.scenario;
+    /// estimate moved out of reach, and cut to the shortest one that can reach the goal once
+    /// arrival is overdue ([`arrival_overdue`]): a schedule that never gets shorter lets the
+    /// information term postpone the arrival at every replan (each plan moves little now and
+    /// much at its end), and the robot creeps towards the goal until `max_steps`.
+    fn horizon(&mut self, t: usize, x_hat: &[f64], events: &mut Vec<String>) -> usize {
+        let sc = Arc::clone(&self.scenario);
         let k = sc.planner.horizon_at(t);
         let need = needed_horizon(self.model.as_ref(), x_hat, &sc.goal.state, sc.dt);
         if need > k {
             events.push(format!(
                 "horizon extended from {k} to {need}: the estimate moved out of reach"
             ));
-            need
-        } else {
-            k
+            return need;
         }
+        let shortest = need.max(MIN_OVERDUE_HORIZON).min(k);
+        if arrival_overdue(&sc.planner, t) && shortest < k {
+            if !self.overdue {
+                events.push(format!(
+                    "arrival overdue (step {t}, planner.horizon {}): horizon cut from {k} to {shortest}, the shortest that reaches the goal, from now on",
+                    sc.planner.horizon
+                ));
+            }
+            self.overdue = true;
+            return shortest;
+        }
+        k
     }
 
     /// After `planner.max_held_steps` consecutive steps without a collision-free plan, in a
@@ -251,6 +297,72 @@ impl Controller {
         });
     }
 
+    /// After an observation: while the estimate is within [`PARKED_RADII`] goal radii of the goal (and
+    /// not held by an obstacle on the goal), the goal probability must keep rising — by
+    /// [`GOAL_PROGRESS`] within [`PARKED_PATIENCE`]` × planner.max_held_steps` steps —
+    /// or the goal is reported uncertain ([`Status::Uncertain`]): the belief does not get
+    /// narrower where the robot stands, so holding position until `max_steps` cannot pass
+    /// the goal test.
+    fn watch_goal_certainty(&mut self) {
+        if self.uncertain.is_some() {
+            return;
+        }
+        let sc = Arc::clone(&self.scenario);
+        let g = &sc.goal;
+        let x = self.estimate();
+        let at_goal = (x[0] - g.state[0]).hypot(x[1] - g.state[1]) <= PARKED_RADII * g.radius;
+        if !at_goal || self.last_blocked {
+            self.parked = None;
+            return;
+        }
+        let p = self.goal_probability();
+        let parked = self.parked.get_or_insert(Parked {
+            best: p,
+            since_best: 0,
+            steps: 0,
+        });
+        parked.steps += 1;
+        if p >= parked.best + GOAL_PROGRESS {
+            parked.best = p;
+            parked.since_best = 0;
+        } else {
+            parked.since_best += 1;
+        }
+        let patience = PARKED_PATIENCE * sc.planner.max_held_steps.max(1);
+        if parked.since_best >= patience {
+            self.uncertain = self.uncertain_status();
+        }
+    }
+
+    /// [`Status::Uncertain`] for the estimate parked at the goal now (`None` when it is not).
+    fn uncertain_status(&self) -> Option<Status> {
+        let parked = self.parked?;
+        let sc = &self.scenario;
+        let g = &sc.goal;
+        let p = self.goal_probability();
+        let (best, steps) = (parked.best.max(p), parked.since_best);
+        let goal = [g.state[0], g.state[1]];
+        let nearest = sc
+            .landmarks
+            .iter()
+            .map(|l| (l[0] - goal[0]).hypot(l[1] - goal[1]))
+            .fold(f64::INFINITY, f64::min);
+        let landmark = if nearest.is_finite() {
+            format!("the nearest landmark is {nearest:.2} m from the goal")
+        } else {
+            "the sensor has no landmark".to_string()
+        };
+        Some(Status::Uncertain {
+            goal_probability: p,
+            best_goal_probability: best,
+            steps,
+            reason: format!(
+                "parked at the goal {} steps, {steps} without the goal probability rising: {p:.3} now, at best {best:.3} < {} ({landmark}); the belief cannot get narrow enough here",
+                parked.steps, g.probability
+            ),
+        })
+    }
+
     /// The shortest-path baseline's decision.
     fn track_shortest_path(&mut self, x_hat: &[f64], now: f64) -> Option<Decision> {
         let dt = self.scenario.dt;
@@ -277,7 +389,8 @@ impl Controller {
     /// The paper's planner's decision at step `t`.
     fn plan(&mut self, t: usize, now: f64, x_hat: &[f64], k: usize) -> Result<Decision> {
         let sc = Arc::clone(&self.scenario);
-        let model = self.model.as_ref();
+        let model = Arc::clone(&self.model);
+        let model = model.as_ref();
         let nu = model.control_dim();
         let world = &sc.world;
         let dynamic = world.is_dynamic();
@@ -377,11 +490,21 @@ impl Controller {
         );
         let (control, hold) = match plan.status {
             PlanStatus::NoCollisionFreePlan => {
-                events.push("no collision-free plan: safe fallback, zero control".into());
                 self.planner.reset();
                 self.held_no_plan += 1;
                 self.check_stuck(now, x_hat);
-                (vec![0.0; nu], Some(Hold::NoCollisionFreePlan))
+                match escape(model, x_hat, sc.dt, &sc.robot.balls, obstacles, world) {
+                    Some((control, names)) => {
+                        events.push(format!(
+                            "no collision-free plan: the estimate is inside the barrier ellipse of {names}: escape manoeuvre, out of it"
+                        ));
+                        (control, None)
+                    }
+                    None => {
+                        events.push("no collision-free plan: safe fallback, zero control".into());
+                        (vec![0.0; nu], Some(Hold::NoCollisionFreePlan))
+                    }
+                }
             }
             _ => {
                 self.held_no_plan = 0;
@@ -419,7 +542,7 @@ impl Controller {
 impl Agent for Controller {
     fn act(&mut self, now: f64) -> Result<Decision> {
         let sc = Arc::clone(&self.scenario);
-        let model = self.model.as_ref();
+        let model = Arc::clone(&self.model);
         let t = step_index(now, sc.dt).unwrap_or(self.steps);
         let x_hat = self.estimate();
         check_finite("state estimate", t, &x_hat)?;
@@ -449,6 +572,7 @@ impl Agent for Controller {
         };
         events.append(&mut decision.events);
         decision.events = events;
+        self.last_blocked = matches!(decision.hold, Some(Hold::GoalBlocked { .. }));
         // An injected failure applies to this step's plan only.
         self.injected.planner_failure = None;
         self.appeared = false;
@@ -494,6 +618,7 @@ impl Agent for Controller {
             }
         }
         observed.report = report;
+        self.watch_goal_certainty();
         Ok(observed)
     }
 
@@ -543,6 +668,10 @@ impl Agent for Controller {
         self.belief.position_variance(self.model.as_ref())
     }
 
+    fn parked_at_goal(&self) -> Option<Status> {
+        self.uncertain.clone().or_else(|| self.uncertain_status())
+    }
+
     fn tracked_centres(&self) -> Vec<Option<[f64; 2]>> {
         self.tracker.centres()
     }
@@ -565,6 +694,9 @@ impl Agent for Controller {
         if let Some(obstacle) = self.goal_blocker(now) {
             return Status::Blocked { obstacle };
         }
+        if let Some(uncertain) = &self.uncertain {
+            return uncertain.clone();
+        }
         match &self.stuck {
             Some(reason) => Status::Unreachable {
                 reason: reason.clone(),
@@ -579,6 +711,80 @@ fn step_index(now: f64, dt: f64) -> Option<usize> {
     let k = (now / dt).round();
     (k.is_finite() && k >= 0.0 && (k * dt - now).abs() <= 1e-9 * dt.max(now.abs()))
         .then_some(k as usize)
+}
+
+/// The escape manoeuvre when no plan is collision-free because the estimate itself is inside
+/// obstacle ellipses (a wrong prior mode, an estimate error next to an obstacle): holding
+/// still there keeps a robot that is really in contact in contact. The position moves one
+/// step's reach (`v_max·dt`, 0.1 m for a model without a planar speed limit) along the sum
+/// of the unit outward normals `P(c_ball − c)` of every ellipse (at the current frame)
+/// holding a body ball, heading kept, saturated like every control. `None` when no ellipse
+/// holds the estimate (zero control is then the safe fallback). Returns the control and the
+/// obstacles' names.
+fn escape(
+    model: &dyn MotionModel,
+    x_hat: &[f64],
+    dt: f64,
+    balls: &[crate::planner::BodyBall],
+    obstacles: &[Vec<Vec<BarrierEllipse>>],
+    world: &crate::world::World,
+) -> Option<(Vec<f64>, String)> {
+    let p = nalgebra::Vector2::new(x_hat[0], x_hat[1]);
+    let heading = model.heading_index().map_or(0.0, |h| x_hat[h]);
+    let mut dir = nalgebra::Vector2::zeros();
+    let mut names: Vec<String> = Vec::new();
+    for (ball, frames) in balls.iter().zip(obstacles) {
+        let c = p + nalgebra::Rotation2::new(heading) * nalgebra::Vector2::new(ball.offset, 0.0);
+        for (i, e) in frames.first().into_iter().flatten().enumerate() {
+            if e.ellipse.value(&c) > 1.0 {
+                continue;
+            }
+            let n = e.ellipse.p * (c - e.ellipse.center);
+            let away = if n.norm() > 1e-12 {
+                n.normalize()
+            } else {
+                nalgebra::Vector2::new(1.0, 0.0)
+            };
+            dir += away;
+            if let Some(o) = world.obstacles.get(i) {
+                let name = format!("`{}`", o.polygon.name());
+                if !names.contains(&name) {
+                    names.push(name);
+                }
+            }
+        }
+    }
+    if names.is_empty() {
+        return None;
+    }
+    let dir = if dir.norm() > 1e-12 {
+        dir.normalize()
+    } else {
+        nalgebra::Vector2::new(1.0, 0.0)
+    };
+    let reach = model.max_planar_speed().map_or(0.1, |v| v * dt);
+    let mut target = x_hat.to_vec();
+    target[0] += reach * dir[0];
+    target[1] += reach * dir[1];
+    let mut control = vec![0.0; model.control_dim()];
+    model.control_toward(x_hat, &target, dt, &mut control);
+    super::scale_into(model.saturation(), &mut control);
+    Some((control, names.join(", ")))
+}
+
+/// The shortest horizon planned once arrival is overdue.
+pub const MIN_OVERDUE_HORIZON: usize = 2;
+
+/// Whether arrival is overdue at step `t`: the first plan promised the goal at step
+/// `planner.horizon`; a shrinking schedule is overdue once it sits at its floor
+/// (`horizon − t < min_horizon`), a receding one from step `horizon` on.
+pub fn arrival_overdue(planner: &crate::planner::PlannerSettings, t: usize) -> bool {
+    match planner.horizon_mode {
+        crate::planner::HorizonMode::Shrinking => {
+            planner.horizon.saturating_sub(t) < planner.min_horizon
+        }
+        crate::planner::HorizonMode::Receding => t >= planner.horizon,
+    }
 }
 
 /// Smallest horizon that can reach the goal from `x` under saturation (with 10% slack).

@@ -99,6 +99,19 @@ pub enum Status {
         /// The obstacle's name.
         obstacle: String,
     },
+    /// The estimate has stayed at the goal while the goal probability stopped rising below
+    /// the threshold: the belief cannot get narrow enough there (the goal is too far from
+    /// what the sensor reads), so waiting longer cannot pass the goal test.
+    Uncertain {
+        /// `P(b, r, x_g)` now.
+        goal_probability: f64,
+        /// The best goal probability reached while parked.
+        best_goal_probability: f64,
+        /// Consecutive steps parked at the goal without the goal probability rising.
+        steps: usize,
+        /// What the controller found, in words.
+        reason: String,
+    },
     /// No collision-free path to the goal exists from the estimate.
     Unreachable {
         /// Why.

@@ -48,7 +48,10 @@ mod first_plan;
 mod shortest;
 pub mod streams;
 
-pub use agent::{check_finite, Controller, PolicyKind, Variant, MAX_CONSECUTIVE_PLANNER_FAILURES};
+pub use agent::{
+    arrival_overdue, check_finite, Controller, PolicyKind, Variant, GOAL_PROGRESS,
+    MAX_CONSECUTIVE_PLANNER_FAILURES, MIN_OVERDUE_HORIZON, PARKED_PATIENCE,
+};
 pub use belief::{initial_particles, subsample, Belief, BeliefKind};
 pub use decision::{Decision, Hold, Observed, PlanSummary, Status};
 pub use first_plan::{first_plan, FirstPlanInput};
@@ -102,6 +105,13 @@ pub trait Agent {
     fn pictures(&mut self, max: usize) -> Vec<Vec<f64>> {
         let _ = max;
         Vec::new()
+    }
+
+    /// When the estimate is parked at the goal below the goal probability threshold: a
+    /// [`Status::Uncertain`] saying so (the loop names a run that uses up `max_steps` there
+    /// with it). Provided: none.
+    fn parked_at_goal(&self) -> Option<Status> {
+        None
     }
 
     /// Trace of the belief's position covariance (m²). Provided: NaN (unknown).

@@ -342,18 +342,19 @@ impl Comparison {
         t.push_str(&self.table());
         let _ = writeln!(
             t,
-            "\n| planner | stopped by goal probability | max steps | goal blocked | stuck | planner errors |\n|---|---|---|---|---|---|"
+            "\n| planner | stopped by goal probability | max steps | goal blocked | stuck | goal uncertain | planner errors |\n|---|---|---|---|---|---|---|"
         );
         for r in &self.planners {
             let s = &r.stop_reasons;
             let _ = writeln!(
                 t,
-                "| {} | {} | {} | {} | {} | {} |",
+                "| {} | {} | {} | {} | {} | {} | {} |",
                 r.planner,
                 s.goal_probability_reached,
                 s.max_steps,
                 s.goal_blocked,
                 s.stuck,
+                s.goal_uncertain,
                 s.planner_error
             );
         }

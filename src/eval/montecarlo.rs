@@ -275,6 +275,8 @@ pub struct StopCounts {
     pub goal_blocked: usize,
     /// Held still with no collision-free plan until `planner.max_held_steps`.
     pub stuck: usize,
+    /// Parked at the goal while the goal probability stopped rising below the threshold.
+    pub goal_uncertain: usize,
     /// Ended by a planner or filter failure.
     pub planner_error: usize,
 }
@@ -335,6 +337,7 @@ pub fn summarize(
             "max_steps" => stops.max_steps += 1,
             "goal_blocked" => stops.goal_blocked += 1,
             "stuck" => stops.stuck += 1,
+            "goal_uncertain" => stops.goal_uncertain += 1,
             _ => stops.planner_error += 1,
         }
     }
@@ -790,8 +793,13 @@ impl McSummary {
         let _ = writeln!(
             t,
             "\nStop reasons: {} goal probability reached, {} max steps, {} goal blocked, {} stuck, \
-             {} planner errors.\n",
-            s.goal_probability_reached, s.max_steps, s.goal_blocked, s.stuck, s.planner_error
+             {} goal uncertain, {} planner errors.\n",
+            s.goal_probability_reached,
+            s.max_steps,
+            s.goal_blocked,
+            s.stuck,
+            s.goal_uncertain,
+            s.planner_error
         );
         let tm = &self.timing;
         let _ = writeln!(

@@ -81,6 +81,16 @@ pub enum StopReason {
         /// What the controller found (e.g. no path in the free space from the estimate).
         reason: String,
     },
+    /// The estimate stayed parked at the goal while the goal probability stopped rising
+    /// below the threshold (`controller::Status::Uncertain`): the goal test cannot pass there.
+    GoalUncertain {
+        /// Consecutive steps parked without the goal probability rising.
+        steps: usize,
+        /// The best goal probability reached while parked.
+        best_goal_probability: f64,
+        /// What the controller found, in words.
+        reason: String,
+    },
     /// The planner failed; the message says why.
     PlannerError {
         /// The error.

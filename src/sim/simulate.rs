@@ -165,9 +165,25 @@ impl<'a, A: Agent> Simulation<'a, A> {
         if rec.goal_probability > sc.goal.probability {
             return (Some(rec), Some(StopReason::GoalProbabilityReached));
         }
-        if let Status::Unreachable { reason } = self.agent.status(now) {
-            let steps = self.tally.held_in_a_row;
-            return (Some(rec), Some(StopReason::Stuck { steps, reason }));
+        match self.agent.status(now) {
+            Status::Unreachable { reason } => {
+                let steps = self.tally.held_in_a_row;
+                return (Some(rec), Some(StopReason::Stuck { steps, reason }));
+            }
+            Status::Uncertain {
+                best_goal_probability,
+                steps,
+                reason,
+                ..
+            } => {
+                let stop = StopReason::GoalUncertain {
+                    steps,
+                    best_goal_probability,
+                    reason,
+                };
+                return (Some(rec), Some(stop));
+            }
+            _ => {}
         }
         if t >= sc.max_steps {
             return (Some(rec), Some(StopReason::MaxSteps));
@@ -273,6 +289,18 @@ impl<'a, A: Agent> Simulation<'a, A> {
         if stop == StopReason::MaxSteps {
             if let Status::Blocked { obstacle } = self.agent.status(self.t as f64 * sc.dt) {
                 stop = StopReason::GoalBlocked { obstacle };
+            } else if let Some(Status::Uncertain {
+                best_goal_probability,
+                steps,
+                reason,
+                ..
+            }) = self.agent.parked_at_goal()
+            {
+                stop = StopReason::GoalUncertain {
+                    steps,
+                    best_goal_probability,
+                    reason: format!("max_steps used up: {reason}"),
+                };
             }
         }
         let x = self.env.state();

@@ -153,6 +153,7 @@ fn stop_words(stop: &StopReason) -> String {
         StopReason::Stuck { steps, reason } => {
             format!("stuck: held still {steps} steps in a row; {reason}")
         }
+        StopReason::GoalUncertain { reason, .. } => format!("goal uncertain: {reason}"),
         StopReason::PlannerError { message } => format!("planner error: {message}"),
     }
 }

@@ -1,0 +1,105 @@
+//! Regression tests of the robustness suite (issue 13, `docs/robustness.md`): each failure
+//! class that a fix addresses, on a generated scenario that failed before the fix
+//! (`tests/data/robustness/`, written by `slap gen` and copied unchanged; run seed 1 as in
+//! `scripts/robustness.sh`).
+
+use slap::sim::{RunRecord, StopReason};
+use std::path::Path;
+
+fn run(file: &str) -> RunRecord {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data/robustness")
+        .join(file);
+    let sc = slap::scenario::load(&path).unwrap();
+    slap::scenario::check_free_path(&sc).unwrap();
+    slap::sim::run(&sc, 1).unwrap()
+}
+
+/// The longest run of consecutive steps in contact with an obstacle.
+fn longest_contact(run: &RunRecord) -> usize {
+    let (mut now, mut longest) = (0, 0);
+    for s in &run.steps {
+        now = if s.collision { now + 1 } else { 0 };
+        longest = longest.max(now);
+    }
+    longest
+}
+
+fn any_event(run: &RunRecord, text: &str) -> bool {
+    run.steps
+        .iter()
+        .any(|s| s.events.iter().any(|e| e.contains(text)))
+}
+
+/// "Never arrives": the shrinking horizon sat at its floor (`min_horizon` = 5) and every
+/// replan put most of the motion at the plan's end (the information term rewards staying
+/// near the landmarks), so the robot crept towards the goal and ended 0.38 m short of it at
+/// `max_steps`. Once arrival is overdue the horizon is cut to the shortest that reaches the
+/// goal: the robot arrives. It then parks there below the goal probability (goal radius
+/// 0.1 m, process noise 0.05): `max_steps` ends the run with a named verdict.
+#[test]
+fn an_overdue_arrival_is_not_postponed_and_max_steps_at_the_goal_is_named() {
+    let r = run("never-arrives.toml");
+    let s = &r.summary;
+    assert!(any_event(&r, "arrival overdue"), "{s:?}");
+    assert!(s.reached_goal, "{} m from the goal", s.distance_to_goal);
+    assert_eq!(s.collisions, 0);
+    match &s.stop_reason {
+        StopReason::GoalProbabilityReached => assert!(s.success),
+        StopReason::GoalUncertain { reason, .. } => {
+            assert!(
+                reason.starts_with("max_steps used up: parked at the goal"),
+                "{reason}"
+            );
+        }
+        other => panic!("{other:?}"),
+    }
+}
+
+/// "Parks below the goal probability": the goal is 4.5 m from the nearest landmark; the
+/// belief parked at the goal never gets narrow enough, and the run used up all 210 steps
+/// (goal probability 0.46 < 0.85). Now the run stops early with the named verdict
+/// `goal_uncertain`, saying how far the nearest landmark is.
+#[test]
+fn parking_at_the_goal_below_the_threshold_stops_with_a_named_verdict() {
+    let r = run("parks-far-from-landmarks.toml");
+    let s = &r.summary;
+    match &s.stop_reason {
+        StopReason::GoalUncertain {
+            steps,
+            best_goal_probability,
+            reason,
+        } => {
+            assert!(*best_goal_probability < 0.85, "{best_goal_probability}");
+            assert!(*steps >= 2 * 20, "{steps}");
+            assert!(reason.contains("nearest landmark"), "{reason}");
+        }
+        other => panic!("{other:?}: {s:?}"),
+    }
+    assert!(s.steps < 210, "{} steps", s.steps);
+    assert!(!s.success && s.collisions == 0);
+}
+
+/// "Wrong prior mode into an obstacle": the estimate sits on the heavier prior mode, the
+/// true robot on the other, across a wall; the plan drives the true robot into the wall,
+/// the estimate then lands inside the wall's ellipse, and every later step was "no
+/// collision-free plan → zero control": 24 steps in contact, then `stuck`. Now the robot
+/// escapes out of the ellipse and goes on (the first contact, before the belief knows, is
+/// still there: `docs/robustness.md` keeps it classified).
+#[test]
+fn an_estimate_inside_an_ellipse_escapes_instead_of_holding_in_contact() {
+    let r = run("wrong-mode-contact.toml");
+    let s = &r.summary;
+    assert!(any_event(&r, "escape manoeuvre"), "{s:?}");
+    assert!(
+        !matches!(s.stop_reason, StopReason::Stuck { .. }),
+        "{:?}",
+        s.stop_reason
+    );
+    let longest = longest_contact(&r);
+    assert!(
+        longest <= 8,
+        "{longest} consecutive steps in contact (24 before)"
+    );
+    assert!(s.reached_goal, "{} m from the goal", s.distance_to_goal);
+}
