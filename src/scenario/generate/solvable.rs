@@ -542,9 +542,9 @@ mod tests {
         );
         let open = judge(&boxed(Some(0.6), 0.1));
         assert!(open.solvable, "{open:?}");
-        // Through the gap: longer than the straight 4 m, shorter than around the box.
+        // Through the gap (it lies on the straight line): 4 m, shorter than around the box.
         let l = open.path_length.unwrap();
-        assert!((4.0..4.3).contains(&l), "{l}");
+        assert!((3.99..4.3).contains(&l), "{l}");
         let wide_body = judge(&boxed(Some(0.6), 0.32));
         assert!(!wide_body.path_exists, "{wide_body:?}");
     }
@@ -552,10 +552,10 @@ mod tests {
     #[test]
     fn time_and_information_are_needed() {
         let mut s = boxed(Some(0.6), 0.1);
-        s.max_steps = 30; // 3 s at 1 m/s for a 4.1 m path
+        s.max_steps = 30; // 3 s at 1 m/s for a 4 m path
         let late = judge(&s);
         assert!(late.path_exists && !late.within_max_steps && !late.solvable);
-        assert_eq!(late.steps_at_full_speed, Some(42));
+        assert_eq!(late.steps_at_full_speed, Some(40));
 
         let mut blind = ScenarioSpec::point_robot("blind", [0.0, 0.0], [2.0, 0.0]);
         blind.belief = BeliefSpec::gaussian(vec![0.0, 0.0], vec![0.3, 0.3], 500);
