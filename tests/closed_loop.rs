@@ -89,11 +89,18 @@ fn receding_horizon_also_reaches_the_goal() {
     sc.planner.info_weight = 1.0;
     let run = slap::sim::run(&sc, 2).unwrap();
     assert!(run.summary.success, "{:?}", run.summary);
+    // K = 40 until arrival is overdue (step 40), then at most 40 (the shortest horizon
+    // that reaches the goal, issue 13).
     assert!(run
         .steps
         .iter()
-        .filter_map(|s| s.plan.as_ref())
-        .all(|p| p.horizon == 40));
+        .enumerate()
+        .filter_map(|(t, s)| s.plan.as_ref().map(|p| (t, p)))
+        .all(|(t, p)| if t < 40 {
+            p.horizon == 40
+        } else {
+            p.horizon <= 40
+        }));
 }
 
 #[test]

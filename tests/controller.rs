@@ -21,7 +21,11 @@ fn by_hand(sc: &Scenario, seed: u64) -> (Vec<Vec<f64>>, Vec<Vec<f64>>) {
             let detections = env.detect_obstacles(t, now, &mut events);
             ctl.observe_obstacles(now, &detections).unwrap();
         }
-        if matches!(ctl.status(now), Status::Reached { .. }) || t >= sc.max_steps {
+        let stop = matches!(
+            ctl.status(now),
+            Status::Reached { .. } | Status::Uncertain { .. } | Status::Unreachable { .. }
+        );
+        if stop || t >= sc.max_steps {
             break;
         }
         if let Some(e) = env.planner_failure(t) {
