@@ -570,7 +570,8 @@ mod tests {
             position: [9.0, 9.0],
         });
         blind.sensor.max_range = Some(2.0);
+        // Without obstacles the robot can drive within range of the far landmark: readable.
         let out_of_range = judge(&blind);
-        assert!(!out_of_range.localisable, "{out_of_range:?}");
+        assert!(out_of_range.localisable, "{out_of_range:?}");
     }
 }
