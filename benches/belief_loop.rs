@@ -114,7 +114,7 @@ fn bench_closed_loop(c: &mut Criterion) {
         b.iter_batched(
             || {
                 let agent = Controller::new(&sc, sc.seed).expect("controller");
-                let mut s = Simulation::new(&sc, sc.seed, agent);
+                let mut s = Simulation::new(&sc, sc.seed, agent).unwrap();
                 s.step().expect("first step");
                 s
             },

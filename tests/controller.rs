@@ -11,7 +11,7 @@ use std::path::Path;
 /// The closed loop written out by hand: returns the true states and controls.
 fn by_hand(sc: &Scenario, seed: u64) -> (Vec<Vec<f64>>, Vec<Vec<f64>>) {
     let mut ctl = Controller::new(sc, seed).unwrap();
-    let mut env = Environment::new(sc, seed);
+    let mut env = Environment::new(sc, seed).unwrap();
     let (mut states, mut controls) = (vec![], vec![]);
     for t in 0.. {
         let now = t as f64 * sc.dt;

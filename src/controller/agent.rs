@@ -9,12 +9,19 @@ use super::Agent;
 use crate::belief::{inconsistency_chi2, UpdateOptions};
 use crate::geometry::Ellipse;
 use crate::model::{MotionModel, Sensor};
-use crate::planner::{candidate_paths, BarrierEllipse, PlanRequest, PlanStatus, Planner};
+use crate::planner::{
+    candidate_paths, disambiguation_waypoints, find_modes, BarrierEllipse, InitialPath, ModeAware,
+    PlanRequest, PlanStatus, Planner,
+};
 use crate::scenario::Scenario;
 use crate::world::{Measurement, Tracker};
 use crate::{Error, Result};
+use nalgebra::DMatrix;
 use rand_chacha::ChaCha8Rng;
 use std::sync::Arc;
+
+/// Disambiguation waypoints offered as candidates per plan ([`PolicyKind::ModeAware`]).
+const WAYPOINT_CANDIDATES: usize = 2;
 
 /// Consecutive steps whose plan failed numerically before the controller gives up.
 pub const MAX_CONSECUTIVE_PLANNER_FAILURES: usize = 5;
@@ -49,6 +56,10 @@ pub enum PolicyKind {
     /// Shortest visibility path and a lookahead tracking controller on the estimate
     /// (the `shortest-path` baseline).
     ShortestPath,
+    /// The paper's planner with the mode-aware information term on a multi-modal particle
+    /// belief ([`crate::planner::ModeAware`]: per-mode information and disambiguation, with
+    /// waypoint candidates); the paper's cost otherwise.
+    ModeAware,
 }
 
 /// A controller variant: the default is the paper's agent. The evaluation's baselines
@@ -191,36 +202,39 @@ impl Controller {
         &self.tracker
     }
 
-    /// The name of the first obstacle whose predicted barrier ellipse (for any body ball)
-    /// contains the goal position at time `time` (s). Map obstacles never do (validated).
+    /// The name of the first obstacle one of whose predicted barrier ellipses (for any body
+    /// ball) contains the goal position at time `time` (s). Map obstacles never do
+    /// (validated). Ellipse `j` of a ball's list belongs to obstacle `ellipse_owner[j]`.
     pub fn goal_blocker(&self, time: f64) -> Option<String> {
         let sc = &self.scenario;
         if !sc.world.is_dynamic() {
             return None;
         }
         let g = nalgebra::Vector2::new(sc.goal.state[0], sc.goal.state[1]);
+        let owner = &sc.ellipse_owner;
         sc.world.obstacles.iter().enumerate().find_map(|(i, o)| {
             let p = self.tracker.tracks.get(i)?.as_ref()?.predict(time);
             let c = o.polygon.centroid();
             self.rest
                 .iter()
-                .filter_map(|ball| ball.get(i))
-                .any(|e| e.moved(c, p.centre, p.angle).ellipse.value(&g) <= 1.0)
+                .flat_map(|ball| ball.iter().zip(owner))
+                .filter(|(_, &k)| k == i)
+                .any(|(e, _)| e.moved(c, p.centre, p.angle).ellipse.value(&g) <= 1.0)
                 .then(|| o.polygon.name().to_string())
         })
     }
 
     /// The ellipses the homotopy explorer plans around at time `now` (s) in a world whose
-    /// obstacles do not move but may appear: the map obstacles as written and the tracked
-    /// ones at their estimated pose.
+    /// obstacles do not move but may appear: the map obstacles' covers as written and the
+    /// tracked ones' at their estimated pose (ellipse `j` belongs to obstacle
+    /// `ellipse_owner[j]`).
     fn present_homotopy_ellipses(&self, now: f64) -> Vec<Ellipse> {
         let sc = &self.scenario;
-        sc.world
-            .obstacles
+        sc.homotopy_ellipses
             .iter()
-            .zip(&sc.homotopy_ellipses)
-            .enumerate()
-            .filter_map(|(i, (o, e))| {
+            .zip(&sc.ellipse_owner)
+            .filter_map(|(e, &i)| {
+                let o = sc.world.obstacles.get(i)?;
                 if o.is_map() {
                     return Some(*e);
                 }
@@ -387,6 +401,84 @@ impl Controller {
     }
 
     /// The paper's planner's decision at step `t`.
+    /// The mode-aware information term of the current belief and its within-mode second
+    /// moment, for the [`PolicyKind::ModeAware`] variant on a particle belief with at least
+    /// two modes (`belief.mode_radius` apart); `None` otherwise (the paper's cost).
+    fn mode_aware_term(&self, x_hat: &[f64]) -> Option<(ModeAware, DMatrix<f64>)> {
+        if self.variant.policy != PolicyKind::ModeAware {
+            return None;
+        }
+        let Belief::Particles { particles, .. } = &self.belief else {
+            return None;
+        };
+        let sc = &self.scenario;
+        let model = self.model.as_ref();
+        let modes = find_modes(particles, model, sc.belief.mode_radius);
+        if modes.modes.len() < 2 {
+            return None;
+        }
+        let lambda = sc.planner.info_weight;
+        let weight = if lambda > 0.0 {
+            sc.modes.disambiguation_weight / lambda
+        } else {
+            0.0
+        };
+        let term = ModeAware::new(self.sensor.clone(), &modes, x_hat, model, weight);
+        Some((term, modes.within))
+    }
+
+    /// Initial paths through the disambiguation waypoints ([`disambiguation_waypoints`]),
+    /// routed around the obstacles by the homotopy explorer (one class per leg), within the
+    /// reach of a `k`-step plan.
+    fn waypoint_paths(
+        &self,
+        term: &ModeAware,
+        x_hat: &[f64],
+        k: usize,
+        now: f64,
+    ) -> Vec<InitialPath> {
+        let sc = &self.scenario;
+        let goal = [sc.goal.state[0], sc.goal.state[1]];
+        let reach = self
+            .model
+            .max_planar_speed()
+            .map_or(f64::INFINITY, |v| v * sc.dt * k as f64);
+        let ellipses = if sc.world.is_dynamic() {
+            self.present_homotopy_ellipses(now)
+        } else {
+            sc.homotopy_ellipses.clone()
+        };
+        let leg = |a: [f64; 2], b: [f64; 2]| -> Option<Vec<[f64; 2]>> {
+            if ellipses.is_empty() {
+                return Some(vec![a, b]);
+            }
+            candidate_paths(a, b, &ellipses, 1)
+                .0
+                .into_iter()
+                .next()
+                .map(|p| p.points)
+        };
+        disambiguation_waypoints(
+            term,
+            x_hat,
+            goal,
+            sc.modes.waypoint_standoff,
+            0.9 * reach,
+            WAYPOINT_CANDIDATES,
+        )
+        .into_iter()
+        .filter_map(|w| {
+            let mut points = leg([x_hat[0], x_hat[1]], w)?;
+            let rest = leg(w, goal)?;
+            points.extend_from_slice(&rest[1..]);
+            Some(InitialPath {
+                points,
+                signature: None,
+            })
+        })
+        .collect()
+    }
+
     fn plan(&mut self, t: usize, now: f64, x_hat: &[f64], k: usize) -> Result<Decision> {
         let sc = Arc::clone(&self.scenario);
         let model = Arc::clone(&self.model);
@@ -398,8 +490,14 @@ impl Controller {
         let mut events = Vec::new();
         let s0 = self.belief.second_moment_about(x_hat, model);
         let frames_now = if dynamic {
-            self.tracker
-                .barrier_frames(&world.obstacles, &self.rest, now, k, sc.dt)
+            self.tracker.barrier_frames(
+                &world.obstacles,
+                &sc.ellipse_owner,
+                &self.rest,
+                now,
+                k,
+                sc.dt,
+            )
         } else {
             Vec::new()
         };
@@ -433,9 +531,20 @@ impl Controller {
         } else {
             vec![]
         };
+        let mut paths = paths;
+        let mode_aware = self.mode_aware_term(x_hat);
+        let (sensor, s0) = match mode_aware {
+            Some((term, within)) => {
+                if explore || t % sc.planner.homotopy_every.max(1) == 0 || self.last_failed {
+                    paths.extend(self.waypoint_paths(&term, x_hat, k, now));
+                }
+                (Arc::new(term) as Arc<dyn Sensor>, within)
+            }
+            None => (self.sensor.clone(), s0),
+        };
         let req = PlanRequest {
             model,
-            sensor: self.sensor.as_ref(),
+            sensor: sensor.as_ref(),
             dt: sc.dt,
             horizon: k,
             x_hat,
@@ -520,7 +629,7 @@ impl Controller {
             status: plan.status,
             trajectory: best.trajectory.clone(),
             cost: best.cost,
-            chosen: best.label.clone(),
+            chosen: best.label.to_string(),
             candidates: plan.candidates.len(),
             iterations: best.solve.inner_iterations,
             plan_time_ms: plan.plan_time_ms,
@@ -658,6 +767,10 @@ impl Agent for Controller {
         let g = &self.scenario.goal;
         self.belief
             .goal_probability([g.state[0], g.state[1]], g.radius)
+    }
+
+    fn probability_within(&self, xy: [f64; 2], radius: f64) -> f64 {
+        self.belief.goal_probability(xy, radius)
     }
 
     fn pictures(&mut self, max: usize) -> Vec<Vec<f64>> {

@@ -98,6 +98,14 @@ pub trait Agent {
     /// `P(b, r, x_g)`.
     fn goal_probability(&self) -> f64;
 
+    /// The belief's mass within `radius` (m) of the position `xy` (m), `P(‖p − xy‖ ≤ r)`: the
+    /// evaluation asks it for the true position (the weight of the true mode, from which
+    /// the disambiguation time follows). Provided: NaN (unknown).
+    fn probability_within(&self, xy: [f64; 2], radius: f64) -> f64 {
+        let _ = (xy, radius);
+        f64::NAN
+    }
+
     /// Where the mission stands at time `now` (s), from the belief alone.
     fn status(&self, now: f64) -> Status;
 

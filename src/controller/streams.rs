@@ -10,6 +10,7 @@
 //! | 3 `STREAM_FILTER` | the particle filter (prediction noise, resampling) | controller |
 //! | 4 `STREAM_TRACKER` | obstacle detections | environment |
 //! | 5 `STREAM_FAULTS` | injected faults (outlier readings) | environment |
+//! | 6 `STREAM_START` | the true start drawn from the prior (`robot.start_from_prior`) | environment |
 //! | 100 `STREAM_GAUSSIAN_PICTURE` | pictures of a Gaussian belief | controller |
 
 use rand::SeedableRng;
@@ -27,6 +28,8 @@ pub const STREAM_FILTER: u64 = 3;
 pub const STREAM_TRACKER: u64 = 4;
 /// Injected faults.
 pub const STREAM_FAULTS: u64 = 5;
+/// The true start drawn from the prior (`robot.start_from_prior`).
+pub const STREAM_START: u64 = 6;
 /// Pictures of a Gaussian belief (the run record's `particles`); far from the others and
 /// used for pictures only, so it changes nothing else in the run.
 pub const STREAM_GAUSSIAN_PICTURE: u64 = 100;

@@ -33,6 +33,10 @@ pub enum PlannerChoice {
     /// The scenario's planner on a single-Gaussian belief updated by an EKF
     /// ([`crate::belief::GaussianBelief`]).
     Gaussian,
+    /// The scenario's planner with the mode-aware information term
+    /// ([`crate::planner::ModeAware`], `[modes]`); the paper's cost when the belief has one
+    /// mode.
+    ModeAware,
 }
 
 impl PlannerChoice {
@@ -45,15 +49,25 @@ impl PlannerChoice {
         sc
     }
 
-    /// Every planner, in the order of `slap compare`'s default list.
+    /// `slap compare`'s default list: the paper's planner and its three baselines.
     pub const ALL: [PlannerChoice; 4] =
         [Self::Slap, Self::NoInfo, Self::ShortestPath, Self::Gaussian];
+
+    /// Every planner, the extensions included (what `--planner` accepts).
+    pub const KNOWN: [PlannerChoice; 5] = [
+        Self::Slap,
+        Self::NoInfo,
+        Self::ShortestPath,
+        Self::Gaussian,
+        Self::ModeAware,
+    ];
 
     /// The closed-loop variant (controller, belief) this planner runs.
     pub fn variant(self) -> Variant {
         Variant {
             policy: match self {
                 Self::ShortestPath => PolicyKind::ShortestPath,
+                Self::ModeAware => PolicyKind::ModeAware,
                 _ => PolicyKind::Planner,
             },
             belief: match self {
@@ -64,13 +78,14 @@ impl PlannerChoice {
     }
 
     /// The name used on the command line and in records (`slap`, `no-info`,
-    /// `shortest-path`, `gaussian`).
+    /// `shortest-path`, `gaussian`, `mode-aware`).
     pub fn name(self) -> &'static str {
         match self {
             Self::Slap => "slap",
             Self::NoInfo => "no-info",
             Self::ShortestPath => "shortest-path",
             Self::Gaussian => "gaussian",
+            Self::ModeAware => "mode-aware",
         }
     }
 }
@@ -84,11 +99,14 @@ impl std::fmt::Display for PlannerChoice {
 impl std::str::FromStr for PlannerChoice {
     type Err = String;
     fn from_str(s: &str) -> std::result::Result<Self, String> {
-        Self::ALL
+        Self::KNOWN
             .into_iter()
             .find(|p| p.name() == s)
             .ok_or_else(|| {
-                format!("unknown planner `{s}` (expected slap, no-info, shortest-path or gaussian)")
+                format!(
+                    "unknown planner `{s}` (expected slap, no-info, shortest-path, gaussian or \
+                     mode-aware)"
+                )
             })
     }
 }
@@ -195,6 +213,17 @@ pub struct RunOutcome {
     pub path_length: Option<f64>,
     /// `Σ u_tᵀ V u_t` of the applied controls.
     pub effort: Option<f64>,
+    /// First step at which the true mode held 95% of the belief (absent in records written
+    /// before it was recorded, and when it never did).
+    #[serde(default)]
+    pub disambiguation_step: Option<usize>,
+}
+
+impl RunOutcome {
+    /// Success without any collision: the success the comparison tables count.
+    pub fn collision_free_success(&self) -> bool {
+        self.success && self.collisions == 0
+    }
 }
 
 /// One line of `runs.jsonl`: one finished run.
@@ -296,6 +325,12 @@ pub struct McSummary {
     pub success_rate: Proportion,
     /// Fraction of runs with at least one collision (Wilson 95% interval).
     pub collision_rate: Proportion,
+    /// Fraction of runs with `success` and no collision (Wilson 95% interval).
+    pub collision_free_success_rate: Proportion,
+    /// Fraction of runs whose true mode reached 95% of the belief (Wilson 95% interval).
+    pub disambiguated: Proportion,
+    /// The step at which it did, over the runs that disambiguated.
+    pub disambiguation_step: MeanStats,
     /// Why the runs stopped.
     pub stop_reasons: StopCounts,
     /// Estimation error `‖p_true − p̂‖` at the end (m).
@@ -351,6 +386,15 @@ pub fn summarize(
         runs_missing: experiment.runs_requested.saturating_sub(lines.len()),
         success_rate: Proportion::of(outcomes.iter().map(|o| o.success)),
         collision_rate: Proportion::of(outcomes.iter().map(|o| o.collisions > 0)),
+        collision_free_success_rate: Proportion::of(
+            outcomes.iter().map(RunOutcome::collision_free_success),
+        ),
+        disambiguated: Proportion::of(outcomes.iter().map(|o| o.disambiguation_step.is_some())),
+        disambiguation_step: MeanStats::of(
+            outcomes
+                .iter()
+                .filter_map(|o| o.disambiguation_step.map(|s| Some(s as f64))),
+        ),
         stop_reasons: stops,
         estimation_error: MeanStats::of(outcomes.iter().map(|o| o.estimation_error)),
         distance_to_goal: MeanStats::of(outcomes.iter().map(|o| o.distance_to_goal)),
@@ -390,7 +434,7 @@ impl RunStream {
     /// Starts `path` with `prefix` (whole lines of earlier runs; empty for a fresh Monte
     /// Carlo), written to a temporary name and renamed, then opens it for appending.
     fn create(path: PathBuf, prefix: &str) -> Result<Self> {
-        crate::output::write_atomic(&path, prefix.as_bytes())?;
+        crate::files::write_atomic(&path, prefix.as_bytes())?;
         let file = std::fs::OpenOptions::new()
             .append(true)
             .open(&path)
@@ -757,6 +801,8 @@ impl McSummary {
         for (name, p) in [
             ("success", &self.success_rate),
             ("collision", &self.collision_rate),
+            ("collision-free success", &self.collision_free_success_rate),
+            ("disambiguated", &self.disambiguated),
         ] {
             let _ = writeln!(
                 t,
@@ -776,6 +822,7 @@ impl McSummary {
             ("path length [m]", &self.path_length, 3),
             ("effort", &self.effort, 3),
             ("steps", &self.steps, 1),
+            ("disambiguation step", &self.disambiguation_step, 1),
         ] {
             let _ = writeln!(
                 t,
@@ -858,7 +905,7 @@ mod tests {
 
     #[test]
     fn planner_names_round_trip() {
-        for p in PlannerChoice::ALL {
+        for p in PlannerChoice::KNOWN {
             assert_eq!(p.name().parse::<PlannerChoice>(), Ok(p));
             assert_eq!(
                 serde_json::to_string(&p).unwrap(),

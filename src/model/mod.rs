@@ -14,12 +14,35 @@
 
 pub mod check;
 mod holonomic;
+mod landmarks;
 mod mecanum;
 mod range_bearing;
+mod visibility;
 
 pub use holonomic::Holonomic2d;
+pub use landmarks::{Association, LandmarkSensor, ReadingKind, MAX_LANDMARK_SENSOR_STATE};
 pub use mecanum::{Mecanum, MecanumGeometry};
 pub use range_bearing::{InfoAggregation, Landmark, NoiseGrowth, RangeBearing};
+pub use visibility::Visibility;
+
+/// The true body of a robot, used to judge collisions (the scenario's `robot.radius` or the
+/// mecanum base's `footprint`; the planner's barrier uses the covering balls instead).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum Footprint {
+    /// A disc at the position (radius 0: a point).
+    Disc {
+        /// Radius (m).
+        radius: f64,
+    },
+    /// A rectangle centred at the position, long side along the heading.
+    Rectangle {
+        /// Length along the heading (m).
+        length: f64,
+        /// Width (m).
+        width: f64,
+    },
+}
 
 use nalgebra::DMatrix;
 
@@ -95,6 +118,31 @@ pub trait MotionModel: Send + Sync {
     /// An upper bound on the planar speed `‖ṗ‖` (m/s) under saturation, used to reject an
     /// unreachable goal before solving. `None` when the model cannot bound it.
     fn max_planar_speed(&self) -> Option<f64>;
+    /// Adds the costate-weighted second derivatives of the step, `Σ_i λ_i ∇²f_i(x, u)`, into
+    /// `hxx` (`n_x × n_x`), `hux` (`n_u × n_x`, rows `u`) and `huu` (`n_u × n_u`), row-major:
+    /// the part of the Lagrangian's Hessian that a Gauss–Newton step drops, used by the
+    /// planner's Newton method (`docs/solver.md`).
+    ///
+    /// Provided: central differences of [`MotionModel::jacobians`] (step `1e-6·max(1, |·|)`),
+    /// symmetrised; exact for a model affine in `(x, u)`. Override it with the analytic
+    /// derivatives where they are cheap, and [`MotionModel::is_affine`] for a linear model.
+    #[allow(clippy::too_many_arguments)]
+    fn add_curvature(
+        &self,
+        x: &[f64],
+        u: &[f64],
+        dt: f64,
+        lam: &[f64],
+        hxx: &mut [f64],
+        hux: &mut [f64],
+        huu: &mut [f64],
+    ) {
+        curvature_by_differences(self, x, u, dt, lam, hxx, hux, huu);
+    }
+    /// Whether `f` is affine in `(x, u)`, so [`MotionModel::add_curvature`] adds nothing.
+    fn is_affine(&self) -> bool {
+        false
+    }
     /// Index of the heading component, if the state has one (angles are wrapped there).
     fn heading_index(&self) -> Option<usize> {
         None
@@ -195,20 +243,82 @@ pub trait Sensor: Send + Sync {
         mask: &[bool],
         scratch: &mut [f64],
     ) -> (f64, f64) {
-        let m = self.dim_z();
-        let (zhat, rest) = scratch.split_at_mut(m);
-        let (std, rest) = rest.split_at_mut(m);
-        let res = &mut rest[..m];
-        self.observe(x, zhat);
-        self.noise_std(x, std);
-        self.residual(z, zhat, res);
-        let (mut chi2, mut log_norm) = (0.0, 0.0);
-        for k in (0..m).filter(|&k| mask[k]) {
-            let e = res[k] / std[k];
-            chi2 += e * e;
-            log_norm += std[k].ln() + HALF_LN_2PI;
-        }
-        (chi2, log_norm)
+        gaussian_likelihood_terms(self, x, z, mask, scratch)
+    }
+
+    /// The log-likelihood `ln p(z | x)` of the readings `z` with `mask[k] = true` at the state
+    /// `x`, for the particle filter (called once per particle and reading), with an outlier
+    /// probability `ε = outlier_probability` in `[0, 1)`.
+    ///
+    /// Provided for readings whose slots are labelled (slot `k` is always the same quantity,
+    /// independent Gaussian noise `σ_k(x)`):
+    ///
+    /// * `ε = 0`: from [`Sensor::likelihood_terms`], `ln p = −½χ² − Σ_k (ln σ_k + ½ ln 2π)`;
+    /// * `ε > 0`: each reading is an inlier with probability `1 − ε` or garbage
+    ///   ("Gaussian + uniform", Thrun, Burgard and Fox, *Probabilistic Robotics*, §6.3):
+    ///   `p(z_k | x) = (1 − ε) N(r_k; 0, σ_k²) + ε/(2 W σ_k)`, `W =` [`OUTLIER_HALF_WIDTH`],
+    ///   summed in log space; `inliers` counts the readings whose Gaussian term beats that
+    ///   floor.
+    ///
+    /// A sensor whose readings carry no label (the slot does not say which landmark a
+    /// reading came from) overrides it with the likelihood marginalised over the data
+    /// association ([`LandmarkSensor`] with [`Association::Unlabelled`]). `scratch` holds at
+    /// least `3·dim_z` numbers.
+    fn log_likelihood(
+        &self,
+        x: &[f64],
+        z: &[f64],
+        mask: &[bool],
+        outlier_probability: f64,
+        scratch: &mut [f64],
+    ) -> LikelihoodTerms {
+        labelled_log_likelihood(self, x, z, mask, outlier_probability, scratch)
+    }
+
+    /// Draws a simulated reading at the true state `x` into `z` and which readings exist into
+    /// `mask` (`dim_z` entries each), from `rng`.
+    ///
+    /// Provided: `z = h(x) + v`, `v ~ N(0, diag σ²(x))` ([`Sensor::observe`],
+    /// [`Sensor::noise_std`]), one standard-normal draw per slot in slot order (visible or
+    /// not, so the stream does not depend on visibility), angular components wrapped by
+    /// [`Sensor::residual`]`(z, 0)`; `mask` from [`Sensor::visible`]. A sensor whose readings
+    /// carry no label overrides it to put its readings in slots that say nothing about which
+    /// landmark gave them.
+    fn simulate(&self, x: &[f64], rng: &mut dyn rand::Rng, z: &mut [f64], mask: &mut [bool]) {
+        gaussian_simulate(self, x, rng, z, mask)
+    }
+
+    /// Data association for a filter that needs labelled readings (the EKF): the readings `z`
+    /// (`mask`) rewritten into landmark order, given the Gaussian belief `N(x, cov)`, or
+    /// `None` when the readings are labelled already (provided: `None`).
+    /// [`Association::Unlabelled`] sensors assign each reading to its nearest landmark in
+    /// the Mahalanobis sense (docs/belief.md).
+    fn associate(
+        &self,
+        x: &[f64],
+        cov: &DMatrix<f64>,
+        z: &[f64],
+        mask: &[bool],
+    ) -> Option<(Vec<f64>, Vec<bool>)> {
+        let _ = (x, cov, z, mask);
+        None
+    }
+
+    /// How differently the readings at the states `a` and `b` look: a smooth discrepancy
+    /// `Δ(a, b) ≥ 0` (0 when a robot at `a` and one at `b` would read alike), with its exact
+    /// gradients added into `grad_a` and `grad_b`; the mode-aware planner's disambiguation
+    /// term (`crate::planner::ModeAware`). Provided: `None` (not defined, the term is off).
+    /// The landmark sensors define it as half the squared maximum mean discrepancy of the
+    /// predicted reading sets (docs/belief.md, "Reading discrepancy").
+    fn reading_discrepancy(
+        &self,
+        a: &[f64],
+        b: &[f64],
+        grad_a: Option<&mut [f64]>,
+        grad_b: Option<&mut [f64]>,
+    ) -> Option<f64> {
+        let _ = (a, b, grad_a, grad_b);
+        None
     }
 
     /// Information cost `tr(W(x) S)` at the MAP state `x` for the deviation second moment
@@ -244,6 +354,126 @@ pub trait Sensor: Send + Sync {
             }
         }
     }
+}
+
+/// The provided [`Sensor::likelihood_terms`]: labelled Gaussian readings.
+pub(crate) fn gaussian_likelihood_terms<S: Sensor + ?Sized>(
+    s: &S,
+    x: &[f64],
+    z: &[f64],
+    mask: &[bool],
+    scratch: &mut [f64],
+) -> (f64, f64) {
+    let m = s.dim_z();
+    let (zhat, rest) = scratch.split_at_mut(m);
+    let (std, rest) = rest.split_at_mut(m);
+    let res = &mut rest[..m];
+    s.observe(x, zhat);
+    s.noise_std(x, std);
+    s.residual(z, zhat, res);
+    let (mut chi2, mut log_norm) = (0.0, 0.0);
+    for k in (0..m).filter(|&k| mask[k]) {
+        let e = res[k] / std[k];
+        chi2 += e * e;
+        log_norm += std[k].ln() + HALF_LN_2PI;
+    }
+    (chi2, log_norm)
+}
+
+/// The provided [`Sensor::log_likelihood`]: labelled readings, Gaussian or Gaussian + uniform.
+pub(crate) fn labelled_log_likelihood<S: Sensor + ?Sized>(
+    s: &S,
+    x: &[f64],
+    z: &[f64],
+    mask: &[bool],
+    outlier_probability: f64,
+    scratch: &mut [f64],
+) -> LikelihoodTerms {
+    let eps = outlier_probability;
+    if eps == 0.0 {
+        let (chi2, log_norm) = s.likelihood_terms(x, z, mask, scratch);
+        return LikelihoodTerms {
+            log_likelihood: -0.5 * chi2 - log_norm,
+            chi2,
+            inliers: 0,
+        };
+    }
+    let m = s.dim_z();
+    let (zhat, rest) = scratch.split_at_mut(m);
+    let (std, rest) = rest.split_at_mut(m);
+    let res = &mut rest[..m];
+    s.observe(x, zhat);
+    s.noise_std(x, std);
+    s.residual(z, zhat, res);
+    let (ln_in, ln_floor) = ((1.0 - eps).ln(), (eps / (2.0 * OUTLIER_HALF_WIDTH)).ln());
+    let (mut chi2, mut robust, mut inliers) = (0.0, 0.0, 0);
+    for k in (0..m).filter(|&k| mask[k]) {
+        let e = res[k] / std[k];
+        chi2 += e * e;
+        let gauss = ln_in - 0.5 * e * e - HALF_LN_2PI;
+        if gauss > ln_floor {
+            inliers += 1;
+        }
+        robust += ln_add_exp(gauss, ln_floor) - std[k].ln();
+    }
+    LikelihoodTerms {
+        log_likelihood: robust,
+        chi2,
+        inliers,
+    }
+}
+
+/// The provided [`Sensor::simulate`]: labelled readings with Gaussian noise.
+pub(crate) fn gaussian_simulate<S: Sensor + ?Sized>(
+    s: &S,
+    x: &[f64],
+    rng: &mut dyn rand::Rng,
+    z: &mut [f64],
+    mask: &mut [bool],
+) {
+    let nz = s.dim_z();
+    let mut noisy = vec![0.0; nz];
+    s.observe(x, &mut noisy);
+    let mut std = vec![0.0; nz];
+    s.noise_std(x, &mut std);
+    mask.iter_mut().for_each(|m| *m = true);
+    s.visible(x, mask);
+    for (v, sd) in noisy.iter_mut().zip(&std) {
+        let e: f64 = rand_distr::Distribution::sample(&rand_distr::StandardNormal, rng);
+        *v += sd * e;
+    }
+    let zero = vec![0.0; nz];
+    s.residual(&noisy, &zero, z);
+}
+
+/// What [`Sensor::log_likelihood`] gives the particle filter for one particle.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LikelihoodTerms {
+    /// `ln p(z | x)` over the visible readings; `−∞` for a zero likelihood. NaN or `+∞` (a
+    /// broken sensor) is an error for the filter.
+    pub log_likelihood: f64,
+    /// `χ²` of the visible readings under their best explanation (labelled readings:
+    /// `Σ_k (r_k/σ_k)²`; unlabelled: each reading's smallest `χ²` over the landmarks), for
+    /// the depletion and injection tests.
+    pub chi2: f64,
+    /// With an outlier probability `ε > 0`: readings whose inlier term beats the outlier
+    /// floor (0 when `ε = 0`).
+    pub inliers: usize,
+}
+
+/// Half-width (in standard deviations) of the uniform outlier component of the robust
+/// likelihood ([`Sensor::log_likelihood`] with `ε > 0`): its density is
+/// `1/(2·OUTLIER_HALF_WIDTH·σ_k)`.
+pub const OUTLIER_HALF_WIDTH: f64 = 10.0;
+
+/// `ln(eᵃ + eᵇ)`, stable (the maximum is factored out), as `belief::log_sum_exp(&[a, b])`
+/// computes it, bit for bit.
+pub(crate) fn ln_add_exp(a: f64, b: f64) -> f64 {
+    let m = f64::NEG_INFINITY.max(a).max(b);
+    if m == f64::NEG_INFINITY {
+        return m;
+    }
+    m + (0.0 + (a - m).exp() + (b - m).exp()).ln()
 }
 
 /// The readings of one sensor update, in the sensor's layout: `z` has
@@ -297,6 +527,79 @@ pub fn wrap_angle(a: f64) -> f64 {
         r += 2.0 * PI;
     }
     r
+}
+
+/// `Σ_i λ_i ∇²f_i` by central differences of the Jacobians (the provided
+/// [`MotionModel::add_curvature`]): column `k` of each block is the difference of `λᵀA` or
+/// `λᵀB` along `x_k` or `u_k`; the diagonal blocks are symmetrised.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn curvature_by_differences<M: MotionModel + ?Sized>(
+    m: &M,
+    x: &[f64],
+    u: &[f64],
+    dt: f64,
+    lam: &[f64],
+    hxx: &mut [f64],
+    hux: &mut [f64],
+    huu: &mut [f64],
+) {
+    let (nx, nu) = (m.state_dim(), m.control_dim());
+    let (mut ap, mut bp) = (DMatrix::zeros(nx, nx), DMatrix::zeros(nx, nu));
+    let (mut am, mut bm) = (DMatrix::zeros(nx, nx), DMatrix::zeros(nx, nu));
+    let (mut dxx, mut dux, mut duu) = (vec![0.0; nx * nx], vec![0.0; nu * nx], vec![0.0; nu * nu]);
+    for k in 0..nx + nu {
+        let (mut xp, mut xm, mut up, mut um) = (x.to_vec(), x.to_vec(), u.to_vec(), u.to_vec());
+        let h = if k < nx {
+            let h = 1e-6 * x[k].abs().max(1.0);
+            xp[k] += h;
+            xm[k] -= h;
+            h
+        } else {
+            let h = 1e-6 * u[k - nx].abs().max(1.0);
+            up[k - nx] += h;
+            um[k - nx] -= h;
+            h
+        };
+        m.jacobians(&xp, &up, dt, &mut ap, &mut bp);
+        m.jacobians(&xm, &um, dt, &mut am, &mut bm);
+        let da = |j: usize| {
+            (0..nx)
+                .map(|i| lam[i] * (ap[(i, j)] - am[(i, j)]))
+                .sum::<f64>()
+                / (2.0 * h)
+        };
+        let db = |j: usize| {
+            (0..nx)
+                .map(|i| lam[i] * (bp[(i, j)] - bm[(i, j)]))
+                .sum::<f64>()
+                / (2.0 * h)
+        };
+        if k < nx {
+            for j in 0..nx {
+                dxx[j * nx + k] = da(j);
+            }
+            for j in 0..nu {
+                dux[j * nx + k] = db(j);
+            }
+        } else {
+            for j in 0..nu {
+                duu[j * nu + (k - nx)] = db(j);
+            }
+        }
+    }
+    for i in 0..nx {
+        for j in 0..nx {
+            hxx[i * nx + j] += 0.5 * (dxx[i * nx + j] + dxx[j * nx + i]);
+        }
+    }
+    for (h, d) in hux.iter_mut().zip(&dux) {
+        *h += d;
+    }
+    for i in 0..nu {
+        for j in 0..nu {
+            huu[i * nu + j] += 0.5 * (duu[i * nu + j] + duu[j * nu + i]);
+        }
+    }
 }
 
 #[cfg(test)]

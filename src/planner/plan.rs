@@ -3,13 +3,17 @@
 //! hysteresis against switching class), and keep the solution as the next warm start.
 
 use super::barrier::BarrierEllipse;
-use super::problem::{evaluate, BodyBall, CostBreakdown, Problem, Workspace};
-use super::settings::PlannerSettings;
-use super::solver::{solve, SolveReport, SolveStatus, SolverCache};
+use super::candidate::{controls_along_path, select, Candidate, CandidateLabel, InitialPath};
+use super::index::ObstacleIndex;
+use super::obstacles::Obstacles;
+use super::problem::{evaluate, terminal_from_last_rollout, BodyBall, Problem, Workspace};
+use super::settings::{PlannerSettings, SolverSettings};
+use super::solver::{solver_for, SolveReport, Solver, Start};
+use super::status::PlanStatus;
 use crate::model::{MotionModel, Sensor};
 use crate::{Error, Result};
 use nalgebra::DMatrix;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 /// What the policy is given at one control step.
 pub struct PlanRequest<'a> {
@@ -36,93 +40,48 @@ pub struct PlanRequest<'a> {
     pub paths: &'a [InitialPath],
 }
 
-/// An initial path for one candidate.
-#[derive(Debug, Clone, PartialEq)]
-pub struct InitialPath {
-    /// Polyline (m), first point at the estimate, last at the goal.
-    pub points: Vec<[f64; 2]>,
-    /// Homotopy invariant of the path (per-obstacle winding angles), if known.
-    pub signature: Option<Vec<f64>>,
-}
-
-/// Initial paths in up to `classes` distinct homotopy classes from `start` to `goal` around
-/// `ellipses` (SPEC §3), shortest first. With no ellipses, the straight line. When the
-/// explorer cannot run (the start or goal lies inside an ellipse, or no path exists) the
-/// result is empty and the reason is returned, so the caller falls back to its warm start
-/// or the straight line and records why.
-pub fn candidate_paths(
-    start: [f64; 2],
-    goal: [f64; 2],
-    ellipses: &[crate::geometry::Ellipse],
-    classes: usize,
-) -> (Vec<InitialPath>, Option<String>) {
-    if ellipses.is_empty() {
-        return (vec![], None);
+impl<'a> PlanRequest<'a> {
+    /// The planning problem of one candidate (the one constructor of [`Problem`]): this
+    /// request's model, sensor, estimate, goal, body and obstacle frames (borrowed, shared by
+    /// every candidate of a plan) with their spatial `index` if given (built from these frames
+    /// and `settings.barrier`, [`ObstacleIndex::new`]; without one every segment's barrier sums
+    /// over every ellipse), the weights and barrier constants of `settings`, and `S_1..S_K`
+    /// propagated along the candidate's `nominal` controls (its initial guess; the paper's
+    /// ensemble of deviations).
+    ///
+    /// # Errors
+    /// [`Error::InvalidInput`] on inconsistent sizes or non-finite numbers (or an index built for
+    /// other frames), [`Error::GoalUnreachable`] when the goal is farther than `K·dt·v_max`.
+    pub fn problem<'p>(
+        &self,
+        settings: &'p PlannerSettings,
+        index: Option<&'p ObstacleIndex>,
+        nominal: &[f64],
+    ) -> Result<Problem<'p>>
+    where
+        'a: 'p,
+    {
+        let moments = Problem::propagate_moments(self.model, self.x_hat, self.s0, nominal, self.dt);
+        let problem = Problem {
+            model: self.model,
+            sensor: self.sensor,
+            dt: self.dt,
+            horizon: self.horizon,
+            x0: self.x_hat,
+            goal: self.goal,
+            info_weight: settings.info_weight,
+            effort_weight: &settings.effort_weight,
+            moments,
+            balls: self.balls,
+            obstacles: match index {
+                Some(idx) => Obstacles::indexed(self.obstacles, idx),
+                None => Obstacles::new(self.obstacles),
+            },
+            barrier: settings.barrier,
+        };
+        problem.validate()?;
+        Ok(problem)
     }
-    let settings = super::homotopy::HomotopySettings {
-        classes: classes.max(1),
-        ..Default::default()
-    };
-    match super::homotopy::explore(start, goal, ellipses, &settings) {
-        Ok(paths) => (
-            paths
-                .into_iter()
-                .map(|p| InitialPath {
-                    points: p.points,
-                    signature: Some(p.signature),
-                })
-                .collect(),
-            None,
-        ),
-        Err(e) => (vec![], Some(format!("homotopy explorer: {e}"))),
-    }
-}
-
-/// Outcome of a plan.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum PlanStatus {
-    /// Converged, goal reached, collision-free.
-    Converged,
-    /// The optimiser stopped at its iteration limit; the plan reaches the goal and is
-    /// collision-free but may not be optimal.
-    IterationLimit,
-    /// The optimiser stopped at its time limit (as above otherwise).
-    TimeLimit,
-    /// The optimiser stopped making progress (as above otherwise).
-    Stalled,
-    /// The optimiser found no acceptable step, yet the plan reaches the goal and is
-    /// collision-free (as above otherwise).
-    NoAcceptableStep,
-    /// Every candidate's optimised plan enters an obstacle ellipse.
-    NoCollisionFreePlan,
-    /// The best plan misses the goal by more than the goal tolerance.
-    GoalNotReached,
-}
-
-/// One optimised candidate.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
-pub struct Candidate {
-    /// `"warm_start"`, `"straight"` or `"class_<i>"`.
-    pub label: String,
-    /// Homotopy invariant of the initial path, if known.
-    pub signature: Option<Vec<f64>>,
-    /// Initial controls (`K` rows).
-    pub initial_controls: Vec<Vec<f64>>,
-    /// Initial MAP trajectory (`K + 1` rows).
-    pub initial_trajectory: Vec<Vec<f64>>,
-    /// Cost of the initial guess.
-    pub initial_cost: CostBreakdown,
-    /// Optimised controls.
-    pub controls: Vec<Vec<f64>>,
-    /// Optimised MAP trajectory.
-    pub trajectory: Vec<Vec<f64>>,
-    /// Optimised cost.
-    pub cost: CostBreakdown,
-    /// Solver report.
-    pub solve: SolveReport,
-    /// Whether the optimised plan enters an obstacle ellipse (dense check).
-    pub enters_obstacle: bool,
 }
 
 /// A plan: the winning candidate and all candidates.
@@ -139,8 +98,15 @@ pub struct Plan {
     pub moments: Vec<DMatrix<f64>>,
     /// Wall-clock time of the whole plan (ms).
     pub plan_time_ms: f64,
-    /// Candidates ruled out by a numerical failure of their solve, with the reason.
+    /// Candidates ruled out by a numerical failure of their solve, or not optimised because
+    /// the time budget was spent, with the reason.
     pub failures: Vec<String>,
+    /// The plan's time budget (ms): from its start to its deadline; `None` without one.
+    pub time_budget_ms: Option<f64>,
+    /// How far past its deadline the plan returned (ms; 0 when on time or without a deadline).
+    /// The planner stops solving ahead of the deadline by a reserve for the work after a
+    /// solve, so a positive value is scheduling jitter or a reserve estimate that was short.
+    pub budget_overrun_ms: f64,
 }
 
 impl Plan {
@@ -154,117 +120,51 @@ impl Plan {
     }
 }
 
-/// An initial guess: label, controls, class signature, initial multipliers.
-type Guess = (String, Vec<f64>, Option<Vec<f64>>, Vec<f64>);
+/// One candidate's initial guess, before it is optimised.
+struct InitialGuess {
+    label: CandidateLabel,
+    signature: Option<Vec<f64>>,
+    start: Start,
+}
 
-struct WarmStart {
+/// The previous plan, kept as the next warm start.
+struct PreviousPlan {
     controls: Vec<f64>,
     multipliers: Vec<f64>,
     signature: Option<Vec<f64>>,
 }
 
-/// The planner: settings, reusable workspace and solver cache, and the warm start.
+/// The candidates optimised so far in one plan.
+#[derive(Default)]
+struct Optimised {
+    candidates: Vec<Candidate>,
+    moments: Vec<Vec<DMatrix<f64>>>,
+    failures: Vec<String>,
+    last_error: Option<Error>,
+    /// Whether the time budget cut a solve short or left a candidate out.
+    out_of_time: bool,
+}
+
+/// Reserve kept between a solve's deadline and the plan's for the work after each solve
+/// (polish, evaluation, dense check), at least this fraction of the budget.
+const RESERVE_FRACTION: f64 = 0.05;
+
+/// The planner: settings, reusable workspace and solver, and the warm start.
 pub struct Planner {
     /// Settings.
     pub settings: PlannerSettings,
     ws: Option<Workspace>,
-    cache: Option<SolverCache>,
-    warm: Option<WarmStart>,
+    /// The solver and the settings it was built with (rebuilt when `settings.solver` changes).
+    solver: Option<(SolverSettings, Box<dyn Solver + Send>)>,
+    warm: Option<PreviousPlan>,
     /// Plans since the straight line was last optimised next to a warm start.
     since_straight: usize,
-}
-
-/// Picks the cheapest acceptable candidate (collision-free, terminal residual within
-/// `goal_tolerance`). A candidate whose optimised trajectory is in another homotopy class
-/// (`classes`: winding angles about the obstacle centres) than the warm start must cost less
-/// than `hysteresis ×` the warm start's cost to replace it; within one class the cheaper
-/// wins. `None` when no candidate is acceptable.
-pub fn select(
-    candidates: &[Candidate],
-    classes: &[Vec<f64>],
-    hysteresis: f64,
-    goal_tolerance: f64,
-) -> Option<usize> {
-    let ok = |c: &Candidate| !c.enters_obstacle && c.solve.terminal_residual <= goal_tolerance;
-    let tol = super::homotopy::DEFAULT_SIGNATURE_TOLERANCE;
-    let mut best: Option<usize> = None;
-    for (i, c) in candidates.iter().enumerate() {
-        if !ok(c) {
-            continue;
-        }
-        best = match best {
-            None => Some(i),
-            Some(b) => {
-                let cb = &candidates[b];
-                let switching = cb.label == "warm_start"
-                    && !super::homotopy::same_class(&classes[i], &classes[b], tol);
-                let threshold = if switching { hysteresis } else { 1.0 };
-                if c.cost.total < threshold * cb.cost.total {
-                    Some(i)
-                } else {
-                    Some(b)
-                }
-            }
-        };
-    }
-    best
-}
-
-/// Turns a planar polyline into a control sequence of `K` steps: the path is resampled by
-/// arc length into `K + 1` points and each step's control moves the rolled-out state toward
-/// the next point ([`MotionModel::control_toward`]), then saturated. The heading target
-/// goes linearly from the start heading to the goal heading (if the goal names one).
-pub fn controls_along_path(
-    model: &dyn MotionModel,
-    x0: &[f64],
-    goal: &[f64],
-    path: &[[f64; 2]],
-    horizon: usize,
-    dt: f64,
-) -> Vec<f64> {
-    let (nx, nu) = (model.state_dim(), model.control_dim());
-    let pts = super::homotopy::resample(path, horizon);
-    let sat = model.saturation();
-    let mut u = vec![0.0; horizon * nu];
-    let mut x = x0.to_vec();
-    let mut next = vec![0.0; nx];
-    let mut target = x0.to_vec();
-    let heading = model.heading_index();
-    for t in 0..horizon {
-        target[0] = pts[t + 1][0];
-        target[1] = pts[t + 1][1];
-        if let Some(h) = heading {
-            let goal_heading = goal.get(h).copied();
-            target[h] = match goal_heading {
-                Some(g) => {
-                    let d = crate::model::wrap_angle(g - x0[h]);
-                    x0[h] + d * (t + 1) as f64 / horizon as f64
-                }
-                None => x0[h],
-            };
-        }
-        let ut = &mut u[t * nu..(t + 1) * nu];
-        model.control_toward(&x, &target, dt, ut);
-        sat.project(ut);
-        model.step(&x, ut, dt, &mut next);
-        std::mem::swap(&mut x, &mut next);
-    }
-    u
+    /// Recent time of the work after a solve (the deadline reserve).
+    finish_time: Duration,
 }
 
 fn rows(flat: &[f64], width: usize) -> Vec<Vec<f64>> {
     flat.chunks(width).map(|c| c.to_vec()).collect()
-}
-
-/// Whether the body balls' centres, interpolated densely along the trajectory, enter any
-/// barrier ellipse of the matching time frame; see [`super::problem::trajectory_enters_obstacle`].
-pub fn enters_obstacle(
-    model: &dyn MotionModel,
-    traj: &[Vec<f64>],
-    balls: &[BodyBall],
-    obstacles: &[Vec<Vec<BarrierEllipse>>],
-) -> bool {
-    super::problem::trajectory_enters_obstacle(model, &traj.concat(), balls, obstacles)
 }
 
 impl Planner {
@@ -273,9 +173,10 @@ impl Planner {
         Self {
             settings,
             ws: None,
-            cache: None,
+            solver: None,
             warm: None,
             since_straight: 0,
+            finish_time: Duration::ZERO,
         }
     }
 
@@ -292,64 +193,60 @@ impl Planner {
     /// collision-free plan that reaches the goal. A candidate of a different homotopy class
     /// than the warm start wins only if its cost is below `hysteresis ×` the warm start's.
     ///
+    /// With `settings.time_budget_ms` the plan is anytime ([`Self::plan_until`], the deadline
+    /// counted from this call).
+    ///
     /// # Errors
     /// [`Error::GoalUnreachable`] if the goal is farther than `K·dt·v_max`;
     /// [`Error::InvalidInput`] on inconsistent inputs; solver failures.
     pub fn plan(&mut self, req: &PlanRequest) -> Result<Plan> {
         let start = Instant::now();
-        let model = req.model;
-        let (nx, nu, k) = (model.state_dim(), model.control_dim(), req.horizon);
-        let n = k * nu;
-        let n1 = req.goal.len();
-        let s = &self.settings;
-        // Initial guesses.
-        let mut guesses: Vec<Guess> = Vec::new();
-        if let Some(w) = self.warm.take() {
-            let mut u = vec![0.0; n];
-            // Shift by one step; the tail is filled with zeros (slow down toward the goal).
-            let avail = (w.controls.len() / nu).saturating_sub(1).min(k);
-            u[..avail * nu].copy_from_slice(&w.controls[nu..(avail + 1) * nu]);
-            let y = if w.multipliers.len() == n1 {
-                w.multipliers
-            } else {
-                vec![0.0; n1]
-            };
-            guesses.push(("warm_start".into(), u, w.signature, y));
-        }
-        let straight = [[req.x_hat[0], req.x_hat[1]], [req.goal[0], req.goal[1]]];
-        // With a warm start and no initial paths, the straight line is a second opinion: it is
-        // optimised only when the warm start's plan is not acceptable, or every
-        // `homotopy_every` plans (so a better class reachable by the straight line is found).
-        let conditional_straight = !guesses.is_empty() && req.paths.is_empty();
-        if req.paths.is_empty() {
-            let u = controls_along_path(model, req.x_hat, req.goal, &straight, k, req.dt);
-            guesses.push(("straight".into(), u, None, vec![0.0; n1]));
-        } else {
-            for (i, p) in req.paths.iter().enumerate() {
-                let u = controls_along_path(model, req.x_hat, req.goal, &p.points, k, req.dt);
-                guesses.push((format!("class_{i}"), u, p.signature.clone(), vec![0.0; n1]));
-            }
-        }
-        if !self
-            .ws
-            .as_ref()
-            .is_some_and(|w| w.state(0).len() == nx && w.xs.len() == (k + 1) * nx)
-        {
-            self.ws = Some(Workspace::new(nx, nu, k));
-        }
-        if !self.cache.as_ref().is_some_and(|c| c.fits(n, n1)) {
-            self.cache = Some(SolverCache::new(n, n1, &s.solver));
-        }
-        let (Some(ws), Some(cache)) = (self.ws.as_mut(), self.cache.as_mut()) else {
-            return Err(Error::Solver("workspace allocation".into()));
-        };
-        let mut candidates = Vec::with_capacity(guesses.len());
-        let mut failures = Vec::new();
-        let mut last_error = None;
-        let mut moments_of = Vec::with_capacity(guesses.len());
-        for (label, mut u, signature, y0) in guesses {
-            if conditional_straight && label == "straight" {
-                let acceptable = candidates.iter().any(|c: &Candidate| {
+        let deadline = self
+            .settings
+            .time_budget_ms
+            .map(|ms| start + Duration::from_secs_f64(ms.max(0.0) / 1e3));
+        self.plan_until(req, deadline)
+    }
+
+    /// [`Self::plan`] with an explicit wall-clock `deadline` (e.g. counted from the start of
+    /// the control period, before estimation and homotopy exploration), `None` for none.
+    ///
+    /// Anytime: the candidates are optimised in order (the warm start first) and each solve
+    /// stops at the deadline minus a reserve for the work after it (the recent time of such
+    /// work, between 5 % and 50 % of the budget) with its last accepted iterate, which is then polished
+    /// and checked like any other; candidates not started in time are left out (listed in
+    /// `failures`). A plan is never returned unchecked: when no candidate is acceptable and
+    /// time ran out, the previous plan shifted by one step is returned if it is still
+    /// collision-free ([`PlanStatus::WarmStartTail`]), else the usual
+    /// [`PlanStatus::NoCollisionFreePlan`] / [`PlanStatus::GoalNotReached`]. The first
+    /// candidate always runs (with an expired deadline its solve stops at once).
+    ///
+    /// # Errors
+    /// As [`Self::plan`].
+    pub fn plan_until(&mut self, req: &PlanRequest, deadline: Option<Instant>) -> Result<Plan> {
+        let start = Instant::now();
+        let (guesses, conditional_straight) = self.initial_guesses(req);
+        let tail = guesses
+            .first()
+            .filter(|g| g.label == CandidateLabel::WarmStart)
+            .map(|g| g.start.clone());
+        // One spatial index per plan, shared by every candidate.
+        let index = (!req.obstacles.is_empty())
+            .then(|| ObstacleIndex::new(req.obstacles, &self.settings.barrier));
+        let reserve = deadline.map(|d| {
+            let budget = d.saturating_duration_since(start);
+            self.finish_time
+                .max(budget.mul_f64(RESERVE_FRACTION))
+                .min(budget / 2)
+        });
+        let solve_deadline = deadline
+            .zip(reserve)
+            .map(|(d, r)| d.checked_sub(r).unwrap_or(d));
+        let mut done = Optimised::default();
+        for guess in guesses {
+            if conditional_straight && guess.label == CandidateLabel::Straight {
+                let s = &self.settings;
+                let acceptable = done.candidates.iter().any(|c: &Candidate| {
                     !c.enters_obstacle && c.solve.terminal_residual <= s.goal_tolerance
                 });
                 if acceptable && self.since_straight + 1 < s.homotopy_every.max(1) {
@@ -358,70 +255,248 @@ impl Planner {
                 }
                 self.since_straight = 0;
             }
-            // S_t along this candidate's nominal (its initial guess).
-            let moments = Problem::propagate_moments(model, req.x_hat, req.s0, &u, req.dt);
-            let problem = Problem {
-                model,
-                sensor: req.sensor,
-                dt: req.dt,
-                horizon: k,
-                x0: req.x_hat.to_vec(),
-                goal: req.goal.to_vec(),
-                info_weight: s.info_weight,
-                effort_weight: s.effort_weight.clone(),
-                moments,
-                balls: req.balls.to_vec(),
-                obstacles: req.obstacles.to_vec(),
-                barrier: s.barrier,
-            };
-            problem.validate()?;
-            let initial_cost = evaluate(&problem, &u, ws, None);
-            let initial_trajectory = rows(&ws.xs, nx);
-            let initial_controls = rows(&u, nu);
-            // A numerical failure of one candidate (e.g. a non-finite barrier gradient where a
-            // rollout meets an axis point) rules that candidate out, not the plan.
-            let report = match solve(&problem, &mut u, &y0, &s.solver, cache, ws) {
-                Ok(r) => r,
-                Err(e @ (Error::NonFinite { .. } | Error::Solver(_))) => {
-                    failures.push(format!("candidate {label}: {e}"));
-                    last_error = Some(e);
-                    continue;
-                }
-                Err(e) => return Err(e),
-            };
-            let cost = evaluate(&problem, &u, ws, None);
-            if !cost.total.is_finite() {
-                let e = Error::NonFinite {
-                    quantity: format!("planned cost of candidate {label}"),
-                    step: 0,
-                    value: cost.total,
-                };
-                failures.push(e.to_string());
-                last_error = Some(e);
+            let started = !done.candidates.is_empty() || !done.failures.is_empty();
+            if started && solve_deadline.is_some_and(|d| Instant::now() >= d) {
+                done.out_of_time = true;
+                done.failures.push(format!(
+                    "candidate {}: not optimised, the time budget was spent",
+                    guess.label
+                ));
                 continue;
             }
-            let trajectory = rows(&ws.xs, nx);
-            let enters = enters_obstacle(model, &trajectory, req.balls, req.obstacles);
-            candidates.push(Candidate {
-                label,
-                signature,
-                initial_controls,
-                initial_trajectory,
-                initial_cost,
-                controls: rows(&u, nu),
-                trajectory,
-                cost,
-                solve: report,
-                enters_obstacle: enters,
+            self.optimise(req, index.as_ref(), guess, solve_deadline, &mut done)?;
+        }
+        let (chosen, status) = match self.choose(req, &done.candidates) {
+            Some((c, s)) if s.is_usable() || !done.out_of_time => (c, s),
+            fallback => match tail
+                .filter(|_| done.out_of_time)
+                .and_then(|t| self.tail(req, index.as_ref(), t, &mut done))
+            {
+                Some(c) => (c, PlanStatus::WarmStartTail),
+                None => match fallback {
+                    Some(cs) => cs,
+                    None => {
+                        return Err(done
+                            .last_error
+                            .unwrap_or_else(|| Error::Solver("no candidate to optimise".into())))
+                    }
+                },
+            },
+        };
+        let win = &done.candidates[chosen];
+        self.warm = Some(PreviousPlan {
+            controls: win.controls.concat(),
+            multipliers: win.solve.multipliers.clone(),
+            signature: win.signature.clone(),
+        });
+        let finished = Instant::now();
+        Ok(Plan {
+            status,
+            chosen,
+            moments: done.moments.swap_remove(chosen),
+            candidates: done.candidates,
+            plan_time_ms: (finished - start).as_secs_f64() * 1e3,
+            failures: done.failures,
+            time_budget_ms: deadline
+                .map(|d| d.saturating_duration_since(start).as_secs_f64() * 1e3),
+            budget_overrun_ms: deadline.map_or(0.0, |d| {
+                finished.saturating_duration_since(d).as_secs_f64() * 1e3
+            }),
+        })
+    }
+
+    /// The previous plan shifted by one step, as a candidate, if it is collision-free against
+    /// the current ellipses (its index in `done`); `None` otherwise.
+    fn tail(
+        &mut self,
+        req: &PlanRequest,
+        index: Option<&ObstacleIndex>,
+        start: Start,
+        done: &mut Optimised,
+    ) -> Option<usize> {
+        let (nx, nu) = (req.model.state_dim(), req.model.control_dim());
+        let problem = req.problem(&self.settings, index, &start.controls).ok()?;
+        let ws = Workspace::reuse(&mut self.ws, &problem);
+        let cost = evaluate(&problem, &start.controls, ws, None);
+        if !cost.total.is_finite() || problem.trajectory_enters_obstacle(&ws.xs) {
+            return None;
+        }
+        let trajectory = rows(&ws.xs, nx);
+        let mut resid = vec![0.0; req.goal.len()];
+        terminal_from_last_rollout(&problem, ws, &mut resid);
+        let sat = req.model.saturation();
+        let controls = rows(&start.controls, nu);
+        let report = SolveReport {
+            status: PlanStatus::WarmStartTail,
+            method: self.settings.solver.method,
+            newton_iterations_before_fallback: 0,
+            outer_iterations: 0,
+            inner_iterations: 0,
+            evaluations: 1,
+            solve_time_ms: 0.0,
+            multipliers: start.multipliers,
+            terminal_residual: resid.iter().map(|v| v * v).sum::<f64>().sqrt(),
+            max_saturation_violation: controls
+                .iter()
+                .map(|c| sat.violation(c))
+                .fold(0.0, f64::max),
+        };
+        done.candidates.push(Candidate {
+            label: CandidateLabel::WarmStartTail,
+            signature: None,
+            initial_controls: controls.clone(),
+            initial_trajectory: trajectory.clone(),
+            initial_cost: cost,
+            controls,
+            trajectory,
+            cost,
+            solve: report,
+            enters_obstacle: false,
+        });
+        done.moments.push(problem.moments);
+        Some(done.candidates.len() - 1)
+    }
+
+    /// The initial guesses of a plan: the warm start (shifted previous plan) if there is one,
+    /// then one per initial path, or the straight line. The flag says whether the straight
+    /// line is conditional (a second opinion next to a warm start, see [`Self::plan`]).
+    fn initial_guesses(&mut self, req: &PlanRequest) -> (Vec<InitialGuess>, bool) {
+        let model = req.model;
+        let (nu, k, n1) = (model.control_dim(), req.horizon, req.goal.len());
+        let mut guesses = Vec::new();
+        if let Some(w) = self.warm.take() {
+            let mut u = vec![0.0; k * nu];
+            // Shift by one step; the tail is filled with zeros (slow down toward the goal).
+            let avail = (w.controls.len() / nu).saturating_sub(1).min(k);
+            u[..avail * nu].copy_from_slice(&w.controls[nu..(avail + 1) * nu]);
+            let multipliers = if w.multipliers.len() == n1 {
+                w.multipliers
+            } else {
+                vec![0.0; n1]
+            };
+            guesses.push(InitialGuess {
+                label: CandidateLabel::WarmStart,
+                signature: w.signature,
+                start: Start {
+                    controls: u,
+                    multipliers,
+                },
             });
-            moments_of.push(problem.moments);
         }
+        let straight = [[req.x_hat[0], req.x_hat[1]], [req.goal[0], req.goal[1]]];
+        // With a warm start and no initial paths, the straight line is a second opinion: it is
+        // optimised only when the warm start's plan is not acceptable, or every
+        // `homotopy_every` plans (so a better class reachable by the straight line is found).
+        let conditional_straight = !guesses.is_empty() && req.paths.is_empty();
+        if req.paths.is_empty() {
+            let u = controls_along_path(model, req.x_hat, req.goal, &straight, k, req.dt);
+            guesses.push(InitialGuess {
+                label: CandidateLabel::Straight,
+                signature: None,
+                start: Start::cold(u, n1),
+            });
+        } else {
+            for (i, p) in req.paths.iter().enumerate() {
+                let u = controls_along_path(model, req.x_hat, req.goal, &p.points, k, req.dt);
+                guesses.push(InitialGuess {
+                    label: CandidateLabel::Class(i),
+                    signature: p.signature.clone(),
+                    start: Start::cold(u, n1),
+                });
+            }
+        }
+        (guesses, conditional_straight)
+    }
+
+    /// Optimises one candidate and records it (or, on a numerical failure of its solve, the
+    /// failure) in `done`.
+    ///
+    /// # Errors
+    /// Invalid problems and errors other than numerical failures of the solve.
+    fn optimise(
+        &mut self,
+        req: &PlanRequest,
+        index: Option<&ObstacleIndex>,
+        guess: InitialGuess,
+        deadline: Option<Instant>,
+        done: &mut Optimised,
+    ) -> Result<()> {
+        let (nx, nu) = (req.model.state_dim(), req.model.control_dim());
+        let InitialGuess {
+            label,
+            signature,
+            mut start,
+        } = guess;
+        // S_t along this candidate's nominal (its initial guess).
+        let problem = req.problem(&self.settings, index, &start.controls)?;
+        let ws = Workspace::reuse(&mut self.ws, &problem);
+        let initial_cost = evaluate(&problem, &start.controls, ws, None);
+        let initial_trajectory = rows(&ws.xs, nx);
+        let initial_controls = rows(&start.controls, nu);
+        if !self
+            .solver
+            .as_ref()
+            .is_some_and(|(s, _)| *s == self.settings.solver)
+        {
+            self.solver = Some((self.settings.solver, solver_for(&self.settings.solver)));
+        }
+        let Some((_, solver)) = self.solver.as_mut() else {
+            return Err(Error::Solver("solver allocation".into()));
+        };
+        // A numerical failure of one candidate (e.g. a non-finite barrier gradient where a
+        // rollout meets an axis point) rules that candidate out, not the plan.
+        let report = match solver.solve(&problem, &mut start, deadline) {
+            Ok(r) => r,
+            Err(e @ (Error::NonFinite { .. } | Error::Solver(_))) => {
+                done.failures.push(format!("candidate {label}: {e}"));
+                done.last_error = Some(e);
+                return Ok(());
+            }
+            Err(e) => return Err(e),
+        };
+        let solved = Instant::now();
+        done.out_of_time |= report.status == PlanStatus::TimeLimit;
+        let u = &start.controls;
+        let cost = evaluate(&problem, u, ws, None);
+        if !cost.total.is_finite() {
+            let e = Error::NonFinite {
+                quantity: format!("planned cost of candidate {label}"),
+                step: 0,
+                value: cost.total,
+            };
+            done.failures.push(e.to_string());
+            done.last_error = Some(e);
+            return Ok(());
+        }
+        let trajectory = rows(&ws.xs, nx);
+        let enters = problem.trajectory_enters_obstacle(&ws.xs);
+        done.candidates.push(Candidate {
+            label,
+            signature,
+            initial_controls,
+            initial_trajectory,
+            initial_cost,
+            controls: rows(u, nu),
+            trajectory,
+            cost,
+            solve: report,
+            enters_obstacle: enters,
+        });
+        done.moments.push(problem.moments);
+        // The reserve follows the recent finishing times (halved each candidate, so one slow
+        // pass, e.g. preempted, does not shorten every later solve).
+        self.finish_time = solved.elapsed().max(self.finish_time / 2);
+        Ok(())
+    }
+
+    /// The winner and the plan's status: by the class of each optimised trajectory about the
+    /// obstacle centres, [`select`]; when no candidate is acceptable, the cheapest anyway with
+    /// a status that says it must not be used blindly. `None` without candidates.
+    fn choose(&self, req: &PlanRequest, candidates: &[Candidate]) -> Option<(usize, PlanStatus)> {
         if candidates.is_empty() {
-            return Err(
-                last_error.unwrap_or_else(|| Error::Solver("no candidate to optimise".into()))
-            );
+            return None;
         }
-        // Selection, by the class of each optimised trajectory about the obstacle centres.
+        let s = &self.settings;
         let centres: Vec<[f64; 2]> = req
             .obstacles
             .first()
@@ -439,48 +514,24 @@ impl Planner {
                 super::homotopy::winding_angles(&pts, &centres)
             })
             .collect();
-        let best = select(&candidates, &classes, s.hysteresis, s.goal_tolerance);
-        let (chosen, status) = match best {
-            Some(b) => {
-                let st = match candidates[b].solve.status {
-                    SolveStatus::Converged => PlanStatus::Converged,
-                    SolveStatus::IterationLimit => PlanStatus::IterationLimit,
-                    SolveStatus::TimeLimit => PlanStatus::TimeLimit,
-                    SolveStatus::Stalled => PlanStatus::Stalled,
-                    SolveStatus::NoAcceptableStep => PlanStatus::NoAcceptableStep,
-                };
-                (b, st)
-            }
-            None => {
-                // Report the cheapest anyway, with a status that says it must not be used
-                // blindly.
-                let b = candidates
-                    .iter()
-                    .enumerate()
-                    .min_by(|a, b| a.1.cost.total.total_cmp(&b.1.cost.total))
-                    .map_or(0, |(i, _)| i);
-                let st = if candidates.iter().all(|c| c.enters_obstacle) {
-                    PlanStatus::NoCollisionFreePlan
-                } else {
-                    PlanStatus::GoalNotReached
-                };
-                (b, st)
-            }
-        };
-        let win = &candidates[chosen];
-        self.warm = Some(WarmStart {
-            controls: win.controls.concat(),
-            multipliers: win.solve.multipliers.clone(),
-            signature: win.signature.clone(),
-        });
-        Ok(Plan {
-            status,
-            chosen,
-            moments: moments_of.swap_remove(chosen),
-            candidates,
-            plan_time_ms: start.elapsed().as_secs_f64() * 1e3,
-            failures,
-        })
+        Some(
+            match select(candidates, &classes, s.hysteresis, s.goal_tolerance) {
+                Some(b) => (b, candidates[b].solve.status),
+                None => {
+                    let b = candidates
+                        .iter()
+                        .enumerate()
+                        .min_by(|a, b| a.1.cost.total.total_cmp(&b.1.cost.total))
+                        .map_or(0, |(i, _)| i);
+                    let st = if candidates.iter().all(|c| c.enters_obstacle) {
+                        PlanStatus::NoCollisionFreePlan
+                    } else {
+                        PlanStatus::GoalNotReached
+                    };
+                    (b, st)
+                }
+            },
+        )
     }
 }
 
@@ -508,82 +559,6 @@ mod tests {
             heading_index: heading,
             aggregation: InfoAggregation::Sum,
         }
-    }
-
-    fn candidate(label: &str, cost: f64, enters: bool) -> Candidate {
-        let rep = SolveReport {
-            status: SolveStatus::Converged,
-            method: crate::planner::solver::SolverMethod::Newton,
-            newton_iterations_before_fallback: 0,
-            outer_iterations: 1,
-            inner_iterations: 1,
-            evaluations: 1,
-            solve_time_ms: 0.0,
-            multipliers: vec![],
-            terminal_residual: 0.0,
-            max_saturation_violation: 0.0,
-        };
-        Candidate {
-            label: label.into(),
-            signature: None,
-            initial_controls: vec![],
-            initial_trajectory: vec![],
-            initial_cost: CostBreakdown::default(),
-            controls: vec![],
-            trajectory: vec![],
-            cost: CostBreakdown {
-                total: cost,
-                ..Default::default()
-            },
-            solve: rep,
-            enters_obstacle: enters,
-        }
-    }
-
-    #[test]
-    fn selection_applies_hysteresis_only_across_classes() {
-        let left = vec![1.2];
-        let right = vec![-1.2];
-        let cands = [
-            candidate("warm_start", 100.0, false),
-            candidate("class_0", 95.0, false),
-            candidate("class_1", 80.0, false),
-        ];
-        // Another class 5% cheaper does not beat the warm start at hysteresis 0.9 …
-        assert_eq!(
-            select(&cands[..2], &[left.clone(), right.clone()], 0.9, 1e-6),
-            Some(0)
-        );
-        // … 20% cheaper does.
-        assert_eq!(
-            select(
-                &[cands[0].clone(), cands[2].clone()],
-                &[left.clone(), right.clone()],
-                0.9,
-                1e-6
-            ),
-            Some(1)
-        );
-        // Within the warm start's own class the cheaper wins outright.
-        assert_eq!(
-            select(&cands[..2], &[left.clone(), left.clone()], 0.9, 1e-6),
-            Some(1)
-        );
-        // Colliding or goal-missing candidates never win; none acceptable gives None.
-        let bad = [
-            candidate("class_0", 1.0, true),
-            candidate("class_1", 2.0, true),
-        ];
-        assert_eq!(
-            select(&bad, &[left.clone(), right.clone()], 0.9, 1e-6),
-            None
-        );
-        let mut far = candidate("class_0", 1.0, false);
-        far.solve.terminal_residual = 1e-3;
-        assert_eq!(
-            select(&[far, cands[1].clone()], &[left, right], 0.9, 1e-6),
-            Some(1)
-        );
     }
 
     /// A point robot whose dynamics are not finite for `u_x < −0.3` (a stand-in for any
@@ -668,7 +643,7 @@ mod tests {
         };
         let plan = Planner::new(PlannerSettings::new(2)).plan(&req).unwrap();
         assert_eq!(plan.candidates.len(), 1);
-        assert_eq!(plan.candidates[0].label, "class_1");
+        assert_eq!(plan.candidates[0].label, CandidateLabel::Class(1));
         assert_eq!(plan.status, PlanStatus::Converged);
         assert_eq!(plan.failures.len(), 1, "{:?}", plan.failures);
         assert!(
@@ -830,6 +805,109 @@ mod tests {
         assert!(b.cost.total < b.initial_cost.total);
     }
 
+    /// A spent budget: the first candidate still runs (its solve stops at once and the
+    /// polished guess is checked like any plan), the others are left out and listed, and the
+    /// plan says time ran out and by how much it overran.
+    #[test]
+    fn an_expired_budget_gives_a_checked_plan_and_skips_the_rest() {
+        let model = Holonomic2d {
+            process_noise: [0.01; 2],
+            u_max: 1.0,
+        };
+        let sens = sensor(None);
+        let s0 = DMatrix::identity(2, 2) * 0.02;
+        let balls = [BodyBall {
+            offset: 0.0,
+            radius: 0.0,
+        }];
+        let paths = [
+            InitialPath {
+                points: vec![[0.0, 0.0], [1.0, 1.8], [2.0, 2.0]],
+                signature: None,
+            },
+            InitialPath {
+                points: vec![[0.0, 0.0], [1.8, 0.4], [2.0, 2.0]],
+                signature: None,
+            },
+        ];
+        let req = PlanRequest {
+            model: &model,
+            sensor: &sens,
+            dt: 0.1,
+            horizon: 40,
+            x_hat: &[0.0, 0.0],
+            s0: &s0,
+            goal: &[2.0, 2.0],
+            balls: &balls,
+            obstacles: &[],
+            paths: &paths,
+        };
+        let mut settings = PlannerSettings::new(2);
+        settings.time_budget_ms = Some(1e-6);
+        let plan = Planner::new(settings).plan(&req).unwrap();
+        assert_eq!(plan.candidates.len(), 1);
+        assert_eq!(plan.candidates[0].solve.inner_iterations, 0);
+        assert_eq!(plan.status, PlanStatus::TimeLimit);
+        assert!(plan.best().solve.terminal_residual <= 1e-6);
+        assert_eq!(plan.failures.len(), 1, "{:?}", plan.failures);
+        assert!(plan.failures[0].contains("class_1: not optimised"));
+        assert!(plan.time_budget_ms.is_some_and(|b| b < 1e-3));
+        assert!(plan.budget_overrun_ms > 0.0);
+        // Without a budget the same request converges and reports none.
+        let plan = Planner::new(PlannerSettings::new(2)).plan(&req).unwrap();
+        assert_eq!(plan.status, PlanStatus::Converged);
+        assert_eq!((plan.time_budget_ms, plan.budget_overrun_ms), (None, 0.0));
+    }
+
+    /// When time runs out and no candidate is acceptable, the previous plan shifted by one
+    /// step is returned, checked, with its own label and status; it is not used when time did
+    /// not run out.
+    #[test]
+    fn out_of_time_without_an_acceptable_candidate_returns_the_warm_start_tail() {
+        let model = Holonomic2d {
+            process_noise: [0.01; 2],
+            u_max: 1.0,
+        };
+        let sens = sensor(None);
+        let s0 = DMatrix::identity(2, 2) * 0.02;
+        let balls = [BodyBall {
+            offset: 0.0,
+            radius: 0.0,
+        }];
+        let mk = |x: &'static [f64], k| PlanRequest {
+            model: &model,
+            sensor: &sens,
+            dt: 0.1,
+            horizon: k,
+            x_hat: x,
+            s0: &s0,
+            goal: &[2.0, 2.0],
+            balls: &balls,
+            obstacles: &[],
+            paths: &[],
+        };
+        let mut planner = Planner::new(PlannerSettings::new(2));
+        let first = planner.plan(&mk(&[0.0, 0.0], 40)).unwrap();
+        let x1: &'static [f64] = Box::leak(first.best().trajectory[1].clone().into_boxed_slice());
+        // No candidate can meet a zero goal tolerance exactly: without a budget that is
+        // goal_not_reached, with a spent one the tail.
+        let mut strict = planner.settings.clone();
+        strict.goal_tolerance = 0.0;
+        let mut no_budget = Planner::new(strict.clone());
+        no_budget.plan(&mk(&[0.0, 0.0], 40)).unwrap();
+        let p = no_budget.plan(&mk(x1, 39)).unwrap();
+        assert_eq!(p.status, PlanStatus::GoalNotReached);
+        strict.time_budget_ms = Some(1e-6);
+        planner.settings = strict;
+        let p = planner.plan(&mk(x1, 39)).unwrap();
+        assert_eq!(p.status, PlanStatus::WarmStartTail);
+        assert_eq!(p.best().label, CandidateLabel::WarmStartTail);
+        let shifted: Vec<Vec<f64>> = first.best().controls[1..].to_vec();
+        assert_eq!(p.best().controls, shifted);
+        assert!(!p.best().enters_obstacle);
+        assert_eq!(p.first_control(), &first.best().controls[1][..]);
+    }
+
     #[test]
     fn warm_start_is_used_on_the_next_plan() {
         let model = Holonomic2d {
@@ -859,7 +937,7 @@ mod tests {
         let x1 = p1.best().trajectory[1].clone();
         let x1: &'static [f64] = Box::leak(x1.into_boxed_slice());
         let p2 = planner.plan(&mk(x1, 39)).unwrap();
-        assert_eq!(p2.candidates[0].label, "warm_start");
+        assert_eq!(p2.candidates[0].label, CandidateLabel::WarmStart);
         // The warm start's plan is acceptable, so the straight line is not optimised again.
         assert_eq!(p2.candidates.len(), 1);
         // The shifted plan is (nearly) optimal already: fewer iterations than cold.

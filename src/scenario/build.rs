@@ -72,10 +72,12 @@ impl ScenarioSpec {
             sensor: SensorSpec::range_bearing(0.01, 0.05),
             landmarks: Vec::new(),
             obstacles: Vec::new(),
+            world: None,
             planner: PlannerSpec::with_horizon(Self::default_horizon(distance, speed, dt)),
             tracker: None,
             output: OutputSpec::default(),
             faults: None,
+            modes: None,
         }
     }
 
@@ -148,6 +150,7 @@ impl RobotSpec {
         Self {
             model,
             start,
+            start_from_prior: None,
             process_noise: Scalar::One(0.02),
             u_max: None,
             radius: None,
@@ -179,6 +182,7 @@ impl BeliefSpec {
             roughening: None,
             injection_fraction: None,
             injection_region: None,
+            mode_radius: None,
         }
     }
 }
@@ -219,6 +223,8 @@ impl SensorSpec {
             range: Some(noise),
             bearing: Some(noise),
             max_range: None,
+            field_of_view: None,
+            detection_probability: None,
             info_aggregation: Default::default(),
             softmin_temperature: None,
             params: None,
@@ -239,6 +245,7 @@ impl PlannerSpec {
             hysteresis: None,
             max_held_steps: None,
             goal_tolerance: None,
+            time_budget_ms: None,
             barrier: None,
             solver: None,
         }

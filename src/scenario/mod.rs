@@ -7,17 +7,24 @@
 //! `docs/scenario-format.md`.
 
 mod build;
+pub mod faults;
 mod free_path;
 pub mod generate;
+mod imported;
 mod obstacles;
 mod plugins;
 pub mod spec;
 mod validate;
 mod warnings;
 
+pub use crate::model::Footprint;
 pub use build::IN_CODE;
 pub use free_path::{check_free_path, MAX_VERDICT_ELLIPSES};
-pub use obstacles::MAX_OBSTACLES;
+pub use imported::{
+    import_scenario, write_scenario, ImportOptions, ImportReport, ImportSource,
+    DEFAULT_BODY_RADIUS, IMPORT_DT,
+};
+pub use obstacles::{MAX_COVER_ELLIPSES, MAX_MAP_OBSTACLES, MAX_OBSTACLES};
 pub use plugins::{ModelFactory, Plugins, SensorContext, SensorFactory};
 pub use spec::ScenarioSpec;
 pub use validate::{
@@ -72,10 +79,16 @@ pub struct Scenario {
     pub barrier_frames: Vec<Vec<Vec<crate::planner::BarrierEllipse>>>,
     /// Obstacle tracker settings (used when [`crate::world::World::is_dynamic`]).
     pub tracker: crate::world::TrackerSettings,
-    /// Ellipses the homotopy explorer plans around (every obstacle as written).
+    /// Ellipses the homotopy explorer plans around (every obstacle's cover as written).
     pub homotopy_ellipses: Vec<crate::geometry::Ellipse>,
+    /// `ellipse_owner[j]`: the obstacle (index into `world.obstacles`) that ellipse `j` of
+    /// every barrier frame and of `homotopy_ellipses` belongs to; an obstacle's cover may
+    /// have several ellipses (`docs/geometry.md`, covers).
+    pub ellipse_owner: Vec<usize>,
     /// Faults injected into the closed loop (none by default).
-    pub faults: crate::sim::FaultSettings,
+    pub faults: faults::FaultSettings,
+    /// The mode-aware planner's settings (`[modes]`).
+    pub modes: ModeSettings,
 }
 
 impl std::fmt::Debug for Scenario {
@@ -103,8 +116,10 @@ impl std::fmt::Debug for Scenario {
 pub struct Robot {
     /// Motion model.
     pub model: Arc<dyn MotionModel>,
-    /// True initial state.
+    /// True initial state (the nominal one when `start_from_prior`).
     pub start: Vec<f64>,
+    /// Each run draws its true initial state from the prior ([`crate::sim::true_start`]).
+    pub start_from_prior: bool,
     /// Balls covering the body (barrier).
     pub balls: Vec<BodyBall>,
     /// True footprint (collisions).
@@ -116,28 +131,11 @@ impl std::fmt::Debug for Robot {
         f.debug_struct("Robot")
             .field("model", &self.model.name())
             .field("start", &self.start)
+            .field("start_from_prior", &self.start_from_prior)
             .field("balls", &self.balls)
             .field("footprint", &self.footprint)
             .finish()
     }
-}
-
-/// The true body used to judge collisions.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
-#[serde(tag = "kind", rename_all = "snake_case")]
-pub enum Footprint {
-    /// A disc at the position (radius 0: a point).
-    Disc {
-        /// Radius (m).
-        radius: f64,
-    },
-    /// A rectangle centred at the position, long side along the heading.
-    Rectangle {
-        /// Length along the heading (m).
-        length: f64,
-        /// Width (m).
-        width: f64,
-    },
 }
 
 /// Initial belief and filter settings.
@@ -151,6 +149,27 @@ pub struct BeliefConfig {
     pub filter: FilterSettings,
     /// Point estimator.
     pub estimator: Estimator,
+    /// Radius (m) of the true mode in the evaluation (`belief.mode_radius`): the belief mass
+    /// within it of the true position is recorded every step.
+    pub mode_radius: f64,
+}
+
+/// Settings of the mode-aware planner variant (`[modes]`, `crate::planner::ModeAware`).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct ModeSettings {
+    /// `λ_D`: weight of the disambiguation term (cost units per confused step).
+    pub disambiguation_weight: f64,
+    /// Distance (m) from a landmark of the disambiguation waypoints.
+    pub waypoint_standoff: f64,
+}
+
+impl Default for ModeSettings {
+    fn default() -> Self {
+        Self {
+            disambiguation_weight: 50.0,
+            waypoint_standoff: 0.3,
+        }
+    }
 }
 
 /// Goal region and stopping test.
@@ -236,6 +255,7 @@ const TABLES: &[&str] = &[
     "planner.barrier",
     "planner.solver",
     "tracker",
+    "world",
     "output",
     "faults",
     "faults.outliers",

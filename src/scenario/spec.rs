@@ -31,6 +31,9 @@ pub struct ScenarioSpec {
     /// Obstacles (polygons).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub obstacles: Vec<ObstacleSpec>,
+    /// The map the obstacles come from, and how they are covered by ellipses.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub world: Option<WorldSpec>,
     /// Planner.
     pub planner: PlannerSpec,
     /// The obstacle tracker (moving or appearing obstacles).
@@ -42,6 +45,22 @@ pub struct ScenarioSpec {
     /// Faults injected into the closed loop (`docs/scenario-format.md`, `[faults]`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub faults: Option<FaultsSpec>,
+    /// Settings of the mode-aware planner variant (`docs/scenario-format.md`, `[modes]`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub modes: Option<ModesSpec>,
+}
+
+/// `[modes]`: the mode-aware planner (`slap mc --planner mode-aware`).
+#[derive(Debug, Clone, PartialEq, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModesSpec {
+    /// `λ_D`, the weight of the disambiguation term (cost units per confused step).
+    /// Default 50.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub disambiguation_weight: Option<f64>,
+    /// Distance (m) from a landmark of the disambiguation waypoints. Default 0.3.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub waypoint_standoff: Option<f64>,
 }
 
 /// `[faults]`: faults injected into the closed loop. Times in seconds; a window
@@ -151,6 +170,10 @@ pub struct RobotSpec {
     pub model: ModelKind,
     /// True initial state.
     pub start: Vec<f64>,
+    /// Draw each run's true initial state from the prior instead (`start` is then only the
+    /// nominal state the validation checks). Default false.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub start_from_prior: Option<bool>,
     /// Process noise σ_w: one number for every component, or one per component.
     pub process_noise: Scalar,
     /// Point robot: speed bound (m/s).
@@ -229,6 +252,10 @@ pub struct BeliefSpec {
     /// of the start, the goal and the landmarks, grown by 1 m.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub injection_region: Option<[[f64; 2]; 2]>,
+    /// Radius (m) of the true mode for the evaluation: the belief mass within it of the true
+    /// position (its disambiguation time is the first step it reaches 0.95). Default 0.3.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mode_radius: Option<f64>,
 }
 
 /// `[[belief.initial]]`.
@@ -275,18 +302,27 @@ pub struct GoalSpec {
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct SensorSpec {
-    /// `"range_bearing"` (default) or a registered sensor's name.
+    /// `"range_bearing"` (default), `"range_only"`, `"bearing_only"`, `"unlabelled"` or a
+    /// registered sensor's name.
     #[serde(default, skip_serializing_if = "is_default")]
     pub kind: SensorKind,
-    /// Range noise growth (required for `range_bearing`).
+    /// Range noise growth (required for the kinds with ranges).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub range: Option<NoiseSpec>,
-    /// Bearing noise growth (required for `range_bearing`).
+    /// Bearing noise growth (required for the kinds with bearings).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub bearing: Option<NoiseSpec>,
-    /// Landmarks beyond this give nothing (m).
+    /// Landmarks beyond this give nothing (m). Required for `unlabelled`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub max_range: Option<f64>,
+    /// Full opening angle of the field of view (rad), centred on the heading (models with a
+    /// heading only). Default: all round.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub field_of_view: Option<f64>,
+    /// `unlabelled` only: probability `p_D ∈ (0, 1)` that a landmark within range and field
+    /// of view gives a reading. Default 0.9.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub detection_probability: Option<f64>,
     /// `"sum"` (default, the paper's) or `"softmin"`.
     #[serde(default, skip_serializing_if = "is_default")]
     pub info_aggregation: AggregationKind,
@@ -335,6 +371,38 @@ pub struct ObstacleSpec {
     /// Time it appears (s); absent: there from the start.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub appears_at: Option<f64>,
+}
+
+/// `[world]`: obstacles from a map file (added to `[[obstacles]]`) and the bounds on every
+/// obstacle's cover by ellipses (`docs/scenario-format.md`, `docs/geometry.md`).
+#[derive(Debug, Clone, PartialEq, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct WorldSpec {
+    /// A ROS `map_server` YAML file (relative to the scenario file): its occupied cells
+    /// become obstacles.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub map: Option<String>,
+    /// A Gazebo world file (relative to the scenario file): its models' collision
+    /// footprints become obstacles.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub gazebo: Option<String>,
+    /// Unknown map cells: `"occupied"` (default) or `"free"`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub unknown: Option<crate::import::UnknownCells>,
+    /// Largest distance (m) by which a map obstacle's outline may grow when simplified.
+    /// Default: the map's resolution.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub simplify_tolerance: Option<f64>,
+    /// Largest `area(∪E) / area(Q ⊕ D(ρ))` of an obstacle's cover. Default 1.5.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub cover_ratio: Option<f64>,
+    /// Largest distance (m) a cover ellipse may reach beyond the inflated obstacle.
+    /// Default 0.3.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub cover_excess: Option<f64>,
+    /// Largest number of ellipses in one obstacle's cover. Default 64.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub cover_max_ellipses: Option<usize>,
 }
 
 /// `obstacles[i].motion = { kind = .., … }`: the keys that apply depend on `kind`.
@@ -429,6 +497,9 @@ pub struct PlannerSpec {
     /// Terminal tolerance.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub goal_tolerance: Option<f64>,
+    /// Wall-clock budget of one plan (ms); `inf` for none. Default: none.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub time_budget_ms: Option<f64>,
     /// Barrier constants.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub barrier: Option<BarrierSpec>,
@@ -460,6 +531,9 @@ pub struct BarrierSpec {
     /// Weight of the axis term.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub axis_weight: Option<f64>,
+    /// Reach of the axis term (m). Default: unbounded (the paper's `1/d²`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub reach: Option<f64>,
     /// Inflation polygon vertex count k (≥ 8).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub inflate_k: Option<usize>,
@@ -550,14 +624,29 @@ pub enum SensorKind {
     /// Labelled range-bearing landmarks with light-dark noise (`"range_bearing"`, SPEC §1).
     #[default]
     RangeBearing,
+    /// Labelled range-only beacons (`"range_only"`).
+    RangeOnly,
+    /// Labelled bearing-only landmarks (`"bearing_only"`).
+    BearingOnly,
+    /// Range-bearing readings that do not say which landmark gave them (`"unlabelled"`).
+    Unlabelled,
     /// Any other name: a sensor registered with [`super::Plugins::with_sensor`].
     Custom(String),
+}
+
+impl SensorKind {
+    /// The names of the shipped kinds, as a scenario file writes them.
+    pub const SHIPPED: [&'static str; 4] =
+        ["range_bearing", "range_only", "bearing_only", "unlabelled"];
 }
 
 impl From<String> for SensorKind {
     fn from(name: String) -> Self {
         match name.as_str() {
             "range_bearing" => Self::RangeBearing,
+            "range_only" => Self::RangeOnly,
+            "bearing_only" => Self::BearingOnly,
+            "unlabelled" => Self::Unlabelled,
             _ => Self::Custom(name),
         }
     }
@@ -567,6 +656,9 @@ impl From<SensorKind> for String {
     fn from(kind: SensorKind) -> Self {
         match kind {
             SensorKind::RangeBearing => "range_bearing".into(),
+            SensorKind::RangeOnly => "range_only".into(),
+            SensorKind::BearingOnly => "bearing_only".into(),
+            SensorKind::Unlabelled => "unlabelled".into(),
             SensorKind::Custom(name) => name,
         }
     }

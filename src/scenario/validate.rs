@@ -3,14 +3,15 @@
 use super::plugins::{Plugins, SensorContext};
 use super::spec::{
     AggregationKind, BarrierSpec, ComponentKindSpec, ComponentSpec, EstimatorKind, GoalSpec,
-    ModelKind, NoiseSpec, PlannerSpec, RobotSpec, Scalar, ScenarioSpec, SensorKind, SolverSpec,
-    TrackerSpec,
+    ModelKind, NoiseSpec, PlannerSpec, RobotSpec, Scalar, ScenarioSpec, SensorKind, SensorSpec,
+    SolverSpec, TrackerSpec,
 };
 use super::{BeliefConfig, Footprint, Goal, Robot, Scenario};
 use crate::belief::{Component, ComponentKind, Estimator, FilterSettings, InitialBelief};
 use crate::model::{
-    Holonomic2d, InfoAggregation, Landmark, Mecanum, MecanumGeometry, MotionModel, NoiseGrowth,
-    RangeBearing, Saturation, Sensor,
+    Association, Holonomic2d, InfoAggregation, Landmark, LandmarkSensor, Mecanum, MecanumGeometry,
+    MotionModel, NoiseGrowth, RangeBearing, ReadingKind, Saturation, Sensor, Visibility,
+    MAX_LANDMARK_SENSOR_STATE,
 };
 use crate::planner::{BarrierSettings, BodyBall, PlannerSettings, SolverSettings};
 use crate::world::TrackerSettings;
@@ -249,7 +250,7 @@ pub fn validate_with(spec: &ScenarioSpec, file: &Path, plugins: &Plugins) -> Res
         planner.barrier.axis_points,
     )?;
     let landmarks = sensor.landmarks();
-    let faults = crate::sim::FaultSettings::validate(
+    let faults = super::faults::FaultSettings::validate(
         spec.faults.as_ref(),
         file,
         dt,
@@ -257,7 +258,9 @@ pub fn validate_with(spec: &ScenarioSpec, file: &Path, plugins: &Plugins) -> Res
         landmarks.len(),
         &obstacles.world,
     )?;
+    let modes = modes(&c, spec.modes.as_ref())?;
     Ok(Scenario {
+        modes,
         name: spec.name.clone(),
         source: file.to_path_buf(),
         seed: spec.seed,
@@ -274,7 +277,24 @@ pub fn validate_with(spec: &ScenarioSpec, file: &Path, plugins: &Plugins) -> Res
         barrier_frames: obstacles.barrier_frames,
         tracker,
         homotopy_ellipses: obstacles.homotopy_ellipses,
+        ellipse_owner: obstacles.ellipse_owner,
         faults,
+    })
+}
+
+/// `[modes]`: the mode-aware planner's weights.
+fn modes(c: &Check, m: Option<&super::spec::ModesSpec>) -> Result<super::ModeSettings> {
+    let d = super::ModeSettings::default();
+    let Some(m) = m else { return Ok(d) };
+    Ok(super::ModeSettings {
+        disambiguation_weight: c.non_negative(
+            "modes.disambiguation_weight",
+            m.disambiguation_weight.unwrap_or(d.disambiguation_weight),
+        )?,
+        waypoint_standoff: c.positive(
+            "modes.waypoint_standoff",
+            m.waypoint_standoff.unwrap_or(d.waypoint_standoff),
+        )?,
     })
 }
 
@@ -405,6 +425,7 @@ fn robot(c: &Check, r: &RobotSpec, dt: f64, plugins: &Plugins) -> Result<Robot> 
     Ok(Robot {
         model,
         start,
+        start_from_prior: r.start_from_prior.unwrap_or(false),
         balls,
         footprint,
     })
@@ -605,9 +626,11 @@ fn belief(c: &Check, spec: &ScenarioSpec, start: &[f64]) -> Result<BeliefConfig>
         None | Some(EstimatorKind::Map) => Estimator::Map,
         Some(EstimatorKind::Mean) => Estimator::Mean,
     };
+    let mode_radius = c.positive("belief.mode_radius", b.mode_radius.unwrap_or(0.3))?;
     Ok(BeliefConfig {
         particles,
         initial,
+        mode_radius,
         filter: FilterSettings {
             resample_threshold,
             outlier_probability,
@@ -769,70 +792,220 @@ fn sensor(
         Some(v) => Some(c.positive("sensor.max_range", v)?),
         None => None,
     };
-    match &s.kind {
-        SensorKind::RangeBearing => {
-            if s.params.is_some() {
-                return c.fail("sensor.params", "only applies to a registered sensor kind");
-            }
-            let aggregation = match s.info_aggregation {
-                AggregationKind::Sum => {
-                    if s.softmin_temperature.is_some() {
-                        return c.fail(
-                            "sensor.softmin_temperature",
-                            "only applies to info_aggregation = \"softmin\"",
-                        );
-                    }
-                    InfoAggregation::Sum
-                }
-                AggregationKind::Softmin => InfoAggregation::Softmin {
-                    temperature: c.positive(
-                        "sensor.softmin_temperature",
-                        s.softmin_temperature.unwrap_or(0.1),
-                    )?,
-                },
-            };
-            let noise = |key: &str, n: &Option<NoiseSpec>| match n {
-                Some(n) => c.noise(key, n),
-                None => c.fail(
-                    key,
-                    "missing: `{ sigma0 = .., kappa = .. }` of the range-bearing sensor",
-                ),
-            };
-            Ok(Arc::new(RangeBearing {
-                landmarks,
-                range: noise("sensor.range", &s.range)?,
-                bearing: noise("sensor.bearing", &s.bearing)?,
-                max_range,
-                heading_index: model.heading_index(),
-                aggregation,
-            }))
-        }
-        SensorKind::Custom(name) => {
-            let Some(factory) = plugins.sensor(name) else {
+    if let SensorKind::Custom(name) = &s.kind {
+        return custom_sensor(c, spec, model, plugins, name, &landmarks);
+    }
+    if s.params.is_some() {
+        return c.fail("sensor.params", "only applies to a registered sensor kind");
+    }
+    if !matches!(s.kind, SensorKind::RangeBearing)
+        && spec.faults.as_ref().is_some_and(|f| !f.dropout.is_empty())
+    {
+        return c.fail(
+            "faults.dropout",
+            format!(
+                "landmark dropout applies to the range_bearing sensor only, not {:?}",
+                String::from(s.kind.clone())
+            ),
+        );
+    }
+    let visibility = Visibility {
+        max_range,
+        field_of_view: field_of_view(c, s.field_of_view, model)?,
+    };
+    let aggregation = info_aggregation(c, s)?;
+    let heading_index = model.heading_index();
+    if model.state_dim() > MAX_LANDMARK_SENSOR_STATE {
+        return c.fail(
+            "sensor.kind",
+            format!(
+                "the shipped sensors support states of at most {MAX_LANDMARK_SENSOR_STATE} \
+                 components, the model has {}",
+                model.state_dim()
+            ),
+        );
+    }
+    let readings = sensor_readings(c, s)?;
+    let association = match s.kind {
+        SensorKind::Unlabelled => {
+            if max_range.is_none() {
                 return c.fail(
-                    "sensor.kind",
+                    "sensor.max_range",
+                    "missing: unlabelled landmarks need a range limit (the clutter density \
+                     is uniform over [0, max_range])",
+                );
+            }
+            let p = s.detection_probability.unwrap_or(0.9);
+            c.positive("sensor.detection_probability", p)?;
+            if p >= 1.0 {
+                return c.fail(
+                    "sensor.detection_probability",
                     format!(
-                        "unknown sensor {name:?}: the shipped sensor is \"range_bearing\"{}",
-                        plugins.sensor_names_hint()
+                        "must lie in (0, 1), got {p} (a certain detection would make one \
+                         particle that should see one more landmark impossible)"
                     ),
                 );
-            };
-            let context = SensorContext {
-                spec: s,
-                landmarks: &landmarks,
-                heading_index: model.heading_index(),
-                state_dim: model.state_dim(),
-            };
-            let sensor = factory(&context).map_err(|message| Error::Scenario {
-                file: c.file.to_path_buf(),
-                key: "sensor.params".into(),
-                message: format!("sensor {name:?}: {message}"),
-            })?;
-            let start = c.vector("robot.start", &spec.robot.start, model.state_dim())?;
-            conforming_sensor(c, name, sensor.as_ref(), &start)?;
-            Ok(sensor)
+            }
+            Association::Unlabelled {
+                detection_probability: p,
+            }
         }
+        _ => {
+            if s.detection_probability.is_some() {
+                return c.fail(
+                    "sensor.detection_probability",
+                    "only applies to kind = \"unlabelled\"",
+                );
+            }
+            Association::Labelled
+        }
+    };
+    if let (ReadingKind::RangeBearing { range, bearing }, Association::Labelled, None) =
+        (readings, association, visibility.field_of_view)
+    {
+        // The paper's sensor (the IPOPT reference of `slap plan` rebuilds it).
+        return Ok(Arc::new(RangeBearing {
+            landmarks,
+            range,
+            bearing,
+            max_range,
+            heading_index,
+            aggregation,
+        }));
     }
+    Ok(Arc::new(LandmarkSensor {
+        landmarks,
+        readings,
+        visibility,
+        heading_index,
+        aggregation,
+        association,
+    }))
+}
+
+/// `sensor.info_aggregation` and `sensor.softmin_temperature` (every shipped kind).
+fn info_aggregation(c: &Check, s: &SensorSpec) -> Result<InfoAggregation> {
+    Ok(match s.info_aggregation {
+        AggregationKind::Sum => {
+            if s.softmin_temperature.is_some() {
+                return c.fail(
+                    "sensor.softmin_temperature",
+                    "only applies to info_aggregation = \"softmin\"",
+                );
+            }
+            InfoAggregation::Sum
+        }
+        AggregationKind::Softmin => InfoAggregation::Softmin {
+            temperature: c.positive(
+                "sensor.softmin_temperature",
+                s.softmin_temperature.unwrap_or(0.1),
+            )?,
+        },
+    })
+}
+
+/// `sensor.field_of_view` (rad): in (0, 2π], on a model with a heading.
+fn field_of_view(c: &Check, fov: Option<f64>, model: &dyn MotionModel) -> Result<Option<f64>> {
+    let Some(f) = fov else { return Ok(None) };
+    let f = c.positive("sensor.field_of_view", f)?;
+    if f > std::f64::consts::TAU {
+        return c.fail(
+            "sensor.field_of_view",
+            format!("is the full opening angle in radians, at most 2π, got {f}"),
+        );
+    }
+    if model.heading_index().is_none() {
+        return c.fail(
+            "sensor.field_of_view",
+            format!(
+                "needs a robot model with a heading (it is centred on it); {} has none",
+                model.name()
+            ),
+        );
+    }
+    Ok(Some(f))
+}
+
+/// The reading components of a shipped kind: `range` and `bearing` are required where the
+/// kind has them and refused where it has not.
+fn sensor_readings(c: &Check, s: &SensorSpec) -> Result<ReadingKind> {
+    let kind = String::from(s.kind.clone());
+    let noise = |key: &str, n: &Option<NoiseSpec>| match n {
+        Some(n) => c.noise(key, n),
+        None => c.fail(
+            key,
+            format!("missing: `{{ sigma0 = .., kappa = .. }}` of the {kind} sensor"),
+        ),
+    };
+    let refuse = |key: &str, n: &Option<NoiseSpec>| match n {
+        Some(_) => c.fail(
+            key,
+            format!("does not apply: the {kind} sensor has no such reading"),
+        ),
+        None => Ok(()),
+    };
+    Ok(match s.kind {
+        SensorKind::RangeOnly => {
+            refuse("sensor.bearing", &s.bearing)?;
+            ReadingKind::Range {
+                range: noise("sensor.range", &s.range)?,
+            }
+        }
+        SensorKind::BearingOnly => {
+            refuse("sensor.range", &s.range)?;
+            ReadingKind::Bearing {
+                bearing: noise("sensor.bearing", &s.bearing)?,
+            }
+        }
+        _ => ReadingKind::RangeBearing {
+            range: noise("sensor.range", &s.range)?,
+            bearing: noise("sensor.bearing", &s.bearing)?,
+        },
+    })
+}
+
+/// A sensor registered in `plugins`, built by its factory and held against finite
+/// differences.
+fn custom_sensor(
+    c: &Check,
+    spec: &ScenarioSpec,
+    model: &dyn MotionModel,
+    plugins: &Plugins,
+    name: &str,
+    landmarks: &[Landmark],
+) -> Result<Arc<dyn Sensor>> {
+    let s = &spec.sensor;
+    if s.field_of_view.is_some() {
+        return c.fail(
+            "sensor.field_of_view",
+            "only applies to the shipped sensor kinds (a registered sensor's own keys go in \
+             [sensor.params])",
+        );
+    }
+    let Some(factory) = plugins.sensor(name) else {
+        return c.fail(
+            "sensor.kind",
+            format!(
+                "unknown sensor {name:?}: the shipped sensors are {}{}",
+                SensorKind::SHIPPED.map(|k| format!("{k:?}")).join(", "),
+                plugins.sensor_names_hint()
+            ),
+        );
+    };
+    let context = SensorContext {
+        spec: s,
+        landmarks,
+        heading_index: model.heading_index(),
+        state_dim: model.state_dim(),
+    };
+    let sensor = factory(&context).map_err(|message| Error::Scenario {
+        file: c.file.to_path_buf(),
+        key: "sensor.params".into(),
+        message: format!("sensor {name:?}: {message}"),
+    })?;
+    let start = c.vector("robot.start", &spec.robot.start, model.state_dim())?;
+    conforming_sensor(c, name, sensor.as_ref(), &start)?;
+    Ok(sensor)
 }
 
 /// `[planner]` with `[planner.barrier]` and `[planner.solver]`.
@@ -893,6 +1066,17 @@ fn planner(c: &Check, p: &PlannerSpec, nu: usize) -> Result<PlannerSettings> {
     if let Some(t) = p.goal_tolerance {
         planner.goal_tolerance = c.positive("planner.goal_tolerance", t)?;
     }
+    planner.time_budget_ms = match p.time_budget_ms {
+        Some(b) if b == f64::INFINITY => None,
+        Some(b) if b.is_nan() || b <= 0.0 => {
+            return c.fail(
+                "planner.time_budget_ms",
+                format!("must be positive (or inf for none), got {b}"),
+            );
+        }
+        Some(b) => Some(b),
+        None => None,
+    };
     planner.barrier = barrier(c, &p.barrier.clone().unwrap_or_default())?;
     planner.solver = solver(c, &p.solver.clone().unwrap_or_default())?;
     Ok(planner)
@@ -930,6 +1114,10 @@ fn barrier(c: &Check, bs: &BarrierSpec) -> Result<BarrierSettings> {
             "planner.barrier.axis_weight",
             bs.axis_weight.unwrap_or(d.axis_weight),
         )?,
+        reach: match bs.reach {
+            Some(r) => Some(c.positive("planner.barrier.reach", r)?),
+            None => d.reach,
+        },
     })
 }
 

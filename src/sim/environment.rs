@@ -6,7 +6,7 @@ use super::faults::Faults;
 use super::record::FaultCounts;
 use crate::controller::check_finite;
 use crate::controller::streams::{
-    stream, STREAM_FAULTS, STREAM_PROCESS, STREAM_SENSOR, STREAM_TRACKER,
+    stream, STREAM_FAULTS, STREAM_PROCESS, STREAM_SENSOR, STREAM_START, STREAM_TRACKER,
 };
 use crate::model::{MotionModel, Readings, Sensor};
 use crate::scenario::Scenario;
@@ -37,35 +37,58 @@ pub fn true_step(
     next
 }
 
-/// A simulated reading at the true state: `z = h(x) + v`, `v ~ N(0, diag σ²(x))`, and which
-/// readings exist (`max_range`). Bearings are wrapped.
+/// A simulated reading at the true state ([`Sensor::simulate`]: `z = h(x) + v`,
+/// `v ~ N(0, diag σ²(x))` for the labelled sensors), and which readings exist (`max_range`,
+/// field of view). Bearings are wrapped.
 pub fn sense(sensor: &dyn Sensor, x: &[f64], rng: &mut ChaCha8Rng) -> (Vec<f64>, Vec<bool>) {
     let (z, mask, _) = sense_with_std(sensor, x, rng);
     (z, mask)
 }
 
-/// [`sense`] that also returns the noise standard deviations `σ(x)` it used.
+/// [`sense`] that also returns the noise standard deviations `σ(x)` (for the loop's guard).
 fn sense_with_std(
     sensor: &dyn Sensor,
     x: &[f64],
     rng: &mut ChaCha8Rng,
 ) -> (Vec<f64>, Vec<bool>, Vec<f64>) {
     let nz = sensor.dim_z();
-    let mut z = vec![0.0; nz];
-    sensor.observe(x, &mut z);
     let mut std = vec![0.0; nz];
     sensor.noise_std(x, &mut std);
-    let mut mask = vec![true; nz];
-    sensor.visible(x, &mut mask);
-    for (v, s) in z.iter_mut().zip(&std) {
-        let e: f64 = StandardNormal.sample(rng);
-        *v += s * e;
+    let (mut z, mut mask) = (vec![0.0; nz], vec![true; nz]);
+    sensor.simulate(x, rng, &mut z, &mut mask);
+    (z, mask, std)
+}
+
+/// Draws of the true start before [`true_start`] gives up on finding a free one.
+const START_DRAWS: usize = 10_000;
+
+/// The true initial state of a run with `seed`: `robot.start`, or, with
+/// `robot.start_from_prior`, a draw from the prior ([`crate::belief::InitialBelief::draw`],
+/// stream [`STREAM_START`] of the seed) whose position lies outside every obstacle's
+/// homotopy ellipse (the true polygons inflated by the body, so the robot does not start
+/// inside an obstacle or its margin); draws inside one are rejected, so the start follows
+/// the prior restricted to the free space.
+///
+/// # Errors
+/// As [`crate::belief::InitialBelief::draw`]; [`Error::InvalidInput`] if 10 000 draws all
+/// fall inside obstacles.
+pub fn true_start(scenario: &Scenario, seed: u64) -> Result<Vec<f64>> {
+    if !scenario.robot.start_from_prior {
+        return Ok(scenario.robot.start.clone());
     }
-    // `residual(z, 0)` wraps the angular components and leaves the others as they are.
-    let zero = vec![0.0; nz];
-    let mut wrapped = vec![0.0; nz];
-    sensor.residual(&z, &zero, &mut wrapped);
-    (wrapped, mask, std)
+    let mut rng = stream(seed, STREAM_START);
+    let model = scenario.robot.model.as_ref();
+    for _ in 0..START_DRAWS {
+        let mut x = scenario.belief.initial.draw(&mut rng)?;
+        model.normalize(&mut x);
+        let p = nalgebra::Vector2::new(x[0], x[1]);
+        if scenario.homotopy_ellipses.iter().all(|e| e.value(&p) > 1.0) {
+            return Ok(x);
+        }
+    }
+    Err(Error::InvalidInput(format!(
+        "robot.start_from_prior: {START_DRAWS} draws from the prior all lie inside obstacles"
+    )))
 }
 
 /// The true motion of one step.
@@ -93,17 +116,21 @@ pub struct Environment<'a> {
 }
 
 impl<'a> Environment<'a> {
-    /// The world of `scenario` at `t = 0`: the robot at `robot.start`.
-    pub fn new(scenario: &'a Scenario, seed: u64) -> Self {
-        Self {
+    /// The world of `scenario` at `t = 0`: the robot at its true start ([`true_start`]:
+    /// `robot.start`, or a draw from the prior).
+    ///
+    /// # Errors
+    /// As [`true_start`].
+    pub fn new(scenario: &'a Scenario, seed: u64) -> Result<Self> {
+        Ok(Self {
             scenario,
-            x: scenario.robot.start.clone(),
+            x: true_start(scenario, seed)?,
             detector: Tracker::new(scenario.tracker, 0),
             rng_process: stream(seed, STREAM_PROCESS),
             rng_sensor: stream(seed, STREAM_SENSOR),
             rng_tracker: stream(seed, STREAM_TRACKER),
             faults: Faults::new(&scenario.faults, stream(seed, STREAM_FAULTS)),
-        }
+        })
     }
 
     /// The true state `x_t`.

@@ -21,6 +21,9 @@ pub struct StepRecord {
     pub position_variance: f64,
     /// Goal probability `P(b_t, r, x_g)`.
     pub goal_probability: f64,
+    /// Belief mass within `belief.mode_radius` of the true position: the weight of the
+    /// true mode (`P(b_t, r_mode, x_t)`), for the disambiguation time.
+    pub true_mode_weight: f64,
     /// The plan made at `t` (absent on the final record).
     pub plan: Option<StepPlan>,
     /// Control `u_t` applied (absent on the final record).
@@ -182,7 +185,13 @@ pub struct RunSummary {
     pub goal_blocked_steps: usize,
     /// Faults injected by the scenario's `[faults]` (all zero without).
     pub faults: FaultCounts,
+    /// First step at which the true mode held at least [`DISAMBIGUATED_WEIGHT`] of the
+    /// belief ([`StepRecord::true_mode_weight`]); `None` if it never did.
+    pub disambiguation_step: Option<usize>,
 }
+
+/// Belief mass on the true mode above which a run counts as disambiguated (0.95).
+pub const DISAMBIGUATED_WEIGHT: f64 = 0.95;
 
 /// What the scenario's `[faults]` injected into a run (`src/sim/faults.rs`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
@@ -237,8 +246,12 @@ pub struct ObstacleRecord {
     pub name: String,
     /// True polygon `[[x, y], …]` (m).
     pub polygon: Vec<[f64; 2]>,
-    /// Its ellipse.
+    /// Its ellipse: the first of its cover (the only one unless `ellipses` is present),
+    /// inflated for the homotopy explorer.
     pub ellipse: EllipseRecord,
+    /// Every ellipse of its cover when it has more than one (absent otherwise).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub ellipses: Vec<EllipseRecord>,
     /// Its motion (`{"kind": "static"}` for a fixed one).
     pub motion: crate::world::Motion,
     /// Time it appears (s).
@@ -246,7 +259,7 @@ pub struct ObstacleRecord {
 }
 
 /// An ellipse `{x : (x − c)ᵀ P (x − c) ≤ 1}` in a record.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Default)]
 pub struct EllipseRecord {
     /// Centre `c` (m).
     pub center: [f64; 2],

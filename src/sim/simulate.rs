@@ -17,7 +17,7 @@
 use super::environment::Environment;
 use super::record::{
     EllipseRecord, FaultCounts, FilterRecord, ObstacleRecord, RunRecord, RunSummary, StepRecord,
-    StopReason, TimeStats, WorldRecord,
+    StopReason, TimeStats, WorldRecord, DISAMBIGUATED_WEIGHT,
 };
 use crate::controller::{Agent, Controller, Hold, Status, Variant};
 use crate::scenario::Scenario;
@@ -61,6 +61,7 @@ struct Tally {
     /// Consecutive steps held still with no collision-free plan, up to now.
     held_in_a_row: usize,
     plan_times: Vec<f64>,
+    disambiguation_step: Option<usize>,
 }
 
 /// A closed loop in progress: the environment, the agent and the step index.
@@ -76,16 +77,19 @@ pub struct Simulation<'a, A: Agent> {
 
 impl<'a, A: Agent> Simulation<'a, A> {
     /// A simulation of `scenario` with `seed` (the environment's random streams) and `agent`.
-    pub fn new(scenario: &'a Scenario, seed: u64, agent: A) -> Self {
-        Self {
+    ///
+    /// # Errors
+    /// As [`Environment::new`].
+    pub fn new(scenario: &'a Scenario, seed: u64, agent: A) -> Result<Self> {
+        Ok(Self {
             scenario,
-            env: Environment::new(scenario, seed),
+            env: Environment::new(scenario, seed)?,
             agent,
             t: 0,
             tally: Tally::default(),
             stop: None,
             last: None,
-        }
+        })
     }
 
     /// The agent.
@@ -122,6 +126,13 @@ impl<'a, A: Agent> Simulation<'a, A> {
     /// The step record at `t` before anything is decided.
     fn begin(&mut self) -> StepRecord {
         let sc = self.scenario;
+        let x = self.env.state();
+        let true_mode_weight = self
+            .agent
+            .probability_within([x[0], x[1]], sc.belief.mode_radius);
+        if self.tally.disambiguation_step.is_none() && true_mode_weight >= DISAMBIGUATED_WEIGHT {
+            self.tally.disambiguation_step = Some(self.t);
+        }
         StepRecord {
             step: self.t,
             time: self.t as f64 * sc.dt,
@@ -130,6 +141,7 @@ impl<'a, A: Agent> Simulation<'a, A> {
             particles: self.agent.pictures(sc.max_output_particles),
             position_variance: self.agent.position_variance(),
             goal_probability: self.agent.goal_probability(),
+            true_mode_weight,
             plan: None,
             control: None,
             collision: false,
@@ -335,6 +347,7 @@ impl<'a, A: Agent> Simulation<'a, A> {
             goal_blocked_steps: tally.goal_blocked_steps,
             faults,
             stop_reason: stop,
+            disambiguation_step: tally.disambiguation_step,
         })
     }
 }
@@ -370,7 +383,7 @@ pub fn simulate<A: Agent>(
     agent: A,
     observer: &mut dyn Observer,
 ) -> Result<(RunSummary, A)> {
-    let mut sim = Simulation::new(scenario, seed, agent);
+    let mut sim = Simulation::new(scenario, seed, agent)?;
     while let Some(rec) = sim.step() {
         observer.on_step(&rec)?;
     }
@@ -401,6 +414,36 @@ pub fn run_variant(scenario: &Scenario, seed: u64, variant: Variant) -> Result<R
     Ok(record(scenario, seed, summary, recorder.steps))
 }
 
+/// [`run`] that also hands every step record to `observer` as it is completed (a log
+/// written while the run goes on, e.g. [`crate::output`]'s MCAP log).
+///
+/// # Errors
+/// As [`run_variant`], and the observer's errors.
+pub fn run_observed(
+    scenario: &Scenario,
+    seed: u64,
+    observer: &mut dyn Observer,
+) -> Result<RunRecord> {
+    /// Keeps every record and forwards it.
+    struct Tee<'o> {
+        recorder: Recorder,
+        other: &'o mut dyn Observer,
+    }
+    impl Observer for Tee<'_> {
+        fn on_step(&mut self, record: &StepRecord) -> Result<()> {
+            self.other.on_step(record)?;
+            self.recorder.on_step(record)
+        }
+    }
+    let agent = Controller::new(scenario, seed)?;
+    let mut tee = Tee {
+        recorder: Recorder::default(),
+        other: observer,
+    };
+    let (summary, _) = simulate(scenario, seed, agent, &mut tee)?;
+    Ok(record(scenario, seed, summary, tee.recorder.steps))
+}
+
 /// The [`RunRecord`] of a run of `scenario`.
 pub fn record(
     scenario: &Scenario,
@@ -408,7 +451,6 @@ pub fn record(
     summary: RunSummary,
     steps: Vec<StepRecord>,
 ) -> RunRecord {
-    let world = &scenario.world;
     RunRecord {
         scenario: scenario.name.clone(),
         model: scenario.robot.model.name().to_string(),
@@ -416,37 +458,54 @@ pub fn record(
         dt: scenario.dt,
         version: env!("CARGO_PKG_VERSION").to_string(),
         summary,
-        world: WorldRecord {
-            landmarks: scenario.landmarks.clone(),
-            goal: scenario.goal.state.clone(),
-            goal_radius: scenario.goal.radius,
-            footprint: scenario.robot.footprint,
-            obstacles: world
-                .obstacles
-                .iter()
-                .zip(scenario.homotopy_ellipses.iter())
-                .map(|(o, e)| ObstacleRecord {
-                    name: o.polygon.name().to_string(),
-                    polygon: o.polygon.vertices().to_vec(),
-                    ellipse: EllipseRecord::from(e),
-                    motion: o.motion.clone(),
-                    appears_at: o.appears_at,
-                })
-                .collect(),
-            barrier_ellipses: scenario
-                .barrier_frames
-                .first()
-                .and_then(|f| f.first())
-                .map(|es| {
-                    es.iter()
-                        .zip(&world.obstacles)
-                        .filter(|(_, o)| o.is_map())
-                        .map(|(b, _)| EllipseRecord::from(&b.ellipse))
-                        .collect()
-                })
-                .unwrap_or_default(),
-        },
+        world: world_record(scenario),
         warnings: crate::scenario::warnings(scenario),
         steps,
+    }
+}
+
+/// The static geometry of `scenario` as run records keep it (landmarks, goal, obstacles and
+/// their ellipses), known before the run starts.
+pub fn world_record(scenario: &Scenario) -> WorldRecord {
+    let world = &scenario.world;
+    WorldRecord {
+        landmarks: scenario.landmarks.clone(),
+        goal: scenario.goal.state.clone(),
+        goal_radius: scenario.goal.radius,
+        footprint: scenario.robot.footprint,
+        obstacles: world
+            .obstacles
+            .iter()
+            .enumerate()
+            .map(|(i, o)| {
+                let cover: Vec<EllipseRecord> = scenario
+                    .homotopy_ellipses
+                    .iter()
+                    .zip(&scenario.ellipse_owner)
+                    .filter(|(_, &k)| k == i)
+                    .map(|(e, _)| EllipseRecord::from(e))
+                    .collect();
+                ObstacleRecord {
+                    name: o.polygon.name().to_string(),
+                    polygon: o.polygon.vertices().to_vec(),
+                    ellipse: cover.first().cloned().unwrap_or_default(),
+                    ellipses: if cover.len() > 1 { cover } else { vec![] },
+                    motion: o.motion.clone(),
+                    appears_at: o.appears_at,
+                }
+            })
+            .collect(),
+        barrier_ellipses: scenario
+            .barrier_frames
+            .first()
+            .and_then(|f| f.first())
+            .map(|es| {
+                es.iter()
+                    .zip(&scenario.ellipse_owner)
+                    .filter(|(_, &i)| world.obstacles.get(i).is_some_and(|o| o.is_map()))
+                    .map(|(b, _)| EllipseRecord::from(&b.ellipse))
+                    .collect()
+            })
+            .unwrap_or_default(),
     }
 }

@@ -271,13 +271,18 @@ pub fn run_command(
     seed: Option<u64>,
     out: Option<&Path>,
     html: bool,
+    mcap: Option<&Path>,
     force: bool,
     deny_warnings: bool,
 ) -> Result<String> {
     let sc = load(file, deny_warnings)?;
     let dir = out_dir(out, &sc);
     guard_output(&dir, &names(&RUN_FILES), force, FORCE_HINT)?;
-    let run = sim::run(&sc, seed.unwrap_or(sc.seed))?;
+    let seed = seed.unwrap_or(sc.seed);
+    let (run, log) = match mcap {
+        Some(path) => run_with_mcap(&sc, seed, path, force)?,
+        None => (sim::run(&sc, seed)?, String::new()),
+    };
     write_json(&dir.join("run.json"), &run)?;
     write_figure(&run_figure(&run), &dir.join("run"))?;
     write_figure(
@@ -293,10 +298,48 @@ pub fn run_command(
         wrote.push_str(", run.html");
     }
     Ok(format!(
-        "{}\n  wrote {}/{wrote}",
+        "{}\n  wrote {}/{wrote}{log}",
         summarize(&run),
         dir.display()
     ))
+}
+
+/// A run of `sc` with `seed` that streams its MCAP log to `path` (refused if `path` exists,
+/// unless `force`); the run and a line saying what was written.
+fn run_with_mcap(
+    sc: &Scenario,
+    seed: u64,
+    path: &Path,
+    force: bool,
+) -> Result<(RunRecord, String)> {
+    use slap::output::mcap::{LogHeader, McapFile};
+    if path.exists() && !force {
+        return Err(Error::OutputExists {
+            dir: path.parent().map(Path::to_path_buf).unwrap_or_default(),
+            file: path
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default(),
+            hint: "pass --force to overwrite it, or choose another --mcap file".into(),
+        });
+    }
+    let mut log = McapFile::create(path, LogHeader::new(sc, seed))?;
+    match sim::run_observed(sc, seed, &mut log) {
+        Ok(run) => {
+            let stats = log.finish()?;
+            let line = format!(
+                "\n  wrote {} ({} messages, {} steps)",
+                path.display(),
+                stats.messages,
+                stats.steps
+            );
+            Ok((run, line))
+        }
+        Err(e) => {
+            log.abandon();
+            Err(e)
+        }
+    }
 }
 
 /// Arguments of `slap mc`.
@@ -881,7 +924,15 @@ pub fn demo_command(
     let mut text = String::new();
     let mut failures = Vec::new();
     for f in &files {
-        match run_command(f, None, Some(&out.join(stem(f))), true, true, deny_warnings) {
+        match run_command(
+            f,
+            None,
+            Some(&out.join(stem(f))),
+            true,
+            None,
+            true,
+            deny_warnings,
+        ) {
             Ok(s) => {
                 let _ = writeln!(text, "{s}");
             }
@@ -905,4 +956,55 @@ pub fn demo_command(
             failures.join(", ")
         )))
     }
+}
+
+/// `slap import gazebo|map`: writes a complete, validated scenario file to `out` (refused if
+/// it exists, unless `force`) and says what it holds.
+///
+/// # Errors
+/// Import and validation errors; [`Error::OutputExists`]; I/O errors.
+pub fn import_command(
+    opts: &slap::scenario::ImportOptions,
+    out: &Path,
+    force: bool,
+) -> Result<String> {
+    if out.exists() && !force {
+        return Err(Error::OutputExists {
+            dir: out.parent().map(Path::to_path_buf).unwrap_or_default(),
+            file: out
+                .file_name()
+                .map(|f| f.to_string_lossy().into_owned())
+                .unwrap_or_default(),
+            hint: "pass --force to overwrite it".into(),
+        });
+    }
+    let (spec, report) = slap::scenario::import_scenario(opts, out)?;
+    let origin = match &opts.source {
+        slap::scenario::ImportSource::Gazebo(p) | slap::scenario::ImportSource::Map(p) => {
+            p.display().to_string()
+        }
+    };
+    slap::scenario::write_scenario(&spec, out, &origin)?;
+    let mut msg = format!(
+        "{}: {} obstacles ({} ellipses), start {:?}, goal {:?}, {} landmarks, body radius {} m, horizon {} steps of {} s",
+        out.display(),
+        report.obstacles,
+        report.ellipses,
+        opts.start,
+        opts.goal,
+        opts.landmarks.len(),
+        opts.body_radius,
+        spec.planner.horizon,
+        spec.dt,
+    );
+    if !report.skipped.is_empty() {
+        msg.push_str(&format!("\nskipped {} geometries:", report.skipped.len()));
+        for s in report.skipped.iter().take(20) {
+            msg.push_str(&format!("\n  {s}"));
+        }
+        if report.skipped.len() > 20 {
+            msg.push_str(&format!("\n  … and {} more", report.skipped.len() - 20));
+        }
+    }
+    Ok(msg)
 }
