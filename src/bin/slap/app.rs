@@ -850,7 +850,19 @@ pub fn gen_command(
         );
         write_atomic(&out.join(format!("{}.toml", entry.name)), text.as_bytes())?;
     }
-    write_json(&out.join("manifest.json"), &manifest)?;
+    // The library's manifest with the provenance of this binary (the generator, in
+    // `scenario`, sits below `eval`).
+    #[derive(Serialize)]
+    struct ManifestFile<'a> {
+        #[serde(flatten)]
+        manifest: &'a scenario::generate::Manifest,
+        provenance: eval::Provenance,
+    }
+    let file = ManifestFile {
+        manifest: &manifest,
+        provenance: eval::Provenance::now(),
+    };
+    write_json(&out.join("manifest.json"), &file)?;
     let solvable = manifest
         .scenarios
         .iter()

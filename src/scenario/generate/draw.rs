@@ -11,6 +11,18 @@ use rand_chacha::ChaCha8Rng;
 use serde_json::Value;
 use std::collections::BTreeMap;
 
+/// Seed number `index` (0-based) derived from `master`: SplitMix64's `(index + 1)`-th output,
+/// `mix(master + (index + 1)·γ)` — the same function as `eval::run_seed`, written out here
+/// because the scenario layer must not use `eval` (the files pinned in `tests/generate.rs`,
+/// generated with `run_seed`, would change if the two differed).
+pub(super) fn index_seed(master: u64, index: usize) -> u64 {
+    const GAMMA: u64 = 0x9E37_79B9_7F4A_7C15;
+    let mut z = master.wrapping_add((index as u64).wrapping_add(1).wrapping_mul(GAMMA));
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
 /// A random stream and the named parameters drawn from it (the manifest's `params`).
 pub(super) struct Draw {
     rng: ChaCha8Rng,

@@ -7,8 +7,9 @@
 //! ChaCha8 draws, see `draw.rs`), with a [`ManifestEntry`] naming the parameters drawn and
 //! whether the scenario can be solved at all ([`Solvability`], judged on the true polygons).
 //!
-//! Each index draws *attempts* from its own random stream, `run_seed(run_seed(seed, index),
-//! attempt)` on the family's ChaCha8 stream, until one validates. An attempt the family
+//! Each index draws *attempts* from its own random stream, `index_seed(index_seed(seed,
+//! index), attempt)` (SplitMix64, the derivation of `eval::run_seed`) on the family's ChaCha8
+//! stream, until one validates. An attempt the family
 //! cannot lay out, or that [`ScenarioSpec::validate`] or [`crate::scenario::check_free_path`]
 //! refuses (e.g. the goal inside an
 //! obstacle's barrier ellipse), is recorded in [`ManifestEntry::refused`] with the reason:
@@ -33,10 +34,9 @@ mod solvable;
 
 pub use solvable::Solvability;
 
-use crate::eval::run_seed;
 use crate::scenario::ScenarioSpec;
 use crate::{Error, Result};
-use draw::Draw;
+use draw::{index_seed, Draw};
 use serde::Serialize;
 use serde_json::Value;
 use std::collections::BTreeMap;
@@ -215,15 +215,14 @@ pub struct Generated {
     pub entry: ManifestEntry,
 }
 
-/// `manifest.json` of `slap gen`.
+/// `manifest.json` of `slap gen`, but for the provenance of the binary that wrote it, which
+/// the command adds (`eval::Provenance` sits above `scenario` in the layers).
 #[derive(Debug, Clone, Serialize)]
 pub struct Manifest {
     /// `"slap gen"`.
     pub generator: String,
     /// [`GENERATOR_VERSION`].
     pub generator_version: u32,
-    /// Provenance of the binary that wrote it.
-    pub provenance: crate::eval::Provenance,
     /// The family.
     pub family: Family,
     /// The seed.
@@ -246,10 +245,10 @@ pub fn scenario_name(family: Family, seed: u64, index: usize) -> String {
 /// refusal).
 pub fn generate(family: Family, seed: u64, index: usize) -> Result<Generated> {
     let name = scenario_name(family, seed, index);
-    let base = run_seed(seed, index);
+    let base = index_seed(seed, index);
     let mut refused = Vec::new();
     for attempt in 0..MAX_ATTEMPTS {
-        let mut d = Draw::new(run_seed(base, attempt), family.stream());
+        let mut d = Draw::new(index_seed(base, attempt), family.stream());
         let c = common::common(&mut d, family.mecanum());
         let layout = match family.layout(&mut d, &c) {
             Ok(l) => l,
@@ -326,7 +325,6 @@ pub fn generate_set(
     let manifest = Manifest {
         generator: "slap gen".into(),
         generator_version: GENERATOR_VERSION,
-        provenance: crate::eval::Provenance::now(),
         family,
         seed,
         count,
