@@ -602,7 +602,15 @@ impl Controller {
                 self.planner.reset();
                 self.held_no_plan += 1;
                 self.check_stuck(now, x_hat);
-                match escape(model, x_hat, sc.dt, &sc.robot.balls, obstacles, world) {
+                match escape(
+                    model,
+                    x_hat,
+                    sc.dt,
+                    &sc.robot.balls,
+                    obstacles,
+                    &sc.ellipse_owner,
+                    world,
+                ) {
                     Some((control, names)) => {
                         events.push(format!(
                             "no collision-free plan: the estimate is inside the barrier ellipse of {names}: escape manoeuvre, out of it"
@@ -840,12 +848,14 @@ fn escape(
     dt: f64,
     balls: &[crate::planner::BodyBall],
     obstacles: &[Vec<Vec<BarrierEllipse>>],
+    owner: &[usize],
     world: &crate::world::World,
 ) -> Option<(Vec<f64>, String)> {
     let p = nalgebra::Vector2::new(x_hat[0], x_hat[1]);
     let heading = model.heading_index().map_or(0.0, |h| x_hat[h]);
     let mut dir = nalgebra::Vector2::zeros();
     let mut names: Vec<String> = Vec::new();
+    let mut inside = false;
     for (ball, frames) in balls.iter().zip(obstacles) {
         let c = p + nalgebra::Rotation2::new(heading) * nalgebra::Vector2::new(ball.offset, 0.0);
         for (i, e) in frames.first().into_iter().flatten().enumerate() {
@@ -859,7 +869,9 @@ fn escape(
                 nalgebra::Vector2::new(1.0, 0.0)
             };
             dir += away;
-            if let Some(o) = world.obstacles.get(i) {
+            inside = true;
+            // Ellipse `i` belongs to obstacle `owner[i]` (a cover may have several).
+            if let Some(o) = owner.get(i).and_then(|&k| world.obstacles.get(k)) {
                 let name = format!("`{}`", o.polygon.name());
                 if !names.contains(&name) {
                     names.push(name);
@@ -867,7 +879,7 @@ fn escape(
             }
         }
     }
-    if names.is_empty() {
+    if !inside {
         return None;
     }
     let dir = if dir.norm() > 1e-12 {
