@@ -9,6 +9,7 @@
 mod build;
 pub mod faults;
 mod free_path;
+pub mod generate;
 mod imported;
 mod obstacles;
 mod plugins;

@@ -10,6 +10,7 @@
 
 use clap::{Parser, Subcommand};
 use slap::eval::{PlannerChoice, Shard};
+use slap::scenario::generate::Family;
 use slap::Error;
 
 mod app;
@@ -171,6 +172,27 @@ enum Command {
         /// With --instance: number of timed solves.
         #[arg(long, default_value_t = 51, requires = "instance")]
         repeats: usize,
+    },
+    /// Generate N scenarios of a family for the robustness suite (docs/robustness.md):
+    /// DIR/<family>-s<seed>-<index>.toml and DIR/manifest.json, the same on every machine
+    /// for a family, seed and index.
+    Gen {
+        /// Family: convex, convex-far-landmarks, static, walls, clutter, dynamic, two-mode,
+        /// lu-shapes or near-obstacles.
+        family: Family,
+        /// Number of scenarios (indices 0..N).
+        #[arg(long)]
+        count: usize,
+        /// Seed of the family's draws.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Output directory.
+        #[arg(long)]
+        out: PathBuf,
+        /// Overwrite the files of an earlier generation in the directory (refused without
+        /// it).
+        #[arg(long)]
+        force: bool,
     },
     /// Serve the scenario's controller over a JSON-lines protocol on stdin/stdout
     /// (docs/protocol.md): one request per line, one response per line.
@@ -386,6 +408,13 @@ fn main() -> ExitCode {
             };
             bench::bench_command(&mode, json, quick).map(|s| say(&s))
         }
+        Command::Gen {
+            family,
+            count,
+            seed,
+            out,
+            force,
+        } => app::gen_command(family, count, seed, &out, force).map(|s| say(&s)),
         Command::Serve { file } => serve::serve_command(&file),
         Command::Import { source } => {
             let (opts, args) = match &source {
