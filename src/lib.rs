@@ -71,21 +71,23 @@
 //!
 //! ## Modules
 //!
-//! They mirror the method, in layer order (each uses only those before it, `ARCHITECTURE.md`,
-//! checked by `tests/layers.rs`): [`model`] (motion and sensing, [`model::MotionModel`],
-//! [`model::Sensor`], the body) and [`geometry`] (polygons, MVEE ellipses); [`error`] and
-//! [`files`] (atomic writes); [`belief`] (particles, the filter, estimators) and
-//! [`planner`] (the optimisation problem, its solver, the homotopy explorer); [`world`]
-//! (obstacles, their motion, the tracker); [`scenario`] (files validated into runtime
-//! types, [`scenario::Plugins`] for your own models); [`controller`] (the agent);
-//! [`sim`] (the simulated world, the loop, run records); [`eval`] (Monte Carlo,
-//! statistics, comparisons); [`output`] (JSON, HTML, plots with the `plots` feature). The command-line program
-//! (`src/bin/slap/`: its commands, the `slap bench` timing suite) is built on these modules
-//! and is not part of the library. Errors are one type, [`Error`], that names the file, key
-//! or quantity involved.
+//! They mirror the method, in layer order (each uses only those before it,
+//! `ARCHITECTURE.md`, checked by `tests/layers.rs`): [`model`] (motion and sensing,
+//! [`model::MotionModel`], [`model::Sensor`], the body) and [`geometry`] (polygons, MVEE
+//! ellipses); [`error`] and [`files`] (atomic writes); [`belief`] (particles, the filter,
+//! estimators) and [`planner`] (the optimisation problem, its solver, the homotopy
+//! explorer); [`world`] (obstacles, their motion, the tracker); [`import`](mod@crate::import)
+//! (Gazebo worlds and occupancy grids into obstacles); [`scenario`] (files
+//! validated into runtime types, [`scenario::Plugins`] for your own models); [`controller`]
+//! (the agent); [`sim`] (the simulated world, the loop, run records); [`eval`] (Monte
+//! Carlo, statistics, comparisons); [`output`] (JSON, HTML, plots with the `plots`
+//! feature); [`protocol`] (the JSON-lines protocol of `slap serve`). The command-line program (`src/bin/slap/`: its commands, the `slap bench`
+//! timing suite) is built on these modules and is not part of the library. Errors are one
+//! type, [`Error`], that names the file, key or quantity involved.
 //!
 //! Cargo features: `cli` (default; the `slap` program, progress bars, `plots` and `mcap`),
-//! `plots` (SVG/PNG figures) and `mcap` (MCAP recordings for Foxglove). `default-features = false` builds the library alone.
+//! `plots` (SVG/PNG figures) and `mcap` (MCAP recordings for Foxglove). `default-features =
+//! false` builds the library alone.
 //!
 //! ## Public items
 //!
@@ -95,9 +97,8 @@
 //! `slap bench` timing suite, hidden from these docs and outside any compatibility promise:
 //! `planner::derivatives` and `planner::terminal_from_last_rollout`.
 //!
-//! - [`model`] — [`Holonomic2d`](model::Holonomic2d),
-//!   [`Association`](model::Association), [`LandmarkSensor`](model::LandmarkSensor),
-//!   [`ReadingKind`](model::ReadingKind),
+//! - [`model`] — [`Holonomic2d`](model::Holonomic2d), [`Association`](model::Association),
+//!   [`LandmarkSensor`](model::LandmarkSensor), [`ReadingKind`](model::ReadingKind),
 //!   [`MAX_LANDMARK_SENSOR_STATE`](model::MAX_LANDMARK_SENSOR_STATE),
 //!   [`Mecanum`](model::Mecanum), [`MecanumGeometry`](model::MecanumGeometry),
 //!   [`InfoAggregation`](model::InfoAggregation), [`Landmark`](model::Landmark),
@@ -127,9 +128,9 @@
 //! - [`error`] — [`Error`](error::Error), [`Result`](error::Result),
 //!   [`ImportError`](error::ImportError)
 //! - [`files`] — [`write_atomic`](files::write_atomic), [`write_json`](files::write_json)
-//! - [`belief`] — [`EkfReport`](belief::EkfReport),
-//!   [`GaussianBelief`](belief::GaussianBelief), [`estimate`](belief::estimate),
-//!   [`Estimator`](belief::Estimator), [`inconsistency_chi2`](belief::inconsistency_chi2),
+//! - [`belief`] — [`EkfReport`](belief::EkfReport), [`GaussianBelief`](belief::GaussianBelief),
+//!   [`estimate`](belief::estimate), [`Estimator`](belief::Estimator),
+//!   [`inconsistency_chi2`](belief::inconsistency_chi2),
 //!   [`FilterReport`](belief::FilterReport), [`FilterSettings`](belief::FilterSettings),
 //!   [`ParticleFilter`](belief::ParticleFilter), [`UpdateOptions`](belief::UpdateOptions),
 //!   [`COLLAPSE_ESS_FRACTION`](belief::COLLAPSE_ESS_FRACTION),
@@ -175,10 +176,12 @@
 //!   [`INITIAL_RATE_STD`](world::INITIAL_RATE_STD), [`World`](world::World),
 //!   [`WorldEllipses`](world::WorldEllipses), [`COLLISION_SUBSTEPS`](world::COLLISION_SUBSTEPS)
 //! - [`import`](mod@crate::import) — [`read_gazebo`](crate::import::read_gazebo),
-//!   [`GazeboWorld`](crate::import::GazeboWorld), [`ImportedObstacle`](crate::import::ImportedObstacle),
+//!   [`GazeboWorld`](crate::import::GazeboWorld),
+//!   [`ImportedObstacle`](crate::import::ImportedObstacle),
 //!   [`map_obstacles`](crate::import::map_obstacles), [`read_map`](crate::import::read_map),
 //!   [`MapFile`](crate::import::MapFile), [`UnknownCells`](crate::import::UnknownCells),
-//!   [`MAX_MAP_CELLS`](crate::import::MAX_MAP_CELLS), [`ImportError`](crate::import::ImportError)
+//!   [`MAX_MAP_CELLS`](crate::import::MAX_MAP_CELLS),
+//!   [`ImportError`](crate::import::ImportError)
 //! - [`scenario`] — [`IN_CODE`](scenario::IN_CODE),
 //!   [`check_free_path`](scenario::check_free_path),
 //!   [`MAX_VERDICT_ELLIPSES`](scenario::MAX_VERDICT_ELLIPSES),
@@ -208,15 +211,19 @@
 //!   [`WARN_BEARING_SIGMA0_ABOVE`](scenario::WARN_BEARING_SIGMA0_ABOVE),
 //!   [`WARN_DT_ABOVE`](scenario::WARN_DT_ABOVE),
 //!   [`WARN_PARTICLES_BELOW`](scenario::WARN_PARTICLES_BELOW), [`faults`](scenario::faults),
-//!   [`spec`](scenario::spec), [`Scenario`](scenario::Scenario), [`Robot`](scenario::Robot),
+//!   [`generate`](scenario::generate), [`spec`](scenario::spec),
+//!   [`Scenario`](scenario::Scenario), [`Robot`](scenario::Robot),
 //!   [`BeliefConfig`](scenario::BeliefConfig), [`ModeSettings`](scenario::ModeSettings),
 //!   [`Goal`](scenario::Goal), [`load`](scenario::load), [`load_with`](scenario::load_with),
 //!   [`from_bytes`](scenario::from_bytes), [`from_toml`](scenario::from_toml),
 //!   [`parse`](scenario::parse)
-//! - [`controller`] — [`check_finite`](controller::check_finite),
-//!   [`Controller`](controller::Controller), [`PolicyKind`](controller::PolicyKind),
-//!   [`Variant`](controller::Variant),
+//! - [`controller`] — [`arrival_overdue`](controller::arrival_overdue),
+//!   [`check_finite`](controller::check_finite), [`Controller`](controller::Controller),
+//!   [`PolicyKind`](controller::PolicyKind), [`Variant`](controller::Variant),
+//!   [`GOAL_PROGRESS`](controller::GOAL_PROGRESS),
 //!   [`MAX_CONSECUTIVE_PLANNER_FAILURES`](controller::MAX_CONSECUTIVE_PLANNER_FAILURES),
+//!   [`MIN_OVERDUE_HORIZON`](controller::MIN_OVERDUE_HORIZON),
+//!   [`PARKED_PATIENCE`](controller::PARKED_PATIENCE),
 //!   [`initial_particles`](controller::initial_particles),
 //!   [`subsample`](controller::subsample), [`Belief`](controller::Belief),
 //!   [`BeliefKind`](controller::BeliefKind), [`Decision`](controller::Decision),
@@ -255,11 +262,10 @@
 //!   [`run_seed`](eval::run_seed), [`stats`](eval::stats)
 //! - [`output`] — [`charts`](output::charts), [`compare`](output::compare),
 //!   [`html`](output::html), [`mcap`](output::mcap), [`plot`](output::plot)
-//! - [`protocol`] — [`Session`](protocol::Session),
-//!   [`ErrorCode`](protocol::ErrorCode), [`WireError`](protocol::WireError),
-//!   [`wire`](protocol::wire), [`PROTOCOL`](protocol::PROTOCOL),
-//!   [`PROTOCOL_VERSION`](protocol::PROTOCOL_VERSION), [`REQUESTS`](protocol::REQUESTS),
-//!   [`MAX_REQUEST_BYTES`](protocol::MAX_REQUEST_BYTES),
+//! - [`protocol`] — [`Session`](protocol::Session), [`ErrorCode`](protocol::ErrorCode),
+//!   [`WireError`](protocol::WireError), [`wire`](protocol::wire),
+//!   [`PROTOCOL`](protocol::PROTOCOL), [`PROTOCOL_VERSION`](protocol::PROTOCOL_VERSION),
+//!   [`REQUESTS`](protocol::REQUESTS), [`MAX_REQUEST_BYTES`](protocol::MAX_REQUEST_BYTES),
 //!   [`too_large_line`](protocol::too_large_line)
 
 #![forbid(unsafe_code)]

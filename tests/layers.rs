@@ -231,10 +231,7 @@ fn an_upward_import_and_a_circle_are_caught() {
 const MAX_FUNCTION_LINES: usize = 150;
 
 /// Functions over the limit that stay, with why (`file:name`).
-const LONG_FUNCTIONS: &[(&str, &str)] = &[(
-    "controller/agent.rs:plan",
-    "156 lines; split once the robustness branch, which changes it, is merged",
-)];
+const LONG_FUNCTIONS: &[(&str, &str)] = &[];
 
 /// `(name, first line, lines)` of every `fn` in `source` longer than `limit` lines.
 fn long_functions(source: &str, limit: usize) -> Vec<(String, usize, usize)> {

@@ -11,7 +11,7 @@ use crate::geometry::Ellipse;
 use crate::model::{MotionModel, Sensor};
 use crate::planner::{
     candidate_paths, disambiguation_waypoints, find_modes, BarrierEllipse, InitialPath, ModeAware,
-    PlanRequest, PlanStatus, Planner,
+    Plan, PlanRequest, PlanStatus, Planner,
 };
 use crate::scenario::Scenario;
 use crate::world::{Measurement, Tracker};
@@ -479,14 +479,52 @@ impl Controller {
         .collect()
     }
 
+    /// Initial paths of this step's plan, one per homotopy class, explored at the start,
+    /// every `homotopy_every` steps, after a failed plan and when an obstacle appears; in
+    /// between the warm start alone is optimised. Not used once obstacles move. Also says
+    /// whether the classes were explored.
+    fn homotopy_paths(
+        &self,
+        t: usize,
+        now: f64,
+        x_hat: &[f64],
+        events: &mut Vec<String>,
+    ) -> (Vec<InitialPath>, bool) {
+        let sc = &self.scenario;
+        let dynamic = sc.world.is_dynamic();
+        let moving = sc.world.obstacles.iter().any(|o| !o.motion.is_static());
+        let explore = !sc.homotopy_ellipses.is_empty()
+            && !moving
+            && (t % sc.planner.homotopy_every.max(1) == 0 || self.last_failed || self.appeared);
+        if !explore {
+            return (Vec::new(), false);
+        }
+        let present;
+        let ellipses: &[Ellipse] = if dynamic {
+            present = self.present_homotopy_ellipses(now);
+            &present
+        } else {
+            &sc.homotopy_ellipses
+        };
+        let (paths, why) = candidate_paths(
+            [x_hat[0], x_hat[1]],
+            [sc.goal.state[0], sc.goal.state[1]],
+            ellipses,
+            sc.planner.homotopy_classes,
+        );
+        events.extend(why);
+        (paths, true)
+    }
+
+    /// One plan from `x_hat` with horizon `k`: the obstacles at their predicted frames, the
+    /// homotopy candidates (and the mode-aware waypoints), the planner, and the control it
+    /// gives.
     fn plan(&mut self, t: usize, now: f64, x_hat: &[f64], k: usize) -> Result<Decision> {
         let sc = Arc::clone(&self.scenario);
         let model = Arc::clone(&self.model);
         let model = model.as_ref();
-        let nu = model.control_dim();
         let world = &sc.world;
         let dynamic = world.is_dynamic();
-        let moving = world.obstacles.iter().any(|o| !o.motion.is_static());
         let mut events = Vec::new();
         let s0 = self.belief.second_moment_about(x_hat, model);
         let frames_now = if dynamic {
@@ -506,34 +544,8 @@ impl Controller {
         } else {
             &sc.barrier_frames
         };
-        // Homotopy classes: explored at the start, every `homotopy_every` steps, after a
-        // failed plan and when an obstacle appears; in between the warm start alone is
-        // optimised. Not used once obstacles move.
-        let explore = !sc.homotopy_ellipses.is_empty()
-            && !moving
-            && (t % sc.planner.homotopy_every.max(1) == 0 || self.last_failed || self.appeared);
-        let paths = if explore {
-            let present;
-            let ellipses: &[Ellipse] = if dynamic {
-                present = self.present_homotopy_ellipses(now);
-                &present
-            } else {
-                &sc.homotopy_ellipses
-            };
-            let (paths, why) = candidate_paths(
-                [x_hat[0], x_hat[1]],
-                [sc.goal.state[0], sc.goal.state[1]],
-                ellipses,
-                sc.planner.homotopy_classes,
-            );
-            events.extend(why);
-            paths
-        } else {
-            vec![]
-        };
-        let mut paths = paths;
-        let mode_aware = self.mode_aware_term(x_hat);
-        let (sensor, s0) = match mode_aware {
+        let (mut paths, explore) = self.homotopy_paths(t, now, x_hat, &mut events);
+        let (sensor, s0) = match self.mode_aware_term(x_hat) {
             Some((term, within)) => {
                 if explore || t % sc.planner.homotopy_every.max(1) == 0 || self.last_failed {
                     paths.extend(self.waypoint_paths(&term, x_hat, k, now));
@@ -570,26 +582,10 @@ impl Controller {
             Err(e @ (Error::NonFinite { .. } | Error::Solver(_)))
                 if self.numerical_failures < MAX_CONSECUTIVE_PLANNER_FAILURES =>
             {
-                self.numerical_failures += 1;
-                events.push(format!("planner failed ({e}): safe fallback, zero control"));
-                self.planner.reset();
-                self.last_failed = true;
-                return Ok(Decision {
-                    control: vec![0.0; nu],
-                    hold: Some(Hold::PlannerFailed {
-                        message: e.to_string(),
-                    }),
-                    summary: None,
-                    plan: None,
-                    plan_time_ms: None,
-                    unconverged: true,
-                    injected_failure,
-                    events,
-                });
+                return Ok(self.planner_failed(&e, injected_failure, events));
             }
             Err(e) => return Err(e),
         };
-        let best = plan.best();
         for f in &plan.failures {
             events.push(format!("ruled out: {f}"));
         }
@@ -597,62 +593,115 @@ impl Controller {
             plan.status,
             PlanStatus::NoCollisionFreePlan | PlanStatus::GoalNotReached
         );
-        let (control, hold) = match plan.status {
-            PlanStatus::NoCollisionFreePlan => {
-                self.planner.reset();
-                self.held_no_plan += 1;
-                self.check_stuck(now, x_hat);
-                match escape(
-                    model,
-                    x_hat,
-                    sc.dt,
-                    &sc.robot.balls,
-                    obstacles,
-                    &sc.ellipse_owner,
-                    world,
-                ) {
-                    Some((control, names)) => {
-                        events.push(format!(
-                            "no collision-free plan: the estimate is inside the barrier ellipse of {names}: escape manoeuvre, out of it"
-                        ));
-                        (control, None)
-                    }
-                    None => {
-                        events.push("no collision-free plan: safe fallback, zero control".into());
-                        (vec![0.0; nu], Some(Hold::NoCollisionFreePlan))
-                    }
-                }
-            }
-            _ => {
-                self.held_no_plan = 0;
-                (plan.first_control().to_vec(), None)
-            }
-        };
-        let unconverged = plan.status != PlanStatus::Converged;
-        if unconverged {
-            events.push(format!("plan status {:?}", plan.status));
-        }
-        let summary = PlanSummary {
-            horizon: k,
-            status: plan.status,
-            trajectory: best.trajectory.clone(),
-            cost: best.cost,
-            chosen: best.label.to_string(),
-            candidates: plan.candidates.len(),
-            iterations: best.solve.inner_iterations,
-            plan_time_ms: plan.plan_time_ms,
-            terminal_residual: best.solve.terminal_residual,
-        };
-        Ok(Decision {
-            control,
-            hold,
-            summary: Some(summary),
-            plan_time_ms: Some(plan.plan_time_ms),
-            plan: Some(plan),
-            unconverged,
+        let (control, hold) = self.control_from(&plan, now, x_hat, obstacles, &mut events);
+        Ok(decision(plan, k, control, hold, injected_failure, events))
+    }
+
+    /// The safe fallback after a numerical failure of every candidate: zero control, the
+    /// warm start forgotten, the classes explored again next step.
+    fn planner_failed(
+        &mut self,
+        e: &Error,
+        injected_failure: bool,
+        mut events: Vec<String>,
+    ) -> Decision {
+        self.numerical_failures += 1;
+        events.push(format!("planner failed ({e}): safe fallback, zero control"));
+        self.planner.reset();
+        self.last_failed = true;
+        Decision {
+            control: vec![0.0; self.model.control_dim()],
+            hold: Some(Hold::PlannerFailed {
+                message: e.to_string(),
+            }),
+            summary: None,
+            plan: None,
+            plan_time_ms: None,
+            unconverged: true,
             injected_failure,
             events,
-        })
+        }
+    }
+
+    /// The control a plan gives: its first control, or without a collision-free plan the
+    /// escape manoeuvre out of the ellipses holding the estimate, else zero (held).
+    fn control_from(
+        &mut self,
+        plan: &Plan,
+        now: f64,
+        x_hat: &[f64],
+        obstacles: &[Vec<Vec<BarrierEllipse>>],
+        events: &mut Vec<String>,
+    ) -> (Vec<f64>, Option<Hold>) {
+        if plan.status != PlanStatus::NoCollisionFreePlan {
+            self.held_no_plan = 0;
+            return (plan.first_control().to_vec(), None);
+        }
+        self.planner.reset();
+        self.held_no_plan += 1;
+        self.check_stuck(now, x_hat);
+        let sc = Arc::clone(&self.scenario);
+        let model = self.model.as_ref();
+        match escape(
+            model,
+            x_hat,
+            sc.dt,
+            &sc.robot.balls,
+            obstacles,
+            &sc.ellipse_owner,
+            &sc.world,
+        ) {
+            Some((control, names)) => {
+                events.push(format!(
+                    "no collision-free plan: the estimate is inside the barrier ellipse of {names}: escape manoeuvre, out of it"
+                ));
+                (control, None)
+            }
+            None => {
+                events.push("no collision-free plan: safe fallback, zero control".into());
+                (
+                    vec![0.0; model.control_dim()],
+                    Some(Hold::NoCollisionFreePlan),
+                )
+            }
+        }
+    }
+}
+
+/// The decision of a plan with horizon `k`: the control, the plan and its summary.
+fn decision(
+    plan: Plan,
+    k: usize,
+    control: Vec<f64>,
+    hold: Option<Hold>,
+    injected_failure: bool,
+    mut events: Vec<String>,
+) -> Decision {
+    let best = plan.best();
+    let unconverged = plan.status != PlanStatus::Converged;
+    if unconverged {
+        events.push(format!("plan status {:?}", plan.status));
+    }
+    let summary = PlanSummary {
+        horizon: k,
+        status: plan.status,
+        trajectory: best.trajectory.clone(),
+        cost: best.cost,
+        chosen: best.label.to_string(),
+        candidates: plan.candidates.len(),
+        iterations: best.solve.inner_iterations,
+        plan_time_ms: plan.plan_time_ms,
+        terminal_residual: best.solve.terminal_residual,
+    };
+    Decision {
+        control,
+        hold,
+        summary: Some(summary),
+        plan_time_ms: Some(plan.plan_time_ms),
+        plan: Some(plan),
+        unconverged,
+        injected_failure,
+        events,
     }
 }
 
