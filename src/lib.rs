@@ -72,7 +72,7 @@
 //! ## Modules
 //!
 //! They mirror the method, in layer order (each uses only those before it,
-//! `ARCHITECTURE.md`, checked by `tests/layers.rs`): [`model`] (motion and sensing,
+//! `ARCHITECTURE.md`, checked by `tests/integration/layers.rs`): [`model`] (motion and sensing,
 //! [`model::MotionModel`], [`model::Sensor`], the body) and [`geometry`] (polygons, MVEE
 //! ellipses); [`error`] and [`files`] (atomic writes); [`belief`] (particles, the filter,
 //! estimators) and [`planner`] (the optimisation problem, its solver, the homotopy
@@ -92,7 +92,7 @@
 //! ## Public items
 //!
 //! What a library user reaches, by module; everything else is private or `pub(crate)`.
-//! `tests/public_items.rs` fails when a module exports a name this list lacks, or the list
+//! `tests/integration/public_items.rs` fails when a module exports a name this list lacks, or the list
 //! names one the module does not export. Two items are public only for the binary's
 //! `slap bench` timing suite, hidden from these docs and outside any compatibility promise:
 //! `planner::derivatives` and `planner::terminal_from_last_rollout`.
@@ -274,7 +274,7 @@
 #![warn(missing_docs)]
 // No `unwrap`/`expect`/`panic!` in library code: what a user's data reaches returns typed
 // errors (unit tests may unwrap). Indexing is not linted crate-wide (hundreds of provably
-// in-bounds uses in the numerical kernels); tests/fuzz.rs is the check there.
+// in-bounds uses in the numerical kernels); tests/integration/fuzz.rs is the check there.
 #![cfg_attr(
     not(test),
     deny(

@@ -212,8 +212,7 @@ impl<W: Write + Seek> McapLog<W> {
     pub fn new(writer: W, path: &Path, header: LogHeader) -> Result<Self> {
         let io = io_error(path);
         let options = mcap::WriteOptions::new()
-            .compression(Some(mcap::Compression::Zstd))
-            .compression_threads(0)
+            .compression(Some(mcap::Compression::Lz4))
             .profile("")
             .library(format!("slap {}", env!("CARGO_PKG_VERSION")));
         let mut writer = options.create(writer).map_err(&io)?;

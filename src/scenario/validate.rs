@@ -46,10 +46,10 @@ pub const MAX_LBFGS_MEMORY: usize = 100;
 pub const MAX_POLYGON_VERTICES: usize = 1_000;
 /// Largest magnitude of any position in a scenario (m): start, goal, prior, landmarks,
 /// obstacle vertices and motions. A world kilometres wide makes the barrier ellipses so
-/// ill-conditioned that the planner's cost is no longer finite (found by tests/fuzz.rs).
+/// ill-conditioned that the planner's cost is no longer finite (found by tests/integration/fuzz.rs).
 pub const MAX_COORDINATE: f64 = 1.0e4;
 /// Largest barrier exponent `planner.barrier.q` accepted: beyond it `exp(−v^q)` and its
-/// derivative overflow to NaN near the ellipse boundary (found by tests/fuzz.rs; q = 1000
+/// derivative overflow to NaN near the ellipse boundary (found by tests/integration/fuzz.rs; q = 1000
 /// gave a NaN gradient).
 pub const MAX_BARRIER_Q: f64 = 100.0;
 

@@ -13,7 +13,7 @@ use std::collections::BTreeMap;
 
 /// Seed number `index` (0-based) derived from `master`: SplitMix64's `(index + 1)`-th output,
 /// `mix(master + (index + 1)·γ)` — the same function as `eval::run_seed`, written out here
-/// because the scenario layer must not use `eval` (the files pinned in `tests/generate.rs`,
+/// because the scenario layer must not use `eval` (the files pinned in `tests/integration/generate.rs`,
 /// generated with `run_seed`, would change if the two differed).
 pub(super) fn index_seed(master: u64, index: usize) -> u64 {
     const GAMMA: u64 = 0x9E37_79B9_7F4A_7C15;

@@ -8,7 +8,7 @@ use slap::eval::{run_seed, PlannerChoice};
 use std::path::Path;
 use std::process::{Command, Output, Stdio};
 
-mod common;
+use crate::common;
 use common::temp_dir;
 
 const CONVEX: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios/convex.toml");

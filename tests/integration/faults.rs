@@ -6,8 +6,8 @@ use slap::scenario::{from_toml, Scenario};
 use slap::sim::{run, RunRecord, StopReason};
 use std::path::Path;
 
-const CONVEX: &str = include_str!("../scenarios/convex.toml");
-const DYNAMIC: &str = include_str!("../scenarios/dynamic.toml");
+const CONVEX: &str = include_str!("../../scenarios/convex.toml");
+const DYNAMIC: &str = include_str!("../../scenarios/dynamic.toml");
 
 fn scenario(base: &str, belief_extra: &str, faults: &str) -> Scenario {
     let text = base.replacen("[belief]\n", &format!("[belief]\n{belief_extra}\n"), 1);

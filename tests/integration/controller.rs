@@ -3,6 +3,7 @@
 //! same trajectory, bit for bit, as `slap run`; and the controller module imports nothing
 //! of the simulated world, the records or the outputs.
 
+use rayon::prelude::*;
 use slap::controller::{Agent, Controller, Status};
 use slap::scenario::Scenario;
 use slap::sim::Environment;
@@ -52,29 +53,29 @@ fn by_hand(sc: &Scenario, seed: u64) -> (Vec<Vec<f64>>, Vec<Vec<f64>>) {
 
 #[test]
 fn a_hand_written_loop_around_the_controller_is_slap_run_bit_for_bit() {
-    let mut checked = 0;
     let mut files: Vec<_> = std::fs::read_dir("scenarios")
         .unwrap()
         .map(|e| e.unwrap().path())
         .filter(|p| p.extension().is_some_and(|e| e == "toml"))
         .collect();
     files.sort();
-    for path in files {
-        let sc = slap::scenario::load(&path).unwrap();
-        for seed in 1..=3 {
-            let run = slap::sim::run(&sc, seed).unwrap();
-            let (states, controls) = by_hand(&sc, seed);
-            let run_states: Vec<Vec<f64>> =
-                run.steps.iter().map(|s| s.true_state.clone()).collect();
-            let run_controls: Vec<Vec<f64>> =
-                run.steps.iter().filter_map(|s| s.control.clone()).collect();
-            // `==` on f64 vectors: bit for bit (no NaN can be recorded).
-            assert_eq!(states, run_states, "{} seed {seed}", path.display());
-            assert_eq!(controls, run_controls, "{} seed {seed}", path.display());
-            checked += 1;
-        }
-    }
-    assert!(checked >= 27, "{checked} runs compared");
+    let cases: Vec<(&Path, u64)> = files
+        .iter()
+        .flat_map(|p| (1..=3).map(move |seed| (p.as_path(), seed)))
+        .collect();
+    // Every (scenario, seed) on its own: the runs are independent, so they share the cores.
+    cases.par_iter().for_each(|&(path, seed)| {
+        let sc = slap::scenario::load(path).unwrap();
+        let run = slap::sim::run(&sc, seed).unwrap();
+        let (states, controls) = by_hand(&sc, seed);
+        let run_states: Vec<Vec<f64>> = run.steps.iter().map(|s| s.true_state.clone()).collect();
+        let run_controls: Vec<Vec<f64>> =
+            run.steps.iter().filter_map(|s| s.control.clone()).collect();
+        // `==` on f64 vectors: bit for bit (no NaN can be recorded).
+        assert_eq!(states, run_states, "{} seed {seed}", path.display());
+        assert_eq!(controls, run_controls, "{} seed {seed}", path.display());
+    });
+    assert!(cases.len() >= 27, "{} runs compared", cases.len());
 }
 
 /// Modules of `src/` a file imports through `use crate::…` (also `crate::x::…` paths in

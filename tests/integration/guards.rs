@@ -90,6 +90,8 @@ fn non_finite(e: Error) -> (String, usize, f64) {
 #[test]
 fn a_model_that_turns_nan_stops_the_loop_naming_the_quantity_and_the_step() {
     let mut sc = slap::scenario::load(Path::new(CONVEX)).unwrap();
+    // Every particle recorded, so the one whose prediction failed is among them.
+    sc.max_output_particles = usize::MAX;
     let clean = slap::sim::run(&sc, 3).unwrap();
     sc.robot.model = Arc::new(NanEastOf {
         inner: sc.robot.model.clone(),

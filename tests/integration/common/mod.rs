@@ -1,4 +1,4 @@
-//! Helpers shared by the integration tests (`mod common;` in a test file).
+//! Helpers shared by the integration tests (`use crate::common;` in a module).
 #![allow(dead_code)] // each test file uses some of them
 
 use std::path::{Path, PathBuf};

@@ -4,7 +4,7 @@
 //! becomes stuck stops with a named outcome, suspicious values warn, the summary separates
 //! the truth from the belief, and the library's plumbing (`?` on I/O, the re-exports) works.
 
-mod common;
+use crate::common;
 
 use common::{files_under, repo, slap, slap_in, temp_dir};
 use slap::scenario::spec::{ComponentSpec, LandmarkSpec, ObstacleSpec};

@@ -14,10 +14,10 @@ use std::collections::BTreeMap;
 use std::path::Path;
 use toml::{Table, Value};
 
-mod common;
+use crate::common;
 use common::temp_dir;
 
-const DOC: &str = include_str!("../docs/scenario-format.md");
+const DOC: &str = include_str!("../../docs/scenario-format.md");
 
 /// Everything a validated scenario holds that a setting can change, as text: the fields,
 /// and for the motion model (a trait object) one step, its Jacobians and its bound.

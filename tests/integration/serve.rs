@@ -79,7 +79,7 @@ fn numbers(v: &Value) -> Vec<f64> {
         .collect()
 }
 
-/// The closed loop of tests/controller.rs with the controller behind `slap serve`: returns
+/// The closed loop of tests/integration/controller.rs with the controller behind `slap serve`: returns
 /// the true states and the controls.
 fn served_loop(path: &str, seed: u64) -> (Vec<Vec<f64>>, Vec<Vec<f64>>) {
     let sc = slap::scenario::load(Path::new(path)).unwrap();

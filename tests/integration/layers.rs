@@ -4,7 +4,7 @@
 
 use std::collections::{BTreeMap, BTreeSet};
 
-mod common;
+use crate::common;
 
 /// Layers, bottom first. The binary (`src/bin`) is a client of the library and not listed.
 const LAYERS: &[&[&str]] = &[
@@ -141,7 +141,7 @@ fn violations(sources: &[(String, String)]) -> Vec<String> {
     for (module, source) in sources {
         let Some(own) = layer(module) else {
             problems.push(format!(
-                "module `{module}` is in no layer of tests/layers.rs"
+                "module `{module}` is in no layer of tests/integration/layers.rs"
             ));
             continue;
         };

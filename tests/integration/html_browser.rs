@@ -10,10 +10,10 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-mod common;
+use crate::common;
 use common::temp_dir;
 
-const CONVEX: &str = include_str!("../scenarios/convex.toml");
+const CONVEX: &str = include_str!("../../scenarios/convex.toml");
 
 /// `$SLAP_CHROMIUM`, else the first of the usual names found on `PATH`.
 fn find_chromium() -> Option<PathBuf> {

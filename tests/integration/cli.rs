@@ -5,10 +5,10 @@
 use std::path::Path;
 use std::process::{Command, Output};
 
-mod common;
+use crate::common;
 use common::temp_dir;
 
-const CONVEX: &str = include_str!("../scenarios/convex.toml");
+const CONVEX: &str = include_str!("../../scenarios/convex.toml");
 
 fn slap(args: &[&std::ffi::OsStr]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_slap"))

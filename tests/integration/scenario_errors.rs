@@ -10,11 +10,11 @@ use slap::scenario::{self, MAX_HORIZON, MAX_LANDMARKS, MAX_PARTICLES, MAX_STEPS}
 use slap::Error;
 use std::path::{Path, PathBuf};
 
-mod common;
+use crate::common;
 use common::temp_dir;
 
-const CONVEX: &str = include_str!("../scenarios/convex.toml");
-const YOUBOT: &str = include_str!("../scenarios/youbot_convex.toml");
+const CONVEX: &str = include_str!("../../scenarios/convex.toml");
+const YOUBOT: &str = include_str!("../../scenarios/youbot_convex.toml");
 
 /// A section of a scenario file: the top level (before the first header) or the `n`-th
 /// occurrence of a header line.
@@ -1994,7 +1994,7 @@ fn sensor_kinds(c: &mut Cases) {
     );
 }
 
-/// World-size and barrier-exponent bounds (found by tests/fuzz.rs: beyond them the plan's
+/// World-size and barrier-exponent bounds (found by tests/integration/fuzz.rs: beyond them the plan's
 /// cost was NaN) and the polygon vertex limit.
 fn extents(c: &mut Cases) {
     let far = "1.0e5";
@@ -2119,15 +2119,15 @@ fn shipped_scenarios_are_valid() {
     for (text, name) in [
         (CONVEX, "convex.toml"),
         (YOUBOT, "youbot_convex.toml"),
-        (include_str!("../scenarios/dynamic.toml"), "dynamic.toml"),
-        (include_str!("../scenarios/spiral.toml"), "spiral.toml"),
-        (include_str!("../scenarios/appear.toml"), "appear.toml"),
+        (include_str!("../../scenarios/dynamic.toml"), "dynamic.toml"),
+        (include_str!("../../scenarios/spiral.toml"), "spiral.toml"),
+        (include_str!("../../scenarios/appear.toml"), "appear.toml"),
         (
-            include_str!("../scenarios/mirror_beacons.toml"),
+            include_str!("../../scenarios/mirror_beacons.toml"),
             "mirror_beacons.toml",
         ),
         (
-            include_str!("../scenarios/twin_corridor.toml"),
+            include_str!("../../scenarios/twin_corridor.toml"),
             "twin_corridor.toml",
         ),
     ] {
@@ -2142,7 +2142,7 @@ fn shipped_scenarios_are_valid() {
 /// the last is a complete scenario that must validate.
 #[test]
 fn documented_examples_match_and_validate() {
-    let doc = include_str!("../docs/scenario-format.md");
+    let doc = include_str!("../../docs/scenario-format.md");
     let blocks: Vec<&str> = doc
         .split("```toml\n")
         .skip(1)
