@@ -139,7 +139,6 @@
 //!   [`kde_map_index`](belief::kde_map_index), [`map_estimate`](belief::map_estimate),
 //!   [`silverman_bandwidth`](belief::silverman_bandwidth),
 //!   [`KdeEvaluation`](belief::KdeEvaluation),
-//!   [`EXACT_KDE_MAX_PARTICLES`](belief::EXACT_KDE_MAX_PARTICLES),
 //!   [`Particles`](belief::Particles), [`predict`](belief::predict),
 //!   [`resample_systematic`](belief::resample_systematic), [`roughen`](belief::roughen),
 //!   [`log_sum_exp`](belief::log_sum_exp), [`reweight`](belief::reweight),

@@ -1,24 +1,35 @@
 //! MAP estimate `x̂ = argmax b(x)` as the particle of highest weighted kernel density
 //! estimate (SPEC §2): Gaussian kernel, Silverman's bandwidth (Silverman 1986, eq. 4.14),
 //! evaluated exactly (O(N²)) or on a grid (linear binning and separable convolution,
-//! O(N·2^{n_x} + G)).
+//! O(N·2^{n_x} + G)), whichever a cost model predicts is faster for the cloud at hand.
 
 use super::Particles;
 use crate::model::MotionModel;
-
-/// Largest `N` evaluated exactly by [`KdeEvaluation::for_len`]; above it the binned
-/// evaluation is used.
-pub const EXACT_KDE_MAX_PARTICLES: usize = 2048;
 
 /// Cells per bandwidth of the binned grid along each axis (grid spacing `δ = h/3`) unless
 /// the cell budget forces a coarser grid.
 const CELLS_PER_BANDWIDTH: f64 = 3.0;
 /// Largest number of grid cells `G` (2¹⁷ ≈ 362² in 2-D, 50³ in 3-D; 1 MiB of f64).
 const GRID_CELL_BUDGET: usize = 1 << 17;
+/// Largest number of multiply-adds of the grid convolution, `G·Σ_k (2·taps_k + 1)`
+/// (≈ 3 ms at the cost model's rate; a 3-D cloud of 10⁵ particles fits it unchanged).
+const GRID_WORK_BUDGET: usize = 4_000_000;
 /// The kernel is truncated at this many bandwidths (its tail beyond is `< e^{−8}`).
 const KERNEL_CUTOFF: f64 = 4.0;
 /// Exact evaluation skips pairs whose kernel value `exp(−q/2)` is below `e^{−40}`.
 const EXACT_SKIP_Q: f64 = 80.0;
+
+/// Cost model of [`KdeEvaluation::Auto`], in nanoseconds on the machine it was calibrated
+/// on (`examples/kde_scan.rs`, `docs/performance.md`; only the ratios matter): one pair of
+/// the exact evaluation per state component (difference, quadratic form, `exp`, two
+/// updates: ≈ 20 ns in 2-D, 30–38 ns in 3-D) ...
+const COST_PAIR_NS_PER_DIM: f64 = 10.0;
+/// ... one particle of the binned evaluation (its difference from the mean, locating it,
+/// binning and interpolating over its `2^{n_a}` corners) ...
+const COST_POINT_NS: f64 = 200.0;
+/// ... and one multiply-add of the grid convolution (`G` cells times the kernel's
+/// `2·taps + 1` coefficients, per axis).
+const COST_TAP_NS: f64 = 0.8;
 
 /// How [`kde_map_index`] evaluates the density at the particles.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -30,16 +41,31 @@ pub enum KdeEvaluation {
     /// when the 2¹⁷-cell budget binds); the grid kernel is narrowed by the binning smear
     /// (`δ²/3` of variance), so densities agree with the exact ones to about 1%.
     Binned,
+    /// Whichever of [`Exact`](Self::Exact) and [`Binned`](Self::Binned) a cost model
+    /// predicts is faster for this cloud: exact when
+    /// `c_pair·n_x·N(N−1)/2 ≤ c_point·N + c_tap·G·Σ_k (2·taps_k + 1)`, with the
+    /// grid `G` and kernel widths `taps_k` the binned evaluation would use. Both sides grow
+    /// with `N`, so the time of the cheaper one does too (the MAP estimate's time is
+    /// monotone in `N`, where a fixed switch on `N` made it jump down). What
+    /// [`map_estimate`] uses.
+    Auto,
 }
 
 impl KdeEvaluation {
-    /// [`KdeEvaluation::Exact`] for `n ≤` [`EXACT_KDE_MAX_PARTICLES`], else
-    /// [`KdeEvaluation::Binned`].
-    pub fn for_len(n: usize) -> Self {
-        if n <= EXACT_KDE_MAX_PARTICLES {
-            Self::Exact
-        } else {
-            Self::Binned
+    /// The evaluation [`kde_map_index`] runs for `self` on `particles`: `self` unless it is
+    /// [`Auto`](Self::Auto), which becomes [`Exact`](Self::Exact) or
+    /// [`Binned`](Self::Binned) by the cost model (an `O(N)` set-up of the grid).
+    ///
+    /// # Panics
+    /// If `model.state_dim() ≠ particles.dim()`.
+    pub fn resolve(self, particles: &Particles, model: &dyn MotionModel) -> Self {
+        match self {
+            Self::Auto => {
+                let mean = particles.mean(model);
+                let h = bandwidth_about(particles, model, &mean);
+                Binned::new(particles, model, &h, &mean).choose(particles)
+            }
+            other => other,
         }
     }
 }
@@ -65,12 +91,12 @@ fn bandwidth_about(particles: &Particles, model: &dyn MotionModel, mean: &[f64])
 }
 
 /// The MAP estimate: the state of the particle of highest weighted KDE, evaluated by
-/// [`KdeEvaluation::for_len`].
+/// [`KdeEvaluation::Auto`].
 ///
 /// # Panics
 /// If `model.state_dim() ≠ particles.dim()`.
 pub fn map_estimate(particles: &Particles, model: &dyn MotionModel) -> Vec<f64> {
-    let i = kde_map_index(particles, model, KdeEvaluation::for_len(particles.len()));
+    let i = kde_map_index(particles, model, KdeEvaluation::Auto);
     particles.state(i).to_vec()
 }
 
@@ -90,7 +116,14 @@ pub fn kde_map_index(
     let h = bandwidth_about(particles, model, &mean);
     let density = match evaluation {
         KdeEvaluation::Exact => exact_densities(particles, model, &h),
-        KdeEvaluation::Binned => binned_densities(particles, model, &h, &mean),
+        KdeEvaluation::Binned => Binned::new(particles, model, &h, &mean).densities(particles),
+        KdeEvaluation::Auto => {
+            let binned = Binned::new(particles, model, &h, &mean);
+            match binned.choose(particles) {
+                KdeEvaluation::Binned => binned.densities(particles),
+                _ => exact_densities(particles, model, &h),
+            }
+        }
     };
     let mut best = None::<(usize, f64)>;
     for (i, (&d, &w)) in density.iter().zip(particles.weights()).enumerate() {
@@ -99,6 +132,13 @@ pub fn kde_map_index(
         }
     }
     best.map_or(0, |(i, _)| i)
+}
+
+/// Predicted time of [`exact_densities`] on `n` particles of `dim` components (the cost
+/// model of [`KdeEvaluation::Auto`]).
+fn exact_cost_ns(n: usize, dim: usize) -> f64 {
+    let n = n as f64;
+    COST_PAIR_NS_PER_DIM * dim as f64 * n * (n - 1.0) / 2.0
 }
 
 /// Unnormalised density at every particle, all pairs (each pair visited once).
@@ -159,6 +199,30 @@ impl Grid {
             size.iter_mut()
                 .for_each(|g| *g = ((*g as f64 * shrink).floor() as usize).max(2));
         }
+        let mut grid = Self::with_size(axes, low, high, size);
+        // Cap the convolution's work too: it scales as `size^{n_a+1}` (cells times taps),
+        // so shrinking every axis by `f` cuts it by about `f^{n_a+1}`. Under the cell
+        // budget alone a cloud of fewer particles cost more than a larger one: its wider
+        // bandwidth makes the same cells finer in bandwidth units, so the kernel spans more
+        // of them.
+        for _ in 0..8 {
+            let work = grid.convolution_work();
+            if work <= GRID_WORK_BUDGET as f64 || grid.size.iter().all(|&g| g <= 2) {
+                break;
+            }
+            let shrink = (GRID_WORK_BUDGET as f64 / work).powf(1.0 / (na + 1) as f64);
+            let size = grid
+                .size
+                .iter()
+                .map(|&g| ((g as f64 * shrink).floor() as usize).clamp(2, g))
+                .collect();
+            grid = Self::with_size(grid.axes, grid.low, high, size);
+        }
+        grid
+    }
+
+    fn with_size(axes: Vec<usize>, low: Vec<f64>, high: &[f64], size: Vec<usize>) -> Self {
+        let na = axes.len();
         let spacing: Vec<f64> = low
             .iter()
             .zip(high)
@@ -178,6 +242,14 @@ impl Grid {
             size,
             stride,
         }
+    }
+
+    /// Multiply-adds of [`Grid::smooth`]: `G·Σ_k (2·taps_k + 1)`.
+    fn convolution_work(&self) -> f64 {
+        let taps: usize = (0..self.axes.len())
+            .map(|k| 2 * self.kernel_width(k).1 + 1)
+            .sum();
+        self.cells() as f64 * taps as f64
     }
 
     fn cells(&self) -> usize {
@@ -213,6 +285,17 @@ impl Grid {
         }
     }
 
+    /// Variance (bandwidth units²) and half-width in cells of the grid kernel along axis
+    /// `k`. Linear binning and multilinear interpolation each smear a point over a
+    /// triangle of variance δ²/6; the grid kernel's variance is reduced by the sum (down
+    /// to a floor of ¼) so the overall kernel keeps variance ≈ h² = 1.
+    fn kernel_width(&self, k: usize) -> (f64, usize) {
+        let delta = self.spacing[k];
+        let var = (1.0 - delta * delta / 3.0).max(0.25);
+        let taps = ((KERNEL_CUTOFF * var.sqrt() / delta).ceil() as usize).min(self.size[k] - 1);
+        (var, taps)
+    }
+
     /// Convolves `values` along every axis with the Gaussian kernel (unit bandwidth, less
     /// the binning smear), truncated at [`KERNEL_CUTOFF`] of its standard deviation. Along the last axis each non-empty cell is scattered
     /// into its neighbours; along the others whole contiguous rows are scaled and added, so
@@ -221,11 +304,7 @@ impl Grid {
         let mut scratch = Vec::new();
         for k in 0..self.axes.len() {
             let (g, stride, delta) = (self.size[k], self.stride[k], self.spacing[k]);
-            // Linear binning and multilinear interpolation each smear a point over a
-            // triangle of variance δ²/6; the grid kernel's variance is reduced by the sum
-            // (down to a floor of ¼) so the overall kernel keeps variance ≈ h² = 1.
-            let var = (1.0 - delta * delta / 3.0).max(0.25);
-            let taps = ((KERNEL_CUTOFF * var.sqrt() / delta).ceil() as usize).min(g - 1);
+            let (var, taps) = self.kernel_width(k);
             // Symmetric kernel on offsets −taps..=taps, scaled by 1/√var so its mass stays
             // that of the unit kernel exp(−x²/2).
             let scale = 1.0 / var.sqrt();
@@ -268,67 +347,110 @@ fn axpy(dst: &mut [f64], src: &[f64], a: f64) {
     }
 }
 
-/// Unnormalised density at every particle from the binned estimate.
-fn binned_densities(
-    particles: &Particles,
-    model: &dyn MotionModel,
-    h: &[f64],
-    mean: &[f64],
-) -> Vec<f64> {
-    let n = particles.len();
-    let axes: Vec<usize> = (0..h.len()).filter(|&d| h[d] > 0.0).collect();
-    let na = axes.len();
-    if na == 0 {
-        return vec![1.0; n];
-    }
-    // Coordinates relative to the (circular) mean in bandwidth units: angles unwrap around
-    // the mean, so a heading cloud that straddles ±π stays contiguous.
-    let mut d = vec![0.0; particles.dim()];
-    let mut coords = Vec::with_capacity(n * na);
-    for i in 0..n {
-        model.difference(particles.state(i), mean, &mut d);
-        coords.extend(axes.iter().map(|&a| d[a] / h[a]));
-    }
-    let mut low = vec![f64::INFINITY; na];
-    let mut high = vec![f64::NEG_INFINITY; na];
-    for s in coords.chunks_exact(na) {
-        for k in 0..na {
-            low[k] = low[k].min(s[k]);
-            high[k] = high[k].max(s[k]);
+/// The binned evaluation, set up: the grid over the cloud and every particle located in
+/// it (what both the cost model and the evaluation need).
+struct Binned {
+    /// `None` when no component has spread (every density is then equal).
+    grid: Option<Grid>,
+    /// Lower corner cell (flat index) of every particle.
+    bases: Vec<usize>,
+    /// Fractional offsets of every particle in its cell, `n_a` per particle.
+    frac: Vec<f64>,
+}
+
+impl Binned {
+    fn new(particles: &Particles, model: &dyn MotionModel, h: &[f64], mean: &[f64]) -> Self {
+        let n = particles.len();
+        let axes: Vec<usize> = (0..h.len()).filter(|&d| h[d] > 0.0).collect();
+        let na = axes.len();
+        if na == 0 {
+            return Self {
+                grid: None,
+                bases: Vec::new(),
+                frac: Vec::new(),
+            };
+        }
+        // Coordinates relative to the (circular) mean in bandwidth units: angles unwrap
+        // around the mean, so a heading cloud that straddles ±π stays contiguous.
+        let mut d = vec![0.0; particles.dim()];
+        let mut coords = Vec::with_capacity(n * na);
+        for i in 0..n {
+            model.difference(particles.state(i), mean, &mut d);
+            coords.extend(axes.iter().map(|&a| d[a] / h[a]));
+        }
+        let mut low = vec![f64::INFINITY; na];
+        let mut high = vec![f64::NEG_INFINITY; na];
+        for s in coords.chunks_exact(na) {
+            for k in 0..na {
+                low[k] = low[k].min(s[k]);
+                high[k] = high[k].max(s[k]);
+            }
+        }
+        for (l, h) in low.iter().zip(high.iter_mut()) {
+            *h = h.max(*l + 1.0 / CELLS_PER_BANDWIDTH);
+        }
+        let grid = Grid::new(axes, low, &high);
+        // Locate every particle once: lower corner cells, then fractional offsets (reusing
+        // `coords`), shared by binning and interpolation.
+        let mut frac = vec![0.0; na];
+        let mut bases = Vec::with_capacity(n);
+        for s in coords.chunks_exact_mut(na) {
+            bases.push(grid.locate(s, &mut frac));
+            s.copy_from_slice(&frac);
+        }
+        Self {
+            grid: Some(grid),
+            bases,
+            frac: coords,
         }
     }
-    for (l, h) in low.iter().zip(high.iter_mut()) {
-        *h = h.max(*l + 1.0 / CELLS_PER_BANDWIDTH);
-    }
-    let grid = Grid::new(axes, low, &high);
-    // Locate every particle once: lower corner cells, then fractional offsets (reusing
-    // `coords`), shared by binning and interpolation.
-    let mut frac = vec![0.0; na];
-    let mut bases = Vec::with_capacity(n);
-    for s in coords.chunks_exact_mut(na) {
-        bases.push(grid.locate(s, &mut frac));
-        s.copy_from_slice(&frac);
-    }
-    let mut values = vec![0.0; grid.cells()];
-    for ((&base, f), &w) in bases
-        .iter()
-        .zip(coords.chunks_exact(na))
-        .zip(particles.weights())
-    {
-        if w > 0.0 {
-            grid.for_corners(base, f, |idx, c| values[idx] += w * c);
+
+    /// [`KdeEvaluation::Exact`] or [`KdeEvaluation::Binned`], whichever the cost model
+    /// predicts is faster (exact on ties).
+    fn choose(&self, particles: &Particles) -> KdeEvaluation {
+        if exact_cost_ns(particles.len(), particles.dim()) <= self.cost_ns() {
+            KdeEvaluation::Exact
+        } else {
+            KdeEvaluation::Binned
         }
     }
-    grid.smooth(&mut values);
-    bases
-        .iter()
-        .zip(coords.chunks_exact(na))
-        .map(|(&base, f)| {
-            let mut v = 0.0;
-            grid.for_corners(base, f, |idx, c| v += c * values[idx]);
-            v
-        })
-        .collect()
+
+    /// Predicted time of [`Binned::densities`] (the cost model of [`KdeEvaluation::Auto`]).
+    fn cost_ns(&self) -> f64 {
+        let Some(grid) = &self.grid else {
+            return 0.0;
+        };
+        COST_POINT_NS * self.bases.len() as f64 + COST_TAP_NS * grid.convolution_work()
+    }
+
+    /// Unnormalised density at every particle from the binned estimate.
+    fn densities(self, particles: &Particles) -> Vec<f64> {
+        let Some(grid) = self.grid else {
+            return vec![1.0; particles.len()];
+        };
+        let na = grid.axes.len();
+        let mut values = vec![0.0; grid.cells()];
+        for ((&base, f), &w) in self
+            .bases
+            .iter()
+            .zip(self.frac.chunks_exact(na))
+            .zip(particles.weights())
+        {
+            if w > 0.0 {
+                grid.for_corners(base, f, |idx, c| values[idx] += w * c);
+            }
+        }
+        grid.smooth(&mut values);
+        self.bases
+            .iter()
+            .zip(self.frac.chunks_exact(na))
+            .map(|(&base, f)| {
+                let mut v = 0.0;
+                grid.for_corners(base, f, |idx, c| v += c * values[idx]);
+                v
+            })
+            .collect()
+    }
 }
 
 #[cfg(test)]
@@ -445,7 +567,7 @@ mod tests {
         let p = bimodal(2000, 1.3, 4);
         let m = point();
         let exact = exact_densities(&p, &m, &silverman_bandwidth(&p, &m));
-        let binned = binned_densities(&p, &m, &silverman_bandwidth(&p, &m), &p.mean(&m));
+        let binned = Binned::new(&p, &m, &silverman_bandwidth(&p, &m), &p.mean(&m)).densities(&p);
         let ie = kde_map_index(&p, &m, KdeEvaluation::Exact);
         let ib = kde_map_index(&p, &m, KdeEvaluation::Binned);
         assert!(
@@ -466,6 +588,51 @@ mod tests {
         }
         println!("binned vs exact KDE: worst relative error above 10% of the peak {worst:.2e}");
         assert!(worst < 0.02, "{worst}");
+    }
+
+    #[test]
+    fn auto_is_exact_on_few_particles_binned_on_many_and_within_tolerance() {
+        let m = point();
+        let mut rng = ChaCha8Rng::seed_from_u64(12);
+        for n in [10, 50, 100, 200, 500, 1000, 3000] {
+            // A compact Gaussian cloud with random weights (a filter's posterior).
+            let states: Vec<f64> = (0..2 * n)
+                .map(|_| StandardNormal.sample(&mut rng))
+                .collect();
+            let weights: Vec<f64> = (0..n)
+                .map(|_| {
+                    let e: f64 = StandardNormal.sample(&mut rng);
+                    (0.5 * e).exp()
+                })
+                .collect();
+            let p = Particles::new(2, states, weights).unwrap();
+            let h = silverman_bandwidth(&p, &m);
+            let exact = exact_densities(&p, &m, &h);
+            let ie = kde_map_index(&p, &m, KdeEvaluation::Exact);
+            let ia = kde_map_index(&p, &m, KdeEvaluation::Auto);
+            let binned = Binned::new(&p, &m, &h, &p.mean(&m));
+            let auto_is_exact = exact_cost_ns(n, 2) <= binned.cost_ns();
+            let resolved = KdeEvaluation::Auto.resolve(&p, &m);
+            assert_eq!(resolved == KdeEvaluation::Exact, auto_is_exact, "n = {n}");
+            if auto_is_exact {
+                assert_eq!(ia, ie, "n = {n}");
+            } else {
+                assert_eq!(ia, kde_map_index(&p, &m, KdeEvaluation::Binned), "n = {n}");
+            }
+            // The documented tolerance: the pick's exact density is within 2% of the
+            // exact maximum.
+            assert!(
+                exact[ia] >= 0.98 * exact[ie],
+                "n = {n}: {} vs {}",
+                exact[ia],
+                exact[ie]
+            );
+            match n {
+                10 => assert!(auto_is_exact, "10 particles: exact is cheaper"),
+                3000 => assert!(!auto_is_exact, "3000 particles: binned is cheaper"),
+                _ => {}
+            }
+        }
     }
 
     #[test]

@@ -30,9 +30,7 @@ pub use filter::{
     COLLAPSE_ESS_FRACTION, INCONSISTENCY_TAIL,
 };
 pub use initial::{Component, ComponentKind, InitialBelief};
-pub use kde::{
-    kde_map_index, map_estimate, silverman_bandwidth, KdeEvaluation, EXACT_KDE_MAX_PARTICLES,
-};
+pub use kde::{kde_map_index, map_estimate, silverman_bandwidth, KdeEvaluation};
 pub use particles::Particles;
 pub use predict::predict;
 pub use resample::resample_systematic;
