@@ -805,7 +805,9 @@ pub fn run_scaling(quick: bool) -> Result<ScalingReport> {
         }
         out.push(series(
             &format!("map_vs_n/{label}"),
-            &format!("MAP estimate (exact or binned KDE, whichever the cost model picks), {label} prior"),
+            &format!(
+                "MAP estimate (exact or binned KDE, whichever the cost model picks), {label} prior"
+            ),
             "N",
             points_of(rows),
         ));
