@@ -17,7 +17,7 @@ use slap::sim::{sense, Simulation};
 use std::hint::black_box;
 
 fn scenario(name: &str) -> Scenario {
-    let path = format!("{}/scenarios/{name}.toml", env!("CARGO_MANIFEST_DIR"));
+    let path = format!("{}/../scenarios/{name}.toml", env!("CARGO_MANIFEST_DIR"));
     slap::scenario::load(std::path::Path::new(&path)).expect("shipped scenario")
 }
 

@@ -46,7 +46,7 @@ fn pair(v: &Value) -> [f64; 2] {
 impl Vector {
     fn load(name: &str) -> Self {
         let path = format!(
-            "{}/tests/data/vectors/{name}.instance.json",
+            "{}/../tests/data/vectors/{name}.instance.json",
             env!("CARGO_MANIFEST_DIR")
         );
         let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path}: {e}"));
@@ -250,7 +250,7 @@ fn bench_planner(c: &mut Criterion) {
 fn bench_scenarios(c: &mut Criterion) {
     use slap::planner::{candidate_paths, Planner};
     for name in ["convex", "comparison", "youbot"] {
-        let path = format!("{}/scenarios/{name}.toml", env!("CARGO_MANIFEST_DIR"));
+        let path = format!("{}/../scenarios/{name}.toml", env!("CARGO_MANIFEST_DIR"));
         let sc = slap::scenario::load(std::path::Path::new(&path)).expect("shipped scenario");
         let input = slap::controller::FirstPlanInput::new(&sc, sc.seed).expect("prior");
         let req = input.request(&sc);

@@ -56,8 +56,17 @@ fn nothing_reads_outside_the_repository() {
     let note = std::fs::read_to_string(repo("tests/data/vectors/README.md")).unwrap();
     assert!(note.contains("Provenance"));
     // And CI runs the README's test command in a clone with nothing beside it.
+    let command = readme
+        .split_once("Run all tests")
+        .and_then(|(_, rest)| rest.lines().find(|l| l.starts_with("    ")))
+        .map(str::trim)
+        .expect("README.md states the test command, indented, after \"Run all tests\"");
     let ci = std::fs::read_to_string(repo(".ci/run")).unwrap();
-    assert!(ci.contains("git clone") && ci.contains("cargo test --release"));
+    assert!(ci.contains("git clone"));
+    assert!(
+        ci.lines().any(|l| l.trim() == command),
+        ".ci/run does not run the README's test command `{command}` on a line of its own"
+    );
 }
 
 /// Observation 2: a scenario name is a label, not a path.

@@ -13,7 +13,7 @@
 //! Every case must finish within [`CASE_BOUND`] on a watchdog, must not panic
 //! (`catch_unwind`), and must give either a validated scenario or [`Error::Scenario`]; every
 //! scenario that validates is planned, which must give a plan with finite numbers or a typed
-//! error. Counts of every outcome are printed (`cargo test --release --test integration fuzz:: -- --nocapture`)
+//! error. Counts of every outcome are printed (`cargo test --test integration fuzz:: -- --nocapture`)
 //! and quoted in docs/reliability.md.
 
 use proptest::prelude::*;

@@ -1,4 +1,4 @@
-//! The integration tests, one binary: every file here is a module (`cargo test --release
+//! The integration tests, one binary: every file here is a module (`cargo test
 //! --test integration MODULE::` runs one of them). One binary instead of one per file
 //! links the crate once and lets the test harness spread every test over the cores.
 
