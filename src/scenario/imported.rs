@@ -31,6 +31,9 @@ pub struct ImportOptions {
     pub landmarks: Vec<[f64; 2]>,
     /// Body radius (m) of the point robot. Default [`DEFAULT_BODY_RADIUS`].
     pub body_radius: f64,
+    /// Goal region radius (m), the goal tolerance of a navigation task (`[goal] radius`);
+    /// `None` keeps the 0.15 m of [`ScenarioSpec::point_robot`].
+    pub goal_radius: Option<f64>,
     /// Unknown map cells as occupied (default) or free.
     pub unknown: UnknownCells,
     /// The scenario's name (default: the file stem).
@@ -94,6 +97,9 @@ pub fn import_scenario(opts: &ImportOptions, out: &Path) -> Result<(ScenarioSpec
     spec.planner.horizon = ScenarioSpec::default_horizon(distance, speed, IMPORT_DT);
     spec.max_steps = (3 * spec.planner.horizon).max(300);
     spec.robot.radius = Some(opts.body_radius);
+    if let Some(r) = opts.goal_radius {
+        spec.goal.radius = r;
+    }
     spec.landmarks = opts
         .landmarks
         .iter()

@@ -55,6 +55,7 @@ fn a_start_in_a_wall_and_a_goal_off_the_map_are_refused() {
         goal,
         landmarks: vec![],
         body_radius: 0.15,
+        goal_radius: None,
         unknown: UnknownCells::Occupied,
         name: None,
     };
@@ -88,6 +89,7 @@ fn a_barn_world_imports_from_gazebo_and_as_a_fine_costmap() {
         goal: [-2.25, 13.0],
         landmarks: vec![[0.5, 3.0], [0.5, 13.0]],
         body_radius: 0.25,
+        goal_radius: Some(1.0),
         unknown: UnknownCells::Occupied,
         name: None,
     };

@@ -262,6 +262,9 @@ struct ImportArgs {
     /// Body radius of the point robot (m).
     #[arg(long, default_value_t = slap::scenario::DEFAULT_BODY_RADIUS)]
     body_radius: f64,
+    /// Goal region radius (m): the goal tolerance (default: the scenario default, 0.15 m).
+    #[arg(long)]
+    goal_radius: Option<f64>,
     /// Scenario name (default: the file's stem).
     #[arg(long)]
     name: Option<String>,
@@ -284,6 +287,7 @@ fn import_options(
         goal: [a.goal[0], a.goal[1]],
         landmarks: a.landmark.chunks_exact(2).map(|c| [c[0], c[1]]).collect(),
         body_radius: a.body_radius,
+        goal_radius: a.goal_radius,
         unknown: if unknown == "free" {
             slap::import::UnknownCells::Free
         } else {
