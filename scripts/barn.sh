@@ -178,6 +178,11 @@ w("")
 for name in ["world_0", "world_145", "world_295"]:
     if os.path.exists(os.path.join("docs", "barn", f"{name}.png")):
         w(f"![{name}](barn/{name}.png)")
+# The hand-written reading of these numbers, kept beside the pictures and appended as it is.
+reading = os.path.join("docs", "barn", "reading.md")
+if os.path.exists(reading):
+    w("")
+    w(open(reading).read().rstrip())
 open(os.path.join("docs", "barn.md"), "w").write("\n".join(out) + "\n")
 print(f"docs/barn.md: {n} runs, {k} collision-free successes")
 PY
