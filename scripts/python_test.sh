@@ -4,8 +4,9 @@
 # in release mode), then the package's pytest suite. Works on a clean clone; .ci/run calls it.
 #
 # The extension is built with Cargo's `dev` profile (unoptimised, debug assertions and overflow
-# checks on): the tests exercise the bindings, not the planner's speed, and the build takes about
-# half the time of a release build (4 min against 2 min on a 2-core machine). A user's
+# checks on): the tests exercise the bindings, not the planner's speed, and on a 2-core machine
+# the build took 2 min 25 s against 4 min 10 s for the release build (the 24 tests: 17-19 s
+# against 1 s). A user's
 # `pip install ./python` builds the release profile; SLAP_PYTHON_PROFILE=release tests that.
 #
 # The extension is compiled into $CARGO_TARGET_DIR if set (CI points it at the checkout's
