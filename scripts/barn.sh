@@ -35,10 +35,10 @@ for w in "$src"/worlds/world_*.world; do
         --landmark 0.5 3.0 --landmark 0.5 13.0 --body-radius 0.25 --goal-radius 1.0 \
         --out "$tmp/scen/$n.toml" --force > "$tmp/scen/$n.import.txt"
 done
-# One closed loop per (world, seed), JOBS at a time, each on one planner thread.
+# One closed loop per (world, seed), JOBS at a time (`slap run` plans on one thread).
 for w in "$src"/worlds/world_*.world; do
     for seed in $(seq 1 "$seeds"); do echo "$(basename "$w" .world) $seed"; done
-done | RAYON_NUM_THREADS=1 xargs -P "$jobs" -L 1 sh -c '
+done | xargs -P "$jobs" -L 1 sh -c '
     "$0" run "$1/scen/$2.toml" --seed "$3" --out "$1/runs/$2-$3" --force \
         > "$1/runs/$2-$3.txt" 2>&1 || echo "$2 seed $3: slap run failed" >&2
 ' "$bin" "$tmp"

@@ -1,13 +1,13 @@
 #!/usr/bin/env bash
 # The Python package (python/) as a new user gets it: a fresh virtual environment in a
-# temporary directory, `pip install ./python` (pip fetches maturin and builds the extension
-# in release mode), then the package's pytest suite. Works on a clean clone; .ci/run calls it.
+# temporary directory, `pip install ./python` (pip fetches maturin and builds the extension),
+# then the package's pytest suite. Works on a clean clone; .ci/run calls it.
 #
 # The extension is built with Cargo's `dev` profile (unoptimised, debug assertions and overflow
 # checks on): the tests exercise the bindings, not the planner's speed, and on a 2-core machine
 # the build took 2 min 25 s against 4 min 10 s for the release build (the 24 tests: 17-19 s
-# against 1 s). A user's
-# `pip install ./python` builds the release profile; SLAP_PYTHON_PROFILE=release tests that.
+# against 1 s). A user's `pip install ./python` builds the release profile;
+# SLAP_PYTHON_PROFILE=release tests that.
 #
 # The extension is compiled into $CARGO_TARGET_DIR if set (CI points it at the checkout's
 # target directory, where cargo keeps it apart from the root crate's artifacts), else into
