@@ -15,9 +15,9 @@
 #
 # Defaults: 200 runs per planner, J = nproc. As scripts/results.sh: computed in a temporary
 # directory and copied into docs/ at the end; commit the source first (a dirty tree is
-# recorded as such). The scenarios keep the default plan budget (planner.time_budget_ms =
-# dt/4), so a run whose plan hits it depends on the machine's load: the counts are not
-# bit-reproducible, the comparison is (every planner gets the same budget).
+# recorded as such). The scenarios keep the default of no wall-clock plan budget
+# (planner.time_budget_ms), so every run is bit-reproducible: the same seeds give the same
+# table on one machine, whatever its load (only the plan-time columns change).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 all_scenarios="mirror_beacons twin_corridor"
