@@ -6,6 +6,7 @@
 #
 #   scripts/robustness.sh [--bin SLAP] [--label NAME]          # one binary (default: build here)
 #                         [--bin-b SLAP] [--label-b NAME]      # and a second one, same suite
+#                         [--append TOML] [--append-b TOML]    # settings added to every file
 #                         [--results DIR] [--out FILE] [--jobs J] [--cpu-limit S]
 #                         [--count N] [--seeds "1 2 3"] [--run-seeds "1 2"] [--families "..."]
 #   scripts/robustness.sh --report DIR_A [DIR_B] [--label NAME] [--label-b NAME] [--out FILE]
@@ -19,10 +20,14 @@
 # out/robustness/<label> to rerun it). A run that exceeds --cpu-limit is killed (ulimit -t,
 # so the limit does not depend on the machine's load) and counted as a failure
 # ("cpu_limit"). Text after the line `<!-- notes -->` in the output file is kept.
+# `--append FILE` (`--append-b FILE` for the second label) appends a TOML fragment (e.g.
+# `[planner.margin]` with `sigmas = 2`) to a copy of every suite file for that label's runs,
+# so two settings can be compared on the same suite with one binary (`--bin-b` defaults to
+# `--bin` when `--append-b` is given); the fragment is recorded in the label's meta.json.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bin="" bin_b="" label="before" label_b="after" results=out/robustness out=docs/robustness.md
-jobs=2 cpu_s=60 count=8 seeds="1 2 3" run_seeds="1" report_only="" report_b=""
+append="" append_b="" jobs=2 cpu_s=60 count=8 seeds="1 2 3" run_seeds="1" report_only="" report_b=""
 families="convex convex-far-landmarks static walls clutter dynamic two-mode lu-shapes near-obstacles"
 while [ $# -gt 0 ]; do
     case "$1" in
@@ -30,6 +35,8 @@ while [ $# -gt 0 ]; do
         --bin-b) bin_b=$2; shift 2 ;;
         --label) label=$2; shift 2 ;;
         --label-b) label_b=$2; shift 2 ;;
+        --append) append=$2; shift 2 ;;
+        --append-b) append_b=$2; shift 2 ;;
         --results) results=$2; shift 2 ;;
         --out) out=$2; shift 2 ;;
         --jobs) jobs=$2; shift 2 ;;
@@ -57,6 +64,10 @@ if [ -z "$bin" ]; then
     cargo build --release --quiet
     bin=target/release/slap
 fi
+if [ -n "$append_b" ] && [ -z "$bin_b" ]; then bin_b=$bin; fi
+for f in $append $append_b; do
+    [ -f "$f" ] || { echo "no TOML fragment $f" >&2; exit 2; }
+done
 
 # The git revision a binary was built from: the tree it sits in (…/target/release/slap).
 revision() {
@@ -109,18 +120,28 @@ run_one() {
 export -f run_one
 
 run_suite() {
-    local bin=$1 dir=$2 start end t0
+    local bin=$1 dir=$2 fragment=${3:-} start end t0 files=$suite
     if [ -f "$dir/records.jsonl" ]; then
         echo "== $dir/records.jsonl exists: reused (delete $dir to rerun)" >&2
         return
     fi
     mkdir -p "$dir/records.d" "$dir/runs"
+    if [ -n "$fragment" ]; then
+        # A copy of the suite (files and manifests) with the fragment appended to every file.
+        files=$dir/suite
+        rm -rf "$files"
+        cp -r "$suite" "$files"
+        find "$files" -name '*.toml' | while read -r toml; do
+            printf '\n' >>"$toml"
+            cat "$fragment" >>"$toml"
+        done
+    fi
     start=$(date -u +%Y-%m-%dT%H:%M:%SZ)
     local uptime_start
     uptime_start=$(uptime)
     t0=$(date +%s)
-    echo "== $dir: $(find "$suite" -name '*.toml' | wc -l) scenarios × seeds ($run_seeds), --jobs $jobs" >&2
-    find "$suite" -name '*.toml' | sort | while read -r toml; do
+    echo "== $dir: $(find "$files" -name '*.toml' | wc -l) scenarios × seeds ($run_seeds), --jobs $jobs" >&2
+    find "$files" -name '*.toml' | sort | while read -r toml; do
         for seed in $run_seeds; do
             if [ ! -s "$dir/records.d/$(basename "$toml" .toml)-$seed.json" ]; then
                 printf '%s %s\n' "$toml" "$seed"
@@ -134,7 +155,8 @@ run_suite() {
 import json, sys
 json.dump({
     "binary": "$bin", "git": "$(revision "$bin")", "sha256": "$(sha256sum "$bin" | cut -d' ' -f1)",
-    "suite": "$suite", "families": "$families".split(), "seeds": "$seeds".split(),
+    "suite": "$suite", "appended": open("$fragment").read() if "$fragment" else None,
+    "families": "$families".split(), "seeds": "$seeds".split(),
     "count": $count, "run_seeds": "$run_seeds", "jobs": $jobs, "cpu_limit_s": $cpu_s,
     "start": "$start", "end": "$end", "wall_s": $(($(date +%s) - t0)),
     "uptime_start": "$uptime_start".strip(), "uptime_end": "$(uptime)".strip(),
@@ -145,9 +167,9 @@ PY
 }
 
 generate
-run_suite "$bin" "$results/$label"
+run_suite "$bin" "$results/$label" "$append"
 if [ -n "$bin_b" ]; then
-    run_suite "$bin_b" "$results/$label_b"
+    run_suite "$bin_b" "$results/$label_b" "$append_b"
 fi
 python3 "$helper" report --a "$results/$label" ${bin_b:+--b "$results/$label_b"} \
     --label-a "$label" --label-b "$label_b" --out "$out"

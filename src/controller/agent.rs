@@ -110,8 +110,14 @@ pub struct Controller {
     planner: Planner,
     shortest: Option<ShortestPathController>,
     tracker: Tracker,
-    /// Barrier ellipses of every obstacle at rest, per ball: the tracker moves them.
-    rest: Vec<Vec<BarrierEllipse>>,
+    /// Barrier ellipses of every obstacle at rest, per belief-margin level and ball
+    /// (`[level][ball][j]`): the tracker moves them.
+    rest: Vec<Vec<Vec<BarrierEllipse>>>,
+    /// The belief-margin level of the last plan (`planner.margin`).
+    margin_level: usize,
+    /// The largest margin level allowed until the next exploration step (lowered to 0 when
+    /// a step found no collision-free plan with the margin).
+    margin_cap: usize,
     rng_filter: ChaCha8Rng,
     /// Decisions made so far (the step index of the next one, in a simulation).
     steps: usize,
@@ -167,11 +173,18 @@ impl Controller {
             shortest: (variant.policy == PolicyKind::ShortestPath)
                 .then(ShortestPathController::default),
             tracker: Tracker::new(scenario.tracker, scenario.world.obstacles.len()),
-            rest: scenario
-                .barrier_frames
-                .iter()
-                .map(|f| f.first().cloned().unwrap_or_default())
+            rest: (0..=scenario.margin_layers.len())
+                .map(|level| {
+                    scenario
+                        .layer(level)
+                        .barrier_frames
+                        .iter()
+                        .map(|f| f.first().cloned().unwrap_or_default())
+                        .collect()
+                })
                 .collect(),
+            margin_level: 0,
+            margin_cap: usize::MAX,
             rng_filter: stream(seed, STREAM_FILTER),
             steps: 0,
             last_failed: false,
@@ -215,7 +228,7 @@ impl Controller {
         sc.world.obstacles.iter().enumerate().find_map(|(i, o)| {
             let p = self.tracker.tracks.get(i)?.as_ref()?.predict(time);
             let c = o.polygon.centroid();
-            self.rest
+            self.rest[0]
                 .iter()
                 .flat_map(|ball| ball.iter().zip(owner))
                 .filter(|(_, &k)| k == i)
@@ -227,12 +240,14 @@ impl Controller {
     /// The ellipses the homotopy explorer plans around at time `now` (s) in a world whose
     /// obstacles do not move but may appear: the map obstacles' covers as written and the
     /// tracked ones' at their estimated pose (ellipse `j` belongs to obstacle
-    /// `ellipse_owner[j]`).
-    fn present_homotopy_ellipses(&self, now: f64) -> Vec<Ellipse> {
+    /// `ellipse_owner[j]`), at belief-margin level `level`.
+    fn present_homotopy_ellipses(&self, now: f64, level: usize) -> Vec<Ellipse> {
         let sc = &self.scenario;
-        sc.homotopy_ellipses
+        let layer = sc.layer(level);
+        layer
+            .homotopy_ellipses
             .iter()
-            .zip(&sc.ellipse_owner)
+            .zip(layer.ellipse_owner)
             .filter_map(|(e, &i)| {
                 let o = sc.world.obstacles.get(i)?;
                 if o.is_map() {
@@ -293,7 +308,7 @@ impl Controller {
         if self.stuck.is_some() || !settled || self.held_no_plan < sc.planner.max_held_steps {
             return;
         }
-        let ellipses = self.present_homotopy_ellipses(now);
+        let ellipses = self.present_homotopy_ellipses(now, 0);
         let (paths, why) = candidate_paths(
             [x_hat[0], x_hat[1]],
             [sc.goal.state[0], sc.goal.state[1]],
@@ -382,7 +397,7 @@ impl Controller {
         let dt = self.scenario.dt;
         let goal_xy = [self.scenario.goal.state[0], self.scenario.goal.state[1]];
         let t0 = std::time::Instant::now();
-        let ellipses = self.present_homotopy_ellipses(now);
+        let ellipses = self.present_homotopy_ellipses(now, 0);
         let step = self
             .shortest
             .as_mut()?
@@ -444,7 +459,7 @@ impl Controller {
             .max_planar_speed()
             .map_or(f64::INFINITY, |v| v * sc.dt * k as f64);
         let ellipses = if sc.world.is_dynamic() {
-            self.present_homotopy_ellipses(now)
+            self.present_homotopy_ellipses(now, 0)
         } else {
             sc.homotopy_ellipses.clone()
         };
@@ -479,6 +494,100 @@ impl Controller {
         .collect()
     }
 
+    /// The belief-margin level of this step's plan (`planner.margin`, `docs/barrier.md`): the
+    /// smallest level covering `z σ`, `σ² = λ_max` of the position block of `s0` (the
+    /// particles' second moment about the estimate), stepped down while the estimate's body
+    /// at `now`, or the goal, lies inside one of that level's ellipses (0 at worst: the
+    /// paper's barrier), and at most the cap a failed plan set since the last exploration
+    /// step (`t` a multiple of `homotopy_every` lifts it). A change of level is reported in
+    /// `events`.
+    fn margin_level(
+        &mut self,
+        t: usize,
+        s0: &DMatrix<f64>,
+        x_hat: &[f64],
+        now: f64,
+        events: &mut Vec<String>,
+    ) -> usize {
+        let sc = Arc::clone(&self.scenario);
+        let settings = &sc.planner.margin;
+        if !settings.is_on() || sc.margin_layers.is_empty() || s0.nrows() < 2 {
+            return 0;
+        }
+        if t % sc.planner.homotopy_every.max(1) == 0 {
+            self.margin_cap = usize::MAX;
+        }
+        let sigma = position_spread(s0);
+        let want = settings
+            .level_for(sigma)
+            .min(sc.margin_layers.len())
+            .min(self.margin_cap);
+        let model = self.model.as_ref();
+        let goal = &sc.goal.state;
+        let mut level = want;
+        while level > 0 {
+            let layer = sc.layer(level);
+            let frames_now;
+            let at_now: &[Vec<Vec<BarrierEllipse>>] = if sc.world.is_dynamic() {
+                frames_now = self.tracker.barrier_frames(
+                    &sc.world.obstacles,
+                    layer.ellipse_owner,
+                    &self.rest[level],
+                    now,
+                    1,
+                    sc.dt,
+                );
+                &frames_now
+            } else {
+                layer.barrier_frames
+            };
+            let estimate_free = !body_inside(model, x_hat, &sc.robot.balls, at_now, |_| true);
+            let goal_free = !body_inside(model, goal, &sc.robot.balls, layer.barrier_frames, |j| {
+                layer
+                    .ellipse_owner
+                    .get(j)
+                    .and_then(|&i| sc.world.obstacles.get(i))
+                    .is_some_and(|o| o.is_map())
+            });
+            if estimate_free && goal_free {
+                break;
+            }
+            level -= 1;
+        }
+        if level != self.margin_level {
+            let m = sc.layer(level).margin;
+            let why = if level < want {
+                format!(
+                    "; {:.3} m wanted, stepped down: the estimate's body or the goal is inside a larger margin's ellipse",
+                    sc.layer(want).margin
+                )
+            } else {
+                String::new()
+            };
+            events.push(format!(
+                "belief margin {m:.3} m (position spread σ = {sigma:.3} m, planner.margin.sigmas = {}){why}",
+                settings.sigmas
+            ));
+            self.margin_level = level;
+        }
+        level
+    }
+
+    /// Whether the homotopy explorer can run at all: there are obstacles and none moves.
+    fn can_explore(&self) -> bool {
+        let sc = &self.scenario;
+        !sc.homotopy_ellipses.is_empty() && sc.world.obstacles.iter().all(|o| o.motion.is_static())
+    }
+
+    /// Whether step `t` explores the homotopy classes: at the start, every `homotopy_every`
+    /// steps, after a failed plan and when an obstacle appeared.
+    fn explores(&self, t: usize) -> bool {
+        self.can_explore()
+            && (t % self.scenario.planner.homotopy_every.max(1) == 0
+                || self.last_failed
+                || self.appeared)
+    }
+
     /// Initial paths of this step's plan, one per homotopy class, explored at the start,
     /// every `homotopy_every` steps, after a failed plan and when an obstacle appears; in
     /// between the warm start alone is optimised. Not used once obstacles move. Also says
@@ -488,23 +597,22 @@ impl Controller {
         t: usize,
         now: f64,
         x_hat: &[f64],
+        level: usize,
+        force: bool,
         events: &mut Vec<String>,
     ) -> (Vec<InitialPath>, bool) {
         let sc = &self.scenario;
         let dynamic = sc.world.is_dynamic();
-        let moving = sc.world.obstacles.iter().any(|o| !o.motion.is_static());
-        let explore = !sc.homotopy_ellipses.is_empty()
-            && !moving
-            && (t % sc.planner.homotopy_every.max(1) == 0 || self.last_failed || self.appeared);
+        let explore = self.explores(t) || (force && self.can_explore());
         if !explore {
             return (Vec::new(), false);
         }
         let present;
         let ellipses: &[Ellipse] = if dynamic {
-            present = self.present_homotopy_ellipses(now);
+            present = self.present_homotopy_ellipses(now, level);
             &present
         } else {
-            &sc.homotopy_ellipses
+            sc.layer(level).homotopy_ellipses
         };
         let (paths, why) = candidate_paths(
             [x_hat[0], x_hat[1]],
@@ -523,56 +631,78 @@ impl Controller {
         let sc = Arc::clone(&self.scenario);
         let model = Arc::clone(&self.model);
         let model = model.as_ref();
-        let world = &sc.world;
-        let dynamic = world.is_dynamic();
         let mut events = Vec::new();
         let s0 = self.belief.second_moment_about(x_hat, model);
-        let frames_now = if dynamic {
-            self.tracker.barrier_frames(
-                &world.obstacles,
-                &sc.ellipse_owner,
-                &self.rest,
-                now,
-                k,
-                sc.dt,
-            )
-        } else {
-            Vec::new()
-        };
-        let obstacles = if dynamic {
-            &frames_now
-        } else {
-            &sc.barrier_frames
-        };
-        let (mut paths, explore) = self.homotopy_paths(t, now, x_hat, &mut events);
-        let (sensor, s0) = match self.mode_aware_term(x_hat) {
+        let level = self.margin_level(t, &s0, x_hat, now, &mut events);
+        let explore_modes =
+            self.explores(t) || t % sc.planner.homotopy_every.max(1) == 0 || self.last_failed;
+        let (sensor, s0, waypoints) = match self.mode_aware_term(x_hat) {
             Some((term, within)) => {
-                if explore || t % sc.planner.homotopy_every.max(1) == 0 || self.last_failed {
-                    paths.extend(self.waypoint_paths(&term, x_hat, k, now));
-                }
-                (Arc::new(term) as Arc<dyn Sensor>, within)
+                let waypoints = if explore_modes {
+                    self.waypoint_paths(&term, x_hat, k, now)
+                } else {
+                    Vec::new()
+                };
+                (Arc::new(term) as Arc<dyn Sensor>, within, waypoints)
             }
-            None => (self.sensor.clone(), s0),
+            None => (self.sensor.clone(), s0, Vec::new()),
         };
-        let req = PlanRequest {
-            model,
-            sensor: sensor.as_ref(),
-            dt: sc.dt,
-            horizon: k,
+        let checkpoint = (level > 0).then(|| self.planner.checkpoint());
+        let attempt = Attempt {
+            t,
+            now,
             x_hat,
+            k,
+            sensor: sensor.as_ref(),
             s0: &s0,
-            goal: &sc.goal.state,
-            balls: &sc.robot.balls,
-            obstacles,
-            paths: &paths,
+            waypoints: &waypoints,
         };
         let injected = self.injected.planner_failure.take();
         let injected_failure = injected.is_some();
         let result = match injected {
             Some(e) => Err(e),
-            None => self.planner.plan(&req),
+            None => self.attempt(&attempt, level, false, None, &mut events),
         };
-        let plan = match result {
+        // The margin must not make a step fail that would succeed without it: plan again one
+        // level lower (from the same warm start, exploring the classes again) down to level
+        // 0 while there is time, and keep the level that worked as the cap until the next
+        // exploration step.
+        let mut result = result.map(|(p, frames, deadline)| (p, frames, deadline, level));
+        if let Some(checkpoint) = checkpoint {
+            while let Ok((plan, _, deadline, tried)) = &result {
+                let failed = plan.status == PlanStatus::NoCollisionFreePlan;
+                let (tried, deadline) = (*tried, *deadline);
+                if !failed || tried == 0 || deadline.is_some_and(|d| std::time::Instant::now() >= d)
+                {
+                    break;
+                }
+                let lower = tried - 1;
+                events.push(format!(
+                    "no collision-free plan with the belief margin {:.3} m: planned again with {:.3} m",
+                    sc.layer(tried).margin,
+                    sc.layer(lower).margin
+                ));
+                for f in &plan.failures {
+                    events.push(format!(
+                        "ruled out (margin {:.3} m): {f}",
+                        sc.layer(tried).margin
+                    ));
+                }
+                // The time of every attempt so far (each attempt's time includes the earlier).
+                let spent = plan.plan_time_ms;
+                self.planner.restore(checkpoint.clone());
+                self.margin_cap = lower;
+                self.margin_level = lower;
+                result = self
+                    .attempt(&attempt, lower, true, Some(deadline), &mut events)
+                    .map(|(mut p, frames, deadline)| {
+                        p.plan_time_ms += spent;
+                        (p, frames, deadline, lower)
+                    });
+            }
+        }
+        let result = result.map(|(p, frames, _, level)| (p, frames, level));
+        let (plan, frames_now, level) = match result {
             Ok(p) => {
                 self.numerical_failures = 0;
                 p
@@ -593,8 +723,82 @@ impl Controller {
             plan.status,
             PlanStatus::NoCollisionFreePlan | PlanStatus::GoalNotReached
         );
-        let (control, hold) = self.control_from(&plan, now, x_hat, obstacles, &mut events);
+        let layer = sc.layer(level);
+        let obstacles: &[Vec<Vec<BarrierEllipse>>] = if sc.world.is_dynamic() {
+            &frames_now
+        } else {
+            layer.barrier_frames
+        };
+        let (control, hold) = self.control_from(
+            &plan,
+            now,
+            x_hat,
+            obstacles,
+            layer.ellipse_owner,
+            &mut events,
+        );
         Ok(decision(plan, k, control, hold, injected_failure, events))
+    }
+
+    /// One plan of the step at belief-margin level `level`: the obstacles at their predicted
+    /// frames, the homotopy candidates (explored now if `explore`, else on the schedule) and
+    /// the mode-aware waypoints, planned by `deadline` — `None`: by the plan budget counted
+    /// from the planner's call. Returns the plan, in a world that is dynamic the frames it
+    /// was made against, and the deadline it had.
+    #[allow(clippy::type_complexity)] // the plan, its frames and its deadline
+    fn attempt(
+        &mut self,
+        a: &Attempt<'_>,
+        level: usize,
+        explore: bool,
+        deadline: Option<Option<std::time::Instant>>,
+        events: &mut Vec<String>,
+    ) -> Result<(
+        Plan,
+        Vec<Vec<Vec<BarrierEllipse>>>,
+        Option<std::time::Instant>,
+    )> {
+        let sc = Arc::clone(&self.scenario);
+        let model = Arc::clone(&self.model);
+        let layer = sc.layer(level);
+        let frames_now = if sc.world.is_dynamic() {
+            self.tracker.barrier_frames(
+                &sc.world.obstacles,
+                layer.ellipse_owner,
+                &self.rest[level],
+                a.now,
+                a.k,
+                sc.dt,
+            )
+        } else {
+            Vec::new()
+        };
+        let obstacles: &[Vec<Vec<BarrierEllipse>>] = if sc.world.is_dynamic() {
+            &frames_now
+        } else {
+            layer.barrier_frames
+        };
+        let (mut paths, _) = self.homotopy_paths(a.t, a.now, a.x_hat, level, explore, events);
+        paths.extend(a.waypoints.iter().cloned());
+        let req = PlanRequest {
+            model: model.as_ref(),
+            sensor: a.sensor,
+            dt: sc.dt,
+            horizon: a.k,
+            x_hat: a.x_hat,
+            s0: a.s0,
+            goal: &sc.goal.state,
+            balls: &sc.robot.balls,
+            obstacles,
+            paths: &paths,
+        };
+        let deadline = deadline.unwrap_or_else(|| {
+            sc.planner.time_budget_ms.map(|ms| {
+                std::time::Instant::now() + std::time::Duration::from_secs_f64(ms.max(0.0) / 1e3)
+            })
+        });
+        let plan = self.planner.plan_until(&req, deadline)?;
+        Ok((plan, frames_now, deadline))
     }
 
     /// The safe fallback after a numerical failure of every candidate: zero control, the
@@ -631,6 +835,7 @@ impl Controller {
         now: f64,
         x_hat: &[f64],
         obstacles: &[Vec<Vec<BarrierEllipse>>],
+        owner: &[usize],
         events: &mut Vec<String>,
     ) -> (Vec<f64>, Option<Hold>) {
         if plan.status != PlanStatus::NoCollisionFreePlan {
@@ -648,7 +853,7 @@ impl Controller {
             sc.dt,
             &sc.robot.balls,
             obstacles,
-            &sc.ellipse_owner,
+            owner,
             &sc.world,
         ) {
             Some((control, names)) => {
@@ -666,6 +871,17 @@ impl Controller {
             }
         }
     }
+}
+
+/// What both plans of one step share (with and without the belief margin).
+struct Attempt<'a> {
+    t: usize,
+    now: f64,
+    x_hat: &'a [f64],
+    k: usize,
+    sensor: &'a dyn Sensor,
+    s0: &'a DMatrix<f64>,
+    waypoints: &'a [InitialPath],
 }
 
 /// The decision of a plan with horizon `k`: the control, the plan and its summary.
@@ -883,6 +1099,45 @@ fn step_index(now: f64, dt: f64) -> Option<usize> {
         .then_some(k as usize)
 }
 
+/// `σ = sqrt(λ_max)` of the position block (the first two rows and columns) of a second
+/// moment `s0` (m); 0 for a degenerate or non-finite block.
+fn position_spread(s0: &DMatrix<f64>) -> f64 {
+    let (a, b, c) = (s0[(0, 0)], 0.5 * (s0[(0, 1)] + s0[(1, 0)]), s0[(1, 1)]);
+    // The larger eigenvalue of [[a, b], [b, c]].
+    let lambda = 0.5 * (a + c) + (0.25 * (a - c) * (a - c) + b * b).sqrt();
+    if lambda.is_finite() && lambda > 0.0 {
+        lambda.sqrt()
+    } else if lambda.is_nan() {
+        f64::NAN
+    } else {
+        0.0
+    }
+}
+
+/// Whether a body ball of the robot at state `x` lies in (or on) one of the ellipses of
+/// `frames[ball][0]` whose index `j` passes `counts`.
+fn body_inside(
+    model: &dyn MotionModel,
+    x: &[f64],
+    balls: &[crate::planner::BodyBall],
+    frames: &[Vec<Vec<BarrierEllipse>>],
+    counts: impl Fn(usize) -> bool,
+) -> bool {
+    let p = nalgebra::Vector2::new(x[0], x[1]);
+    let heading = model
+        .heading_index()
+        .map_or(0.0, |h| x.get(h).copied().unwrap_or(0.0));
+    balls.iter().zip(frames).any(|(ball, frames)| {
+        let c = p + nalgebra::Rotation2::new(heading) * nalgebra::Vector2::new(ball.offset, 0.0);
+        frames
+            .first()
+            .into_iter()
+            .flatten()
+            .enumerate()
+            .any(|(j, e)| counts(j) && e.ellipse.value(&c) <= 1.0)
+    })
+}
+
 /// The escape manoeuvre when no plan is collision-free because the estimate itself is inside
 /// obstacle ellipses (a wrong prior mode, an estimate error next to an obstacle): holding
 /// still there keeps a robot that is really in contact in contact. The position moves one
@@ -986,5 +1241,36 @@ pub fn check_finite(quantity: &str, step: usize, values: &[f64]) -> Result<()> {
             value: values[k],
         }),
         None => Ok(()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::position_spread;
+    use nalgebra::DMatrix;
+
+    #[test]
+    fn the_position_spread_is_the_root_of_the_largest_eigenvalue_of_the_position_block() {
+        // Eigenvalues 0.09 and 0.01 along axes turned by 30°; the heading row is ignored.
+        let (s, c) = (30f64).to_radians().sin_cos();
+        let (a, b) = (0.09, 0.01);
+        let m = DMatrix::from_row_slice(
+            3,
+            3,
+            &[
+                a * c * c + b * s * s,
+                (a - b) * s * c,
+                0.5,
+                (a - b) * s * c,
+                a * s * s + b * c * c,
+                0.5,
+                0.5,
+                0.5,
+                4.0,
+            ],
+        );
+        assert!((position_spread(&m) - 0.3).abs() < 1e-12);
+        assert_eq!(position_spread(&DMatrix::zeros(2, 2)), 0.0);
+        assert!(position_spread(&DMatrix::from_element(2, 2, f64::NAN)).is_nan());
     }
 }

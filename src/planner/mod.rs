@@ -41,13 +41,14 @@ pub use modes::{
     disambiguation_waypoints, find_modes, Mode, ModeAware, Modes, MAX_MODES, MIN_MODE_WEIGHT,
 };
 pub use obstacles::{Obstacles, CHECK_SUBSTEPS};
-pub use plan::{Plan, PlanRequest, Planner};
+pub use plan::{Checkpoint, Plan, PlanRequest, Planner};
 #[cfg(feature = "plots")]
 #[doc(hidden)]
 pub use problem::terminal_from_last_rollout;
 pub use problem::{evaluate, BodyBall, CostBreakdown, Problem, Workspace};
 pub use settings::{
-    HorizonMode, PlannerSettings, SolverMethod, SolverSettings, TIME_BUDGET_FRACTION,
+    HorizonMode, MarginSettings, PlannerSettings, SolverMethod, SolverSettings,
+    TIME_BUDGET_FRACTION,
 };
 pub use solver::{solver_for, NewtonSolver, PanocSolver, SolveReport, Solver, Start};
 pub use status::PlanStatus;

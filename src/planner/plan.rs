@@ -128,10 +128,26 @@ struct InitialGuess {
 }
 
 /// The previous plan, kept as the next warm start.
+#[derive(Clone)]
 struct PreviousPlan {
     controls: Vec<f64>,
     multipliers: Vec<f64>,
     signature: Option<Vec<f64>>,
+}
+
+/// A planner's warm start, saved by [`Planner::checkpoint`].
+#[derive(Clone)]
+pub struct Checkpoint {
+    warm: Option<PreviousPlan>,
+    since_straight: usize,
+}
+
+impl std::fmt::Debug for Checkpoint {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Checkpoint")
+            .field("warm_start", &self.warm.is_some())
+            .finish_non_exhaustive()
+    }
 }
 
 /// The candidates optimised so far in one plan.
@@ -184,6 +200,21 @@ impl Planner {
     pub fn reset(&mut self) {
         self.warm = None;
         self.since_straight = 0;
+    }
+
+    /// The warm start as it is now, to be put back by [`Self::restore`]: the closed loop
+    /// plans a step again, without the belief margin, from the same warm start.
+    pub fn checkpoint(&self) -> Checkpoint {
+        Checkpoint {
+            warm: self.warm.clone(),
+            since_straight: self.since_straight,
+        }
+    }
+
+    /// Puts back the warm start of a [`Self::checkpoint`].
+    pub fn restore(&mut self, checkpoint: Checkpoint) {
+        self.warm = checkpoint.warm;
+        self.since_straight = checkpoint.since_straight;
     }
 
     /// Plans from `req`: optimises the warm start (the previous plan shifted by one step) if

@@ -92,6 +92,67 @@ pub enum HorizonMode {
     Receding,
 }
 
+/// The belief margin (`[planner.margin]`, `docs/barrier.md`): in the closed loop the body
+/// balls are grown by a margin that follows the belief's position spread, so that the barrier
+/// and the dense check guard the robot where it may be, not only where the estimate is.
+///
+/// ```text
+/// σ = sqrt(λ_max(S_pos))       S = E[(x − x̂)(x − x̂)ᵀ] over the particles, its position block
+/// m = min(⌈z σ / Δ⌉ Δ, m_max)  Δ = m_max / L   (the smallest of the L levels that covers z σ)
+/// ```
+///
+/// The ellipses of every level are computed once, when the scenario is loaded (the covers of
+/// the polygons inflated by `r_ball + ℓΔ`, `ℓ = 1 … L`). A level that would put the estimate's
+/// body or the goal inside an ellipse is stepped down (to no margin at worst), so the margin
+/// never makes a plan impossible that was possible without it.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct MarginSettings {
+    /// `z`, the margin in standard deviations of the position spread; 0 (the default) turns
+    /// the margin off (the paper's barrier around the estimate's body).
+    pub sigmas: f64,
+    /// `m_max`, the largest margin (m). Default 0.15 m.
+    pub max: f64,
+    /// `L`, the number of margin levels above zero (≥ 1). Default 3.
+    pub levels: usize,
+}
+
+impl Default for MarginSettings {
+    fn default() -> Self {
+        Self {
+            sigmas: 0.0,
+            max: 0.15,
+            levels: 3,
+        }
+    }
+}
+
+impl MarginSettings {
+    /// Whether the margin is on.
+    pub fn is_on(&self) -> bool {
+        self.sigmas > 0.0 && self.max > 0.0 && self.levels > 0
+    }
+
+    /// The margin of level `l` (m): `l · m_max / L`.
+    pub fn margin(&self, level: usize) -> f64 {
+        self.max * level.min(self.levels) as f64 / self.levels.max(1) as f64
+    }
+
+    /// The level whose margin covers `z σ` for the position spread `sigma` (m): the smallest
+    /// `ℓ` with `ℓΔ ≥ zσ`, at most `L`; 0 when the margin is off.
+    pub fn level_for(&self, sigma: f64) -> usize {
+        if !self.is_on() {
+            return 0;
+        }
+        let step = self.max / self.levels as f64;
+        let want = self.sigmas * sigma / step;
+        if want.is_nan() || want >= self.levels as f64 {
+            return self.levels;
+        }
+        // The smallest level at or above `want` (a level within 1e-9 counts as reached).
+        (want - 1e-9).ceil().max(0.0) as usize
+    }
+}
+
 /// Everything the planner needs besides the problem data.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct PlannerSettings {
@@ -131,6 +192,8 @@ pub struct PlannerSettings {
     /// collision-free plan, in a world where nothing moves or is still to appear, the
     /// controller reports the goal unreachable and the run stops (waiting cannot help).
     pub max_held_steps: usize,
+    /// The closed loop's belief margin on the body (off by default).
+    pub margin: MarginSettings,
 }
 
 /// Recommended plan budget as a fraction of the control period `dt` (`scripts/replans.py
@@ -154,6 +217,7 @@ impl PlannerSettings {
             hysteresis: 0.9,
             time_budget_ms: None,
             max_held_steps: 20,
+            margin: MarginSettings::default(),
         }
     }
 
@@ -163,5 +227,40 @@ impl PlannerSettings {
             HorizonMode::Shrinking => self.horizon.saturating_sub(t).max(self.min_horizon),
             HorizonMode::Receding => self.horizon,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::MarginSettings;
+
+    #[test]
+    fn the_margin_level_is_the_smallest_that_covers_z_sigma() {
+        let m = MarginSettings {
+            sigmas: 2.0,
+            max: 0.15,
+            levels: 3,
+        };
+        assert!(m.is_on());
+        for (sigma, level) in [
+            (0.0, 0),
+            (1e-9, 1),
+            (0.02, 1),   // z σ = 0.04 ≤ 0.05
+            (0.025, 1),  // exactly the first level
+            (0.0251, 2), // just above it
+            (0.05, 2),
+            (0.075, 3),
+            (1.0, 3), // beyond the largest level: the largest
+            (f64::INFINITY, 3),
+            (f64::NAN, 3), // an unknown spread: the largest
+        ] {
+            assert_eq!(m.level_for(sigma), level, "σ = {sigma}");
+        }
+        assert_eq!(m.margin(0), 0.0);
+        assert!((m.margin(2) - 0.1).abs() < 1e-15);
+        assert_eq!(m.margin(7), m.margin(3));
+        let off = MarginSettings::default();
+        assert!(!off.is_on());
+        assert_eq!(off.level_for(1.0), 0);
     }
 }

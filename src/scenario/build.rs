@@ -248,6 +248,7 @@ impl PlannerSpec {
             time_budget_ms: None,
             barrier: None,
             solver: None,
+            margin: None,
         }
     }
 }

@@ -30,8 +30,8 @@ pub use spec::ScenarioSpec;
 pub use validate::{
     validate, validate_with, MAX_BARRIER_POINTS, MAX_BARRIER_Q, MAX_COORDINATE,
     MAX_HOMOTOPY_CLASSES, MAX_HORIZON, MAX_INNER_ITERATIONS, MAX_LANDMARKS, MAX_LBFGS_MEMORY,
-    MAX_OUTER_ITERATIONS, MAX_PARTICLES, MAX_POLYGON_VERTICES, MAX_STEPS,
-    PLUGIN_DERIVATIVE_TOLERANCE,
+    MAX_MARGIN, MAX_MARGIN_LEVELS, MAX_OUTER_ITERATIONS, MAX_PARTICLES, MAX_POLYGON_VERTICES,
+    MAX_STEPS, PLUGIN_DERIVATIVE_TOLERANCE,
 };
 pub use warnings::{
     warnings, Warning, WARN_BEARING_SIGMA0_ABOVE, WARN_DT_ABOVE, WARN_PARTICLES_BELOW,
@@ -43,6 +43,33 @@ use crate::planner::{BodyBall, PlannerSettings};
 use crate::{Error, Result};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
+
+/// The ellipses of one level of the belief margin (`planner.margin`): the same covers as the
+/// scenario's own, of the polygons inflated by each ball's radius plus `margin`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MarginLayer {
+    /// The margin (m) added to every ball's radius.
+    pub margin: f64,
+    /// Barrier ellipses `[ball][0][j]` at rest, as [`Scenario::barrier_frames`].
+    pub barrier_frames: Vec<Vec<Vec<crate::planner::BarrierEllipse>>>,
+    /// Homotopy ellipses, as [`Scenario::homotopy_ellipses`].
+    pub homotopy_ellipses: Vec<crate::geometry::Ellipse>,
+    /// Owners, as [`Scenario::ellipse_owner`] (a level's cover may split differently).
+    pub ellipse_owner: Vec<usize>,
+}
+
+/// The ellipses of one margin level, borrowed from the scenario ([`Scenario::layer`]).
+#[derive(Debug, Clone, Copy)]
+pub struct LayerRef<'a> {
+    /// The margin (m); 0 for level 0.
+    pub margin: f64,
+    /// Barrier ellipses `[ball][0][j]` at rest.
+    pub barrier_frames: &'a [Vec<Vec<crate::planner::BarrierEllipse>>],
+    /// Homotopy ellipses.
+    pub homotopy_ellipses: &'a [crate::geometry::Ellipse],
+    /// `owner[j]`: the obstacle of ellipse `j`.
+    pub ellipse_owner: &'a [usize],
+}
 
 /// A validated scenario: everything a closed-loop run needs.
 #[derive(Clone)]
@@ -85,10 +112,38 @@ pub struct Scenario {
     /// every barrier frame and of `homotopy_ellipses` belongs to; an obstacle's cover may
     /// have several ellipses (`docs/geometry.md`, covers).
     pub ellipse_owner: Vec<usize>,
+    /// The belief margin's levels `ℓ = 1 … L` (`planner.margin`; empty when it is off or
+    /// there are no obstacles). Level 0 is the fields above.
+    pub margin_layers: Vec<MarginLayer>,
     /// Faults injected into the closed loop (none by default).
     pub faults: faults::FaultSettings,
     /// The mode-aware planner's settings (`[modes]`).
     pub modes: ModeSettings,
+}
+
+impl Scenario {
+    /// The ellipses of belief-margin level `level` (0: the scenario's own, no margin; above
+    /// the last level: the last).
+    pub fn layer(&self, level: usize) -> LayerRef<'_> {
+        match level.checked_sub(1).and_then(|l| {
+            self.margin_layers
+                .get(l)
+                .or_else(|| self.margin_layers.last())
+        }) {
+            Some(m) => LayerRef {
+                margin: m.margin,
+                barrier_frames: &m.barrier_frames,
+                homotopy_ellipses: &m.homotopy_ellipses,
+                ellipse_owner: &m.ellipse_owner,
+            },
+            None => LayerRef {
+                margin: 0.0,
+                barrier_frames: &self.barrier_frames,
+                homotopy_ellipses: &self.homotopy_ellipses,
+                ellipse_owner: &self.ellipse_owner,
+            },
+        }
+    }
 }
 
 impl std::fmt::Debug for Scenario {

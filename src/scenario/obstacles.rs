@@ -23,6 +23,7 @@ pub(crate) struct ObstacleSetup {
     pub barrier_frames: Vec<Vec<Vec<BarrierEllipse>>>,
     pub homotopy_ellipses: Vec<Ellipse>,
     pub ellipse_owner: Vec<usize>,
+    pub margin_layers: Vec<super::MarginLayer>,
 }
 
 /// Largest number of obstacles a `[world]` map or Gazebo file may add (convex map pieces
@@ -162,6 +163,7 @@ pub(crate) fn setup(
     start: &[f64],
     goal: &[f64],
     axis_points: usize,
+    margin: &crate::planner::MarginSettings,
 ) -> Result<ObstacleSetup> {
     let fail = |key: String, message: String| Error::Scenario {
         file: file.to_path_buf(),
@@ -251,11 +253,38 @@ pub(crate) fn setup(
             }
         }
     }
+    // The belief margin's levels: the same covers for the balls grown by each level's margin.
+    let mut margin_layers = Vec::new();
+    if margin.is_on() && !world.obstacles.is_empty() {
+        for level in 1..=margin.levels {
+            let m = margin.margin(level);
+            let grown: Vec<BodyBall> = balls
+                .iter()
+                .map(|b| BodyBall {
+                    offset: b.offset,
+                    radius: b.radius + m,
+                })
+                .collect();
+            let layer = world.ellipses(&grown, axis_points).map_err(|e| {
+                fail(
+                    "planner.margin".into(),
+                    format!("the covers for margin level {level} ({m} m): {e}"),
+                )
+            })?;
+            margin_layers.push(super::MarginLayer {
+                margin: m,
+                barrier_frames: layer.barrier_frames,
+                homotopy_ellipses: layer.homotopy,
+                ellipse_owner: layer.owner,
+            });
+        }
+    }
     Ok(ObstacleSetup {
         world,
         barrier_frames: sets.barrier_frames,
         homotopy_ellipses: sets.homotopy,
         ellipse_owner: sets.owner,
+        margin_layers,
     })
 }
 

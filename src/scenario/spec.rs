@@ -506,6 +506,24 @@ pub struct PlannerSpec {
     /// Solver settings.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub solver: Option<SolverSpec>,
+    /// The belief margin on the body.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub margin: Option<MarginSpec>,
+}
+
+/// `[planner.margin]`: the body grown by `z σ` of the belief's position spread.
+#[derive(Debug, Clone, PartialEq, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct MarginSpec {
+    /// `z` (standard deviations); 0 turns the margin off. Default 0.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sigmas: Option<f64>,
+    /// Largest margin (m). Default 0.15.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max: Option<f64>,
+    /// Margin levels above zero. Default 3.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub levels: Option<usize>,
 }
 
 /// `[planner.barrier]`.

@@ -40,6 +40,11 @@ pub const MAX_OUTER_ITERATIONS: usize = 10_000;
 pub const MAX_INNER_ITERATIONS: usize = 1_000_000;
 /// Largest `planner.solver.lbfgs_memory` accepted.
 pub const MAX_LBFGS_MEMORY: usize = 100;
+/// Largest `planner.margin.levels` accepted: every level is a cover of every obstacle,
+/// computed when the scenario is loaded.
+pub const MAX_MARGIN_LEVELS: usize = 16;
+/// Largest `planner.margin.max` accepted (m).
+pub const MAX_MARGIN: f64 = 10.0;
 
 /// Largest vertex count of one obstacle polygon accepted (the convex hull and the MVEE
 /// run on it; inflation multiplies it by `inflate_k`).
@@ -249,6 +254,7 @@ pub fn validate_with(spec: &ScenarioSpec, file: &Path, plugins: &Plugins) -> Res
         &robot.start,
         &goal.state,
         planner.barrier.axis_points,
+        &planner.margin,
     )?;
     let landmarks = sensor.landmarks();
     let faults = super::faults::FaultSettings::validate(
@@ -279,6 +285,7 @@ pub fn validate_with(spec: &ScenarioSpec, file: &Path, plugins: &Plugins) -> Res
         tracker,
         homotopy_ellipses: obstacles.homotopy_ellipses,
         ellipse_owner: obstacles.ellipse_owner,
+        margin_layers: obstacles.margin_layers,
         faults,
     })
 }
@@ -1080,7 +1087,30 @@ fn planner(c: &Check, p: &PlannerSpec, nu: usize) -> Result<PlannerSettings> {
     };
     planner.barrier = barrier(c, &p.barrier.clone().unwrap_or_default())?;
     planner.solver = solver(c, &p.solver.clone().unwrap_or_default())?;
+    planner.margin = margin(c, &p.margin.clone().unwrap_or_default())?;
     Ok(planner)
+}
+
+/// `[planner.margin]`.
+fn margin(c: &Check, ms: &super::spec::MarginSpec) -> Result<crate::planner::MarginSettings> {
+    let d = crate::planner::MarginSettings::default();
+    let max = c.positive("planner.margin.max", ms.max.unwrap_or(d.max))?;
+    if max > MAX_MARGIN {
+        return c.fail(
+            "planner.margin.max",
+            format!("must not exceed {MAX_MARGIN} m, got {max}"),
+        );
+    }
+    Ok(crate::planner::MarginSettings {
+        sigmas: c.non_negative("planner.margin.sigmas", ms.sigmas.unwrap_or(d.sigmas))?,
+        max,
+        levels: c.count(
+            "planner.margin.levels",
+            ms.levels.unwrap_or(d.levels),
+            1,
+            (MAX_MARGIN_LEVELS, "MAX_MARGIN_LEVELS"),
+        )?,
+    })
 }
 
 /// `[planner.barrier]`.

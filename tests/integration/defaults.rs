@@ -32,7 +32,7 @@ fn fingerprint(s: &Scenario) -> String {
     m.jacobians(x, u, 0.1, &mut a, &mut b);
     format!(
         "{s:?}\nstep {next:?} {a:?} {b:?} {:?} {:?}\ntracker {:?}\nmodes {:?}\nsensor {:?}\n\
-         barrier {:?}\nhomotopy {:?}\nowner {:?}\nparticles {}",
+         barrier {:?}\nhomotopy {:?}\nowner {:?}\nmargin layers {:?}\nparticles {}",
         m.saturation(),
         m.max_planar_speed(),
         s.tracker,
@@ -41,6 +41,7 @@ fn fingerprint(s: &Scenario) -> String {
         s.barrier_frames,
         s.homotopy_ellipses,
         s.ellipse_owner,
+        s.margin_layers,
         s.max_output_particles,
     )
 }
@@ -176,6 +177,7 @@ fn section(heading: &str, index: usize, kind: Option<&str>) -> Option<(&'static 
         ("`[planner]`", 0) => ("planner", none),
         ("`[planner.barrier]`", 0) => ("planner.barrier", none),
         ("`[planner.solver]`", 0) => ("planner.solver", none),
+        ("`[planner.margin]`", 0) => ("planner.margin", none),
         ("`[modes]`", 0) => ("modes", none),
         ("`[output]`", 0) => ("output", none),
         _ => return None,

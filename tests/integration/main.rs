@@ -27,6 +27,7 @@ mod homotopy_resample;
 mod html_browser;
 mod import;
 mod layers;
+mod margin;
 mod mc;
 mod mcap_log;
 mod newton;

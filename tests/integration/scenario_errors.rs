@@ -802,6 +802,12 @@ fn unknown_keys(c: &mut Cases) {
         u,
     );
     c.push(
+        "unknown planner.margin key",
+        append(CONVEX, "[planner.margin]\nsigma = 2.0"),
+        "planner.margin.sigma",
+        u,
+    );
+    c.push(
         "unknown planner.solver key",
         append(CONVEX, "[planner.solver]\ntol = 1e-6"),
         "planner.solver.tol",
@@ -1604,6 +1610,22 @@ fn bad_values(c: &mut Cases) {
             &format!("planner.barrier.{key} = {value}"),
             append(CONVEX, &format!("[planner.barrier]\n{key} = {value}")),
             &format!("planner.barrier.{key}"),
+            message,
+        );
+    }
+    for (key, value, message) in [
+        ("sigmas", "-1.0", "≥ 0"),
+        ("sigmas", "nan", "finite"),
+        ("max", "0.0", pos),
+        ("max", "inf", "finite"),
+        ("max", "20.0", "must not exceed 10 m"),
+        ("levels", "0", "at least 1"),
+        ("levels", "17", "MAX_MARGIN_LEVELS"),
+    ] {
+        c.push(
+            &format!("planner.margin.{key} = {value}"),
+            append(CONVEX, &format!("[planner.margin]\n{key} = {value}")),
+            &format!("planner.margin.{key}"),
             message,
         );
     }

@@ -1,0 +1,156 @@
+//! The belief margin (`[planner.margin]`, `docs/barrier.md`): its levels are covers of the
+//! polygons grown by each level's margin, the controller picks the level that covers `z σ`
+//! of the belief's position spread and steps it down when the estimate is inside, and with
+//! the margin off nothing changes.
+
+use slap::controller::{Agent, Controller};
+use slap::scenario::{from_toml, Scenario};
+use std::path::Path;
+
+const CONVEX: &str = include_str!("../../scenarios/convex.toml");
+
+/// `convex.toml` with a point robot of radius 0.1 m, a wall left of the start (its nearest
+/// edge 0.3 m from the start) and `margin` appended.
+fn walled(margin: &str) -> Scenario {
+    let text = CONVEX.replace("u_max = 1.0 ", "u_max = 1.0\nradius = 0.1 ");
+    let text = format!(
+        "{text}\n[[obstacles]]\nname = \"wall\"\npolygon = [[-0.6, -1.5], [-0.3, -1.5], [-0.3, 1.5], [-0.6, 1.5]]\n\n{margin}\n"
+    );
+    from_toml(&text, Path::new("walled.toml")).unwrap()
+}
+
+/// Whether the point `p` lies in one of the ellipses of ball 0 at margin level `level`.
+fn inside(sc: &Scenario, level: usize, p: [f64; 2]) -> bool {
+    let p = nalgebra::Vector2::new(p[0], p[1]);
+    sc.layer(level).barrier_frames[0][0]
+        .iter()
+        .any(|e| e.ellipse.value(&p) <= 1.0)
+}
+
+/// The margin (m) the first decision's events report, if any.
+fn reported_margin(events: &[String]) -> Option<f64> {
+    events.iter().find_map(|e| {
+        let rest = e.strip_prefix("belief margin ")?;
+        rest.split(" m").next()?.parse().ok()
+    })
+}
+
+#[test]
+fn every_level_covers_the_polygon_grown_by_its_margin() {
+    let sc = walled("[planner.margin]\nsigmas = 2.0\nmax = 0.15\nlevels = 3");
+    assert_eq!(sc.margin_layers.len(), 3);
+    for (l, want) in [(0, 0.0), (1, 0.05), (2, 0.10), (3, 0.15)] {
+        let layer = sc.layer(l);
+        assert!(
+            (layer.margin - want).abs() < 1e-12,
+            "level {l}: {}",
+            layer.margin
+        );
+        // Points at distance radius + margin from the wall's boundary, all round it, are in
+        // the level's cover; points 2 cm further out on the wall's long sides, where the
+        // cover hugs the polygon, are outside the next smaller level's.
+        // (0.995: the MVEE is computed to a tolerance.)
+        let d = 0.995 * (0.1 + want);
+        for k in 0..64 {
+            let a = k as f64 * std::f64::consts::TAU / 64.0;
+            let (s, c) = a.sin_cos();
+            for corner in [[-0.6, -1.5], [-0.3, -1.5], [-0.3, 1.5], [-0.6, 1.5]] {
+                let p = [corner[0] + d * c, corner[1] + d * s];
+                // Only the points outside the polygon's other corners' reach matter; every
+                // one of them is at distance ≤ d from the polygon, so it must be covered.
+                assert!(inside(&sc, l, p), "level {l}: {p:?} not covered");
+            }
+        }
+        if l > 0 {
+            let p = [-0.3 + 0.1 + want - 0.01, 0.0];
+            assert!(inside(&sc, l, p), "level {l}: {p:?}");
+        }
+    }
+    // The levels are not all the same ellipses: the start side of the wall moves out.
+    let x_edge = |l: usize| {
+        (0..=400)
+            .map(|i| -0.3 + i as f64 * 0.001)
+            .find(|&x| !inside(&sc, l, [x, 0.0]))
+            .unwrap()
+    };
+    for l in 1..=3 {
+        assert!(x_edge(l) > x_edge(l - 1) + 0.03, "level {l}");
+    }
+}
+
+#[test]
+fn the_margin_is_stepped_down_while_the_estimate_is_inside_a_level() {
+    // A huge z wants the largest level; the controller takes the largest level whose
+    // ellipses hold neither the estimate nor the goal.
+    let sc = walled("[planner.margin]\nsigmas = 1000.0\nmax = 1.0\nlevels = 5");
+    let mut ctl = Controller::new(&sc, 1).unwrap();
+    let x = ctl.estimate();
+    let free = |l: usize| !inside(&sc, l, [x[0], x[1]]);
+    // The test's own precondition: the largest level holds the estimate, the base does not.
+    assert!(!free(5) && free(0), "estimate {x:?}");
+    let want = (0..=5).rev().find(|&l| free(l)).unwrap();
+    assert!(want > 0, "no level between 0 and 5 is free: {x:?}");
+    let decision = ctl.act(0.0).unwrap();
+    let m = reported_margin(&decision.events).expect("a margin event");
+    assert!(
+        (m - sc.layer(want).margin).abs() < 1e-9,
+        "{m} against level {want}: {:?}",
+        decision.events
+    );
+    assert!(
+        decision.events.iter().any(|e| e.contains("stepped down")),
+        "{:?}",
+        decision.events
+    );
+    // The plan it chose is checked against that level's ellipses.
+    let plan = decision.plan.expect("a plan");
+    assert_ne!(plan.status, slap::planner::PlanStatus::NoCollisionFreePlan);
+    for p in &plan.best().trajectory {
+        assert!(
+            !inside(&sc, want, [p[0], p[1]]),
+            "planned {p:?} inside level {want}"
+        );
+    }
+}
+
+#[test]
+fn a_narrow_belief_gets_a_small_margin_and_a_wide_one_the_largest() {
+    // z σ below the first level's 0.05 m asks for level 1; the prior of convex.toml is two
+    // modes 0.68 m apart, so σ > 0.3 m and z = 2 asks for more than the largest level (3).
+    // Either is stepped down only if the estimate is inside it.
+    for (sigmas, asked) in [(1e-6, 1), (2.0, 3)] {
+        let sc = walled(&format!("[planner.margin]\nsigmas = {sigmas}"));
+        let mut ctl = Controller::new(&sc, 1).unwrap();
+        let x = ctl.estimate();
+        let want = (0..=asked)
+            .rev()
+            .find(|&l| !inside(&sc, l, [x[0], x[1]]))
+            .unwrap();
+        assert!(
+            want > 0,
+            "sigmas {sigmas}: the estimate {x:?} is inside level 1"
+        );
+        let d = ctl.act(0.0).unwrap();
+        let m = reported_margin(&d.events).expect("a margin event");
+        assert!(
+            (m - sc.layer(want).margin).abs() < 1e-9,
+            "sigmas {sigmas}: {m} against level {want}, {:?}",
+            d.events
+        );
+    }
+}
+
+#[test]
+fn with_the_margin_off_a_run_is_the_same_bit_for_bit() {
+    let plain = walled("");
+    let off = walled("[planner.margin]\nsigmas = 0.0\nmax = 0.3");
+    assert!(off.margin_layers.is_empty());
+    let a = slap::sim::run(&plain, 3).unwrap();
+    let b = slap::sim::run(&off, 3).unwrap();
+    assert_eq!(a.steps.len(), b.steps.len());
+    for (x, y) in a.steps.iter().zip(&b.steps) {
+        assert_eq!(x.true_state, y.true_state);
+        assert_eq!(x.control, y.control);
+        assert!(x.events.iter().all(|e| !e.contains("belief margin")));
+    }
+}
