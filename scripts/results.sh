@@ -92,7 +92,8 @@ cpu=$(grep -m1 'model name' /proc/cpuinfo 2>/dev/null | sed 's/.*: //' || echo u
     if [ -f docs/results/shard_check.md ]; then cat docs/results/shard_check.md; else echo "Not run."; fi
     if [ -f docs/results/discussion.md ]; then
         echo
-        cat docs/results/discussion.md
+        # Its relative links point from docs/results/; this page is one level up.
+        sed -E 's#\]\(([A-Za-z0-9_./-]+\.md)\)#](results/\1)#g' docs/results/discussion.md
     fi
 } >docs/results.md
 echo "wrote docs/results.md and docs/results/ in ${total} s" >&2
