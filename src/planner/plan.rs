@@ -203,7 +203,7 @@ impl Planner {
     }
 
     /// The warm start as it is now, to be put back by [`Self::restore`]: the closed loop
-    /// plans a step again, without the belief margin, from the same warm start.
+    /// plans a step again with a smaller belief margin, from the same warm start.
     pub fn checkpoint(&self) -> Checkpoint {
         Checkpoint {
             warm: self.warm.clone(),
