@@ -10,8 +10,8 @@ use crate::belief::{inconsistency_chi2, UpdateOptions};
 use crate::geometry::Ellipse;
 use crate::model::{MotionModel, Sensor};
 use crate::planner::{
-    candidate_paths, disambiguation_waypoints, find_modes, BarrierEllipse, InitialPath, ModeAware,
-    Plan, PlanRequest, PlanStatus, Planner,
+    ball_centre_at, body_in_ellipses, candidate_paths, disambiguation_waypoints, find_modes,
+    BarrierEllipse, InitialPath, ModeAware, Plan, PlanRequest, PlanStatus, Planner,
 };
 use crate::scenario::Scenario;
 use crate::world::{Measurement, Tracker};
@@ -523,34 +523,29 @@ impl Controller {
             .min(sc.margin_layers.len())
             .min(self.margin_cap);
         let model = self.model.as_ref();
-        let goal = &sc.goal.state;
         let mut level = want;
+        // A level holding the goal (decided at load, `MarginLayer::holds_goal`) or the
+        // estimate's body at `now` is stepped down.
         while level > 0 {
-            let layer = sc.layer(level);
-            let frames_now;
-            let at_now: &[Vec<Vec<BarrierEllipse>>] = if sc.world.is_dynamic() {
-                frames_now = self.tracker.barrier_frames(
-                    &sc.world.obstacles,
-                    layer.ellipse_owner,
-                    &self.rest[level],
-                    now,
-                    1,
-                    sc.dt,
-                );
-                &frames_now
-            } else {
-                layer.barrier_frames
-            };
-            let estimate_free = !body_inside(model, x_hat, &sc.robot.balls, at_now, |_| true);
-            let goal_free = !body_inside(model, goal, &sc.robot.balls, layer.barrier_frames, |j| {
-                layer
-                    .ellipse_owner
-                    .get(j)
-                    .and_then(|&i| sc.world.obstacles.get(i))
-                    .is_some_and(|o| o.is_map())
-            });
-            if estimate_free && goal_free {
-                break;
+            if !sc.margin_layers[level - 1].holds_goal {
+                let layer = sc.layer(level);
+                let frames_now;
+                let at_now: &[Vec<Vec<BarrierEllipse>>] = if sc.world.is_dynamic() {
+                    frames_now = self.tracker.barrier_frames(
+                        &sc.world.obstacles,
+                        layer.ellipse_owner,
+                        &self.rest[level],
+                        now,
+                        1,
+                        sc.dt,
+                    );
+                    &frames_now
+                } else {
+                    layer.barrier_frames
+                };
+                if !body_in_ellipses(model, x_hat, &sc.robot.balls, at_now, |_| true) {
+                    break;
+                }
             }
             level -= 1;
         }
@@ -634,8 +629,11 @@ impl Controller {
         let mut events = Vec::new();
         let s0 = self.belief.second_moment_about(x_hat, model);
         let level = self.margin_level(t, &s0, x_hat, now, &mut events);
-        let explore_modes =
-            self.explores(t) || t % sc.planner.homotopy_every.max(1) == 0 || self.last_failed;
+        // The mode-aware waypoints are offered on the homotopy schedule, and on an
+        // exploration after an obstacle appeared (what `explores(t)` adds to the schedule).
+        let explore_modes = t % sc.planner.homotopy_every.max(1) == 0
+            || self.last_failed
+            || (self.appeared && self.can_explore());
         let (sensor, s0, waypoints) = match self.mode_aware_term(x_hat) {
             Some((term, within)) => {
                 let waypoints = if explore_modes {
@@ -1114,30 +1112,6 @@ fn position_spread(s0: &DMatrix<f64>) -> f64 {
     }
 }
 
-/// Whether a body ball of the robot at state `x` lies in (or on) one of the ellipses of
-/// `frames[ball][0]` whose index `j` passes `counts`.
-fn body_inside(
-    model: &dyn MotionModel,
-    x: &[f64],
-    balls: &[crate::planner::BodyBall],
-    frames: &[Vec<Vec<BarrierEllipse>>],
-    counts: impl Fn(usize) -> bool,
-) -> bool {
-    let p = nalgebra::Vector2::new(x[0], x[1]);
-    let heading = model
-        .heading_index()
-        .map_or(0.0, |h| x.get(h).copied().unwrap_or(0.0));
-    balls.iter().zip(frames).any(|(ball, frames)| {
-        let c = p + nalgebra::Rotation2::new(heading) * nalgebra::Vector2::new(ball.offset, 0.0);
-        frames
-            .first()
-            .into_iter()
-            .flatten()
-            .enumerate()
-            .any(|(j, e)| counts(j) && e.ellipse.value(&c) <= 1.0)
-    })
-}
-
 /// The escape manoeuvre when no plan is collision-free because the estimate itself is inside
 /// obstacle ellipses (a wrong prior mode, an estimate error next to an obstacle): holding
 /// still there keeps a robot that is really in contact in contact. The position moves one
@@ -1155,13 +1129,11 @@ fn escape(
     owner: &[usize],
     world: &crate::world::World,
 ) -> Option<(Vec<f64>, String)> {
-    let p = nalgebra::Vector2::new(x_hat[0], x_hat[1]);
-    let heading = model.heading_index().map_or(0.0, |h| x_hat[h]);
     let mut dir = nalgebra::Vector2::zeros();
     let mut names: Vec<String> = Vec::new();
     let mut inside = false;
     for (ball, frames) in balls.iter().zip(obstacles) {
-        let c = p + nalgebra::Rotation2::new(heading) * nalgebra::Vector2::new(ball.offset, 0.0);
+        let c = ball_centre_at(model, x_hat, ball);
         for (i, e) in frames.first().into_iter().flatten().enumerate() {
             if e.ellipse.value(&c) > 1.0 {
                 continue;

@@ -40,6 +40,7 @@ pub use index::ObstacleIndex;
 pub use modes::{
     disambiguation_waypoints, find_modes, Mode, ModeAware, Modes, MAX_MODES, MIN_MODE_WEIGHT,
 };
+pub(crate) use obstacles::{ball_centre_at, body_in_ellipses};
 pub use obstacles::{Obstacles, CHECK_SUBSTEPS};
 pub use plan::{Checkpoint, Plan, PlanRequest, Planner};
 #[cfg(feature = "plots")]

@@ -186,6 +186,35 @@ impl<'a> Obstacles<'a> {
     }
 }
 
+/// The centre `p + Rot(θ)·(offset, 0)` of body ball `ball` with the robot at state `x` (no
+/// rotation for a model without heading).
+pub(crate) fn ball_centre_at(model: &dyn MotionModel, x: &[f64], ball: &BodyBall) -> Vector2<f64> {
+    let heading = model
+        .heading_index()
+        .map_or(0.0, |h| x.get(h).copied().unwrap_or(0.0));
+    Vector2::new(x[0], x[1]) + nalgebra::Rotation2::new(heading) * Vector2::new(ball.offset, 0.0)
+}
+
+/// Whether a body ball of the robot at state `x` lies in (or on) one of the ellipses of the
+/// first frame `frames[ball][0]` whose index `j` passes `counts`.
+pub(crate) fn body_in_ellipses(
+    model: &dyn MotionModel,
+    x: &[f64],
+    balls: &[BodyBall],
+    frames: &[Vec<Vec<BarrierEllipse>>],
+    counts: impl Fn(usize) -> bool,
+) -> bool {
+    balls.iter().zip(frames).any(|(ball, frames)| {
+        let c = ball_centre_at(model, x, ball);
+        frames
+            .first()
+            .into_iter()
+            .flatten()
+            .enumerate()
+            .any(|(j, e)| counts(j) && e.ellipse.value(&c) <= 1.0)
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

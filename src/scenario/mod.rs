@@ -56,6 +56,9 @@ pub struct MarginLayer {
     pub homotopy_ellipses: Vec<crate::geometry::Ellipse>,
     /// Owners, as [`Scenario::ellipse_owner`] (a level's cover may split differently).
     pub ellipse_owner: Vec<usize>,
+    /// Whether a body ball at the goal state lies in one of this level's ellipses of a map
+    /// obstacle: the level can then never be used (no plan could end at the goal).
+    pub holds_goal: bool,
 }
 
 /// The ellipses of one margin level, borrowed from the scenario ([`Scenario::layer`]).

@@ -271,11 +271,20 @@ pub(crate) fn setup(
                     format!("the covers for margin level {level} ({m} m): {e}"),
                 )
             })?;
+            let holds_goal =
+                crate::planner::body_in_ellipses(model, goal, balls, &layer.barrier_frames, |j| {
+                    layer
+                        .owner
+                        .get(j)
+                        .and_then(|&i| world.obstacles.get(i))
+                        .is_some_and(|o| o.is_map())
+                });
             margin_layers.push(super::MarginLayer {
                 margin: m,
                 barrier_frames: layer.barrier_frames,
                 homotopy_ellipses: layer.homotopy,
                 ellipse_owner: layer.owner,
+                holds_goal,
             });
         }
     }

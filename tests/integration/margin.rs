@@ -27,6 +27,23 @@ fn inside(sc: &Scenario, level: usize, p: [f64; 2]) -> bool {
         .any(|e| e.ellipse.value(&p) <= 1.0)
 }
 
+/// The largest level from `asked` down whose ellipses do not hold the point `x`.
+fn largest_free_level(sc: &Scenario, x: &[f64], asked: usize) -> usize {
+    (0..=asked)
+        .rev()
+        .find(|&l| !inside(sc, l, [x[0], x[1]]))
+        .unwrap()
+}
+
+/// Asserts that `events` report the margin of level `level`.
+fn assert_reports_level(sc: &Scenario, events: &[String], level: usize, what: &str) {
+    let m = reported_margin(events).expect("a margin event");
+    assert!(
+        (m - sc.layer(level).margin).abs() < 1e-9,
+        "{what}: {m} against level {level}, {events:?}"
+    );
+}
+
 /// The margin (m) the first decision's events report, if any.
 fn reported_margin(events: &[String]) -> Option<f64> {
     events.iter().find_map(|e| {
@@ -88,15 +105,10 @@ fn the_margin_is_stepped_down_while_the_estimate_is_inside_a_level() {
     let free = |l: usize| !inside(&sc, l, [x[0], x[1]]);
     // The test's own precondition: the largest level holds the estimate, the base does not.
     assert!(!free(5) && free(0), "estimate {x:?}");
-    let want = (0..=5).rev().find(|&l| free(l)).unwrap();
+    let want = largest_free_level(&sc, &x, 5);
     assert!(want > 0, "no level between 0 and 5 is free: {x:?}");
     let decision = ctl.act(0.0).unwrap();
-    let m = reported_margin(&decision.events).expect("a margin event");
-    assert!(
-        (m - sc.layer(want).margin).abs() < 1e-9,
-        "{m} against level {want}: {:?}",
-        decision.events
-    );
+    assert_reports_level(&sc, &decision.events, want, "stepped down");
     assert!(
         decision.events.iter().any(|e| e.contains("stepped down")),
         "{:?}",
@@ -122,21 +134,13 @@ fn a_narrow_belief_gets_a_small_margin_and_a_wide_one_the_largest() {
         let sc = walled(&format!("[planner.margin]\nsigmas = {sigmas}"));
         let mut ctl = Controller::new(&sc, 1).unwrap();
         let x = ctl.estimate();
-        let want = (0..=asked)
-            .rev()
-            .find(|&l| !inside(&sc, l, [x[0], x[1]]))
-            .unwrap();
+        let want = largest_free_level(&sc, &x, asked);
         assert!(
             want > 0,
             "sigmas {sigmas}: the estimate {x:?} is inside level 1"
         );
         let d = ctl.act(0.0).unwrap();
-        let m = reported_margin(&d.events).expect("a margin event");
-        assert!(
-            (m - sc.layer(want).margin).abs() < 1e-9,
-            "sigmas {sigmas}: {m} against level {want}, {:?}",
-            d.events
-        );
+        assert_reports_level(&sc, &d.events, want, &format!("sigmas {sigmas}"));
     }
 }
 
@@ -153,4 +157,25 @@ fn with_the_margin_off_a_run_is_the_same_bit_for_bit() {
         assert_eq!(x.control, y.control);
         assert!(x.events.iter().all(|e| !e.contains("belief margin")));
     }
+}
+
+#[test]
+fn a_level_whose_ellipses_hold_the_goal_is_marked_at_load_and_never_used() {
+    // A second wall 0.5 m right of the goal (2, 2): the larger levels swallow the goal.
+    let sc = walled(
+        "[[obstacles]]\nname = \"post\"\npolygon = [[2.5, 1.0], [2.7, 1.0], [2.7, 3.0], [2.5, 3.0]]\n\n[planner.margin]\nsigmas = 1000.0\nmax = 0.6\nlevels = 6",
+    );
+    let held: Vec<bool> = sc.margin_layers.iter().map(|l| l.holds_goal).collect();
+    for (l, &h) in held.iter().enumerate() {
+        assert_eq!(h, inside(&sc, l + 1, [2.0, 2.0]), "level {}", l + 1);
+    }
+    // The test's own precondition: some levels hold the goal, level 1 does not.
+    assert!(held.iter().any(|&h| h) && !held[0], "{held:?}");
+    let mut ctl = Controller::new(&sc, 1).unwrap();
+    let d = ctl.act(0.0).unwrap();
+    let m = reported_margin(&d.events).expect("a margin event");
+    let level = (0..=6)
+        .find(|&l| (sc.layer(l).margin - m).abs() < 1e-9)
+        .unwrap();
+    assert!(level > 0 && !held[level - 1], "level {level}: {held:?}");
 }
