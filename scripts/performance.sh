@@ -3,10 +3,13 @@
 #   1. `slap bench --json`          the fixed suite            -> OUT/bench.json
 #   2. `slap bench --scaling OUT`   the scaling experiments    -> OUT/scaling.json, scaling.svg/png
 #   3. bench/ipopt/compare.py       slap vs CasADi + IPOPT     -> OUT/ipopt-*/ipopt_comparison.json
+#      (set-ups IPOPT_SETUPS, default `sx,mxjit`: CasADi's SX VM and the JIT-compiled MX
+#      multiple shooting; `sxjit` builds for over 16 min on comparison, see compare.py)
 #   4. the tables between the <!-- BEGIN x --> / <!-- END x --> markers of docs/performance.md
 #      and docs/img/performance-scaling.{svg,png}.
 # Usage: scripts/performance.sh [OUT] (default out/performance). Run it on a quiet machine:
-# every number is a wall-clock time. SKIP_IPOPT=1 skips step 3 (keeps the IPOPT table).
+# every number is a wall-clock time, except the IPOPT CPU-time table (IPOPT's t_proc_total
+# against slap's marginal CPU time per solve). SKIP_IPOPT=1 skips step 3 (keeps the IPOPT tables).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 out="${1:-out/performance}"
@@ -26,7 +29,8 @@ if [ "${SKIP_IPOPT:-0}" != 1 ]; then
   [ -x "$venv/bin/python" ] || bench/ipopt/setup.sh "$venv"
   for s in convex comparison; do
     echo "== IPOPT: $s"
-    "$venv/bin/python" bench/ipopt/compare.py "scenarios/$s.toml" --slap "$slap" --out "$out/ipopt-$s"
+    "$venv/bin/python" bench/ipopt/compare.py "scenarios/$s.toml" --slap "$slap" --out "$out/ipopt-$s" \
+      --setups "${IPOPT_SETUPS:-sx,mxjit}"
   done
 fi
 
@@ -63,6 +67,8 @@ put("scaling", f"Measured: slap `{s['git_revision'][:12]}`, {s['cpu']}, {s['date
 
 rows = ["| instance | K | N | slap cost | IPOPT cost (CasADi) | IPOPT cost (slap's cost fn) | (slap − IPOPT)/IPOPT | model check (max rel. diff) | slap solve, median [ms] | IPOPT t_wall, median [ms] | IPOPT iterations | speed-up |",
         "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+cpu = ["| instance | IPOPT set-up | build [s] | IPOPT iterations | IPOPT CPU (t_proc), median [ms] | IPOPT t_wall, median [ms] | slap CPU per solve [ms] | CPU ratio IPOPT / slap | (slap − IPOPT)/IPOPT |",
+       "|---|---|---:|---:|---:|---:|---:|---:|---:|"]
 found = False
 for name in ("convex", "comparison"):
     f = out / f"ipopt-{name}" / "ipopt_comparison.json"
@@ -72,9 +78,12 @@ for name in ("convex", "comparison"):
     r = json.loads(f.read_text())
     chk = max(c["max_rel_diff"] for c in r["model_checks"])
     rows.append(f"| {r['scenario']} ({r['candidate']}) | {r['horizon']} | {r['particles']} | {r['slap']['cost']:.10g} | {r['ipopt']['cost_casadi']:.10g} | {r['ipopt']['cost_slap']:.10g} | {r['cost_rel_diff']:.1e} | {chk:.1e} | {r['slap']['solve_median_ms']:.3f} | {r['ipopt']['t_wall_median_ms']:.2f} | {r['ipopt']['iterations']} | {r['speedup']:.1f}× |")
+    for k, st in r["ipopt"]["setups"].items():
+        cpu.append(f"| {r['scenario']} ({r['candidate']}) | `{k}` | {st['build_s']:.1f} | {st['iterations']} | {st['t_proc_median_ms']:.2f} | {st['t_wall_median_ms']:.2f} | {r['slap']['solve_cpu_ms']:.3f} | {st['speedup_cpu']:.1f}× | {st['cost_rel_diff']:.1e} |")
     ver = f"casadi {r['ipopt']['casadi']}, slap `{r['provenance']['git_revision'][:12]}`, {r['provenance']['cpu']}, {r['provenance']['date']}"
 if found:
-    put("ipopt", f"Measured: {ver}.\n\n" + "\n".join(rows) + "\n")
+    put("ipopt", f"Measured: {ver}. Wall clock, IPOPT set-up `{r['ipopt']['setup']}`:\n\n" + "\n".join(rows)
+        + "\n\nCPU time, every IPOPT set-up (build time apart; see `docs/realtime.md`):\n\n" + "\n".join(cpu) + "\n")
 doc.write_text(text)
 print("updated", doc)
 PY
