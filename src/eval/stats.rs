@@ -4,6 +4,30 @@
 
 use serde::Serialize;
 
+/// Least-squares slope of `ln y` on `ln x` over the points with `x, y > 0` (NaN with fewer
+/// than two): the exponent `a` of a power law `y = c·xᵃ` (`slap bench --scaling`).
+///
+/// ```
+/// let pts: Vec<(f64, f64)> = [30.0, 60.0, 480.0].iter().map(|&x: &f64| (x, 0.3 * x.powf(1.5))).collect();
+/// assert!((slap::eval::stats::log_log_slope(&pts) - 1.5).abs() < 1e-12);
+/// ```
+pub fn log_log_slope(points: &[(f64, f64)]) -> f64 {
+    let pts: Vec<(f64, f64)> = points
+        .iter()
+        .filter(|(x, y)| *x > 0.0 && *y > 0.0)
+        .map(|(x, y)| (x.ln(), y.ln()))
+        .collect();
+    let n = pts.len() as f64;
+    if pts.len() < 2 {
+        return f64::NAN;
+    }
+    let mx = pts.iter().map(|p| p.0).sum::<f64>() / n;
+    let my = pts.iter().map(|p| p.1).sum::<f64>() / n;
+    let sxy: f64 = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
+    let sxx: f64 = pts.iter().map(|p| (p.0 - mx) * (p.0 - mx)).sum();
+    sxy / sxx
+}
+
 /// `z_{0.975}`, the two-sided 95% normal quantile.
 pub const Z95: f64 = 1.959_963_984_540_054;
 
@@ -167,6 +191,21 @@ impl MeanStats {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn log_log_slope_of_power_laws() {
+        for a in [0.5, 1.0, 2.0] {
+            let pts: Vec<(f64, f64)> = [30.0, 60.0, 120.0, 480.0]
+                .iter()
+                .map(|&x: &f64| (x, 0.3 * x.powf(a)))
+                .collect();
+            assert!((log_log_slope(&pts) - a).abs() < 1e-12);
+        }
+        // Points with x or y ≤ 0 are left out; fewer than two usable points give NaN.
+        assert!(log_log_slope(&[(1.0, 1.0)]).is_nan());
+        assert!(log_log_slope(&[(0.0, 1.0), (2.0, 4.0)]).is_nan());
+        assert!((log_log_slope(&[(1.0, 1.0), (-1.0, 3.0), (2.0, 4.0)]) - 2.0).abs() < 1e-12);
+    }
 
     #[test]
     fn wilson_matches_published_values() {

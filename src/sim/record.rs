@@ -315,3 +315,24 @@ pub struct RunRecord {
     /// Per-step records, the last one without plan or control.
     pub steps: Vec<StepRecord>,
 }
+
+#[cfg(test)]
+mod tests {
+    use super::TimeStats;
+
+    #[test]
+    fn time_stats_median_and_nearest_rank_p95() {
+        let t: Vec<f64> = (1..=20).rev().map(f64::from).collect();
+        assert_eq!(
+            TimeStats::of(&t),
+            TimeStats {
+                median: 10.5,
+                p95: 19.0,
+                max: 20.0
+            }
+        );
+        let s = TimeStats::of(&[3.0, 1.0, 2.0]);
+        assert_eq!((s.median, s.p95, s.max), (2.0, 3.0, 3.0));
+        assert_eq!(TimeStats::of(&[]), TimeStats::default());
+    }
+}

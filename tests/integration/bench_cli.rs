@@ -100,3 +100,48 @@ fn instance_replay_evaluates_controls_with_our_cost() {
     assert_eq!(r["repeats"], 2);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn instance_replay_is_the_planners_problem_for_every_candidate() {
+    // The replayed instance must be the one `slap plan` solves, candidate by candidate: the
+    // same initial guess (its cost) and the same optimum. `comparison` has two homotopy
+    // candidates; no time budget, so every candidate is optimised whatever the load.
+    let dir = std::env::temp_dir().join(format!("slap-bench-cand-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_slap"))
+        .args(["plan", "scenarios/comparison.toml", "--out"])
+        .arg(&dir)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let plan: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("plan.json")).unwrap()).unwrap();
+    let candidates = plan["candidates"].as_array().unwrap();
+    assert_eq!(candidates.len(), 2);
+    for (i, c) in candidates.iter().enumerate() {
+        let r = slap(&[
+            "bench",
+            "--instance",
+            "scenarios/comparison.toml",
+            "--candidate",
+            &i.to_string(),
+            "--repeats",
+            "1",
+        ]);
+        assert_eq!(
+            r["initial_cost"]["total"], c["initial_cost"]["total"],
+            "{i}"
+        );
+        assert_eq!(r["cost"]["total"], c["cost"]["total"], "{i}");
+    }
+    let past = Command::new(env!("CARGO_BIN_EXE_slap"))
+        .args(["bench", "--instance", "scenarios/comparison.toml"])
+        .args(["--candidate", "2", "--repeats", "1"])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap();
+    assert_eq!(past.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&past.stderr).contains("candidate"));
+    let _ = std::fs::remove_dir_all(&dir);
+}

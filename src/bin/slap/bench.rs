@@ -19,6 +19,7 @@ use serde::Serialize;
 use slap::belief::{estimate, map_estimate, ParticleFilter, Particles};
 use slap::controller::Controller;
 use slap::controller::FirstPlanInput;
+use slap::eval::stats::log_log_slope;
 use slap::eval::Provenance;
 use slap::output::plot::{write_figure, Drawable};
 use slap::planner::derivatives::{stage_derivatives, StageDerivatives};
@@ -27,7 +28,7 @@ use slap::planner::{
     PlanRequest, Planner, Problem, Start, Workspace,
 };
 use slap::scenario::{self, Scenario};
-use slap::sim::{sense, Simulation};
+use slap::sim::{sense, Simulation, TimeStats};
 use slap::{Error, Result};
 use std::fmt::Write as _;
 use std::hint::black_box;
@@ -136,23 +137,6 @@ impl Budget {
     }
 }
 
-/// Median (mean of the two middle values for an even count) and 95th percentile (nearest
-/// rank) of `times` (sorted in place). Zero for an empty slice.
-fn median_p95(times: &mut [f64]) -> (f64, f64) {
-    if times.is_empty() {
-        return (0.0, 0.0);
-    }
-    times.sort_by(f64::total_cmp);
-    let n = times.len();
-    let median = if n % 2 == 1 {
-        times[n / 2]
-    } else {
-        0.5 * (times[n / 2 - 1] + times[n / 2])
-    };
-    let rank = ((0.95 * n as f64).ceil() as usize).clamp(1, n);
-    (median, times[rank - 1])
-}
-
 /// Times `routine(setup())` (only the routine) until the budget is spent.
 fn measure<S, T>(
     name: &str,
@@ -171,7 +155,11 @@ fn measure<S, T>(
         black_box(routine(s));
         times.push(t0.elapsed().as_secs_f64() * 1e3);
     }
-    let (median_ms, p95_ms) = median_p95(&mut times);
+    let TimeStats {
+        median: median_ms,
+        p95: p95_ms,
+        ..
+    } = TimeStats::of(&times);
     BenchRow {
         name: name.into(),
         median_ms,
@@ -448,7 +436,11 @@ fn closed_loop_row(name: &str, sc: &Scenario, steps: usize, budget: Budget) -> R
             )));
         }
     }
-    let (median_ms, p95_ms) = median_p95(&mut times);
+    let TimeStats {
+        median: median_ms,
+        p95: p95_ms,
+        ..
+    } = TimeStats::of(&times);
     Ok(BenchRow {
         name: name.into(),
         median_ms,
@@ -609,24 +601,6 @@ pub struct ScalingReport {
     pub provenance: BenchProvenance,
     /// The series.
     pub series: Vec<ScalingSeries>,
-}
-
-/// Least-squares slope of `ln y` on `ln x` (NaN with fewer than two usable points).
-pub fn log_log_slope(points: &[(f64, f64)]) -> f64 {
-    let pts: Vec<(f64, f64)> = points
-        .iter()
-        .filter(|(x, y)| *x > 0.0 && *y > 0.0)
-        .map(|(x, y)| (x.ln(), y.ln()))
-        .collect();
-    let n = pts.len() as f64;
-    if pts.len() < 2 {
-        return f64::NAN;
-    }
-    let mx = pts.iter().map(|p| p.0).sum::<f64>() / n;
-    let my = pts.iter().map(|p| p.1).sum::<f64>() / n;
-    let sxy: f64 = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
-    let sxx: f64 = pts.iter().map(|p| (p.0 - mx) * (p.0 - mx)).sum();
-    sxy / sxx
 }
 
 fn series(
@@ -1161,53 +1135,5 @@ pub fn bench_command(mode: &BenchMode, json: bool, quick: bool) -> Result<String
             let r = replay_instance(file, *seed, *candidate, controls.as_deref(), *repeats)?;
             to_json(&r)
         }
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn median_and_nearest_rank_p95() {
-        let mut t: Vec<f64> = (1..=20).rev().map(f64::from).collect();
-        assert_eq!(median_p95(&mut t), (10.5, 19.0));
-        let mut t = vec![3.0, 1.0, 2.0];
-        assert_eq!(median_p95(&mut t), (2.0, 3.0));
-        assert_eq!(median_p95(&mut []), (0.0, 0.0));
-    }
-
-    #[test]
-    fn log_log_slope_of_power_laws() {
-        for a in [0.5, 1.0, 2.0] {
-            let pts: Vec<(f64, f64)> = [30.0, 60.0, 120.0, 480.0]
-                .iter()
-                .map(|&x: &f64| (x, 0.3 * x.powf(a)))
-                .collect();
-            assert!((log_log_slope(&pts) - a).abs() < 1e-12);
-        }
-        assert!(log_log_slope(&[(1.0, 1.0)]).is_nan());
-    }
-
-    #[test]
-    fn candidate_problem_is_the_planners_problem() {
-        // The replayed instance must be the one `slap plan` solves: same initial guess and
-        // the same optimum cost as the planner's candidate.
-        let mut sc = shipped(COMPARISON, "comparison").unwrap();
-        // No deadline: every candidate is optimised, whatever the machine's load.
-        sc.planner.time_budget_ms = None;
-        let input = FirstPlanInput::new(&sc, sc.seed).unwrap();
-        let plan = Planner::new(sc.planner.clone())
-            .plan(&input.request(&sc))
-            .unwrap();
-        let index = plan_index(&sc);
-        for (i, c) in plan.candidates.iter().enumerate() {
-            let (p, u0) = candidate_problem(&sc, &input, index.as_ref(), i).unwrap();
-            assert_eq!(u0, c.initial_controls.concat());
-            let mut ws = Workspace::new(p.nx(), p.nu(), p.horizon);
-            let cost = evaluate(&p, &c.controls.concat(), &mut ws, None);
-            assert_eq!(cost, c.cost);
-        }
-        assert!(candidate_problem(&sc, &input, index.as_ref(), plan.candidates.len()).is_err());
     }
 }
