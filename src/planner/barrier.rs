@@ -28,7 +28,11 @@ pub struct BarrierSettings {
     pub axis_points: usize,
     /// Midpoint-rule samples `n_s` per segment.
     pub line_samples: usize,
-    /// Regulariser `ε` of the segment length (m), keeps the cost smooth at zero length.
+    /// Regulariser `ε` of the segment length (m), keeps the cost smooth at zero length:
+    /// `ℓ = sqrt(‖x_b − x_a‖² + ε²)`. The default, 0.01 m, is the scale below which the
+    /// Newton model of a near-zero segment (a robot at rest, the zero tail of a shifted warm
+    /// start) stays valid; at 1e-6 m its curvature reached ~1/ε and the replans of the
+    /// dynamic scenarios took up to 100 iterations (`docs/barrier.md`, "The segment length").
     pub eps: f64,
     /// Weight of the inverse-square axis term, inside `M`.
     pub axis_weight: f64,
@@ -47,7 +51,7 @@ impl Default for BarrierSettings {
             q: 2.0,
             axis_points: 10,
             line_samples: 4,
-            eps: 1e-6,
+            eps: 1e-2,
             axis_weight: 1.0,
             reach: None,
         }
