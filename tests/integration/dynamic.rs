@@ -367,3 +367,43 @@ effort_weight = [2.0, 2.0]
     let c = last.tracked_centres[0].unwrap();
     assert!((c[0] - 2.0).abs() < 0.05 && c[1].abs() < 0.05, "{c:?}");
 }
+
+/// The barrier's segment-length regulariser (`docs/barrier.md`, "The segment length"): at the
+/// old default `ε = 1e-6` m the replans of `dynamic.toml` ran to the Newton iteration limit
+/// (the curvature of `ℓ` is about `1/ε` on the near-zero segments of a shifted warm start); the
+/// default 0.01 m needs far fewer iterations for the same outcome. Measured on seeds 1 and 2:
+/// 593 + 919 Newton iterations at 1e-6 against 306 + 477 at 0.01.
+#[test]
+fn default_segment_length_regulariser_keeps_dynamic_replans_short() {
+    let mut sc = slap::scenario::load(Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/scenarios/dynamic.toml"
+    )))
+    .unwrap();
+    assert_eq!(sc.planner.barrier.eps, 0.01);
+    let newton_iterations = |sc: &slap::scenario::Scenario| -> usize {
+        [1, 2]
+            .iter()
+            .map(|&seed| {
+                let run = slap::sim::run(sc, seed).unwrap();
+                assert!(
+                    run.summary.success,
+                    "seed {seed}, eps {}",
+                    sc.planner.barrier.eps
+                );
+                run.steps
+                    .iter()
+                    .filter_map(|s| s.plan.as_ref())
+                    .map(|p| p.iterations)
+                    .sum::<usize>()
+            })
+            .sum()
+    };
+    let default = newton_iterations(&sc);
+    sc.planner.barrier.eps = 1e-6;
+    let old = newton_iterations(&sc);
+    assert!(
+        4 * default <= 3 * old,
+        "{default} vs {old} Newton iterations"
+    );
+}
