@@ -60,6 +60,17 @@ const STALL_DECREASE: f64 = 1e-10;
 const STALL_ITERATIONS: usize = 5;
 /// First Levenberg–Marquardt regulariser tried, its growth and its limit.
 const REG_FIRST: f64 = 1e-4;
+/// Step-length-driven damping (a trust region through its Levenberg–Marquardt dual): after an
+/// accepted step of length `α ≤ LM_SHORT_STEP` the next Newton step starts from the shift
+/// `max(LM_GROWTH · max(δ_w, δ_lm), REG_FIRST)` instead of 0; after `α ≥ LM_LONG_STEP` that
+/// floor shrinks by `LM_GROWTH` (to 0 below `LM_OFF`). A line search that has to cut the
+/// Newton step to an eighth says the quadratic model is not valid that far, so the next step
+/// is bent toward the gradient and shortened before it is tried, instead of being cut again
+/// (`docs/solver.md`, "Step-length-driven damping").
+const LM_SHORT_STEP: f64 = 0.125;
+const LM_LONG_STEP: f64 = 0.5;
+const LM_GROWTH: f64 = 4.0;
+const LM_OFF: f64 = 1e-6;
 const REG_GROWTH: f64 = 8.0;
 const REG_MAX: f64 = 1e12;
 /// Largest `max |F1(u)|` (state units) at which a Newton iterate that stopped at its
@@ -175,6 +186,8 @@ struct Progress {
     multipliers: Vec<f64>,
     rho: f64,
     reg_last: f64,
+    /// The shift the next Newton step starts from (step-length-driven damping).
+    lm: f64,
     acceptable_run: usize,
     stall_run: usize,
     j_cost: f64,
@@ -275,6 +288,7 @@ fn initialise(
         multipliers,
         rho: 1.0,
         reg_last: 0.0,
+        lm: 0.0,
         acceptable_run: 0,
         stall_run: 0,
         j_cost,
@@ -424,7 +438,7 @@ fn step(
 ) -> Stepped {
     let mu = st.mu;
     let tau = TAU_MIN.max(1.0 - mu);
-    let mut reg = 0.0;
+    let mut reg = st.lm;
     while reg <= REG_MAX {
         if deadline.is_some_and(|d| Instant::now() > d) {
             return Stepped::OutOfTime;
@@ -477,6 +491,15 @@ fn step(
                 };
                 accept(u, nw, st, alpha, alpha_z);
                 st.reg_last = reg;
+                if alpha <= LM_SHORT_STEP {
+                    st.lm = (LM_GROWTH * reg.max(st.lm)).max(REG_FIRST);
+                } else if alpha >= LM_LONG_STEP {
+                    st.lm = if st.lm < LM_OFF {
+                        0.0
+                    } else {
+                        st.lm / LM_GROWTH
+                    };
+                }
                 return Stepped::Accepted;
             }
             Search::OutOfTime => return Stepped::OutOfTime,
