@@ -417,3 +417,32 @@ fn exact_newton_on_the_mecanum_base_matches_gauss_newton_in_fewer_iterations() {
         "exact {exact_total} vs gauss-newton {gn_total}"
     );
 }
+
+/// The step-length-driven damping (`docs/solver.md`): the youBot's first plan, class 0, took
+/// Newton steps the line search cut to 1/16…1/128 and stopped at the 100-iteration limit;
+/// with the damping it converges (80 iterations measured), to a cost no higher.
+#[test]
+fn youbot_class_0_first_plan_converges_with_step_length_damping() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios");
+    let mut sc = slap::scenario::load(&dir.join("youbot.toml")).expect("youbot");
+    sc.planner.time_budget_ms = None;
+    let input = slap::controller::FirstPlanInput::new(&sc, sc.seed).expect("prior");
+    let plan = slap::planner::Planner::new(sc.planner.clone())
+        .plan(&input.request(&sc))
+        .expect("plan");
+    let c = &plan.candidates[0];
+    assert_eq!(c.label.to_string(), "class_0");
+    assert_eq!(
+        c.solve.status,
+        PlanStatus::Converged,
+        "{}",
+        c.solve.inner_iterations
+    );
+    assert!(
+        c.solve.inner_iterations <= 90,
+        "{}",
+        c.solve.inner_iterations
+    );
+    // The iterate the limit used to return cost 794.75.
+    assert!(c.cost.total < 794.7, "{}", c.cost.total);
+}
