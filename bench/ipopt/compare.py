@@ -166,6 +166,24 @@ def rel(a, b):
     return abs(a - b) / max(abs(b), 1e-300)
 
 
+def terminal_and_bounds(inst, X, K, g, lbg, ubg):
+    """Appends the terminal equality x̂_K[goal] = x_g to (g, lbg, ubg) and returns the variable
+    bounds (lbx, ubx) of w = (U, X) with the saturation: a box on U, or for the ball
+    ‖u_t‖² ≤ r² (a constraint the caller adds per stage) the bound r² (else None)."""
+    goal = inst["goal"]
+    g.append(X[: len(goal), K] - ca.DM(goal))
+    lbg += [0] * len(goal)
+    ubg += [0] * len(goal)
+    sat = inst["saturation"]
+    lbx = [-ca.inf] * (2 * K + 2 * (K + 1))
+    ubx = [ca.inf] * (2 * K + 2 * (K + 1))
+    if sat["kind"] == "ball":
+        return lbx, ubx, sat["radius"] ** 2
+    for i in range(2 * K):
+        lbx[i], ubx[i] = -sat["limit"], sat["limit"]
+    return lbx, ubx, None
+
+
 def build_nlp(inst):
     K, dt = inst["horizon"], inst["dt"]
     U = ca.SX.sym("U", 2, K)
@@ -183,21 +201,12 @@ def build_nlp(inst):
         g.append(X[:, t + 1] - (X[:, t] + U[:, t] * dt))
         lbg += [0, 0]
         ubg += [0, 0]
-    goal = inst["goal"]
-    g.append(X[: len(goal), K] - ca.DM(goal))
-    lbg += [0] * len(goal)
-    ubg += [0] * len(goal)
-    sat = inst["saturation"]
-    lbx = [-ca.inf] * (2 * K + 2 * (K + 1))
-    ubx = [ca.inf] * (2 * K + 2 * (K + 1))
-    if sat["kind"] == "ball":
+    lbx, ubx, ball = terminal_and_bounds(inst, X, K, g, lbg, ubg)
+    if ball is not None:
         for t in range(K):
             g.append(U[0, t] ** 2 + U[1, t] ** 2)
             lbg.append(-ca.inf)
-            ubg.append(sat["radius"] ** 2)
-    else:
-        for i in range(2 * K):
-            lbx[i], ubx[i] = -sat["limit"], sat["limit"]
+            ubg.append(ball)
     w = ca.vertcat(ca.reshape(U, -1, 1), ca.reshape(X, -1, 1))
     nlp = {"x": w, "f": J, "g": ca.vertcat(*g)}
     return nlp, lbg, ubg, lbx, ubx
@@ -291,20 +300,11 @@ def build_nlp_mx(inst):
     g = [X[:, 0] - ca.DM(inst["x_hat"]), ca.reshape(X[:, 1:] - dyn.map(K)(X[:, :K], U), -1, 1)]
     lbg = [0] * (2 + 2 * K)
     ubg = [0] * (2 + 2 * K)
-    goal = inst["goal"]
-    g.append(X[: len(goal), K] - ca.DM(goal))
-    lbg += [0] * len(goal)
-    ubg += [0] * len(goal)
-    sat = inst["saturation"]
-    lbx = [-ca.inf] * (2 * K + 2 * (K + 1))
-    ubx = [ca.inf] * (2 * K + 2 * (K + 1))
-    if sat["kind"] == "ball":
+    lbx, ubx, ball = terminal_and_bounds(inst, X, K, g, lbg, ubg)
+    if ball is not None:
         g.append(ca.reshape(sat_f.map(K)(U), -1, 1))
         lbg += [-ca.inf] * K
-        ubg += [sat["radius"] ** 2] * K
-    else:
-        for i in range(2 * K):
-            lbx[i], ubx[i] = -sat["limit"], sat["limit"]
+        ubg += [ball] * K
     w = ca.vertcat(ca.reshape(U, -1, 1), ca.reshape(X, -1, 1))
     nlp = {"x": w, "f": J, "g": ca.vertcat(*g)}
 
@@ -326,8 +326,8 @@ def build_nlp_mx(inst):
             r, c = sorted((gi[i], gi[j]))
             src_rc.append((r, c, t * nl + k, 1.0))
     n_src = K * nl
-    if sat["kind"] == "ball":
-        sat_first = 2 + 2 * K + len(goal)  # index of mu_0 in lam_g
+    if ball is not None:
+        sat_first = 2 + 2 * K + len(inst["goal"])  # index of mu_0 in lam_g
         for t in range(K):
             for i in (2 * t, 2 * t + 1):
                 src_rc.append((i, i, n_src + t, 2.0))
@@ -341,7 +341,7 @@ def build_nlp_mx(inst):
     A = ca.sparsify(A)
     lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", len(lbg))
     src_v = [ca.vec(hstage.map(K)(X[:, :K], X[:, 1:], U, *data)) * lam_f]
-    if sat["kind"] == "ball":
+    if ball is not None:
         src_v.append(lam_g[sat_first:sat_first + K])
     hess = ca.MX(sp, ca.mtimes(A, ca.vertcat(*src_v)))
     p = ca.MX.sym("p", 0)
