@@ -19,6 +19,27 @@ fn slap(args: &[&str]) -> Value {
     serde_json::from_slice(&out.stdout).expect("JSON on stdout")
 }
 
+/// `slap plan SCENARIO --out DIR` into a fresh temporary directory named by `tag`: the
+/// directory and the parsed `plan.json`.
+fn planned(scenario: &str, tag: &str) -> (std::path::PathBuf, Value) {
+    let dir = std::env::temp_dir().join(format!("slap-bench-{tag}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_slap"))
+        .args(["plan", scenario, "--out"])
+        .arg(&dir)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let plan =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("plan.json")).unwrap()).unwrap();
+    (dir, plan)
+}
+
 #[test]
 fn quick_suite_json_has_provenance_and_named_rows() {
     let v = slap(&["bench", "--quick", "--json"]);
@@ -67,17 +88,7 @@ fn quick_suite_json_has_provenance_and_named_rows() {
 
 #[test]
 fn instance_replay_evaluates_controls_with_our_cost() {
-    let dir = std::env::temp_dir().join(format!("slap-bench-cli-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_slap"))
-        .args(["plan", "scenarios/convex.toml", "--out"])
-        .arg(&dir)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .unwrap();
-    assert!(out.status.success());
-    let plan: Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("plan.json")).unwrap()).unwrap();
+    let (dir, plan) = planned("scenarios/convex.toml", "cli");
     let controls = dir.join("controls.json");
     std::fs::write(&controls, plan["controls"].to_string()).unwrap();
     let r = slap(&[
@@ -106,17 +117,7 @@ fn instance_replay_is_the_planners_problem_for_every_candidate() {
     // The replayed instance must be the one `slap plan` solves, candidate by candidate: the
     // same initial guess (its cost) and the same optimum. `comparison` has two homotopy
     // candidates; no time budget, so every candidate is optimised whatever the load.
-    let dir = std::env::temp_dir().join(format!("slap-bench-cand-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_slap"))
-        .args(["plan", "scenarios/comparison.toml", "--out"])
-        .arg(&dir)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .unwrap();
-    assert!(out.status.success());
-    let plan: Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("plan.json")).unwrap()).unwrap();
+    let (dir, plan) = planned("scenarios/comparison.toml", "cand");
     let candidates = plan["candidates"].as_array().unwrap();
     assert_eq!(candidates.len(), 2);
     for (i, c) in candidates.iter().enumerate() {
