@@ -60,6 +60,8 @@ const STALL_DECREASE: f64 = 1e-10;
 const STALL_ITERATIONS: usize = 5;
 /// First Levenberg–Marquardt regulariser tried, its growth and its limit.
 const REG_FIRST: f64 = 1e-4;
+const REG_GROWTH: f64 = 8.0;
+const REG_MAX: f64 = 1e12;
 /// Step-length-driven damping (a trust region through its Levenberg–Marquardt dual): after an
 /// accepted step of length `α ≤ LM_SHORT_STEP` the next Newton step starts from the shift
 /// `max(LM_GROWTH · max(δ_w, δ_lm), REG_FIRST)` instead of 0; after `α ≥ LM_LONG_STEP` that
@@ -71,8 +73,6 @@ const LM_SHORT_STEP: f64 = 0.125;
 const LM_LONG_STEP: f64 = 0.5;
 const LM_GROWTH: f64 = 4.0;
 const LM_OFF: f64 = 1e-6;
-const REG_GROWTH: f64 = 8.0;
-const REG_MAX: f64 = 1e12;
 /// Largest `max |F1(u)|` (state units) at which a Newton iterate that stopped at its
 /// iteration limit or stalled is kept instead of restarting PANOC; the terminal polish
 /// (Gauss–Newton, quadratic from there) then tightens it, and the selection rules the plan out
