@@ -2,15 +2,12 @@
 //! `{name, median_ms, p95_ms, iterations}` with the documented names), and the instance
 //! replay re-evaluates a plan's own controls to the plan's cost. About 3 s in release.
 
+use crate::common;
 use serde_json::Value;
-use std::process::Command;
 
+/// `slap ARGS` in the repository root, which must succeed and print JSON.
 fn slap(args: &[&str]) -> Value {
-    let out = Command::new(env!("CARGO_BIN_EXE_slap"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .unwrap();
+    let out = common::slap(args);
     assert!(
         out.status.success(),
         "slap {args:?}: {}",
@@ -19,17 +16,11 @@ fn slap(args: &[&str]) -> Value {
     serde_json::from_slice(&out.stdout).expect("JSON on stdout")
 }
 
-/// `slap plan SCENARIO --out DIR` into a fresh temporary directory named by `tag`: the
-/// directory and the parsed `plan.json`.
+/// `slap plan SCENARIO --out DIR` into a fresh temporary directory: the directory and the
+/// parsed `plan.json`.
 fn planned(scenario: &str, tag: &str) -> (std::path::PathBuf, Value) {
-    let dir = std::env::temp_dir().join(format!("slap-bench-{tag}-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_slap"))
-        .args(["plan", scenario, "--out"])
-        .arg(&dir)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .unwrap();
+    let dir = common::temp_dir(tag);
+    let out = common::slap(&["plan", scenario, "--out", dir.to_str().unwrap()]);
     assert!(
         out.status.success(),
         "{}",
@@ -136,12 +127,15 @@ fn instance_replay_is_the_planners_problem_for_every_candidate() {
         );
         assert_eq!(r["cost"]["total"], c["cost"]["total"], "{i}");
     }
-    let past = Command::new(env!("CARGO_BIN_EXE_slap"))
-        .args(["bench", "--instance", "scenarios/comparison.toml"])
-        .args(["--candidate", "2", "--repeats", "1"])
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .unwrap();
+    let past = common::slap(&[
+        "bench",
+        "--instance",
+        "scenarios/comparison.toml",
+        "--candidate",
+        "2",
+        "--repeats",
+        "1",
+    ]);
     assert_eq!(past.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&past.stderr).contains("candidate"));
     let _ = std::fs::remove_dir_all(&dir);
