@@ -255,11 +255,7 @@ impl Controller {
                 }
                 let p = self.tracker.tracks.get(i)?.as_ref()?.predict(now);
                 let c = o.polygon.centroid();
-                let moved = BarrierEllipse {
-                    ellipse: *e,
-                    axis_points: vec![],
-                }
-                .moved(c, p.centre, p.angle);
+                let moved = BarrierEllipse::bare(*e).moved(c, p.centre, p.angle);
                 Some(moved.ellipse)
             })
             .collect()
@@ -906,6 +902,8 @@ fn decision(
         iterations: best.solve.inner_iterations,
         plan_time_ms: plan.plan_time_ms,
         terminal_residual: best.solve.terminal_residual,
+        time_budget_ms: plan.time_budget_ms,
+        budget_overrun_ms: plan.time_budget_ms.map(|_| plan.budget_overrun_ms),
     };
     Decision {
         control,

@@ -26,6 +26,12 @@ pub struct PlanSummary {
     pub plan_time_ms: f64,
     /// Terminal residual of the chosen plan.
     pub terminal_residual: f64,
+    /// The plan's wall-clock budget (ms), when it had one (`planner.time_budget_ms`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub time_budget_ms: Option<f64>,
+    /// How long after its deadline the plan returned (ms; 0 when on time), when it had one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub budget_overrun_ms: Option<f64>,
 }
 
 /// Why a decision holds the robot still (zero control) instead of following a plan.

@@ -128,6 +128,8 @@ impl TrackingStep {
             iterations: 0,
             plan_time_ms,
             terminal_residual: 0.0,
+            time_budget_ms: None,
+            budget_overrun_ms: None,
         }
     }
 }

@@ -13,6 +13,7 @@
 //! still cross an ellipse between axis points at finite cost, so plans are checked against the
 //! ellipses afterwards (see [`crate::planner`]).
 
+use super::index::EXP_CUT;
 use crate::geometry::Ellipse;
 use nalgebra::{Matrix2, Vector2};
 
@@ -65,6 +66,9 @@ pub struct BarrierEllipse {
     pub ellipse: Ellipse,
     /// Axis points `a_ik` then `b_ik`.
     pub axis_points: Vec<Vector2<f64>>,
+    /// `max_k ‖a_k − c‖` over the axis points: a point `x` with `‖x − c‖ ≥ axis_radius + R`
+    /// is beyond the reach `R` of every axis point, so its windowed axis term is exactly zero.
+    pub(crate) axis_radius: f64,
 }
 
 impl BarrierEllipse {
@@ -79,8 +83,19 @@ impl BarrierEllipse {
             }
         }
         Self {
+            axis_radius: axis_radius(&e.center, &pts),
             ellipse: e,
             axis_points: pts,
+        }
+    }
+
+    /// An ellipse without axis points (the exponential term only), e.g. to move the ellipse
+    /// alone with [`Self::moved`].
+    pub fn bare(e: Ellipse) -> Self {
+        Self {
+            ellipse: e,
+            axis_points: vec![],
+            axis_radius: 0.0,
         }
     }
 
@@ -99,6 +114,29 @@ impl BarrierEllipse {
         Self {
             ellipse: self.ellipse.moved(map(&self.ellipse.center), alpha),
             axis_points: self.axis_points.iter().map(map).collect(),
+            axis_radius: self.axis_radius,
+        }
+    }
+}
+
+/// `max_k ‖a_k − c‖` (0 without points).
+fn axis_radius(c: &Vector2<f64>, pts: &[Vector2<f64>]) -> f64 {
+    pts.iter().map(|a| (a - c).norm()).fold(0.0, f64::max)
+}
+
+/// With a finite reach `R`: whether the barrier terms of `be` at `x` may be skipped, per
+/// term. `.0`: the exponential term is below `e^{−R_e}` (`r^q > R_e`, [`EXP_CUT`], the
+/// truncation the spatial index applies to the ellipses it skips); `.1`: every axis point is
+/// at least `R` away (`‖x − c‖ ≥ axis_radius + R`), where the windowed term and its
+/// derivatives are exactly zero. With the paper's unbounded reach nothing is skipped, so the
+/// shipped scenarios' values stay bit-identical.
+#[inline]
+fn skips(be: &BarrierEllipse, d: &Vector2<f64>, rq: f64, s: &BarrierSettings) -> (bool, bool) {
+    match s.reach {
+        None => (false, false),
+        Some(r) => {
+            let far = be.axis_radius + r;
+            (rq > EXP_CUT, d.norm_squared() >= far * far)
         }
     }
 }
@@ -117,12 +155,20 @@ pub(crate) fn phi<'e>(
         let d = x - be.ellipse.center;
         let pd: Vector2<f64> = be.ellipse.p * d;
         let r = d.dot(&pd).max(0.0);
-        let rq = r.powf(s.q);
-        let ex = (-rq).exp();
-        val += ex;
-        // d/dx exp(−r^q) = −exp(−r^q)·q·r^{q−1}·2Pd
-        if r > 0.0 {
-            g -= pd * (2.0 * ex * s.q * rq / r);
+        // The same arithmetic as `phi_hessian`, so a value from either is the same to the
+        // last bit (the Newton line search compares them).
+        let rq = if s.q == 2.0 { r * r } else { r.powf(s.q) };
+        let (skip_exp, skip_axis) = skips(be, &d, rq, s);
+        if !skip_exp {
+            let ex = (-rq).exp();
+            val += ex;
+            // d/dx exp(−r^q) = −exp(−r^q)·q·r^{q−1}·2Pd
+            if r > 0.0 {
+                g -= pd * (2.0 * ex * s.q * rq / r);
+            }
+        }
+        if skip_axis {
+            continue;
         }
         let [v, gx, gy] = match s.reach {
             None => axis_terms(x, &be.axis_points, s.axis_weight),
@@ -216,9 +262,13 @@ pub(crate) fn axis_terms_windowed(
     lane_sums(points, |a| {
         let (vx, vy) = (x[0] - a[0], x[1] - a[1]);
         let s = vx * vx + vy * vy;
-        let inv = 1.0 / s;
         let y = s * inv_r2;
-        let om = (1.0 - y).max(0.0);
+        if y >= 1.0 {
+            // Beyond the reach: the term and its gradient are exactly zero.
+            return [0.0; 3];
+        }
+        let inv = 1.0 / s;
+        let om = 1.0 - y;
         let d1 = -2.0 * w * om * om * (1.0 + 2.0 * y) * inv * inv;
         [w * om * om * om * inv, d1 * vx, d1 * vy]
     })
@@ -236,9 +286,13 @@ pub(crate) fn axis_terms_windowed_hessian(
     lane_sums(points, |a| {
         let (vx, vy) = (x[0] - a[0], x[1] - a[1]);
         let s = vx * vx + vy * vy;
-        let inv = 1.0 / s;
         let y = s * inv_r2;
-        let om = (1.0 - y).max(0.0);
+        if y >= 1.0 {
+            // Beyond the reach: the term and its derivatives are exactly zero.
+            return [0.0; 6];
+        }
+        let inv = 1.0 / s;
+        let om = 1.0 - y;
         let g1 = -w * om * om * (1.0 + 2.0 * y) * inv * inv;
         let g2 = 2.0 * w * om * (1.0 + y + y * y) * inv * inv * inv;
         let (h4, h2) = (4.0 * g2, 2.0 * g1);
@@ -329,20 +383,26 @@ pub(crate) fn phi_hessian<'e>(
         let pd: Vector2<f64> = be.ellipse.p * d;
         let r = d.dot(&pd).max(0.0);
         let rq = if s.q == 2.0 { r * r } else { r.powf(s.q) };
-        let ex = (-rq).exp();
-        val += ex;
-        let phi1 = if r > 0.0 {
-            -s.q * rq / r * ex
-        } else if s.q == 1.0 {
-            -ex
-        } else {
-            0.0
-        };
-        gl += pd * (2.0 * phi1);
-        hl += be.ellipse.p * (2.0 * phi1);
-        if r > 0.0 {
-            let phi2 = ex * (s.q * s.q * rq * rq - s.q * (s.q - 1.0) * rq) / (r * r);
-            hl += pd * pd.transpose() * (4.0 * phi2);
+        let (skip_exp, skip_axis) = skips(be, &d, rq, s);
+        if !skip_exp {
+            let ex = (-rq).exp();
+            val += ex;
+            let phi1 = if r > 0.0 {
+                -s.q * rq / r * ex
+            } else if s.q == 1.0 {
+                -ex
+            } else {
+                0.0
+            };
+            gl += pd * (2.0 * phi1);
+            hl += be.ellipse.p * (2.0 * phi1);
+            if r > 0.0 {
+                let phi2 = ex * (s.q * s.q * rq * rq - s.q * (s.q - 1.0) * rq) / (r * r);
+                hl += pd * pd.transpose() * (4.0 * phi2);
+            }
+        }
+        if skip_axis {
+            continue;
         }
         let [v, gx, gy, hxx, hyy, hxy] = match s.reach {
             None => axis_terms_hessian(x, &be.axis_points, s.axis_weight),

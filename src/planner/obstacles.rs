@@ -380,6 +380,17 @@ mod tests {
                 let tf = stage_derivatives(&full, &u, &mut ws, &mut df).total;
                 let tc = stage_derivatives(&culled, &u, &mut ws, &mut dc).total;
                 assert!(rel(tf, tc) <= 1e-9, "case {case}: {tf} vs {tc}");
+                // The Newton line search takes a backtracking trial's merit from the cost
+                // alone and the accepted iterate's from its stage derivatives: the two
+                // totals must be the same to the last bit, culled or not.
+                for (prob, t_derivatives) in [(&full, tf), (&culled, tc)] {
+                    let value_only = evaluate(prob, &u, &mut ws, None).total;
+                    assert_eq!(
+                        value_only.to_bits(),
+                        t_derivatives.to_bits(),
+                        "case {case} {reach:?}: {value_only} vs {t_derivatives}"
+                    );
+                }
                 let hmax = df.hxx.iter().fold(0.0_f64, |a, h| a.max(h.abs()));
                 for (a, b) in df
                     .hxx

@@ -3,7 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
-use super::spec::{LandmarkSpec, ObstacleSpec, ScenarioSpec, WorldSpec};
+use super::spec::{BarrierSpec, LandmarkSpec, ObstacleSpec, ScenarioSpec, WorldSpec};
 use crate::{Error, Result};
 
 use crate::import::{read_gazebo, UnknownCells};
@@ -46,6 +46,17 @@ pub const DEFAULT_BODY_RADIUS: f64 = 0.25;
 /// Control period (s) of an imported scenario.
 pub const IMPORT_DT: f64 = 0.2;
 
+/// `[planner.barrier]` of an imported scenario: the barrier weight `M` of the shipped
+/// scenarios with obstacles (`docs/barrier.md`, "Defaults, and how they were chosen").
+pub const IMPORT_BARRIER_M: f64 = 10.0;
+/// The axis-term weight of the shipped scenarios with obstacles (with the code's default of
+/// 1 the axis points' `1/d²` dominates a map's cost: 8 690 of 8 902 on a BARN world).
+pub const IMPORT_AXIS_WEIGHT: f64 = 0.01;
+/// Reach (m) of the axis term, so that a segment's barrier only involves the ellipses near
+/// it and a plan's cost does not grow with the map (`docs/barrier.md`, "Reach and the
+/// spatial index"; the value is chosen in `docs/barn.md`, "The import's barrier").
+pub const IMPORT_REACH: f64 = 0.5;
+
 /// What an import produced, for the CLI's report.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ImportReport {
@@ -61,7 +72,9 @@ pub struct ImportReport {
 /// `out`'s directory), checked by validating it as if read from `out`.
 ///
 /// The defaults are [`ScenarioSpec::point_robot`]'s except: `dt` = [`IMPORT_DT`],
-/// `robot.radius` = the body radius, `max_steps` = max(300, 3 K), and the landmarks given.
+/// `robot.radius` = the body radius, `max_steps` = max(300, 3 K), the landmarks given, and
+/// `[planner.barrier]` with `M` = [`IMPORT_BARRIER_M`], `axis_weight` =
+/// [`IMPORT_AXIS_WEIGHT`] and `reach` = [`IMPORT_REACH`].
 ///
 /// # Errors
 /// The importer's errors (as [`Error::Import`]); [`Error::Scenario`] if the scenario it
@@ -97,6 +110,12 @@ pub fn import_scenario(opts: &ImportOptions, out: &Path) -> Result<(ScenarioSpec
     spec.planner.horizon = ScenarioSpec::default_horizon(distance, speed, IMPORT_DT);
     spec.max_steps = (3 * spec.planner.horizon).max(300);
     spec.robot.radius = Some(opts.body_radius);
+    spec.planner.barrier = Some(BarrierSpec {
+        m: Some(IMPORT_BARRIER_M),
+        axis_weight: Some(IMPORT_AXIS_WEIGHT),
+        reach: Some(IMPORT_REACH),
+        ..BarrierSpec::default()
+    });
     if let Some(r) = opts.goal_radius {
         spec.goal.radius = r;
     }

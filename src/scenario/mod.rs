@@ -22,7 +22,7 @@ pub use build::IN_CODE;
 pub use free_path::{check_free_path, MAX_VERDICT_ELLIPSES};
 pub use imported::{
     import_scenario, write_scenario, ImportOptions, ImportReport, ImportSource,
-    DEFAULT_BODY_RADIUS, IMPORT_DT,
+    DEFAULT_BODY_RADIUS, IMPORT_AXIS_WEIGHT, IMPORT_BARRIER_M, IMPORT_DT, IMPORT_REACH,
 };
 pub use obstacles::{MAX_COVER_ELLIPSES, MAX_MAP_OBSTACLES, MAX_OBSTACLES};
 pub use plugins::{ModelFactory, Plugins, SensorContext, SensorFactory};

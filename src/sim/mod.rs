@@ -11,7 +11,7 @@ mod simulate;
 pub use environment::{sense, true_start, true_step, Environment, Motion};
 pub use faults::{FaultSettings, Faults};
 pub use record::{
-    FaultCounts, RunRecord, RunSummary, StepPlan, StepRecord, StopReason, TimeStats,
+    BudgetCounts, FaultCounts, RunRecord, RunSummary, StepPlan, StepRecord, StopReason, TimeStats,
     DISAMBIGUATED_WEIGHT,
 };
 pub use simulate::{

@@ -188,6 +188,23 @@ pub struct RunSummary {
     /// First step at which the true mode held at least [`DISAMBIGUATED_WEIGHT`] of the
     /// belief ([`StepRecord::true_mode_weight`]); `None` if it never did.
     pub disambiguation_step: Option<usize>,
+    /// How the plans kept their wall-clock budget (`planner.time_budget_ms`); absent when no
+    /// plan had one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub budget: Option<BudgetCounts>,
+}
+
+/// How a run's plans kept their budgets ([`RunSummary::budget`]).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+pub struct BudgetCounts {
+    /// Plans made with a budget.
+    pub plans: usize,
+    /// Of those, plans the budget cut short: status `time_limit` or `warm_start_tail`.
+    pub cut: usize,
+    /// Plans that returned after their deadline (any positive overrun).
+    pub overruns: usize,
+    /// The largest overrun (ms; 0 when none).
+    pub max_overrun_ms: f64,
 }
 
 /// Belief mass on the true mode above which a run counts as disambiguated (0.95).

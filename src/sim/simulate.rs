@@ -16,10 +16,11 @@
 
 use super::environment::Environment;
 use super::record::{
-    EllipseRecord, FaultCounts, FilterRecord, ObstacleRecord, RunRecord, RunSummary, StepRecord,
-    StopReason, TimeStats, WorldRecord, DISAMBIGUATED_WEIGHT,
+    BudgetCounts, EllipseRecord, FaultCounts, FilterRecord, ObstacleRecord, RunRecord, RunSummary,
+    StepRecord, StopReason, TimeStats, WorldRecord, DISAMBIGUATED_WEIGHT,
 };
 use crate::controller::{Agent, Controller, Hold, Status, Variant};
+use crate::planner::PlanStatus;
 use crate::scenario::Scenario;
 use crate::{Error, Result};
 
@@ -62,6 +63,7 @@ struct Tally {
     held_in_a_row: usize,
     plan_times: Vec<f64>,
     disambiguation_step: Option<usize>,
+    budget: Option<BudgetCounts>,
 }
 
 /// A closed loop in progress: the environment, the agent and the step index.
@@ -275,6 +277,17 @@ impl<'a, A: Agent> Simulation<'a, A> {
         if let Some(ms) = d.plan_time_ms {
             self.tally.plan_times.push(ms);
         }
+        if let Some(p) = d.summary.as_ref().filter(|p| p.time_budget_ms.is_some()) {
+            let b = self.tally.budget.get_or_insert_with(BudgetCounts::default);
+            let over = p.budget_overrun_ms.unwrap_or(0.0);
+            b.plans += 1;
+            b.cut += usize::from(matches!(
+                p.status,
+                PlanStatus::TimeLimit | PlanStatus::WarmStartTail
+            ));
+            b.overruns += usize::from(over > 0.0);
+            b.max_overrun_ms = b.max_overrun_ms.max(over);
+        }
         let t = &mut self.tally;
         match &d.hold {
             None => {
@@ -339,6 +352,7 @@ impl<'a, A: Agent> Simulation<'a, A> {
             depletions: tally.depletions,
             injections: tally.injections,
             unconverged_plans: tally.unconverged,
+            budget: tally.budget,
             held_still_steps: tally.no_plan_steps
                 + tally.planner_failure_steps
                 + tally.goal_blocked_steps,

@@ -137,3 +137,38 @@ fn dynamic_run_is_bit_for_bit_reproducible() {
     );
     assert_eq!(strip(&a), strip(&b));
 }
+
+/// The run records how its plans kept their budget: nothing without a budget; with a budget
+/// that never binds every plan counted, none cut or late; with one that always binds (1 µs)
+/// every plan cut short and the counts agree with the per-step records.
+#[test]
+fn the_run_summary_counts_budgets_cuts_and_overruns() {
+    let mut sc = convex();
+    let run = slap::sim::run(&sc, 1).unwrap();
+    assert!(run.summary.budget.is_none());
+    assert!(run
+        .steps
+        .iter()
+        .filter_map(|s| s.plan.as_ref())
+        .all(|p| p.time_budget_ms.is_none() && p.budget_overrun_ms.is_none()));
+
+    sc.planner.time_budget_ms = Some(1e7);
+    let run = slap::sim::run(&sc, 1).unwrap();
+    let plans: Vec<_> = run.steps.iter().filter_map(|s| s.plan.as_ref()).collect();
+    let b = run.summary.budget.expect("budget counts");
+    assert_eq!(b.plans, plans.len());
+    assert_eq!((b.cut, b.overruns, b.max_overrun_ms), (0, 0, 0.0));
+
+    sc.planner.time_budget_ms = Some(1e-3);
+    let run = slap::sim::run(&sc, 1).unwrap();
+    let plans: Vec<_> = run.steps.iter().filter_map(|s| s.plan.as_ref()).collect();
+    let b = run.summary.budget.expect("budget counts");
+    assert_eq!(b.plans, plans.len());
+    assert!(b.cut > 0, "{b:?}");
+    let late: Vec<f64> = plans
+        .iter()
+        .map(|p| p.budget_overrun_ms.expect("overrun recorded"))
+        .collect();
+    assert_eq!(b.overruns, late.iter().filter(|&&o| o > 0.0).count());
+    assert_eq!(b.max_overrun_ms, late.iter().copied().fold(0.0, f64::max));
+}

@@ -96,6 +96,12 @@ fn a_barn_world_imports_from_gazebo_and_as_a_fine_costmap() {
     let (spec, report) = import_scenario(&opts, &d.join("barn.toml")).unwrap();
     assert_eq!(report.obstacles, 209);
     assert_eq!(spec.obstacles.len(), 209);
+    // The barrier of a map: the shipped scenarios' weights and a finite reach (the spatial
+    // index culls), written into the file.
+    let b = spec.planner.barrier.as_ref().expect("[planner.barrier]");
+    assert_eq!(b.m, Some(scenario::IMPORT_BARRIER_M));
+    assert_eq!(b.axis_weight, Some(scenario::IMPORT_AXIS_WEIGHT));
+    assert_eq!(b.reach, Some(scenario::IMPORT_REACH));
 
     // Rasterise the cylinders at 0.05 m (a cell is occupied when its centre lies within half
     // a cell of a footprint, as a costmap marks cells a cylinder touches) over the field and

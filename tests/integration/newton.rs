@@ -446,3 +446,43 @@ fn youbot_class_0_first_plan_converges_with_step_length_damping() {
     // The iterate the limit used to return cost 794.75.
     assert!(c.cost.total < 794.7, "{}", c.cost.total);
 }
+
+/// The guarded stall (`docs/solver.md`, "Stall"): on BARN world 0 as `slap import` writes it,
+/// the first plan's class 2 is held by the homotopy guard at an ellipse's edge and crawled
+/// along it for 19 iterations and 197 cost evaluations, each step gaining a fraction of the
+/// last (2.0e-4, 4.4e-5, … 1.5e-13 relative), before the damping ran out (measured before the
+/// rule). A guard-held step that gains less than 1e-5 now counts toward the stall: the solve
+/// ends after about half the evaluations, at the cost the crawl reached (238.32).
+#[test]
+fn a_guard_held_crawl_on_a_barn_world_stops_as_stalled() {
+    use slap::scenario::{import_scenario, write_scenario, ImportOptions, ImportSource};
+    let dir = crate::common::temp_dir("guard-stall");
+    let out = dir.join("world_0.toml");
+    let opts = ImportOptions {
+        source: ImportSource::Gazebo(crate::common::repo("tests/data/barn/world_0.world")),
+        start: [-2.25, 3.0],
+        goal: [-2.25, 13.0],
+        landmarks: vec![[0.5, 3.0], [0.5, 13.0]],
+        body_radius: 0.25,
+        goal_radius: Some(1.0),
+        unknown: slap::import::UnknownCells::Occupied,
+        name: None,
+    };
+    let (spec, _) = import_scenario(&opts, &out).expect("import");
+    write_scenario(&spec, &out, "world_0.world").expect("write");
+    let sc = slap::scenario::load(&out).expect("load");
+    let input = slap::controller::FirstPlanInput::new(&sc, sc.seed).expect("prior");
+    let plan = slap::planner::Planner::new(sc.planner.clone())
+        .plan(&input.request(&sc))
+        .expect("plan");
+    let c = plan
+        .candidates
+        .iter()
+        .find(|c| c.label.to_string() == "class_2")
+        .expect("three classes");
+    assert_eq!(c.solve.status, PlanStatus::Stalled, "{:?}", c.solve);
+    assert!(c.solve.evaluations <= 120, "{}", c.solve.evaluations);
+    assert!(c.cost.total <= 238.33, "{}", c.cost.total);
+    // The classes that converge are not cut short.
+    assert_eq!(plan.candidates[0].solve.status, PlanStatus::Converged);
+}

@@ -229,6 +229,13 @@ pub fn summarize(run: &RunRecord) -> String {
             s.unconverged_plans
         );
     }
+    if let Some(b) = &s.budget {
+        let _ = writeln!(
+            t,
+            "  time budget      {} plans, {} cut short, {} returned late (max {:.3} ms late)",
+            b.plans, b.cut, b.overruns, b.max_overrun_ms
+        );
+    }
     if s.depletions > 0 {
         let _ = writeln!(t, "  filter depleted  {} steps", s.depletions);
     }

@@ -943,6 +943,9 @@ pub struct InstanceReport {
     pub cost: CostBreakdown,
     /// Solver iterations of one solve.
     pub iterations: usize,
+    /// Cost evaluations of one solve (Newton: stage-derivative evaluations plus line-search
+    /// trials; PANOC: 0, not counted).
+    pub evaluations: usize,
     /// Status of one solve.
     pub status: String,
     /// Terminal residual of our solution (state units).
@@ -1062,6 +1065,7 @@ pub fn replay_instance(
         initial_cost,
         cost,
         iterations: report.inner_iterations,
+        evaluations: report.evaluations,
         status: format!("{:?}", report.status),
         terminal_residual: report.terminal_residual,
         solve_median_ms: row.median_ms,

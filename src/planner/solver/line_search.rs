@@ -11,7 +11,7 @@
 
 use super::newton::NewtonWorkspace;
 use crate::planner::derivatives::stage_derivatives;
-use crate::planner::problem::{terminal_from_last_rollout, Problem, Workspace};
+use crate::planner::problem::{evaluate, terminal_from_last_rollout, Problem, Workspace};
 use std::time::Instant;
 
 /// Armijo constant.
@@ -26,6 +26,9 @@ pub(super) enum Search {
     /// residual and stage derivatives are in the `_trial` buffers of the workspace.
     Accepted {
         alpha: f64,
+        /// The homotopy guard refused a longer trial of this step (its trajectory entered
+        /// an ellipse): the iterate is held at an ellipse's edge.
+        blocked: bool,
         alpha_z: f64,
         merit0: f64,
         merit: f64,
@@ -161,6 +164,11 @@ pub(super) fn search(
     };
     let (merit0, slope) = (dir.merit0, dir.slope(*rho));
     let mut alpha = dir.alpha_max;
+    // The first trial, usually the accepted one, is evaluated with its stage derivatives
+    // (kept for the next iteration); the backtracking trials after it with the cost alone,
+    // and the accepted one among them then once more with derivatives.
+    let mut derivatives = true;
+    let mut blocked = false;
     while alpha >= MIN_STEP {
         if deadline.is_some_and(|d| Instant::now() > d) {
             return Search::OutOfTime;
@@ -169,10 +177,17 @@ pub(super) fn search(
             *x = u + alpha * d;
         }
         *evaluations += 1;
-        if let Some(m) = merit_at_trial(p, ws, nw, mu, *rho, guard) {
+        if let Some(m) = merit_at_trial(p, ws, nw, mu, *rho, guard, derivatives, &mut blocked) {
             if m <= merit0 + ARMIJO * alpha * slope + 10.0 * f64::EPSILON * merit0.abs() {
+                if !derivatives {
+                    // The same total to the last bit: `evaluate` and `stage_derivatives`
+                    // share their arithmetic (tested in `planner::obstacles`).
+                    nw.j_trial = stage_derivatives(p, &nw.trial, ws, &mut nw.sd_trial).total;
+                    *evaluations += 1;
+                }
                 return Search::Accepted {
                     alpha,
+                    blocked,
                     alpha_z: dir.alpha_z,
                     merit0,
                     merit: m,
@@ -180,15 +195,18 @@ pub(super) fn search(
             }
         }
         alpha *= 0.5;
+        derivatives = false;
     }
     Search::NoDecrease
 }
 
 /// Barrier merit `φ_μ(u) + ρ‖F1(u)‖₁` at `nw.trial`, or `None` outside the saturation
 /// interior, when the cost is not finite, or (with `guard`) when the trial trajectory enters
-/// an obstacle ellipse. Fills `nw.slack_trial`, `nw.resid_trial` and the
-/// trial's stage derivatives `nw.sd_trial` (reused as the next iterate's when accepted, and
-/// the same arithmetic as the current iterate's merit).
+/// an obstacle ellipse. Fills `nw.slack_trial`, `nw.resid_trial` and, with `derivatives`,
+/// the trial's stage derivatives `nw.sd_trial` (reused as the next iterate's when accepted);
+/// without, the cost alone (no barrier Hessians, no Jacobians), to the last bit the same
+/// value. Sets `blocked` when the guard refused the trial.
+#[allow(clippy::too_many_arguments)]
 pub(super) fn merit_at_trial(
     p: &Problem,
     ws: &mut Workspace,
@@ -196,6 +214,8 @@ pub(super) fn merit_at_trial(
     mu: f64,
     rho: f64,
     guard: bool,
+    derivatives: bool,
+    blocked: &mut bool,
 ) -> Option<f64> {
     let (nu, mc) = (nw.nu, nw.mc);
     let mut log_sum = 0.0;
@@ -209,8 +229,16 @@ pub(super) fn merit_at_trial(
             log_sum += v.ln();
         }
     }
-    let j = stage_derivatives(p, &nw.trial, ws, &mut nw.sd_trial).total;
-    if !j.is_finite() || (guard && p.trajectory_enters_obstacle(&ws.xs)) {
+    let j = if derivatives {
+        stage_derivatives(p, &nw.trial, ws, &mut nw.sd_trial).total
+    } else {
+        evaluate(p, &nw.trial, ws, None).total
+    };
+    if !j.is_finite() {
+        return None;
+    }
+    if guard && p.trajectory_enters_obstacle(&ws.xs) {
+        *blocked = true;
         return None;
     }
     nw.j_trial = j;

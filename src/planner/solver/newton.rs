@@ -34,7 +34,7 @@ use super::panoc::PanocSolver;
 use super::riccati::{Adjoint, Curvature, Riccati, StageQp};
 use super::{report, SolveReport, Solver, Start};
 use crate::planner::derivatives::{stage_derivatives, StageDerivatives};
-use crate::planner::problem::{terminal_residual, Problem, Workspace};
+use crate::planner::problem::{rollout, terminal_residual, Problem, Workspace};
 use crate::planner::settings::{SolverMethod, SolverSettings};
 use crate::planner::status::PlanStatus;
 use crate::{Error, Result};
@@ -58,6 +58,13 @@ const ACCEPTABLE_ITERATIONS: usize = 5;
 /// in a row end the solve.
 const STALL_DECREASE: f64 = 1e-10;
 const STALL_ITERATIONS: usize = 5;
+/// Stall test of a step the homotopy guard held back (a longer trial entered an ellipse):
+/// such a step counts as no progress below this relative merit decrease. The iterate is then
+/// pinned at an ellipse's edge, where the soft barrier's optimum lies inside: the guard's
+/// optimum is on the ellipse, which the Newton step does not follow, so the solve crawls
+/// along it with ever more damping (`docs/solver.md`, "Stall"), each step gaining a fraction
+/// of the last.
+const GUARD_STALL_DECREASE: f64 = 1e-5;
 /// First Levenberg–Marquardt regulariser tried, its growth and its limit.
 const REG_FIRST: f64 = 1e-4;
 const REG_GROWTH: f64 = 8.0;
@@ -476,6 +483,7 @@ fn step(
         match found {
             Search::Accepted {
                 alpha,
+                blocked,
                 alpha_z,
                 merit0,
                 merit,
@@ -483,8 +491,12 @@ fn step(
                 // A damped step (shortened or regularised) that gains nothing counts toward a
                 // stall; full Newton steps near convergence legitimately gain little.
                 let damped = alpha < 1.0 || reg > 0.0;
-                st.stall_run = if damped && merit0 - merit <= STALL_DECREASE * merit0.abs().max(1.0)
-                {
+                let floor = if blocked {
+                    GUARD_STALL_DECREASE
+                } else {
+                    STALL_DECREASE
+                };
+                st.stall_run = if damped && merit0 - merit <= floor * merit0.abs().max(1.0) {
                     st.stall_run + 1
                 } else {
                     0
@@ -505,9 +517,10 @@ fn step(
             Search::OutOfTime => return Stepped::OutOfTime,
             Search::NotDescent => {}
             Search::NoDecrease => {
-                // Restore the Jacobians of the current iterate for the regularised retry.
-                stage_derivatives(p, u, ws, &mut nw.sd);
-                *evaluations += 1;
+                // Restore the rollout and Jacobians of the current iterate for the
+                // regularised retry (its stage derivatives `nw.sd` are untouched: the trials
+                // write `nw.sd_trial`).
+                rollout(p, u, ws, true);
             }
         }
         reg = next_reg(reg, st.reg_last);
