@@ -46,13 +46,14 @@ for w in "$src"/worlds/world_*.world; do
 done
 # One closed loop per (world, seed, configuration), JOBS at a time (`slap run` plans on one
 # thread): first every run without a budget, then every run with it.
-for dir in "" -budget; do
+for config in plain budget; do
     for w in "$src"/worlds/world_*.world; do
-        for seed in $(seq 1 "$seeds"); do echo "$(basename "$w" .world) $seed $dir"; done
+        for seed in $(seq 1 "$seeds"); do echo "$(basename "$w" .world) $seed $config"; done
     done
 done | xargs -P "$jobs" -L 1 sh -c '
-    "$0" run "$1/scen$4/$2.toml" --seed "$3" --out "$1/runs$4/$2-$3" --force \
-        > "$1/runs$4/$2-$3.txt" 2>&1 || echo "$2 seed $3$4: slap run failed" >&2
+    if [ "$4" = budget ]; then d=-budget; else d=; fi
+    "$0" run "$1/scen$d/$2.toml" --seed "$3" --out "$1/runs$d/$2-$3" --force \
+        > "$1/runs$d/$2-$3.txt" 2>&1 || echo "$2 seed $3 ($4): slap run failed" >&2
 ' "$bin" "$tmp"
 end_s=$(date +%s)
 uptime_after="$(uptime)"

@@ -737,8 +737,9 @@ impl Controller {
     /// One plan of the step at belief-margin level `level`: the obstacles at their predicted
     /// frames, the homotopy candidates (explored now if `explore`, else on the schedule) and
     /// the mode-aware waypoints, planned by `deadline` — `None`: by the plan budget counted
-    /// from the planner's call. Returns the plan, in a world that is dynamic the frames it
-    /// was made against, and the deadline it had.
+    /// from this call, so that it covers the frames and the exploration too. Returns the plan
+    /// (its `plan_time_ms` and `time_budget_ms` counted from this call as well), in a world
+    /// that is dynamic the frames it was made against, and the deadline it had.
     #[allow(clippy::type_complexity)] // the plan, its frames and its deadline
     fn attempt(
         &mut self,
@@ -754,6 +755,14 @@ impl Controller {
     )> {
         let sc = Arc::clone(&self.scenario);
         let model = Arc::clone(&self.model);
+        // The plan budget counts from here, so it covers the predicted frames and the
+        // homotopy exploration as well as the optimisation; so does the recorded plan time.
+        let began = std::time::Instant::now();
+        let deadline = deadline.unwrap_or_else(|| {
+            sc.planner
+                .time_budget_ms
+                .map(|ms| began + std::time::Duration::from_secs_f64(ms.max(0.0) / 1e3))
+        });
         let layer = sc.layer(level);
         let frames_now = if sc.world.is_dynamic() {
             self.tracker.barrier_frames(
@@ -786,12 +795,10 @@ impl Controller {
             obstacles,
             paths: &paths,
         };
-        let deadline = deadline.unwrap_or_else(|| {
-            sc.planner.time_budget_ms.map(|ms| {
-                std::time::Instant::now() + std::time::Duration::from_secs_f64(ms.max(0.0) / 1e3)
-            })
-        });
-        let plan = self.planner.plan_until(&req, deadline)?;
+        let mut plan = self.planner.plan_until(&req, deadline)?;
+        plan.plan_time_ms = began.elapsed().as_secs_f64() * 1e3;
+        plan.time_budget_ms =
+            deadline.map(|d| d.saturating_duration_since(began).as_secs_f64() * 1e3);
         Ok((plan, frames_now, deadline))
     }
 
