@@ -64,7 +64,8 @@ impl Default for BarrierSettings {
 pub struct BarrierEllipse {
     /// The ellipse.
     pub ellipse: Ellipse,
-    /// Axis points `a_ik` then `b_ik`.
+    /// Axis points `a_ik` then `b_ik`. [`Self::new`] and [`Self::moved`] also set the radius
+    /// the finite-reach barrier skips by; replace the points through them, not by hand.
     pub axis_points: Vec<Vector2<f64>>,
     /// `max_k ‖a_k − c‖` over the axis points: a point `x` with `‖x − c‖ ≥ axis_radius + R`
     /// is beyond the reach `R` of every axis point, so its windowed axis term is exactly zero.
