@@ -5,9 +5,10 @@ Runs `slap run SCENARIO --seed S` for every `scenarios/*.toml` and seeds 1..N, r
 run.json and aggregates, per scenario, every planned step (the first plan included):
 wall-clock plan time (median, p95 nearest rank, max, first plan's max), Newton iterations of
 the chosen candidate (mean, p95, max, total), plan statuses, budget overruns, successes and
-collisions. run.json records each plan's wall-clock `plan_time_ms` (measured by the planner
-from the same start as its deadline) but not the budget: a plan overruns when `plan_time_ms`
-exceeds the scenario's `planner.time_budget_ms` (none by default: no overrun is counted);
+collisions. run.json records each plan's wall-clock `plan_time_ms` (measured from the same
+start as its deadline) and, with a budget, its `budget_overrun_ms` (time past the deadline at
+return): a plan overruns when that is positive (for older records: when `plan_time_ms`
+exceeds the scenario's `planner.time_budget_ms`; none by default: no overrun is counted);
 "beyond jitter" counts overruns larger than --jitter ms (default 1).
 The load average (`os.getloadavg`) is printed before and after: every number is wall clock.
 
@@ -95,7 +96,9 @@ def scenario_stats(binary, path, seeds, tmp, jitter):
             if plan.get("iterations") is not None:
                 iters.append(plan["iterations"])
             statuses[plan["status"]] = statuses.get(plan["status"], 0) + 1
-            over = plan["plan_time_ms"] - budget
+            # The planner's own measure of lateness when run.json has it (since 5c7dc36),
+            # else the plan time against the budget.
+            over = plan.get("budget_overrun_ms", plan["plan_time_ms"] - budget)
             if over > 0:
                 overruns += 1
                 over_by.append(over)
