@@ -84,6 +84,25 @@ impl<'a> PlanRequest<'a> {
     }
 }
 
+/// The centres of the current ellipses (first frame), about which classes are compared.
+fn centres(req: &PlanRequest) -> Vec<[f64; 2]> {
+    req.obstacles
+        .first()
+        .and_then(|f| f.first())
+        .map(|es| {
+            es.iter()
+                .map(|e| [e.ellipse.center[0], e.ellipse.center[1]])
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
+/// The homotopy class of a trajectory: its planar winding angles about `centres`.
+fn trajectory_class(trajectory: &[Vec<f64>], centres: &[[f64; 2]]) -> Vec<f64> {
+    let pts: Vec<[f64; 2]> = trajectory.iter().map(|x| [x[0], x[1]]).collect();
+    super::homotopy::winding_angles(&pts, centres)
+}
+
 /// A plan: the winning candidate and all candidates.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct Plan {
@@ -124,6 +143,8 @@ impl Plan {
 struct InitialGuess {
     label: CandidateLabel,
     signature: Option<Vec<f64>>,
+    /// The planar path it follows (an explored class), if any.
+    path: Option<Vec<[f64; 2]>>,
     start: Start,
 }
 
@@ -286,6 +307,10 @@ impl Planner {
                 }
                 self.since_straight = 0;
             }
+            if let Some(why) = self.redundant(req, &done, &guess) {
+                done.failures.push(why);
+                continue;
+            }
             let started = !done.candidates.is_empty() || !done.failures.is_empty();
             if started && solve_deadline.is_some_and(|d| Instant::now() >= d) {
                 done.out_of_time = true;
@@ -408,6 +433,7 @@ impl Planner {
             guesses.push(InitialGuess {
                 label: CandidateLabel::WarmStart,
                 signature: w.signature,
+                path: None,
                 start: Start {
                     controls: u,
                     multipliers,
@@ -424,6 +450,7 @@ impl Planner {
             guesses.push(InitialGuess {
                 label: CandidateLabel::Straight,
                 signature: None,
+                path: None,
                 start: Start::cold(u, n1),
             });
         } else {
@@ -432,6 +459,7 @@ impl Planner {
                 guesses.push(InitialGuess {
                     label: CandidateLabel::Class(i),
                     signature: p.signature.clone(),
+                    path: Some(p.points.clone()),
                     start: Start::cold(u, n1),
                 });
             }
@@ -457,6 +485,7 @@ impl Planner {
             label,
             signature,
             mut start,
+            ..
         } = guess;
         // S_t along this candidate's nominal (its initial guess).
         let problem = req.problem(&self.settings, index, &start.controls)?;
@@ -520,6 +549,43 @@ impl Planner {
         Ok(())
     }
 
+    /// Why the explored path of `guess` need not be optimised, if it need not: the warm start
+    /// (optimised first) converged to an acceptable plan, and the path is in the class of
+    /// that plan (winding angles about the obstacle centres, as [`select`] compares them).
+    /// Optimised from the path it would most likely reach the same local optimum, at the
+    /// price of a solve from a cold start; the exploration is for the other classes.
+    fn redundant(
+        &self,
+        req: &PlanRequest,
+        done: &Optimised,
+        guess: &InitialGuess,
+    ) -> Option<String> {
+        let path = guess.path.as_ref()?;
+        let warm = done
+            .candidates
+            .first()
+            .filter(|c| c.label == CandidateLabel::WarmStart)?;
+        let acceptable = warm.solve.status == PlanStatus::Converged
+            && !warm.enters_obstacle
+            && warm.solve.terminal_residual <= self.settings.goal_tolerance;
+        if !acceptable {
+            return None;
+        }
+        let centres = centres(req);
+        let tol = super::homotopy::DEFAULT_SIGNATURE_TOLERANCE;
+        super::homotopy::same_class(
+            &super::homotopy::winding_angles(path, &centres),
+            &trajectory_class(&warm.trajectory, &centres),
+            tol,
+        )
+        .then(|| {
+            format!(
+                "candidate {}: not optimised, its path is in the class of the warm start's converged plan",
+                guess.label
+            )
+        })
+    }
+
     /// The winner and the plan's status: by the class of each optimised trajectory about the
     /// obstacle centres, [`select`]; when no candidate is acceptable, the cheapest anyway with
     /// a status that says it must not be used blindly. `None` without candidates.
@@ -528,22 +594,10 @@ impl Planner {
             return None;
         }
         let s = &self.settings;
-        let centres: Vec<[f64; 2]> = req
-            .obstacles
-            .first()
-            .and_then(|f| f.first())
-            .map(|es| {
-                es.iter()
-                    .map(|e| [e.ellipse.center[0], e.ellipse.center[1]])
-                    .collect()
-            })
-            .unwrap_or_default();
+        let centres = centres(req);
         let classes: Vec<Vec<f64>> = candidates
             .iter()
-            .map(|c| {
-                let pts: Vec<[f64; 2]> = c.trajectory.iter().map(|x| [x[0], x[1]]).collect();
-                super::homotopy::winding_angles(&pts, &centres)
-            })
+            .map(|c| trajectory_class(&c.trajectory, &centres))
             .collect();
         Some(
             match select(candidates, &classes, s.hysteresis, s.goal_tolerance) {
@@ -922,6 +976,81 @@ mod tests {
         assert_eq!(p.best().controls, shifted);
         assert!(!p.best().enters_obstacle);
         assert_eq!(p.first_control(), &first.best().controls[1][..]);
+    }
+
+    /// On an exploration step the explored path in the class of the warm start's converged
+    /// plan is not optimised again (its solve from a cold start would reach the same local
+    /// optimum); the other class is. When the warm start did not converge, every path is.
+    #[test]
+    fn an_explored_path_in_the_warm_starts_class_is_not_optimised_again() {
+        use crate::geometry::Ellipse;
+        use nalgebra::{Matrix2, Vector2};
+        let model = point_robot();
+        let sens = sensor(None);
+        let s0 = DMatrix::identity(2, 2) * 0.02;
+        let balls = POINT_BODY;
+        // A disc of radius 0.3 m on the straight line from (0, 0) to (2, 2).
+        let disc = Ellipse::new(Vector2::new(1.0, 1.0), Matrix2::identity() / 0.09);
+        let obstacles = [vec![vec![BarrierEllipse::new(disc, 10)]]];
+        let paths_from = |x: [f64; 2]| {
+            [
+                InitialPath {
+                    points: vec![x, [0.4, 1.6], [2.0, 2.0]],
+                    signature: None,
+                },
+                InitialPath {
+                    points: vec![x, [1.6, 0.4], [2.0, 2.0]],
+                    signature: None,
+                },
+            ]
+        };
+        let req = |x: &'static [f64], k, paths: &'static [InitialPath]| PlanRequest {
+            model: &model,
+            sensor: &sens,
+            dt: 0.1,
+            horizon: k,
+            x_hat: x,
+            s0: &s0,
+            goal: &[2.0, 2.0],
+            balls: &balls,
+            obstacles: &obstacles,
+            paths,
+        };
+        let leak_paths =
+            |x: &[f64]| -> &'static [InitialPath] { Box::leak(Box::new(paths_from([x[0], x[1]]))) };
+        let mut planner = Planner::new(PlannerSettings::new(2));
+        let p1 = planner
+            .plan(&req(&[0.0, 0.0], 40, leak_paths(&[0.0, 0.0])))
+            .unwrap();
+        assert_eq!(p1.status, PlanStatus::Converged);
+        assert_eq!(p1.candidates.len(), 2, "no warm start yet: both classes");
+        let won = p1.best().label;
+        let x1: &'static [f64] = Box::leak(p1.best().trajectory[1].clone().into_boxed_slice());
+        let checkpoint = planner.checkpoint();
+        let p2 = planner.plan(&req(x1, 39, leak_paths(x1))).unwrap();
+        let labels: Vec<CandidateLabel> = p2.candidates.iter().map(|c| c.label).collect();
+        let other = if won == CandidateLabel::Class(0) {
+            CandidateLabel::Class(1)
+        } else {
+            CandidateLabel::Class(0)
+        };
+        assert_eq!(labels, vec![CandidateLabel::WarmStart, other]);
+        assert_eq!(p2.failures.len(), 1, "{:?}", p2.failures);
+        assert!(
+            p2.failures[0].starts_with(&format!(
+                "candidate {won}: not optimised, its path is in the class"
+            )),
+            "{:?}",
+            p2.failures
+        );
+        assert_eq!(p2.best().label, CandidateLabel::WarmStart);
+        // A warm start stopped short of convergence is no reason to skip its class.
+        planner.restore(checkpoint);
+        planner.settings.solver.max_newton_iterations = 1;
+        let p3 = planner.plan(&req(x1, 39, leak_paths(x1))).unwrap();
+        assert_ne!(p3.candidates[0].solve.status, PlanStatus::Converged);
+        assert_eq!(p3.candidates.len(), 3, "{:?}", p3.failures);
+        assert!(p3.failures.is_empty(), "{:?}", p3.failures);
     }
 
     #[test]
