@@ -278,6 +278,11 @@ impl Planner {
     pub fn plan_until(&mut self, req: &PlanRequest, deadline: Option<Instant>) -> Result<Plan> {
         let start = Instant::now();
         let (guesses, conditional_straight) = self.initial_guesses(req);
+        // Explored paths are the second opinion the straight line would give (the straight
+        // line's class among them when it is free): its schedule starts again from here.
+        if !req.paths.is_empty() {
+            self.since_straight = 0;
+        }
         let tail = guesses
             .first()
             .filter(|g| g.label == CandidateLabel::WarmStart)
@@ -1051,6 +1056,65 @@ mod tests {
         assert_ne!(p3.candidates[0].solve.status, PlanStatus::Converged);
         assert_eq!(p3.candidates.len(), 3, "{:?}", p3.failures);
         assert!(p3.failures.is_empty(), "{:?}", p3.failures);
+    }
+
+    /// A plan with explored paths is the second opinion the straight line would give: the
+    /// straight line's schedule (every `homotopy_every` plans next to a warm start) starts
+    /// again after it, so it is not optimised on the plan after an exploration.
+    #[test]
+    fn an_exploration_restarts_the_straight_lines_schedule() {
+        let model = point_robot();
+        let sens = sensor(None);
+        let s0 = DMatrix::identity(2, 2) * 0.02;
+        let balls = POINT_BODY;
+        let mk = |x: &'static [f64], k, paths: &'static [InitialPath]| PlanRequest {
+            model: &model,
+            sensor: &sens,
+            dt: 0.1,
+            horizon: k,
+            x_hat: x,
+            s0: &s0,
+            goal: &[2.0, 2.0],
+            balls: &balls,
+            obstacles: &[],
+            paths,
+        };
+        let leak = |x: Vec<f64>| -> &'static [f64] { Box::leak(x.into_boxed_slice()) };
+        let mut planner = Planner::new(PlannerSettings::new(2));
+        let every = planner.settings.homotopy_every;
+        let mut x = leak(vec![0.0, 0.0]);
+        let mut k = 60;
+        let mut step = |planner: &mut Planner, x: &mut &'static [f64], paths| {
+            let p = planner.plan(&mk(x, k, paths)).unwrap();
+            *x = leak(p.best().trajectory[1].clone());
+            k -= 1;
+            p.candidates.iter().map(|c| c.label).collect::<Vec<_>>()
+        };
+        step(&mut planner, &mut x, &[]);
+        // Up to the plan before the straight line's turn …
+        for _ in 0..every - 2 {
+            assert_eq!(
+                step(&mut planner, &mut x, &[]),
+                vec![CandidateLabel::WarmStart]
+            );
+        }
+        // … then an exploration …
+        let explored: &'static [InitialPath] = Box::leak(Box::new([InitialPath {
+            points: vec![[x[0], x[1]], [1.0, 1.4], [2.0, 2.0]],
+            signature: None,
+        }]));
+        let labels = step(&mut planner, &mut x, explored);
+        assert_eq!(labels[0], CandidateLabel::WarmStart);
+        // … and the straight line waits another `homotopy_every` plans.
+        for i in 0..every - 1 {
+            let labels = step(&mut planner, &mut x, &[]);
+            assert_eq!(
+                labels,
+                vec![CandidateLabel::WarmStart],
+                "plan {i} after the exploration"
+            );
+        }
+        assert!(step(&mut planner, &mut x, &[]).contains(&CandidateLabel::Straight));
     }
 
     #[test]

@@ -447,6 +447,34 @@ fn youbot_class_0_first_plan_converges_with_step_length_damping() {
     assert!(c.cost.total < 794.7, "{}", c.cost.total);
 }
 
+/// The second-order correction (`docs/solver.md`, "Second-order correction"): on the youBot's
+/// first plan, class 0, the full Newton step raises the terminal residual (the heading turns
+/// the goal residual) and the merit rejects it; without the correction the solve took 80
+/// iterations and 265 cost evaluations, mostly steps cut to 1/4 at a constant shift (measured
+/// at `02bf544`). With it: 43 iterations, 134 evaluations, the same cost.
+#[test]
+fn youbot_class_0_first_plan_converges_faster_with_second_order_corrections() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios");
+    let mut sc = slap::scenario::load(&dir.join("youbot.toml")).expect("youbot");
+    sc.planner.time_budget_ms = None;
+    let input = slap::controller::FirstPlanInput::new(&sc, sc.seed).expect("prior");
+    let plan = slap::planner::Planner::new(sc.planner.clone())
+        .plan(&input.request(&sc))
+        .expect("plan");
+    let c = &plan.candidates[0];
+    assert_eq!(c.label.to_string(), "class_0");
+    assert_eq!(c.solve.status, PlanStatus::Converged);
+    let (iterations, evaluations) = (c.solve.inner_iterations, c.solve.evaluations);
+    assert!(iterations <= 50, "{iterations} iterations");
+    assert!(evaluations <= 160, "{evaluations} evaluations");
+    // The optimum of `02bf544` (794.651538) to 1e-8 relative.
+    assert!(
+        (c.cost.total - 794.651_537_7).abs() <= 1e-8 * 794.65,
+        "{}",
+        c.cost.total
+    );
+}
+
 /// The guarded stall (`docs/solver.md`, "Stall"): on BARN world 0 as `slap import` writes it,
 /// the first plan's class 2 is held by the homotopy guard at an ellipse's edge and crawled
 /// along it for 19 iterations and 197 cost evaluations, each step gaining a fraction of the

@@ -18,6 +18,10 @@ use std::time::Instant;
 const ARMIJO: f64 = 1e-4;
 /// Smallest accepted step length.
 const MIN_STEP: f64 = 1e-12;
+/// `‖F1‖₁` (state units) at a rejected trial below which no second-order correction is tried:
+/// rounding, not curvature, of a terminal constraint already met (an affine model's full step
+/// meets it to this level), so the corrected step would be the step itself.
+const SOC_MIN_RESIDUAL: f64 = 1e-12;
 
 /// How the search along one Newton step ended.
 pub(super) enum Search {
@@ -29,6 +33,8 @@ pub(super) enum Search {
         /// The homotopy guard refused a longer trial of this step (its trajectory entered
         /// an ellipse): the iterate is held at an ellipse's edge.
         blocked: bool,
+        /// The accepted trial is the second-order correction of the first.
+        corrected: bool,
         alpha_z: f64,
         merit0: f64,
         merit: f64,
@@ -77,29 +83,7 @@ pub(super) fn direction(
 ) -> Option<Direction> {
     let (nu, k, mc) = (nw.nu, nw.horizon, nw.mc);
     let set = nw.set;
-    let step = &nw.riccati.step;
-    // Dual step δz = μ/s − z + (z/s) ∇cᵀδu (from δs = −∇cᵀδu).
-    for t in 0..k {
-        let ut = &u[t * nu..(t + 1) * nu];
-        let d = &step[t * nu..(t + 1) * nu];
-        for j in 0..mc {
-            let (z, s) = (nw.z[t * mc + j], nw.slack[t * mc + j]);
-            nw.dz[t * mc + j] = mu / s - z + z / s * set.grad_dot(ut, j, d);
-        }
-    }
-    // Fraction to the boundary for s (exact for the quadratic ball slack) and z.
-    let mut alpha_max = 1.0_f64;
-    for t in 0..k {
-        let ut = &u[t * nu..(t + 1) * nu];
-        let d = &step[t * nu..(t + 1) * nu];
-        alpha_max = alpha_max.min(set.max_step(ut, d, &nw.slack[t * mc..(t + 1) * mc], tau));
-    }
-    let mut alpha_z = 1.0_f64;
-    for (z, dz) in nw.z.iter().zip(&nw.dz) {
-        if *dz < 0.0 {
-            alpha_z = alpha_z.min(-tau * z / dz);
-        }
-    }
+    let (alpha_max, alpha_z) = dual_step(u, nw, mu, tau);
     // Merit and its directional derivative.
     *rho = rho.max(
         2.0 * nw
@@ -140,6 +124,97 @@ pub(super) fn direction(
     };
     let slope = dir.slope(*rho);
     (!slope.is_nan() && slope <= 0.0).then_some(dir)
+}
+
+/// The dual step `δz = μ/s − z + (z/s) ∇cᵀδu` (from `δs = −∇cᵀδu`) of the step
+/// `nw.riccati.step` into `nw.dz`, and the fraction-to-the-boundary lengths of the slacks
+/// (exact for the quadratic ball slack) and of `z`.
+fn dual_step(u: &[f64], nw: &mut NewtonWorkspace, mu: f64, tau: f64) -> (f64, f64) {
+    let (nu, k, mc) = (nw.nu, nw.horizon, nw.mc);
+    let set = nw.set;
+    let step = &nw.riccati.step;
+    for t in 0..k {
+        let ut = &u[t * nu..(t + 1) * nu];
+        let d = &step[t * nu..(t + 1) * nu];
+        for j in 0..mc {
+            let (z, s) = (nw.z[t * mc + j], nw.slack[t * mc + j]);
+            nw.dz[t * mc + j] = mu / s - z + z / s * set.grad_dot(ut, j, d);
+        }
+    }
+    let mut alpha_max = 1.0_f64;
+    for t in 0..k {
+        let ut = &u[t * nu..(t + 1) * nu];
+        let d = &step[t * nu..(t + 1) * nu];
+        alpha_max = alpha_max.min(set.max_step(ut, d, &nw.slack[t * mc..(t + 1) * mc], tau));
+    }
+    let mut alpha_z = 1.0_f64;
+    for (z, dz) in nw.z.iter().zip(&nw.dz) {
+        if *dz < 0.0 {
+            alpha_z = alpha_z.min(-tau * z / dz);
+        }
+    }
+    (alpha_max, alpha_z)
+}
+
+/// A second-order correction of a rejected first trial `u + α d` (IPOPT's, Wächter & Biegler
+/// 2006 §2.4; Nocedal & Wright §15.6): the same LQ step with the terminal residual replaced
+/// by `c_soc = α F1(u) + F1(u + α d)`, which only re-solves the `n_goal × n_goal` system of the
+/// Riccati step ([`super::riccati::Riccati::combine`]: the gains do not change). A full step
+/// along a curved terminal constraint (the mecanum base's heading turns the goal residual)
+/// raises the residual to second order and the merit rejects it (the Maratos effect); the
+/// corrected step bends back onto the constraint. Tried once, only when the trial did not
+/// lower `‖F1‖₁`; accepted on the Armijo condition of the original step. Otherwise the
+/// original step, multipliers and dual step are put back and `None` returned.
+#[allow(clippy::too_many_arguments)]
+fn second_order_correction(
+    p: &Problem,
+    u: &[f64],
+    ws: &mut Workspace,
+    nw: &mut NewtonWorkspace,
+    mu: f64,
+    tau: f64,
+    rho: f64,
+    guard: bool,
+    alpha: f64,
+    dir: &Direction,
+    evaluations: &mut usize,
+    blocked: &mut bool,
+) -> Option<Search> {
+    let l1_trial: f64 = nw.resid_trial.iter().map(|v| v.abs()).sum();
+    if nw.resid.is_empty() || l1_trial <= SOC_MIN_RESIDUAL || l1_trial < dir.l1 {
+        return None;
+    }
+    nw.step_kept.copy_from_slice(&nw.riccati.step);
+    nw.nu_kept.copy_from_slice(&nw.riccati.nu_new);
+    nw.dz_kept.copy_from_slice(&nw.dz);
+    for ((c, r), rt) in nw.c_soc.iter_mut().zip(&nw.resid).zip(&nw.resid_trial) {
+        *c = alpha * r + rt;
+    }
+    if nw.riccati.combine(&nw.c_soc) {
+        let (alpha_soc, alpha_z) = dual_step(u, nw, mu, tau);
+        for ((x, u), d) in nw.trial.iter_mut().zip(u).zip(&nw.riccati.step) {
+            *x = u + alpha_soc * d;
+        }
+        *evaluations += 1;
+        let threshold =
+            dir.merit0 + ARMIJO * alpha * dir.slope(rho) + 10.0 * f64::EPSILON * dir.merit0.abs();
+        if let Some(m) = merit_at_trial(p, ws, nw, mu, rho, guard, true, blocked) {
+            if m <= threshold {
+                return Some(Search::Accepted {
+                    alpha: alpha_soc,
+                    blocked: *blocked,
+                    corrected: true,
+                    alpha_z,
+                    merit0: dir.merit0,
+                    merit: m,
+                });
+            }
+        }
+    }
+    nw.riccati.step.copy_from_slice(&nw.step_kept);
+    nw.riccati.nu_new.copy_from_slice(&nw.nu_kept);
+    nw.dz.copy_from_slice(&nw.dz_kept);
+    None
 }
 
 /// Searches along the Newton step `nw.riccati.step` from `u` for the barrier parameter `mu`:
@@ -188,10 +263,29 @@ pub(super) fn search(
                 return Search::Accepted {
                     alpha,
                     blocked,
+                    corrected: false,
                     alpha_z: dir.alpha_z,
                     merit0,
                     merit: m,
                 };
+            }
+            if derivatives {
+                if let Some(found) = second_order_correction(
+                    p,
+                    u,
+                    ws,
+                    nw,
+                    mu,
+                    tau,
+                    *rho,
+                    guard,
+                    alpha,
+                    &dir,
+                    evaluations,
+                    &mut blocked,
+                ) {
+                    return found;
+                }
             }
         }
         alpha *= 0.5;

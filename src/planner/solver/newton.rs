@@ -134,6 +134,12 @@ pub(crate) struct NewtonWorkspace {
     pub(super) resid_trial: Vec<f64>,
     pub(super) riccati: Riccati,
     pub(super) adjoint: Adjoint,
+    /// The Newton step, its multipliers and dual step, kept while a second-order correction
+    /// is tried (`line_search::second_order_correction`), and the correction's residual.
+    pub(super) step_kept: Vec<f64>,
+    pub(super) nu_kept: Vec<f64>,
+    pub(super) dz_kept: Vec<f64>,
+    pub(super) c_soc: Vec<f64>,
     /// The dynamics' curvature at the iterate (models that are not affine).
     curvature: Option<Curvature>,
 }
@@ -164,6 +170,10 @@ impl NewtonWorkspace {
             resid_trial: vec![0.0; n1],
             riccati: Riccati::new(nx, nu, k, n1),
             adjoint: Adjoint::new(nx, nu, k),
+            step_kept: vec![0.0; k * nu],
+            nu_kept: vec![0.0; n1],
+            dz_kept: vec![0.0; k * mc],
+            c_soc: vec![0.0; n1],
             curvature: (!p.model.is_affine()).then(|| Curvature::new(nx, nu, k)),
         }
     }
@@ -484,6 +494,7 @@ fn step(
             Search::Accepted {
                 alpha,
                 blocked,
+                corrected,
                 alpha_z,
                 merit0,
                 merit,
@@ -506,11 +517,12 @@ fn step(
                 if alpha <= LM_SHORT_STEP {
                     st.lm = (LM_GROWTH * reg.max(st.lm)).max(REG_FIRST);
                 } else if alpha >= LM_LONG_STEP {
-                    st.lm = if st.lm < LM_OFF {
-                        0.0
+                    let shrink = if corrected {
+                        LM_GROWTH.sqrt()
                     } else {
-                        st.lm / LM_GROWTH
+                        LM_GROWTH
                     };
+                    st.lm = if st.lm < LM_OFF { 0.0 } else { st.lm / shrink };
                 }
                 return Stepped::Accepted;
             }

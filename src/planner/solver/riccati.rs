@@ -411,7 +411,7 @@ impl Riccati {
 
     /// Terminal multipliers from `Σ_r ν_r δx^r_K[goal] = −(F1 + δx⁰_K[goal])`, then
     /// `δu = δu⁰ + Σ_r ν_r δu^r`.
-    fn combine(&mut self, resid: &[f64]) -> bool {
+    pub(crate) fn combine(&mut self, resid: &[f64]) -> bool {
         let (nx, nu, k, n1) = (self.nx, self.nu, self.horizon, self.n1);
         let r = 1 + n1;
         let mut m = [0.0; 64];
