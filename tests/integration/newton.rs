@@ -418,18 +418,24 @@ fn exact_newton_on_the_mecanum_base_matches_gauss_newton_in_fewer_iterations() {
     );
 }
 
-/// The step-length-driven damping (`docs/solver.md`): the youBot's first plan, class 0, took
-/// Newton steps the line search cut to 1/16…1/128 and stopped at the 100-iteration limit;
-/// with the damping it converges (80 iterations measured), to a cost no higher.
-#[test]
-fn youbot_class_0_first_plan_converges_with_step_length_damping() {
+/// The youBot scenario's first plan, without a time budget (deterministic).
+fn youbot_first_plan() -> slap::planner::Plan {
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios");
     let mut sc = slap::scenario::load(&dir.join("youbot.toml")).expect("youbot");
     sc.planner.time_budget_ms = None;
     let input = slap::controller::FirstPlanInput::new(&sc, sc.seed).expect("prior");
-    let plan = slap::planner::Planner::new(sc.planner.clone())
+    slap::planner::Planner::new(sc.planner.clone())
         .plan(&input.request(&sc))
-        .expect("plan");
+        .expect("plan")
+}
+
+/// The step-length-driven damping (`docs/solver.md`): the youBot's first plan, class 0, took
+/// Newton steps the line search cut to 1/16…1/128 and stopped at the 100-iteration limit;
+/// with the damping it converges (80 iterations measured; 43 since the second-order
+/// correction, tested below), to a cost no higher.
+#[test]
+fn youbot_class_0_first_plan_converges_with_step_length_damping() {
+    let plan = youbot_first_plan();
     let c = &plan.candidates[0];
     assert_eq!(c.label.to_string(), "class_0");
     assert_eq!(
@@ -454,13 +460,7 @@ fn youbot_class_0_first_plan_converges_with_step_length_damping() {
 /// at `02bf544`). With it: 43 iterations, 134 evaluations, the same cost.
 #[test]
 fn youbot_class_0_first_plan_converges_faster_with_second_order_corrections() {
-    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios");
-    let mut sc = slap::scenario::load(&dir.join("youbot.toml")).expect("youbot");
-    sc.planner.time_budget_ms = None;
-    let input = slap::controller::FirstPlanInput::new(&sc, sc.seed).expect("prior");
-    let plan = slap::planner::Planner::new(sc.planner.clone())
-        .plan(&input.request(&sc))
-        .expect("plan");
+    let plan = youbot_first_plan();
     let c = &plan.candidates[0];
     assert_eq!(c.label.to_string(), "class_0");
     assert_eq!(c.solve.status, PlanStatus::Converged);
