@@ -431,7 +431,7 @@ fn youbot_first_plan() -> slap::planner::Plan {
 
 /// The step-length-driven damping (`docs/solver.md`): the youBot's first plan, class 0, took
 /// Newton steps the line search cut to 1/16…1/128 and stopped at the 100-iteration limit;
-/// with the damping it converges (80 iterations measured; 43 since the second-order
+/// with the damping it converges (80 iterations measured; 32 since the second-order
 /// correction, tested below), to a cost no higher.
 #[test]
 fn youbot_class_0_first_plan_converges_with_step_length_damping() {
@@ -457,7 +457,8 @@ fn youbot_class_0_first_plan_converges_with_step_length_damping() {
 /// first plan, class 0, the full Newton step raises the terminal residual (the heading turns
 /// the goal residual) and the merit rejects it; without the correction the solve took 80
 /// iterations and 265 cost evaluations, mostly steps cut to 1/4 at a constant shift (measured
-/// at `02bf544`). With it: 43 iterations, 134 evaluations, the same cost.
+/// at `02bf544`). With one correction per line search: 43 iterations, 134 evaluations; with up
+/// to four (IPOPT's `max_soc`): 32 and 93, the same cost.
 #[test]
 fn youbot_class_0_first_plan_converges_faster_with_second_order_corrections() {
     let plan = youbot_first_plan();
@@ -465,8 +466,8 @@ fn youbot_class_0_first_plan_converges_faster_with_second_order_corrections() {
     assert_eq!(c.label.to_string(), "class_0");
     assert_eq!(c.solve.status, PlanStatus::Converged);
     let (iterations, evaluations) = (c.solve.inner_iterations, c.solve.evaluations);
-    assert!(iterations <= 50, "{iterations} iterations");
-    assert!(evaluations <= 160, "{evaluations} evaluations");
+    assert!(iterations <= 40, "{iterations} iterations");
+    assert!(evaluations <= 120, "{evaluations} evaluations");
     // The optimum of `02bf544` (794.651538) to 1e-8 relative.
     assert!(
         (c.cost.total - 794.651_537_7).abs() <= 1e-8 * 794.65,

@@ -22,6 +22,10 @@ const MIN_STEP: f64 = 1e-12;
 /// rounding, not curvature, of a terminal constraint already met (an affine model's full step
 /// meets it to this level), so the corrected step would be the step itself.
 const SOC_MIN_RESIDUAL: f64 = 1e-12;
+/// IPOPT's `max_soc` and `κ_soc`: at most this many corrections in a row, each only while the
+/// terminal residual falls by this factor.
+const MAX_SOC: usize = 4;
+const KAPPA_SOC: f64 = 0.99;
 
 /// How the search along one Newton step ended.
 pub(super) enum Search {
@@ -162,9 +166,11 @@ fn dual_step(u: &[f64], nw: &mut NewtonWorkspace, mu: f64, tau: f64) -> (f64, f6
 /// Riccati step ([`super::riccati::Riccati::combine`]: the gains do not change). A full step
 /// along a curved terminal constraint (the mecanum base's heading turns the goal residual)
 /// raises the residual to second order and the merit rejects it (the Maratos effect); the
-/// corrected step bends back onto the constraint. Tried once, only when the trial did not
-/// lower `‖F1‖₁`; accepted on the Armijo condition of the original step. Otherwise the
-/// original step, multipliers and dual step are put back and `None` returned.
+/// corrected step bends back onto the constraint. Tried only when the trial did not lower
+/// `‖F1‖₁`, then repeated (`c_soc ← α_soc c_soc + F1(u + α_soc d_soc)`) up to [`MAX_SOC`] times
+/// while the residual falls by [`KAPPA_SOC`]; a corrected trial is accepted on the Armijo
+/// condition of the original step. Otherwise the original step, multipliers and dual step are
+/// put back and `None` returned.
 #[allow(clippy::too_many_arguments)]
 fn second_order_correction(
     p: &Problem,
@@ -190,25 +196,43 @@ fn second_order_correction(
     for ((c, r), rt) in nw.c_soc.iter_mut().zip(&nw.resid).zip(&nw.resid_trial) {
         *c = alpha * r + rt;
     }
-    if nw.riccati.combine(&nw.c_soc) {
+    let threshold =
+        dir.merit0 + ARMIJO * alpha * dir.slope(rho) + 10.0 * f64::EPSILON * dir.merit0.abs();
+    let mut theta = l1_trial;
+    for p_soc in 0..MAX_SOC {
+        if !nw.riccati.combine(&nw.c_soc) {
+            break;
+        }
         let (alpha_soc, alpha_z) = dual_step(u, nw, mu, tau);
         for ((x, u), d) in nw.trial.iter_mut().zip(u).zip(&nw.riccati.step) {
             *x = u + alpha_soc * d;
         }
         *evaluations += 1;
-        let threshold =
-            dir.merit0 + ARMIJO * alpha * dir.slope(rho) + 10.0 * f64::EPSILON * dir.merit0.abs();
-        if let Some(m) = merit_at_trial(p, ws, nw, mu, rho, guard, true, blocked) {
-            if m <= threshold {
-                return Some(Search::Accepted {
-                    alpha: alpha_soc,
-                    blocked: *blocked,
-                    corrected: true,
-                    alpha_z,
-                    merit0: dir.merit0,
-                    merit: m,
-                });
+        let derivatives = p_soc == 0;
+        let Some(m) = merit_at_trial(p, ws, nw, mu, rho, guard, derivatives, blocked) else {
+            break;
+        };
+        if m <= threshold {
+            if !derivatives {
+                nw.j_trial = stage_derivatives(p, &nw.trial, ws, &mut nw.sd_trial).total;
+                *evaluations += 1;
             }
+            return Some(Search::Accepted {
+                alpha: alpha_soc,
+                blocked: *blocked,
+                corrected: true,
+                alpha_z,
+                merit0: dir.merit0,
+                merit: m,
+            });
+        }
+        let theta_new: f64 = nw.resid_trial.iter().map(|v| v.abs()).sum();
+        if theta_new > KAPPA_SOC * theta {
+            break;
+        }
+        theta = theta_new;
+        for (c, rt) in nw.c_soc.iter_mut().zip(&nw.resid_trial) {
+            *c = alpha_soc * *c + rt;
         }
     }
     nw.riccati.step.copy_from_slice(&nw.step_kept);
