@@ -554,17 +554,21 @@ impl Planner {
         Ok(())
     }
 
-    /// Why the explored path of `guess` need not be optimised, if it need not: the warm start
-    /// (optimised first) converged to an acceptable plan, and the path is in the class of
-    /// that plan (winding angles about the obstacle centres, as [`select`] compares them).
-    /// Optimised from the path it would most likely reach the same local optimum, at the
-    /// price of a solve from a cold start; the exploration is for the other classes.
+    /// Why the explored path of `guess` need not be optimised, if it need not: the path is a
+    /// homotopy class from the explorer (it has a signature), the warm start (optimised
+    /// first) converged to an acceptable plan, and the path is in the class of that plan
+    /// (winding angles about the obstacle centres, as [`select`] compares them). Optimised
+    /// from the path it would most likely reach the same local optimum, at the price of a
+    /// solve from a cold start; the exploration is for the other classes. A path without a
+    /// signature (the mode-aware variant's waypoints through a landmark, a caller's own path)
+    /// is there for more than its class and is always optimised.
     fn redundant(
         &self,
         req: &PlanRequest,
         done: &Optimised,
         guess: &InitialGuess,
     ) -> Option<String> {
+        guess.signature.as_ref()?;
         let path = guess.path.as_ref()?;
         let warm = done
             .candidates
@@ -997,16 +1001,15 @@ mod tests {
         // A disc of radius 0.3 m on the straight line from (0, 0) to (2, 2).
         let disc = Ellipse::new(Vector2::new(1.0, 1.0), Matrix2::identity() / 0.09);
         let obstacles = [vec![vec![BarrierEllipse::new(disc, 10)]]];
+        let centre = [[1.0, 1.0]];
+        let explored = |points: Vec<[f64; 2]>| InitialPath {
+            signature: Some(crate::planner::homotopy::winding_angles(&points, &centre)),
+            points,
+        };
         let paths_from = |x: [f64; 2]| {
             [
-                InitialPath {
-                    points: vec![x, [0.4, 1.6], [2.0, 2.0]],
-                    signature: None,
-                },
-                InitialPath {
-                    points: vec![x, [1.6, 0.4], [2.0, 2.0]],
-                    signature: None,
-                },
+                explored(vec![x, [0.4, 1.6], [2.0, 2.0]]),
+                explored(vec![x, [1.6, 0.4], [2.0, 2.0]]),
             ]
         };
         let req = |x: &'static [f64], k, paths: &'static [InitialPath]| PlanRequest {
@@ -1056,6 +1059,19 @@ mod tests {
         assert_ne!(p3.candidates[0].solve.status, PlanStatus::Converged);
         assert_eq!(p3.candidates.len(), 3, "{:?}", p3.failures);
         assert!(p3.failures.is_empty(), "{:?}", p3.failures);
+        // Paths without a signature (not explored classes, e.g. waypoints) are all optimised.
+        let mut planner = Planner::new(PlannerSettings::new(2));
+        let unsigned = |x: &[f64]| -> &'static [InitialPath] {
+            Box::leak(Box::new(paths_from([x[0], x[1]]).map(|p| InitialPath {
+                signature: None,
+                ..p
+            })))
+        };
+        planner
+            .plan(&req(&[0.0, 0.0], 40, unsigned(&[0.0, 0.0])))
+            .unwrap();
+        let p4 = planner.plan(&req(x1, 39, unsigned(x1))).unwrap();
+        assert_eq!(p4.candidates.len(), 3, "{:?}", p4.failures);
     }
 
     /// A plan with explored paths is the second opinion the straight line would give: the
