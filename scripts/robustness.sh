@@ -7,6 +7,7 @@
 #   scripts/robustness.sh [--bin SLAP] [--label NAME]          # one binary (default: build here)
 #                         [--bin-b SLAP] [--label-b NAME]      # and a second one, same suite
 #                         [--append TOML] [--append-b TOML]    # settings added to every file
+#                         [--budget-fraction F] [--budget-fraction-b F]  # plan budget F·dt
 #                         [--results DIR] [--out FILE] [--jobs J] [--cpu-limit S]
 #                         [--count N] [--seeds "1 2 3"] [--run-seeds "1 2"] [--families "..."]
 #   scripts/robustness.sh --report DIR_A [DIR_B] [--label NAME] [--label-b NAME] [--out FILE]
@@ -24,10 +25,13 @@
 # `[planner.margin]` with `sigmas = 2`) to a copy of every suite file for that label's runs,
 # so two settings can be compared on the same suite with one binary (`--bin-b` defaults to
 # `--bin` when `--append-b` is given); the fragment is recorded in the label's meta.json.
+# `--budget-fraction F` (`--budget-fraction-b F`) sets `planner.time_budget_ms = F·dt` (in
+# ms, each file's own `dt`) in a copy of every file, the real-time set-up of
+# docs/realtime.md (0.25 there); such runs depend on the machine's speed.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bin="" bin_b="" label="before" label_b="after" results=out/robustness out=docs/robustness.md
-append="" append_b="" jobs=2 cpu_s=60 count=8 seeds="1 2 3" run_seeds="1" report_only="" report_b=""
+append="" append_b="" budget="" budget_b="" jobs=2 cpu_s=60 count=8 seeds="1 2 3" run_seeds="1" report_only="" report_b=""
 families="convex convex-far-landmarks static walls clutter dynamic two-mode lu-shapes near-obstacles"
 while [ $# -gt 0 ]; do
     case "$1" in
@@ -37,6 +41,8 @@ while [ $# -gt 0 ]; do
         --label-b) label_b=$2; shift 2 ;;
         --append) append=$2; shift 2 ;;
         --append-b) append_b=$2; shift 2 ;;
+        --budget-fraction) budget=$2; shift 2 ;;
+        --budget-fraction-b) budget_b=$2; shift 2 ;;
         --results) results=$2; shift 2 ;;
         --out) out=$2; shift 2 ;;
         --jobs) jobs=$2; shift 2 ;;
@@ -64,7 +70,7 @@ if [ -z "$bin" ]; then
     cargo build --release --quiet
     bin=target/release/slap
 fi
-if [ -n "$append_b" ] && [ -z "$bin_b" ]; then bin_b=$bin; fi
+if { [ -n "$append_b" ] || [ -n "$budget_b" ]; } && [ -z "$bin_b" ]; then bin_b=$bin; fi
 for f in $append $append_b; do
     [ -f "$f" ] || { echo "no TOML fragment $f" >&2; exit 2; }
 done
@@ -120,20 +126,37 @@ run_one() {
 export -f run_one
 
 run_suite() {
-    local bin=$1 dir=$2 fragment=${3:-} start end t0 files=$suite
+    local bin=$1 dir=$2 fragment=${3:-} budget=${4:-} start end t0 files=$suite
     if [ -f "$dir/records.jsonl" ]; then
         echo "== $dir/records.jsonl exists: reused (delete $dir to rerun)" >&2
         return
     fi
     mkdir -p "$dir/records.d" "$dir/runs"
-    if [ -n "$fragment" ]; then
-        # A copy of the suite (files and manifests) with the fragment appended to every file.
+    if [ -n "$fragment" ] || [ -n "$budget" ]; then
+        # A copy of the suite (files and manifests) with the fragment appended to every file
+        # and the plan budget set in its `[planner]` table.
         files=$dir/suite
         rm -rf "$files"
         cp -r "$suite" "$files"
         find "$files" -name '*.toml' | while read -r toml; do
-            printf '\n' >>"$toml"
-            cat "$fragment" >>"$toml"
+            if [ -n "$fragment" ]; then
+                printf '\n' >>"$toml"
+                cat "$fragment" >>"$toml"
+            fi
+            if [ -n "$budget" ]; then
+                python3 - "$toml" "$budget" <<'PY'
+import re, sys, tomllib
+path, fraction = sys.argv[1], float(sys.argv[2])
+text = open(path).read()
+dt = tomllib.loads(text)["dt"]
+line = f"time_budget_ms = {fraction * dt * 1e3!r}"
+text, n = re.subn(r"(?m)^\[planner\]$", "[planner]\n" + line, text, count=1)
+if n == 0:
+    text += "\n[planner]\n" + line + "\n"
+tomllib.loads(text)
+open(path, "w").write(text)
+PY
+            fi
         done
     fi
     start=$(date -u +%Y-%m-%dT%H:%M:%SZ)
@@ -156,6 +179,7 @@ import json, sys
 json.dump({
     "binary": "$bin", "git": "$(revision "$bin")", "sha256": "$(sha256sum "$bin" | cut -d' ' -f1)",
     "suite": "$suite", "appended": open("$fragment").read() if "$fragment" else None,
+    "budget_fraction": float("$budget") if "$budget" else None,
     "families": "$families".split(), "seeds": "$seeds".split(),
     "count": $count, "run_seeds": "$run_seeds", "jobs": $jobs, "cpu_limit_s": $cpu_s,
     "start": "$start", "end": "$end", "wall_s": $(($(date +%s) - t0)),
@@ -167,9 +191,9 @@ PY
 }
 
 generate
-run_suite "$bin" "$results/$label" "$append"
+run_suite "$bin" "$results/$label" "$append" "$budget"
 if [ -n "$bin_b" ]; then
-    run_suite "$bin_b" "$results/$label_b" "$append_b"
+    run_suite "$bin_b" "$results/$label_b" "$append_b" "$budget_b"
 fi
 python3 "$helper" report --a "$results/$label" ${bin_b:+--b "$results/$label_b"} \
     --label-a "$label" --label-b "$label_b" --out "$out"

@@ -225,6 +225,7 @@
 //! - [`controller`] — [`arrival_overdue`](controller::arrival_overdue),
 //!   [`check_finite`](controller::check_finite), [`Controller`](controller::Controller),
 //!   [`PolicyKind`](controller::PolicyKind), [`Variant`](controller::Variant),
+//!   [`EXPLORE_BUDGET_SHARE`](controller::EXPLORE_BUDGET_SHARE),
 //!   [`GOAL_PROGRESS`](controller::GOAL_PROGRESS),
 //!   [`MAX_CONSECUTIVE_PLANNER_FAILURES`](controller::MAX_CONSECUTIVE_PLANNER_FAILURES),
 //!   [`MIN_OVERDUE_HORIZON`](controller::MIN_OVERDUE_HORIZON),

@@ -23,6 +23,10 @@ use std::sync::Arc;
 /// Disambiguation waypoints offered as candidates per plan ([`PolicyKind::ModeAware`]).
 const WAYPOINT_CANDIDATES: usize = 2;
 
+/// With a plan budget, a scheduled homotopy exploration next to a warm start is postponed
+/// while the last one took more than this share of the budget (`docs/realtime.md`).
+pub const EXPLORE_BUDGET_SHARE: f64 = 0.5;
+
 /// Consecutive steps whose plan failed numerically before the controller gives up.
 pub const MAX_CONSECUTIVE_PLANNER_FAILURES: usize = 5;
 
@@ -123,6 +127,9 @@ pub struct Controller {
     steps: usize,
     last_failed: bool,
     appeared: bool,
+    /// Wall time of the last homotopy exploration (ms), to keep scheduled explorations that
+    /// do not fit out of a plan budget.
+    explore_ms: f64,
     numerical_failures: usize,
     /// Consecutive decisions held still with no collision-free plan, and — once that reaches
     /// `planner.max_held_steps` in a world that cannot change — why.
@@ -189,6 +196,7 @@ impl Controller {
             steps: 0,
             last_failed: false,
             appeared: false,
+            explore_ms: 0.0,
             numerical_failures: 0,
             held_no_plan: 0,
             stuck: None,
@@ -583,8 +591,14 @@ impl Controller {
     /// every `homotopy_every` steps, after a failed plan and when an obstacle appears; in
     /// between the warm start alone is optimised. Not used once obstacles move. Also says
     /// whether the classes were explored.
+    ///
+    /// With a plan budget, a scheduled exploration (not one after a failed plan or an
+    /// appeared obstacle) next to a warm start is postponed while the last exploration took
+    /// more than [`EXPLORE_BUDGET_SHARE`] of the budget: the explorer is not anytime, so it
+    /// would spend the deadline before any solve (the warm start is then optimised alone,
+    /// and the step's events say so).
     fn homotopy_paths(
-        &self,
+        &mut self,
         t: usize,
         now: f64,
         x_hat: &[f64],
@@ -592,12 +606,23 @@ impl Controller {
         force: bool,
         events: &mut Vec<String>,
     ) -> (Vec<InitialPath>, bool) {
-        let sc = &self.scenario;
+        let sc = Arc::clone(&self.scenario);
         let dynamic = sc.world.is_dynamic();
         let explore = self.explores(t) || (force && self.can_explore());
         if !explore {
             return (Vec::new(), false);
         }
+        let scheduled = !force && !self.last_failed && !self.appeared;
+        if let Some(budget) = sc.planner.time_budget_ms.filter(|_| scheduled) {
+            if self.planner.has_warm_start() && self.explore_ms > EXPLORE_BUDGET_SHARE * budget {
+                events.push(format!(
+                    "homotopy exploration postponed: the last one took {:.1} ms of the {:.1} ms plan budget",
+                    self.explore_ms, budget
+                ));
+                return (Vec::new(), false);
+            }
+        }
+        let began = std::time::Instant::now();
         let present;
         let ellipses: &[Ellipse] = if dynamic {
             present = self.present_homotopy_ellipses(now, level);
@@ -611,6 +636,7 @@ impl Controller {
             ellipses,
             sc.planner.homotopy_classes,
         );
+        self.explore_ms = began.elapsed().as_secs_f64() * 1e3;
         events.extend(why);
         (paths, true)
     }

@@ -217,6 +217,11 @@ impl Planner {
         }
     }
 
+    /// Whether the next plan starts from a warm start (the previous plan).
+    pub fn has_warm_start(&self) -> bool {
+        self.warm.is_some()
+    }
+
     /// Forgets the warm start (e.g. after the robot was kidnapped).
     pub fn reset(&mut self) {
         self.warm = None;

@@ -172,3 +172,39 @@ fn the_run_summary_counts_budgets_cuts_and_overruns() {
     assert_eq!(b.overruns, late.iter().filter(|&&o| o > 0.0).count());
     assert_eq!(b.max_overrun_ms, late.iter().copied().fold(0.0, f64::max));
 }
+
+/// With a plan budget the explorer, which is not anytime, must not spend the deadline before
+/// any solve: a scheduled exploration next to a warm start is postponed while the last one
+/// took more than `EXPLORE_BUDGET_SHARE` of the budget, and the step's events say so. With a
+/// budget no exploration fits in (1 µs), every exploration after the first plan's is
+/// postponed; without a budget none is.
+#[test]
+fn explorations_that_do_not_fit_the_budget_are_postponed() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios");
+    let mut sc = scenario::load(&dir.join("comparison.toml")).unwrap();
+    sc.max_steps = 25;
+    let every = sc.planner.homotopy_every;
+    let postponed = |run: &slap::sim::RunRecord| -> Vec<usize> {
+        run.steps
+            .iter()
+            .filter(|s| {
+                s.events
+                    .iter()
+                    .any(|e| e.starts_with("homotopy exploration postponed"))
+            })
+            .map(|s| s.step)
+            .collect()
+    };
+    sc.planner.time_budget_ms = None;
+    let run = slap::sim::run(&sc, 1).unwrap();
+    assert!(postponed(&run).is_empty());
+    sc.planner.time_budget_ms = Some(1e-3);
+    let run = slap::sim::run(&sc, 1).unwrap();
+    let steps = postponed(&run);
+    assert!(!steps.is_empty(), "no exploration postponed");
+    assert!(steps.iter().all(|t| t % every == 0), "{steps:?}");
+    for t in steps {
+        let plan = run.steps[t].plan.as_ref().expect("a plan");
+        assert_eq!(plan.candidates, 1, "step {t}: only the warm start");
+    }
+}
