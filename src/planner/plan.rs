@@ -103,6 +103,32 @@ fn trajectory_class(trajectory: &[Vec<f64>], centres: &[[f64; 2]]) -> Vec<f64> {
     super::homotopy::winding_angles(&pts, centres)
 }
 
+/// Why the explored path of `guess` need not be optimised, if it need not: the path is a
+/// homotopy class from the explorer (it has a signature), the warm start (optimised first)
+/// converged to an acceptable plan of class `warm_class`, and the path is in that class
+/// (winding angles about `centres`, as [`select`] compares them). Optimised from the path it
+/// would most likely reach the same local optimum, at the price of a solve from a cold start;
+/// the exploration is for the other classes. A path without a signature (the mode-aware
+/// variant's waypoints through a landmark, a caller's own path) is there for more than its
+/// class and is always optimised.
+fn redundant(
+    guess: &InitialGuess,
+    warm_class: Option<&[f64]>,
+    centres: &[[f64; 2]],
+) -> Option<String> {
+    guess.signature.as_ref()?;
+    let (path, warm) = (guess.path.as_ref()?, warm_class?);
+    let tol = super::homotopy::DEFAULT_SIGNATURE_TOLERANCE;
+    super::homotopy::same_class(&super::homotopy::winding_angles(path, centres), warm, tol).then(
+        || {
+            format!(
+                "candidate {}: not optimised, its path is in the class of the warm start's converged plan",
+                guess.label
+            )
+        },
+    )
+}
+
 /// A plan: the winning candidate and all candidates.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct Plan {
@@ -305,6 +331,10 @@ impl Planner {
             .zip(reserve)
             .map(|(d, r)| d.checked_sub(r).unwrap_or(d));
         let mut done = Optimised::default();
+        // Classes are compared about the current ellipses' centres; the warm start's class
+        // once its plan converged to an acceptable one (see [`redundant`]).
+        let centres = centres(req);
+        let mut warm_class: Option<Vec<f64>> = None;
         for guess in guesses {
             if conditional_straight && guess.label == CandidateLabel::Straight {
                 let s = &self.settings;
@@ -317,7 +347,7 @@ impl Planner {
                 }
                 self.since_straight = 0;
             }
-            if let Some(why) = self.redundant(req, &done, &guess) {
+            if let Some(why) = redundant(&guess, warm_class.as_deref(), &centres) {
                 done.failures.push(why);
                 continue;
             }
@@ -330,9 +360,23 @@ impl Planner {
                 ));
                 continue;
             }
+            let label = guess.label;
             self.optimise(req, index.as_ref(), guess, solve_deadline, &mut done)?;
+            if label == CandidateLabel::WarmStart && !req.paths.is_empty() {
+                let tol = self.settings.goal_tolerance;
+                warm_class = done
+                    .candidates
+                    .last()
+                    .filter(|c| {
+                        c.label == CandidateLabel::WarmStart
+                            && c.solve.status == PlanStatus::Converged
+                            && !c.enters_obstacle
+                            && c.solve.terminal_residual <= tol
+                    })
+                    .map(|c| trajectory_class(&c.trajectory, &centres));
+            }
         }
-        let (chosen, status) = match self.choose(req, &done.candidates) {
+        let (chosen, status) = match self.choose(&centres, &done.candidates) {
             Some((c, s)) if s.is_usable() || !done.out_of_time => (c, s),
             fallback => match tail
                 .filter(|_| done.out_of_time)
@@ -559,59 +603,21 @@ impl Planner {
         Ok(())
     }
 
-    /// Why the explored path of `guess` need not be optimised, if it need not: the path is a
-    /// homotopy class from the explorer (it has a signature), the warm start (optimised
-    /// first) converged to an acceptable plan, and the path is in the class of that plan
-    /// (winding angles about the obstacle centres, as [`select`] compares them). Optimised
-    /// from the path it would most likely reach the same local optimum, at the price of a
-    /// solve from a cold start; the exploration is for the other classes. A path without a
-    /// signature (the mode-aware variant's waypoints through a landmark, a caller's own path)
-    /// is there for more than its class and is always optimised.
-    fn redundant(
-        &self,
-        req: &PlanRequest,
-        done: &Optimised,
-        guess: &InitialGuess,
-    ) -> Option<String> {
-        guess.signature.as_ref()?;
-        let path = guess.path.as_ref()?;
-        let warm = done
-            .candidates
-            .first()
-            .filter(|c| c.label == CandidateLabel::WarmStart)?;
-        let acceptable = warm.solve.status == PlanStatus::Converged
-            && !warm.enters_obstacle
-            && warm.solve.terminal_residual <= self.settings.goal_tolerance;
-        if !acceptable {
-            return None;
-        }
-        let centres = centres(req);
-        let tol = super::homotopy::DEFAULT_SIGNATURE_TOLERANCE;
-        super::homotopy::same_class(
-            &super::homotopy::winding_angles(path, &centres),
-            &trajectory_class(&warm.trajectory, &centres),
-            tol,
-        )
-        .then(|| {
-            format!(
-                "candidate {}: not optimised, its path is in the class of the warm start's converged plan",
-                guess.label
-            )
-        })
-    }
-
     /// The winner and the plan's status: by the class of each optimised trajectory about the
     /// obstacle centres, [`select`]; when no candidate is acceptable, the cheapest anyway with
     /// a status that says it must not be used blindly. `None` without candidates.
-    fn choose(&self, req: &PlanRequest, candidates: &[Candidate]) -> Option<(usize, PlanStatus)> {
+    fn choose(
+        &self,
+        centres: &[[f64; 2]],
+        candidates: &[Candidate],
+    ) -> Option<(usize, PlanStatus)> {
         if candidates.is_empty() {
             return None;
         }
         let s = &self.settings;
-        let centres = centres(req);
         let classes: Vec<Vec<f64>> = candidates
             .iter()
-            .map(|c| trajectory_class(&c.trajectory, &centres))
+            .map(|c| trajectory_class(&c.trajectory, centres))
             .collect();
         Some(
             match select(candidates, &classes, s.hysteresis, s.goal_tolerance) {
@@ -654,6 +660,48 @@ mod tests {
         offset: 0.0,
         radius: 0.0,
     }];
+
+    /// The set-up several tests share: the point robot, the landmark sensor, `S_0 = 0.02 I`
+    /// and a point body, planning to (2, 2) at `dt = 0.1` s.
+    struct ToGoal {
+        model: Holonomic2d,
+        sens: RangeBearing,
+        s0: DMatrix<f64>,
+        balls: [BodyBall; 1],
+    }
+
+    impl ToGoal {
+        fn new() -> Self {
+            Self {
+                model: point_robot(),
+                sens: sensor(None),
+                s0: DMatrix::identity(2, 2) * 0.02,
+                balls: POINT_BODY,
+            }
+        }
+
+        /// A request from `x_hat` with horizon `k` among `obstacles`, from `paths`.
+        fn request<'a>(
+            &'a self,
+            x_hat: &'a [f64],
+            k: usize,
+            obstacles: &'a [Vec<Vec<BarrierEllipse>>],
+            paths: &'a [InitialPath],
+        ) -> PlanRequest<'a> {
+            PlanRequest {
+                model: &self.model,
+                sensor: &self.sens,
+                dt: 0.1,
+                horizon: k,
+                x_hat,
+                s0: &self.s0,
+                goal: &[2.0, 2.0],
+                balls: &self.balls,
+                obstacles,
+                paths,
+            }
+        }
+    }
 
     /// One range-bearing landmark at (1, 0.5), light-dark noise σ0 = 0.01, κ = 0.05.
     fn sensor(heading: Option<usize>) -> RangeBearing {
@@ -906,10 +954,7 @@ mod tests {
     /// plan says time ran out and by how much it overran.
     #[test]
     fn an_expired_budget_gives_a_checked_plan_and_skips_the_rest() {
-        let model = point_robot();
-        let sens = sensor(None);
-        let s0 = DMatrix::identity(2, 2) * 0.02;
-        let balls = POINT_BODY;
+        let fx = ToGoal::new();
         let paths = [
             InitialPath {
                 points: vec![[0.0, 0.0], [1.0, 1.8], [2.0, 2.0]],
@@ -920,18 +965,7 @@ mod tests {
                 signature: None,
             },
         ];
-        let req = PlanRequest {
-            model: &model,
-            sensor: &sens,
-            dt: 0.1,
-            horizon: 40,
-            x_hat: &[0.0, 0.0],
-            s0: &s0,
-            goal: &[2.0, 2.0],
-            balls: &balls,
-            obstacles: &[],
-            paths: &paths,
-        };
+        let req = fx.request(&[0.0, 0.0], 40, &[], &paths);
         let mut settings = PlannerSettings::new(2);
         settings.time_budget_ms = Some(1e-6);
         let plan = Planner::new(settings).plan(&req).unwrap();
@@ -954,22 +988,8 @@ mod tests {
     /// not run out.
     #[test]
     fn out_of_time_without_an_acceptable_candidate_returns_the_warm_start_tail() {
-        let model = point_robot();
-        let sens = sensor(None);
-        let s0 = DMatrix::identity(2, 2) * 0.02;
-        let balls = POINT_BODY;
-        let mk = |x: &'static [f64], k| PlanRequest {
-            model: &model,
-            sensor: &sens,
-            dt: 0.1,
-            horizon: k,
-            x_hat: x,
-            s0: &s0,
-            goal: &[2.0, 2.0],
-            balls: &balls,
-            obstacles: &[],
-            paths: &[],
-        };
+        let fx = ToGoal::new();
+        let mk = |x: &'static [f64], k| fx.request(x, k, &[], &[]);
         let mut planner = Planner::new(PlannerSettings::new(2));
         let first = planner.plan(&mk(&[0.0, 0.0], 40)).unwrap();
         let x1: &'static [f64] = Box::leak(first.best().trajectory[1].clone().into_boxed_slice());
@@ -999,10 +1019,7 @@ mod tests {
     fn an_explored_path_in_the_warm_starts_class_is_not_optimised_again() {
         use crate::geometry::Ellipse;
         use nalgebra::{Matrix2, Vector2};
-        let model = point_robot();
-        let sens = sensor(None);
-        let s0 = DMatrix::identity(2, 2) * 0.02;
-        let balls = POINT_BODY;
+        let fx = ToGoal::new();
         // A disc of radius 0.3 m on the straight line from (0, 0) to (2, 2).
         let disc = Ellipse::new(Vector2::new(1.0, 1.0), Matrix2::identity() / 0.09);
         let obstacles = [vec![vec![BarrierEllipse::new(disc, 10)]]];
@@ -1017,17 +1034,8 @@ mod tests {
                 explored(vec![x, [1.6, 0.4], [2.0, 2.0]]),
             ]
         };
-        let req = |x: &'static [f64], k, paths: &'static [InitialPath]| PlanRequest {
-            model: &model,
-            sensor: &sens,
-            dt: 0.1,
-            horizon: k,
-            x_hat: x,
-            s0: &s0,
-            goal: &[2.0, 2.0],
-            balls: &balls,
-            obstacles: &obstacles,
-            paths,
+        let req = |x: &'static [f64], k, paths: &'static [InitialPath]| {
+            fx.request(x, k, &obstacles, paths)
         };
         let leak_paths =
             |x: &[f64]| -> &'static [InitialPath] { Box::leak(Box::new(paths_from([x[0], x[1]]))) };
@@ -1084,22 +1092,8 @@ mod tests {
     /// again after it, so it is not optimised on the plan after an exploration.
     #[test]
     fn an_exploration_restarts_the_straight_lines_schedule() {
-        let model = point_robot();
-        let sens = sensor(None);
-        let s0 = DMatrix::identity(2, 2) * 0.02;
-        let balls = POINT_BODY;
-        let mk = |x: &'static [f64], k, paths: &'static [InitialPath]| PlanRequest {
-            model: &model,
-            sensor: &sens,
-            dt: 0.1,
-            horizon: k,
-            x_hat: x,
-            s0: &s0,
-            goal: &[2.0, 2.0],
-            balls: &balls,
-            obstacles: &[],
-            paths,
-        };
+        let fx = ToGoal::new();
+        let mk = |x: &'static [f64], k, paths: &'static [InitialPath]| fx.request(x, k, &[], paths);
         let leak = |x: Vec<f64>| -> &'static [f64] { Box::leak(x.into_boxed_slice()) };
         let mut planner = Planner::new(PlannerSettings::new(2));
         let every = planner.settings.homotopy_every;
@@ -1140,23 +1134,9 @@ mod tests {
 
     #[test]
     fn warm_start_is_used_on_the_next_plan() {
-        let model = point_robot();
-        let sens = sensor(None);
-        let s0 = DMatrix::identity(2, 2) * 0.02;
-        let balls = POINT_BODY;
+        let fx = ToGoal::new();
         let mut planner = Planner::new(PlannerSettings::new(2));
-        let mk = |x: &'static [f64], k| PlanRequest {
-            model: &model,
-            sensor: &sens,
-            dt: 0.1,
-            horizon: k,
-            x_hat: x,
-            s0: &s0,
-            goal: &[2.0, 2.0],
-            balls: &balls,
-            obstacles: &[],
-            paths: &[],
-        };
+        let mk = |x: &'static [f64], k| fx.request(x, k, &[], &[]);
         let p1 = planner.plan(&mk(&[0.0, 0.0], 40)).unwrap();
         let x1 = p1.best().trajectory[1].clone();
         let x1: &'static [f64] = Box::leak(x1.into_boxed_slice());

@@ -100,7 +100,7 @@ pub(super) fn direction(
     for s in &nw.slack {
         log_sum += s.ln();
     }
-    let l1: f64 = nw.resid.iter().map(|v| v.abs()).sum();
+    let l1 = l1_norm(&nw.resid);
     let merit0 = j_cost - mu * log_sum + *rho * l1;
     nw.rhs_u.copy_from_slice(&nw.adjoint.grad);
     for t in 0..k {
@@ -186,7 +186,7 @@ fn second_order_correction(
     evaluations: &mut usize,
     blocked: &mut bool,
 ) -> Option<Search> {
-    let l1_trial: f64 = nw.resid_trial.iter().map(|v| v.abs()).sum();
+    let l1_trial = l1_norm(&nw.resid_trial);
     if nw.resid.is_empty() || l1_trial <= SOC_MIN_RESIDUAL || l1_trial < dir.l1 {
         return None;
     }
@@ -196,27 +196,26 @@ fn second_order_correction(
     for ((c, r), rt) in nw.c_soc.iter_mut().zip(&nw.resid).zip(&nw.resid_trial) {
         *c = alpha * r + rt;
     }
-    let threshold =
-        dir.merit0 + ARMIJO * alpha * dir.slope(rho) + 10.0 * f64::EPSILON * dir.merit0.abs();
+    let threshold = armijo_bound(dir.merit0, alpha, dir.slope(rho));
     let mut theta = l1_trial;
     for p_soc in 0..MAX_SOC {
         if !nw.riccati.combine(&nw.c_soc) {
             break;
         }
         let (alpha_soc, alpha_z) = dual_step(u, nw, mu, tau);
-        for ((x, u), d) in nw.trial.iter_mut().zip(u).zip(&nw.riccati.step) {
-            *x = u + alpha_soc * d;
-        }
-        *evaluations += 1;
         let derivatives = p_soc == 0;
-        let Some(m) = merit_at_trial(p, ws, nw, mu, rho, guard, derivatives, blocked) else {
+        let trial = Trial {
+            alpha: alpha_soc,
+            mu,
+            rho,
+            guard,
+            derivatives,
+        };
+        let Some(m) = merit_along_step(p, u, ws, nw, &trial, evaluations, blocked) else {
             break;
         };
         if m <= threshold {
-            if !derivatives {
-                nw.j_trial = stage_derivatives(p, &nw.trial, ws, &mut nw.sd_trial).total;
-                *evaluations += 1;
-            }
+            keep_derivatives(p, ws, nw, derivatives, evaluations);
             return Some(Search::Accepted {
                 alpha: alpha_soc,
                 blocked: *blocked,
@@ -226,7 +225,7 @@ fn second_order_correction(
                 merit: m,
             });
         }
-        let theta_new: f64 = nw.resid_trial.iter().map(|v| v.abs()).sum();
+        let theta_new = l1_norm(&nw.resid_trial);
         if theta_new > KAPPA_SOC * theta {
             break;
         }
@@ -272,18 +271,16 @@ pub(super) fn search(
         if deadline.is_some_and(|d| Instant::now() > d) {
             return Search::OutOfTime;
         }
-        for ((x, u), d) in nw.trial.iter_mut().zip(u).zip(&nw.riccati.step) {
-            *x = u + alpha * d;
-        }
-        *evaluations += 1;
-        if let Some(m) = merit_at_trial(p, ws, nw, mu, *rho, guard, derivatives, &mut blocked) {
-            if m <= merit0 + ARMIJO * alpha * slope + 10.0 * f64::EPSILON * merit0.abs() {
-                if !derivatives {
-                    // The same total to the last bit: `evaluate` and `stage_derivatives`
-                    // share their arithmetic (tested in `planner::obstacles`).
-                    nw.j_trial = stage_derivatives(p, &nw.trial, ws, &mut nw.sd_trial).total;
-                    *evaluations += 1;
-                }
+        let trial = Trial {
+            alpha,
+            mu,
+            rho: *rho,
+            guard,
+            derivatives,
+        };
+        if let Some(m) = merit_along_step(p, u, ws, nw, &trial, evaluations, &mut blocked) {
+            if m <= armijo_bound(merit0, alpha, slope) {
+                keep_derivatives(p, ws, nw, derivatives, evaluations);
                 return Search::Accepted {
                     alpha,
                     blocked,
@@ -316,6 +313,71 @@ pub(super) fn search(
         derivatives = false;
     }
     Search::NoDecrease
+}
+
+/// `‖v‖₁`.
+fn l1_norm(v: &[f64]) -> f64 {
+    v.iter().map(|x| x.abs()).sum()
+}
+
+/// The Armijo condition's bound on a trial's merit, `φ₀ + c α φ'₀`, with a `10ε|φ₀|`
+/// allowance for rounding.
+fn armijo_bound(merit0: f64, alpha: f64, slope: f64) -> f64 {
+    merit0 + ARMIJO * alpha * slope + 10.0 * f64::EPSILON * merit0.abs()
+}
+
+/// One trial of a line search: its step length along `nw.riccati.step`, the barrier
+/// parameter and penalty of its merit, the homotopy guard, and whether to evaluate it with
+/// its stage derivatives.
+struct Trial {
+    alpha: f64,
+    mu: f64,
+    rho: f64,
+    guard: bool,
+    derivatives: bool,
+}
+
+/// [`merit_at_trial`] at `u + α d` for the step `d = nw.riccati.step` (counted in
+/// `evaluations`).
+fn merit_along_step(
+    p: &Problem,
+    u: &[f64],
+    ws: &mut Workspace,
+    nw: &mut NewtonWorkspace,
+    trial: &Trial,
+    evaluations: &mut usize,
+    blocked: &mut bool,
+) -> Option<f64> {
+    for ((x, u), d) in nw.trial.iter_mut().zip(u).zip(&nw.riccati.step) {
+        *x = u + trial.alpha * d;
+    }
+    *evaluations += 1;
+    merit_at_trial(
+        p,
+        ws,
+        nw,
+        trial.mu,
+        trial.rho,
+        trial.guard,
+        trial.derivatives,
+        blocked,
+    )
+}
+
+/// An accepted trial evaluated by value only gets its stage derivatives (the next iterate's):
+/// the same total to the last bit, since `evaluate` and `stage_derivatives` share their
+/// arithmetic (tested in `planner::obstacles`).
+fn keep_derivatives(
+    p: &Problem,
+    ws: &mut Workspace,
+    nw: &mut NewtonWorkspace,
+    derivatives: bool,
+    evaluations: &mut usize,
+) {
+    if !derivatives {
+        nw.j_trial = stage_derivatives(p, &nw.trial, ws, &mut nw.sd_trial).total;
+        *evaluations += 1;
+    }
 }
 
 /// Barrier merit `φ_μ(u) + ρ‖F1(u)‖₁` at `nw.trial`, or `None` outside the saturation
@@ -361,6 +423,6 @@ pub(super) fn merit_at_trial(
     }
     nw.j_trial = j;
     terminal_from_last_rollout(p, ws, &mut nw.resid_trial);
-    let l1: f64 = nw.resid_trial.iter().map(|v| v.abs()).sum();
+    let l1 = l1_norm(&nw.resid_trial);
     Some(j - mu * log_sum + rho * l1)
 }
