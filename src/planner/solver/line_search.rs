@@ -160,7 +160,7 @@ fn dual_step(u: &[f64], nw: &mut NewtonWorkspace, mu: f64, tau: f64) -> (f64, f6
     (alpha_max, alpha_z)
 }
 
-/// A second-order correction of a rejected first trial `u + α d` (IPOPT's, Wächter & Biegler
+/// A second-order correction of the `rejected` first trial `u + α d` (IPOPT's, Wächter & Biegler
 /// 2006 §2.4; Nocedal & Wright §15.6): the same LQ step with the terminal residual replaced
 /// by `c_soc = α F1(u) + F1(u + α d)`, which only re-solves the `n_goal × n_goal` system of the
 /// Riccati step ([`super::riccati::Riccati::combine`]: the gains do not change). A full step
@@ -177,15 +177,19 @@ fn second_order_correction(
     u: &[f64],
     ws: &mut Workspace,
     nw: &mut NewtonWorkspace,
-    mu: f64,
+    rejected: &Trial,
     tau: f64,
-    rho: f64,
-    guard: bool,
-    alpha: f64,
     dir: &Direction,
     evaluations: &mut usize,
     blocked: &mut bool,
 ) -> Option<Search> {
+    let Trial {
+        alpha,
+        mu,
+        rho,
+        guard,
+        ..
+    } = *rejected;
     let l1_trial = l1_norm(&nw.resid_trial);
     if nw.resid.is_empty() || l1_trial <= SOC_MIN_RESIDUAL || l1_trial < dir.l1 {
         return None;
@@ -296,11 +300,8 @@ pub(super) fn search(
                     u,
                     ws,
                     nw,
-                    mu,
+                    &trial,
                     tau,
-                    *rho,
-                    guard,
-                    alpha,
                     &dir,
                     evaluations,
                     &mut blocked,
@@ -329,6 +330,7 @@ fn armijo_bound(merit0: f64, alpha: f64, slope: f64) -> f64 {
 /// One trial of a line search: its step length along `nw.riccati.step`, the barrier
 /// parameter and penalty of its merit, the homotopy guard, and whether to evaluate it with
 /// its stage derivatives.
+#[derive(Clone, Copy)]
 struct Trial {
     alpha: f64,
     mu: f64,
