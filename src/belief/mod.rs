@@ -16,6 +16,7 @@
 mod ekf;
 mod estimator;
 mod filter;
+mod forecast;
 mod initial;
 mod kde;
 mod particles;
@@ -28,6 +29,10 @@ pub use estimator::{estimate, Estimator};
 pub use filter::{
     inconsistency_chi2, FilterReport, FilterSettings, ParticleFilter, UpdateOptions,
     COLLAPSE_ESS_FRACTION, INCONSISTENCY_TAIL,
+};
+pub use forecast::{
+    certainty_bound, goal_mass, isotropic_mass, step_variance, variance_for, Forecast,
+    FORECAST_PARK_STEPS,
 };
 pub use initial::{Component, ComponentKind, InitialBelief};
 pub use kde::{kde_map_index, map_estimate, silverman_bandwidth, KdeEvaluation};

@@ -3,6 +3,7 @@
 
 use super::belief::{Belief, BeliefKind};
 use super::decision::{Decision, Hold, Observed, PlanSummary, Status};
+use super::detour::{self, Detour, Next};
 use super::shortest::ShortestPathController;
 use super::streams::{stream, STREAM_FILTER};
 use super::Agent;
@@ -40,6 +41,11 @@ pub const PARKED_RADII: f64 = 2.0;
 /// Steps parked at the goal without progress before the goal is reported uncertain
 /// ([`Status::Uncertain`]): this many times `planner.max_held_steps`.
 pub const PARKED_PATIENCE: usize = 2;
+
+/// Parked at the goal, a localisation detour is considered once the goal probability has
+/// not risen for `1 / DETOUR_PATIENCE_DIVISOR` of the steps after which the goal is
+/// reported uncertain ([`detour`]).
+pub const DETOUR_PATIENCE_DIVISOR: usize = 4;
 
 /// While the estimate is parked at the goal: the best goal probability and the steps since
 /// it last rose by [`GOAL_PROGRESS`].
@@ -139,6 +145,19 @@ pub struct Controller {
     /// probability stopped rising there.
     parked: Option<Parked>,
     uncertain: Option<Status>,
+    /// The localisation detour under way, the detours made, and why none could be started
+    /// (once one was refused).
+    detour: Option<Detour>,
+    detours_made: usize,
+    no_detour: Option<String>,
+    /// Landmarks whose detour point no plan could reach (not tried again).
+    unreachable_landmarks: Vec<usize>,
+    /// On a detour or back from one: how much longer than the straight line the way is
+    /// (the horizon is cut to it).
+    hurry: Option<f64>,
+    /// Whether the plan's terminal state changed since the last decision (a detour began or
+    /// ended): the homotopy classes are explored again.
+    retargeted: bool,
     /// Whether the last decision held still because the goal was blocked.
     last_blocked: bool,
     /// Whether arrival is overdue and the horizon has been cut (announced once).
@@ -202,6 +221,12 @@ impl Controller {
             stuck: None,
             parked: None,
             uncertain: None,
+            detour: None,
+            detours_made: 0,
+            no_detour: None,
+            unreachable_landmarks: Vec::new(),
+            retargeted: false,
+            hurry: None,
             last_blocked: false,
             overdue: false,
             injected: Injected::default(),
@@ -277,7 +302,7 @@ impl Controller {
     fn horizon(&mut self, t: usize, x_hat: &[f64], events: &mut Vec<String>) -> usize {
         let sc = Arc::clone(&self.scenario);
         let k = sc.planner.horizon_at(t);
-        let need = needed_horizon(self.model.as_ref(), x_hat, &sc.goal.state, sc.dt);
+        let need = needed_horizon(self.model.as_ref(), x_hat, &self.aim(), sc.dt);
         if need > k {
             events.push(format!(
                 "horizon extended from {k} to {need}: the estimate moved out of reach"
@@ -285,6 +310,12 @@ impl Controller {
             return need;
         }
         let shortest = need.max(MIN_OVERDUE_HORIZON).min(k);
+        // On a localisation detour, and back from one, the robot does not dawdle either: the
+        // horizon is what the explorer's way takes at full speed, with slack.
+        if let Some(f) = self.hurry {
+            let along = (need as f64 * f * detour::HORIZON_SLACK).ceil() as usize;
+            return along.max(MIN_OVERDUE_HORIZON).min(k);
+        }
         if arrival_overdue(&sc.planner, t) && shortest < k {
             if !self.overdue {
                 events.push(format!(
@@ -313,12 +344,8 @@ impl Controller {
             return;
         }
         let ellipses = self.present_homotopy_ellipses(now, 0);
-        let (paths, why) = candidate_paths(
-            [x_hat[0], x_hat[1]],
-            [sc.goal.state[0], sc.goal.state[1]],
-            &ellipses,
-            1,
-        );
+        let aim = self.aim();
+        let (paths, why) = candidate_paths([x_hat[0], x_hat[1]], [aim[0], aim[1]], &ellipses, 1);
         let n = self.held_no_plan;
         self.stuck = Some(match why {
             Some(why) if paths.is_empty() => {
@@ -330,14 +357,29 @@ impl Controller {
         });
     }
 
+    /// The plan's terminal state: the goal, or the detour point while on a localisation
+    /// detour.
+    fn aim(&self) -> Vec<f64> {
+        match &self.detour {
+            Some(d) => d.target.clone(),
+            None => self.scenario.goal.state.clone(),
+        }
+    }
+
     /// After an observation: while the estimate is within [`PARKED_RADII`] goal radii of the goal (and
     /// not held by an obstacle on the goal), the goal probability must keep rising — by
     /// [`GOAL_PROGRESS`] within [`PARKED_PATIENCE`]` × planner.max_held_steps` steps —
     /// or the goal is reported uncertain ([`Status::Uncertain`]): the belief does not get
     /// narrower where the robot stands, so holding position until `max_steps` cannot pass
-    /// the goal test.
-    fn watch_goal_certainty(&mut self) {
+    /// the goal test. Before that — after a [`DETOUR_PATIENCE_DIVISOR`]-th of the patience
+    /// without progress — the robot goes on a localisation detour ([`detour`]) when one can
+    /// pay, up to `planner.localise_detours` times; notable changes are pushed to `events`.
+    fn watch_goal_certainty(&mut self, events: &mut Vec<String>) {
         if self.uncertain.is_some() {
+            return;
+        }
+        if self.detour.is_some() {
+            self.watch_detour(events);
             return;
         }
         let sc = Arc::clone(&self.scenario);
@@ -361,10 +403,165 @@ impl Controller {
         } else {
             parked.since_best += 1;
         }
+        let since_best = parked.since_best;
         let patience = PARKED_PATIENCE * sc.planner.max_held_steps.max(1);
-        if parked.since_best >= patience {
+        if self.no_detour.is_none()
+            && self.may_detour()
+            && since_best >= (patience / DETOUR_PATIENCE_DIVISOR).max(1)
+        {
+            match self.start_detour(&x, None) {
+                Ok(event) => {
+                    events.push(event);
+                    return;
+                }
+                Err(why) => self.no_detour = Some(why),
+            }
+        }
+        if since_best >= patience {
             self.uncertain = self.uncertain_status();
         }
+    }
+
+    /// Whether a localisation detour may start: the paper's planner (not the shortest-path
+    /// baseline) with an information term (`info_weight > 0`: without one the robot is not
+    /// asked to seek information, and the `no-info` baseline stays the paper's), detours
+    /// left.
+    fn may_detour(&self) -> bool {
+        let sc = &self.scenario;
+        self.detour.is_none()
+            && self.detours_made < sc.planner.localise_detours
+            && sc.planner.info_weight > 0.0
+            && self.variant.policy != PolicyKind::ShortestPath
+    }
+
+    /// Starts the best localisation detour from `x_hat` ([`detour::plan`]): `way` the
+    /// first plan's positions (the goal is then not certified along it), or `None` when the
+    /// goal probability has stopped rising at the goal; the event, or why none is made.
+    fn start_detour(
+        &mut self,
+        x_hat: &[f64],
+        way: Option<&[[f64; 2]]>,
+    ) -> std::result::Result<String, String> {
+        let stagnated = way.is_none();
+        let sc = Arc::clone(&self.scenario);
+        let now = self.steps as f64 * sc.dt;
+        let ellipses = if sc.world.is_dynamic() {
+            self.present_homotopy_ellipses(now, 0)
+        } else {
+            sc.homotopy_ellipses.clone()
+        };
+        let p = self.goal_probability();
+        let model = self.model.as_ref();
+        let s0 = self.belief.second_moment_about(x_hat, model);
+        let layer = sc.layer(0);
+        let frames_now;
+        let frames: &[Vec<Vec<BarrierEllipse>>] = if sc.world.is_dynamic() {
+            frames_now = self.tracker.barrier_frames(
+                &sc.world.obstacles,
+                layer.ellipse_owner,
+                &self.rest[0],
+                now,
+                1,
+                sc.dt,
+            );
+            &frames_now
+        } else {
+            layer.barrier_frames
+        };
+        let free = |at: [f64; 2]| {
+            let mut x = sc.goal.state.clone();
+            x[0] = at[0];
+            x[1] = at[1];
+            sc.robot.balls.iter().zip(frames).all(|(ball, f)| {
+                let c = ball_centre_at(model, &x, ball);
+                f.first()
+                    .into_iter()
+                    .flatten()
+                    .all(|e| e.ellipse.value(&c) > detour::CLEARANCE)
+            })
+        };
+        let d = detour::plan(&detour::Inputs {
+            model,
+            sensor: self.sensor.as_ref(),
+            s0: &s0,
+            way,
+            dt: sc.dt,
+            x_hat,
+            goal: &sc.goal.state,
+            radius: sc.goal.radius,
+            probability: sc.goal.probability,
+            landmarks: &sc.landmarks,
+            skip: &self.unreachable_landmarks,
+            ellipses: &ellipses,
+            free: &free,
+            standoff: sc.modes.waypoint_standoff,
+            steps_left: sc.max_steps.saturating_sub(self.steps),
+        })?;
+        let why = if stagnated {
+            format!(
+                "the goal probability stopped rising at {p:.3} < {} parked at the goal",
+                sc.goal.probability
+            )
+        } else {
+            format!(
+                "the first plan is forecast below the goal probability {}",
+                sc.goal.probability
+            )
+        };
+        let event = format!(
+            "localisation detour {} of {}: {why}; to landmark {} (detour point ({:.2}, {:.2}), forecast goal probability {:.3}, {} steps back)",
+            self.detours_made + 1,
+            sc.planner.localise_detours,
+            d.landmark,
+            d.target[0],
+            d.target[1],
+            d.forecast,
+            d.back_steps
+        );
+        self.hurry = Some(d.there_factor);
+        self.detour = Some(d);
+        self.parked = None;
+        self.planner.reset();
+        self.retargeted = true;
+        Ok(event)
+    }
+
+    /// One step of the detour under way: arrived at its point, localised (back to the goal)
+    /// or given up.
+    fn watch_detour(&mut self, events: &mut Vec<String>) {
+        let x = self.estimate();
+        let variance = self.position_variance();
+        let arrive = PARKED_RADII * self.scenario.goal.radius;
+        let Some(d) = self.detour.as_mut() else {
+            return;
+        };
+        let landmark = d.landmark;
+        let back = match d.advance(&x, variance, arrive) {
+            Next::Stay => return,
+            Next::Arrived => {
+                events.push(format!(
+                    "localisation detour: at the point by landmark {landmark}, position variance {variance:.2e} m²"
+                ));
+                return;
+            }
+            Next::Back { variance } => format!(
+                "localisation detour: localised by landmark {landmark} (position variance {variance:.2e} m²): back to the goal"
+            ),
+            Next::GiveUp => format!(
+                "localisation detour: the point by landmark {landmark} not reached in {} steps: back to the goal",
+                d.steps
+            ),
+        };
+        events.push(back);
+        self.end_detour();
+    }
+
+    /// Back to the goal: the detour counted, the classes explored again.
+    fn end_detour(&mut self) {
+        self.hurry = self.detour.take().map(|d| d.back_factor);
+        self.detours_made += 1;
+        self.planner.reset();
+        self.retargeted = true;
     }
 
     /// [`Status::Uncertain`] for the estimate parked at the goal now (`None` when it is not).
@@ -385,12 +582,20 @@ impl Controller {
         } else {
             "the sensor has no landmark".to_string()
         };
+        let detours = match (&self.no_detour, self.detours_made) {
+            (Some(why), 0) => format!("; no localisation detour can pay ({why})"),
+            (Some(why), n) => {
+                format!("; after {n} localisation detour(s), no other can pay ({why})")
+            }
+            (None, 0) => String::new(),
+            (None, n) => format!("; after {n} localisation detour(s)"),
+        };
         Some(Status::Uncertain {
             goal_probability: p,
             best_goal_probability: best,
             steps,
             reason: format!(
-                "parked at the goal {} steps, {steps} without the goal probability rising: {p:.3} now, at best {best:.3} < {} ({landmark}); the belief cannot get narrow enough here",
+                "parked at the goal {} steps, {steps} without the goal probability rising: {p:.3} now, at best {best:.3} < {} ({landmark}{detours}); the belief cannot get narrow enough here",
                 parked.steps, g.probability
             ),
         })
@@ -457,7 +662,8 @@ impl Controller {
         now: f64,
     ) -> Vec<InitialPath> {
         let sc = &self.scenario;
-        let goal = [sc.goal.state[0], sc.goal.state[1]];
+        let aim = self.aim();
+        let goal = [aim[0], aim[1]];
         let reach = self
             .model
             .max_planar_speed()
@@ -584,7 +790,8 @@ impl Controller {
         self.can_explore()
             && (t % self.scenario.planner.homotopy_every.max(1) == 0
                 || self.last_failed
-                || self.appeared)
+                || self.appeared
+                || self.retargeted)
     }
 
     /// Initial paths of this step's plan, one per homotopy class, explored at the start,
@@ -612,7 +819,7 @@ impl Controller {
         if !explore {
             return (Vec::new(), false);
         }
-        let scheduled = !force && !self.last_failed && !self.appeared;
+        let scheduled = !force && !self.last_failed && !self.appeared && !self.retargeted;
         if let Some(budget) = sc.planner.time_budget_ms.filter(|_| scheduled) {
             if self.planner.has_warm_start() && self.explore_ms > EXPLORE_BUDGET_SHARE * budget {
                 events.push(format!(
@@ -630,9 +837,10 @@ impl Controller {
         } else {
             sc.layer(level).homotopy_ellipses
         };
+        let aim = self.aim();
         let (paths, why) = candidate_paths(
             [x_hat[0], x_hat[1]],
-            [sc.goal.state[0], sc.goal.state[1]],
+            [aim[0], aim[1]],
             ellipses,
             sc.planner.homotopy_classes,
         );
@@ -655,6 +863,7 @@ impl Controller {
         // exploration after an obstacle appeared (what `explores(t)` adds to the schedule).
         let explore_modes = t % sc.planner.homotopy_every.max(1) == 0
             || self.last_failed
+            || self.retargeted
             || (self.appeared && self.can_explore());
         let (sensor, s0, waypoints) = match self.mode_aware_term(x_hat) {
             Some((term, within)) => {
@@ -809,6 +1018,7 @@ impl Controller {
         };
         let (mut paths, _) = self.homotopy_paths(a.t, a.now, a.x_hat, level, explore, events);
         paths.extend(a.waypoints.iter().cloned());
+        let aim = self.aim();
         let req = PlanRequest {
             model: model.as_ref(),
             sensor: a.sensor,
@@ -816,7 +1026,7 @@ impl Controller {
             horizon: a.k,
             x_hat: a.x_hat,
             s0: a.s0,
-            goal: &sc.goal.state,
+            goal: &aim,
             balls: &sc.robot.balls,
             obstacles,
             paths: &paths,
@@ -962,7 +1172,13 @@ impl Agent for Controller {
         // The goal inside a predicted ellipse at the end of the horizon: no plan can end
         // there, so hold position and wait for it to clear (SPEC §5).
         let end = now + k.saturating_sub(1) as f64 * sc.dt;
-        let mut decision = if let Some(name) = self.goal_blocker(end) {
+        // On a localisation detour the plan ends at the detour point, not at the goal.
+        let blocker = self
+            .detour
+            .is_none()
+            .then(|| self.goal_blocker(end))
+            .flatten();
+        let mut decision = if let Some(name) = blocker {
             events.push(format!(
                 "goal blocked by obstacle `{name}` at t = {end:.2} s: holding position"
             ));
@@ -981,12 +1197,36 @@ impl Agent for Controller {
         } else {
             self.plan(t, now, &x_hat, k)?
         };
+        // After the first plan: when the goal cannot be certified along it, the robot goes
+        // through a landmark first (`detour`), from the next step on.
+        if self.steps == 0 && self.may_detour() {
+            if let Some(p) = &decision.summary {
+                let way: Vec<[f64; 2]> = p.trajectory.iter().map(|x| [x[0], x[1]]).collect();
+                match self.start_detour(&x_hat, Some(&way)) {
+                    Ok(event) => decision.events.push(event),
+                    Err(why) => decision.events.push(format!(
+                        "no localisation detour after the first plan: {why}"
+                    )),
+                }
+            }
+        }
         events.append(&mut decision.events);
         decision.events = events;
         self.last_blocked = matches!(decision.hold, Some(Hold::GoalBlocked { .. }));
         // An injected failure applies to this step's plan only.
         self.injected.planner_failure = None;
         self.appeared = false;
+        self.retargeted = false;
+        if self.detour.is_some() && self.held_no_plan >= detour::HELD_STEPS {
+            decision.events.push(format!(
+                "localisation detour given up: no collision-free plan to its point in {} steps: back to the goal",
+                self.held_no_plan
+            ));
+            if let Some(d) = &self.detour {
+                self.unreachable_landmarks.push(d.landmark);
+            }
+            self.end_detour();
+        }
         self.steps += 1;
         Ok(decision)
     }
@@ -1029,7 +1269,7 @@ impl Agent for Controller {
             }
         }
         observed.report = report;
-        self.watch_goal_certainty();
+        self.watch_goal_certainty(&mut observed.events);
         Ok(observed)
     }
 
@@ -1084,6 +1324,21 @@ impl Agent for Controller {
     }
 
     fn parked_at_goal(&self) -> Option<Status> {
+        if let Some(d) = &self.detour {
+            let p = self.goal_probability();
+            return Some(Status::Uncertain {
+                goal_probability: p,
+                best_goal_probability: p,
+                steps: d.steps,
+                reason: format!(
+                    "on localisation detour {} to landmark {} for {} steps (goal probability {p:.3} < {})",
+                    self.detours_made + 1,
+                    d.landmark,
+                    d.steps,
+                    self.scenario.goal.probability
+                ),
+            });
+        }
         self.uncertain.clone().or_else(|| self.uncertain_status())
     }
 

@@ -44,6 +44,7 @@
 mod agent;
 mod belief;
 mod decision;
+mod detour;
 mod first_plan;
 mod shortest;
 pub mod streams;

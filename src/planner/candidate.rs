@@ -49,7 +49,8 @@ pub struct InitialPath {
 }
 
 /// Initial paths in up to `classes` distinct homotopy classes from `start` to `goal` around
-/// `ellipses` (SPEC §3), shortest first. With no ellipses, the straight line. When the
+/// `ellipses` (SPEC §3), shortest first. With no ellipses, none (the planner's straight
+/// line is the only guess there is). When the
 /// explorer cannot run (the start or goal lies inside an ellipse, or no path exists) the
 /// result is empty and the reason is returned, so the caller falls back to its warm start
 /// or the straight line and records why.

@@ -192,6 +192,10 @@ pub struct PlannerSettings {
     /// collision-free plan, in a world where nothing moves or is still to appear, the
     /// controller reports the goal unreachable and the run stops (waiting cannot help).
     pub max_held_steps: usize,
+    /// In the closed loop, how many localisation detours the robot may make when the belief
+    /// parked at the goal stops getting narrower below the goal probability (0: none, the
+    /// run then stops `goal_uncertain`; `docs/deviations.md`, "Localisation detours").
+    pub localise_detours: usize,
     /// The closed loop's belief margin on the body (off by default).
     pub margin: MarginSettings,
 }
@@ -217,6 +221,7 @@ impl PlannerSettings {
             hysteresis: 0.9,
             time_budget_ms: None,
             max_held_steps: 20,
+            localise_detours: 2,
             margin: MarginSettings::default(),
         }
     }

@@ -244,6 +244,7 @@ impl PlannerSpec {
             homotopy_classes: None,
             hysteresis: None,
             max_held_steps: None,
+            localise_detours: None,
             goal_tolerance: None,
             time_budget_ms: None,
             barrier: None,

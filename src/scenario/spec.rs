@@ -494,6 +494,10 @@ pub struct PlannerSpec {
     /// moves) before the run stops as stuck. Default 20.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub max_held_steps: Option<usize>,
+    /// Localisation detours the closed loop may make when the belief parked at the goal
+    /// cannot pass the goal probability (0: none). Default 2.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub localise_detours: Option<usize>,
     /// Terminal tolerance.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub goal_tolerance: Option<f64>,

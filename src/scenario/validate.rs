@@ -1071,6 +1071,10 @@ fn planner(c: &Check, p: &PlannerSpec, nu: usize) -> Result<PlannerSettings> {
         planner.max_held_steps =
             c.count("planner.max_held_steps", n, 1, (MAX_STEPS, "MAX_STEPS"))?;
     }
+    if let Some(n) = p.localise_detours {
+        planner.localise_detours =
+            c.count("planner.localise_detours", n, 0, (MAX_STEPS, "MAX_STEPS"))?;
+    }
     if let Some(t) = p.goal_tolerance {
         planner.goal_tolerance = c.positive("planner.goal_tolerance", t)?;
     }

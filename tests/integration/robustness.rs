@@ -7,10 +7,16 @@ use slap::sim::{RunRecord, StopReason};
 use std::path::Path;
 
 fn run(file: &str) -> RunRecord {
+    run_with(file, |_| {})
+}
+
+/// As [`run`], with the scenario changed by `edit` first.
+fn run_with(file: &str, edit: impl FnOnce(&mut slap::scenario::Scenario)) -> RunRecord {
     let path = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("tests/data/robustness")
         .join(file);
-    let sc = slap::scenario::load(&path).unwrap();
+    let mut sc = slap::scenario::load(&path).unwrap();
+    edit(&mut sc);
     slap::scenario::check_free_path(&sc).unwrap();
     slap::sim::run(&sc, 1).unwrap()
 }
@@ -58,11 +64,14 @@ fn an_overdue_arrival_is_not_postponed_and_max_steps_at_the_goal_is_named() {
 
 /// "Parks below the goal probability": the goal is 4.5 m from the nearest landmark; the
 /// belief parked at the goal never gets narrow enough, and the run used up all 210 steps
-/// (goal probability 0.46 < 0.85). Now the run stops early with the named verdict
-/// `goal_uncertain`, saying how far the nearest landmark is.
+/// (goal probability 0.46 < 0.85). Without localisation detours (`planner.localise_detours
+/// = 0`) the run stops early with the named verdict `goal_uncertain`, saying how far the
+/// nearest landmark is.
 #[test]
 fn parking_at_the_goal_below_the_threshold_stops_with_a_named_verdict() {
-    let r = run("parks-far-from-landmarks.toml");
+    let r = run_with("parks-far-from-landmarks.toml", |sc| {
+        sc.planner.localise_detours = 0;
+    });
     let s = &r.summary;
     match &s.stop_reason {
         StopReason::GoalUncertain {
@@ -78,6 +87,58 @@ fn parking_at_the_goal_below_the_threshold_stops_with_a_named_verdict() {
     }
     assert!(s.steps < 210, "{} steps", s.steps);
     assert!(!s.success && s.collisions == 0);
+    assert!(!any_event(&r, "localisation detour 1"));
+}
+
+/// The same scenario with the default `planner.localise_detours = 2`: the first plan is
+/// forecast not to certify the goal (`controller::detour`), so the robot goes to the
+/// landmark, localises there and comes back, and the goal test passes with the true robot in
+/// the goal (197 steps and `goal_uncertain` at best 0.41 before).
+#[test]
+fn a_goal_far_from_the_landmarks_is_certified_after_a_localisation_detour() {
+    let r = run("parks-far-from-landmarks.toml");
+    let s = &r.summary;
+    assert!(any_event(&r, "localisation detour 1 of 2"), "{s:?}");
+    assert!(any_event(&r, "localised by landmark"), "{s:?}");
+    assert_eq!(s.stop_reason, StopReason::GoalProbabilityReached, "{s:?}");
+    assert!(s.success && s.reached_goal && s.collisions == 0, "{s:?}");
+    assert!(s.steps < 160, "{} steps", s.steps);
+}
+
+/// A goal the sensor cannot certify at all: `convex-s1-000` (process noise 0.03 m/√s at
+/// dt = 0.2 s, goal radius 0.1 m at probability 0.97, the nearest landmark 1.2 m away). The
+/// generator's solvability test calls it unsolvable (the optimistic certainty bound is below
+/// 0.97), and the loop stops with the named verdict, saying why no detour can pay (it used
+/// to be counted a failure of the loop).
+#[test]
+fn a_goal_out_of_the_sensors_reach_is_unsolvable_and_named() {
+    use slap::scenario::generate::{generate, Family};
+    let g = generate(Family::Convex, 1, 0).unwrap();
+    let solv = &g.entry.solvability;
+    let bound = solv.goal_certainty_bound.unwrap();
+    assert!(bound < 0.97, "{bound}");
+    assert!(!solv.solvable);
+    assert!(
+        solv.reasons.iter().any(|r| r.contains("out of reach")),
+        "{:?}",
+        solv.reasons
+    );
+    let sc = g.spec.validate().unwrap();
+    let r = slap::sim::run(&sc, 1).unwrap();
+    match &r.summary.stop_reason {
+        StopReason::GoalUncertain {
+            best_goal_probability,
+            reason,
+            ..
+        } => {
+            assert!(*best_goal_probability < 0.97);
+            assert!(
+                reason.contains("no localisation detour can pay"),
+                "{reason}"
+            );
+        }
+        other => panic!("{other:?}"),
+    }
 }
 
 /// "Wrong prior mode into an obstacle": the estimate sits on the heavier prior mode, the

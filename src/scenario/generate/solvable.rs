@@ -17,7 +17,14 @@
 //!    within it). Without landmarks the belief never narrows: the prior, moved rigidly to
 //!    the goal and spread by the process noise over the travel time, must already meet the
 //!    goal probability (estimated with 4000 portable samples).
-//! 4. **Movers.** When obstacles move, the goal is clear of every moving polygon (by `r`)
+//! 4. **Certainty.** With landmarks, the goal probability must be within reach of the
+//!    linear-Gaussian models at all: an optimistic bound
+//!    ([`crate::belief::certainty_bound`] — a belief that is one prior component
+//!    alone, or a point at a landmark, moved straight to the goal at full speed and parked
+//!    there) must pass it. Process noise too strong for the sensor near the goal (the goal
+//!    radius and probability asking for a spread the readings there cannot hold) fails
+//!    it: no controller could pass the goal test but by chance.
+//! 5. **Movers.** When obstacles move, the goal is clear of every moving polygon (by `r`)
 //!    for at least 1 s of the window between the earliest arrival and `max_steps`.
 //!
 //! Moving obstacles are left out of 1 (a static test cannot judge them); static obstacles
@@ -65,6 +72,9 @@ pub struct Solvability {
     pub localisable: bool,
     /// Without landmarks: the goal probability the prior reaches when moved to the goal.
     pub prior_goal_probability: Option<f64>,
+    /// With landmarks: the optimistic bound on the goal probability any controller can
+    /// certify (condition 4).
+    pub goal_certainty_bound: Option<f64>,
     /// The goal is clear of every mover for `CLEAR_WINDOW` s before `max_steps` (true
     /// without movers).
     pub goal_clear_of_movers: bool,
@@ -159,6 +169,30 @@ pub fn solvability(spec: &ScenarioSpec, sc: &Scenario) -> Solvability {
         }
         (readable, None)
     };
+    let goal_certainty_bound = (!landmarks.is_empty()).then(|| {
+        let n = sc.robot.model.state_dim();
+        let mut places = component_moments(spec, n);
+        places.extend(
+            landmarks
+                .iter()
+                .map(|&l| (l, nalgebra::DMatrix::zeros(n, n))),
+        );
+        crate::belief::certainty_bound(
+            sc.robot.model.as_ref(),
+            sc.sensor.as_ref(),
+            sc.dt,
+            &sc.goal.state,
+            sc.goal.radius,
+            &places,
+            sc.max_steps,
+        )
+    });
+    if let Some(b) = goal_certainty_bound.filter(|b| *b <= spec.goal.probability) {
+        reasons.push(format!(
+            "the goal probability is out of reach: a belief that is one prior component alone or a point at a landmark, moved to the goal and parked there, reaches {b:.3} ≤ {} at best (linear-Gaussian forecast)",
+            spec.goal.probability
+        ));
+    }
     let arrival = path_length.map_or(0.0, |l| l / speed);
     let goal_clear_of_movers = goal_clear_of_movers(spec, sc, goal, r, arrival);
     if !goal_clear_of_movers {
@@ -177,6 +211,7 @@ pub fn solvability(spec: &ScenarioSpec, sc: &Scenario) -> Solvability {
         within_max_steps,
         localisable,
         prior_goal_probability,
+        goal_certainty_bound,
         goal_clear_of_movers,
         goal_landmark_distance: landmarks.iter().map(|&l| dist(l, goal)).reduce(f64::min),
         start_clearance: clearance(start, &present),
@@ -217,6 +252,34 @@ pub(super) fn component_centres(spec: &ScenarioSpec) -> Vec<P2> {
                 (Some(l), Some(h)) => Some([(l[0] + h[0]) / 2.0, (l[1] + h[1]) / 2.0]),
                 _ => None,
             },
+        })
+        .collect()
+}
+
+/// Each prior component's centre and second moment about it (`n × n`; a Gaussian's `std²`,
+/// a box's `(high − low)²/12` on the diagonal, the components it does not give 0).
+fn component_moments(spec: &ScenarioSpec, n: usize) -> Vec<(P2, nalgebra::DMatrix<f64>)> {
+    spec.belief
+        .initial
+        .iter()
+        .filter_map(|c| {
+            let (centre, var): (P2, Vec<f64>) = match c.kind {
+                ComponentKindSpec::Gaussian => {
+                    let m = c.mean.as_ref()?;
+                    let v = c.std.as_ref()?.iter().map(|s| s * s).collect();
+                    ([m[0], m[1]], v)
+                }
+                ComponentKindSpec::Uniform => {
+                    let (l, h) = (c.low.as_ref()?, c.high.as_ref()?);
+                    let v = l.iter().zip(h).map(|(a, b)| (b - a) * (b - a) / 12.0);
+                    ([(l[0] + h[0]) / 2.0, (l[1] + h[1]) / 2.0], v.collect())
+                }
+            };
+            let mut s = nalgebra::DMatrix::zeros(n, n);
+            for (i, v) in var.iter().take(n).enumerate() {
+                s[(i, i)] = *v;
+            }
+            Some((centre, s))
         })
         .collect()
 }

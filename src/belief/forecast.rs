@@ -1,0 +1,390 @@
+//! The certainty forecast (issue 13): how narrow a belief can get on a way and parked at a
+//! place, from the linearised models — for the localisation detours of the closed loop and
+//! the generator's solvability test (`docs/deviations.md`).
+//!
+//! The Kalman covariance recursion (SPEC §2's models linearised: `A = I` for the position,
+//! `Q = G Gᵀ dt`, the sensor's `H` and `R = diag(σ²)` of the readings visible at the step's
+//! position) from a belief's second moment:
+//!
+//! ```text
+//! Σ⁻ = Σ + Q,   K = Σ⁻Hᵀ(HΣ⁻Hᵀ + R)⁻¹,   Σ = (I − KH)Σ⁻
+//! ```
+//!
+//! The goal region of radius `r` holds the mass of a centred Gaussian with the forecast
+//! position covariance (eigenvalues `λ₁, λ₂`),
+//!
+//! ```text
+//! P = 1/(2π√(λ₁λ₂)) ∫₀^{2π} (1 − exp(−r² c(θ)/2)) / c(θ) dθ,   c(θ) = cos²θ/λ₁ + sin²θ/λ₂
+//! ```
+//!
+//! ([`goal_mass`], a 64-point rule; `1 − exp(−r²/(2σ²))` for a round one). The forecast is a
+//! linear-Gaussian prediction, not the particle filter: the heading's effect on the position
+//! (the mecanum base) is left out.
+
+use crate::model::{MotionModel, Sensor};
+use nalgebra::DMatrix;
+
+/// Most steps parked at the goal a forecast counts.
+pub const FORECAST_PARK_STEPS: usize = 200;
+
+/// Points of the angular rule of [`goal_mass`].
+const MASS_POINTS: usize = 64;
+
+/// Position variance `q = tr(G Gᵀ)·dt` (m²) one step of process noise adds at `x`.
+pub fn step_variance(model: &dyn MotionModel, x: &[f64], dt: f64) -> f64 {
+    let mut g = DMatrix::zeros(model.state_dim(), model.noise_dim());
+    model.noise_gain(x, &mut g);
+    (0..g.ncols())
+        .map(|k| g[(0, k)] * g[(0, k)] + g[(1, k)] * g[(1, k)])
+        .sum::<f64>()
+        * dt
+}
+
+/// `P(σ) = 1 − exp(−r²/(2σ²))`: the mass within `r` of the centre of an isotropic planar
+/// Gaussian whose position variance (trace) is `variance = 2σ²`.
+pub fn isotropic_mass(variance: f64, r: f64) -> f64 {
+    if variance <= 0.0 {
+        return 1.0;
+    }
+    1.0 - (-r * r / variance).exp()
+}
+
+/// The largest position variance (trace, m²) whose isotropic mass within `r` passes `p`.
+pub fn variance_for(p: f64, r: f64) -> f64 {
+    if p <= 0.0 {
+        return f64::INFINITY;
+    }
+    if p >= 1.0 {
+        return 0.0;
+    }
+    -r * r / (1.0 - p).ln()
+}
+
+/// The mass within `r` of the centre of a planar Gaussian with position covariance
+/// `[[a, b], [b, c]]` (the angular rule of the module's doc); 1 for a point, 0 for a
+/// non-finite covariance.
+pub fn goal_mass(a: f64, b: f64, c: f64, r: f64) -> f64 {
+    if ![a, b, c].iter().all(|v| v.is_finite()) {
+        return 0.0;
+    }
+    let mean = 0.5 * (a + c);
+    let root = (0.25 * (a - c) * (a - c) + b * b).sqrt();
+    let (l1, l2) = ((mean + root).max(1e-300), (mean - root).max(1e-300));
+    if l1 <= 1e-300 {
+        return 1.0;
+    }
+    let h = std::f64::consts::TAU / MASS_POINTS as f64;
+    let sum: f64 = (0..MASS_POINTS)
+        .map(|i| {
+            let (sn, cs) = ((i as f64 + 0.5) * h).sin_cos();
+            let k = cs * cs / l1 + sn * sn / l2;
+            -(-0.5 * r * r * k).exp_m1() / k
+        })
+        .sum();
+    (sum * h / (std::f64::consts::TAU * (l1 * l2).sqrt())).clamp(0.0, 1.0)
+}
+
+/// The linear-Gaussian covariance forecast of the module's doc: the second moment of a
+/// belief moved along a way and parked, with the readings visible at every step.
+pub struct Forecast<'a> {
+    model: &'a dyn MotionModel,
+    sensor: &'a dyn Sensor,
+    dt: f64,
+    /// The state the readings are taken at (position moved along the way, heading kept).
+    x: Vec<f64>,
+    /// The forecast second moment (`n_x × n_x`).
+    pub sigma: DMatrix<f64>,
+    g: DMatrix<f64>,
+    h: DMatrix<f64>,
+    std: Vec<f64>,
+    mask: Vec<bool>,
+}
+
+impl<'a> Forecast<'a> {
+    /// From the second moment `s0` at the position `at`, the other state components (the
+    /// heading) those of `template`.
+    pub fn new(
+        model: &'a dyn MotionModel,
+        sensor: &'a dyn Sensor,
+        dt: f64,
+        template: &[f64],
+        at: [f64; 2],
+        s0: DMatrix<f64>,
+    ) -> Self {
+        let (nx, nz) = (model.state_dim(), sensor.dim_z());
+        let mut x = template.to_vec();
+        x[0] = at[0];
+        x[1] = at[1];
+        Self {
+            model,
+            sensor,
+            dt,
+            x,
+            sigma: s0,
+            g: DMatrix::zeros(nx, model.noise_dim()),
+            h: DMatrix::zeros(nz, nx),
+            std: vec![0.0; nz],
+            mask: vec![false; nz],
+        }
+    }
+
+    /// One step ending at `p`: process noise, then the readings visible there.
+    pub fn step(&mut self, p: [f64; 2]) {
+        self.x[0] = p[0];
+        self.x[1] = p[1];
+        self.model.noise_gain(&self.x, &mut self.g);
+        self.sigma += &self.g * self.g.transpose() * self.dt;
+        self.sensor.jacobian(&self.x, &mut self.h);
+        self.sensor.noise_std(&self.x, &mut self.std);
+        self.sensor.visible(&self.x, &mut self.mask);
+        let rows: Vec<usize> = (0..self.mask.len())
+            .filter(|&k| self.mask[k] && self.std[k].is_finite() && self.std[k] > 0.0)
+            .collect();
+        if rows.is_empty() {
+            return;
+        }
+        let h = self.h.select_rows(rows.iter());
+        let mut s = &h * &self.sigma * h.transpose();
+        for (i, &k) in rows.iter().enumerate() {
+            s[(i, i)] += self.std[k] * self.std[k];
+        }
+        let Some(chol) = s.cholesky() else {
+            return;
+        };
+        // K = Σ Hᵀ S⁻¹;  Σ ← Σ − K H Σ, symmetrised.
+        let sht = &self.sigma * h.transpose();
+        let k = chol.solve(&sht.transpose()).transpose();
+        self.sigma -= &k * &h * &self.sigma;
+        self.sigma = 0.5 * (&self.sigma + self.sigma.transpose());
+    }
+
+    /// Along `points` at full planar speed (one step per `v·dt`); returns the steps taken.
+    pub fn along(&mut self, points: &[[f64; 2]]) -> usize {
+        let reach = self
+            .model
+            .max_planar_speed()
+            .filter(|v| *v > 0.0)
+            .map_or(f64::INFINITY, |v| v * self.dt);
+        let mut steps = 0;
+        for w in points.windows(2) {
+            let (a, b) = (w[0], w[1]);
+            let d = (b[0] - a[0]).hypot(b[1] - a[1]);
+            let n = if reach.is_finite() {
+                (d / reach).ceil() as usize
+            } else {
+                1
+            };
+            for i in 1..=n {
+                let f = i as f64 / n as f64;
+                self.step([a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1])]);
+            }
+            steps += n;
+        }
+        steps
+    }
+
+    /// One step to each of `points` after the first (a plan's positions); the steps taken.
+    pub fn through(&mut self, points: &[[f64; 2]]) -> usize {
+        for p in points.iter().skip(1) {
+            self.step(*p);
+        }
+        points.len().saturating_sub(1)
+    }
+
+    /// `n` steps standing at `p`.
+    pub fn park(&mut self, p: [f64; 2], n: usize) {
+        for _ in 0..n {
+            self.step(p);
+        }
+    }
+
+    /// `n` steps standing at `p`; the largest goal mass (radius `r`) now or after any of
+    /// them (the goal test passes at the first step above the threshold).
+    pub fn park_best(&mut self, p: [f64; 2], n: usize, r: f64) -> f64 {
+        let mut best = self.mass(r);
+        for _ in 0..n {
+            self.step(p);
+            best = best.max(self.mass(r));
+        }
+        best
+    }
+
+    /// The goal mass of the forecast covariance.
+    pub fn mass(&self, r: f64) -> f64 {
+        let s = &self.sigma;
+        goal_mass(s[(0, 0)], 0.5 * (s[(0, 1)] + s[(1, 0)]), s[(1, 1)], r)
+    }
+}
+
+/// An optimistic bound on the goal probability any controller can certify (the generator's
+/// solvability test): the best over `sources` — beliefs given by a position and
+/// a second moment: each prior component as if the robot knew it was in that one, and a
+/// point at every landmark (the best a localisation there can give) — forecast along the
+/// straight line to the goal at full speed (the shortest way) and then parked there (the
+/// best step of the rest of `max_steps`, at most [`FORECAST_PARK_STEPS`] of them). A goal
+/// probability above the bound is out of reach of the linear-Gaussian models.
+#[allow(clippy::too_many_arguments)] // the models, the goal region and the places
+pub fn certainty_bound(
+    model: &dyn MotionModel,
+    sensor: &dyn Sensor,
+    dt: f64,
+    goal: &[f64],
+    radius: f64,
+    sources: &[([f64; 2], DMatrix<f64>)],
+    max_steps: usize,
+) -> f64 {
+    let g = [goal[0], goal[1]];
+    sources
+        .iter()
+        .map(|(s, s0)| {
+            let s = *s;
+            let mut f = Forecast::new(model, sensor, dt, goal, s, s0.clone());
+            let used = f.along(&[s, g]);
+            let left = max_steps.saturating_sub(used);
+            f.park_best(g, left.min(FORECAST_PARK_STEPS), radius)
+        })
+        .fold(0.0, f64::max)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::{Holonomic2d, InfoAggregation, Landmark, NoiseGrowth, RangeBearing};
+
+    fn robot(noise: f64) -> Holonomic2d {
+        Holonomic2d {
+            u_max: 1.0,
+            process_noise: [noise, noise],
+        }
+    }
+
+    /// The generator's light-dark sensor: `σ(d) = sqrt(0.01² + 0.03 d²)`.
+    fn sensor(landmarks: &[[f64; 2]]) -> RangeBearing {
+        let growth = NoiseGrowth {
+            sigma0: 0.01,
+            kappa: 0.03,
+        };
+        RangeBearing {
+            landmarks: landmarks
+                .iter()
+                .map(|&position| Landmark { position })
+                .collect(),
+            range: growth,
+            bearing: growth,
+            max_range: None,
+            heading_index: None,
+            aggregation: InfoAggregation::Sum,
+        }
+    }
+
+    #[test]
+    fn the_isotropic_mass_and_the_variance_for_a_probability_are_inverse() {
+        for p in [0.5, 0.8, 0.95, 0.99] {
+            let v = variance_for(p, 0.1);
+            assert!((isotropic_mass(v, 0.1) - p).abs() < 1e-12, "{p}");
+        }
+        // σ² = 0.005 per axis: P(r < 0.1) = 1 − e^{−1}.
+        assert!((isotropic_mass(0.01, 0.1) - (1.0 - (-1.0f64).exp())).abs() < 1e-12);
+        assert_eq!(isotropic_mass(0.0, 0.1), 1.0);
+    }
+
+    #[test]
+    fn the_goal_mass_is_the_isotropic_one_for_a_round_gaussian_and_matches_sampling() {
+        assert!((goal_mass(0.005, 0.0, 0.005, 0.1) - isotropic_mass(0.01, 0.1)).abs() < 1e-12);
+        assert_eq!(goal_mass(0.0, 0.0, 0.0, 0.1), 1.0);
+        assert_eq!(goal_mass(f64::NAN, 0.0, 0.0, 0.1), 0.0);
+        // An elongated, turned Gaussian against 200 000 portable samples.
+        use rand::SeedableRng;
+        use rand_distr::{Distribution, StandardNormal};
+        let (l1, l2, th) = (0.02f64, 0.001f64, 0.6f64);
+        let (sn, cs) = th.sin_cos();
+        let (a, b, c) = (
+            l1 * cs * cs + l2 * sn * sn,
+            (l1 - l2) * sn * cs,
+            l1 * sn * sn + l2 * cs * cs,
+        );
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        let n = 200_000;
+        let inside = (0..n)
+            .filter(|_| {
+                let (u, v): (f64, f64) = (
+                    StandardNormal.sample(&mut rng),
+                    StandardNormal.sample(&mut rng),
+                );
+                let (x, y) = (l1.sqrt() * u, l2.sqrt() * v);
+                let (px, py) = (cs * x - sn * y, sn * x + cs * y);
+                px.hypot(py) < 0.1
+            })
+            .count();
+        let sampled = inside as f64 / n as f64;
+        let m = goal_mass(a, b, c, 0.1);
+        // Binomial standard error ≈ 0.0011.
+        assert!((m - sampled).abs() < 0.005, "{m} vs {sampled}");
+    }
+
+    #[test]
+    fn the_step_variance_is_the_trace_of_g_gt_dt() {
+        let m = robot(0.02);
+        assert!((step_variance(&m, &[0.0, 0.0], 0.1) - 2.0 * 0.0004 * 0.1).abs() < 1e-15);
+    }
+
+    #[test]
+    fn the_forecast_parked_at_a_point_is_the_information_form_kalman_recursion() {
+        // Parked at (1, 0.5) with two landmarks: H and R are constant there, so the
+        // covariance follows Σ ← ((Σ + Q)⁻¹ + Hᵀ R⁻¹ H)⁻¹, computed here independently.
+        let (model, sensor) = (robot(0.05), sensor(&[[0.0, 2.5], [3.0, -1.0]]));
+        let s0 = DMatrix::identity(2, 2) * 0.09;
+        let p = [1.0, 0.5];
+        let mut f = Forecast::new(&model, &sensor, 0.1, &[0.0, 0.0], p, s0.clone());
+        f.park(p, 25);
+        let mut h = DMatrix::zeros(4, 2);
+        sensor.jacobian(&p, &mut h);
+        let mut std = vec![0.0; 4];
+        sensor.noise_std(&p, &mut std);
+        let r_inv = DMatrix::from_diagonal(&nalgebra::DVector::from_iterator(
+            4,
+            std.iter().map(|s| 1.0 / (s * s)),
+        ));
+        let q = DMatrix::identity(2, 2) * (0.05 * 0.05 * 0.1);
+        let info = h.transpose() * r_inv * &h;
+        let mut s = s0.clone();
+        for _ in 0..25 {
+            s = ((&s + &q).try_inverse().unwrap() + &info)
+                .try_inverse()
+                .unwrap();
+        }
+        let err = (&f.sigma - &s).abs().max();
+        assert!(
+            err < 1e-12 * s.abs().max().max(1e-6),
+            "{err}: {} vs {s}",
+            f.sigma
+        );
+        // Moving along a path takes one step per v·dt: 2.5 m at 0.1 m per step.
+        let mut g = Forecast::new(&model, &sensor, 0.1, &[0.0, 0.0], p, s0.clone());
+        assert_eq!(g.along(&[[0.0, 0.0], [1.5, 0.0], [1.5, 1.0]]), 25);
+    }
+
+    #[test]
+    fn the_certainty_bound_tells_a_reachable_goal_from_one_the_noise_forbids() {
+        let zero = DMatrix::zeros(2, 2);
+        let sources = [([0.0, 2.5], zero.clone()), ([3.0, 3.0], zero)];
+        let bound = |noise: f64| {
+            certainty_bound(
+                &robot(noise),
+                &sensor(&[[0.0, 2.5]]),
+                0.1,
+                &[0.0, 0.0],
+                0.1,
+                &sources,
+                300,
+            )
+        };
+        // Quiet motion: a belief localised at the landmark is still narrow at the goal.
+        assert!(bound(0.005) > 0.99, "{}", bound(0.005));
+        // σ_w = 0.3 m/√s: 22 steps back alone spread it to tr Σ ≈ 0.4 m²; parked, the
+        // readings 2.5 m away hold it near 0.02 m² — a goal of 0.1 m at 0.95 is out of reach.
+        assert!(bound(0.3) < 0.5, "{}", bound(0.3));
+        // The bound is monotone in the noise.
+        assert!(bound(0.05) <= bound(0.01) && bound(0.01) <= bound(0.005));
+    }
+}
