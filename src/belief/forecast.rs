@@ -246,12 +246,13 @@ pub fn certainty_bound(
         .fold(0.0, f64::max)
 }
 
+/// Models for the tests of the forecast and of its users.
 #[cfg(test)]
-mod tests {
-    use super::*;
+pub(crate) mod fixtures {
     use crate::model::{Holonomic2d, InfoAggregation, Landmark, NoiseGrowth, RangeBearing};
 
-    fn robot(noise: f64) -> Holonomic2d {
+    /// A point robot with `u_max = 1` m/s and process noise `noise` m/√s per axis.
+    pub(crate) fn robot(noise: f64) -> Holonomic2d {
         Holonomic2d {
             u_max: 1.0,
             process_noise: [noise, noise],
@@ -259,7 +260,7 @@ mod tests {
     }
 
     /// The generator's light-dark sensor: `σ(d) = sqrt(0.01² + 0.03 d²)`.
-    fn sensor(landmarks: &[[f64; 2]]) -> RangeBearing {
+    pub(crate) fn sensor(landmarks: &[[f64; 2]]) -> RangeBearing {
         let growth = NoiseGrowth {
             sigma0: 0.01,
             kappa: 0.03,
@@ -276,6 +277,12 @@ mod tests {
             aggregation: InfoAggregation::Sum,
         }
     }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::fixtures::{robot, sensor};
+    use super::*;
 
     #[test]
     fn the_isotropic_mass_and_the_variance_for_a_probability_are_inverse() {

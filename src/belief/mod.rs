@@ -17,6 +17,8 @@ mod ekf;
 mod estimator;
 mod filter;
 mod forecast;
+#[cfg(test)]
+pub(crate) use forecast::fixtures;
 mod initial;
 mod kde;
 mod particles;

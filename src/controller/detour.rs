@@ -391,33 +391,8 @@ impl Detour {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::{Holonomic2d, InfoAggregation, Landmark, NoiseGrowth, RangeBearing};
-
-    fn robot(noise: f64) -> Holonomic2d {
-        Holonomic2d {
-            u_max: 1.0,
-            process_noise: [noise, noise],
-        }
-    }
-
-    /// The generator's light-dark sensor: `σ(d) = sqrt(0.01² + 0.03 d²)`.
-    fn sensor(landmarks: &[[f64; 2]]) -> RangeBearing {
-        let growth = NoiseGrowth {
-            sigma0: 0.01,
-            kappa: 0.03,
-        };
-        RangeBearing {
-            landmarks: landmarks
-                .iter()
-                .map(|&position| Landmark { position })
-                .collect(),
-            range: growth,
-            bearing: growth,
-            max_range: None,
-            heading_index: None,
-            aggregation: InfoAggregation::Sum,
-        }
-    }
+    use crate::belief::fixtures::{robot, sensor};
+    use crate::model::{Holonomic2d, RangeBearing};
 
     struct Case {
         model: Holonomic2d,
