@@ -312,7 +312,8 @@ step in contact):
 
 1. **unsolvable** — the manifest's `solvability.solvable` is false (no path for the body on
    the true polygons from the start or a prior mode, the path does not fit in `max_steps`,
-   nothing to localise with, or a mover holds the goal).
+   nothing to localise with, a goal probability out of the sensor's reach, or a mover
+   holds the goal).
 2. **start inside a barrier ellipse** — the true start or the first estimate lies inside a
    map barrier ellipse of `run.json` (`world.barrier_ellipses`).
 3. With a collision, at the first step in contact: **other (moving obstacle)** if the
