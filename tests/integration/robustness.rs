@@ -141,6 +141,26 @@ fn a_goal_out_of_the_sensors_reach_is_unsolvable_and_named() {
     }
 }
 
+/// "Grazing collision from estimate error": `clutter-s3-002`, 20 polygons; with the paper's
+/// barrier around the estimate alone the true robot, a few centimetres off the estimate,
+/// clipped a polygon for 2 steps (`docs/robustness.md`, `48382ba`). With the belief margin
+/// (`[planner.margin] sigmas = 2`, opt-in, `docs/barrier.md`) the barrier grows with the
+/// belief's spread and the run is collision-free and reaches the goal.
+#[test]
+fn the_belief_margin_keeps_the_true_robot_off_a_polygon_it_grazed() {
+    let path =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/robustness/grazing-clutter.toml");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let with_margin = format!("{text}\n[planner.margin]\nsigmas = 2.0\n");
+    let sc = slap::scenario::from_toml(&with_margin, &path).unwrap();
+    assert!(!sc.margin_layers.is_empty());
+    let r = slap::sim::run(&sc, 1).unwrap();
+    let s = &r.summary;
+    assert!(any_event(&r, "belief margin"), "{s:?}");
+    assert_eq!(s.collisions, 0, "{s:?}");
+    assert!(s.success, "{s:?}");
+}
+
 /// "Wrong prior mode into an obstacle": the estimate sits on the heavier prior mode, the
 /// true robot on the other, across a wall; the plan drives the true robot into the wall,
 /// the estimate then lands inside the wall's ellipse, and every later step was "no
