@@ -271,9 +271,10 @@ impl Controller {
     }
 
     /// The ellipses the homotopy explorer plans around at time `now` (s) in a world whose
-    /// obstacles do not move but may appear: the map obstacles' covers as written and the
-    /// tracked ones' at their estimated pose (ellipse `j` belongs to obstacle
-    /// `ellipse_owner[j]`), at belief-margin level `level`.
+    /// obstacles may appear or move: the map obstacles' covers as written and the tracked
+    /// static ones' at their estimated pose (ellipse `j` belongs to obstacle
+    /// `ellipse_owner[j]`), at belief-margin level `level`. Moving obstacles are left out
+    /// ([`Self::can_explore`]).
     fn present_homotopy_ellipses(&self, now: f64, level: usize) -> Vec<Ellipse> {
         let sc = &self.scenario;
         let layer = sc.layer(level);
@@ -285,6 +286,9 @@ impl Controller {
                 let o = sc.world.obstacles.get(i)?;
                 if o.is_map() {
                     return Some(*e);
+                }
+                if !o.motion.is_static() {
+                    return None;
                 }
                 let p = self.tracker.tracks.get(i)?.as_ref()?.predict(now);
                 let c = o.polygon.centroid();
@@ -779,9 +783,18 @@ impl Controller {
     }
 
     /// Whether the homotopy explorer can run at all: there are obstacles and none moves.
+    /// Whether there is anything to explore classes around: a static obstacle (known from
+    /// the start or appearing later). Moving obstacles are left out of the classes (their
+    /// winding angles change with them) and are avoided by the barrier over their predicted
+    /// frames; the static ones in the same world still get their classes.
     fn can_explore(&self) -> bool {
         let sc = &self.scenario;
-        !sc.homotopy_ellipses.is_empty() && sc.world.obstacles.iter().all(|o| o.motion.is_static())
+        sc.ellipse_owner.iter().any(|&i| {
+            sc.world
+                .obstacles
+                .get(i)
+                .is_some_and(|o| o.motion.is_static())
+        })
     }
 
     /// Whether step `t` explores the homotopy classes: at the start, every `homotopy_every`
@@ -796,8 +809,9 @@ impl Controller {
 
     /// Initial paths of this step's plan, one per homotopy class, explored at the start,
     /// every `homotopy_every` steps, after a failed plan and when an obstacle appears; in
-    /// between the warm start alone is optimised. Not used once obstacles move. Also says
-    /// whether the classes were explored.
+    /// between the warm start alone is optimised. The classes are those of the static
+    /// obstacles; moving ones are left to the barrier. Also says whether the classes were
+    /// explored.
     ///
     /// With a plan budget, a scheduled exploration (not one after a failed plan or an
     /// appeared obstacle) next to a warm start is postponed while the last exploration took

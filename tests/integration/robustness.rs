@@ -184,3 +184,22 @@ fn an_estimate_inside_an_ellipse_escapes_instead_of_holding_in_contact() {
     );
     assert!(s.reached_goal, "{} m from the goal", s.distance_to_goal);
 }
+
+/// "Held without a collision-free plan" in a world with moving obstacles: `dynamic-s1-006`,
+/// two static polygons and one mover; the straight line to the goal crosses a static
+/// polygon. The homotopy explorer used to be off as soon as anything moved, so the only
+/// candidate was the straight line, every plan entered the polygon and the robot held
+/// still for all 400 steps. The static obstacles now get their classes (the mover is left
+/// to the barrier over its predicted frames): the first plan goes around and the run
+/// succeeds.
+#[test]
+fn a_static_obstacle_beside_moving_ones_is_planned_around_by_its_homotopy_classes() {
+    let r = run("static-beside-movers.toml");
+    let s = &r.summary;
+    let first = r.steps[0].plan.as_ref().unwrap();
+    assert!(first.candidates > 1, "{first:?}");
+    assert!(first.status.is_usable(), "{:?}", first.status);
+    assert!(s.no_plan_steps < 20, "{s:?}");
+    assert_eq!(s.collisions, 0, "{s:?}");
+    assert!(s.success, "{s:?}");
+}
