@@ -162,6 +162,10 @@ pub struct Controller {
     last_blocked: bool,
     /// Whether arrival is overdue and the horizon has been cut (announced once).
     overdue: bool,
+    /// The horizon of the last plan when it was extended or cut to the goal's reach, and the
+    /// point it aimed at: the next such horizon is one step shorter while the goal stays in
+    /// tight reach ([`Self::horizon`]).
+    committed: Option<(usize, [f64; 2])>,
     injected: Injected,
 }
 
@@ -229,6 +233,7 @@ impl Controller {
             hurry: None,
             last_blocked: false,
             overdue: false,
+            committed: None,
             injected: Injected::default(),
         })
     }
@@ -303,22 +308,51 @@ impl Controller {
     /// arrival is overdue ([`arrival_overdue`]): a schedule that never gets shorter lets the
     /// information term postpone the arrival at every replan (each plan moves little now and
     /// much at its end), and the robot creeps towards the goal until `max_steps`.
+    ///
+    /// An extended or cut horizon is a commitment, as the shrinking schedule is: the next
+    /// one is one step shorter (or the reach with slack, if that is shorter still) as long
+    /// as the goal stays within [`tight_horizon`] of the estimate, and only then extended
+    /// again. Planned afresh at the reach with slack at every step, the information term
+    /// spends the slack on the first steps each time, the estimate hardly moves, and the
+    /// robot hovers short of the goal until `max_steps` (`convex-far-landmarks-s3-003`:
+    /// 1.2 m short for 120 steps).
     fn horizon(&mut self, t: usize, x_hat: &[f64], events: &mut Vec<String>) -> usize {
         let sc = Arc::clone(&self.scenario);
         let k = sc.planner.horizon_at(t);
-        let need = needed_horizon(self.model.as_ref(), x_hat, &self.aim(), sc.dt);
+        let aim = self.aim();
+        let need = needed_horizon(self.model.as_ref(), x_hat, &aim, sc.dt);
+        // On a detour's way, the explorer's path is longer than the straight line by `f`.
+        let f = self.hurry.unwrap_or(1.0);
+        let tight = tight_horizon(self.model.as_ref(), x_hat, &aim, sc.dt);
+        let tight = ((tight as f64 * f).ceil() as usize).max(MIN_OVERDUE_HORIZON);
+        let here = [aim[0], aim[1]];
+        let kept = self
+            .committed
+            .take()
+            .filter(|&(_, at)| at == here)
+            .map(|(h, _)| h.saturating_sub(1))
+            .filter(|&h| h >= tight);
         if need > k {
-            events.push(format!(
-                "horizon extended from {k} to {need}: the estimate moved out of reach"
-            ));
-            return need;
+            let h = kept.map_or(need, |h| h.min(need));
+            if h > k {
+                events.push(format!(
+                    "horizon extended from {k} to {h}: the estimate moved out of reach"
+                ));
+            }
+            self.committed = Some((h, here));
+            return h;
         }
         let shortest = need.max(MIN_OVERDUE_HORIZON).min(k);
         // On a localisation detour, and back from one, the robot does not dawdle either: the
-        // horizon is what the explorer's way takes at full speed, with slack.
-        if let Some(f) = self.hurry {
-            let along = (need as f64 * f * detour::HORIZON_SLACK).ceil() as usize;
-            return along.max(MIN_OVERDUE_HORIZON).min(k);
+        // horizon is what the explorer's way takes at full speed, with slack, committed as
+        // an extended one.
+        if self.hurry.is_some() {
+            let along = ((need as f64 * f * detour::HORIZON_SLACK).ceil() as usize)
+                .max(MIN_OVERDUE_HORIZON)
+                .min(k);
+            let h = kept.map_or(along, |h| h.min(along));
+            self.committed = Some((h, here));
+            return h;
         }
         if arrival_overdue(&sc.planner, t) && shortest < k {
             if !self.overdue {
@@ -1353,6 +1387,19 @@ impl Agent for Controller {
                 ),
             });
         }
+        if let (None, Some(_), None) = (&self.uncertain, self.hurry, self.parked) {
+            let p = self.goal_probability();
+            return Some(Status::Uncertain {
+                goal_probability: p,
+                best_goal_probability: p,
+                steps: 0,
+                reason: format!(
+                    "on the way back to the goal from localisation detour {} (goal probability {p:.3} < {})",
+                    self.detours_made,
+                    self.scenario.goal.probability
+                ),
+            });
+        }
         self.uncertain.clone().or_else(|| self.uncertain_status())
     }
 
@@ -1488,12 +1535,28 @@ pub fn arrival_overdue(planner: &crate::planner::PlannerSettings, t: usize) -> b
     }
 }
 
-/// Smallest horizon that can reach the goal from `x` under saturation (with 10% slack).
+/// Fewest steps in which the goal can be reached from `x` at full speed along the straight
+/// line, without slack (1 for a model without a planar speed bound).
+fn tight_horizon(model: &dyn MotionModel, x: &[f64], goal: &[f64], dt: f64) -> usize {
+    match model.max_planar_speed() {
+        Some(v) if v > 0.0 => {
+            let d = (goal[0] - x[0]).hypot(goal[1] - x[1]);
+            (d / (v * dt)).ceil() as usize
+        }
+        _ => 1,
+    }
+}
+
+/// The slack of [`needed_horizon`] over the straight line at full speed.
+pub(crate) const REACH_SLACK: f64 = 1.1;
+
+/// Smallest horizon that can reach the goal from `x` under saturation (with
+/// [`REACH_SLACK`]).
 fn needed_horizon(model: &dyn MotionModel, x: &[f64], goal: &[f64], dt: f64) -> usize {
     match model.max_planar_speed() {
         Some(v) if v > 0.0 => {
             let d = (goal[0] - x[0]).hypot(goal[1] - x[1]);
-            ((d / (v * dt)) * 1.1).ceil() as usize + 1
+            ((d / (v * dt)) * REACH_SLACK).ceil() as usize + 1
         }
         _ => 1,
     }

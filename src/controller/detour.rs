@@ -108,6 +108,13 @@ pub struct Detour {
 /// full speed).
 pub const HORIZON_SLACK: f64 = 1.25;
 
+/// The steps the closed loop takes for a way of `n` steps at full speed: the horizon it
+/// plans the way with (the reach with its slack, [`super::agent::REACH_SLACK`], and
+/// [`HORIZON_SLACK`]), shortened by one step per step from there on.
+fn trip_steps(n: usize) -> usize {
+    ((n as f64 * super::agent::REACH_SLACK).ceil() * HORIZON_SLACK).ceil() as usize + 1
+}
+
 /// `length(points)` over the straight distance between its ends (1 for a straight path).
 fn detour_factor(points: &[[f64; 2]]) -> f64 {
     let (a, b) = (points[0], points[points.len() - 1]);
@@ -282,7 +289,7 @@ pub fn plan(inp: &Inputs<'_>) -> Result<Detour, String> {
         let n_there = f.along(&there);
         f.park(p, LOCALISE_STEPS);
         let n_back = f.along(&back);
-        let round_trip = n_there + LOCALISE_STEPS + n_back;
+        let round_trip = trip_steps(n_there) + LOCALISE_STEPS + trip_steps(n_back);
         if round_trip > inp.steps_left {
             why.push(format!(
                 "landmark {j}: the round trip takes {round_trip} steps, {} left",

@@ -116,9 +116,9 @@ pub trait Agent {
         Vec::new()
     }
 
-    /// When the estimate is parked at the goal below the goal probability threshold: a
-    /// [`Status::Uncertain`] saying so (the loop names a run that uses up `max_steps` there
-    /// with it). Provided: none.
+    /// When the estimate is parked at the goal below the goal probability threshold, or on
+    /// a localisation detour or the way back from one: a [`Status::Uncertain`] saying so (the
+    /// loop names a run that uses up `max_steps` there with it). Provided: none.
     fn parked_at_goal(&self) -> Option<Status> {
         None
     }

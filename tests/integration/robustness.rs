@@ -203,3 +203,26 @@ fn a_static_obstacle_beside_moving_ones_is_planned_around_by_its_homotopy_classe
     assert_eq!(s.collisions, 0, "{s:?}");
     assert!(s.success, "{s:?}");
 }
+
+/// "Never arrives" with an extended horizon: `convex-far-landmarks-s3-003`; the robot fell
+/// behind its shrinking schedule, and every later plan was extended to the goal's reach
+/// with slack afresh. The information term spent the slack on the first steps each time,
+/// the estimate hardly moved, and the robot hovered 1.2 m short of the goal until
+/// `max_steps` (unnamed). An extended horizon is now a commitment, one step shorter at
+/// each step while the goal is in reach: the robot arrives, parks, and the run ends with
+/// the named verdict (no localisation detour fits in the steps left).
+#[test]
+fn an_extended_horizon_is_kept_so_the_robot_does_not_hover_short_of_the_goal() {
+    let r = run("hovers-short-of-the-goal.toml");
+    let s = &r.summary;
+    assert!(any_event(&r, "horizon extended"), "{s:?}");
+    assert!(s.reached_goal, "{} m from the goal", s.distance_to_goal);
+    assert_eq!(s.collisions, 0);
+    match &s.stop_reason {
+        StopReason::GoalProbabilityReached => assert!(s.success),
+        StopReason::GoalUncertain { reason, .. } => {
+            assert!(reason.contains("parked at the goal"), "{reason}");
+        }
+        other => panic!("{other:?}"),
+    }
+}
