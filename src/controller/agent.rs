@@ -162,10 +162,14 @@ pub struct Controller {
     last_blocked: bool,
     /// Whether arrival is overdue and the horizon has been cut (announced once).
     overdue: bool,
-    /// The horizon of the last plan when it was extended or cut to the goal's reach, and the
-    /// point it aimed at: the next such horizon is one step shorter while the goal stays in
-    /// tight reach ([`Self::horizon`]).
-    committed: Option<(usize, [f64; 2])>,
+    /// The last plan's horizon when it was extended (or cut on a detour's way): the next
+    /// one is one step shorter while the goal stays in tight reach ([`Self::horizon`]).
+    committed: Option<Committed>,
+    /// How much longer than the straight line the shortest path of the last exploration
+    /// was, and the point it led to ([`Self::horizon`]).
+    way_factor: Option<(f64, [f64; 2])>,
+    /// Whether the first usable plan was checked for a localisation detour.
+    first_plan_checked: bool,
     injected: Injected,
 }
 
@@ -234,6 +238,8 @@ impl Controller {
             last_blocked: false,
             overdue: false,
             committed: None,
+            way_factor: None,
+            first_plan_checked: false,
             injected: Injected::default(),
         })
     }
@@ -309,49 +315,82 @@ impl Controller {
     /// information term postpone the arrival at every replan (each plan moves little now and
     /// much at its end), and the robot creeps towards the goal until `max_steps`.
     ///
-    /// An extended or cut horizon is a commitment, as the shrinking schedule is: the next
-    /// one is one step shorter (or the reach with slack, if that is shorter still) as long
-    /// as the goal stays within [`tight_horizon`] of the estimate, and only then extended
-    /// again. Planned afresh at the reach with slack at every step, the information term
-    /// spends the slack on the first steps each time, the estimate hardly moves, and the
-    /// robot hovers short of the goal until `max_steps` (`convex-far-landmarks-s3-003`:
-    /// 1.2 m short for 120 steps).
+    /// An extended horizon is a commitment, as the shrinking schedule is: the next one is
+    /// one step shorter (or the reach with slack, if that is shorter still) as long as the
+    /// goal stays within [`tight_horizon`] of the estimate, and only then extended again.
+    /// Planned afresh at the reach with slack at every step, the information term spends
+    /// the slack on the first steps each time, the estimate hardly moves, and the robot
+    /// hovers short of the goal until `max_steps` (`convex-far-landmarks-s3-003`: 1.2 m short
+    /// for 120 steps).
+    ///
+    /// The reach is the straight line's at the model's top speed, except after a plan that
+    /// found no collision-free way: then it is the explorer's shortest way towards the aim
+    /// at the speed the model has in every direction ([`MotionModel::sure_planar_speed`]),
+    /// and stays so while that horizon is committed. A horizon that covers only the straight
+    /// line cannot go around long walls or ellipses: the initial guess along the way does
+    /// not fit under saturation and every plan enters an obstacle (`walls-s1-000`, stuck).
     fn horizon(&mut self, t: usize, x_hat: &[f64], events: &mut Vec<String>) -> usize {
         let sc = Arc::clone(&self.scenario);
         let k = sc.planner.horizon_at(t);
         let aim = self.aim();
-        let need = needed_horizon(self.model.as_ref(), x_hat, &aim, sc.dt);
-        // On a detour's way, the explorer's path is longer than the straight line by `f`.
-        let f = self.hurry.unwrap_or(1.0);
-        let tight = tight_horizon(self.model.as_ref(), x_hat, &aim, sc.dt);
-        let tight = ((tight as f64 * f).ceil() as usize).max(MIN_OVERDUE_HORIZON);
         let here = [aim[0], aim[1]];
-        let kept = self
-            .committed
-            .take()
-            .filter(|&(_, at)| at == here)
-            .map(|(h, _)| h.saturating_sub(1))
+        // The way is longer than the straight line by `f`: on a detour's way, the
+        // explorer's path there or back; after a plan that found no collision-free way, the
+        // shortest path of the last exploration towards this aim, at a speed the model has in
+        // every direction (a horizon that only covers the straight line at top speed cannot
+        // go around: the initial guess along the way would not fit under saturation).
+        let model = self.model.as_ref();
+        let prior = self.committed.take().filter(|c| c.at == here);
+        let around = self.hurry.is_none() && (self.last_failed || prior.is_some_and(|c| c.around));
+        let (f, speed) = match self.hurry {
+            Some(f) => (f, model.max_planar_speed()),
+            None if around => (
+                self.way_factor
+                    .filter(|&(_, at)| at == here)
+                    .map_or(1.0, |(w, _)| w),
+                model.sure_planar_speed(),
+            ),
+            None => (1.0, model.max_planar_speed()),
+        };
+        let need = needed_horizon(speed, x_hat, &aim, sc.dt, f);
+        let tight = tight_horizon(speed, x_hat, &aim, sc.dt);
+        let tight = ((tight as f64 * f).ceil() as usize).max(MIN_OVERDUE_HORIZON);
+        let kept = prior
+            .map(|c| c.horizon.saturating_sub(1))
             .filter(|&h| h >= tight);
-        if need > k {
-            let h = kept.map_or(need, |h| h.min(need));
-            if h > k {
+        let commit = |horizon| {
+            Some(Committed {
+                horizon,
+                at: here,
+                around,
+            })
+        };
+        // A horizon extended earlier stays committed while it is longer than the schedule's.
+        let extended = match kept {
+            _ if need > k => Some(kept.map_or(need, |h| h.min(need))),
+            Some(h) if h > k => Some(h),
+            _ => None,
+        };
+        if let Some(h) = extended {
+            if need > k && h > k {
                 events.push(format!(
                     "horizon extended from {k} to {h}: the estimate moved out of reach"
                 ));
             }
-            self.committed = Some((h, here));
+            self.committed = commit(h);
             return h;
         }
         let shortest = need.max(MIN_OVERDUE_HORIZON).min(k);
         // On a localisation detour, and back from one, the robot does not dawdle either: the
-        // horizon is what the explorer's way takes at full speed, with slack, committed as
-        // an extended one.
+        // horizon is what the explorer's way takes at full speed, with slack, committed as an
+        // extended one.
         if self.hurry.is_some() {
-            let along = ((need as f64 * f * detour::HORIZON_SLACK).ceil() as usize)
+            let straight = needed_horizon(speed, x_hat, &aim, sc.dt, 1.0);
+            let along = ((straight as f64 * f * detour::HORIZON_SLACK).ceil() as usize)
                 .max(MIN_OVERDUE_HORIZON)
                 .min(k);
             let h = kept.map_or(along, |h| h.min(along));
-            self.committed = Some((h, here));
+            self.committed = commit(h);
             return h;
         }
         if arrival_overdue(&sc.planner, t) && shortest < k {
@@ -893,6 +932,9 @@ impl Controller {
             sc.planner.homotopy_classes,
         );
         self.explore_ms = began.elapsed().as_secs_f64() * 1e3;
+        if let Some(p) = paths.first() {
+            self.way_factor = Some((detour::detour_factor(&p.points), [aim[0], aim[1]]));
+        }
         events.extend(why);
         (paths, true)
     }
@@ -1245,10 +1287,12 @@ impl Agent for Controller {
         } else {
             self.plan(t, now, &x_hat, k)?
         };
-        // After the first plan: when the goal cannot be certified along it, the robot goes
-        // through a landmark first (`detour`), from the next step on.
-        if self.steps == 0 && self.may_detour() {
-            if let Some(p) = &decision.summary {
+        // After the first usable plan (a plan that is not collision-free says nothing about
+        // the way): when the goal cannot be certified along it, the robot goes through a
+        // landmark first (`detour`), from the next step on.
+        if !self.first_plan_checked && self.may_detour() {
+            if let Some(p) = decision.summary.as_ref().filter(|p| p.status.is_usable()) {
+                self.first_plan_checked = true;
                 let way: Vec<[f64; 2]> = p.trajectory.iter().map(|x| [x[0], x[1]]).collect();
                 match self.start_detour(&x_hat, Some(&way)) {
                     Ok(event) => decision.events.push(event),
@@ -1535,10 +1579,22 @@ pub fn arrival_overdue(planner: &crate::planner::PlannerSettings, t: usize) -> b
     }
 }
 
-/// Fewest steps in which the goal can be reached from `x` at full speed along the straight
-/// line, without slack (1 for a model without a planar speed bound).
-fn tight_horizon(model: &dyn MotionModel, x: &[f64], goal: &[f64], dt: f64) -> usize {
-    match model.max_planar_speed() {
+/// A horizon the controller committed to ([`Controller::horizon`]).
+#[derive(Debug, Clone, Copy)]
+struct Committed {
+    /// The horizon of the last plan.
+    horizon: usize,
+    /// The point it aimed at.
+    at: [f64; 2],
+    /// Whether it was chosen to go around obstacles (the explorer's way at the model's
+    /// speed in every direction) rather than along the straight line.
+    around: bool,
+}
+
+/// Fewest steps in which the goal can be reached from `x` at `speed` (m/s) along the
+/// straight line, without slack (1 without a speed bound).
+fn tight_horizon(speed: Option<f64>, x: &[f64], goal: &[f64], dt: f64) -> usize {
+    match speed {
         Some(v) if v > 0.0 => {
             let d = (goal[0] - x[0]).hypot(goal[1] - x[1]);
             (d / (v * dt)).ceil() as usize
@@ -1550,12 +1606,13 @@ fn tight_horizon(model: &dyn MotionModel, x: &[f64], goal: &[f64], dt: f64) -> u
 /// The slack of [`needed_horizon`] over the straight line at full speed.
 pub(crate) const REACH_SLACK: f64 = 1.1;
 
-/// Smallest horizon that can reach the goal from `x` under saturation (with
-/// [`REACH_SLACK`]).
-fn needed_horizon(model: &dyn MotionModel, x: &[f64], goal: &[f64], dt: f64) -> usize {
-    match model.max_planar_speed() {
+/// Smallest horizon that can reach the goal from `x` at `speed` (m/s; the model's bound
+/// under saturation) with [`REACH_SLACK`], along a way `factor` (≥ 1) times the straight
+/// line (1 without a speed bound).
+fn needed_horizon(speed: Option<f64>, x: &[f64], goal: &[f64], dt: f64, factor: f64) -> usize {
+    match speed {
         Some(v) if v > 0.0 => {
-            let d = (goal[0] - x[0]).hypot(goal[1] - x[1]);
+            let d = (goal[0] - x[0]).hypot(goal[1] - x[1]) * factor;
             ((d / (v * dt)) * REACH_SLACK).ceil() as usize + 1
         }
         _ => 1,

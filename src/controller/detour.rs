@@ -116,7 +116,7 @@ fn trip_steps(n: usize) -> usize {
 }
 
 /// `length(points)` over the straight distance between its ends (1 for a straight path).
-fn detour_factor(points: &[[f64; 2]]) -> f64 {
+pub(crate) fn detour_factor(points: &[[f64; 2]]) -> f64 {
     let (a, b) = (points[0], points[points.len() - 1]);
     let d = (b[0] - a[0]).hypot(b[1] - a[1]);
     if d > 1e-9 {

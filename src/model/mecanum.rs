@@ -137,6 +137,12 @@ impl MotionModel for Mecanum {
     fn max_planar_speed(&self) -> Option<f64> {
         Some(self.geometry.wheel_radius * self.omega_max)
     }
+    /// The body velocities under `|ω_j| ≤ ω_max` (not turning) form the square
+    /// `|v_x + v_y| ≤ r ω_max`, `|v_x − v_y| ≤ r ω_max` (the twist matrix's first two rows): its
+    /// inscribed disc has radius `r ω_max / √2`, the speed along a body diagonal.
+    fn sure_planar_speed(&self) -> Option<f64> {
+        Some(self.geometry.wheel_radius * self.omega_max / std::f64::consts::SQRT_2)
+    }
     fn heading_index(&self) -> Option<usize> {
         Some(2)
     }
@@ -153,6 +159,31 @@ mod tests {
             process_noise: [0.01; 3],
             omega_max: 10.0,
         }
+    }
+
+    /// The sure speed is reachable along every body direction without turning, and only
+    /// just along a diagonal: the wheel speeds of the pure translation at that speed (the
+    /// inverse of the twist matrix's first two rows) stay within `ω_max`, reaching it at 45°.
+    #[test]
+    fn the_sure_speed_is_reachable_in_every_direction_and_tight_on_the_diagonal() {
+        let m = youbot();
+        let v = m.sure_planar_speed().unwrap();
+        let r = m.geometry.wheel_radius;
+        assert!(v < m.max_planar_speed().unwrap());
+        let mut largest = 0.0f64;
+        for i in 0..360 {
+            let a = (i as f64).to_radians();
+            let (vx, vy) = (v * a.cos(), v * a.sin());
+            let u = [(vx - vy) / r, (vx + vy) / r, (vx + vy) / r, (vx - vy) / r];
+            let tw = m.geometry.twist(&u);
+            assert!(
+                (tw[0] - vx).abs() < 1e-12 && (tw[1] - vy).abs() < 1e-12 && tw[2].abs() < 1e-12
+            );
+            let w = u.iter().fold(0.0f64, |w, x| w.max(x.abs()));
+            assert!(w <= m.omega_max * (1.0 + 1e-12), "{w} at {i}°");
+            largest = largest.max(w);
+        }
+        assert!((largest - m.omega_max).abs() < 1e-9, "{largest}");
     }
 
     #[test]
@@ -205,6 +236,9 @@ mod tests {
         }
         fn max_planar_speed(&self) -> Option<f64> {
             self.0.max_planar_speed()
+        }
+        fn sure_planar_speed(&self) -> Option<f64> {
+            self.0.sure_planar_speed()
         }
         fn heading_index(&self) -> Option<usize> {
             self.0.heading_index()

@@ -118,6 +118,13 @@ pub trait MotionModel: Send + Sync {
     /// An upper bound on the planar speed `‖ṗ‖` (m/s) under saturation, used to reject an
     /// unreachable goal before solving. `None` when the model cannot bound it.
     fn max_planar_speed(&self) -> Option<f64>;
+    /// A planar speed (m/s) the model reaches in *every* direction under saturation without
+    /// turning (the largest disc inside its set of planar velocities), used to choose
+    /// horizons the straight-line initial guesses can follow. Provided: the upper bound,
+    /// right for a model whose set is a disc.
+    fn sure_planar_speed(&self) -> Option<f64> {
+        self.max_planar_speed()
+    }
     /// Adds the costate-weighted second derivatives of the step, `Σ_i λ_i ∇²f_i(x, u)`, into
     /// `hxx` (`n_x × n_x`), `hux` (`n_u × n_x`, rows `u`) and `huu` (`n_u × n_u`), row-major:
     /// the part of the Lagrangian's Hessian that a Gauss–Newton step drops, used by the

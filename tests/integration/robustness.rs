@@ -226,3 +226,41 @@ fn an_extended_horizon_is_kept_so_the_robot_does_not_hover_short_of_the_goal() {
         other => panic!("{other:?}"),
     }
 }
+
+/// "Stuck" beside long walls: `walls-s1-000`, the way around the walls (8.7 m) is longer
+/// than the horizon covers at full speed (65 steps of 0.12 m), so the initial guess along
+/// the explorer's path did not fit under saturation, the optimised plans entered a wall,
+/// and after 20 steps without a collision-free plan the run stopped `stuck`. After such a
+/// plan the horizon now covers the explorer's shortest way at the model's speed in every
+/// direction, and stays committed: the run succeeds.
+#[test]
+fn a_way_around_walls_longer_than_the_horizon_extends_it() {
+    let r = run("way-around-walls.toml");
+    let s = &r.summary;
+    assert!(any_event(&r, "horizon extended"), "{s:?}");
+    assert!(
+        !matches!(s.stop_reason, StopReason::Stuck { .. }),
+        "{:?}",
+        s.stop_reason
+    );
+    assert_eq!(s.collisions, 0, "{s:?}");
+    assert!(s.success, "{s:?}");
+}
+
+/// "Ellipse swallows free space": `near-obstacles-s3-001`, the goal next to a polygon whose
+/// ellipses make the way around them 3.1 m against 1.9 m on the true polygons; the horizon
+/// covered only the straight line, no plan was collision-free and the run stopped `stuck`
+/// after 29 steps. With the horizon of the way around (as above) it succeeds.
+#[test]
+fn a_way_the_ellipses_lengthen_is_given_the_horizon_it_needs() {
+    let r = run("cover-lengthens-the-way.toml");
+    let s = &r.summary;
+    assert!(any_event(&r, "horizon extended"), "{s:?}");
+    assert!(
+        !matches!(s.stop_reason, StopReason::Stuck { .. }),
+        "{:?}",
+        s.stop_reason
+    );
+    assert_eq!(s.collisions, 0, "{s:?}");
+    assert!(s.success, "{s:?}");
+}
