@@ -371,9 +371,6 @@ impl Controller {
             Some(h) if h > k => Some(h),
             _ => None,
         };
-        // Never past the run's end: an arrival after `max_steps` is no use, and a longer
-        // horizon only costs plan time.
-        let extended = extended.map(|h| h.min(sc.max_steps.saturating_sub(t).max(k)));
         if let Some(h) = extended {
             if need > k && h > k {
                 events.push(format!(
