@@ -855,11 +855,11 @@ impl Controller {
         level
     }
 
-    /// Whether the homotopy explorer can run at all: there are obstacles and none moves.
-    /// Whether there is anything to explore classes around: a static obstacle (known from
-    /// the start or appearing later). Moving obstacles are left out of the classes (their
-    /// winding angles change with them) and are avoided by the barrier over their predicted
-    /// frames; the static ones in the same world still get their classes.
+    /// Whether the homotopy explorer can run at all: there is a static obstacle (known from
+    /// the start or appearing later) to explore classes around. Moving obstacles are left
+    /// out of the classes (their winding angles change with them) and are avoided by the
+    /// barrier over their predicted frames; the static ones in the same world still get
+    /// their classes.
     fn can_explore(&self) -> bool {
         let sc = &self.scenario;
         sc.ellipse_owner.iter().any(|&i| {
