@@ -3,6 +3,7 @@
 //! (`tests/data/robustness/`, written by `slap gen` and copied unchanged; run seed 1 as in
 //! `scripts/robustness.sh`).
 
+use slap::scenario::generate::{self, Family};
 use slap::sim::{RunRecord, StopReason};
 use std::path::Path;
 
@@ -263,4 +264,43 @@ fn a_way_the_ellipses_lengthen_is_given_the_horizon_it_needs() {
     );
     assert_eq!(s.collisions, 0, "{s:?}");
     assert!(s.success, "{s:?}");
+}
+
+/// Issue 13's class 3, "start inside a barrier ellipse": `check` used to accept such a
+/// start, the path search refused it, and the robot held still with zero control while
+/// process noise drifted it into the polygon. The first draw of the `near-obstacles`
+/// family that puts the start there (refused since, as its manifest records) is a clear
+/// error naming `robot.start`; run anyway (a user's own loop need not call the check),
+/// the controller does not hold still in it: after two steps without a collision-free
+/// plan the horizon of the way around lets it leave (`near-obstacles-s1-001`, attempt 0:
+/// 3 steps held, no contact, stopped by the goal test 0.16 m from the goal).
+#[test]
+fn a_start_inside_an_ellipse_is_refused_by_name_and_not_held_in_when_run_anyway() {
+    let (seed, index, attempt) = (1..=3)
+        .flat_map(|seed| (0..8).map(move |i| (seed, i)))
+        .find_map(|(seed, i)| {
+            let g = generate::generate(Family::NearObstacles, seed, i).unwrap();
+            g.entry
+                .refused
+                .iter()
+                .find(|r| r.by == "check" && r.key == "robot.start")
+                .map(|r| (seed, i, r.attempt))
+        })
+        .expect("the suite has a draw with the start inside an ellipse");
+    assert_eq!((seed, index, attempt), (1, 1, 0), "the draw the docs name");
+    let spec = generate::generate_attempt(Family::NearObstacles, seed, index, attempt).unwrap();
+    let sc = spec.validate().unwrap();
+    match slap::scenario::check_free_path(&sc) {
+        Err(slap::Error::Scenario { key, message, .. }) => {
+            assert_eq!(key, "robot.start");
+            assert!(message.contains("ellipse"), "{message}");
+        }
+        other => panic!("{other:?}"),
+    }
+    let run = slap::sim::run(&sc, 1).unwrap();
+    let s = &run.summary;
+    assert!(s.held_still_steps <= 5, "{s:?}");
+    assert_eq!(s.collisions, 0, "{s:?}");
+    assert_eq!(s.stop_reason, StopReason::GoalProbabilityReached, "{s:?}");
+    assert!(s.distance_to_goal < 0.5, "{s:?}");
 }

@@ -245,13 +245,10 @@ pub fn scenario_name(family: Family, seed: u64, index: usize) -> String {
 /// refusal).
 pub fn generate(family: Family, seed: u64, index: usize) -> Result<Generated> {
     let name = scenario_name(family, seed, index);
-    let base = index_seed(seed, index);
     let mut refused = Vec::new();
     for attempt in 0..MAX_ATTEMPTS {
-        let mut d = Draw::new(index_seed(base, attempt), family.stream());
-        let c = common::common(&mut d, family.mecanum());
-        let layout = match family.layout(&mut d, &c) {
-            Ok(l) => l,
+        let (spec, d) = match draw_attempt(family, seed, index, attempt) {
+            Ok(drawn) => drawn,
             Err(message) => {
                 refused.push(Refusal {
                     attempt,
@@ -262,7 +259,6 @@ pub fn generate(family: Family, seed: u64, index: usize) -> Result<Generated> {
                 continue;
             }
         };
-        let spec = common::assemble(&mut d, &name, &c, layout);
         // What `slap check` and `slap run` refuse: the spec's validation, then the
         // free-space verdict (a start inside a barrier ellipse, a goal walled off).
         match spec
@@ -291,6 +287,47 @@ pub fn generate(family: Family, seed: u64, index: usize) -> Result<Generated> {
     Err(Error::InvalidInput(format!(
         "{name}: no valid scenario in {MAX_ATTEMPTS} attempts; the last was refused by {last}"
     )))
+}
+
+/// The spec that attempt `attempt` of scenario `index` of `family` with `seed` draws, before
+/// any validation: a refused attempt the manifest records ([`Refusal`]) can be rebuilt and
+/// looked at (or run without the check, as a user's own loop might).
+///
+/// # Errors
+/// [`Error::InvalidInput`] with the family's reason when it cannot lay the attempt out.
+pub fn generate_attempt(
+    family: Family,
+    seed: u64,
+    index: usize,
+    attempt: usize,
+) -> Result<ScenarioSpec> {
+    draw_attempt(family, seed, index, attempt)
+        .map(|(spec, _)| spec)
+        .map_err(|why| {
+            Error::InvalidInput(format!(
+                "{} attempt {attempt}: {why}",
+                scenario_name(family, seed, index)
+            ))
+        })
+}
+
+/// The spec that attempt `attempt` of scenario `index` draws (before any validation), with
+/// its draw (for the parameters), or the family's reason for not laying it out.
+fn draw_attempt(
+    family: Family,
+    seed: u64,
+    index: usize,
+    attempt: usize,
+) -> std::result::Result<(ScenarioSpec, Draw), String> {
+    let name = scenario_name(family, seed, index);
+    let mut d = Draw::new(
+        index_seed(index_seed(seed, index), attempt),
+        family.stream(),
+    );
+    let c = common::common(&mut d, family.mecanum());
+    let layout = family.layout(&mut d, &c)?;
+    let spec = common::assemble(&mut d, &name, &c, layout);
+    Ok((spec, d))
 }
 
 fn refusal(attempt: usize, e: &Error) -> Refusal {
