@@ -481,7 +481,15 @@ impl Controller {
             parked.since_best += 1;
         }
         let since_best = parked.since_best;
+        // Without a landmark nothing can narrow the belief: waiting only spreads it (and a
+        // robot parked on a wide belief next to a polygon drifts into it), so the verdict
+        // comes after the detour check's share of the patience.
         let patience = PARKED_PATIENCE * sc.planner.max_held_steps.max(1);
+        let patience = if sc.landmarks.is_empty() {
+            (patience / DETOUR_PATIENCE_DIVISOR).max(1)
+        } else {
+            patience
+        };
         if self.no_detour.is_none()
             && self.may_detour()
             && since_best >= (patience / DETOUR_PATIENCE_DIVISOR).max(1)

@@ -304,3 +304,26 @@ fn a_start_inside_an_ellipse_is_refused_by_name_and_not_held_in_when_run_anyway(
     assert_eq!(s.stop_reason, StopReason::GoalProbabilityReached, "{s:?}");
     assert!(s.distance_to_goal < 0.5, "{s:?}");
 }
+
+/// Without a landmark nothing can narrow the belief: `lu-shapes-s1-007` (unsolvable, no
+/// landmarks) parked at the goal next to a polygon on a belief of 0.35–0.45 m² and waited
+/// the full patience (40 steps without the goal probability rising) for the verdict, its true
+/// position drifting against the polygon for 29 consecutive steps. The verdict now comes after
+/// a quarter of the patience; the contact ends with it (18 steps).
+#[test]
+fn without_landmarks_the_parked_verdict_does_not_wait_the_full_patience() {
+    let g = generate::generate(Family::LuShapes, 1, 7).unwrap();
+    let path = Path::new("lu-shapes-s1-007.toml");
+    let sc = slap::scenario::from_toml(&g.spec.to_toml().unwrap(), path).unwrap();
+    assert!(sc.landmarks.is_empty());
+    let r = slap::sim::run(&sc, 1).unwrap();
+    let s = &r.summary;
+    match &s.stop_reason {
+        StopReason::GoalUncertain { steps, reason, .. } => {
+            assert!(reason.contains("the sensor has no landmark"), "{reason}");
+            assert!(*steps <= 10, "{steps} steps without progress: {reason}");
+        }
+        other => panic!("{other:?}"),
+    }
+    assert!(longest_contact(&r) < 29, "{}", longest_contact(&r));
+}
