@@ -236,7 +236,12 @@ fn an_extended_horizon_is_kept_so_the_robot_does_not_hover_short_of_the_goal() {
 /// direction, and stays committed: the run succeeds.
 #[test]
 fn a_way_around_walls_longer_than_the_horizon_extends_it() {
-    let r = run("way-around-walls.toml");
+    succeeds_with_an_extended_horizon("way-around-walls.toml");
+}
+
+/// `file` runs with an extended horizon, is not `stuck`, and is a collision-free success.
+fn succeeds_with_an_extended_horizon(file: &str) {
+    let r = run(file);
     let s = &r.summary;
     assert!(any_event(&r, "horizon extended"), "{s:?}");
     assert!(
@@ -254,16 +259,7 @@ fn a_way_around_walls_longer_than_the_horizon_extends_it() {
 /// after 29 steps. With the horizon of the way around (as above) it succeeds.
 #[test]
 fn a_way_the_ellipses_lengthen_is_given_the_horizon_it_needs() {
-    let r = run("cover-lengthens-the-way.toml");
-    let s = &r.summary;
-    assert!(any_event(&r, "horizon extended"), "{s:?}");
-    assert!(
-        !matches!(s.stop_reason, StopReason::Stuck { .. }),
-        "{:?}",
-        s.stop_reason
-    );
-    assert_eq!(s.collisions, 0, "{s:?}");
-    assert!(s.success, "{s:?}");
+    succeeds_with_an_extended_horizon("cover-lengthens-the-way.toml");
 }
 
 /// Issue 13's class 3, "start inside a barrier ellipse": `check` used to accept such a
