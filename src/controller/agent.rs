@@ -530,11 +530,7 @@ impl Controller {
         let stagnated = way.is_none();
         let sc = Arc::clone(&self.scenario);
         let now = self.steps as f64 * sc.dt;
-        let ellipses = if sc.world.is_dynamic() {
-            self.present_homotopy_ellipses(now, 0)
-        } else {
-            sc.homotopy_ellipses.clone()
-        };
+        let ellipses = self.present_homotopy_ellipses(now, 0);
         let p = self.goal_probability();
         let model = self.model.as_ref();
         let s0 = self.belief.second_moment_about(x_hat, model);
@@ -1424,33 +1420,35 @@ impl Agent for Controller {
     }
 
     fn parked_at_goal(&self) -> Option<Status> {
-        if let Some(d) = &self.detour {
-            let p = self.goal_probability();
-            return Some(Status::Uncertain {
+        let p = self.goal_probability();
+        let threshold = self.scenario.goal.probability;
+        let away = |steps, reason| {
+            Some(Status::Uncertain {
                 goal_probability: p,
                 best_goal_probability: p,
-                steps: d.steps,
-                reason: format!(
-                    "on localisation detour {} to landmark {} for {} steps (goal probability {p:.3} < {})",
+                steps,
+                reason,
+            })
+        };
+        if let Some(d) = &self.detour {
+            return away(
+                d.steps,
+                format!(
+                    "on localisation detour {} to landmark {} for {} steps (goal probability {p:.3} < {threshold})",
                     self.detours_made + 1,
                     d.landmark,
                     d.steps,
-                    self.scenario.goal.probability
                 ),
-            });
+            );
         }
         if let (None, Some(_), None) = (&self.uncertain, self.hurry, self.parked) {
-            let p = self.goal_probability();
-            return Some(Status::Uncertain {
-                goal_probability: p,
-                best_goal_probability: p,
-                steps: 0,
-                reason: format!(
-                    "on the way back to the goal from localisation detour {} (goal probability {p:.3} < {})",
+            return away(
+                0,
+                format!(
+                    "on the way back to the goal from localisation detour {} (goal probability {p:.3} < {threshold})",
                     self.detours_made,
-                    self.scenario.goal.probability
                 ),
-            });
+            );
         }
         self.uncertain.clone().or_else(|| self.uncertain_status())
     }
@@ -1599,16 +1597,18 @@ struct Committed {
     around: bool,
 }
 
+/// The straight distance from `x` to `goal` (m) and the distance one step covers at
+/// `speed` (m/s) over `dt`; `None` without a positive speed bound.
+fn straight_reach(speed: Option<f64>, x: &[f64], goal: &[f64], dt: f64) -> Option<(f64, f64)> {
+    speed
+        .filter(|&v| v > 0.0)
+        .map(|v| ((goal[0] - x[0]).hypot(goal[1] - x[1]), v * dt))
+}
+
 /// Fewest steps in which the goal can be reached from `x` at `speed` (m/s) along the
 /// straight line, without slack (1 without a speed bound).
 fn tight_horizon(speed: Option<f64>, x: &[f64], goal: &[f64], dt: f64) -> usize {
-    match speed {
-        Some(v) if v > 0.0 => {
-            let d = (goal[0] - x[0]).hypot(goal[1] - x[1]);
-            (d / (v * dt)).ceil() as usize
-        }
-        _ => 1,
-    }
+    straight_reach(speed, x, goal, dt).map_or(1, |(d, step)| (d / step).ceil() as usize)
 }
 
 /// The slack of [`needed_horizon`] over the straight line at full speed.
@@ -1618,13 +1618,9 @@ pub(crate) const REACH_SLACK: f64 = 1.1;
 /// under saturation) with [`REACH_SLACK`], along a way `factor` (≥ 1) times the straight
 /// line (1 without a speed bound).
 fn needed_horizon(speed: Option<f64>, x: &[f64], goal: &[f64], dt: f64, factor: f64) -> usize {
-    match speed {
-        Some(v) if v > 0.0 => {
-            let d = (goal[0] - x[0]).hypot(goal[1] - x[1]) * factor;
-            ((d / (v * dt)) * REACH_SLACK).ceil() as usize + 1
-        }
-        _ => 1,
-    }
+    straight_reach(speed, x, goal, dt).map_or(1, |(d, step)| {
+        ((d * factor / step) * REACH_SLACK).ceil() as usize + 1
+    })
 }
 
 /// `Err(`[`Error::NonFinite`]`)` naming `quantity`, the component and `step` for the first

@@ -26,6 +26,10 @@ fn stdout(o: &std::process::Output) -> String {
     String::from_utf8_lossy(&o.stdout).into_owned()
 }
 
+/// The founding checkout's folder beside the repository, spelt so that this file does not
+/// contain the path it looks for.
+const SHARED: &str = concat!("..", "/shared");
+
 /// Observation 1: no test, benchmark or example reads outside the repository (the shared
 /// vectors are in `tests/data/`), and the README links nothing outside it.
 #[test]
@@ -40,7 +44,7 @@ fn nothing_reads_outside_the_repository() {
             if path.ends_with("day_one.rs") {
                 continue;
             }
-            for needle in ["../shared", "/work/shared", "\"/..\""] {
+            for needle in [SHARED, concat!("/work", "/shared"), "\"/..\""] {
                 if text.contains(needle) {
                     offenders.push(format!("{} contains {needle}", path.display()));
                 }
@@ -48,8 +52,8 @@ fn nothing_reads_outside_the_repository() {
         }
     }
     let readme = std::fs::read_to_string(repo("README.md")).unwrap();
-    if readme.contains("../shared") {
-        offenders.push("README.md links ../shared".into());
+    if readme.contains(SHARED) {
+        offenders.push(format!("README.md links {SHARED}"));
     }
     assert!(offenders.is_empty(), "{offenders:#?}");
     // The copied vectors are there, with their provenance.
