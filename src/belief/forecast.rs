@@ -2,13 +2,18 @@
 //! place, from the linearised models — for the localisation detours of the closed loop and
 //! the generator's solvability test (`docs/deviations.md`).
 //!
-//! The Kalman covariance recursion (SPEC §2's models linearised: `A = I` for the position,
-//! `Q = G Gᵀ dt`, the sensor's `H` and `R = diag(σ²)` of the readings visible at the step's
-//! position) from a belief's second moment:
+//! The Kalman covariance recursion (SPEC §2's models linearised: `A = ∂f/∂x` at the control
+//! that moves the state to the step's position ([`MotionModel::control_toward`], the heading
+//! kept), `Q = G Gᵀ dt`, the sensor's `H` and `R = diag(σ²)` of the readings visible at the
+//! step's position) from a belief's second moment:
 //!
 //! ```text
-//! Σ⁻ = Σ + Q,   K = Σ⁻Hᵀ(HΣ⁻Hᵀ + R)⁻¹,   Σ = (I − KH)Σ⁻
+//! Σ⁻ = A Σ Aᵀ + Q,   K = Σ⁻Hᵀ(HΣ⁻Hᵀ + R)⁻¹,   Σ = (I − KH)Σ⁻
 //! ```
+//!
+//! For the point robot `A = I`; for the mecanum base `A` carries the heading's uncertainty
+//! into the position, `∂p/∂θ = (−Δy, Δx)` for a step `Δ` (a belief localised at a landmark
+//! spreads sideways on the way back by the distance times its heading's spread).
 //!
 //! The goal region of radius `r` holds the mass of a centred Gaussian with the forecast
 //! position covariance (eigenvalues `λ₁, λ₂`),
@@ -18,8 +23,7 @@
 //! ```
 //!
 //! ([`goal_mass`], a 64-point rule; `1 − exp(−r²/(2σ²))` for a round one). The forecast is a
-//! linear-Gaussian prediction, not the particle filter: the heading's effect on the position
-//! (the mecanum base) is left out.
+//! linear-Gaussian prediction, not the particle filter.
 
 use crate::model::{MotionModel, Sensor};
 use nalgebra::DMatrix;
@@ -98,11 +102,16 @@ pub struct Forecast<'a> {
     h: DMatrix<f64>,
     std: Vec<f64>,
     mask: Vec<bool>,
+    /// The step's state Jacobian, its (unused) control Jacobian, control and target state.
+    a: DMatrix<f64>,
+    b: DMatrix<f64>,
+    u: Vec<f64>,
+    target: Vec<f64>,
 }
 
 impl<'a> Forecast<'a> {
     /// From the second moment `s0` at the position `at`, the other state components (the
-    /// heading) those of `template`.
+    /// heading) those of `template` (0 where it is shorter than the state).
     pub fn new(
         model: &'a dyn MotionModel,
         sensor: &'a dyn Sensor,
@@ -112,7 +121,9 @@ impl<'a> Forecast<'a> {
         s0: DMatrix<f64>,
     ) -> Self {
         let (nx, nz) = (model.state_dim(), sensor.dim_z());
-        let mut x = template.to_vec();
+        let mut x = vec![0.0; nx];
+        let n = nx.min(template.len());
+        x[..n].copy_from_slice(&template[..n]);
         x[0] = at[0];
         x[1] = at[1];
         Self {
@@ -125,15 +136,32 @@ impl<'a> Forecast<'a> {
             h: DMatrix::zeros(nz, nx),
             std: vec![0.0; nz],
             mask: vec![false; nz],
+            a: DMatrix::zeros(nx, nx),
+            b: DMatrix::zeros(nx, model.control_dim()),
+            u: vec![0.0; model.control_dim()],
+            target: vec![0.0; nx],
         }
     }
 
-    /// One step ending at `p`: process noise, then the readings visible there.
+    /// One step ending at `p`: the motion to it (`Σ ← A Σ Aᵀ`, `A` at the control towards
+    /// `p`; standing still, at `u = 0`) and its process noise, then the readings visible
+    /// there.
     pub fn step(&mut self, p: [f64; 2]) {
-        self.x[0] = p[0];
-        self.x[1] = p[1];
+        self.target.copy_from_slice(&self.x);
+        self.target[0] = p[0];
+        self.target[1] = p[1];
+        if self.target == self.x {
+            self.u.iter_mut().for_each(|v| *v = 0.0);
+        } else {
+            self.model
+                .control_toward(&self.x, &self.target, self.dt, &mut self.u);
+        }
+        self.model
+            .jacobians(&self.x, &self.u, self.dt, &mut self.a, &mut self.b);
+        self.x.copy_from_slice(&self.target);
         self.model.noise_gain(&self.x, &mut self.g);
-        self.sigma += &self.g * self.g.transpose() * self.dt;
+        self.sigma =
+            &self.a * &self.sigma * self.a.transpose() + &self.g * self.g.transpose() * self.dt;
         self.sensor.jacobian(&self.x, &mut self.h);
         self.sensor.noise_std(&self.x, &mut self.std);
         self.sensor.visible(&self.x, &mut self.mask);
@@ -369,6 +397,43 @@ mod tests {
         // Moving along a path takes one step per v·dt: 2.5 m at 0.1 m per step.
         let mut g = Forecast::new(&model, &sensor, 0.1, &[0.0, 0.0], p, s0.clone());
         assert_eq!(g.along(&[[0.0, 0.0], [1.5, 0.0], [1.5, 1.0]]), 25);
+    }
+
+    #[test]
+    fn on_the_mecanum_base_the_headings_spread_becomes_sideways_spread_on_the_way() {
+        // No readings, no process noise: a heading spread σ_θ² = 0.01 rad² and a straight
+        // metre along x at heading 0. Each step's A = I + e_y Δx e_θᵀ, so their product is
+        // I + e_y (Σ Δx) e_θᵀ: Σ_yy = 1² σ_θ², Σ_yθ = σ_θ², the rest unchanged.
+        let model = crate::model::Mecanum {
+            geometry: crate::model::MecanumGeometry::YOUBOT,
+            process_noise: [0.0; 3],
+            omega_max: 10.0,
+        };
+        let none = sensor(&[]);
+        let s0 = DMatrix::from_diagonal(&nalgebra::DVector::from_vec(vec![1e-4, 1e-4, 0.01]));
+        let mut f = Forecast::new(&model, &none, 0.1, &[0.0, 0.0, 0.0], [0.0, 0.0], s0.clone());
+        let n = f.along(&[[0.0, 0.0], [1.0, 0.0]]);
+        assert!(n > 1, "{n}");
+        let mut want = s0;
+        want[(1, 1)] += 0.01;
+        want[(1, 2)] = 0.01;
+        want[(2, 1)] = 0.01;
+        let err = (&f.sigma - &want).abs().max();
+        assert!(err < 1e-12, "{err}: {}", f.sigma);
+        // Standing still moves nothing: the point robot's and a parked base's A is I.
+        let before = f.sigma.clone();
+        f.park([1.0, 0.0], 5);
+        assert_eq!(f.sigma, before);
+        // A template shorter than the state (a planar goal) fills the heading with 0.
+        let g = Forecast::new(
+            &model,
+            &none,
+            0.1,
+            &[2.0, 3.0],
+            [2.0, 3.0],
+            DMatrix::zeros(3, 3),
+        );
+        assert_eq!(g.x, vec![2.0, 3.0, 0.0]);
     }
 
     #[test]

@@ -3,7 +3,7 @@
 
 use super::belief::{Belief, BeliefKind};
 use super::decision::{Decision, Hold, Observed, PlanSummary, Status};
-use super::detour::{self, Detour, Next};
+use super::detour::{self, Detour, Next, NoDetour};
 use super::shortest::ShortestPathController;
 use super::streams::{stream, STREAM_FILTER};
 use super::Agent;
@@ -55,6 +55,17 @@ struct Parked {
     since_best: usize,
     /// Steps parked in all.
     steps: usize,
+}
+
+/// When a localisation detour is considered ([`detour::plan`]).
+#[derive(Debug, Clone, Copy)]
+enum DetourCheck<'a> {
+    /// After the first usable plan: the goal is forecast along its positions.
+    FirstPlan(&'a [[f64; 2]]),
+    /// Parked at the goal for a while: the goal is forecast staying there.
+    Parked,
+    /// Parked at the goal, the goal probability stopped rising.
+    Stagnated,
 }
 
 /// Who picks the control.
@@ -480,7 +491,7 @@ impl Controller {
         } else {
             parked.since_best += 1;
         }
-        let since_best = parked.since_best;
+        let (since_best, steps) = (parked.since_best, parked.steps);
         // Without a landmark nothing can narrow the belief: waiting only spreads it (and a
         // robot parked on a wide belief next to a polygon drifts into it), so the verdict
         // comes after the detour check's share of the patience.
@@ -490,16 +501,27 @@ impl Controller {
         } else {
             patience
         };
-        if self.no_detour.is_none()
-            && self.may_detour()
-            && since_best >= (patience / DETOUR_PATIENCE_DIVISOR).max(1)
-        {
-            match self.start_detour(&x, None) {
+        let settle = (patience / DETOUR_PATIENCE_DIVISOR).max(1);
+        // Once settled at the goal, the belief is forecast staying there: a goal probability
+        // that only noise makes rise now and then (new highs keep resetting `since_best`)
+        // never stagnates, though the belief there cannot pass the threshold.
+        let check = if steps == settle {
+            Some(DetourCheck::Parked)
+        } else if since_best >= settle {
+            Some(DetourCheck::Stagnated)
+        } else {
+            None
+        };
+        if let Some(check) = check.filter(|_| self.no_detour.is_none() && self.may_detour()) {
+            match self.start_detour(&x, check) {
                 Ok(event) => {
                     events.push(event);
                     return;
                 }
-                Err(why) => self.no_detour = Some(why),
+                Err(NoDetour::Certified(p)) => events.push(format!(
+                    "parked at the goal: the belief is forecast to reach a goal probability of {p:.3} here, no localisation detour"
+                )),
+                Err(why) => self.no_detour = Some(why.to_string()),
             }
         }
         if since_best >= patience {
@@ -519,15 +541,21 @@ impl Controller {
             && self.variant.policy != PolicyKind::ShortestPath
     }
 
-    /// Starts the best localisation detour from `x_hat` ([`detour::plan`]): `way` the
-    /// first plan's positions (the goal is then not certified along it), or `None` when the
-    /// goal probability has stopped rising at the goal; the event, or why none is made.
+    /// Starts the best localisation detour from `x_hat` ([`detour::plan`]) after `check`:
+    /// along the first plan's positions or staying at the goal the goal must not be
+    /// certified; once the goal probability has stopped rising, only a detour is forecast.
+    /// The event, or why none is made.
     fn start_detour(
         &mut self,
         x_hat: &[f64],
-        way: Option<&[[f64; 2]]>,
-    ) -> std::result::Result<String, String> {
-        let stagnated = way.is_none();
+        check: DetourCheck<'_>,
+    ) -> std::result::Result<String, NoDetour> {
+        let here = [[x_hat[0], x_hat[1]]];
+        let way = match check {
+            DetourCheck::FirstPlan(way) => Some(way),
+            DetourCheck::Parked => Some(&here[..]),
+            DetourCheck::Stagnated => None,
+        };
         let sc = Arc::clone(&self.scenario);
         let now = self.steps as f64 * sc.dt;
         let ellipses = self.present_homotopy_ellipses(now, 0);
@@ -578,16 +606,18 @@ impl Controller {
             standoff: sc.modes.waypoint_standoff,
             steps_left: sc.max_steps.saturating_sub(self.steps),
         })?;
-        let why = if stagnated {
-            format!(
-                "the goal probability stopped rising at {p:.3} < {} parked at the goal",
-                sc.goal.probability
-            )
-        } else {
-            format!(
-                "the first plan is forecast below the goal probability {}",
-                sc.goal.probability
-            )
+        let thr = sc.goal.probability;
+        let why = match check {
+            DetourCheck::Stagnated => {
+                format!("the goal probability stopped rising at {p:.3} < {thr} parked at the goal")
+            }
+            DetourCheck::Parked => format!(
+                "parked at the goal, the belief is forecast to reach at best {:.3} < {thr} here (now {p:.3})",
+                d.without.unwrap_or(p)
+            ),
+            DetourCheck::FirstPlan(_) => {
+                format!("the first plan is forecast below the goal probability {thr}")
+            }
         };
         let event = format!(
             "localisation detour {} of {}: {why}; to landmark {} (detour point ({:.2}, {:.2}), forecast goal probability {:.3}, {} steps back)",
@@ -1298,7 +1328,7 @@ impl Agent for Controller {
             if let Some(p) = decision.summary.as_ref().filter(|p| p.status.is_usable()) {
                 self.first_plan_checked = true;
                 let way: Vec<[f64; 2]> = p.trajectory.iter().map(|x| [x[0], x[1]]).collect();
-                match self.start_detour(&x_hat, Some(&way)) {
+                match self.start_detour(&x_hat, DetourCheck::FirstPlan(&way)) {
                     Ok(event) => decision.events.push(event),
                     Err(why) => decision.events.push(format!(
                         "no localisation detour after the first plan: {why}"

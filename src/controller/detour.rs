@@ -97,6 +97,9 @@ pub struct Detour {
     pub back_steps: usize,
     /// The forecast goal probability after the detour.
     pub forecast: f64,
+    /// The forecast goal probability of the way to the goal without the detour (`None`
+    /// when it was not forecast: the goal probability had stopped rising there).
+    pub without: Option<f64>,
     /// How much longer than the straight line the explorer's ways there and back are (≥ 1):
     /// the horizon on the detour is the straight-line bound times this.
     pub there_factor: f64,
@@ -188,7 +191,7 @@ fn forecast_now<'a>(inp: &Inputs<'a>) -> Forecast<'a> {
         inp.model,
         inp.sensor,
         inp.dt,
-        inp.goal,
+        inp.x_hat,
         here,
         inp.s0.clone(),
     )
@@ -239,6 +242,28 @@ fn detour_point(
     None
 }
 
+/// Why no detour is made ([`plan`]).
+#[derive(Debug, Clone, PartialEq)]
+pub enum NoDetour {
+    /// The way to the goal given to [`plan`] is forecast to pass the goal probability
+    /// (its forecast goal probability): the robot needs no detour yet.
+    Certified(f64),
+    /// No landmark's detour can pay (a clause per landmark, or why none was tried).
+    NonePays(String),
+}
+
+impl std::fmt::Display for NoDetour {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::Certified(p) => write!(
+                f,
+                "the plan to the goal is forecast to reach a goal probability of {p:.3}"
+            ),
+            Self::NonePays(why) => f.write_str(why),
+        }
+    }
+}
+
 /// The detour to make now, or why none is made: the plan to the goal (`way`) is forecast,
 /// if given, and, for every landmark, its detour point, the ways there (from the
 /// estimate) and back (to the goal) around the ellipses and the round trip (the way there,
@@ -247,23 +272,23 @@ fn detour_point(
 /// passes the goal probability and the plan to the goal does not.
 ///
 /// # Errors
-/// Why no detour is made (a sentence for the verdict).
-pub fn plan(inp: &Inputs<'_>) -> Result<Detour, String> {
+/// Why no detour is made ([`NoDetour`]; its text is a sentence for the verdict).
+pub fn plan(inp: &Inputs<'_>) -> Result<Detour, NoDetour> {
     if inp.landmarks.is_empty() {
-        return Err("the sensor has no landmark".into());
+        return Err(NoDetour::NonePays("the sensor has no landmark".into()));
     }
     let goal = [inp.goal[0], inp.goal[1]];
     let here = [inp.x_hat[0], inp.x_hat[1]];
     let park = |used: usize| inp.steps_left.saturating_sub(used).min(FORECAST_PARK_STEPS);
+    let mut without = None;
     if let Some(way) = inp.way {
         let mut f = forecast_now(inp);
         let n = f.through(way);
         let straight = f.park_best(goal, park(n), inp.radius);
         if straight >= inp.probability {
-            return Err(format!(
-                "the plan to the goal is forecast to reach a goal probability of {straight:.3}"
-            ));
+            return Err(NoDetour::Certified(straight));
         }
+        without = Some(straight);
     }
     let q = step_variance(inp.model, inp.goal, inp.dt);
     let need = variance_for(inp.probability, inp.radius);
@@ -327,12 +352,14 @@ pub fn plan(inp: &Inputs<'_>) -> Result<Detour, String> {
                 enough: (need - spread).max(0.0),
                 back_steps: n_back,
                 forecast: mass,
+                without,
                 there_factor: detour_factor(&there),
                 back_factor: detour_factor(&back),
             },
         ));
     }
-    best.map(|(_, _, d)| d).ok_or_else(|| why.join("; "))
+    best.map(|(_, _, d)| d)
+        .ok_or_else(|| NoDetour::NonePays(why.join("; ")))
 }
 
 /// What the detour does after an observation.
@@ -460,7 +487,7 @@ mod tests {
         let c = Case::new(0.005, &[[0.0, 0.4]], 0.3);
         let mut inp = c.inputs(&[], 400);
         inp.way = Some(&stay);
-        let why = plan(&inp).unwrap_err();
+        let why = plan(&inp).unwrap_err().to_string();
         assert!(why.contains("the plan to the goal is forecast"), "{why}");
         // …unless the goal probability has already stopped rising there.
         assert_eq!(plan(&c.inputs(&[], 400)).unwrap().landmark, 0);
@@ -471,13 +498,13 @@ mod tests {
         // σ_w = 0.5 m/√s: 22 steps back add 2·0.25·0.1·22 = 1.1 m² minus what the weak
         // readings on the way take off — far more than 0.1 m at 0.95 allows.
         let c = Case::new(0.5, &[[0.0, 2.5]], 0.3);
-        let why = plan(&c.inputs(&[], 400)).unwrap_err();
+        let why = plan(&c.inputs(&[], 400)).unwrap_err().to_string();
         assert!(why.contains("forecast to reach"), "{why}");
         let c = Case::new(0.005, &[[0.0, 2.5]], 0.3);
-        let why = plan(&c.inputs(&[], 40)).unwrap_err();
+        let why = plan(&c.inputs(&[], 40)).unwrap_err().to_string();
         assert!(why.contains("round trip takes"), "{why}");
         let c = Case::new(0.005, &[], 0.3);
-        let why = plan(&c.inputs(&[], 400)).unwrap_err();
+        let why = plan(&c.inputs(&[], 400)).unwrap_err().to_string();
         assert!(why.contains("no landmark"), "{why}");
     }
 

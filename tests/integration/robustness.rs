@@ -106,6 +106,29 @@ fn a_goal_far_from_the_landmarks_is_certified_after_a_localisation_detour() {
     assert!(s.steps < 160, "{} steps", s.steps);
 }
 
+/// Class 1 with a goal probability that noise keeps lifting: `near-obstacles-s2-005` (goal
+/// radius 0.15 m at 0.9, the nearest landmark 1.25 m away). Back from a first detour the
+/// goal probability wavered near 0.8 and every new high restarted the wait for it to stop
+/// rising, so the second detour started 20 steps late and the robot ran out of steps on its
+/// way back (`goal_uncertain` at 120 steps). Settled at the goal, the belief is now forecast
+/// staying there: below the threshold, the second detour starts at once and the goal test
+/// passes in time.
+#[test]
+fn settled_at_the_goal_below_the_threshold_the_belief_is_forecast_and_a_detour_starts() {
+    let r = run("parked-forecast.toml");
+    let s = &r.summary;
+    assert!(
+        any_event(
+            &r,
+            "parked at the goal, the belief is forecast to reach at best"
+        ),
+        "{s:?}"
+    );
+    assert!(any_event(&r, "localisation detour 2 of 2"), "{s:?}");
+    assert_eq!(s.stop_reason, StopReason::GoalProbabilityReached, "{s:?}");
+    assert!(s.success && s.reached_goal && s.collisions == 0, "{s:?}");
+}
+
 /// A goal the sensor cannot certify at all: `convex-s1-000` (process noise 0.03 m/√s at
 /// dt = 0.2 s, goal radius 0.1 m at probability 0.97, the nearest landmark 1.2 m away). The
 /// generator's solvability test calls it unsolvable (the optimistic certainty bound is below
