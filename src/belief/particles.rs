@@ -238,8 +238,8 @@ impl Particles {
                 let (dx, dy) = (x[0] - goal_xy[0], x[1] - goal_xy[1]);
                 dx * dx + dy * dy <= r2
             })
-            .map(|(_, w)| w)
-            .sum()
+            // From +0: an empty `sum()` of f64 is −0, printed "-0.000" in verdicts.
+            .fold(0.0, |p, (_, w)| p + w)
     }
 
     /// Replaces the log-weights by `log_weights`, which must already be normalised
@@ -367,6 +367,8 @@ mod tests {
         assert!((p.goal_probability([1.0, 1.0], 5.0) - 0.7).abs() < 1e-15);
         assert!((p.goal_probability([1.0, 1.0], 1.0) - 0.1).abs() < 1e-15);
         assert_eq!(p.goal_probability([100.0, 0.0], 1.0), 0.0);
+        // No particle inside: +0, not the −0 of an empty float sum (printed "-0.000").
+        assert!(p.goal_probability([100.0, 0.0], 1.0).is_sign_positive());
         assert!((p.goal_probability([1.0, 1.0], 10.0) - 1.0).abs() < 1e-15);
     }
 }
