@@ -151,6 +151,10 @@ pub struct Controller {
     /// Consecutive decisions held still with no collision-free plan, and — once that reaches
     /// `planner.max_held_steps` in a world that cannot change — why.
     held_no_plan: usize,
+    /// Consecutive steps the mode guard held the robot ([`mode_safe_share`] 0), and whether
+    /// it has given up on the current multi-modal belief (re-armed once it is one mode).
+    mode_held: usize,
+    mode_guard_off: bool,
     stuck: Option<String>,
     /// The estimate parked at the goal (`None`: away from it), and the verdict once the goal
     /// probability stopped rising there.
@@ -237,6 +241,8 @@ impl Controller {
             explore_ms: 0.0,
             numerical_failures: 0,
             held_no_plan: 0,
+            mode_held: 0,
+            mode_guard_off: false,
             stuck: None,
             parked: None,
             uncertain: None,
@@ -1201,7 +1207,52 @@ impl Controller {
     ) -> (Vec<f64>, Option<Hold>) {
         if plan.status != PlanStatus::NoCollisionFreePlan {
             self.held_no_plan = 0;
-            return (plan.first_control().to_vec(), None);
+            let mut control = plan.first_control().to_vec();
+            if let Belief::Particles { particles, .. } = &self.belief {
+                let sc = &self.scenario;
+                let model = self.model.as_ref();
+                let modes = find_modes(particles, model, sc.belief.mode_radius);
+                if modes.modes.len() < 2 {
+                    self.mode_guard_off = false;
+                    self.mode_held = 0;
+                } else if !self.mode_guard_off {
+                    // The estimate's own mode (and clusters next to it) the plan guards.
+                    let apart = MODE_SAFETY_APART * sc.belief.mode_radius;
+                    let others: Vec<_> = modes
+                        .modes
+                        .iter()
+                        .filter(|m| (m.mean[0] - x_hat[0]).hypot(m.mean[1] - x_hat[1]) > apart)
+                        .cloned()
+                        .collect();
+                    let (share, why) = mode_safe_share(
+                        model,
+                        &others,
+                        &control,
+                        sc.dt,
+                        &sc.robot.balls,
+                        obstacles,
+                        owner,
+                        &sc.world,
+                    );
+                    self.mode_held = if share > 0.0 { 0 } else { self.mode_held + 1 };
+                    if self.mode_held > sc.planner.max_held_steps {
+                        // Held as long as a plan may be missing: the modes did not resolve
+                        // where the robot stands, and holding longer only lets the process
+                        // noise move it. The estimate's plan is followed again.
+                        self.mode_guard_off = true;
+                        events.push(format!(
+                            "mode safety: released after {} steps held (planner.max_held_steps): the belief's modes did not resolve here",
+                            self.mode_held - 1
+                        ));
+                    } else if share < 1.0 {
+                        control.iter_mut().for_each(|c| *c *= share);
+                        events.push(format!(
+                            "mode safety: the plan's first control scaled by {share}: {why}"
+                        ));
+                    }
+                }
+            }
+            return (control, None);
         }
         self.planner.reset();
         self.held_no_plan += 1;
@@ -1539,6 +1590,116 @@ fn position_spread(s0: &DMatrix<f64>) -> f64 {
     }
 }
 
+/// Modes lighter than this share of the belief are not guarded by [`mode_safe_share`].
+pub const MODE_SAFETY_WEIGHT: f64 = 0.1;
+
+/// Modes whose mean is within this many `belief.mode_radius` of the estimate are left to
+/// the plan (the estimate's own mode, and the clusters a wide single mode splits into).
+pub const MODE_SAFETY_APART: f64 = 2.0;
+
+/// Points along a mode's step (evenly spaced, the last its end) that [`mode_safe_share`]
+/// checks.
+const MODE_SAFETY_SUBSTEPS: usize = 4;
+
+/// Shares of the plan's first control tried by [`mode_safe_share`], largest first.
+const MODE_SAFETY_SHARES: [f64; 5] = [1.0, 0.75, 0.5, 0.25, 0.0];
+
+/// Safety for the whole belief (issue 13, `docs/deviations.md`): the plan is collision-free
+/// for the estimate, but on a multi-modal belief the true robot may be on another mode,
+/// where the same control can drive the body into an obstacle (a two-mode prior on either
+/// side of a wall). Every mode of weight ≥ [`MODE_SAFETY_WEIGHT`] is moved by the control
+/// from its mean (`f(μ_m, α u)`); the largest share `α` of [`MODE_SAFETY_SHARES`] with which
+/// no such body — at [`MODE_SAFETY_SUBSTEPS`] points along the step, interpolated in the
+/// state — enters a barrier ellipse of the next frame, or moves deeper into one it is
+/// in now (`(c − c_e)ᵀP(c − c_e)` falls below 1, or falls while below 1), is returned (0 —
+/// hold — when none does), with the first mode and obstacle that bound it.
+#[allow(clippy::too_many_arguments)] // the models, the control and the world
+fn mode_safe_share(
+    model: &dyn MotionModel,
+    modes: &[crate::planner::Mode],
+    u: &[f64],
+    dt: f64,
+    balls: &[crate::planner::BodyBall],
+    obstacles: &[Vec<Vec<BarrierEllipse>>],
+    owner: &[usize],
+    world: &crate::world::World,
+) -> (f64, String) {
+    // The ellipse values of every ball at `x` against frame `frame` (the last when shorter).
+    let values = |x: &[f64], frame: usize, out: &mut Vec<f64>| {
+        out.clear();
+        for (ball, frames) in balls.iter().zip(obstacles) {
+            let c = ball_centre_at(model, x, ball);
+            if let Some(f) = frames.get(frame).or_else(|| frames.last()) {
+                out.extend(f.iter().map(|e| e.ellipse.value(&c)));
+            }
+        }
+    };
+    // Obstacle ellipses per ball, to name the one hit (values are ball-major).
+    let per_ball: Vec<usize> = obstacles
+        .iter()
+        .map(|frames| frames.first().map_or(0, Vec::len))
+        .collect();
+    let guarded: Vec<(&crate::planner::Mode, Vec<f64>)> = modes
+        .iter()
+        .filter(|m| m.weight >= MODE_SAFETY_WEIGHT)
+        .map(|m| {
+            let mut now = Vec::new();
+            values(&m.mean, 0, &mut now);
+            (m, now)
+        })
+        .collect();
+    let mut next = vec![0.0; model.state_dim()];
+    let mut between = next.clone();
+    let mut after = Vec::new();
+    let mut scaled = u.to_vec();
+    let mut why = String::new();
+    for share in MODE_SAFETY_SHARES {
+        for (s, v) in scaled.iter_mut().zip(u) {
+            *s = share * v;
+        }
+        let hit = guarded.iter().find_map(|(m, now)| {
+            model.step(&m.mean, &scaled, dt, &mut next);
+            // Along the step too (a thin wall's ellipse can be crossed in one step).
+            (1..=MODE_SAFETY_SUBSTEPS).find_map(|j| {
+                let f = j as f64 / MODE_SAFETY_SUBSTEPS as f64;
+                for ((p, a), b) in between.iter_mut().zip(&m.mean).zip(&next) {
+                    *p = a + f * (b - a);
+                }
+                values(&between, 1, &mut after);
+                after
+                    .iter()
+                    .zip(now)
+                    .position(|(&a, &b)| a <= 1.0 && (b > 1.0 || a < b))
+                    .map(|i| (m, i))
+            })
+        });
+        match hit {
+            None => return (share, why),
+            Some((m, mut i)) if why.is_empty() => {
+                for n in &per_ball {
+                    if i < *n {
+                        break;
+                    }
+                    i -= n;
+                }
+                let name = owner
+                    .get(i)
+                    .and_then(|&k| world.obstacles.get(k))
+                    .map_or_else(
+                        || format!("ellipse {i}"),
+                        |o| format!("`{}`", o.polygon.name()),
+                    );
+                why = format!(
+                    "with it the mode at ({:.2}, {:.2}) (weight {:.2}) would enter the barrier ellipse of {name}",
+                    m.mean[0], m.mean[1], m.weight
+                );
+            }
+            Some(_) => {}
+        }
+    }
+    (0.0, why)
+}
+
 /// The escape manoeuvre when no plan is collision-free because the estimate itself is inside
 /// obstacle ellipses (a wrong prior mode, an estimate error next to an obstacle): holding
 /// still there keeps a robot that is really in contact in contact. The position moves one
@@ -1672,8 +1833,65 @@ pub fn check_finite(quantity: &str, step: usize, values: &[f64]) -> Result<()> {
 
 #[cfg(test)]
 mod tests {
-    use super::position_spread;
-    use nalgebra::DMatrix;
+    use super::{mode_safe_share, position_spread};
+    use crate::geometry::Ellipse;
+    use crate::model::Holonomic2d;
+    use crate::planner::{BarrierEllipse, BodyBall, Mode};
+    use nalgebra::{DMatrix, Matrix2, Vector2};
+
+    #[test]
+    fn the_mode_guard_scales_a_control_that_drives_another_mode_into_a_wall() {
+        // A wall's ellipse along x at y = 0 (semi-axes 2 m and 0.2 m); a point robot moving
+        // 0.4 m north in one step (u = (0, 2) m/s, dt = 0.2 s).
+        let model = Holonomic2d {
+            u_max: 2.0,
+            process_noise: [0.0; 2],
+        };
+        let wall = Ellipse::new(
+            Vector2::new(0.0, 0.0),
+            Matrix2::new(1.0 / 4.0, 0.0, 0.0, 1.0 / 0.04),
+        );
+        let frames = vec![vec![vec![BarrierEllipse::new(wall, 2)]]];
+        let balls = [BodyBall {
+            offset: 0.0,
+            radius: 0.0,
+        }];
+        let world = crate::world::World::empty();
+        let mode = |x: f64, y: f64| Mode {
+            weight: 0.4,
+            mean: vec![x, y],
+        };
+        let u = [0.0, 2.0];
+        let share =
+            |modes: &[Mode]| mode_safe_share(&model, modes, &u, 0.2, &balls, &frames, &[], &world);
+        // A mode 0.5 m south of the wall's centre line: a full step ends at y = −0.1, inside;
+        // three quarters (−0.2) on the ellipse (value 1, inside); a half (−0.3) outside.
+        let (a, why) = share(&[mode(0.0, -0.5)]);
+        assert_eq!(a, 0.5, "{why}");
+        assert!(
+            why.contains("(0.00, -0.50) (weight 0.40)") && why.contains("ellipse 0"),
+            "{why}"
+        );
+        // North of the wall, moving away: the full control.
+        assert_eq!(share(&[mode(0.0, 0.5)]).0, 1.0);
+        // Right at the wall: only holding keeps it out.
+        assert_eq!(share(&[mode(0.0, -0.21)]).0, 0.0);
+        // Already inside, moving deeper (towards the centre line, and across it): held;
+        // moving out: free.
+        assert_eq!(share(&[mode(0.0, -0.15)]).0, 0.0);
+        assert_eq!(share(&[mode(0.0, 0.05)]).0, 1.0);
+        // A light mode is not guarded.
+        let light = Mode {
+            weight: 0.05,
+            mean: vec![0.0, -0.5],
+        };
+        assert_eq!(share(&[light]).0, 1.0);
+        // The most binding mode decides.
+        assert_eq!(
+            share(&[mode(0.0, 0.5), mode(3.0, 0.0), mode(0.0, -0.5)]).0,
+            0.5
+        );
+    }
 
     #[test]
     fn the_position_spread_is_the_root_of_the_largest_eigenvalue_of_the_position_block() {

@@ -209,6 +209,26 @@ fn an_estimate_inside_an_ellipse_escapes_instead_of_holding_in_contact() {
     assert!(s.reached_goal, "{} m from the goal", s.distance_to_goal);
 }
 
+/// "Wrong prior mode into an obstacle", before contact: `two-mode-s3-001`, a two-mode
+/// prior (weights 0.65 / 0.35, 1.2 m apart) across a wall. The estimate sits on the
+/// heavier mode north of the wall; the true robot starts on the other, and the plan's first
+/// steps north drove it into the wall for 5 steps. The mode guard moves every mode of the
+/// belief with the plan's control and scales the control until none enters an obstacle's
+/// ellipse: the robot slows and holds at the wall while the readings tell the modes apart,
+/// then goes on, collision-free.
+#[test]
+fn a_control_that_drives_another_prior_mode_into_a_wall_is_scaled_down() {
+    let r = run("mode-guard.toml");
+    let s = &r.summary;
+    assert!(
+        any_event(&r, "mode safety: the plan's first control scaled by"),
+        "{s:?}"
+    );
+    assert_eq!(s.collisions, 0, "{s:?}");
+    assert_eq!(s.stop_reason, StopReason::GoalProbabilityReached, "{s:?}");
+    assert!(s.success, "{s:?}");
+}
+
 /// "Held without a collision-free plan" in a world with moving obstacles: `dynamic-s1-006`,
 /// two static polygons and one mover; the straight line to the goal crosses a static
 /// polygon. The homotopy explorer used to be off as soon as anything moved, so the only
