@@ -189,8 +189,9 @@ fn the_belief_margin_keeps_the_true_robot_off_a_polygon_it_grazed() {
 /// true robot on the other, across a wall; the plan drives the true robot into the wall,
 /// the estimate then lands inside the wall's ellipse, and every later step was "no
 /// collision-free plan → zero control": 24 steps in contact, then `stuck`. Now the robot
-/// escapes out of the ellipse and goes on (the first contact, before the belief knows, is
-/// still there: `docs/robustness.md` keeps it classified).
+/// escapes out of the ellipse and goes on. (Since the mode guard the run has no contact at
+/// all — the next test — but the estimate still jumps into the wall's ellipse when the
+/// readings resolve the modes, and escapes.)
 #[test]
 fn an_estimate_inside_an_ellipse_escapes_instead_of_holding_in_contact() {
     let r = run("wrong-mode-contact.toml");
@@ -209,7 +210,7 @@ fn an_estimate_inside_an_ellipse_escapes_instead_of_holding_in_contact() {
     assert!(s.reached_goal, "{} m from the goal", s.distance_to_goal);
 }
 
-/// "Wrong prior mode into an obstacle", before contact: `two-mode-s3-001`, a two-mode
+/// "Wrong prior mode into an obstacle", before contact: the same `two-mode-s3-001`, a two-mode
 /// prior (weights 0.65 / 0.35, 1.2 m apart) across a wall. The estimate sits on the
 /// heavier mode north of the wall; the true robot starts on the other, and the plan's first
 /// steps north drove it into the wall for 5 steps. The mode guard moves every mode of the
@@ -218,7 +219,7 @@ fn an_estimate_inside_an_ellipse_escapes_instead_of_holding_in_contact() {
 /// then goes on, collision-free.
 #[test]
 fn a_control_that_drives_another_prior_mode_into_a_wall_is_scaled_down() {
-    let r = run("mode-guard.toml");
+    let r = run("wrong-mode-contact.toml");
     let s = &r.summary;
     assert!(
         any_event(&r, "mode safety: the plan's first control scaled by"),
