@@ -170,6 +170,8 @@ pub struct Controller {
     /// On a detour or back from one: how much longer than the straight line the way is
     /// (the horizon is cut to it).
     hurry: Option<f64>,
+    /// The step to arrive by (`planner.arrival_slack`), fixed at the first plan.
+    arrive_by: Option<usize>,
     /// Whether the plan's terminal state changed since the last decision (a detour began or
     /// ended): the homotopy classes are explored again.
     retargeted: bool,
@@ -252,6 +254,7 @@ impl Controller {
             unreachable_landmarks: Vec::new(),
             retargeted: false,
             hurry: None,
+            arrive_by: None,
             last_blocked: false,
             overdue: false,
             committed: None,
@@ -348,7 +351,24 @@ impl Controller {
     /// not fit under saturation and every plan enters an obstacle (`walls-s1-000`, stuck).
     fn horizon(&mut self, t: usize, x_hat: &[f64], events: &mut Vec<String>) -> usize {
         let sc = Arc::clone(&self.scenario);
-        let k = sc.planner.horizon_at(t);
+        let mut k = sc.planner.horizon_at(t);
+        // The arrival chosen (`planner.arrival_slack`): a step to arrive by, fixed at the
+        // first plan from the straight line at top speed; the schedule is cut to what is
+        // left of it.
+        if let Some(slack) = sc.planner.arrival_slack {
+            let cap = *self.arrive_by.get_or_insert_with(|| {
+                let speed = self.model.max_planar_speed();
+                let n = needed_horizon(speed, x_hat, &sc.goal.state, sc.dt, 1.0);
+                let by = t + (n as f64 * slack).ceil() as usize;
+                if by < t + k {
+                    events.push(format!(
+                        "arrival chosen: by step {by} (planner.arrival_slack {slack} × the straight line's {n} steps at top speed), the horizon cut from {k}"
+                    ));
+                }
+                by
+            });
+            k = k.min(cap.saturating_sub(t).max(sc.planner.min_horizon));
+        }
         let aim = self.aim();
         let here = [aim[0], aim[1]];
         // The way is longer than the straight line by `f`: on a detour's way, the

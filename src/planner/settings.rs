@@ -188,6 +188,13 @@ pub struct PlannerSettings {
     /// machine's speed and load, and runs are bit-reproducible only without one; set it (e.g.
     /// [`TIME_BUDGET_FRACTION`] of the control period) for real-time use (`docs/deviations.md`).
     pub time_budget_ms: Option<f64>,
+    /// In the closed loop, the arrival chosen rather than imposed by the horizon (issue 13):
+    /// at the first plan the robot commits to arrive within this many times the straight
+    /// line's time at top speed (`⌈s · n⌉` steps for a straight line of `n` steps at
+    /// `max_planar_speed`), and every horizon is cut to what is left of it (not below
+    /// `min_horizon`; the controller still extends it when the way is longer). `None`
+    /// (default): the scheduled horizon, the paper's arrival at step `horizon`.
+    pub arrival_slack: Option<f64>,
     /// In the closed loop, after this many consecutive steps held still with no
     /// collision-free plan, in a world where nothing moves or is still to appear, the
     /// controller reports the goal unreachable and the run stops (waiting cannot help).
@@ -220,6 +227,7 @@ impl PlannerSettings {
             homotopy_every: 10,
             hysteresis: 0.9,
             time_budget_ms: None,
+            arrival_slack: None,
             max_held_steps: 20,
             localise_detours: 2,
             margin: MarginSettings::default(),

@@ -245,6 +245,7 @@ impl PlannerSpec {
             hysteresis: None,
             max_held_steps: None,
             localise_detours: None,
+            arrival_slack: None,
             goal_tolerance: None,
             time_budget_ms: None,
             barrier: None,

@@ -504,6 +504,10 @@ pub struct PlannerSpec {
     /// Wall-clock budget of one plan (ms); `inf` for none. Default: none.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub time_budget_ms: Option<f64>,
+    /// Arrival chosen by the straight line: the horizon is cut to this many times the
+    /// straight-line time at top speed (≥ 1). Default: none (the scheduled horizon).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub arrival_slack: Option<f64>,
     /// Barrier constants.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub barrier: Option<BarrierSpec>,

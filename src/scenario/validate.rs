@@ -1089,6 +1089,15 @@ fn planner(c: &Check, p: &PlannerSpec, nu: usize) -> Result<PlannerSettings> {
         Some(b) => Some(b),
         None => None,
     };
+    if let Some(a) = p.arrival_slack {
+        if !(a.is_finite() && a >= 1.0) {
+            return c.fail(
+                "planner.arrival_slack",
+                format!("must be a finite number ≥ 1 (times the straight line's time), got {a}"),
+            );
+        }
+        planner.arrival_slack = Some(a);
+    }
     planner.barrier = barrier(c, &p.barrier.clone().unwrap_or_default())?;
     planner.solver = solver(c, &p.solver.clone().unwrap_or_default())?;
     planner.margin = margin(c, &p.margin.clone().unwrap_or_default())?;

@@ -129,6 +129,29 @@ fn settled_at_the_goal_below_the_threshold_the_belief_is_forecast_and_a_detour_s
     assert!(s.success && s.reached_goal && s.collisions == 0, "{s:?}");
 }
 
+/// The last paragraph, arrival imposed by the horizon: `near-obstacles-s3-005`
+/// (horizon 65 steps; the straight line takes 23 at top speed) arrives at step 66, the
+/// information term spending the slack on the way. With
+/// `planner.arrival_slack = 1.25` the robot commits at the first plan to arrive within 1.25
+/// times the straight line's time, and arrives — certified, collision-free — 30 steps sooner.
+#[test]
+fn a_chosen_arrival_does_not_dawdle() {
+    let imposed = run("dawdles.toml");
+    let s = &imposed.summary;
+    assert!(s.success && s.collisions == 0, "{s:?}");
+    assert!(!any_event(&imposed, "arrival chosen"));
+    let chosen = run_with("dawdles.toml", |sc| sc.planner.arrival_slack = Some(1.25));
+    let c = &chosen.summary;
+    assert!(any_event(&chosen, "arrival chosen: by step"), "{c:?}");
+    assert!(c.success && c.collisions == 0, "{c:?}");
+    assert!(
+        (c.steps as f64) < 0.7 * s.steps as f64,
+        "{} steps chosen against {} imposed",
+        c.steps,
+        s.steps
+    );
+}
+
 /// A goal the sensor cannot certify at all: `convex-s1-000` (process noise 0.03 m/√s at
 /// dt = 0.2 s, goal radius 0.1 m at probability 0.97, the nearest landmark 1.2 m away). The
 /// generator's solvability test calls it unsolvable (the optimistic certainty bound is below

@@ -1596,6 +1596,14 @@ fn bad_values(c: &mut Cases) {
         "planner.goal_tolerance",
         pos,
     );
+    for (label, value) in [("below 1", "0.5"), ("inf", "inf"), ("nan", "nan")] {
+        c.push(
+            &format!("arrival_slack {label}"),
+            add(CONVEX, PLANNER, &format!("arrival_slack = {value}")),
+            "planner.arrival_slack",
+            "must be a finite number ≥ 1",
+        );
+    }
     for (key, value, message) in [
         ("M", "-1.0", "≥ 0"),
         ("q", "0.5", "must lie in [1, 100], got 0.5"),
