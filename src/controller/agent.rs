@@ -1670,6 +1670,7 @@ fn mode_safe_share(
         .collect();
     let mut next = vec![0.0; model.state_dim()];
     let mut between = next.clone();
+    let mut delta = next.clone();
     let mut after = Vec::new();
     let mut scaled = u.to_vec();
     let mut why = String::new();
@@ -1679,11 +1680,14 @@ fn mode_safe_share(
         }
         let hit = guarded.iter().find_map(|(m, now)| {
             model.step(&m.mean, &scaled, dt, &mut next);
+            // The step with its heading change wrapped, so that it is interpolated the short
+            // way round.
+            model.difference(&next, &m.mean, &mut delta);
             // Along the step too (a thin wall's ellipse can be crossed in one step).
             (1..=MODE_SAFETY_SUBSTEPS).find_map(|j| {
                 let f = j as f64 / MODE_SAFETY_SUBSTEPS as f64;
-                for ((p, a), b) in between.iter_mut().zip(&m.mean).zip(&next) {
-                    *p = a + f * (b - a);
+                for ((p, a), d) in between.iter_mut().zip(&m.mean).zip(&delta) {
+                    *p = a + f * d;
                 }
                 values(&between, 1, &mut after);
                 after
