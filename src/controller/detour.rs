@@ -13,8 +13,9 @@
 //! from the belief's second moment now, along a way at full speed, then parked at the goal
 //! for the steps left, at most [`FORECAST_PARK_STEPS`]; its goal probability is the mass of
 //! the forecast Gaussian in the goal disc). The first plan to the goal is forecast along its
-//! positions. A detour is made when that plan forecasts less than the goal probability (or
-//! the goal probability has already stopped rising at the goal) and the best detour — to a
+//! positions, and once settled at the goal, staying there. A detour is made when that
+//! forecasts less than the goal probability (or the goal probability has already stopped
+//! rising at the goal) and the best detour — to a
 //! point next to one landmark, [`LOCALISE_STEPS`] steps there, back along the homotopy
 //! explorer's path — forecasts at least the goal probability and fits in the steps left.
 //! The forecast decides only whether to go; the filter's own belief decides arrival.
@@ -137,9 +138,10 @@ pub struct Inputs<'a> {
     pub sensor: &'a dyn Sensor,
     /// The belief's second moment about the estimate now (`n_x × n_x`).
     pub s0: &'a DMatrix<f64>,
-    /// The positions of the plan straight to the goal, one per step from the estimate (the
-    /// first plan's), forecast before a detour is considered; `None` when the goal
-    /// probability has already stopped rising at the goal (staying failed).
+    /// The positions of the way to the goal, one per step from the estimate (the first
+    /// plan's; settled at the goal, the estimate alone: staying), forecast before a detour
+    /// is considered; `None` when the goal probability has already stopped rising at the
+    /// goal (staying failed).
     pub way: Option<&'a [[f64; 2]]>,
     /// Control period (s).
     pub dt: f64,
