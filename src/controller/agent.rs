@@ -1644,22 +1644,18 @@ fn mode_safe_share(
     owner: &[usize],
     world: &crate::world::World,
 ) -> (f64, String) {
-    // The ellipse values of every ball at `x` against frame `frame` (the last when shorter).
-    let values = |x: &[f64], frame: usize, out: &mut Vec<f64>| {
+    // The ellipse values of every ball at `x` against frame `frame` (the last when shorter),
+    // each with the index `j` of its ellipse in the ball's list.
+    let values = |x: &[f64], frame: usize, out: &mut Vec<(usize, f64)>| {
         out.clear();
         for (ball, frames) in balls.iter().zip(obstacles) {
             let c = ball_centre_at(model, x, ball);
             if let Some(f) = frames.get(frame).or_else(|| frames.last()) {
-                out.extend(f.iter().map(|e| e.ellipse.value(&c)));
+                out.extend(f.iter().map(|e| e.ellipse.value(&c)).enumerate());
             }
         }
     };
-    // Obstacle ellipses per ball, to name the one hit (values are ball-major).
-    let per_ball: Vec<usize> = obstacles
-        .iter()
-        .map(|frames| frames.first().map_or(0, Vec::len))
-        .collect();
-    let guarded: Vec<(&crate::planner::Mode, Vec<f64>)> = modes
+    let guarded: Vec<(&crate::planner::Mode, Vec<(usize, f64)>)> = modes
         .iter()
         .filter(|m| m.weight >= MODE_SAFETY_WEIGHT)
         .map(|m| {
@@ -1693,26 +1689,14 @@ fn mode_safe_share(
                 after
                     .iter()
                     .zip(now)
-                    .position(|(&a, &b)| a <= 1.0 && (b > 1.0 || a < b))
-                    .map(|i| (m, i))
+                    .find(|(&(_, a), &(_, b))| a <= 1.0 && (b > 1.0 || a < b))
+                    .map(|(&(j, _), _)| (m, j))
             })
         });
         match hit {
             None => return (share, why),
-            Some((m, mut i)) if why.is_empty() => {
-                for n in &per_ball {
-                    if i < *n {
-                        break;
-                    }
-                    i -= n;
-                }
-                let name = owner
-                    .get(i)
-                    .and_then(|&k| world.obstacles.get(k))
-                    .map_or_else(
-                        || format!("ellipse {i}"),
-                        |o| format!("`{}`", o.polygon.name()),
-                    );
+            Some((m, j)) if why.is_empty() => {
+                let name = obstacle_name(owner, world, j).unwrap_or_else(|| format!("ellipse {j}"));
                 why = format!(
                     "with it the mode at ({:.2}, {:.2}) (weight {:.2}) would enter the barrier ellipse of {name}",
                     m.mean[0], m.mean[1], m.weight
@@ -1722,6 +1706,13 @@ fn mode_safe_share(
         }
     }
     (0.0, why)
+}
+
+/// The name, in backticks, of the obstacle barrier ellipse `j` belongs to (`owner[j]`: a
+/// cover may have several ellipses); `None` for an index outside `owner` or the world.
+fn obstacle_name(owner: &[usize], world: &crate::world::World, j: usize) -> Option<String> {
+    let o = world.obstacles.get(*owner.get(j)?)?;
+    Some(format!("`{}`", o.polygon.name()))
 }
 
 /// The escape manoeuvre when no plan is collision-free because the estimate itself is inside
@@ -1758,9 +1749,7 @@ fn escape(
             };
             dir += away;
             inside = true;
-            // Ellipse `i` belongs to obstacle `owner[i]` (a cover may have several).
-            if let Some(o) = owner.get(i).and_then(|&k| world.obstacles.get(k)) {
-                let name = format!("`{}`", o.polygon.name());
+            if let Some(name) = obstacle_name(owner, world, i) {
                 if !names.contains(&name) {
                     names.push(name);
                 }
