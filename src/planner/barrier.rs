@@ -64,9 +64,13 @@ impl Default for BarrierSettings {
 pub struct BarrierEllipse {
     /// The ellipse.
     pub ellipse: Ellipse,
-    /// Axis points `a_ik` then `b_ik`. [`Self::new`] and [`Self::moved`] also set the radius
-    /// the finite-reach barrier skips by; replace the points through them, not by hand.
-    pub axis_points: Vec<Vector2<f64>>,
+    /// Axis points `a_ik` then `b_ik`, as the barrier evaluates them (`o + c_k e` of
+    /// the axis lines). [`Self::new`] and [`Self::moved`] set them, with the lines and
+    /// the radius the finite-reach barrier skips by; read them here, change them through those.
+    axis_points: Vec<Vector2<f64>>,
+    /// The two axes as lines with the points' offsets along them: the barrier's axis sums run
+    /// in each line's frame (see [`axis_terms`]).
+    lines: Vec<AxisLine>,
     /// `max_k ‖a_k − c‖` over the axis points: a point `x` with `‖x − c‖ ≥ axis_radius + R`
     /// is beyond the reach `R` of every axis point, so its windowed axis term is exactly zero.
     pub(crate) axis_radius: f64,
@@ -76,17 +80,26 @@ impl BarrierEllipse {
     /// Prepares `e` with `m + 1` points on each axis.
     pub fn new(e: Ellipse, m: usize) -> Self {
         let ax = e.axes();
-        let mut pts = Vec::with_capacity(2 * (m + 1));
+        let mut lines = Vec::with_capacity(2);
         for (p1, p2) in [(ax.zeta[0], ax.zeta[1]), (ax.xi[0], ax.xi[1])] {
-            for k in 0..=m {
-                let s = if m == 0 { 0.5 } else { k as f64 / m as f64 };
-                pts.push(p1 * s + p2 * (1.0 - s));
-            }
+            let pts: Vec<_> = (0..=m)
+                .map(|k| {
+                    let s = if m == 0 { 0.5 } else { k as f64 / m as f64 };
+                    p1 * s + p2 * (1.0 - s)
+                })
+                .collect();
+            lines.push(AxisLine::through(&pts));
         }
+        Self::from_lines(e, lines)
+    }
+
+    fn from_lines(ellipse: Ellipse, lines: Vec<AxisLine>) -> Self {
+        let axis_points: Vec<_> = lines.iter().flat_map(AxisLine::points).collect();
         Self {
-            axis_radius: axis_radius(&e.center, &pts),
-            ellipse: e,
-            axis_points: pts,
+            axis_radius: axis_radius(&ellipse.center, &axis_points),
+            ellipse,
+            axis_points,
+            lines,
         }
     }
 
@@ -96,8 +109,15 @@ impl BarrierEllipse {
         Self {
             ellipse: e,
             axis_points: vec![],
+            lines: vec![],
             axis_radius: 0.0,
         }
+    }
+
+    /// The axis points `a_ik` then `b_ik` (m): `m + 1` on the major axis, then `m + 1` on
+    /// the minor one.
+    pub fn axis_points(&self) -> &[Vector2<f64>] {
+        &self.axis_points
     }
 
     /// The same ellipse under the rigid motion `q ↦ to + Rot(α)(q − pivot)` (m, rad): the
@@ -108,15 +128,83 @@ impl BarrierEllipse {
         let (s, c) = alpha.sin_cos();
         let pv = Vector2::new(pivot[0], pivot[1]);
         let tv = Vector2::new(to[0], to[1]);
-        let map = |q: &Vector2<f64>| {
-            let d = q - pv;
-            tv + Vector2::new(c * d[0] - s * d[1], s * d[0] + c * d[1])
-        };
+        let rot = |d: &Vector2<f64>| Vector2::new(c * d[0] - s * d[1], s * d[0] + c * d[1]);
+        let map = |q: &Vector2<f64>| tv + rot(&(q - pv));
+        let lines = self
+            .lines
+            .iter()
+            .map(|l| AxisLine {
+                origin: map(&l.origin),
+                dir: rot(&l.dir),
+                offsets: l.offsets.clone(),
+            })
+            .collect();
+        let mut out = Self::from_lines(self.ellipse.moved(map(&self.ellipse.center), alpha), lines);
+        out.axis_radius = self.axis_radius;
+        out
+    }
+}
+
+/// One axis of a barrier ellipse as a line: the points `o + c_k e` (`e` a unit vector).
+///
+/// A point `x` has the line coordinates `t = (x − o)·e` along it and `d = (x − o)·n` across
+/// it (`n = (−e_y, e_x)`), so `‖x − a_k‖² = (t − c_k)² + d²`: the axis sums need one
+/// subtraction and one multiply–add per point for the distance, and the parts of the
+/// gradient and Hessian that carry `d` factor out of the sums.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct AxisLine {
+    origin: Vector2<f64>,
+    dir: Vector2<f64>,
+    offsets: Vec<f64>,
+}
+
+impl AxisLine {
+    /// The line from the first of `points` towards the last, with every point's offset
+    /// along it (the points are collinear: the barrier's axis points are).
+    pub(crate) fn through(points: &[Vector2<f64>]) -> Self {
+        let origin = points.first().copied().unwrap_or_else(Vector2::zeros);
+        let span = points.last().map_or_else(Vector2::zeros, |p| p - origin);
+        let len = span.norm();
+        let dir = if len > 0.0 { span / len } else { Vector2::x() };
+        let offsets = points.iter().map(|p| (p - origin).dot(&dir)).collect();
         Self {
-            ellipse: self.ellipse.moved(map(&self.ellipse.center), alpha),
-            axis_points: self.axis_points.iter().map(map).collect(),
-            axis_radius: self.axis_radius,
+            origin,
+            dir,
+            offsets,
         }
+    }
+
+    /// The points `o + c_k e`.
+    fn points(&self) -> impl Iterator<Item = Vector2<f64>> + '_ {
+        self.offsets.iter().map(|c| self.origin + self.dir * *c)
+    }
+
+    /// `(t, d)`: `x`'s coordinates along and across the line.
+    #[inline]
+    fn coords(&self, x: &Vector2<f64>) -> (f64, f64) {
+        let (vx, vy) = (x[0] - self.origin[0], x[1] - self.origin[1]);
+        let (ex, ey) = (self.dir[0], self.dir[1]);
+        (vx * ex + vy * ey, vy * ex - vx * ey)
+    }
+
+    /// A gradient `(g_t, g_d)` in the line's frame, in the world frame.
+    #[inline]
+    fn grad_to_world(&self, gt: f64, gd: f64) -> [f64; 2] {
+        let (ex, ey) = (self.dir[0], self.dir[1]);
+        [gt * ex - gd * ey, gt * ey + gd * ex]
+    }
+
+    /// A symmetric Hessian `[[h_tt, h_td], [h_td, h_dd]]` in the line's frame, in the world
+    /// frame (`R H Rᵀ`, `R = [e n]`): `[h_xx, h_yy, h_xy]`.
+    #[inline]
+    fn hessian_to_world(&self, htt: f64, hdd: f64, htd: f64) -> [f64; 3] {
+        let (ex, ey) = (self.dir[0], self.dir[1]);
+        let (exx, eyy, exy) = (ex * ex, ey * ey, ex * ey);
+        [
+            htt * exx + hdd * eyy - 2.0 * htd * exy,
+            htt * eyy + hdd * exx + 2.0 * htd * exy,
+            (htt - hdd) * exy + htd * (exx - eyy),
+        ]
     }
 }
 
@@ -142,6 +230,11 @@ fn skips(be: &BarrierEllipse, d: &Vector2<f64>, rq: f64, s: &BarrierSettings) ->
     }
 }
 
+/// `exp(−y)` is exactly `+0` in `f64` for every `y` above this (the smallest subnormal is
+/// `e^{−744.4}`), so the filled-ellipse term and its derivatives are skipped there without
+/// changing a bit of the sums (adding `±0` to a nonzero sum).
+const EXP_ZERO: f64 = 750.0;
+
 /// `Φ(x)` and, optionally, `∇Φ(x)` added into `grad`, over `ellipses` (a slice, or the
 /// ellipses a spatial index found near `x`).
 pub(crate) fn phi<'e>(
@@ -160,7 +253,7 @@ pub(crate) fn phi<'e>(
         // last bit (the Newton line search compares them).
         let rq = if s.q == 2.0 { r * r } else { r.powf(s.q) };
         let (skip_exp, skip_axis) = skips(be, &d, rq, s);
-        if !skip_exp {
+        if !skip_exp && rq < EXP_ZERO {
             let ex = (-rq).exp();
             val += ex;
             // d/dx exp(−r^q) = −exp(−r^q)·q·r^{q−1}·2Pd
@@ -172,8 +265,8 @@ pub(crate) fn phi<'e>(
             continue;
         }
         let [v, gx, gy] = match s.reach {
-            None => axis_terms(x, &be.axis_points, s.axis_weight),
-            Some(r) => axis_terms_windowed(x, &be.axis_points, s.axis_weight, 1.0 / (r * r)),
+            None => axis_terms(x, &be.lines, s.axis_weight),
+            Some(r) => axis_terms_windowed(x, &be.lines, s.axis_weight, 1.0 / (r * r)),
         };
         val += v;
         g[0] += gx;
@@ -186,93 +279,154 @@ pub(crate) fn phi<'e>(
 }
 
 /// Lanes of the axis-point sums: independent partial sums, so the loop is bound by the
-/// divider's throughput instead of the adders' latency (and vectorises).
-const LANES: usize = 4;
+/// divider's throughput instead of the adders' latency (one SSE2 register per sum).
+/// [`axis_terms_hessian`] writes the same two lanes out by hand.
+const LANES: usize = 2;
 
-/// `Σ_k term(a_k)` over the axis points, in [`LANES`] interleaved partial sums (point `k` goes
-/// to lane `k mod LANES`), then the lanes in order.
+/// `Σ_k term(c_k)` over a line's offsets, in [`LANES`] interleaved partial sums (point `k`
+/// goes to lane `k mod LANES`), then the lanes in order.
 #[inline(always)]
-fn lane_sums<const M: usize>(
-    points: &[Vector2<f64>],
-    term: impl Fn(&Vector2<f64>) -> [f64; M],
-) -> [f64; M] {
+fn lane_sums<const M: usize>(offsets: &[f64], term: impl Fn(f64) -> [f64; M]) -> [f64; M] {
     let mut acc = [[0.0; LANES]; M];
-    let mut add = |l: usize, a: &Vector2<f64>| {
-        for (lanes, v) in acc.iter_mut().zip(term(a)) {
+    let mut add = |l: usize, c: f64| {
+        for (lanes, v) in acc.iter_mut().zip(term(c)) {
             lanes[l] += v;
         }
     };
-    let chunks = points.chunks_exact(LANES);
+    let chunks = offsets.chunks_exact(LANES);
     let rest = chunks.remainder();
     for c in chunks {
         for (l, a) in c.iter().enumerate() {
-            add(l, a);
+            add(l, *a);
         }
     }
     for (l, a) in rest.iter().enumerate() {
-        add(l, a);
+        add(l, *a);
     }
     acc.map(|lanes| lanes.iter().sum())
 }
 
-/// `Σ_k w ‖x − a_k‖⁻²` and its gradient `−Σ_k 2w (x − a_k)/‖x − a_k‖⁴`: `[value, g_x, g_y]`
-/// (one division per point).
+/// `Σ_k w ‖x − a_k‖⁻²` over the axis points of `lines` and its gradient
+/// `−Σ_k 2w (x − a_k)/‖x − a_k‖⁴`: `[value, g_x, g_y]`.
+///
+/// In a line's frame `x − a_k = (u_k, d)`, `u_k = t − c_k`, `s_k = u_k² + d²`:
+/// `value = w Σ 1/s_k`, `g_t = −2w Σ u_k/s_k²`, `g_d = −2w d Σ 1/s_k²` (one division per
+/// point).
 #[inline]
-pub(crate) fn axis_terms(x: &Vector2<f64>, points: &[Vector2<f64>], w: f64) -> [f64; 3] {
-    lane_sums(points, |a| {
-        let (vx, vy) = (x[0] - a[0], x[1] - a[1]);
-        let inv = 1.0 / (vx * vx + vy * vy);
-        let wi = w * inv;
-        // d/dx ‖v‖⁻² = −2 v / ‖v‖⁴
-        let w2 = 2.0 * wi * inv;
-        [wi, -(w2 * vx), -(w2 * vy)]
-    })
+pub(crate) fn axis_terms(x: &Vector2<f64>, lines: &[AxisLine], w: f64) -> [f64; 3] {
+    let mut out = [0.0; 3];
+    for line in lines {
+        let (t, d) = line.coords(x);
+        let d2 = d * d;
+        let [s0, s1, s2] = lane_sums(&line.offsets, |c| {
+            let u = t - c;
+            let inv = 1.0 / (u * u + d2);
+            let i2 = inv * inv;
+            [inv, u * i2, i2]
+        });
+        let [gx, gy] = line.grad_to_world(-2.0 * w * s1, -2.0 * w * d * s2);
+        out[0] += w * s0;
+        out[1] += gx;
+        out[2] += gy;
+    }
+    out
 }
 
 /// [`axis_terms`] with the Hessian: `[value, g_x, g_y, H_xx, H_yy, H_xy]`, from
-/// `∇² ‖v‖⁻² = −2 I/‖v‖⁴ + 8 v vᵀ/‖v‖⁶`.
+/// `∇² ‖v‖⁻² = −2 I/‖v‖⁴ + 8 v vᵀ/‖v‖⁶`; in a line's frame, with `u_k² = s_k − d²`,
+///
+/// ```text
+/// H_tt = 8w Σ u_k²/s_k³ − 2w Σ 1/s_k² = 6w Σ 1/s_k² − 8w d² Σ 1/s_k³
+/// H_dd = 8w d² Σ 1/s_k³ − 2w Σ 1/s_k²,   H_td = 8w d Σ u_k/s_k³
+/// ```
+///
+/// Five sums, in two lanes written out (point `k` to lane `k mod 2`, as [`lane_sums`]): ten
+/// accumulators stay in registers, where the generic six-sum form spilled to the stack
+/// (1.45× slower per segment). The value and gradient are the same to the last bit as
+/// [`axis_terms`]'s.
 #[inline]
-pub(crate) fn axis_terms_hessian(x: &Vector2<f64>, points: &[Vector2<f64>], w: f64) -> [f64; 6] {
-    lane_sums(points, |a| {
-        let (vx, vy) = (x[0] - a[0], x[1] - a[1]);
-        let inv = 1.0 / (vx * vx + vy * vy);
-        let wi = w * inv;
-        let w2 = wi * inv;
-        let w3 = 8.0 * w2 * inv;
-        [
-            wi,
-            -(2.0 * w2 * vx),
-            -(2.0 * w2 * vy),
-            w3 * vx * vx - 2.0 * w2,
-            w3 * vy * vy - 2.0 * w2,
-            w3 * vx * vy,
-        ]
-    })
+pub(crate) fn axis_terms_hessian(x: &Vector2<f64>, lines: &[AxisLine], w: f64) -> [f64; 6] {
+    let mut out = [0.0; 6];
+    for line in lines {
+        let (t, d) = line.coords(x);
+        let d2 = d * d;
+        let mut a = [[0.0f64; 2]; 5];
+        let pairs = line.offsets.chunks_exact(2);
+        let rest = pairs.remainder();
+        for c in pairs {
+            let u = [t - c[0], t - c[1]];
+            let i = [1.0 / (u[0] * u[0] + d2), 1.0 / (u[1] * u[1] + d2)];
+            let i2 = [i[0] * i[0], i[1] * i[1]];
+            let i3 = [i2[0] * i[0], i2[1] * i[1]];
+            for l in 0..2 {
+                a[0][l] += i[l];
+                a[1][l] += i2[l];
+                a[2][l] += i3[l];
+                a[3][l] += u[l] * i2[l];
+                a[4][l] += u[l] * i3[l];
+            }
+        }
+        for c in rest {
+            let u = t - c;
+            let i = 1.0 / (u * u + d2);
+            let i2 = i * i;
+            let i3 = i2 * i;
+            a[0][0] += i;
+            a[1][0] += i2;
+            a[2][0] += i3;
+            a[3][0] += u * i2;
+            a[4][0] += u * i3;
+        }
+        let (s0, s2, s3) = (a[0][0] + a[0][1], a[1][0] + a[1][1], a[2][0] + a[2][1]);
+        let (s1, s4) = (a[3][0] + a[3][1], a[4][0] + a[4][1]);
+        let (w2, w8) = (2.0 * w, 8.0 * w);
+        let [gx, gy] = line.grad_to_world(-w2 * s1, -w2 * d * s2);
+        let [hxx, hyy, hxy] = line.hessian_to_world(
+            6.0 * w * s2 - w8 * d2 * s3,
+            w8 * d2 * s3 - w2 * s2,
+            w8 * d * s4,
+        );
+        for (o, v) in out.iter_mut().zip([w * s0, gx, gy, hxx, hyy, hxy]) {
+            *o += v;
+        }
+    }
+    out
 }
 
 /// The windowed axis term of a finite reach `R` (`inv_r2 = 1/R²`) and its gradient:
 /// `w (1 − y)³₊ / s` with `s = ‖x − a‖²`, `y = s/R²`, and
-/// `∇ = 2 g'(s) v`, `g'(s) = −w (1 − y)²₊ (1 + 2y) / s²` (`v = x − a`).
+/// `∇ = 2 g'(s) v`, `g'(s) = −w (1 − y)²₊ (1 + 2y) / s²` (`v = x − a`; in a line's frame
+/// `v = (u_k, d)`, see [`axis_terms`]).
 #[inline]
 pub(crate) fn axis_terms_windowed(
     x: &Vector2<f64>,
-    points: &[Vector2<f64>],
+    lines: &[AxisLine],
     w: f64,
     inv_r2: f64,
 ) -> [f64; 3] {
-    lane_sums(points, |a| {
-        let (vx, vy) = (x[0] - a[0], x[1] - a[1]);
-        let s = vx * vx + vy * vy;
-        let y = s * inv_r2;
-        if y >= 1.0 {
-            // Beyond the reach: the term and its gradient are exactly zero.
-            return [0.0; 3];
-        }
-        let inv = 1.0 / s;
-        let om = 1.0 - y;
-        let d1 = -2.0 * w * om * om * (1.0 + 2.0 * y) * inv * inv;
-        [w * om * om * om * inv, d1 * vx, d1 * vy]
-    })
+    let mut out = [0.0; 3];
+    for line in lines {
+        let (t, d) = line.coords(x);
+        let d2 = d * d;
+        let [v, g1, g1u] = lane_sums(&line.offsets, |c| {
+            let u = t - c;
+            let s = u * u + d2;
+            let y = s * inv_r2;
+            if y >= 1.0 {
+                // Beyond the reach: the term and its gradient are exactly zero.
+                return [0.0; 3];
+            }
+            let inv = 1.0 / s;
+            let om = 1.0 - y;
+            let g1 = -w * om * om * (1.0 + 2.0 * y) * inv * inv;
+            [w * om * om * om * inv, g1, g1 * u]
+        });
+        let [gx, gy] = line.grad_to_world(2.0 * g1u, 2.0 * d * g1);
+        out[0] += v;
+        out[1] += gx;
+        out[2] += gy;
+    }
+    out
 }
 
 /// [`axis_terms_windowed`] with the Hessian `4 g''(s) v vᵀ + 2 g'(s) I`,
@@ -280,32 +434,40 @@ pub(crate) fn axis_terms_windowed(
 #[inline]
 pub(crate) fn axis_terms_windowed_hessian(
     x: &Vector2<f64>,
-    points: &[Vector2<f64>],
+    lines: &[AxisLine],
     w: f64,
     inv_r2: f64,
 ) -> [f64; 6] {
-    lane_sums(points, |a| {
-        let (vx, vy) = (x[0] - a[0], x[1] - a[1]);
-        let s = vx * vx + vy * vy;
-        let y = s * inv_r2;
-        if y >= 1.0 {
-            // Beyond the reach: the term and its derivatives are exactly zero.
-            return [0.0; 6];
+    let mut out = [0.0; 6];
+    for line in lines {
+        let (t, d) = line.coords(x);
+        let d2 = d * d;
+        let [v, g1, g1u, g2, g2u, g2uu] = lane_sums(&line.offsets, |c| {
+            let u = t - c;
+            let s = u * u + d2;
+            let y = s * inv_r2;
+            if y >= 1.0 {
+                // Beyond the reach: the term and its derivatives are exactly zero.
+                return [0.0; 6];
+            }
+            let inv = 1.0 / s;
+            let om = 1.0 - y;
+            let g1 = -w * om * om * (1.0 + 2.0 * y) * inv * inv;
+            let g2 = 2.0 * w * om * (1.0 + y + y * y) * inv * inv * inv;
+            let g2u = g2 * u;
+            [w * om * om * om * inv, g1, g1 * u, g2, g2u, g2u * u]
+        });
+        let [gx, gy] = line.grad_to_world(2.0 * g1u, 2.0 * d * g1);
+        let [hxx, hyy, hxy] = line.hessian_to_world(
+            4.0 * g2uu + 2.0 * g1,
+            4.0 * d2 * g2 + 2.0 * g1,
+            4.0 * d * g2u,
+        );
+        for (o, val) in out.iter_mut().zip([v, gx, gy, hxx, hyy, hxy]) {
+            *o += val;
         }
-        let inv = 1.0 / s;
-        let om = 1.0 - y;
-        let g1 = -w * om * om * (1.0 + 2.0 * y) * inv * inv;
-        let g2 = 2.0 * w * om * (1.0 + y + y * y) * inv * inv * inv;
-        let (h4, h2) = (4.0 * g2, 2.0 * g1);
-        [
-            w * om * om * om * inv,
-            h2 * vx,
-            h2 * vy,
-            h4 * vx * vx + h2,
-            h4 * vy * vy + h2,
-            h4 * vx * vy,
-        ]
-    })
+    }
+    out
 }
 
 /// Segment cost `cost_obst(x_a, x_b)` by the midpoint rule; gradients in `x_a` and `x_b` are
@@ -385,7 +547,7 @@ pub(crate) fn phi_hessian<'e>(
         let r = d.dot(&pd).max(0.0);
         let rq = if s.q == 2.0 { r * r } else { r.powf(s.q) };
         let (skip_exp, skip_axis) = skips(be, &d, rq, s);
-        if !skip_exp {
+        if !skip_exp && rq < EXP_ZERO {
             let ex = (-rq).exp();
             val += ex;
             let phi1 = if r > 0.0 {
@@ -406,10 +568,8 @@ pub(crate) fn phi_hessian<'e>(
             continue;
         }
         let [v, gx, gy, hxx, hyy, hxy] = match s.reach {
-            None => axis_terms_hessian(x, &be.axis_points, s.axis_weight),
-            Some(r) => {
-                axis_terms_windowed_hessian(x, &be.axis_points, s.axis_weight, 1.0 / (r * r))
-            }
+            None => axis_terms_hessian(x, &be.lines, s.axis_weight),
+            Some(r) => axis_terms_windowed_hessian(x, &be.lines, s.axis_weight, 1.0 / (r * r)),
         };
         val += v;
         gl[0] += gx;
@@ -581,11 +741,12 @@ mod tests {
     #[test]
     fn axis_points_lie_on_the_axes() {
         let be = &ellipses()[0];
-        assert_eq!(be.axis_points.len(), 22);
+        let pts = be.axis_points();
+        assert_eq!(pts.len(), 22);
         let ax = be.ellipse.axes();
-        assert!((be.axis_points[0] - ax.zeta[1]).norm() < 1e-12);
-        assert!((be.axis_points[10] - ax.zeta[0]).norm() < 1e-12);
-        assert!((be.axis_points[16] - be.ellipse.center).norm() < 1e-12);
+        assert!((pts[0] - ax.zeta[1]).norm() < 1e-12);
+        assert!((pts[10] - ax.zeta[0]).norm() < 1e-12);
+        assert!((pts[16] - be.ellipse.center).norm() < 1e-12);
     }
 
     #[test]
@@ -691,11 +852,103 @@ mod tests {
         }
     }
 
+    /// The axis sums over the points, term by term, as SPEC §3 writes them: the reference
+    /// for the line-frame sums of [`axis_terms`] and its siblings.
+    fn reference_axis_terms(
+        x: &Vector2<f64>,
+        pts: &[Vector2<f64>],
+        w: f64,
+        reach: Option<f64>,
+    ) -> [f64; 6] {
+        let mut out = [0.0; 6];
+        for a in pts {
+            let v = x - a;
+            let s = v.norm_squared();
+            // term g(s) and its derivatives g'(s), g''(s) in s = ‖v‖²
+            let (g, g1, g2) = match reach {
+                None => (w / s, -w / (s * s), 2.0 * w / (s * s * s)),
+                Some(r) => {
+                    let y = s / (r * r);
+                    if y >= 1.0 {
+                        continue;
+                    }
+                    let om = 1.0 - y;
+                    (
+                        w * om.powi(3) / s,
+                        -w * om * om * (1.0 + 2.0 * y) / (s * s),
+                        2.0 * w * om * (1.0 + y + y * y) / (s * s * s),
+                    )
+                }
+            };
+            // ∇ = 2g' v, ∇² = 4g'' v vᵀ + 2g' I
+            let terms = [
+                g,
+                2.0 * g1 * v[0],
+                2.0 * g1 * v[1],
+                4.0 * g2 * v[0] * v[0] + 2.0 * g1,
+                4.0 * g2 * v[1] * v[1] + 2.0 * g1,
+                4.0 * g2 * v[0] * v[1],
+            ];
+            for (o, t) in out.iter_mut().zip(terms) {
+                *o += t;
+            }
+        }
+        out
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::test_runner::Config {
+            rng_seed: proptest::test_runner::RngSeed::Fixed(0xa715),
+            cases: 256,
+            ..Default::default()
+        })]
+
+        /// The line-frame sums equal the point-by-point sums (value, gradient, Hessian; with
+        /// and without a reach) to rounding, for random ellipses, point counts and positions.
+        #[test]
+        fn the_line_frame_sums_equal_the_sums_over_the_points(
+            cx in -5.0..5.0f64, cy in -5.0..5.0f64,
+            a in 0.05..3.0f64, b in 0.05..3.0f64, angle in 0.0..std::f64::consts::PI,
+            m in 0usize..24,
+            (px, py) in (-8.0..8.0f64, -8.0..8.0f64),
+            reach in proptest::option::of(0.3..6.0f64),
+        ) {
+            let (sn, cs) = angle.sin_cos();
+            let rot = Matrix2::new(cs, -sn, sn, cs);
+            let p = rot * Matrix2::new(1.0 / (a * a), 0.0, 0.0, 1.0 / (b * b)) * rot.transpose();
+            let be = BarrierEllipse::new(Ellipse::new(Vector2::new(cx, cy), p), m);
+            let x = Vector2::new(px, py);
+            proptest::prop_assume!(be.axis_points().iter().all(|q| (x - q).norm() > 1e-3));
+            let w = 0.7;
+            let want = reference_axis_terms(&x, be.axis_points(), w, reach);
+            let (got3, got6) = match reach {
+                None => (axis_terms(&x, &be.lines, w), axis_terms_hessian(&x, &be.lines, w)),
+                Some(r) => {
+                    let ir = 1.0 / (r * r);
+                    (axis_terms_windowed(&x, &be.lines, w, ir), axis_terms_windowed_hessian(&x, &be.lines, w, ir))
+                }
+            };
+            // Rounding relative to the size of each block (value; gradient; Hessian).
+            let scale = |r: std::ops::Range<usize>| want[r].iter().fold(1e-300f64, |m, v| m.max(v.abs()));
+            let (sv, sg, sh) = (scale(0..1), scale(1..3), scale(3..6));
+            for k in 0..6 {
+                let sc = [sv, sg, sg, sh, sh, sh][k];
+                proptest::prop_assert!((got6[k] - want[k]).abs() <= 1e-11 * sc, "hessian form {k}: {} vs {}", got6[k], want[k]);
+                if k < 3 {
+                    proptest::prop_assert!((got3[k] - want[k]).abs() <= 1e-11 * sc, "gradient form {k}: {} vs {}", got3[k], want[k]);
+                    // The two forms give the same value and gradient to the last bit (the
+                    // line search compares values of either).
+                    proptest::prop_assert_eq!(got3[k].to_bits(), got6[k].to_bits());
+                }
+            }
+        }
+    }
+
     /// The windowed axis term is continuous with its first two derivatives at the reach
     /// (it and they vanish there) and tends to the paper's `1/d²` far inside it.
     #[test]
     fn the_window_vanishes_smoothly_at_the_reach() {
-        let a = [Vector2::new(0.0, 0.0)];
+        let a = [AxisLine::through(&[Vector2::new(0.0, 0.0)])];
         let inv_r2 = 1.0 / 4.0;
         for d in [2.0, 2.5, 40.0] {
             let x = Vector2::new(d, 0.0);

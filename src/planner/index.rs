@@ -82,7 +82,7 @@ impl Aabb {
 
     /// The box of the axis points grown by `r`.
     fn of_axis_points(be: &BarrierEllipse, r: f64) -> Option<Self> {
-        let mut pts = be.axis_points.iter();
+        let mut pts = be.axis_points().iter();
         let first = pts.next()?;
         let mut b = Aabb {
             lo: [first[0], first[1]],

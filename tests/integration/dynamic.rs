@@ -200,7 +200,7 @@ fn barrier_frames_follow_the_predictions() {
         let want = r * rest[0][0].ellipse.p * r.transpose();
         assert!((e.ellipse.p - want).norm() < 1e-9);
         // Every axis point stays on the moved ellipse's axes (r ≤ 1 inside).
-        for q in &e.axis_points {
+        for q in e.axis_points() {
             assert!(e.ellipse.value(q) <= 1.0 + 1e-9);
         }
     }

@@ -649,7 +649,7 @@ impl From<&slap::planner::BarrierEllipse> for BarrierEllipseRecord {
         Self {
             center: [c[0], c[1]],
             p: [[p[(0, 0)], p[(0, 1)]], [p[(1, 0)], p[(1, 1)]]],
-            axis_points: b.axis_points.iter().map(|a| [a[0], a[1]]).collect(),
+            axis_points: b.axis_points().iter().map(|a| [a[0], a[1]]).collect(),
         }
     }
 }
