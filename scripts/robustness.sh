@@ -21,8 +21,9 @@
 # out/robustness/<label> to rerun it). A run that exceeds --cpu-limit is killed (ulimit -t,
 # so the limit does not depend on the machine's load) and counted as a failure
 # ("cpu_limit"). Text after the line `<!-- notes -->` in the output file is kept.
-# `--append FILE` (`--append-b FILE` for the second label) appends a TOML fragment (e.g.
-# `[planner.margin]` with `sigmas = 2`) to a copy of every suite file for that label's runs,
+# `--append FILE` (`--append-b FILE` for the second label) adds a TOML fragment (e.g.
+# `[planner.margin]` with `sigmas = 2`) to a copy of every suite file for that label's runs
+# (the keys of a section the file has, such as `[planner]`, go under its header),
 # so two settings can be compared on the same suite with one binary (`--bin-b` defaults to
 # `--bin` when `--append-b` is given); the fragment is recorded in the label's meta.json.
 # `--budget-fraction F` (`--budget-fraction-b F`) sets `planner.time_budget_ms = F·dt` (in
@@ -140,8 +141,25 @@ run_suite() {
         cp -r "$suite" "$files"
         find "$files" -name '*.toml' | while read -r toml; do
             if [ -n "$fragment" ]; then
-                printf '\n' >>"$toml"
-                cat "$fragment" >>"$toml"
+                python3 - "$toml" "$fragment" <<'PY'
+# The fragment's sections go into the file: the keys of a section the file already has
+# (e.g. `[planner]`) right under its header, any other section appended.
+import re, sys, tomllib
+path, frag = sys.argv[1], open(sys.argv[2]).read()
+text = open(path).read()
+sections = re.split(r"(?m)^(\[[^\]\n]+\])[ \t]*$", frag)
+appended = sections[0]
+for header, body in zip(sections[1::2], sections[2::2]):
+    keys = "\n".join(l for l in body.splitlines() if l.strip() and not l.lstrip().startswith("#"))
+    pat = re.compile(r"(?m)^" + re.escape(header) + r"[ \t]*$")
+    if pat.search(text):
+        text = pat.sub(lambda m: m.group(0) + "\n" + keys, text, count=1)
+    else:
+        appended += "\n" + header + body
+text += "\n" + appended
+tomllib.loads(text)
+open(path, "w").write(text)
+PY
             fi
             if [ -n "$budget" ]; then
                 python3 - "$toml" "$budget" <<'PY'

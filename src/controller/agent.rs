@@ -155,6 +155,10 @@ pub struct Controller {
     /// it has given up on the current multi-modal belief (re-armed once it is one mode).
     mode_held: usize,
     mode_guard_off: bool,
+    /// The same for the cloud guard ([`cloud_safe_share`]; re-armed once a control passes it
+    /// whole).
+    cloud_held: usize,
+    cloud_guard_off: bool,
     stuck: Option<String>,
     /// The estimate parked at the goal (`None`: away from it), and the verdict once the goal
     /// probability stopped rising there.
@@ -245,6 +249,8 @@ impl Controller {
             held_no_plan: 0,
             mode_held: 0,
             mode_guard_off: false,
+            cloud_held: 0,
+            cloud_guard_off: false,
             stuck: None,
             parked: None,
             uncertain: None,
@@ -1271,6 +1277,41 @@ impl Controller {
                         ));
                     }
                 }
+                if let Some(limit) = sc
+                    .planner
+                    .cloud_guard
+                    .filter(|_| control.iter().any(|c| *c != 0.0))
+                {
+                    let (share, why) = cloud_safe_share(
+                        model,
+                        particles,
+                        limit,
+                        &control,
+                        sc.dt,
+                        &sc.robot.balls,
+                        obstacles,
+                        owner,
+                        &sc.world,
+                    );
+                    if share == 1.0 {
+                        self.cloud_guard_off = false;
+                        self.cloud_held = 0;
+                    } else if !self.cloud_guard_off {
+                        self.cloud_held = if share > 0.0 { 0 } else { self.cloud_held + 1 };
+                        if self.cloud_held > sc.planner.max_held_steps {
+                            self.cloud_guard_off = true;
+                            events.push(format!(
+                                "cloud safety: released after {} steps held (planner.max_held_steps)",
+                                self.cloud_held - 1
+                            ));
+                        } else {
+                            control.iter_mut().for_each(|c| *c *= share);
+                            events.push(format!(
+                                "cloud safety: the plan's first control scaled by {share}: {why}"
+                            ));
+                        }
+                    }
+                }
             }
             return (control, None);
         }
@@ -1644,55 +1685,21 @@ fn mode_safe_share(
     owner: &[usize],
     world: &crate::world::World,
 ) -> (f64, String) {
-    // The ellipse values of every ball at `x` against frame `frame` (the last when shorter),
-    // each with the index `j` of its ellipse in the ball's list.
-    let values = |x: &[f64], frame: usize, out: &mut Vec<(usize, f64)>| {
-        out.clear();
-        for (ball, frames) in balls.iter().zip(obstacles) {
-            let c = ball_centre_at(model, x, ball);
-            if let Some(f) = frames.get(frame).or_else(|| frames.last()) {
-                out.extend(f.iter().map(|e| e.ellipse.value(&c)).enumerate());
-            }
-        }
-    };
+    let mut check = StepCheck::new(model, dt, balls, obstacles);
     let guarded: Vec<(&crate::planner::Mode, Vec<(usize, f64)>)> = modes
         .iter()
         .filter(|m| m.weight >= MODE_SAFETY_WEIGHT)
-        .map(|m| {
-            let mut now = Vec::new();
-            values(&m.mean, 0, &mut now);
-            (m, now)
-        })
+        .map(|m| (m, check.now(&m.mean)))
         .collect();
-    let mut next = vec![0.0; model.state_dim()];
-    let mut between = next.clone();
-    let mut delta = next.clone();
-    let mut after = Vec::new();
     let mut scaled = u.to_vec();
     let mut why = String::new();
     for share in MODE_SAFETY_SHARES {
         for (s, v) in scaled.iter_mut().zip(u) {
             *s = share * v;
         }
-        let hit = guarded.iter().find_map(|(m, now)| {
-            model.step(&m.mean, &scaled, dt, &mut next);
-            // The step with its heading change wrapped, so that it is interpolated the short
-            // way round.
-            model.difference(&next, &m.mean, &mut delta);
-            // Along the step too (a thin wall's ellipse can be crossed in one step).
-            (1..=MODE_SAFETY_SUBSTEPS).find_map(|j| {
-                let f = j as f64 / MODE_SAFETY_SUBSTEPS as f64;
-                for ((p, a), d) in between.iter_mut().zip(&m.mean).zip(&delta) {
-                    *p = a + f * d;
-                }
-                values(&between, 1, &mut after);
-                after
-                    .iter()
-                    .zip(now)
-                    .find(|(&(_, a), &(_, b))| a <= 1.0 && (b > 1.0 || a < b))
-                    .map(|(&(j, _), _)| (m, j))
-            })
-        });
+        let hit = guarded
+            .iter()
+            .find_map(|(m, now)| check.first_hit(&m.mean, now, &scaled).map(|j| (m, j)));
         match hit {
             None => return (share, why),
             Some((m, j)) if why.is_empty() => {
@@ -1706,6 +1713,157 @@ fn mode_safe_share(
         }
     }
     (0.0, why)
+}
+
+/// Particles the cloud guard moves: every `⌈N / 256⌉`-th of the cloud.
+const CLOUD_SAFETY_PARTICLES: usize = 256;
+
+/// Safety for the whole belief on a spread cloud (issue 13, `planner.cloud_guard`,
+/// `docs/deviations.md`): the particles are moved by the control like the modes of
+/// [`mode_safe_share`], and the largest share `α` of [`MODE_SAFETY_SHARES`] with which the
+/// weight of the particles whose body enters a barrier ellipse or moves deeper into one
+/// ([`StepCheck`]) stays at most `limit` of the cloud's is returned, with the first obstacle
+/// that bound it. When none does, the share that drives the least weight in (the largest of
+/// equals): a moving obstacle can reach particles that stay still too. A strided subsample
+/// of [`CLOUD_SAFETY_PARTICLES`] stands for the cloud.
+#[allow(clippy::too_many_arguments)] // the models, the control and the world
+fn cloud_safe_share(
+    model: &dyn MotionModel,
+    particles: &crate::belief::Particles,
+    limit: f64,
+    u: &[f64],
+    dt: f64,
+    balls: &[crate::planner::BodyBall],
+    obstacles: &[Vec<Vec<BarrierEllipse>>],
+    owner: &[usize],
+    world: &crate::world::World,
+) -> (f64, String) {
+    let mut check = StepCheck::new(model, dt, balls, obstacles);
+    let stride = particles.len().div_ceil(CLOUD_SAFETY_PARTICLES).max(1);
+    // (index, weight, ellipse values now) of each particle moved.
+    type Picked = (usize, f64, Vec<(usize, f64)>);
+    let picked: Vec<Picked> = (0..particles.len())
+        .step_by(stride)
+        .map(|i| (i, particles.weights()[i], check.now(particles.state(i))))
+        .collect();
+    let total: f64 = picked.iter().map(|(_, w, _)| w).sum();
+    if total.is_nan() || total <= 0.0 {
+        return (1.0, String::new());
+    }
+    let share_limit = limit;
+    let limit = share_limit * total;
+    let mut scaled = u.to_vec();
+    let mut why = String::new();
+    // (hit weight, share) of the share that drives the least weight in when none passes: a
+    // moving obstacle can reach particles that stay still too, and holding then is no safer
+    // than following the plan.
+    let mut least = (f64::INFINITY, 1.0);
+    for share in MODE_SAFETY_SHARES {
+        for (s, v) in scaled.iter_mut().zip(u) {
+            *s = share * v;
+        }
+        let (mut hit, mut first) = (0.0, None);
+        for (i, w, now) in &picked {
+            if let Some(j) = check.first_hit(particles.state(*i), now, &scaled) {
+                hit += w;
+                first.get_or_insert(j);
+            }
+        }
+        if hit <= limit {
+            return (share, why);
+        }
+        if hit < least.0 {
+            least = (hit, share);
+        }
+        if why.is_empty() {
+            let j = first.unwrap_or(0);
+            let name = obstacle_name(owner, world, j).unwrap_or_else(|| format!("ellipse {j}"));
+            why = format!(
+                "with it more than {share_limit} of the particles' weight would enter or go deeper into barrier ellipses (first {name})"
+            );
+        }
+    }
+    (least.1, why)
+}
+
+/// The guards' test of one body moved by a control: whether, at [`MODE_SAFETY_SUBSTEPS`]
+/// points along the step (interpolated in the state, the heading the short way round), a
+/// body ball enters a barrier ellipse of the next frame or moves deeper into one it is in now
+/// (`(c − c_e)ᵀP(c − c_e)` falls below 1, or falls while below 1).
+struct StepCheck<'a> {
+    model: &'a dyn MotionModel,
+    dt: f64,
+    balls: &'a [crate::planner::BodyBall],
+    obstacles: &'a [Vec<Vec<BarrierEllipse>>],
+    next: Vec<f64>,
+    between: Vec<f64>,
+    delta: Vec<f64>,
+    after: Vec<(usize, f64)>,
+}
+
+impl<'a> StepCheck<'a> {
+    fn new(
+        model: &'a dyn MotionModel,
+        dt: f64,
+        balls: &'a [crate::planner::BodyBall],
+        obstacles: &'a [Vec<Vec<BarrierEllipse>>],
+    ) -> Self {
+        let n = model.state_dim();
+        Self {
+            model,
+            dt,
+            balls,
+            obstacles,
+            next: vec![0.0; n],
+            between: vec![0.0; n],
+            delta: vec![0.0; n],
+            after: Vec::new(),
+        }
+    }
+
+    /// The ellipse values of every ball at `x` against frame `frame` (the last when
+    /// shorter), each with the index `j` of its ellipse in the ball's list.
+    fn values(&self, x: &[f64], frame: usize, out: &mut Vec<(usize, f64)>) {
+        out.clear();
+        for (ball, frames) in self.balls.iter().zip(self.obstacles) {
+            let c = ball_centre_at(self.model, x, ball);
+            if let Some(f) = frames.get(frame).or_else(|| frames.last()) {
+                out.extend(f.iter().map(|e| e.ellipse.value(&c)).enumerate());
+            }
+        }
+    }
+
+    /// The values at `x` now (frame 0), for [`Self::first_hit`].
+    fn now(&self, x: &[f64]) -> Vec<(usize, f64)> {
+        let mut now = Vec::new();
+        self.values(x, 0, &mut now);
+        now
+    }
+
+    /// The first ellipse the body at `x` (values `now`) enters or moves deeper into under
+    /// the control `u`, or `None`.
+    fn first_hit(&mut self, x: &[f64], now: &[(usize, f64)], u: &[f64]) -> Option<usize> {
+        self.model.step(x, u, self.dt, &mut self.next);
+        // The step with its heading change wrapped, so that it is interpolated the short
+        // way round.
+        self.model.difference(&self.next, x, &mut self.delta);
+        // Along the step too (a thin wall's ellipse can be crossed in one step).
+        let mut after = std::mem::take(&mut self.after);
+        let hit = (1..=MODE_SAFETY_SUBSTEPS).find_map(|j| {
+            let f = j as f64 / MODE_SAFETY_SUBSTEPS as f64;
+            for ((p, a), d) in self.between.iter_mut().zip(x).zip(&self.delta) {
+                *p = a + f * d;
+            }
+            self.values(&self.between, 1, &mut after);
+            after
+                .iter()
+                .zip(now)
+                .find(|(&(_, a), &(_, b))| a <= 1.0 && (b > 1.0 || a < b))
+                .map(|(&(j, _), _)| j)
+        });
+        self.after = after;
+        hit
+    }
 }
 
 /// The name, in backticks, of the obstacle barrier ellipse `j` belongs to (`owner[j]`: a
@@ -1846,7 +2004,7 @@ pub fn check_finite(quantity: &str, step: usize, values: &[f64]) -> Result<()> {
 
 #[cfg(test)]
 mod tests {
-    use super::{mode_safe_share, position_spread};
+    use super::{cloud_safe_share, mode_safe_share, position_spread};
     use crate::geometry::Ellipse;
     use crate::model::Holonomic2d;
     use crate::planner::{BarrierEllipse, BodyBall, Mode};
@@ -1904,6 +2062,72 @@ mod tests {
             share(&[mode(0.0, 0.5), mode(3.0, 0.0), mode(0.0, -0.5)]).0,
             0.5
         );
+    }
+
+    #[test]
+    fn the_cloud_guard_scales_a_control_that_drives_a_share_of_the_particles_into_a_wall() {
+        // The wall of the mode guard's test; a point robot moving 0.4 m north in one step.
+        let model = Holonomic2d {
+            u_max: 2.0,
+            process_noise: [0.0; 2],
+        };
+        let wall = Ellipse::new(
+            Vector2::new(0.0, 0.0),
+            Matrix2::new(1.0 / 4.0, 0.0, 0.0, 1.0 / 0.04),
+        );
+        let frames = vec![vec![vec![BarrierEllipse::new(wall, 2)]]];
+        let balls = [BodyBall {
+            offset: 0.0,
+            radius: 0.0,
+        }];
+        let world = crate::world::World::empty();
+        // A cloud along x: `near` particles 0.5 m south of the wall's centre line (a full
+        // step ends inside the ellipse at y = −0.1; three quarters of it at y = −0.2, on the
+        // ellipse's edge for x = 0 and outside for x > 0), the rest 2 m south (clear).
+        let cloud = |near: usize, n: usize| {
+            let mut states = Vec::new();
+            for i in 0..n {
+                states.extend([0.01 * i as f64, if i < near { -0.5 } else { -2.0 }]);
+            }
+            crate::belief::Particles::uniform_weights(2, states).unwrap()
+        };
+        let u = [0.0, 2.0];
+        let share = |ps: &crate::belief::Particles, limit: f64| {
+            cloud_safe_share(&model, ps, limit, &u, 0.2, &balls, &frames, &[], &world)
+        };
+        // 30 of 100 particles would enter: above a limit of 0.1; with three quarters of the
+        // step only the particle at x = 0 touches the edge (weight 0.01).
+        let (a, why) = share(&cloud(30, 100), 0.1);
+        assert_eq!(a, 0.75, "{why}");
+        assert!(
+            why.contains("more than 0.1") && why.contains("ellipse 0"),
+            "{why}"
+        );
+        // Within the limit: the full control.
+        assert_eq!(share(&cloud(30, 100), 0.35).0, 1.0);
+        assert_eq!(share(&cloud(5, 100), 0.1).0, 1.0);
+        // A cloud of 1000 is subsampled (every 4th particle): the same share.
+        assert_eq!(share(&cloud(300, 1000), 0.1).0, 0.75);
+        // A limit below one particle's weight: the edge counts, half the step is the most.
+        assert_eq!(share(&cloud(30, 100), 0.005).0, 0.5);
+        // A particle just at the wall is held by any motion north; moving south is free.
+        let mut states = vec![0.0, -0.21];
+        states.extend([0.0, -2.0].repeat(3));
+        let at_wall = crate::belief::Particles::uniform_weights(2, states).unwrap();
+        assert_eq!(share(&at_wall, 0.1).0, 0.0);
+        let south = [0.0, -2.0];
+        let (a, _) = cloud_safe_share(
+            &model,
+            &at_wall,
+            0.1,
+            &south,
+            0.2,
+            &balls,
+            &frames,
+            &[],
+            &world,
+        );
+        assert_eq!(a, 1.0);
     }
 
     #[test]

@@ -195,6 +195,11 @@ pub struct PlannerSettings {
     /// `min_horizon`; the controller still extends it when the way is longer). `None`
     /// (default): the scheduled horizon, the paper's arrival at step `horizon`.
     pub arrival_slack: Option<f64>,
+    /// In the closed loop on a particle belief, the cloud guard (issue 13): the plan's first
+    /// control is scaled down (¾, ½, ¼, 0) while it would drive more than this share of the
+    /// particles' weight into an obstacle's barrier ellipse, or deeper into one (a chance
+    /// constraint on the next step, `docs/deviations.md`). `None` (default): off.
+    pub cloud_guard: Option<f64>,
     /// In the closed loop, after this many consecutive steps held still with no
     /// collision-free plan, in a world where nothing moves or is still to appear, the
     /// controller reports the goal unreachable and the run stops (waiting cannot help).
@@ -228,6 +233,7 @@ impl PlannerSettings {
             hysteresis: 0.9,
             time_budget_ms: None,
             arrival_slack: None,
+            cloud_guard: None,
             max_held_steps: 20,
             localise_detours: 2,
             margin: MarginSettings::default(),

@@ -246,6 +246,7 @@ impl PlannerSpec {
             max_held_steps: None,
             localise_detours: None,
             arrival_slack: None,
+            cloud_guard: None,
             goal_tolerance: None,
             time_budget_ms: None,
             barrier: None,
