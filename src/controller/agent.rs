@@ -2010,10 +2010,15 @@ mod tests {
     use crate::planner::{BarrierEllipse, BodyBall, Mode};
     use nalgebra::{DMatrix, Matrix2, Vector2};
 
-    #[test]
-    fn the_mode_guard_scales_a_control_that_drives_another_mode_into_a_wall() {
-        // A wall's ellipse along x at y = 0 (semi-axes 2 m and 0.2 m); a point robot moving
-        // 0.4 m north in one step (u = (0, 2) m/s, dt = 0.2 s).
+    /// The guards' tests' world: a wall's ellipse along x at y = 0 (semi-axes 2 m and
+    /// 0.2 m) and a point robot of top speed 2 m/s (0.4 m north in one step of 0.2 s).
+    #[allow(clippy::type_complexity)]
+    fn wall_world() -> (
+        Holonomic2d,
+        Vec<Vec<Vec<BarrierEllipse>>>,
+        [BodyBall; 1],
+        crate::world::World,
+    ) {
         let model = Holonomic2d {
             u_max: 2.0,
             process_noise: [0.0; 2],
@@ -2027,7 +2032,13 @@ mod tests {
             offset: 0.0,
             radius: 0.0,
         }];
-        let world = crate::world::World::empty();
+        (model, frames, balls, crate::world::World::empty())
+    }
+
+    #[test]
+    fn the_mode_guard_scales_a_control_that_drives_another_mode_into_a_wall() {
+        // A point robot moving 0.4 m north in one step (u = (0, 2) m/s, dt = 0.2 s).
+        let (model, frames, balls, world) = wall_world();
         let mode = |x: f64, y: f64| Mode {
             weight: 0.4,
             mean: vec![x, y],
@@ -2067,20 +2078,7 @@ mod tests {
     #[test]
     fn the_cloud_guard_scales_a_control_that_drives_a_share_of_the_particles_into_a_wall() {
         // The wall of the mode guard's test; a point robot moving 0.4 m north in one step.
-        let model = Holonomic2d {
-            u_max: 2.0,
-            process_noise: [0.0; 2],
-        };
-        let wall = Ellipse::new(
-            Vector2::new(0.0, 0.0),
-            Matrix2::new(1.0 / 4.0, 0.0, 0.0, 1.0 / 0.04),
-        );
-        let frames = vec![vec![vec![BarrierEllipse::new(wall, 2)]]];
-        let balls = [BodyBall {
-            offset: 0.0,
-            radius: 0.0,
-        }];
-        let world = crate::world::World::empty();
+        let (model, frames, balls, world) = wall_world();
         // A cloud along x: `near` particles 0.5 m south of the wall's centre line (a full
         // step ends inside the ellipse at y = −0.1; three quarters of it at y = −0.2, on the
         // ellipse's edge for x = 0 and outside for x > 0), the rest 2 m south (clear).
