@@ -1672,8 +1672,10 @@ const MODE_SAFETY_SHARES: [f64; 5] = [1.0, 0.75, 0.5, 0.25, 0.0];
 /// from its mean (`f(μ_m, α u)`); the largest share `α` of [`MODE_SAFETY_SHARES`] with which
 /// no such body — at [`MODE_SAFETY_SUBSTEPS`] points along the step, interpolated in the
 /// state — enters a barrier ellipse of the next frame, or moves deeper into one it is
-/// in now (`(c − c_e)ᵀP(c − c_e)` falls below 1, or falls while below 1), is returned (0 —
-/// hold — when none does), with the first mode and obstacle that bound it.
+/// in now (`(c − c_e)ᵀP(c − c_e)` falls below 1, or falls while below 1), is returned, with
+/// the first mode and obstacle that bound it. When none does, the largest of the shares
+/// that drive the least modes' weight in: 0 (hold) next to a static obstacle, but a moving
+/// obstacle reaches a mode that stands still too.
 #[allow(clippy::too_many_arguments)] // the models, the control and the world
 fn mode_safe_share(
     model: &dyn MotionModel,
@@ -1693,26 +1695,36 @@ fn mode_safe_share(
         .collect();
     let mut scaled = u.to_vec();
     let mut why = String::new();
+    // (weight of the modes hit, share) of the share that drives the least weight in, for
+    // when none passes: a moving obstacle reaches a mode that stands still too.
+    let mut least = (f64::INFINITY, 0.0);
     for share in MODE_SAFETY_SHARES {
         for (s, v) in scaled.iter_mut().zip(u) {
             *s = share * v;
         }
-        let hit = guarded
-            .iter()
-            .find_map(|(m, now)| check.first_hit(&m.mean, now, &scaled).map(|j| (m, j)));
-        match hit {
-            None => return (share, why),
-            Some((m, j)) if why.is_empty() => {
-                let name = obstacle_name(owner, world, j).unwrap_or_else(|| format!("ellipse {j}"));
-                why = format!(
-                    "with it the mode at ({:.2}, {:.2}) (weight {:.2}) would enter the barrier ellipse of {name}",
-                    m.mean[0], m.mean[1], m.weight
-                );
+        let mut first = None;
+        let mut hit = 0.0;
+        for (m, now) in &guarded {
+            if let Some(j) = check.first_hit(&m.mean, now, &scaled) {
+                hit += m.weight;
+                first.get_or_insert((m, j));
             }
-            Some(_) => {}
+        }
+        let Some((m, j)) = first else {
+            return (share, why);
+        };
+        if hit < least.0 {
+            least = (hit, share);
+        }
+        if why.is_empty() {
+            let name = obstacle_name(owner, world, j).unwrap_or_else(|| format!("ellipse {j}"));
+            why = format!(
+                "with it the mode at ({:.2}, {:.2}) (weight {:.2}) would enter the barrier ellipse of {name}",
+                m.mean[0], m.mean[1], m.weight
+            );
         }
     }
-    (0.0, why)
+    (least.1, why)
 }
 
 /// Particles the cloud guard moves: every `⌈N / 256⌉`-th of the cloud.
@@ -2073,6 +2085,25 @@ mod tests {
             share(&[mode(0.0, 0.5), mode(3.0, 0.0), mode(0.0, -0.5)]).0,
             0.5
         );
+        // A wall that moves onto a mode by the next frame reaches it whatever the share:
+        // holding is no safer, and the largest of the shares that hit the least weight is
+        // returned (the full control), not 0.
+        let moving = vec![vec![
+            frames[0][0].clone(),
+            vec![frames[0][0][0].moved([0.0, 0.0], [0.0, -0.5], 0.0)],
+        ]];
+        let (a, why) = mode_safe_share(
+            &model,
+            &[mode(0.0, -0.5)],
+            &u,
+            0.2,
+            &balls,
+            &moving,
+            &[],
+            &world,
+        );
+        assert_eq!(a, 1.0, "{why}");
+        assert!(why.contains("(0.00, -0.50)"), "{why}");
     }
 
     #[test]
