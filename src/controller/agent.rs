@@ -1260,22 +1260,18 @@ impl Controller {
                         owner,
                         &sc.world,
                     );
-                    self.mode_held = if share > 0.0 { 0 } else { self.mode_held + 1 };
-                    if self.mode_held > sc.planner.max_held_steps {
-                        // Held as long as a plan may be missing: the modes did not resolve
-                        // where the robot stands, and holding longer only lets the process
-                        // noise move it. The estimate's plan is followed again.
-                        self.mode_guard_off = true;
-                        events.push(format!(
-                            "mode safety: released after {} steps held (planner.max_held_steps): the belief's modes did not resolve here",
-                            self.mode_held - 1
-                        ));
-                    } else if share < 1.0 {
-                        control.iter_mut().for_each(|c| *c *= share);
-                        events.push(format!(
-                            "mode safety: the plan's first control scaled by {share}: {why}"
-                        ));
-                    }
+                    // Held as long as a plan may be missing, the modes did not resolve
+                    // where the robot stands, and holding longer only lets the process
+                    // noise move it: the estimate's plan is followed again.
+                    self.mode_guard_off = guard_step(
+                        &mut self.mode_held,
+                        share,
+                        &why,
+                        sc.planner.max_held_steps,
+                        ("mode", ": the belief's modes did not resolve here"),
+                        &mut control,
+                        events,
+                    );
                 }
                 if let Some(limit) = sc
                     .planner
@@ -1297,19 +1293,15 @@ impl Controller {
                         self.cloud_guard_off = false;
                         self.cloud_held = 0;
                     } else if !self.cloud_guard_off {
-                        self.cloud_held = if share > 0.0 { 0 } else { self.cloud_held + 1 };
-                        if self.cloud_held > sc.planner.max_held_steps {
-                            self.cloud_guard_off = true;
-                            events.push(format!(
-                                "cloud safety: released after {} steps held (planner.max_held_steps)",
-                                self.cloud_held - 1
-                            ));
-                        } else {
-                            control.iter_mut().for_each(|c| *c *= share);
-                            events.push(format!(
-                                "cloud safety: the plan's first control scaled by {share}: {why}"
-                            ));
-                        }
+                        self.cloud_guard_off = guard_step(
+                            &mut self.cloud_held,
+                            share,
+                            &why,
+                            sc.planner.max_held_steps,
+                            ("cloud", ""),
+                            &mut control,
+                            events,
+                        );
                     }
                 }
             }
@@ -1651,6 +1643,37 @@ fn position_spread(s0: &DMatrix<f64>) -> f64 {
     }
 }
 
+/// One step of a guard that is on, given its share of the plan's first control: the count
+/// of consecutive steps held (share 0) goes on or restarts; past `max_held` held steps the
+/// guard lets go (returns `true`: off) and says so, else a share below 1 scales `control`,
+/// with an event naming `why`. `(name, reason)`: the guard's name in its events and the
+/// reason appended to its release.
+fn guard_step(
+    held: &mut usize,
+    share: f64,
+    why: &str,
+    max_held: usize,
+    (name, reason): (&str, &str),
+    control: &mut [f64],
+    events: &mut Vec<String>,
+) -> bool {
+    *held = if share > 0.0 { 0 } else { *held + 1 };
+    if *held > max_held {
+        events.push(format!(
+            "{name} safety: released after {} steps held (planner.max_held_steps){reason}",
+            *held - 1
+        ));
+        return true;
+    }
+    if share < 1.0 {
+        control.iter_mut().for_each(|c| *c *= share);
+        events.push(format!(
+            "{name} safety: the plan's first control scaled by {share}: {why}"
+        ));
+    }
+    false
+}
+
 /// Modes lighter than this share of the belief are not guarded by [`mode_safe_share`].
 pub const MODE_SAFETY_WEIGHT: f64 = 0.1;
 
@@ -1688,43 +1711,25 @@ fn mode_safe_share(
     world: &crate::world::World,
 ) -> (f64, String) {
     let mut check = StepCheck::new(model, dt, balls, obstacles);
-    let guarded: Vec<(&crate::planner::Mode, Vec<(usize, f64)>)> = modes
+    let guarded: Vec<_> = modes
         .iter()
         .filter(|m| m.weight >= MODE_SAFETY_WEIGHT)
-        .map(|m| (m, check.now(&m.mean)))
         .collect();
-    let mut scaled = u.to_vec();
-    let mut why = String::new();
-    // (weight of the modes hit, share) of the share that drives the least weight in, for
-    // when none passes: a moving obstacle reaches a mode that stands still too.
-    let mut least = (f64::INFINITY, 0.0);
-    for share in MODE_SAFETY_SHARES {
-        for (s, v) in scaled.iter_mut().zip(u) {
-            *s = share * v;
-        }
-        let mut first = None;
-        let mut hit = 0.0;
-        for (m, now) in &guarded {
-            if let Some(j) = check.first_hit(&m.mean, now, &scaled) {
-                hit += m.weight;
-                first.get_or_insert((m, j));
-            }
-        }
-        let Some((m, j)) = first else {
-            return (share, why);
-        };
-        if hit < least.0 {
-            least = (hit, share);
-        }
-        if why.is_empty() {
-            let name = obstacle_name(owner, world, j).unwrap_or_else(|| format!("ellipse {j}"));
-            why = format!(
-                "with it the mode at ({:.2}, {:.2}) (weight {:.2}) would enter the barrier ellipse of {name}",
-                m.mean[0], m.mean[1], m.weight
-            );
-        }
-    }
-    (least.1, why)
+    let bodies: Vec<Body> = guarded
+        .iter()
+        .map(|m| (&m.mean[..], m.weight, check.now(&m.mean)))
+        .collect();
+    // Every guarded mode weighs ≥ MODE_SAFETY_WEIGHT > 0: a limit of 0 lets none in.
+    let (share, hit) = check.largest_share(&bodies, 0.0, u);
+    let why = hit.map_or_else(String::new, |(b, j)| {
+        let m = guarded[b];
+        let name = obstacle_name(owner, world, j).unwrap_or_else(|| format!("ellipse {j}"));
+        format!(
+            "with it the mode at ({:.2}, {:.2}) (weight {:.2}) would enter the barrier ellipse of {name}",
+            m.mean[0], m.mean[1], m.weight
+        )
+    });
+    (share, why)
 }
 
 /// Particles the cloud guard moves: every `⌈N / 256⌉`-th of the cloud.
@@ -1752,51 +1757,30 @@ fn cloud_safe_share(
 ) -> (f64, String) {
     let mut check = StepCheck::new(model, dt, balls, obstacles);
     let stride = particles.len().div_ceil(CLOUD_SAFETY_PARTICLES).max(1);
-    // (index, weight, ellipse values now) of each particle moved.
-    type Picked = (usize, f64, Vec<(usize, f64)>);
-    let picked: Vec<Picked> = (0..particles.len())
+    let bodies: Vec<Body> = (0..particles.len())
         .step_by(stride)
-        .map(|i| (i, particles.weights()[i], check.now(particles.state(i))))
+        .map(|i| {
+            let x = particles.state(i);
+            (x, particles.weights()[i], check.now(x))
+        })
         .collect();
-    let total: f64 = picked.iter().map(|(_, w, _)| w).sum();
+    let total: f64 = bodies.iter().map(|(_, w, _)| w).sum();
     if total.is_nan() || total <= 0.0 {
         return (1.0, String::new());
     }
-    let share_limit = limit;
-    let limit = share_limit * total;
-    let mut scaled = u.to_vec();
-    let mut why = String::new();
-    // (hit weight, share) of the share that drives the least weight in when none passes: a
-    // moving obstacle can reach particles that stay still too, and holding then is no safer
-    // than following the plan.
-    let mut least = (f64::INFINITY, 1.0);
-    for share in MODE_SAFETY_SHARES {
-        for (s, v) in scaled.iter_mut().zip(u) {
-            *s = share * v;
-        }
-        let (mut hit, mut first) = (0.0, None);
-        for (i, w, now) in &picked {
-            if let Some(j) = check.first_hit(particles.state(*i), now, &scaled) {
-                hit += w;
-                first.get_or_insert(j);
-            }
-        }
-        if hit <= limit {
-            return (share, why);
-        }
-        if hit < least.0 {
-            least = (hit, share);
-        }
-        if why.is_empty() {
-            let j = first.unwrap_or(0);
-            let name = obstacle_name(owner, world, j).unwrap_or_else(|| format!("ellipse {j}"));
-            why = format!(
-                "with it more than {share_limit} of the particles' weight would enter or go deeper into barrier ellipses (first {name})"
-            );
-        }
-    }
-    (least.1, why)
+    let (share, hit) = check.largest_share(&bodies, limit * total, u);
+    let why = hit.map_or_else(String::new, |(_, j)| {
+        let name = obstacle_name(owner, world, j).unwrap_or_else(|| format!("ellipse {j}"));
+        format!(
+            "with it more than {limit} of the particles' weight would enter or go deeper into barrier ellipses (first {name})"
+        )
+    });
+    (share, why)
 }
+
+/// A body the guards move: its state, its weight and its ellipse values now
+/// ([`StepCheck::now`]).
+type Body<'x> = (&'x [f64], f64, Vec<(usize, f64)>);
 
 /// The guards' test of one body moved by a control: whether, at [`MODE_SAFETY_SUBSTEPS`]
 /// points along the step (interpolated in the state, the heading the short way round), a
@@ -1850,6 +1834,44 @@ impl<'a> StepCheck<'a> {
         let mut now = Vec::new();
         self.values(x, 0, &mut now);
         now
+    }
+
+    /// The guards' search: the largest share `α` of [`MODE_SAFETY_SHARES`] with which the
+    /// weight of the `bodies` that `α u` drives into an ellipse ([`Self::first_hit`]) is at
+    /// most `limit`; when none passes, the largest of the shares that drive the least
+    /// weight in (a moving obstacle reaches a body that stands still too). With it the
+    /// first body and ellipse hit at the first share that failed (`None` when the full
+    /// control passed).
+    fn largest_share(
+        &mut self,
+        bodies: &[Body],
+        limit: f64,
+        u: &[f64],
+    ) -> (f64, Option<(usize, usize)>) {
+        let mut scaled = u.to_vec();
+        let mut bound = None;
+        // (hit weight, share) of the share that drives the least weight in.
+        let mut least = (f64::INFINITY, 0.0);
+        for share in MODE_SAFETY_SHARES {
+            for (s, v) in scaled.iter_mut().zip(u) {
+                *s = share * v;
+            }
+            let (mut hit, mut first) = (0.0, None);
+            for (b, (x, w, now)) in bodies.iter().enumerate() {
+                if let Some(j) = self.first_hit(x, now, &scaled) {
+                    hit += w;
+                    first.get_or_insert((b, j));
+                }
+            }
+            if hit <= limit {
+                return (share, bound);
+            }
+            if hit < least.0 {
+                least = (hit, share);
+            }
+            bound = bound.or(first);
+        }
+        (least.1, bound)
     }
 
     /// The first ellipse the body at `x` (values `now`) enters or moves deeper into under
