@@ -49,6 +49,7 @@ STEP = {
     "goal_probability": ("goal_probability",),
     "control": ("control",),
     "obstacles": ("obstacles",),
+    "position_variance": ("position_variance",),
 }
 # Event texts (docs/output-format.md, steps[].events) the classification looks for.
 EVENT_NO_PLAN = "no collision-free plan"
@@ -243,6 +244,22 @@ def extract(run_dir, scenario_file, manifest_file, run_seed, wall, cpu, rc):
     separation = min((math.dist(a, b) for i, a in enumerate(centres) for b in centres[i + 1:]),
                      default=None)
     tail = est[-10:]
+    # The belief's calibration along the run: per step the goal probability against whether
+    # the true robot is in the goal (10 bins of the probability; steps with p < 0.02 left
+    # out), and the squared estimate error over the position variance (≈ 1 for a belief
+    # whose spread matches its error; the estimate is the MAP, the variance about the mean).
+    bins = [[0, 0.0, 0] for _ in range(10)]
+    ratios = []
+    for s, e, t in zip(steps, est, true):
+        p = step(s, "goal_probability")
+        if p is not None and p >= 0.02:
+            b = bins[min(int(p * 10), 9)]
+            b[0] += 1
+            b[1] += p
+            b[2] += int(math.dist(t, goal) <= goal_r)
+        v = step(s, "position_variance")
+        if v and v > 0:
+            ratios.append(math.dist(t, e) ** 2 / v)
     rec.update({
         "record": True,
         "stop": stop,
@@ -271,6 +288,8 @@ def extract(run_dir, scenario_file, manifest_file, run_seed, wall, cpu, rc):
         "end_horizons": sorted({h for h in horizons if h is not None}),
         "end_no_plan_steps": sum(1 for ev in events[-21:-1] if any(EVENT_NO_PLAN in e for e in ev)),
         "ellipses": len(ellipses),
+        "goal_calibration": bins,
+        "error_variance_ratio": sum(ratios) / len(ratios) if ratios else None,
     })
     k = rec["first_collision"]
     if k is not None:

@@ -223,7 +223,8 @@
 //!   [`Scenario`](scenario::Scenario), [`MarginLayer`](scenario::MarginLayer),
 //!   [`LayerRef`](scenario::LayerRef), [`Robot`](scenario::Robot),
 //!   [`BeliefConfig`](scenario::BeliefConfig), [`ModeSettings`](scenario::ModeSettings),
-//!   [`Goal`](scenario::Goal), [`load`](scenario::load), [`load_with`](scenario::load_with),
+//!   [`Goal`](scenario::Goal), [`DEFAULT_SETTLE_RISE`](scenario::DEFAULT_SETTLE_RISE),
+//!   [`load`](scenario::load), [`load_with`](scenario::load_with),
 //!   [`from_bytes`](scenario::from_bytes), [`from_toml`](scenario::from_toml),
 //!   [`parse`](scenario::parse)
 //! - [`controller`] — [`arrival_overdue`](controller::arrival_overdue),

@@ -164,6 +164,9 @@ pub struct Controller {
     /// probability stopped rising there.
     parked: Option<Parked>,
     uncertain: Option<Status>,
+    /// The goal probability before the last observation (the settled goal test,
+    /// [`Goal::passed`](crate::scenario::Goal::passed)); `None` before the first.
+    previous_goal_probability: Option<f64>,
     /// The localisation detour under way, the detours made, and why none could be started
     /// (once one was refused).
     detour: Option<Detour>,
@@ -254,6 +257,7 @@ impl Controller {
             stuck: None,
             parked: None,
             uncertain: None,
+            previous_goal_probability: None,
             detour: None,
             detours_made: 0,
             no_detour: None,
@@ -1465,6 +1469,7 @@ impl Agent for Controller {
         let sc = Arc::clone(&self.scenario);
         let mut observed = Observed::default();
         let force_depletion = std::mem::take(&mut self.injected.depletion);
+        self.previous_goal_probability = Some(self.goal_probability());
         let report = self.belief.update(
             self.model.as_ref(),
             self.sensor.as_ref(),
@@ -1601,7 +1606,11 @@ impl Agent for Controller {
 
     fn status(&self, now: f64) -> Status {
         let p = self.goal_probability();
-        if p > self.scenario.goal.probability {
+        if self
+            .scenario
+            .goal
+            .passed(p, self.previous_goal_probability.unwrap_or(p))
+        {
             return Status::Reached {
                 goal_probability: p,
             };

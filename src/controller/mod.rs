@@ -18,7 +18,7 @@
 //! A loop around a plant of your own:
 //!
 //! ```
-//! use slap::controller::{Agent, Controller};
+//! use slap::controller::{Agent, Controller, Status};
 //! use slap::model::{Readings, Sensor};
 //!
 //! let scenario = slap::scenario::load(std::path::Path::new("scenarios/convex.toml"))?;
@@ -26,7 +26,8 @@
 //! let mut x = scenario.robot.start.clone(); // the plant: a noiseless point robot
 //! for t in 0..200 {
 //!     let now = t as f64 * scenario.dt;
-//!     if ctl.goal_probability() > scenario.goal.probability {
+//!     // The goal test (the settled one of `Goal::passed`, as the simulator's loop stops).
+//!     if let Status::Reached { .. } = ctl.status(now) {
 //!         break;
 //!     }
 //!     let u = ctl.act(now)?.control;

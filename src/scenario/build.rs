@@ -68,6 +68,7 @@ impl ScenarioSpec {
                 state: goal,
                 radius: 0.15,
                 probability: 0.9,
+                settle_rise: None,
             },
             sensor: SensorSpec::range_bearing(0.01, 0.05),
             landmarks: Vec::new(),

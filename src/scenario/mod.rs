@@ -239,6 +239,36 @@ pub struct Goal {
     pub radius: f64,
     /// Stop when the goal probability exceeds this.
     pub probability: f64,
+    /// A step whose goal probability rose by more than this since the previous step passes
+    /// the goal test only if the previous step passed it too ([`Goal::passed`]; in `[0, 1]`,
+    /// default [`DEFAULT_SETTLE_RISE`], 1 = the paper's test).
+    pub settle_rise: f64,
+}
+
+/// The default of `goal.settle_rise` (docs/deviations.md, "A settled goal test").
+pub const DEFAULT_SETTLE_RISE: f64 = 0.05;
+
+impl Goal {
+    /// The goal test on a belief whose goal probability is `p` now and was `previous` one
+    /// step before (`previous = p` when there is no step before).
+    ///
+    /// The paper's test (Algorithm 1, SPEC §5) stops at the first step with
+    /// `P(b_t, r, x_g) > w_th`. When the cloud sweeps into the goal region at speed, `P`
+    /// jumps (0.6 → 0.98 in one step on the generated suite) and the test is decided by the
+    /// edge of the cloud, its least reliable part: a finite, resampled particle set is
+    /// overconfident in its tails. The settled test asks that the belief has stopped
+    /// changing fast before it certifies the goal:
+    ///
+    /// ```text
+    /// passed  ⇔  p > w_th  ∧  ( previous > w_th  ∨  p − previous ≤ settle_rise )
+    /// ```
+    ///
+    /// so a slow rise (a belief parked at the goal narrowing step by step) stops as soon as
+    /// it passes, as in the paper, and a jump waits one step, in which the robot moves
+    /// deeper in. With `settle_rise = 1` it is the paper's test.
+    pub fn passed(&self, p: f64, previous: f64) -> bool {
+        p > self.probability && (previous > self.probability || p - previous <= self.settle_rise)
+    }
 }
 
 /// Reads and validates a scenario file.
@@ -532,5 +562,48 @@ pub fn parse(text: &str, path: &Path) -> Result<spec::ScenarioSpec> {
     match table {
         Ok(_) => Ok(spec),
         Err(e) => Err(syntax(&e)),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn goal(settle_rise: f64) -> Goal {
+        Goal {
+            state: vec![0.0, 0.0],
+            radius: 0.25,
+            probability: 0.9,
+            settle_rise,
+        }
+    }
+
+    #[test]
+    fn the_settled_goal_test_waits_one_step_after_a_jump_and_not_after_a_slow_rise() {
+        let g = goal(DEFAULT_SETTLE_RISE);
+        // A jump across the threshold (0.62 → 0.98): not yet; one step later, still above: yes.
+        assert!(!g.passed(0.98, 0.62));
+        assert!(g.passed(0.99, 0.98));
+        assert!(g.passed(0.91, 0.98), "a fall that stays above passes");
+        // A slow rise across it (0.88 → 0.91, within settle_rise): at once, as the paper.
+        assert!(g.passed(0.91, 0.88));
+        assert!(
+            g.passed(0.929, 0.88),
+            "a rise just below settle_rise passes"
+        );
+        assert!(!g.passed(0.9301, 0.88));
+        // Never at or below the threshold, whatever came before.
+        assert!(!g.passed(0.9, 0.95));
+        assert!(!g.passed(0.5, 0.99));
+        // The first step (previous = p): the paper's test.
+        assert!(g.passed(0.95, 0.95));
+        // settle_rise = 1 is the paper's test: the first step above the threshold.
+        let paper = goal(1.0);
+        assert!(paper.passed(1.0, 0.0));
+        assert!(!paper.passed(0.9, 0.0));
+        // settle_rise = 0: every rise across the threshold waits one step.
+        let strict = goal(0.0);
+        assert!(!strict.passed(0.905, 0.9));
+        assert!(strict.passed(0.905, 0.905));
     }
 }

@@ -296,6 +296,10 @@ pub struct GoalSpec {
     pub radius: f64,
     /// Stop when P(‖p − p_g‖ ≤ r) exceeds this.
     pub probability: f64,
+    /// The goal test's settling rise (default [`DEFAULT_SETTLE_RISE`](super::DEFAULT_SETTLE_RISE);
+    /// 1 = the paper's test): see [`Goal::passed`](super::Goal::passed).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub settle_rise: Option<f64>,
 }
 
 /// `[sensor]`.

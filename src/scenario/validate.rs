@@ -768,10 +768,24 @@ fn goal(c: &Check, g: &GoalSpec, nx: usize) -> Result<Goal> {
             format!("must lie strictly between 0 and 1, got {probability}"),
         );
     }
+    let settle_rise = match g.settle_rise {
+        None => crate::scenario::DEFAULT_SETTLE_RISE,
+        Some(v) => {
+            let v = c.finite("goal.settle_rise", v)?;
+            if !(0.0..=1.0).contains(&v) {
+                return c.fail(
+                    "goal.settle_rise",
+                    format!("must lie in [0, 1] (1 is the paper's goal test), got {v}"),
+                );
+            }
+            v
+        }
+    };
     Ok(Goal {
         state,
         radius,
         probability,
+        settle_rise,
     })
 }
 

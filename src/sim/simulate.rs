@@ -64,6 +64,8 @@ struct Tally {
     plan_times: Vec<f64>,
     disambiguation_step: Option<usize>,
     budget: Option<BudgetCounts>,
+    /// The goal probability at the previous step (for the settled goal test).
+    previous_goal_probability: Option<f64>,
 }
 
 /// A closed loop in progress: the environment, the agent and the step index.
@@ -176,7 +178,9 @@ impl<'a, A: Agent> Simulation<'a, A> {
             let keep = (t == 0).then_some(rec);
             return (keep, planner_error(e.to_string()));
         }
-        if rec.goal_probability > sc.goal.probability {
+        let p = rec.goal_probability;
+        let previous = self.tally.previous_goal_probability.replace(p).unwrap_or(p);
+        if sc.goal.passed(p, previous) {
             return (Some(rec), Some(StopReason::GoalProbabilityReached));
         }
         match self.agent.status(now) {

@@ -416,3 +416,28 @@ fn the_cloud_guard_keeps_the_particles_off_the_polygon_the_estimate_parked_besid
         s.stop_reason
     );
 }
+
+/// "Stopped by the goal test outside the goal" (the largest class on solvable scenarios
+/// after the certainty verdicts): the cloud swept into the goal region at speed, the goal
+/// probability jumped from 0.61 to 0.98 in one step and the paper's test stopped the run with
+/// the true robot 1.09 goal radii from the goal. The settled test (`goal.settle_rise`,
+/// default 0.05) certifies such a jump one step later, deeper in: the run succeeds.
+#[test]
+fn a_goal_probability_that_jumps_across_the_threshold_is_certified_one_step_later() {
+    let paper = run_with("stops-at-the-goal-edge.toml", |sc| {
+        sc.goal.settle_rise = 1.0
+    });
+    let s = &paper.summary;
+    assert_eq!(s.stop_reason, StopReason::GoalProbabilityReached, "{s:?}");
+    assert!(!s.reached_goal && !s.success, "{s:?}");
+    let n = paper.steps.len();
+    let jump = paper.steps[n - 1].goal_probability - paper.steps[n - 2].goal_probability;
+    assert!(jump > 0.3, "the last step's rise was {jump}");
+
+    let r = run("stops-at-the-goal-edge.toml");
+    let s = &r.summary;
+    assert!(s.success, "{s:?}");
+    assert_eq!(r.steps.len(), n + 1, "one step later");
+    let p = |k: usize| r.steps[k].goal_probability;
+    assert!(p(n - 1) > 0.85 && p(n) > 0.85, "above the threshold twice");
+}

@@ -1420,6 +1420,18 @@ fn bad_values(c: &mut Cases) {
             strict,
         );
     }
+    for (label, v) in [("above one", "1.5"), ("negative", "-0.01"), ("nan", "nan")] {
+        c.push(
+            &format!("goal.settle_rise {label}"),
+            add(CONVEX, GOAL, &format!("settle_rise = {v}")),
+            "goal.settle_rise",
+            if label == "nan" {
+                "finite"
+            } else {
+                "must lie in [0, 1]"
+            },
+        );
+    }
     c.push(
         "goal.radius zero",
         set(CONVEX, GOAL, "radius", "0.0"),
