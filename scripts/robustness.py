@@ -290,6 +290,10 @@ def extract(run_dir, scenario_file, manifest_file, run_seed, wall, cpu, rc):
         "ellipses": len(ellipses),
         "goal_calibration": bins,
         "error_variance_ratio": sum(ratios) / len(ratios) if ratios else None,
+        # The mean is dominated by a collapsed cloud (variance 1e-28 m² on static-s1-001):
+        # the median, and the steps whose error exceeds 3 standard deviations of the cloud.
+        "error_variance_ratio_median": sorted(ratios)[len(ratios) // 2] if ratios else None,
+        "overconfident_steps": sum(1 for q in ratios if q > 9.0),
     })
     k = rec["first_collision"]
     if k is not None:
