@@ -145,6 +145,7 @@
 //!   [`KdeEvaluation`](belief::KdeEvaluation),
 //!   [`Particles`](belief::Particles), [`predict`](belief::predict),
 //!   [`resample_systematic`](belief::resample_systematic), [`roughen`](belief::roughen),
+//!   [`regularize`](belief::regularize), [`regularize_bandwidth`](belief::regularize_bandwidth),
 //!   [`log_sum_exp`](belief::log_sum_exp), [`reweight`](belief::reweight),
 //!   [`reweight_robust`](belief::reweight_robust), [`ReweightReport`](belief::ReweightReport),
 //!   [`DEPLETION_CHI2`](belief::DEPLETION_CHI2),

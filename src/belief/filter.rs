@@ -21,6 +21,11 @@ pub struct FilterSettings {
     /// [`COLLAPSE_ESS_FRACTION`]`·N` ([`super::roughen`]; ≥ 0, default 0: off, a depleted
     /// update keeps the predicted particles as they are).
     pub roughening: f64,
+    /// Bandwidth factor `c` of the regularised filter ([`super::regularize`]): after every
+    /// resampling each particle moves by `h·L·ε`, `ε ~ N(0, I)`, `L Lᵀ` the weighted
+    /// covariance before the resampling, `h = c·A·N^(−1/(d+4))` (Musso, Oudjane, Le Gland
+    /// 2001); ≥ 0, default 0 (off: the bootstrap filter of SPEC §2).
+    pub regularization: f64,
     /// Fraction of the particles replaced by random ones when the cloud cannot explain a
     /// reading (a depletion, or the best particle's `χ²` beyond [`inconsistency_chi2`]: a
     /// kidnapped robot); in `[0, 1)`, default 0 (off). See [`ParticleFilter::update_with`].
@@ -36,6 +41,7 @@ impl Default for FilterSettings {
             resample_threshold: 0.5,
             outlier_probability: 0.0,
             roughening: 0.0,
+            regularization: 0.0,
             injection_fraction: 0.0,
             injection_region: [[0.0, 0.0], [0.0, 0.0]],
         }
@@ -92,6 +98,12 @@ impl FilterSettings {
             return Err(Error::InvalidInput(format!(
                 "roughening must be finite and ≥ 0, got {}",
                 self.roughening
+            )));
+        }
+        if !(self.regularization.is_finite() && self.regularization >= 0.0) {
+            return Err(Error::InvalidInput(format!(
+                "regularization must be finite and ≥ 0, got {}",
+                self.regularization
             )));
         }
         if !(0.0..1.0).contains(&self.injection_fraction) {
@@ -276,7 +288,12 @@ impl ParticleFilter {
         let ess = particles.ess();
         let resampled = ess < self.settings.resample_threshold * particles.len() as f64;
         if resampled {
+            let kernel = (self.settings.regularization > 0.0).then(|| particles.covariance(model));
             resample_systematic(particles, rng);
+            if let Some(cov) = kernel {
+                super::regularize(particles, &cov, self.settings.regularization, rng);
+                particles.normalize_states(model);
+            }
         }
         // Roughening: after a depletion, or when the cloud collapsed onto a few particles
         // (ESS below COLLAPSE_ESS_FRACTION·N, e.g. after a kidnapping).

@@ -41,7 +41,7 @@ pub use kde::{kde_map_index, map_estimate, silverman_bandwidth, KdeEvaluation};
 pub use particles::Particles;
 pub use predict::predict;
 pub use resample::resample_systematic;
-pub use resample::roughen;
+pub use resample::{regularize, regularize_bandwidth, roughen};
 pub use reweight::{
     log_sum_exp, reweight, reweight_robust, ReweightReport, DEPLETION_CHI2, OUTLIER_HALF_WIDTH,
 };

@@ -61,11 +61,113 @@ pub fn roughen<R: Rng + ?Sized>(particles: &mut Particles, k: f64, rng: &mut R) 
     }
 }
 
+/// The kernel bandwidth of the regularised filter for `n` particles of dimension `d`:
+/// `h = A·n^(−1/(d+4))`, `A = (4/(d+2))^(1/(d+4))`, optimal for a Gaussian density with the
+/// Gaussian kernel (Musso, Oudjane, Le Gland 2001, eq. 2.4; `A = 1` for `d = 2`).
+pub fn regularize_bandwidth(n: usize, d: usize) -> f64 {
+    let d = d as f64;
+    (4.0 / (d + 2.0)).powf(1.0 / (d + 4.0)) * (n as f64).powf(-1.0 / (d + 4.0))
+}
+
+/// Regularisation (the post-regularised particle filter of Musso, Oudjane and Le Gland
+/// 2001): moves every particle by `c·h·L·ε`, `ε ~ N(0, I)`, where `L Lᵀ = cov` (the
+/// weighted covariance before the resampling) and `h` is [`regularize_bandwidth`]. The
+/// resampled set then samples a kernel density estimate of the posterior instead of copies
+/// of a few particles: with a sensor much sharper than the prior's particle spacing and
+/// little process noise a bootstrap filter collapses onto the particles nearest the first
+/// readings and stays confidently wrong (`docs/belief.md`, "Regularisation"). A covariance
+/// that is not positive definite (a cloud of fewer than `d + 1` distinct states) gets a
+/// ridge of 1e-12 of its largest diagonal entry. Draws `N·d` standard normals. Angles should
+/// be wrapped afterwards ([`Particles::normalize_states`]). `c ≤ 0` does nothing.
+pub fn regularize<R: Rng + ?Sized>(
+    particles: &mut Particles,
+    cov: &nalgebra::DMatrix<f64>,
+    c: f64,
+    rng: &mut R,
+) {
+    let (n, d) = (particles.len(), particles.dim());
+    if c.is_nan() || c <= 0.0 || n == 0 || cov.nrows() != d || cov.ncols() != d {
+        return;
+    }
+    let h = c * regularize_bandwidth(n, d);
+    let mut m = cov.clone();
+    let ridge = 1e-12
+        * (0..d)
+            .map(|j| m[(j, j)])
+            .fold(0.0, f64::max)
+            .max(f64::MIN_POSITIVE);
+    for j in 0..d {
+        m[(j, j)] += ridge;
+    }
+    let Some(chol) = m.cholesky() else { return };
+    let l = chol.l();
+    let mut e = vec![0.0; d];
+    for i in 0..n {
+        for v in e.iter_mut() {
+            *v = rand_distr::Distribution::sample(&rand_distr::StandardNormal, rng);
+        }
+        let x = particles.state_mut(i);
+        for (r, v) in x.iter_mut().enumerate() {
+            let s: f64 = (0..=r).map(|k| l[(r, k)] * e[k]).sum();
+            *v += h * s;
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
+
+    #[test]
+    fn regularisation_moves_each_particle_by_the_kernel_of_the_covariance() {
+        assert_eq!(regularize_bandwidth(300, 2), 300f64.powf(-1.0 / 6.0));
+        let a3 = (4.0f64 / 5.0).powf(1.0 / 7.0);
+        assert!((regularize_bandwidth(500, 3) - a3 * 500f64.powf(-1.0 / 7.0)).abs() < 1e-15);
+        // 20 000 copies of one state: the jitter's covariance is (c h)² Σ.
+        let n = 20_000;
+        let states: Vec<f64> = (0..n).flat_map(|_| [1.0, -2.0]).collect();
+        let mut p = Particles::uniform_weights(2, states).unwrap();
+        let cov = nalgebra::DMatrix::from_row_slice(2, 2, &[0.04, 0.012, 0.012, 0.01]);
+        regularize(&mut p, &cov, 0.5, &mut ChaCha8Rng::seed_from_u64(5));
+        let h = 0.5 * regularize_bandwidth(n, 2);
+        let (mut m, mut c) = ([0.0; 2], [[0.0; 2]; 2]);
+        for i in 0..n {
+            let x = p.state(i);
+            m[0] += (x[0] - 1.0) / n as f64;
+            m[1] += (x[1] + 2.0) / n as f64;
+        }
+        for i in 0..n {
+            let x = p.state(i);
+            let d = [x[0] - 1.0 - m[0], x[1] + 2.0 - m[1]];
+            for r in 0..2 {
+                for k in 0..2 {
+                    c[r][k] += d[r] * d[k] / n as f64;
+                }
+            }
+        }
+        // Standard errors: mean √(h²Σ/n), covariance entries ≈ h²√(2/n)·scale: 4 of them.
+        for r in 0..2 {
+            assert!(
+                m[r].abs() < 4.0 * h * (cov[(r, r)] / n as f64).sqrt(),
+                "{m:?}"
+            );
+            for k in 0..2 {
+                let want = h * h * cov[(r, k)];
+                let se = h * h * (2.0 * cov[(r, r)] * cov[(k, k)] / n as f64).sqrt();
+                assert!(
+                    (c[r][k] - want).abs() < 4.0 * se,
+                    "{r}{k}: {} vs {want}",
+                    c[r][k]
+                );
+            }
+        }
+        // Off: nothing moves.
+        let before = p.states().to_vec();
+        regularize(&mut p, &cov, 0.0, &mut ChaCha8Rng::seed_from_u64(5));
+        assert_eq!(p.states(), &before[..]);
+    }
 
     #[test]
     fn roughening_follows_gordons_rule() {

@@ -181,6 +181,7 @@ impl BeliefSpec {
             estimator: None,
             outlier_probability: None,
             roughening: None,
+            regularization: None,
             injection_fraction: None,
             injection_region: None,
             mode_radius: None,

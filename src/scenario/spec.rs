@@ -245,6 +245,10 @@ pub struct BeliefSpec {
     /// Roughening constant K after a depletion. Default 0 (off).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub roughening: Option<f64>,
+    /// Bandwidth factor of the regularised filter's kernel after every resampling. Default 0
+    /// (off).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub regularization: Option<f64>,
     /// Fraction of particles injected when no particle explains a reading. Default 0 (off).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub injection_fraction: Option<f64>,

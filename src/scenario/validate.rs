@@ -606,6 +606,11 @@ fn belief(c: &Check, spec: &ScenarioSpec, start: &[f64]) -> Result<BeliefConfig>
         b.outlier_probability.unwrap_or(0.0),
     )?;
     let roughening = c.non_negative("belief.roughening", b.roughening.unwrap_or(0.0))?;
+    let regularization = c.non_negative(
+        "belief.regularization",
+        b.regularization
+            .unwrap_or(FilterSettings::default().regularization),
+    )?;
     let injection_fraction = c.fraction_below_one(
         "belief.injection_fraction",
         b.injection_fraction.unwrap_or(0.0),
@@ -643,6 +648,7 @@ fn belief(c: &Check, spec: &ScenarioSpec, start: &[f64]) -> Result<BeliefConfig>
             resample_threshold,
             outlier_probability,
             roughening,
+            regularization,
             injection_fraction,
             injection_region,
         },

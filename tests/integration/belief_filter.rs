@@ -404,3 +404,94 @@ fn same_seed_gives_bit_identical_particles() {
     assert_eq!(bits(&a), bits(&b));
     assert_ne!(bits(&a), bits(&c));
 }
+
+/// The share of 100 trials whose normalised estimation error squared
+/// `(x − x̄)ᵀ Σ⁻¹ (x − x̄)` exceeds 13.8 (the 0.999 quantile of χ²₂) after 40 readings of a
+/// robot that stands still 1 m from two landmarks: 300 particles from a prior of σ 0.28 m,
+/// a bearing of σ₀ 0.005 rad and process noise 0.005 (1.6 mm per step), the
+/// `static-s1-001` set-up of `docs/robustness.md`.
+fn overconfident_share(settings: FilterSettings) -> f64 {
+    let model = Holonomic2d {
+        process_noise: [0.005, 0.005],
+        u_max: 0.8,
+    };
+    let sensor = RangeBearing {
+        landmarks: vec![
+            Landmark {
+                position: [3.63, -0.11],
+            },
+            Landmark {
+                position: [3.59, 0.76],
+            },
+        ],
+        range: NoiseGrowth {
+            sigma0: 0.05,
+            kappa: 0.03,
+        },
+        bearing: NoiseGrowth {
+            sigma0: 0.005,
+            kappa: 0.05,
+        },
+        max_range: None,
+        heading_index: None,
+        aggregation: InfoAggregation::Sum,
+    };
+    let filter = ParticleFilter::new(settings).unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    let mut normal = || -> f64 { StandardNormal.sample(&mut rng) };
+    let (trials, n) = (100, 300);
+    let mut over = 0;
+    let mut rng_filter = ChaCha8Rng::seed_from_u64(8);
+    for _ in 0..trials {
+        let mean = [2.6, 0.3];
+        let mut truth = vec![mean[0] + 0.28 * normal(), mean[1] + 0.28 * normal()];
+        let states: Vec<f64> = (0..2 * n).map(|k| mean[k % 2] + 0.28 * normal()).collect();
+        let mut p = Particles::uniform_weights(2, states).unwrap();
+        for _ in 0..40 {
+            for v in truth.iter_mut() {
+                *v += 0.005 * 0.1f64.sqrt() * normal();
+            }
+            let (mut z, mut mask) = (vec![0.0; 4], vec![true; 4]);
+            sensor.simulate(&truth, &mut rng_filter, &mut z, &mut mask);
+            filter
+                .update(
+                    &mut p,
+                    &model,
+                    &sensor,
+                    &[0.0, 0.0],
+                    0.1,
+                    &z,
+                    &mask,
+                    &mut rng_filter,
+                )
+                .unwrap();
+        }
+        let (m, c) = (p.mean(&model), p.covariance(&model));
+        let d = Vector2::new(truth[0] - m[0], truth[1] - m[1]);
+        let cov = Matrix2::new(c[(0, 0)], c[(0, 1)], c[(1, 0)], c[(1, 1)]);
+        let nees = cov
+            .try_inverse()
+            .map_or(f64::INFINITY, |inv| (d.transpose() * inv * d)[0]);
+        if nees > 13.8 {
+            over += 1;
+        }
+    }
+    over as f64 / trials as f64
+}
+
+/// With a sensor much sharper than the prior's particle spacing and little process noise the
+/// bootstrap filter collapses onto the particles nearest the first readings and stays
+/// confidently wrong; the regularised filter (`regularization = 1`, a kernel after every
+/// resampling) stays consistent. Measured: 25 % of trials beyond the 0.999 quantile without
+/// it, 1 % with it (200 trials, `docs/belief.md`).
+#[test]
+fn the_regularised_filter_stays_consistent_where_the_bootstrap_filter_collapses() {
+    let bootstrap = overconfident_share(FilterSettings::default());
+    let regularised = overconfident_share(FilterSettings {
+        regularization: 1.0,
+        ..FilterSettings::default()
+    });
+    eprintln!("beyond the 0.999 quantile: bootstrap {bootstrap}, regularised {regularised}");
+    assert!(bootstrap >= 0.12, "bootstrap: {bootstrap}");
+    assert!(regularised <= 0.04, "regularised: {regularised}");
+}

@@ -1420,6 +1420,14 @@ fn bad_values(c: &mut Cases) {
             strict,
         );
     }
+    for (label, v) in [("negative", "-0.5"), ("nan", "nan")] {
+        c.push(
+            &format!("belief.regularization {label}"),
+            add(CONVEX, BELIEF, &format!("regularization = {v}")),
+            "belief.regularization",
+            if label == "nan" { "finite" } else { "≥ 0" },
+        );
+    }
     for (label, v) in [("above one", "1.5"), ("negative", "-0.01"), ("nan", "nan")] {
         c.push(
             &format!("goal.settle_rise {label}"),
