@@ -212,7 +212,8 @@ def test_a_python_loop_around_the_controller_follows_a_python_plant_to_the_goal(
     x = np.array(sc.start, dtype=float)
     for k in range(200):
         t = k * sc.dt
-        if ctl.goal_probability() > sc.goal_probability:
+        # The goal test as the simulator's loop stops: the settled test behind `status`.
+        if ctl.status(t)["status"]["kind"] == "reached":
             break
         u = ctl.act(t)["control"]
         x = x + u * sc.dt
