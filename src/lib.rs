@@ -153,6 +153,7 @@
 //! - [`planner`] — [`BarrierEllipse`](planner::BarrierEllipse),
 //!   [`BarrierSettings`](planner::BarrierSettings),
 //!   [`candidate_paths`](planner::candidate_paths),
+//!   [`candidate_paths_until`](planner::candidate_paths_until),
 //!   [`controls_along_path`](planner::controls_along_path), [`Candidate`](planner::Candidate),
 //!   [`CandidateLabel`](planner::CandidateLabel), [`InitialPath`](planner::InitialPath),
 //!   [`ObstacleIndex`](planner::ObstacleIndex),

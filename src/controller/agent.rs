@@ -11,8 +11,9 @@ use crate::belief::{inconsistency_chi2, UpdateOptions};
 use crate::geometry::Ellipse;
 use crate::model::{MotionModel, Sensor};
 use crate::planner::{
-    ball_centre_at, body_in_ellipses, candidate_paths, disambiguation_waypoints, find_modes,
-    BarrierEllipse, InitialPath, ModeAware, Plan, PlanRequest, PlanStatus, Planner,
+    ball_centre_at, body_in_ellipses, candidate_paths, candidate_paths_until,
+    disambiguation_waypoints, find_modes, BarrierEllipse, InitialPath, ModeAware, Plan,
+    PlanRequest, PlanStatus, Planner,
 };
 use crate::scenario::Scenario;
 use crate::world::{Measurement, Tracker};
@@ -25,7 +26,9 @@ use std::sync::Arc;
 const WAYPOINT_CANDIDATES: usize = 2;
 
 /// With a plan budget, a scheduled homotopy exploration next to a warm start is postponed
-/// while the last one took more than this share of the budget (`docs/realtime.md`).
+/// while the last one took more than this share of the budget, and an exploration stops
+/// its enumeration (with the classes found so far) once it would use more than this share
+/// of what is left of the budget (`docs/realtime.md`).
 pub const EXPLORE_BUDGET_SHARE: f64 = 0.5;
 
 /// Consecutive steps whose plan failed numerically before the controller gives up.
@@ -958,18 +961,20 @@ impl Controller {
     ///
     /// With a plan budget, a scheduled exploration (not one after a failed plan or an
     /// appeared obstacle) next to a warm start is postponed while the last exploration took
-    /// more than [`EXPLORE_BUDGET_SHARE`] of the budget: the explorer is not anytime, so it
-    /// would spend the deadline before any solve (the warm start is then optimised alone,
-    /// and the step's events say so).
+    /// more than [`EXPLORE_BUDGET_SHARE`] of the budget (the warm start is then optimised
+    /// alone, and the step's events say so), and every exploration is anytime: its
+    /// enumeration stops with the classes found so far once it would use more than that
+    /// share of what is left of the `deadline` (event "homotopy explorer: stopped at the
+    /// deadline with n of k classes"; a first plan has no warm start to fall back on).
     fn homotopy_paths(
         &mut self,
-        t: usize,
-        now: f64,
-        x_hat: &[f64],
+        a: &Attempt<'_>,
         level: usize,
         force: bool,
+        deadline: Option<std::time::Instant>,
         events: &mut Vec<String>,
     ) -> (Vec<InitialPath>, bool) {
+        let (t, now, x_hat) = (a.t, a.now, a.x_hat);
         let sc = Arc::clone(&self.scenario);
         let dynamic = sc.world.is_dynamic();
         let explore = self.explores(t) || (force && self.can_explore());
@@ -995,11 +1000,18 @@ impl Controller {
             sc.layer(level).homotopy_ellipses
         };
         let aim = self.aim();
-        let (paths, why) = candidate_paths(
+        // Anytime: the enumeration stops with the classes found so far once it would take
+        // more than EXPLORE_BUDGET_SHARE of what is left of the plan budget.
+        let explore_by = deadline.map(|d| {
+            let left = d.saturating_duration_since(began);
+            began + left.mul_f64(EXPLORE_BUDGET_SHARE)
+        });
+        let (paths, why) = candidate_paths_until(
             [x_hat[0], x_hat[1]],
             [aim[0], aim[1]],
             ellipses,
             sc.planner.homotopy_classes,
+            explore_by,
         );
         self.explore_ms = began.elapsed().as_secs_f64() * 1e3;
         if let Some(p) = paths.first() {
@@ -1176,7 +1188,7 @@ impl Controller {
         } else {
             layer.barrier_frames
         };
-        let (mut paths, _) = self.homotopy_paths(a.t, a.now, a.x_hat, level, explore, events);
+        let (mut paths, _) = self.homotopy_paths(a, level, explore, deadline, events);
         paths.extend(a.waypoints.iter().cloned());
         let aim = self.aim();
         let req = PlanRequest {

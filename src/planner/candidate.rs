@@ -60,6 +60,19 @@ pub fn candidate_paths(
     ellipses: &[crate::geometry::Ellipse],
     classes: usize,
 ) -> (Vec<InitialPath>, Option<String>) {
+    candidate_paths_until(start, goal, ellipses, classes, None)
+}
+
+/// [`candidate_paths`] by a `deadline` ([`explore_until`](super::homotopy::explore_until)):
+/// an enumeration stopped there returns the classes found so far and says so in the second
+/// element (`"homotopy explorer: stopped at the deadline with n of k classes"`).
+pub fn candidate_paths_until(
+    start: [f64; 2],
+    goal: [f64; 2],
+    ellipses: &[crate::geometry::Ellipse],
+    classes: usize,
+    deadline: Option<std::time::Instant>,
+) -> (Vec<InitialPath>, Option<String>) {
     if ellipses.is_empty() {
         return (vec![], None);
     }
@@ -67,17 +80,24 @@ pub fn candidate_paths(
         classes: classes.max(1),
         ..Default::default()
     };
-    match super::homotopy::explore(start, goal, ellipses, &settings) {
-        Ok(paths) => (
-            paths
+    match super::homotopy::explore_until(start, goal, ellipses, &settings, deadline) {
+        Ok((paths, cut)) => {
+            let why = cut.then(|| {
+                format!(
+                    "homotopy explorer: stopped at the deadline with {} of {} classes",
+                    paths.len(),
+                    settings.classes
+                )
+            });
+            let paths = paths
                 .into_iter()
                 .map(|p| InitialPath {
                     points: p.points,
                     signature: Some(p.signature),
                 })
-                .collect(),
-            None,
-        ),
+                .collect();
+            (paths, why)
+        }
         Err(e) => (vec![], Some(format!("homotopy explorer: {e}"))),
     }
 }

@@ -35,7 +35,10 @@ mod solver;
 mod status;
 
 pub use barrier::{BarrierEllipse, BarrierSettings};
-pub use candidate::{candidate_paths, controls_along_path, Candidate, CandidateLabel, InitialPath};
+pub use candidate::{
+    candidate_paths, candidate_paths_until, controls_along_path, Candidate, CandidateLabel,
+    InitialPath,
+};
 pub use index::ObstacleIndex;
 pub use modes::{
     disambiguation_waypoints, find_modes, Mode, ModeAware, Modes, MAX_MODES, MIN_MODE_WEIGHT,

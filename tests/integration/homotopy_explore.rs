@@ -8,8 +8,8 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use slap::geometry::Ellipse;
 use slap::planner::homotopy::{
-    explore, same_class, winding_angles, HomotopyError, HomotopyPath, HomotopySettings,
-    VisibilityEdges, VisibilityGraph,
+    explore, explore_until, same_class, winding_angles, HomotopyError, HomotopyPath,
+    HomotopySettings, VisibilityEdges, VisibilityGraph,
 };
 
 fn ellipse(c: [f64; 2], p: [[f64; 2]; 2]) -> Ellipse {
@@ -438,5 +438,48 @@ fn invalid_settings_name_the_field() {
             ..d
         }),
         "max_yen_paths"
+    );
+}
+
+/// Anytime: with its deadline already passed the explorer returns the classes found by then
+/// — the shortest path's class, the same as without a deadline — and says it stopped; with
+/// no deadline it is [`explore`] exactly. Both explorers: the sparse one (50 ellipses) stops
+/// between its shortest-path searches, the dense one (forced by `sparse_above`) between
+/// Yen's rounds.
+#[test]
+fn a_passed_deadline_stops_the_enumeration_with_the_shortest_class() {
+    let (start, goal) = ([0.0, 0.0], [20.0, 20.0]);
+    let mut cuts = [0, 0];
+    for seed in [1, 2, 3] {
+        let ellipses = fifty_obstacles(seed);
+        for (i, sparse_above) in [32, 64].into_iter().enumerate() {
+            let settings = HomotopySettings {
+                sparse_above,
+                ..HomotopySettings::default()
+            };
+            let full = explore(start, goal, &ellipses, &settings).expect("explore");
+            let (same, cut) =
+                explore_until(start, goal, &ellipses, &settings, None).expect("explore");
+            assert_eq!((&same, cut), (&full, false), "seed {seed}");
+            let (early, cut) =
+                explore_until(start, goal, &ellipses, &settings, Some(Instant::now()))
+                    .expect("explore");
+            assert!(!early.is_empty(), "seed {seed}");
+            assert_eq!(early[0], full[0], "seed {seed}: the shortest class first");
+            if cut {
+                cuts[i] += 1;
+                assert!(early.len() < settings.classes, "seed {seed}");
+            } else {
+                assert_eq!(early, full, "seed {seed}");
+            }
+        }
+    }
+    assert_eq!(
+        cuts[0], 3,
+        "the sparse explorer stops after its first class"
+    );
+    assert!(
+        cuts[1] >= 1,
+        "Yen's first round did not stop once: {cuts:?}"
     );
 }

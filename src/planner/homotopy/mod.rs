@@ -38,6 +38,7 @@ use ordered_float::OrderedFloat;
 use pathfinding::directed::yen::yen;
 
 use crate::geometry::Ellipse;
+use std::time::Instant;
 
 pub use resample::resample;
 pub use signature::{same_class, winding_angles, DEFAULT_SIGNATURE_TOLERANCE};
@@ -228,6 +229,24 @@ pub fn explore(
     ellipses: &[Ellipse],
     settings: &HomotopySettings,
 ) -> Result<Vec<HomotopyPath>, HomotopyError> {
+    explore_until(start, goal, ellipses, settings, None).map(|(paths, _)| paths)
+}
+
+/// [`explore`], anytime: once the `deadline` has passed, or the next round of Yen's
+/// enumeration (which takes about twice the last) would pass it, the classes found so far
+/// are returned (at least one: the shortest path's, which the first round always has), with
+/// `true` saying the enumeration was stopped. The sparse explorer checks between its
+/// shortest-path searches. `None`: [`explore`] (the result is the same bit for bit).
+///
+/// # Errors
+/// As [`explore`].
+pub fn explore_until(
+    start: [f64; 2],
+    goal: [f64; 2],
+    ellipses: &[Ellipse],
+    settings: &HomotopySettings,
+    deadline: Option<Instant>,
+) -> Result<(Vec<HomotopyPath>, bool), HomotopyError> {
     settings.validate()?;
     for (what, point) in [("start", start), ("goal", goal)] {
         if !point.iter().all(|v| v.is_finite()) {
@@ -257,7 +276,7 @@ pub fn explore(
 
     let centres: Vec<[f64; 2]> = ellipses.iter().map(|e| [e.center.x, e.center.y]).collect();
     if ellipses.len() > settings.sparse_above {
-        return explore_sparse(start, goal, ellipses, &centres, settings);
+        return explore_sparse(start, goal, ellipses, &centres, settings, deadline);
     }
     let build = |edges| {
         VisibilityGraph::build(
@@ -270,12 +289,12 @@ pub fn explore(
         )
     };
     let mut graph = build(settings.edges);
-    let mut classes = search(&graph, &centres, settings);
+    let (mut classes, mut cut) = search(&graph, &centres, settings, deadline);
     if classes.is_empty() && settings.edges == VisibilityEdges::Tangent {
         // The tangent graph can in principle miss a connection that the full graph has
         // (a gap whose ring edges are blocked); only call it walled in if both agree.
         graph = build(VisibilityEdges::All);
-        classes = search(&graph, &centres, settings);
+        (classes, cut) = search(&graph, &centres, settings, deadline);
     }
     if classes.is_empty() {
         return Err(HomotopyError::NoPath {
@@ -284,7 +303,7 @@ pub fn explore(
             edges: graph.edge_count(),
         });
     }
-    Ok(classes)
+    Ok((classes, cut))
 }
 
 /// The explorer for many ellipses (`sparse.rs`): the sparse tangent graph, then up to
@@ -296,7 +315,8 @@ fn explore_sparse(
     ellipses: &[Ellipse],
     centres: &[[f64; 2]],
     settings: &HomotopySettings,
-) -> Result<Vec<HomotopyPath>, HomotopyError> {
+    deadline: Option<Instant>,
+) -> Result<(Vec<HomotopyPath>, bool), HomotopyError> {
     let mut diameters: Vec<f64> = ellipses
         .iter()
         .map(|e| 2.0 * (1.0 + settings.margin) * e.axes().semi_major)
@@ -322,9 +342,9 @@ fn explore_sparse(
             settings.margin,
             reach,
         );
-        let classes = penalised_search(&graph, centres, median, settings);
+        let (classes, cut) = penalised_search(&graph, centres, median, settings, deadline);
         if !classes.is_empty() {
-            return Ok(classes);
+            return Ok((classes, cut));
         }
         if reach >= span {
             return Err(HomotopyError::NoPath {
@@ -344,7 +364,8 @@ fn penalised_search(
     centres: &[[f64; 2]],
     corridor: f64,
     settings: &HomotopySettings,
-) -> Vec<HomotopyPath> {
+    deadline: Option<Instant>,
+) -> (Vec<HomotopyPath>, bool) {
     let nodes = graph.nodes();
     let adjacency: Vec<Vec<(usize, f64)>> = (0..nodes.len())
         .map(|i| graph.neighbours(i).to_vec())
@@ -354,7 +375,12 @@ fn penalised_search(
     let mut penalty = vec![0.0; nodes.len()];
     let mut classes: Vec<HomotopyPath> = Vec::new();
     let mut near = Vec::new();
+    let mut cut = false;
     for _ in 0..settings.sparse_tries.max(1) {
+        if !classes.is_empty() && deadline.is_some_and(|d| Instant::now() >= d) {
+            cut = true;
+            break;
+        }
         let Some(path) = sparse::shortest_path(
             &adjacency,
             &penalty,
@@ -405,19 +431,23 @@ fn penalised_search(
         penalty[VisibilityGraph::GOAL] = 0.0;
     }
     classes.sort_by(|a, b| a.length.total_cmp(&b.length));
-    classes
+    (classes, cut)
 }
 
 /// Yen with a growing number of paths (`4k, 8k, …` up to the cap) until `k` classes are
 /// found or the graph is exhausted. Empty when the graph does not connect start and goal.
+/// With a `deadline`, the classes found so far (`true`: stopped) once the next round, about
+/// twice the last one's time, would end after it.
 fn search(
     graph: &VisibilityGraph,
     centres: &[[f64; 2]],
     settings: &HomotopySettings,
-) -> Vec<HomotopyPath> {
+    deadline: Option<Instant>,
+) -> (Vec<HomotopyPath>, bool) {
     let k = settings.classes;
     let mut budget = k.saturating_mul(4).min(settings.max_yen_paths);
     loop {
+        let began = Instant::now();
         let found = yen(
             &VisibilityGraph::START,
             |&n| {
@@ -432,7 +462,13 @@ fn search(
         let exhausted = found.len() < budget;
         let classes = distinct_classes(graph, centres, &found, settings);
         if classes.len() >= k || exhausted || budget >= settings.max_yen_paths {
-            return classes;
+            return (classes, false);
+        }
+        if let Some(d) = deadline {
+            let now = Instant::now();
+            if !classes.is_empty() && now + 2 * now.duration_since(began) >= d {
+                return (classes, true);
+            }
         }
         budget = budget.saturating_mul(2).min(settings.max_yen_paths);
     }
