@@ -94,7 +94,8 @@ pub struct Observed {
 pub enum Status {
     /// Still on the way.
     Running,
-    /// The goal probability exceeds the scenario's threshold: the controller believes it has
+    /// The goal probability exceeds the scenario's threshold, by the settled test of
+    /// [`Goal::passed`](crate::scenario::Goal::passed): the controller believes it has
     /// arrived.
     Reached {
         /// `P(b, r, x_g)`.

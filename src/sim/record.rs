@@ -66,7 +66,8 @@ pub struct FilterRecord {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum StopReason {
-    /// The goal probability exceeded the threshold.
+    /// The goal test passed: the goal probability exceeded the threshold, by the settled
+    /// test of [`Goal::passed`](crate::scenario::Goal::passed).
     GoalProbabilityReached,
     /// `max_steps` were used up.
     MaxSteps,
