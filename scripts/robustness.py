@@ -538,6 +538,7 @@ def report(dirs, labels, out):
     w("")
     for i, ((recs, meta), label) in enumerate(zip(data, labels)):
         detail(w, label, stats[i], totals[i], fams, recs)
+    calibration(w, data, labels)
     suite = data[0][1].get("suite")
     if suite and os.path.isdir(suite):
         generation(w, suite, fams)
@@ -553,6 +554,40 @@ def report(dirs, labels, out):
             notes = old[old.index(NOTES):]
     with open(out, "w") as f:
         f.write("\n".join(lines) + ("\n" + notes if notes else ""))
+
+
+def calibration(w, data, labels):
+    """The belief's goal probability against the truth: at the goal-test stops, and over
+    every step binned by the probability (records with `goal_calibration`)."""
+    if not any(r.get("goal_calibration") for recs, _ in data for r in recs):
+        return
+    w("## The goal probability against the truth")
+    w("")
+    w("At the runs' goal-test stops: how many had the true robot in the goal, against the sum of")
+    w("the beliefs' own goal probabilities there (what a calibrated belief would have). Over")
+    w("every step of every run, binned by the goal probability (steps below 0.02 left out;")
+    w("consecutive steps are not independent): the mean probability and the share of steps with")
+    w("the true robot in the goal. The median over runs of the squared estimate error over the")
+    w("position variance (each run's median; its mean in records made before the median was")
+    w("recorded) is about 1 for a belief whose spread matches its error.")
+    w("")
+    w("| label | goal-test stops | in the goal | expected (Σ p) | median error² / variance | " + " | ".join(f"p ∈ [{b / 10:.1f}, {(b + 1) / 10:.1f})" for b in range(10)) + " |")
+    w("|---|---|---|---|---|" + "---|" * 10)
+    for (recs, _), label in zip(data, labels):
+        stops = [r for r in recs if r.get("stop") == STOP_GOAL]
+        bins = [[0, 0.0, 0] for _ in range(10)]
+        for r in recs:
+            for b, x in zip(bins, r.get("goal_calibration") or []):
+                for i in range(3):
+                    b[i] += x[i]
+        ratios = sorted(r["error_variance_ratio_median"] if r.get("error_variance_ratio_median") is not None
+                        else r.get("error_variance_ratio") for r in recs
+                        if (r.get("error_variance_ratio_median") or r.get("error_variance_ratio")) is not None)
+        med = f"{ratios[len(ratios) // 2]:.2f}" if ratios else "–"
+        cells = [f"{b[1] / b[0]:.2f} → {b[2] / b[0]:.2f} ({b[0]})" if b[0] else "–" for b in bins]
+        expected = sum(r.get("final_goal_probability") or 0.0 for r in stops)
+        w(f"| {label} | {len(stops)} | {sum(1 for r in stops if r.get('final_in_goal'))} | {expected:.1f} | {med} | " + " | ".join(cells) + " |")
+    w("")
 
 
 def describe(meta, recs):
