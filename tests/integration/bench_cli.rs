@@ -18,7 +18,7 @@ fn slap(args: &[&str]) -> Value {
 
 /// `slap plan SCENARIO --out DIR` into a fresh temporary directory: the directory and the
 /// parsed `plan.json`.
-fn planned(scenario: &str, tag: &str) -> (std::path::PathBuf, Value) {
+fn planned(scenario: &str, tag: &str) -> (common::TempDir, Value) {
     let dir = common::temp_dir(tag);
     let out = common::slap(&["plan", scenario, "--out", dir.to_str().unwrap()]);
     assert!(

@@ -126,8 +126,8 @@ fn slap(args: &[&str]) -> std::process::Output {
 
 #[test]
 fn gen_command_writes_files_that_check_and_refuses_to_overwrite() {
-    let dir = std::env::temp_dir().join(format!("slap-gen-test-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
+    let scratch = crate::common::temp_dir("gen");
+    let dir = scratch.join("out");
     let d = dir.to_str().unwrap();
     let gen = |force: bool| {
         let mut args = vec!["gen", "walls", "--count", "2", "--seed", "5", "--out", d];

@@ -13,10 +13,8 @@ fn repo(p: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join(p)
 }
 
-fn temp(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("slap-import-{tag}-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d
+fn temp(tag: &str) -> crate::common::TempDir {
+    crate::common::temp_dir(&format!("import-{tag}"))
 }
 
 #[test]

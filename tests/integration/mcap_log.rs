@@ -100,8 +100,7 @@ fn ns(t: f64) -> u64 {
 
 #[test]
 fn slap_run_mcap_writes_a_log_that_reads_back_with_the_run_counts_and_times() {
-    let dir = std::env::temp_dir().join(format!("slap-mcap-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = crate::common::temp_dir("mcap");
     let log = dir.join("comparison.mcap");
     let out = Command::new(env!("CARGO_BIN_EXE_slap"))
         .args([
