@@ -556,6 +556,12 @@ def report(dirs, labels, out):
         f.write("\n".join(lines) + ("\n" + notes if notes else ""))
 
 
+def run_ratio(r):
+    """A run's error² / variance: its median, or its mean in records made before the median."""
+    m = r.get("error_variance_ratio_median")
+    return m if m is not None else r.get("error_variance_ratio")
+
+
 def calibration(w, data, labels):
     """The belief's goal probability against the truth: at the goal-test stops, and over
     every step binned by the probability (records with `goal_calibration`)."""
@@ -580,9 +586,7 @@ def calibration(w, data, labels):
             for b, x in zip(bins, r.get("goal_calibration") or []):
                 for i in range(3):
                     b[i] += x[i]
-        ratios = sorted(r["error_variance_ratio_median"] if r.get("error_variance_ratio_median") is not None
-                        else r.get("error_variance_ratio") for r in recs
-                        if (r.get("error_variance_ratio_median") or r.get("error_variance_ratio")) is not None)
+        ratios = sorted(v for v in map(run_ratio, recs) if v is not None)
         med = f"{ratios[len(ratios) // 2]:.2f}" if ratios else "–"
         cells = [f"{b[1] / b[0]:.2f} → {b[2] / b[0]:.2f} ({b[0]})" if b[0] else "–" for b in bins]
         expected = sum(r.get("final_goal_probability") or 0.0 for r in stops)
