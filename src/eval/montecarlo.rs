@@ -639,7 +639,7 @@ pub fn monte_carlo_resuming(
     if runs == 0 {
         return Err(Error::InvalidInput("--runs must be at least 1".into()));
     }
-    let scenario = &experiment.planner.apply(scenario);
+    let mut scenario = experiment.planner.apply(scenario);
     let indices: Vec<usize> = (0..runs)
         .filter(|&i| opts.shard.is_none_or(|s| s.contains(i)))
         .collect();
@@ -654,6 +654,12 @@ pub fn monte_carlo_resuming(
         .num_threads(opts.jobs.unwrap_or(0))
         .build()
         .map_err(|e| Error::InvalidInput(format!("thread pool: {e}")))?;
+    // The runs share the cores already: each plan optimises its candidates on one thread
+    // unless the scenario asks for more (the plans are the same either way).
+    if pool.current_num_threads() > 1 {
+        scenario.planner.threads.get_or_insert(1);
+    }
+    let scenario = &scenario;
     let finished: std::collections::BTreeSet<usize> = done.lines.iter().map(|l| l.index).collect();
     let todo: Vec<usize> = indices
         .iter()

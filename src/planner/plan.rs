@@ -13,6 +13,7 @@ use super::status::PlanStatus;
 use crate::model::{MotionModel, Sensor};
 use crate::{Error, Result};
 use nalgebra::DMatrix;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
 /// What the policy is given at one control step.
@@ -216,14 +217,125 @@ const RESERVE_FRACTION: f64 = 0.05;
 pub struct Planner {
     /// Settings.
     pub settings: PlannerSettings,
-    ws: Option<Workspace>,
-    /// The solver and the settings it was built with (rebuilt when `settings.solver` changes).
-    solver: Option<(SolverSettings, Box<dyn Solver + Send + Sync>)>,
+    /// One solver with its memory per thread that optimises candidates (the first is the
+    /// calling thread's).
+    lanes: Vec<Lane>,
     warm: Option<PreviousPlan>,
     /// Plans since the straight line was last optimised next to a warm start.
     since_straight: usize,
     /// Recent time of the work after a solve (the deadline reserve).
     finish_time: Duration,
+}
+
+/// A solver and its memory: what one thread needs to optimise candidates.
+#[derive(Default)]
+struct Lane {
+    ws: Option<Workspace>,
+    /// The solver and the settings it was built with (rebuilt when `settings.solver` changes).
+    solver: Option<(SolverSettings, Box<dyn Solver + Send + Sync>)>,
+}
+
+/// What became of one candidate of a plan.
+enum Outcome {
+    /// Optimised (and evaluated along its solution), with the time of the work after its
+    /// solve.
+    Solved {
+        candidate: Box<Candidate>,
+        moments: Vec<DMatrix<f64>>,
+        finish: Duration,
+    },
+    /// Ruled out by a numerical failure of its solve (the message names the candidate), and
+    /// whether the solve had been cut by the deadline.
+    Failed {
+        message: String,
+        error: Error,
+        out_of_time: bool,
+    },
+    /// Not optimised, for the reason given (redundant, or the time budget was spent).
+    Skipped { message: String, out_of_time: bool },
+}
+
+impl Lane {
+    /// Optimises one candidate from `guess` and evaluates it along its solution (or, on a
+    /// numerical failure of its solve, says so).
+    ///
+    /// # Errors
+    /// Invalid problems and errors other than numerical failures of the solve.
+    fn optimise(
+        &mut self,
+        settings: &PlannerSettings,
+        req: &PlanRequest,
+        index: Option<&ObstacleIndex>,
+        guess: &InitialGuess,
+        deadline: Option<Instant>,
+    ) -> Result<Outcome> {
+        let (nx, nu) = (req.model.state_dim(), req.model.control_dim());
+        let label = guess.label;
+        let mut start = guess.start.clone();
+        // S_t along this candidate's nominal (its initial guess).
+        let problem = req.problem(settings, index, &start.controls)?;
+        let ws = Workspace::reuse(&mut self.ws, &problem);
+        let initial_cost = evaluate(&problem, &start.controls, ws, None);
+        let initial_trajectory = rows(&ws.xs, nx);
+        let initial_controls = rows(&start.controls, nu);
+        if !self
+            .solver
+            .as_ref()
+            .is_some_and(|(s, _)| *s == settings.solver)
+        {
+            self.solver = Some((settings.solver, solver_for(&settings.solver)));
+        }
+        let Some((_, solver)) = self.solver.as_mut() else {
+            return Err(Error::Solver("solver allocation".into()));
+        };
+        // A numerical failure of one candidate (e.g. a non-finite barrier gradient where a
+        // rollout meets an axis point) rules that candidate out, not the plan.
+        let report = match solver.solve(&problem, &mut start, deadline) {
+            Ok(r) => r,
+            Err(e @ (Error::NonFinite { .. } | Error::Solver(_))) => {
+                return Ok(Outcome::Failed {
+                    message: format!("candidate {label}: {e}"),
+                    error: e,
+                    out_of_time: false,
+                })
+            }
+            Err(e) => return Err(e),
+        };
+        let solved = Instant::now();
+        let u = &start.controls;
+        let cost = evaluate(&problem, u, ws, None);
+        if !cost.total.is_finite() {
+            let e = Error::NonFinite {
+                quantity: format!("planned cost of candidate {label}"),
+                step: 0,
+                value: cost.total,
+            };
+            return Ok(Outcome::Failed {
+                message: e.to_string(),
+                error: e,
+                out_of_time: report.status == PlanStatus::TimeLimit,
+            });
+        }
+        let trajectory = rows(&ws.xs, nx);
+        let enters = problem.trajectory_enters_obstacle(&ws.xs);
+        let candidate = Candidate {
+            label,
+            signature: guess.signature.clone(),
+            initial_controls,
+            initial_trajectory,
+            initial_cost,
+            controls: rows(u, nu),
+            trajectory,
+            cost,
+            solve: report,
+            enters_obstacle: enters,
+        };
+        Ok(Outcome::Solved {
+            candidate: Box::new(candidate),
+            moments: problem.moments,
+            finish: solved.elapsed(),
+        })
+    }
 }
 
 fn rows(flat: &[f64], width: usize) -> Vec<Vec<f64>> {
@@ -235,8 +347,7 @@ impl Planner {
     pub fn new(settings: PlannerSettings) -> Self {
         Self {
             settings,
-            ws: None,
-            solver: None,
+            lanes: vec![Lane::default()],
             warm: None,
             since_straight: 0,
             finish_time: Duration::ZERO,
@@ -334,35 +445,19 @@ impl Planner {
         // Classes are compared about the current ellipses' centres; the warm start's class
         // once its plan converged to an acceptable one (see [`redundant`]).
         let centres = centres(req);
+        let mut guesses = guesses.into_iter().peekable();
+        // The warm start first, alone: its plan decides which other guesses are worth a solve.
         let mut warm_class: Option<Vec<f64>> = None;
-        for guess in guesses {
-            if conditional_straight && guess.label == CandidateLabel::Straight {
-                let s = &self.settings;
-                let acceptable = done.candidates.iter().any(|c: &Candidate| {
-                    !c.enters_obstacle && c.solve.terminal_residual <= s.goal_tolerance
-                });
-                if acceptable && self.since_straight + 1 < s.homotopy_every.max(1) {
-                    self.since_straight += 1;
-                    continue;
-                }
-                self.since_straight = 0;
-            }
-            if let Some(why) = redundant(&guess, warm_class.as_deref(), &centres) {
-                done.failures.push(why);
-                continue;
-            }
-            let started = !done.candidates.is_empty() || !done.failures.is_empty();
-            if started && solve_deadline.is_some_and(|d| Instant::now() >= d) {
-                done.out_of_time = true;
-                done.failures.push(format!(
-                    "candidate {}: not optimised, the time budget was spent",
-                    guess.label
-                ));
-                continue;
-            }
-            let label = guess.label;
-            self.optimise(req, index.as_ref(), guess, solve_deadline, &mut done)?;
-            if label == CandidateLabel::WarmStart && !req.paths.is_empty() {
+        if let Some(guess) = guesses.next_if(|g| g.label == CandidateLabel::WarmStart) {
+            let outcome = self.lanes[0].optimise(
+                &self.settings,
+                req,
+                index.as_ref(),
+                &guess,
+                solve_deadline,
+            )?;
+            self.record(&mut done, outcome);
+            if !req.paths.is_empty() {
                 let tol = self.settings.goal_tolerance;
                 warm_class = done
                     .candidates
@@ -375,6 +470,28 @@ impl Planner {
                     })
                     .map(|c| trajectory_class(&c.trajectory, &centres));
             }
+        }
+        let mut rest = Vec::new();
+        for guess in guesses {
+            if conditional_straight && guess.label == CandidateLabel::Straight {
+                let s = &self.settings;
+                let acceptable = done.candidates.iter().any(|c: &Candidate| {
+                    !c.enters_obstacle && c.solve.terminal_residual <= s.goal_tolerance
+                });
+                if acceptable && self.since_straight + 1 < s.homotopy_every.max(1) {
+                    self.since_straight += 1;
+                    continue;
+                }
+                self.since_straight = 0;
+            }
+            rest.push(match redundant(&guess, warm_class.as_deref(), &centres) {
+                Some(why) => Err(why),
+                None => Ok(guess),
+            });
+        }
+        let started = !done.candidates.is_empty() || !done.failures.is_empty();
+        for outcome in self.optimise_all(req, index.as_ref(), &rest, solve_deadline, started)? {
+            self.record(&mut done, outcome);
         }
         let (chosen, status) = match self.choose(&centres, &done.candidates) {
             Some((c, s)) if s.is_usable() || !done.out_of_time => (c, s),
@@ -426,7 +543,7 @@ impl Planner {
     ) -> Option<usize> {
         let (nx, nu) = (req.model.state_dim(), req.model.control_dim());
         let problem = req.problem(&self.settings, index, &start.controls).ok()?;
-        let ws = Workspace::reuse(&mut self.ws, &problem);
+        let ws = Workspace::reuse(&mut self.lanes[0].ws, &problem);
         let cost = evaluate(&problem, &start.controls, ws, None);
         if !cost.total.is_finite() || problem.trajectory_enters_obstacle(&ws.xs) {
             return None;
@@ -521,86 +638,118 @@ impl Planner {
         (guesses, conditional_straight)
     }
 
-    /// Optimises one candidate and records it (or, on a numerical failure of its solve, the
-    /// failure) in `done`.
+    /// Optimises the guesses after the warm start (`Err`: a guess ruled out before, with the
+    /// reason), on up to [`PlannerSettings::threads`] threads, and returns their outcomes in
+    /// the guesses' order: the plan is the same whichever thread finishes first, and the same
+    /// as on one thread (each solve depends only on its guess). A guess is left out when the
+    /// solves' `deadline` has passed before it starts, unless it is the plan's first
+    /// (`started`: something was optimised or ruled out before these).
     ///
     /// # Errors
-    /// Invalid problems and errors other than numerical failures of the solve.
-    fn optimise(
+    /// The first error in the guesses' order that is not a numerical failure of a solve.
+    fn optimise_all(
         &mut self,
         req: &PlanRequest,
         index: Option<&ObstacleIndex>,
-        guess: InitialGuess,
+        guesses: &[std::result::Result<InitialGuess, String>],
         deadline: Option<Instant>,
-        done: &mut Optimised,
-    ) -> Result<()> {
-        let (nx, nu) = (req.model.state_dim(), req.model.control_dim());
-        let InitialGuess {
-            label,
-            signature,
-            mut start,
-            ..
-        } = guess;
-        // S_t along this candidate's nominal (its initial guess).
-        let problem = req.problem(&self.settings, index, &start.controls)?;
-        let ws = Workspace::reuse(&mut self.ws, &problem);
-        let initial_cost = evaluate(&problem, &start.controls, ws, None);
-        let initial_trajectory = rows(&ws.xs, nx);
-        let initial_controls = rows(&start.controls, nu);
-        if !self
-            .solver
-            .as_ref()
-            .is_some_and(|(s, _)| *s == self.settings.solver)
-        {
-            self.solver = Some((self.settings.solver, solver_for(&self.settings.solver)));
+        started: bool,
+    ) -> Result<Vec<Outcome>> {
+        let solves = guesses.iter().filter(|g| g.is_ok()).count();
+        let threads = self.settings.thread_count().min(solves).max(1);
+        if self.lanes.len() < threads {
+            self.lanes.resize_with(threads, Lane::default);
         }
-        let Some((_, solver)) = self.solver.as_mut() else {
-            return Err(Error::Solver("solver allocation".into()));
-        };
-        // A numerical failure of one candidate (e.g. a non-finite barrier gradient where a
-        // rollout meets an axis point) rules that candidate out, not the plan.
-        let report = match solver.solve(&problem, &mut start, deadline) {
-            Ok(r) => r,
-            Err(e @ (Error::NonFinite { .. } | Error::Solver(_))) => {
-                done.failures.push(format!("candidate {label}: {e}"));
-                done.last_error = Some(e);
-                return Ok(());
+        let next = AtomicUsize::new(0);
+        let settings = &self.settings;
+        // One worker: takes the next guess until none is left (or its solve errs).
+        let work = |lane: &mut Lane| {
+            let mut out = Vec::new();
+            loop {
+                let i = next.fetch_add(1, Ordering::Relaxed);
+                let Some(item) = guesses.get(i) else { break };
+                let outcome = match item {
+                    Err(why) => Ok(Outcome::Skipped {
+                        message: why.clone(),
+                        out_of_time: false,
+                    }),
+                    Ok(guess)
+                        if (started || i > 0) && deadline.is_some_and(|d| Instant::now() >= d) =>
+                    {
+                        Ok(Outcome::Skipped {
+                            message: format!(
+                                "candidate {}: not optimised, the time budget was spent",
+                                guess.label
+                            ),
+                            out_of_time: true,
+                        })
+                    }
+                    Ok(guess) => lane.optimise(settings, req, index, guess, deadline),
+                };
+                let failed = outcome.is_err();
+                out.push((i, outcome));
+                if failed {
+                    break;
+                }
             }
-            Err(e) => return Err(e),
+            out
         };
-        let solved = Instant::now();
-        done.out_of_time |= report.status == PlanStatus::TimeLimit;
-        let u = &start.controls;
-        let cost = evaluate(&problem, u, ws, None);
-        if !cost.total.is_finite() {
-            let e = Error::NonFinite {
-                quantity: format!("planned cost of candidate {label}"),
-                step: 0,
-                value: cost.total,
-            };
-            done.failures.push(e.to_string());
-            done.last_error = Some(e);
-            return Ok(());
+        let mut results = match self.lanes.split_first_mut() {
+            Some((first, others)) if threads > 1 => std::thread::scope(|scope| {
+                let work = &work;
+                let handles: Vec<_> = others[..threads - 1]
+                    .iter_mut()
+                    .map(|lane| scope.spawn(move || work(lane)))
+                    .collect();
+                let mut all = work(first);
+                for handle in handles {
+                    match handle.join() {
+                        Ok(out) => all.extend(out),
+                        Err(panic) => std::panic::resume_unwind(panic),
+                    }
+                }
+                all
+            }),
+            Some((first, _)) => work(first),
+            None => Vec::new(),
+        };
+        results.sort_by_key(|(i, _)| *i);
+        // Up to the first error, as a plan on one thread would have stopped there.
+        results.into_iter().map(|(_, outcome)| outcome).collect()
+    }
+
+    /// Records one candidate's outcome in `done`; a solved candidate's finishing time feeds
+    /// the deadline reserve (halved each candidate, so one slow pass, e.g. preempted, does
+    /// not shorten every later solve).
+    fn record(&mut self, done: &mut Optimised, outcome: Outcome) {
+        match outcome {
+            Outcome::Solved {
+                candidate,
+                moments,
+                finish,
+            } => {
+                done.out_of_time |= candidate.solve.status == PlanStatus::TimeLimit;
+                done.candidates.push(*candidate);
+                done.moments.push(moments);
+                self.finish_time = finish.max(self.finish_time / 2);
+            }
+            Outcome::Failed {
+                message,
+                error,
+                out_of_time,
+            } => {
+                done.out_of_time |= out_of_time;
+                done.failures.push(message);
+                done.last_error = Some(error);
+            }
+            Outcome::Skipped {
+                message,
+                out_of_time,
+            } => {
+                done.out_of_time |= out_of_time;
+                done.failures.push(message);
+            }
         }
-        let trajectory = rows(&ws.xs, nx);
-        let enters = problem.trajectory_enters_obstacle(&ws.xs);
-        done.candidates.push(Candidate {
-            label,
-            signature,
-            initial_controls,
-            initial_trajectory,
-            initial_cost,
-            controls: rows(u, nu),
-            trajectory,
-            cost,
-            solve: report,
-            enters_obstacle: enters,
-        });
-        done.moments.push(problem.moments);
-        // The reserve follows the recent finishing times (halved each candidate, so one slow
-        // pass, e.g. preempted, does not shorten every later solve).
-        self.finish_time = solved.elapsed().max(self.finish_time / 2);
-        Ok(())
     }
 
     /// The winner and the plan's status: by the class of each optimised trajectory about the
@@ -1085,6 +1234,92 @@ mod tests {
             .unwrap();
         let p4 = planner.plan(&req(x1, 39, unsigned(x1))).unwrap();
         assert_eq!(p4.candidates.len(), 3, "{:?}", p4.failures);
+    }
+
+    /// The plan without its wall-clock fields, to compare plans made on different threads.
+    fn untimed(mut plan: Plan) -> Plan {
+        plan.plan_time_ms = 0.0;
+        for c in &mut plan.candidates {
+            c.solve.solve_time_ms = 0.0;
+        }
+        plan
+    }
+
+    /// Candidates optimised side by side give the plan one thread gives, bit for bit and in
+    /// the same order (a cold plan among three paths around a disc, then a warm one; and a
+    /// candidate whose solve fails between two that succeed).
+    #[test]
+    fn candidates_optimised_on_several_threads_give_the_plan_of_one_thread() {
+        use crate::geometry::Ellipse;
+        use nalgebra::{Matrix2, Vector2};
+        let fx = ToGoal::new();
+        let disc = Ellipse::new(Vector2::new(1.0, 1.0), Matrix2::identity() / 0.09);
+        let obstacles = [vec![vec![BarrierEllipse::new(disc, 10)]]];
+        let paths = [
+            InitialPath {
+                points: vec![[0.0, 0.0], [0.4, 1.6], [2.0, 2.0]],
+                signature: None,
+            },
+            InitialPath {
+                points: vec![[0.0, 0.0], [1.6, 0.4], [2.0, 2.0]],
+                signature: None,
+            },
+            InitialPath {
+                points: vec![[0.0, 0.0], [-0.5, 1.0], [1.0, 2.6], [2.0, 2.0]],
+                signature: None,
+            },
+        ];
+        let plans = |threads: usize| {
+            let mut settings = PlannerSettings::new(2);
+            settings.threads = Some(threads);
+            let mut planner = Planner::new(settings);
+            let first = planner
+                .plan(&fx.request(&[0.0, 0.0], 40, &obstacles, &paths))
+                .unwrap();
+            let x1 = first.best().trajectory[1].clone();
+            let second = planner
+                .plan(&fx.request(&x1, 39, &obstacles, &paths))
+                .unwrap();
+            (untimed(first), untimed(second))
+        };
+        let (one_a, one_b) = plans(1);
+        assert_eq!(one_a.candidates.len(), 3, "{:?}", one_a.failures);
+        assert_eq!(one_b.candidates.len(), 4, "{:?}", one_b.failures);
+        for threads in [2, 3, 8] {
+            let (a, b) = plans(threads);
+            assert_eq!(a, one_a, "{threads} threads, cold plan");
+            assert_eq!(b, one_b, "{threads} threads, warm plan");
+        }
+        // A failing solve between two that succeed: the same failure, in the same place.
+        let model = Fragile(point_robot());
+        let bad = [
+            paths[0].clone(),
+            InitialPath {
+                points: vec![[0.0, 0.0], [-2.0, 0.0], [2.0, 2.0]],
+                signature: None,
+            },
+            paths[1].clone(),
+        ];
+        let fragile = |threads: usize| {
+            let mut settings = PlannerSettings::new(2);
+            settings.threads = Some(threads);
+            let req = PlanRequest {
+                model: &model,
+                paths: &bad,
+                ..fx.request(&[0.0, 0.0], 40, &obstacles, &bad)
+            };
+            untimed(Planner::new(settings).plan(&req).unwrap())
+        };
+        let one = fragile(1);
+        assert_eq!(one.failures.len(), 1, "{:?}", one.failures);
+        assert!(
+            one.failures[0].starts_with("candidate class_1"),
+            "{:?}",
+            one.failures
+        );
+        let labels: Vec<_> = one.candidates.iter().map(|c| c.label).collect();
+        assert_eq!(labels, [CandidateLabel::Class(0), CandidateLabel::Class(2)]);
+        assert_eq!(fragile(3), one);
     }
 
     /// A plan with explored paths is the second opinion the straight line would give: the

@@ -188,6 +188,13 @@ pub struct PlannerSettings {
     /// machine's speed and load, and runs are bit-reproducible only without one; set it (e.g.
     /// [`TIME_BUDGET_FRACTION`] of the control period) for real-time use (`docs/deviations.md`).
     pub time_budget_ms: Option<f64>,
+    /// Threads that optimise a plan's candidates side by side (the warm start first, alone;
+    /// then the explored classes or the straight line), `None` (default): one per core
+    /// ([`std::thread::available_parallelism`]). The plan does not depend on it: every
+    /// candidate's solve depends on its guess only, and the outcomes are taken in the guesses'
+    /// order. Only the wall-clock time does, which with a time budget can change what is
+    /// optimised in time. `slap mc` with more than one job runs each plan on one thread.
+    pub threads: Option<usize>,
     /// In the closed loop, the arrival chosen rather than imposed by the horizon (issue 13):
     /// at the first plan the robot commits to arrive within this many times the straight
     /// line's time at top speed (`⌈s · n⌉` steps for a straight line of `n` steps at
@@ -232,12 +239,20 @@ impl PlannerSettings {
             homotopy_every: 10,
             hysteresis: 0.9,
             time_budget_ms: None,
+            threads: None,
             arrival_slack: None,
             cloud_guard: None,
             max_held_steps: 20,
             localise_detours: 2,
             margin: MarginSettings::default(),
         }
+    }
+
+    /// The threads a plan may use: [`Self::threads`], or one per core (at least 1).
+    pub fn thread_count(&self) -> usize {
+        self.threads
+            .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
+            .max(1)
     }
 
     /// Horizon at closed-loop step `t` (0-based).

@@ -251,6 +251,7 @@ impl PlannerSpec {
             cloud_guard: None,
             goal_tolerance: None,
             time_budget_ms: None,
+            threads: None,
             barrier: None,
             solver: None,
             margin: None,

@@ -512,6 +512,9 @@ pub struct PlannerSpec {
     /// Wall-clock budget of one plan (ms); `inf` for none. Default: none.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub time_budget_ms: Option<f64>,
+    /// Threads that optimise a plan's candidates side by side (≥ 1). Default: one per core.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub threads: Option<usize>,
     /// Arrival chosen by the straight line: the horizon is cut to this many times the
     /// straight-line time at top speed (≥ 1). Default: none (the scheduled horizon).
     #[serde(skip_serializing_if = "Option::is_none")]

@@ -32,6 +32,9 @@ pub const MAX_STEPS: usize = 100_000;
 pub const MAX_LANDMARKS: usize = 1_000;
 /// Largest number of homotopy classes accepted (one optimisation each per plan).
 pub const MAX_HOMOTOPY_CLASSES: usize = 32;
+/// Largest `planner.threads` accepted (a plan optimises at most `MAX_HOMOTOPY_CLASSES + 1`
+/// candidates, one per thread).
+pub const MAX_PLAN_THREADS: usize = 64;
 /// Largest `planner.barrier.axis_points` and `planner.barrier.line_samples` accepted.
 pub const MAX_BARRIER_POINTS: usize = 1_000;
 /// Largest `planner.solver.max_outer_iterations` accepted.
@@ -1109,6 +1112,14 @@ fn planner(c: &Check, p: &PlannerSpec, nu: usize) -> Result<PlannerSettings> {
         Some(b) => Some(b),
         None => None,
     };
+    if let Some(n) = p.threads {
+        planner.threads = Some(c.count(
+            "planner.threads",
+            n,
+            1,
+            (MAX_PLAN_THREADS, "MAX_PLAN_THREADS"),
+        )?);
+    }
     if let Some(a) = p.arrival_slack {
         if !(a.is_finite() && a >= 1.0) {
             return c.fail(

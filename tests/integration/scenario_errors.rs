@@ -1611,6 +1611,24 @@ fn bad_values(c: &mut Cases) {
         "MAX_HOMOTOPY_CLASSES",
     );
     c.push(
+        "threads zero",
+        add(CONVEX, PLANNER, "threads = 0"),
+        "planner.threads",
+        "at least 1",
+    );
+    c.push(
+        "threads above MAX_PLAN_THREADS",
+        add(CONVEX, PLANNER, "threads = 65"),
+        "planner.threads",
+        "MAX_PLAN_THREADS",
+    );
+    c.push(
+        "threads negative",
+        add(CONVEX, PLANNER, "threads = -2"),
+        "planner.threads",
+        "expected usize",
+    );
+    c.push(
         "goal_tolerance zero",
         add(CONVEX, PLANNER, "goal_tolerance = 0.0"),
         "planner.goal_tolerance",
