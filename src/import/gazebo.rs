@@ -440,16 +440,22 @@ pub fn read_gazebo(path: &Path) -> Result<GazeboWorld, ImportError> {
 mod tests {
     use super::*;
 
+    /// Reads `body` as the world of an SDF file written to a directory of its own (one per
+    /// call: the tests run in parallel), removed afterwards.
     fn world(body: &str) -> Result<GazeboWorld, ImportError> {
-        let d = std::env::temp_dir().join(format!("slap-sdf-{}", std::process::id()));
+        static CALLS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+        let n = CALLS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let d = std::env::temp_dir().join(format!("slap-sdf-{}-{n}", std::process::id()));
         std::fs::create_dir_all(&d).unwrap();
-        let f = d.join(format!("w{}.world", body.len()));
+        let f = d.join("test.world");
         std::fs::write(
             &f,
             format!("<sdf version='1.6'><world name='default'>{body}</world></sdf>"),
         )
         .unwrap();
-        read_gazebo(&f)
+        let read = read_gazebo(&f);
+        let _ = std::fs::remove_dir_all(&d);
+        read
     }
 
     #[test]
