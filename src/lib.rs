@@ -206,7 +206,7 @@
 //!   [`MAX_BARRIER_POINTS`](scenario::MAX_BARRIER_POINTS),
 //!   [`MAX_BARRIER_Q`](scenario::MAX_BARRIER_Q), [`MAX_COORDINATE`](scenario::MAX_COORDINATE),
 //!   [`MAX_HOMOTOPY_CLASSES`](scenario::MAX_HOMOTOPY_CLASSES),
-//!   [`MAX_HORIZON`](scenario::MAX_HORIZON),
+//!   [`MAX_HORIZON`](scenario::MAX_HORIZON), [`MAX_PLAN_THREADS`](scenario::MAX_PLAN_THREADS),
 //!   [`MAX_INNER_ITERATIONS`](scenario::MAX_INNER_ITERATIONS),
 //!   [`MAX_LANDMARKS`](scenario::MAX_LANDMARKS),
 //!   [`MAX_LBFGS_MEMORY`](scenario::MAX_LBFGS_MEMORY),
