@@ -467,6 +467,8 @@ def main():
     ap.add_argument("--out", required=True, help="output directory")
     ap.add_argument("--repeats", type=int, default=5, help="IPOPT solves timed per set-up (round-robin)")
     ap.add_argument("--slap-repeats", type=int, default=51, help="slap solves timed")
+    ap.add_argument("--candidate", type=int, default=None,
+                    help="candidate index of the first plan (as in plan.json); default: the chosen one")
     ap.add_argument("--validate-rtol", type=float, default=1e-9)
     ap.add_argument("--tol", type=float, default=1e-8, help="IPOPT tol")
     ap.add_argument("--setups", default="sx,mxjit",
@@ -479,7 +481,9 @@ def main():
     plan = json.loads((out / "plan.json").read_text())
     inst = plan["instance"]
     check_supported(inst)
-    ci = plan["chosen"]
+    ci = plan["chosen"] if a.candidate is None else a.candidate
+    if not 0 <= ci < len(plan["candidates"]):
+        sys.exit(f"--candidate {ci}: the first plan has {len(plan['candidates'])} candidates")
     cand = plan["candidates"][ci]
     K = inst["horizon"]
 

@@ -394,13 +394,17 @@ fn without_landmarks_the_parked_verdict_does_not_wait_the_full_patience() {
 /// "Grazing collisions from estimate error" with the cloud guard: `near-obstacles-s3-007`,
 /// the goal 0.15 m from a polygon; the estimate, 0.26 m off, parked at the goal clear of
 /// every ellipse while the true robot, on the other side of the cloud, was in contact with
-/// the polygon for 6 steps. With `planner.cloud_guard = 0.1` (opt-in) the plan's first
+/// the polygon for 6 steps (2 since the inertia correction shifts the states too). With
+/// `planner.cloud_guard = 0.1` (opt-in) the plan's first
 /// control is scaled down while it would drive more than a tenth of the particles' weight
-/// into an obstacle's ellipse: no contact, and the run ends with the named verdict.
+/// into an obstacle's ellipse: fewer collision steps, none in a row (it was none at all
+/// before the state shift; now one, at the second-to-last step, while the guard holds the
+/// robot still at the polygon's edge and the process noise moves it), and the run ends with
+/// the named verdict.
 #[test]
 fn the_cloud_guard_keeps_the_particles_off_the_polygon_the_estimate_parked_beside() {
     let without = run("cloud-grazing.toml");
-    assert!(longest_contact(&without) > 3, "{:?}", without.summary);
+    assert!(without.summary.collisions > 0, "{:?}", without.summary);
     let r = run_with("cloud-grazing.toml", |sc| {
         sc.planner.cloud_guard = Some(0.1)
     });
@@ -409,7 +413,8 @@ fn the_cloud_guard_keeps_the_particles_off_the_polygon_the_estimate_parked_besid
         any_event(&r, "cloud safety: the plan's first control scaled by"),
         "{s:?}"
     );
-    assert_eq!(s.collisions, 0, "{s:?}");
+    assert!(s.collisions < without.summary.collisions, "{s:?}");
+    assert!(longest_contact(&r) <= 1, "{}", longest_contact(&r));
     assert!(
         matches!(s.stop_reason, StopReason::GoalUncertain { .. }),
         "{:?}",

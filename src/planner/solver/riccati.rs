@@ -16,6 +16,11 @@
 //! P_t  = Q_xx + Q_uxᵀ K_t,   p_t^i = q_x^i + Q_uxᵀ k_t^i
 //! ```
 //!
+//! The inertia correction shifts the Hessian by `δ_w` in the states and the controls alike
+//! (`Q_t + δ_w I`, `R_t + δ_w I`): the step is then that of the regularised KKT system of the
+//! multiple-shooting problem, IPOPT's correction, and the shift damps a direction by how far
+//! it moves the states as well as the controls (`docs/solver.md`, "Inertia correction").
+//!
 //! The kernels are loops over `n_x`, `n_u ≤ 4`; for the shipped models' sizes they are
 //! instantiated with the sizes as compile-time constants, which lets the compiler unroll
 //! them (the same operations in the same order: bit-identical results, 2–3× faster).
@@ -52,7 +57,9 @@ pub(crate) struct StageQp<'a> {
     pub slack: &'a [f64],
     /// Barrier parameter `μ`.
     pub mu: f64,
-    /// Levenberg–Marquardt shift `δ_w` added to every `R_t`.
+    /// Levenberg–Marquardt shift `δ_w` added to every `R_t` and to every `Q_t`, `t ≥ 1`, and
+    /// the terminal `Q_K` (the states' block of the Hessian, as IPOPT shifts every primal
+    /// variable of the multiple-shooting problem).
     pub reg: f64,
     /// Terminal residual `F1(u)`.
     pub resid: &'a [f64],
@@ -189,6 +196,10 @@ impl Riccati {
             self.pm[i * nx + i] += TERMINAL_PENALTY;
             self.pv[i] += TERMINAL_PENALTY * qp.resid[i];
         }
+        // The shift on the states as on the controls (IPOPT's δ_w on every primal variable).
+        for i in 0..nx {
+            self.pm[i * nx + i] += qp.reg;
+        }
         for t in (0..k).rev() {
             self.stage_q::<NX, NU>(qp, t);
             if !cholesky(&mut self.quu, nu) {
@@ -236,6 +247,12 @@ impl Riccati {
                     s += a[(l, i)] * self.w[l * nx + j] + hc[i * nx + l] * a[(l, j)];
                 }
                 self.qxx[i * nx + j] = s;
+            }
+        }
+        // The shift on the states (`δx_0 = 0` is fixed: nothing to shift at t = 0).
+        if t > 0 {
+            for i in 0..nx {
+                self.qxx[i * nx + i] += qp.reg;
             }
         }
         // Q_ux = Bᵀ W,  Q_uu = R + Bᵀ P B.
