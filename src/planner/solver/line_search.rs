@@ -282,7 +282,11 @@ pub(super) fn search(
             guard,
             derivatives,
         };
+        // Halving, or the minimiser of the quadratic through the merit at 0 (value and
+        // slope) and at `α` when the trial's merit says where it lies, kept in [α/10, α/2].
+        let mut next = 0.5 * alpha;
         if let Some(m) = merit_along_step(p, u, ws, nw, &trial, evaluations, &mut blocked) {
+            next = backtrack(merit0, slope, alpha, m);
             if m <= armijo_bound(merit0, alpha, slope) {
                 keep_derivatives(p, ws, nw, derivatives, evaluations);
                 return Search::Accepted {
@@ -310,10 +314,28 @@ pub(super) fn search(
                 }
             }
         }
-        alpha *= 0.5;
+        alpha = next;
         derivatives = false;
     }
     Search::NoDecrease
+}
+
+/// The next step length after a rejected trial `α` with merit `m`: the minimiser of the
+/// quadratic `q(a) = φ₀ + φ'₀ a + c a²` through `q(α) = m`,
+///
+/// ```text
+/// α⁺ = −φ'₀ α² / (2 (m − φ₀ − φ'₀ α)),   safeguarded to [α/10, α/2]
+/// ```
+///
+/// (Nocedal & Wright §3.5), or `α/2` when the trial says nothing about the curvature
+/// (`c ≤ 0`, or a value that is not finite).
+fn backtrack(merit0: f64, slope: f64, alpha: f64, m: f64) -> f64 {
+    let curvature = m - merit0 - slope * alpha;
+    if curvature > 0.0 && curvature.is_finite() {
+        (-slope * alpha * alpha / (2.0 * curvature)).clamp(0.1 * alpha, 0.5 * alpha)
+    } else {
+        0.5 * alpha
+    }
 }
 
 /// `‖v‖₁`.
@@ -427,4 +449,28 @@ pub(super) fn merit_at_trial(
     terminal_from_last_rollout(p, ws, &mut nw.resid_trial);
     let l1 = l1_norm(&nw.resid_trial);
     Some(j - mu * log_sum + rho * l1)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::backtrack;
+
+    /// On a quadratic merit the interpolated step is its minimiser (inside the safeguard), the
+    /// safeguard holds at both ends, and a trial without curvature information halves.
+    #[test]
+    fn backtracking_interpolates_a_quadratic_merit_and_keeps_its_safeguards() {
+        // φ(a) = 10 − 4a + 20a²: minimiser 0.1; a rejected full step φ(1) = 26.
+        let phi = |a: f64| 10.0 - 4.0 * a + 20.0 * a * a;
+        let next = backtrack(phi(0.0), -4.0, 1.0, phi(1.0));
+        assert!((next - 0.1).abs() < 1e-12, "{next}");
+        // The minimiser 0.4 of φ(a) = 10 − 4a + 5a² after a trial at 0.5 is above α/2.
+        let phi = |a: f64| 10.0 - 4.0 * a + 5.0 * a * a;
+        assert_eq!(backtrack(phi(0.0), -4.0, 0.5, phi(0.5)), 0.25);
+        // A very sharp rise: the minimiser far below α/10 is clamped to α/10.
+        assert_eq!(backtrack(0.0, -1.0, 1.0, 1e6), 0.1);
+        // No curvature (a merit below the tangent) or a non-finite trial: halve.
+        assert_eq!(backtrack(0.0, -1.0, 1.0, -2.0), 0.5);
+        assert_eq!(backtrack(0.0, -1.0, 1.0, f64::INFINITY), 0.5);
+        assert_eq!(backtrack(0.0, -1.0, 1.0, f64::NAN), 0.5);
+    }
 }
