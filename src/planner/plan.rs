@@ -656,7 +656,11 @@ impl Planner {
         started: bool,
     ) -> Result<Vec<Outcome>> {
         let solves = guesses.iter().filter(|g| g.is_ok()).count();
-        let threads = self.settings.thread_count().min(solves).max(1);
+        let threads = if solves > 1 {
+            self.settings.thread_count().min(solves)
+        } else {
+            1
+        };
         if self.lanes.len() < threads {
             self.lanes.resize_with(threads, Lane::default);
         }

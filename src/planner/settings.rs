@@ -250,8 +250,13 @@ impl PlannerSettings {
 
     /// The threads a plan may use: [`Self::threads`], or one per core (at least 1).
     pub fn thread_count(&self) -> usize {
+        // Asked once per process: on Linux the answer reads the affinity mask and the cgroup
+        // quota, tens of microseconds a plan would otherwise pay.
+        static CORES: std::sync::OnceLock<usize> = std::sync::OnceLock::new();
         self.threads
-            .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
+            .unwrap_or_else(|| {
+                *CORES.get_or_init(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
+            })
             .max(1)
     }
 
