@@ -515,3 +515,39 @@ fn a_guard_held_crawl_on_a_barn_world_stops_as_stalled() {
     // The classes that converge are not cut short.
     assert_eq!(plan.candidates[0].solve.status, PlanStatus::Converged);
 }
+
+/// The inertia correction on the states (`docs/solver.md`, "Regularisation"): the first plan
+/// of `comparison.toml` with seed 4, class 0, is a long curved valley. With the shift on the
+/// controls only, the solve stopped at the 100-iteration limit at cost 228.1862, while
+/// CasADi + IPOPT (multiple shooting, every primal variable shifted) converged in 45
+/// iterations to 228.110194577 (`bench/ipopt/compare.py --candidate 0`, measured). With the
+/// states shifted too: converged in 62 iterations at IPOPT's cost.
+#[test]
+fn comparison_seed_4_class_0_converges_to_the_ipopt_optimum_with_the_state_shift() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios");
+    let mut sc = slap::scenario::load(&dir.join("comparison.toml")).expect("comparison");
+    sc.planner.time_budget_ms = None;
+    let input = slap::controller::FirstPlanInput::new(&sc, 4).expect("prior");
+    let plan = slap::planner::Planner::new(sc.planner.clone())
+        .plan(&input.request(&sc))
+        .expect("plan");
+    let c = &plan.candidates[0];
+    assert_eq!(c.label.to_string(), "class_0");
+    assert_eq!(
+        c.solve.status,
+        PlanStatus::Converged,
+        "{}",
+        c.solve.inner_iterations
+    );
+    assert!(
+        c.solve.inner_iterations <= 80,
+        "{}",
+        c.solve.inner_iterations
+    );
+    let ipopt = 228.110194577;
+    assert!(
+        (c.cost.total - ipopt).abs() <= 1e-8 * ipopt,
+        "{} against IPOPT's {ipopt}",
+        c.cost.total
+    );
+}

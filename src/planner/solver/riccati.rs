@@ -19,7 +19,7 @@
 //! The inertia correction shifts the Hessian by `δ_w` in the states and the controls alike
 //! (`Q_t + δ_w I`, `R_t + δ_w I`): the step is then that of the regularised KKT system of the
 //! multiple-shooting problem, IPOPT's correction, and the shift damps a direction by how far
-//! it moves the states as well as the controls (`docs/solver.md`, "Inertia correction").
+//! it moves the states as well as the controls (`docs/solver.md`, "Regularisation (inertia correction)").
 //!
 //! The kernels are loops over `n_x`, `n_u ≤ 4`; for the shipped models' sizes they are
 //! instantiated with the sizes as compile-time constants, which lets the compiler unroll
