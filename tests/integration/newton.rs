@@ -418,15 +418,21 @@ fn exact_newton_on_the_mecanum_base_matches_gauss_newton_in_fewer_iterations() {
     );
 }
 
-/// The youBot scenario's first plan, without a time budget (deterministic).
-fn youbot_first_plan() -> slap::planner::Plan {
+/// The first plan of the shipped scenario `file` from the prior sampled with `seed` (the
+/// scenario's own without one), without a time budget (deterministic).
+fn first_plan(file: &str, seed: Option<u64>) -> slap::planner::Plan {
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios");
-    let mut sc = slap::scenario::load(&dir.join("youbot.toml")).expect("youbot");
+    let mut sc = slap::scenario::load(&dir.join(file)).expect(file);
     sc.planner.time_budget_ms = None;
-    let input = slap::controller::FirstPlanInput::new(&sc, sc.seed).expect("prior");
+    let input = slap::controller::FirstPlanInput::new(&sc, seed.unwrap_or(sc.seed)).expect("prior");
     slap::planner::Planner::new(sc.planner.clone())
         .plan(&input.request(&sc))
         .expect("plan")
+}
+
+/// The youBot scenario's first plan, without a time budget (deterministic).
+fn youbot_first_plan() -> slap::planner::Plan {
+    first_plan("youbot.toml", None)
 }
 
 /// The step-length-driven damping (`docs/solver.md`): the youBot's first plan, class 0, took
@@ -524,13 +530,7 @@ fn a_guard_held_crawl_on_a_barn_world_stops_as_stalled() {
 /// states shifted too: converged in 62 iterations at IPOPT's cost.
 #[test]
 fn comparison_seed_4_class_0_converges_to_the_ipopt_optimum_with_the_state_shift() {
-    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios");
-    let mut sc = slap::scenario::load(&dir.join("comparison.toml")).expect("comparison");
-    sc.planner.time_budget_ms = None;
-    let input = slap::controller::FirstPlanInput::new(&sc, 4).expect("prior");
-    let plan = slap::planner::Planner::new(sc.planner.clone())
-        .plan(&input.request(&sc))
-        .expect("plan");
+    let plan = first_plan("comparison.toml", Some(4));
     let c = &plan.candidates[0];
     assert_eq!(c.label.to_string(), "class_0");
     assert_eq!(
