@@ -259,6 +259,7 @@ pub(super) fn search(
     j_cost: f64,
     guard: bool,
     deadline: Option<Instant>,
+    speculate: &mut bool,
     evaluations: &mut usize,
 ) -> Search {
     let Some(dir) = direction(u, nw, mu, tau, rho, j_cost) else {
@@ -266,10 +267,14 @@ pub(super) fn search(
     };
     let (merit0, slope) = (dir.merit0, dir.slope(*rho));
     let mut alpha = dir.alpha_max;
-    // The first trial, usually the accepted one, is evaluated with its stage derivatives
-    // (kept for the next iteration); the backtracking trials after it with the cost alone,
-    // and the accepted one among them then once more with derivatives.
-    let mut derivatives = true;
+    // With `speculate` (the last search took its first trial) the first trial is evaluated
+    // with its stage derivatives, kept for the next iteration if it is accepted; otherwise,
+    // and for the backtracking trials after it, the cost alone, and the accepted trial then
+    // once more with derivatives. The values are the same to the last bit either way, so
+    // this only decides which evaluations are wasted: a rejected trial's derivatives, or an
+    // accepted one's second evaluation.
+    let mut derivatives = *speculate;
+    let mut first = true;
     let mut blocked = false;
     while alpha >= MIN_STEP {
         if deadline.is_some_and(|d| Instant::now() > d) {
@@ -289,6 +294,7 @@ pub(super) fn search(
             next = backtrack(merit0, slope, alpha, m);
             if m <= armijo_bound(merit0, alpha, slope) {
                 keep_derivatives(p, ws, nw, derivatives, evaluations);
+                *speculate = first;
                 return Search::Accepted {
                     alpha,
                     blocked,
@@ -298,7 +304,7 @@ pub(super) fn search(
                     merit: m,
                 };
             }
-            if derivatives {
+            if first {
                 if let Some(found) = second_order_correction(
                     p,
                     u,
@@ -310,12 +316,14 @@ pub(super) fn search(
                     evaluations,
                     &mut blocked,
                 ) {
+                    *speculate = false;
                     return found;
                 }
             }
         }
         alpha = next;
         derivatives = false;
+        first = false;
     }
     Search::NoDecrease
 }

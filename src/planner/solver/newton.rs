@@ -210,6 +210,9 @@ struct Progress {
     j_cost: f64,
     guard: bool,
     exact_hessian: bool,
+    /// Whether the next line search evaluates its first trial with the stage derivatives:
+    /// whether the last one accepted its first trial (`line_search::search`).
+    speculate: bool,
 }
 
 /// IPOPT's scaled optimality errors at the current iterate.
@@ -311,6 +314,7 @@ fn initialise(
         j_cost,
         guard,
         exact_hessian: settings.exact_hessian,
+        speculate: true,
     })
 }
 
@@ -488,6 +492,7 @@ fn step(
             st.j_cost,
             st.guard,
             deadline,
+            &mut st.speculate,
             evaluations,
         );
         match found {
