@@ -464,7 +464,9 @@ fn youbot_class_0_first_plan_converges_with_step_length_damping() {
 /// the goal residual) and the merit rejects it; without the correction the solve took 80
 /// iterations and 265 cost evaluations, mostly steps cut to 1/4 at a constant shift (measured
 /// at `02bf544`). With one correction per line search: 43 iterations, 134 evaluations; with up
-/// to four (IPOPT's `max_soc`): 32 and 93, the same cost.
+/// to four (IPOPT's `max_soc`): 32 and 93, the same cost. A correction is repeated only after
+/// one that halved the residual (`κ_soc = 0.5`): 33 iterations and 84 evaluations, against 99
+/// with IPOPT's 0.99 (which repeats corrections that gain 1–2 %).
 #[test]
 fn youbot_class_0_first_plan_converges_faster_with_second_order_corrections() {
     let plan = youbot_first_plan();
@@ -473,7 +475,7 @@ fn youbot_class_0_first_plan_converges_faster_with_second_order_corrections() {
     assert_eq!(c.solve.status, PlanStatus::Converged);
     let (iterations, evaluations) = (c.solve.inner_iterations, c.solve.evaluations);
     assert!(iterations <= 40, "{iterations} iterations");
-    assert!(evaluations <= 120, "{evaluations} evaluations");
+    assert!(evaluations <= 90, "{evaluations} evaluations");
     // The optimum of `02bf544` (794.651538) to 1e-8 relative.
     assert!(
         (c.cost.total - 794.651_537_7).abs() <= 1e-8 * 794.65,

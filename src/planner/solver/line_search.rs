@@ -22,10 +22,14 @@ const MIN_STEP: f64 = 1e-12;
 /// rounding, not curvature, of a terminal constraint already met (an affine model's full step
 /// meets it to this level), so the corrected step would be the step itself.
 const SOC_MIN_RESIDUAL: f64 = 1e-12;
-/// IPOPT's `max_soc` and `κ_soc`: at most this many corrections in a row, each only while the
-/// terminal residual falls by this factor.
+/// At most this many corrections in a row (IPOPT's `max_soc`), each only while the terminal
+/// residual falls by the factor `κ_soc` = [`KAPPA_SOC`].
 const MAX_SOC: usize = 4;
-const KAPPA_SOC: f64 = 0.99;
+/// `κ_soc`: a correction is repeated only if the last one at least halved the terminal
+/// residual. IPOPT's 0.99 repeats corrections that gain 1–2 %: on the youBot's first plans
+/// those cost 2–3 evaluations per rejected step and were then backtracked anyway
+/// (`docs/solver.md`, "Second-order correction").
+const KAPPA_SOC: f64 = 0.5;
 
 /// How the search along one Newton step ended.
 pub(super) enum Search {
