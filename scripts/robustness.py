@@ -326,6 +326,11 @@ CLASSES = [
     ("ellipse_swallows", "ellipse swallows free space"),
     ("never_arrives", "never arrives (arrival deferred by the horizon)"),
     ("unsolvable", "unsolvable"),
+    ("mover", "collision with a moving obstacle"),
+    ("in_ellipse", "collision with the estimate inside an ellipse"),
+    ("goal_test_outside", "goal test passed outside the goal"),
+    ("held", "held without a collision-free plan until `max_steps`"),
+    ("planner_error", "planner error"),
     ("other", "other"),
 ]
 
@@ -339,11 +344,12 @@ step in contact):
    holds the goal).
 2. **start inside a barrier ellipse** — the true start or the first estimate lies inside a
    map barrier ellipse of `run.json` (`world.barrier_ellipses`).
-3. With a collision, at the first step in contact: **other (moving obstacle)** if the
-   nearest true polygon moves or appears; **wrong prior mode into an obstacle** if the prior
-   has ≥ 2 components and the estimate is off the truth by ≥ max(0.2 m, half the smallest
-   distance between component centres); **grazing collision from estimate error** if the
-   estimate is outside every ellipse; else **other (estimate inside an ellipse)**.
+3. With a collision, at the first step in contact: **collision with a moving obstacle** if
+   the nearest true polygon moves or appears; **wrong prior mode into an obstacle** if the
+   prior has ≥ 2 components and the estimate is off the truth by ≥ max(0.2 m, half the
+   smallest distance between component centres); **grazing collision from estimate error**
+   if the estimate is outside every ellipse; else **collision with the estimate inside an
+   ellipse**.
 4. Without a collision: **parks below the goal probability, named** if the run stopped
    with the verdict `goal_uncertain`; **parks below the goal probability** if the run ended at
    `max_steps` with the estimate within 2 goal radii of the goal for its last 10 steps;
@@ -354,8 +360,11 @@ step in contact):
    most of its last 20 steps and one horizon on all of them (receding, or shrinking at its
    floor `min_horizon`: every plan reaches the goal in K steps and its first control
    lingers, SPEC §5's "arrival time imposed"; not one of the issue's five classes, it is its
-   last paragraph); else **other** with the stop reason (stopped by the goal test outside
-   the goal, held without a collision-free plan, `planner_error`, the suite's CPU limit)."""
+   last paragraph); **goal test passed outside the goal** if the goal test stopped it with
+   the true robot outside the goal region (the belief certified a goal the robot was not in:
+   overconfident); **held without a collision-free plan until `max_steps`** if it ended at
+   `max_steps` elsewhere; **planner error** if the planner returned an error; else **other**
+   with the stop reason (no run record, the suite's CPU limit)."""
 
 
 def classify(r):
@@ -371,13 +380,13 @@ def classify(r):
     if r["collisions"]:
         err = r.get("error_at_collision", 0.0)
         if r.get("collided_with_mover"):
-            return "other", f"moving obstacle {r.get('collided_with')}"
+            return "mover", f"moving obstacle {r.get('collided_with')}"
         sep = r["mode_separation"]
         if r["components"] >= 2 and sep is not None and err >= max(0.2, 0.5 * sep):
             return "wrong_mode", f"estimate {err:.2f} m off, modes {sep:.2f} m apart"
         if not r.get("estimate_in_ellipse_at_collision"):
             return "grazing", f"estimate {err:.2f} m off, outside every ellipse"
-        return "other", f"estimate inside an ellipse at the collision ({err:.2f} m off)"
+        return "in_ellipse", f"estimate inside an ellipse at the collision ({err:.2f} m off)"
     if r["stop"] == "goal_uncertain":
         return "parks_named", (f"goal probability {r['final_goal_probability']:.2f} < "
                                f"{r['goal_probability_threshold']}; goal {r['goal_landmark_distance'] or math.inf:.1f} m from a landmark")
@@ -389,14 +398,15 @@ def classify(r):
         text = "no path around the ellipses" if length is None else f"path around the ellipses {length:.1f} m vs {r['path_length']:.1f} m"
         return "ellipse_swallows", text
     if r["stop"] == STOP_GOAL:
-        return "other", f"stopped by the goal test {r['final_error']:.2f} m off, outside the goal"
+        return "goal_test_outside", (f"stopped by the goal test {r['final_error']:.2f} m off, outside the goal "
+                                     f"(goal probability {r['final_goal_probability']:.2f})")
     if r["stop"] == STOP_MAX:
         away = f"{r['final_estimate_to_goal']:.2f} m from the goal"
         if r["end_no_plan_steps"] <= 10 and len(r["end_horizons"]) == 1:
             return "never_arrives", f"{away}, {r['horizon_mode']} horizon {r['end_horizons'][0]} at the end"
-        return "other", f"{away}, no collision-free plan on {r['no_plan_steps']} of {r['steps']} steps"
+        return "held", f"{away}, no collision-free plan on {r['no_plan_steps']} of {r['steps']} steps"
     if r["stop"] == "planner_error":
-        return "other", f"planner_error: {r.get('stop_message')}"
+        return "planner_error", f"planner_error: {r.get('stop_message')}"
     return "other", str(r["stop"])
 
 
