@@ -205,6 +205,7 @@ def extract(run_dir, scenario_file, manifest_file, run_seed, wall, cpu, rc):
         "solvable": solv["solvable"],
         "unsolvable_reasons": solv["reasons"],
         "path_length": solv["path_length"],
+        "steps_at_full_speed": solv.get("steps_at_full_speed"),
         "goal_landmark_distance": solv["goal_landmark_distance"],
         "start_clearance": solv["start_clearance"],
         "goal_clearance": solv["goal_clearance"],
@@ -329,7 +330,7 @@ CLASSES = [
     ("mover", "collision with a moving obstacle"),
     ("in_ellipse", "collision with the estimate inside an ellipse"),
     ("goal_test_outside", "goal test passed outside the goal"),
-    ("held", "held without a collision-free plan until `max_steps`"),
+    ("out_of_steps", "runs out of `max_steps` short of the goal"),
     ("planner_error", "planner error"),
     ("other", "other"),
 ]
@@ -362,8 +363,9 @@ step in contact):
    lingers, SPEC §5's "arrival time imposed"; not one of the issue's five classes, it is its
    last paragraph); **goal test passed outside the goal** if the goal test stopped it with
    the true robot outside the goal region (the belief certified a goal the robot was not in:
-   overconfident); **held without a collision-free plan until `max_steps`** if it ended at
-   `max_steps` elsewhere; **planner error** if the planner returned an error; else **other**
+   overconfident); **runs out of `max_steps` short of the goal** if it ended at `max_steps`
+   elsewhere (with the steps a full-speed drive along the shortest way needs, and the steps
+   without a collision-free plan); **planner error** if the planner returned an error; else **other**
    with the stop reason (no run record, the suite's CPU limit)."""
 
 
@@ -404,7 +406,9 @@ def classify(r):
         away = f"{r['final_estimate_to_goal']:.2f} m from the goal"
         if r["end_no_plan_steps"] <= 10 and len(r["end_horizons"]) == 1:
             return "never_arrives", f"{away}, {r['horizon_mode']} horizon {r['end_horizons'][0]} at the end"
-        return "held", f"{away}, no collision-free plan on {r['no_plan_steps']} of {r['steps']} steps"
+        need = r.get("steps_at_full_speed")
+        way = f"; the shortest way takes {need} of the {r['max_steps']} steps at full speed" if need else ""
+        return "out_of_steps", f"{away}, no collision-free plan on {r['no_plan_steps']} of {r['steps']} steps{way}"
     if r["stop"] == "planner_error":
         return "planner_error", f"planner_error: {r.get('stop_message')}"
     return "other", str(r["stop"])
@@ -445,12 +449,26 @@ def nearest_rank(values, q):
 def load(dir_):
     with open(os.path.join(dir_, "records.jsonl")) as f:
         recs = [json.loads(l) for l in f if l.strip()]
-    for r in recs:  # the rules of this script, not of the one that extracted the record
-        r["class"], r["why"] = classify(r)
     meta = {}
     if os.path.exists(os.path.join(dir_, "meta.json")):
         with open(os.path.join(dir_, "meta.json")) as f:
             meta = json.load(f)
+    manifests = {}
+    for r in recs:
+        # Records made before a field was recorded get it from the suite's manifests.
+        if "steps_at_full_speed" not in r and meta.get("suite"):
+            key = (r["family"], r["gen_seed"])
+            if key not in manifests:
+                path = os.path.join(meta["suite"], r["family"], f"s{r['gen_seed']}", "manifest.json")
+                manifests[key] = {}
+                if os.path.exists(path):
+                    with open(path) as f:
+                        manifests[key] = {e["name"]: e for e in json.load(f)["scenarios"]}
+            entry = manifests[key].get(r["scenario"])
+            if entry:
+                r["steps_at_full_speed"] = entry["solvability"].get("steps_at_full_speed")
+        # the rules of this script, not of the one that extracted the record
+        r["class"], r["why"] = classify(r)
     return recs, meta
 
 
