@@ -20,7 +20,7 @@ use crate::world::{Measurement, Tracker};
 use crate::{Error, Result};
 use nalgebra::DMatrix;
 use rand_chacha::ChaCha8Rng;
-use std::sync::Arc;
+use std::sync::{Arc, OnceLock};
 
 /// Disambiguation waypoints offered as candidates per plan ([`PolicyKind::ModeAware`]).
 const WAYPOINT_CANDIDATES: usize = 2;
@@ -131,6 +131,11 @@ pub struct Controller {
     scenario: Arc<Scenario>,
     variant: Variant,
     belief: Belief,
+    /// `x̂` of `belief`, computed at the first call after each update: the loop asks for it
+    /// several times per step (the goal-certainty watch, the simulator's record, the next
+    /// plan), and on particles with the MAP estimator each call is a kernel density
+    /// estimate. Emptied before every update of `belief`, its only mutation.
+    estimate_cache: OnceLock<Vec<f64>>,
     planner: Planner,
     shortest: Option<ShortestPathController>,
     tracker: Tracker,
@@ -230,6 +235,7 @@ impl Controller {
             scenario: Arc::new(scenario.clone()),
             variant,
             belief: Belief::new(scenario, seed, variant.belief)?,
+            estimate_cache: OnceLock::new(),
             planner: Planner::new(scenario.planner.clone()),
             shortest: (variant.policy == PolicyKind::ShortestPath)
                 .then(ShortestPathController::default),
@@ -1482,6 +1488,7 @@ impl Agent for Controller {
         let mut observed = Observed::default();
         let force_depletion = std::mem::take(&mut self.injected.depletion);
         self.previous_goal_probability = Some(self.goal_probability());
+        self.estimate_cache = OnceLock::new();
         let report = self.belief.update(
             self.model.as_ref(),
             self.sensor.as_ref(),
@@ -1548,8 +1555,12 @@ impl Agent for Controller {
     }
 
     fn estimate(&self) -> Vec<f64> {
-        self.belief
-            .estimate(self.model.as_ref(), self.scenario.belief.estimator)
+        self.estimate_cache
+            .get_or_init(|| {
+                self.belief
+                    .estimate(self.model.as_ref(), self.scenario.belief.estimator)
+            })
+            .clone()
     }
 
     fn goal_probability(&self) -> f64 {

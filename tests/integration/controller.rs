@@ -123,3 +123,34 @@ fn the_controller_imports_no_truth_records_or_outputs() {
     let sim = std::fs::read_to_string("src/sim/simulate.rs").unwrap();
     assert!(crate_imports(&sim).contains(&"controller".to_string()));
 }
+
+/// The controller keeps `x̂` between updates (the loop asks for it several times a step): at
+/// every step of a youBot run (the MAP estimator on 3-D particles) its estimate is the one
+/// computed afresh from its belief, and it changes with the updates.
+#[test]
+fn the_kept_estimate_is_the_belief_s_own_after_every_update() {
+    let sc = slap::scenario::load(Path::new("scenarios/youbot.toml")).unwrap();
+    let mut ctl = Controller::new(&sc, 3).unwrap();
+    let mut env = Environment::new(&sc, 3).unwrap();
+    let fresh = |ctl: &Controller| {
+        ctl.belief_state()
+            .estimate(sc.robot.model.as_ref(), sc.belief.estimator)
+    };
+    let mut seen = Vec::new();
+    for t in 0..8 {
+        let now = t as f64 * sc.dt;
+        assert_eq!(ctl.estimate(), fresh(&ctl), "step {t}, before the plan");
+        let u = ctl.act(now).unwrap().control;
+        env.apply(t, &u).unwrap();
+        let readings = env.sense(t, &mut Vec::new()).unwrap();
+        ctl.observe(&u, &readings).unwrap();
+        let x = ctl.estimate();
+        assert_eq!(x, fresh(&ctl), "step {t}, after the update");
+        seen.push(x);
+    }
+    seen.dedup();
+    assert!(
+        seen.len() > 4,
+        "the estimate should follow the robot: {seen:?}"
+    );
+}
