@@ -435,6 +435,19 @@ fn youbot_first_plan() -> slap::planner::Plan {
     first_plan("youbot.toml", None)
 }
 
+/// `plan`'s first candidate, checked to be class 0 and converged within `max_iterations`.
+fn converged_class_0(
+    plan: &slap::planner::Plan,
+    max_iterations: usize,
+) -> &slap::planner::Candidate {
+    let c = &plan.candidates[0];
+    assert_eq!(c.label.to_string(), "class_0");
+    let iterations = c.solve.inner_iterations;
+    assert_eq!(c.solve.status, PlanStatus::Converged, "{iterations}");
+    assert!(iterations <= max_iterations, "{iterations} iterations");
+    c
+}
+
 /// The step-length-driven damping (`docs/solver.md`): the youBot's first plan, class 0, took
 /// Newton steps the line search cut to 1/16…1/128 and stopped at the 100-iteration limit;
 /// with the damping it converges (80 iterations measured; 32 since the second-order
@@ -442,19 +455,7 @@ fn youbot_first_plan() -> slap::planner::Plan {
 #[test]
 fn youbot_class_0_first_plan_converges_with_step_length_damping() {
     let plan = youbot_first_plan();
-    let c = &plan.candidates[0];
-    assert_eq!(c.label.to_string(), "class_0");
-    assert_eq!(
-        c.solve.status,
-        PlanStatus::Converged,
-        "{}",
-        c.solve.inner_iterations
-    );
-    assert!(
-        c.solve.inner_iterations <= 90,
-        "{}",
-        c.solve.inner_iterations
-    );
+    let c = converged_class_0(&plan, 90);
     // The iterate the limit used to return cost 794.75.
     assert!(c.cost.total < 794.7, "{}", c.cost.total);
 }
@@ -470,11 +471,8 @@ fn youbot_class_0_first_plan_converges_with_step_length_damping() {
 #[test]
 fn youbot_class_0_first_plan_converges_faster_with_second_order_corrections() {
     let plan = youbot_first_plan();
-    let c = &plan.candidates[0];
-    assert_eq!(c.label.to_string(), "class_0");
-    assert_eq!(c.solve.status, PlanStatus::Converged);
-    let (iterations, evaluations) = (c.solve.inner_iterations, c.solve.evaluations);
-    assert!(iterations <= 40, "{iterations} iterations");
+    let c = converged_class_0(&plan, 40);
+    let evaluations = c.solve.evaluations;
     assert!(evaluations <= 90, "{evaluations} evaluations");
     // The optimum of `02bf544` (794.651538) to 1e-8 relative.
     assert!(
@@ -533,19 +531,7 @@ fn a_guard_held_crawl_on_a_barn_world_stops_as_stalled() {
 #[test]
 fn comparison_seed_4_class_0_converges_to_the_ipopt_optimum_with_the_state_shift() {
     let plan = first_plan("comparison.toml", Some(4));
-    let c = &plan.candidates[0];
-    assert_eq!(c.label.to_string(), "class_0");
-    assert_eq!(
-        c.solve.status,
-        PlanStatus::Converged,
-        "{}",
-        c.solve.inner_iterations
-    );
-    assert!(
-        c.solve.inner_iterations <= 80,
-        "{}",
-        c.solve.inner_iterations
-    );
+    let c = converged_class_0(&plan, 80);
     let ipopt = 228.110194577;
     assert!(
         (c.cost.total - ipopt).abs() <= 1e-8 * ipopt,

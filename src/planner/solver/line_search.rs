@@ -277,13 +277,13 @@ pub(super) fn search(
     // once more with derivatives. The values are the same to the last bit either way, so
     // this only decides which evaluations are wasted: a rejected trial's derivatives, or an
     // accepted one's second evaluation.
-    let mut derivatives = *speculate;
     let mut first = true;
     let mut blocked = false;
     while alpha >= MIN_STEP {
         if deadline.is_some_and(|d| Instant::now() > d) {
             return Search::OutOfTime;
         }
+        let derivatives = first && *speculate;
         let trial = Trial {
             alpha,
             mu,
@@ -326,7 +326,6 @@ pub(super) fn search(
             }
         }
         alpha = next;
-        derivatives = false;
         first = false;
     }
     Search::NoDecrease
