@@ -74,6 +74,9 @@ pub struct BarrierEllipse {
     /// `max_k ‖a_k − c‖` over the axis points: a point `x` with `‖x − c‖ ≥ axis_radius + R`
     /// is beyond the reach `R` of every axis point, so its windowed axis term is exactly zero.
     pub(crate) axis_radius: f64,
+    /// The semi-major axis `1/√λ_min(P)`: the radius of the smallest circle about the centre
+    /// that holds the ellipse (∞ for a degenerate `P`), for the collision check's culling.
+    pub(crate) circumradius: f64,
 }
 
 impl BarrierEllipse {
@@ -97,6 +100,7 @@ impl BarrierEllipse {
         let axis_points: Vec<_> = lines.iter().flat_map(AxisLine::points).collect();
         Self {
             axis_radius: axis_radius(&ellipse.center, &axis_points),
+            circumradius: circumradius(&ellipse),
             ellipse,
             axis_points,
             lines,
@@ -107,6 +111,7 @@ impl BarrierEllipse {
     /// alone with [`Self::moved`].
     pub fn bare(e: Ellipse) -> Self {
         Self {
+            circumradius: circumradius(&e),
             ellipse: e,
             axis_points: vec![],
             lines: vec![],
@@ -209,6 +214,17 @@ impl AxisLine {
 }
 
 /// `max_k ‖a_k − c‖` (0 without points).
+/// `1/√λ_min(P)`, `λ_min = (p₁₁ + p₂₂ − √((p₁₁ − p₂₂)² + 4p₁₂²))/2`; ∞ unless `λ_min > 0`.
+fn circumradius(e: &Ellipse) -> f64 {
+    let p = &e.p;
+    let lmin = 0.5 * (p[(0, 0)] + p[(1, 1)] - (p[(0, 0)] - p[(1, 1)]).hypot(2.0 * p[(0, 1)]));
+    if lmin > 0.0 {
+        1.0 / lmin.sqrt()
+    } else {
+        f64::INFINITY
+    }
+}
+
 fn axis_radius(c: &Vector2<f64>, pts: &[Vector2<f64>]) -> f64 {
     pts.iter().map(|a| (a - c).norm()).fold(0.0, f64::max)
 }

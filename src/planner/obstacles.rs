@@ -164,6 +164,20 @@ impl<'a> Obstacles<'a> {
                 let es = self.frame(bi, t - 1);
                 let (xa, xb) = (&xs[(t - 1) * nx..t * nx], &xs[t * nx..(t + 1) * nx]);
                 let mut prev = centre(xa, 0.0, xb, ball.offset);
+                // Every sub-sample (and every chord between them) lies within `reach` of the
+                // step's first centre: `‖c(a) − c(0)‖ ≤ a‖Δp‖ + a|offset|·|Δθ|`. A step whose
+                // disk misses every ellipse's circumcircle (radius: the semi-major axis) cannot
+                // enter one, and is passed without sub-sampling.
+                let turn = match heading {
+                    Some(h) if ball.offset != 0.0 => {
+                        ball.offset.abs() * crate::model::wrap_angle(xb[h] - xa[h]).abs()
+                    }
+                    _ => 0.0,
+                };
+                let reach = (xb[0] - xa[0]).hypot(xb[1] - xa[1]) + turn;
+                if !self.step_may_enter(bi, t - 1, es, &prev, reach) {
+                    continue;
+                }
                 for s in 1..=CHECK_SUBSTEPS {
                     let cur = centre(xa, s as f64 / CHECK_SUBSTEPS as f64, xb, ball.offset);
                     let hit = |e: &BarrierEllipse| e.ellipse.segment_intersects(&prev, &cur);
@@ -183,6 +197,32 @@ impl<'a> Obstacles<'a> {
             }
         }
         false
+    }
+
+    /// Whether the disk of radius `reach` about `c` meets the circumcircle of an ellipse of
+    /// `es` (frame `t` of `ball`), through the index when the frame has one: a conservative
+    /// test (a relative slack of 1e-9 covers rounding), so `false` proves that no point of
+    /// the disk is in an ellipse.
+    fn step_may_enter(
+        &self,
+        ball: usize,
+        t: usize,
+        es: &[BarrierEllipse],
+        c: &Vector2<f64>,
+        reach: f64,
+    ) -> bool {
+        let near = |e: &BarrierEllipse| {
+            (c - e.ellipse.center).norm() <= (reach + e.circumradius) * (1.0 + 1e-9) + 1e-12
+        };
+        let r = Vector2::new(reach, reach);
+        match self.index {
+            Some(idx) => idx
+                .any_near(ball, t, &(c - r), &(c + r), |i| {
+                    es.get(i as usize).is_some_and(near)
+                })
+                .unwrap_or_else(|| es.iter().any(near)),
+            None => es.iter().any(near),
+        }
     }
 }
 
@@ -415,6 +455,86 @@ mod tests {
             }
         }
         assert!(culled_somewhere, "no instance exercised the culling");
+    }
+
+    /// The check with its per-step culling gives the answer of plain sub-sampling (every
+    /// sub-segment against every ellipse), with and without the index, for a two-ball base
+    /// that turns up to ±3 rad per step near moving ellipses, and for short steps whose disks
+    /// only just reach an ellipse; both answers occur often.
+    #[test]
+    fn culling_steps_by_their_disk_never_changes_the_check() {
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        let mec = Mecanum {
+            geometry: MecanumGeometry::YOUBOT,
+            process_noise: [0.0; 3],
+            omega_max: 12.0,
+        };
+        let balls = [
+            BodyBall {
+                offset: 0.3,
+                radius: 0.2,
+            },
+            BodyBall {
+                offset: -0.3,
+                radius: 0.2,
+            },
+        ];
+        let plain = |frames: &[Vec<Vec<BarrierEllipse>>], xs: &[f64]| {
+            let steps = xs.len() / 3;
+            balls.iter().zip(frames).any(|(ball, frames)| {
+                (1..steps).any(|t| {
+                    let es = &frames[(t - 1).min(frames.len() - 1)];
+                    let (xa, xb) = (&xs[(t - 1) * 3..t * 3], &xs[t * 3..(t + 1) * 3]);
+                    let centre = |a: f64| {
+                        let th = xa[2] + a * crate::model::wrap_angle(xb[2] - xa[2]);
+                        Vector2::new(
+                            xa[0] + a * (xb[0] - xa[0]) + th.cos() * ball.offset,
+                            xa[1] + a * (xb[1] - xa[1]) + th.sin() * ball.offset,
+                        )
+                    };
+                    (1..=CHECK_SUBSTEPS).any(|s| {
+                        let a = (s - 1) as f64 / CHECK_SUBSTEPS as f64;
+                        let b = s as f64 / CHECK_SUBSTEPS as f64;
+                        let (p, q) = (centre(a), centre(b));
+                        es.iter().any(|e| e.ellipse.segment_intersects(&p, &q))
+                    })
+                })
+            })
+        };
+        let (mut hits, mut misses) = (0, 0);
+        for case in 0..3000 {
+            let field_ = field(&mut rng, 1 + case % 40, 0.0, 4.0, 1 + case % 4);
+            let frames = vec![field_.clone(), field_];
+            let index = ObstacleIndex::new(&frames, &BarrierSettings::default());
+            let mut xs = vec![
+                rng.random_range(0.0..4.0),
+                rng.random_range(0.0..4.0),
+                rng.random_range(-3.0..3.0),
+            ];
+            // Short steps too: their disks are small, so the culling is tight.
+            let (reach, turn) = [(0.4, 3.0), (0.05, 0.3), (0.01, 0.05)][case % 3];
+            for t in 0..4 {
+                let step = [
+                    rng.random_range(-reach..reach),
+                    rng.random_range(-reach..reach),
+                    rng.random_range(-turn..turn),
+                ];
+                for k in 0..3 {
+                    xs.push(xs[3 * t + k] + step[k]);
+                }
+            }
+            let want = plain(&frames, &xs);
+            let scan = Obstacles::new(&frames).trajectory_enters(&mec, &xs, &balls);
+            let indexed = Obstacles::indexed(&frames, &index).trajectory_enters(&mec, &xs, &balls);
+            assert_eq!(scan, want, "case {case}: {xs:?}");
+            assert_eq!(indexed, want, "case {case}: {xs:?}");
+            if want {
+                hits += 1;
+            } else {
+                misses += 1;
+            }
+        }
+        assert!(hits > 300 && misses > 300, "{hits} hits, {misses} misses");
     }
 
     /// On random trajectories through a dense field the indexed check agrees with the scan.
