@@ -1243,7 +1243,8 @@ impl Controller {
     }
 
     /// The control a plan gives: its first control, or without a collision-free plan the
-    /// escape manoeuvre out of the ellipses holding the estimate, else zero (held).
+    /// escape manoeuvre out of the ellipses holding the estimate, else the dodge of a mover
+    /// whose prediction reaches the held body ([`dodge`]), else zero (held).
     fn control_from(
         &mut self,
         plan: &Plan,
@@ -1349,13 +1350,24 @@ impl Controller {
                 ));
                 (control, None)
             }
-            None => {
-                events.push("no collision-free plan: safe fallback, zero control".into());
-                (
-                    vec![0.0; model.control_dim()],
-                    Some(Hold::NoCollisionFreePlan),
-                )
-            }
+            None => match dodge(model, x_hat, sc.dt, &sc.robot.balls, obstacles) {
+                Some(d) => {
+                    let name = obstacle_name(owner, &sc.world, d.ellipse)
+                        .unwrap_or_else(|| "an obstacle".into());
+                    events.push(format!(
+                        "no collision-free plan: holding still meets {name} in {} steps; dodge ({} clear steps)",
+                        d.hold_clear, d.clear
+                    ));
+                    (d.control, None)
+                }
+                None => {
+                    events.push("no collision-free plan: safe fallback, zero control".into());
+                    (
+                        vec![0.0; model.control_dim()],
+                        Some(Hold::NoCollisionFreePlan),
+                    )
+                }
+            },
         }
     }
 }
@@ -1998,6 +2010,110 @@ fn escape(
     Some((control, names.join(", ")))
 }
 
+/// Steps of the moving obstacles' predicted frames the dodge looks ahead.
+pub const DODGE_STEPS: usize = 10;
+
+/// Directions the dodge tries (evenly spaced from +x).
+const DODGE_DIRECTIONS: usize = 16;
+
+/// A dodge: the control, the steps it keeps the body clear, those holding still would, and
+/// the ellipse holding still meets first (index into the frames).
+#[derive(Debug, Clone, PartialEq)]
+struct Dodge {
+    control: Vec<f64>,
+    clear: usize,
+    hold_clear: usize,
+    ellipse: usize,
+}
+
+/// Steps (up to `steps`) for which the estimate's body, moved by the constant `control`
+/// from `x`, stays out of every ellipse of the frames it meets (the state after `j` steps
+/// against frames `j − 1` and `j`, the last frame repeated), and the first ellipse it meets.
+#[allow(clippy::too_many_arguments)] // the rollout's model, state, control and world
+fn clear_steps(
+    model: &dyn MotionModel,
+    x: &[f64],
+    control: &[f64],
+    dt: f64,
+    balls: &[crate::planner::BodyBall],
+    obstacles: &[Vec<Vec<BarrierEllipse>>],
+    steps: usize,
+) -> (usize, Option<usize>, f64) {
+    let mut x = x.to_vec();
+    let mut next = vec![0.0; x.len()];
+    let mut least = f64::INFINITY;
+    for j in 1..=steps {
+        model.step(&x, control, dt, &mut next);
+        model.normalize(&mut next);
+        std::mem::swap(&mut x, &mut next);
+        for (ball, frames) in balls.iter().zip(obstacles) {
+            if frames.is_empty() {
+                continue;
+            }
+            let c = ball_centre_at(model, &x, ball);
+            let last = frames.len() - 1;
+            for f in [(j - 1).min(last), j.min(last)] {
+                for (i, e) in frames[f].iter().enumerate() {
+                    let v = e.ellipse.value(&c);
+                    if v <= 1.0 {
+                        return (j - 1, Some(i), v);
+                    }
+                    least = least.min(v);
+                }
+            }
+        }
+    }
+    (steps, None, least)
+}
+
+/// When no plan is collision-free in a world where obstacles move, holding still is not safe
+/// if a mover's predicted ellipse reaches the held body within [`DODGE_STEPS`]: then the
+/// robot moves one step's reach (as [`escape`]) in the direction, of [`DODGE_DIRECTIONS`],
+/// whose constant control keeps the body clear longest (the first on ties), if that is
+/// longer than holding. `None`: nothing moves, holding is clear over the look-ahead, or no
+/// direction does better (zero control is then the fallback).
+fn dodge(
+    model: &dyn MotionModel,
+    x_hat: &[f64],
+    dt: f64,
+    balls: &[crate::planner::BodyBall],
+    obstacles: &[Vec<Vec<BarrierEllipse>>],
+) -> Option<Dodge> {
+    let frames = obstacles.iter().map(Vec::len).max().unwrap_or(0);
+    if frames < 2 {
+        return None;
+    }
+    let steps = DODGE_STEPS.min(frames);
+    let zero = vec![0.0; model.control_dim()];
+    let (hold_clear, first, _) = clear_steps(model, x_hat, &zero, dt, balls, obstacles, steps);
+    let ellipse = first?;
+    let reach = model.max_planar_speed().map_or(0.1, |v| v * dt);
+    let mut best: Option<(usize, f64, Vec<f64>)> = None;
+    for k in 0..DODGE_DIRECTIONS {
+        let a = 2.0 * std::f64::consts::PI * k as f64 / DODGE_DIRECTIONS as f64;
+        let mut target = x_hat.to_vec();
+        target[0] += reach * a.cos();
+        target[1] += reach * a.sin();
+        let mut control = vec![0.0; model.control_dim()];
+        model.control_toward(x_hat, &target, dt, &mut control);
+        super::scale_into(model.saturation(), &mut control);
+        let (clear, _, least) = clear_steps(model, x_hat, &control, dt, balls, obstacles, steps);
+        if best
+            .as_ref()
+            .is_none_or(|(b, l, _)| clear > *b || (clear == *b && least > *l))
+        {
+            best = Some((clear, least, control));
+        }
+    }
+    let (clear, _, control) = best.filter(|(c, _, _)| *c > hold_clear)?;
+    Some(Dodge {
+        control,
+        clear,
+        hold_clear,
+        ellipse,
+    })
+}
+
 /// The shortest horizon planned once arrival is overdue.
 pub const MIN_OVERDUE_HORIZON: usize = 2;
 
@@ -2070,7 +2186,7 @@ pub fn check_finite(quantity: &str, step: usize, values: &[f64]) -> Result<()> {
 
 #[cfg(test)]
 mod tests {
-    use super::{cloud_safe_share, mode_safe_share, position_spread};
+    use super::{cloud_safe_share, dodge, mode_safe_share, position_spread, DODGE_STEPS};
     use crate::geometry::Ellipse;
     use crate::model::Holonomic2d;
     use crate::planner::{BarrierEllipse, BodyBall, Mode};
@@ -2236,5 +2352,46 @@ mod tests {
         assert!((position_spread(&m) - 0.3).abs() < 1e-12);
         assert_eq!(position_spread(&DMatrix::zeros(2, 2)), 0.0);
         assert!(position_spread(&DMatrix::from_element(2, 2, f64::NAN)).is_nan());
+    }
+
+    /// A disc of radius 0.3 m comes along the x axis at 1 m/s towards a point robot held at
+    /// the origin (0.2 m per step): holding stays clear 8 steps, so the dodge moves the
+    /// robot one step's reach (0.1 m) off the disc's line and away from it, clear over the
+    /// whole look-ahead. The same
+    /// disc standing still 2 m away, or no moving frames at all, leaves the robot held.
+    #[test]
+    fn a_held_robot_dodges_a_mover_whose_prediction_reaches_it() {
+        let model = Holonomic2d {
+            u_max: 0.5,
+            process_noise: [0.0; 2],
+        };
+        let balls = [BodyBall {
+            offset: 0.0,
+            radius: 0.0,
+        }];
+        let disc = |x: f64| {
+            BarrierEllipse::new(
+                Ellipse::new(Vector2::new(x, 0.0), Matrix2::identity() / 0.09),
+                2,
+            )
+        };
+        let coming: Vec<Vec<Vec<BarrierEllipse>>> =
+            vec![(0..20).map(|t| vec![disc(-2.0 + 0.2 * t as f64)]).collect()];
+        let x = [0.0, 0.0];
+        let d = dodge(&model, &x, 0.2, &balls, &coming).expect("a dodge");
+        assert_eq!(
+            (d.hold_clear, d.clear, d.ellipse),
+            (8, DODGE_STEPS, 0),
+            "{d:?}"
+        );
+        // One step's reach, never towards the disc, and off its line.
+        let moved = 0.2 * d.control[1].hypot(d.control[0]);
+        assert!((moved - 0.1).abs() < 1e-9, "{d:?}");
+        assert!(d.control[0] >= 0.0 && d.control[1] != 0.0, "{d:?}");
+        let standing: Vec<Vec<Vec<BarrierEllipse>>> =
+            vec![(0..20).map(|_| vec![disc(-2.0)]).collect()];
+        assert_eq!(dodge(&model, &x, 0.2, &balls, &standing), None);
+        let static_world = vec![vec![vec![disc(-0.2)]]];
+        assert_eq!(dodge(&model, &x, 0.2, &balls, &static_world), None);
     }
 }

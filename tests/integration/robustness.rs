@@ -446,3 +446,16 @@ fn a_goal_probability_that_jumps_across_the_threshold_is_certified_one_step_late
     let p = |k: usize| r.steps[k].goal_probability;
     assert!(p(n - 1) > 0.85 && p(n) > 0.85, "above the threshold twice");
 }
+
+/// "Collision with a moving obstacle": with no collision-free plan the robot held still, and
+/// a mover whose predicted ellipse reached the held body drove into it (2 steps in contact
+/// on run seed 1, 7 on seed 2). Holding is not safe there: the robot dodges one step's reach
+/// in the direction that keeps it clear of the predictions longest, and the run succeeds.
+#[test]
+fn a_held_robot_dodges_a_mover_instead_of_waiting_to_be_hit() {
+    let r = run("mover-meets-held-robot.toml");
+    let s = &r.summary;
+    assert!(any_event(&r, "dodge"), "{s:?}");
+    assert_eq!(s.collisions, 0, "{s:?}");
+    assert!(s.success, "{s:?}");
+}
