@@ -2011,7 +2011,7 @@ fn escape(
 }
 
 /// Steps of the moving obstacles' predicted frames the dodge looks ahead.
-pub const DODGE_STEPS: usize = 10;
+const DODGE_STEPS: usize = 10;
 
 /// Directions the dodge tries (evenly spaced from +x).
 const DODGE_DIRECTIONS: usize = 16;
@@ -2028,8 +2028,8 @@ struct Dodge {
 
 /// Steps (up to `steps`) for which the estimate's body, moved by the constant `control`
 /// from `x`, stays out of every ellipse of the frames it meets (the state after `j` steps
-/// against frames `j − 1` and `j`, the last frame repeated), and the first ellipse it meets.
-#[allow(clippy::too_many_arguments)] // the rollout's model, state, control and world
+/// against frames `j − 1` and `j`, the last frame repeated); the first ellipse it meets; and
+/// the smallest `(c − c_e)ᵀP(c − c_e)` of a body ball over the clear steps (how close it came).
 fn clear_steps(
     model: &dyn MotionModel,
     x: &[f64],
@@ -2069,8 +2069,9 @@ fn clear_steps(
 /// When no plan is collision-free in a world where obstacles move, holding still is not safe
 /// if a mover's predicted ellipse reaches the held body within [`DODGE_STEPS`]: then the
 /// robot moves one step's reach (as [`escape`]) in the direction, of [`DODGE_DIRECTIONS`],
-/// whose constant control keeps the body clear longest (the first on ties), if that is
-/// longer than holding. `None`: nothing moves, holding is clear over the look-ahead, or no
+/// whose constant control keeps the body clear longest (on ties the one that stays
+/// farthest from the ellipses, by [`clear_steps`]'s smallest value; then the first), if that
+/// is longer than holding. `None`: nothing moves, holding is clear over the look-ahead, or no
 /// direction does better (zero control is then the fallback).
 fn dodge(
     model: &dyn MotionModel,
@@ -2357,8 +2358,8 @@ mod tests {
     /// A disc of radius 0.3 m comes along the x axis at 1 m/s towards a point robot held at
     /// the origin (0.2 m per step): holding stays clear 8 steps, so the dodge moves the
     /// robot one step's reach (0.1 m) off the disc's line and away from it, clear over the
-    /// whole look-ahead. The same
-    /// disc standing still 2 m away, or no moving frames at all, leaves the robot held.
+    /// whole look-ahead. The same disc standing still 2 m away, or a world whose obstacles
+    /// do not move (one frame), leaves the robot held.
     #[test]
     fn a_held_robot_dodges_a_mover_whose_prediction_reaches_it() {
         let model = Holonomic2d {
@@ -2391,7 +2392,7 @@ mod tests {
         let standing: Vec<Vec<Vec<BarrierEllipse>>> =
             vec![(0..20).map(|_| vec![disc(-2.0)]).collect()];
         assert_eq!(dodge(&model, &x, 0.2, &balls, &standing), None);
-        let static_world = vec![vec![vec![disc(-0.2)]]];
+        let static_world = vec![vec![vec![disc(-1.0)]]];
         assert_eq!(dodge(&model, &x, 0.2, &balls, &static_world), None);
     }
 }

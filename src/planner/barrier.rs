@@ -213,7 +213,6 @@ impl AxisLine {
     }
 }
 
-/// `max_k ‖a_k − c‖` (0 without points).
 /// `1/√λ_min(P)`, `λ_min = (p₁₁ + p₂₂ − √((p₁₁ − p₂₂)² + 4p₁₂²))/2`; ∞ unless `λ_min > 0`.
 fn circumradius(e: &Ellipse) -> f64 {
     let p = &e.p;
@@ -225,6 +224,7 @@ fn circumradius(e: &Ellipse) -> f64 {
     }
 }
 
+/// `max_k ‖a_k − c‖` (0 without points).
 fn axis_radius(c: &Vector2<f64>, pts: &[Vector2<f64>]) -> f64 {
     pts.iter().map(|a| (a - c).norm()).fold(0.0, f64::max)
 }
