@@ -2000,6 +2000,16 @@ fn escape(
     } else {
         nalgebra::Vector2::new(1.0, 0.0)
     };
+    Some((
+        step_along(model, x_hat, [dir[0], dir[1]], dt),
+        names.join(", "),
+    ))
+}
+
+/// The control that moves the position of `x_hat` one step's reach (`v_max·dt`, 0.1 m for a
+/// model without a planar speed limit) along the unit direction `dir`, the other components
+/// kept, saturated like every control: the step of [`escape`] and of [`dodge`].
+fn step_along(model: &dyn MotionModel, x_hat: &[f64], dir: [f64; 2], dt: f64) -> Vec<f64> {
     let reach = model.max_planar_speed().map_or(0.1, |v| v * dt);
     let mut target = x_hat.to_vec();
     target[0] += reach * dir[0];
@@ -2007,7 +2017,7 @@ fn escape(
     let mut control = vec![0.0; model.control_dim()];
     model.control_toward(x_hat, &target, dt, &mut control);
     super::scale_into(model.saturation(), &mut control);
-    Some((control, names.join(", ")))
+    control
 }
 
 /// Steps of the moving obstacles' predicted frames the dodge looks ahead.
@@ -2068,7 +2078,7 @@ fn clear_steps(
 
 /// When no plan is collision-free in a world where obstacles move, holding still is not safe
 /// if a mover's predicted ellipse reaches the held body within [`DODGE_STEPS`]: then the
-/// robot moves one step's reach (as [`escape`]) in the direction, of [`DODGE_DIRECTIONS`],
+/// robot moves one step's reach ([`step_along`]) in the direction, of [`DODGE_DIRECTIONS`],
 /// whose constant control keeps the body clear longest (on ties the one that stays
 /// farthest from the ellipses, by [`clear_steps`]'s smallest value; then the first), if that
 /// is longer than holding. `None`: nothing moves, holding is clear over the look-ahead, or no
@@ -2088,16 +2098,10 @@ fn dodge(
     let zero = vec![0.0; model.control_dim()];
     let (hold_clear, first, _) = clear_steps(model, x_hat, &zero, dt, balls, obstacles, steps);
     let ellipse = first?;
-    let reach = model.max_planar_speed().map_or(0.1, |v| v * dt);
     let mut best: Option<(usize, f64, Vec<f64>)> = None;
     for k in 0..DODGE_DIRECTIONS {
         let a = 2.0 * std::f64::consts::PI * k as f64 / DODGE_DIRECTIONS as f64;
-        let mut target = x_hat.to_vec();
-        target[0] += reach * a.cos();
-        target[1] += reach * a.sin();
-        let mut control = vec![0.0; model.control_dim()];
-        model.control_toward(x_hat, &target, dt, &mut control);
-        super::scale_into(model.saturation(), &mut control);
+        let control = step_along(model, x_hat, [a.cos(), a.sin()], dt);
         let (clear, _, least) = clear_steps(model, x_hat, &control, dt, balls, obstacles, steps);
         if best
             .as_ref()
