@@ -182,9 +182,9 @@ pub struct Controller {
     no_detour: Option<String>,
     /// Landmarks whose detour point no plan could reach (not tried again).
     unreachable_landmarks: Vec<usize>,
-    /// On a detour or back from one: how much longer than the straight line the way is
-    /// (the horizon is cut to it).
-    hurry: Option<f64>,
+    /// On a detour or back from one: the explorer's way (the horizon is cut to what is
+    /// left of it, [`detour::remaining_factor`]).
+    hurry: Option<Vec<[f64; 2]>>,
     /// The step to arrive by (`planner.arrival_slack`), fixed at the first plan.
     arrive_by: Option<usize>,
     /// Whether the plan's terminal state changed since the last decision (a detour began or
@@ -197,9 +197,9 @@ pub struct Controller {
     /// The last plan's horizon when it was extended (or cut on a detour's way): the next
     /// one is one step shorter while the goal stays in tight reach ([`Self::horizon`]).
     committed: Option<Committed>,
-    /// How much longer than the straight line the shortest path of the last exploration
-    /// was, and the point it led to ([`Self::horizon`]).
-    way_factor: Option<(f64, [f64; 2])>,
+    /// The shortest path of the last exploration and the point it led to
+    /// ([`Self::horizon`]: how much longer than the straight line what is left of it is).
+    way_factor: Option<(Vec<[f64; 2]>, [f64; 2])>,
     /// Whether the first usable plan was checked for a localisation detour.
     first_plan_checked: bool,
     injected: Injected,
@@ -356,7 +356,10 @@ impl Controller {
     ///
     /// An extended horizon is a commitment, as the shrinking schedule is: the next one is
     /// one step shorter (or the reach with slack, if that is shorter still) as long as the
-    /// goal stays within [`tight_horizon`] of the estimate, and only then extended again.
+    /// goal stays within [`tight_horizon`] of the estimate along what is left of the way
+    /// ([`detour::remaining_factor`]), or, after a plan that reached the aim without
+    /// collision, along the straight line, down to one step; only then is it extended
+    /// again.
     /// Planned afresh at the reach with slack at every step, the information term spends
     /// the slack on the first steps each time, the estimate hardly moves, and the robot
     /// hovers short of the goal until `max_steps` (`convex-far-landmarks-s3-003`: 1.2 m short
@@ -398,12 +401,14 @@ impl Controller {
         let model = self.model.as_ref();
         let prior = self.committed.take().filter(|c| c.at == here);
         let around = self.hurry.is_none() && (self.last_failed || prior.is_some_and(|c| c.around));
-        let (f, speed) = match self.hurry {
-            Some(f) => (f, model.max_planar_speed()),
+        let x = [x_hat[0], x_hat[1]];
+        let (f, speed) = match &self.hurry {
+            Some(way) => (detour::remaining_factor(way, x), model.max_planar_speed()),
             None if around => (
                 self.way_factor
-                    .filter(|&(_, at)| at == here)
-                    .map_or(1.0, |(w, _)| w),
+                    .as_ref()
+                    .filter(|(_, at)| *at == here)
+                    .map_or(1.0, |(way, _)| detour::remaining_factor(way, x)),
                 model.sure_planar_speed(),
             ),
             None => (1.0, model.max_planar_speed()),
@@ -411,9 +416,15 @@ impl Controller {
         let need = needed_horizon(speed, x_hat, &aim, sc.dt, f);
         let tight = tight_horizon(speed, x_hat, &aim, sc.dt);
         let tight = ((tight as f64 * f).ceil() as usize).max(MIN_OVERDUE_HORIZON);
+        // After a plan that reached the aim without collision, what is left of it needs
+        // only the straight line's reach: the committed arrival counts down to 1. Asking
+        // for the way's reach instead restarted the countdown short of the goal, and the
+        // replans from there, each with slack, crept in (a tenth of the top speed for the
+        // last 0.7 m on `walls-s2-001`'s way back from a detour).
+        let reach = tight_horizon(speed, x_hat, &aim, sc.dt).max(1);
         let kept = prior
             .map(|c| c.horizon.saturating_sub(1))
-            .filter(|&h| h >= tight);
+            .filter(|&h| h >= tight || (!self.last_failed && h >= reach));
         let commit = |horizon| {
             Some(Committed {
                 horizon,
@@ -674,7 +685,7 @@ impl Controller {
             d.forecast,
             d.back_steps
         );
-        self.hurry = Some(d.there_factor);
+        self.hurry = Some(d.there_way.clone());
         self.detour = Some(d);
         self.parked = None;
         self.planner.reset();
@@ -714,7 +725,7 @@ impl Controller {
 
     /// Back to the goal: the detour counted, the classes explored again.
     fn end_detour(&mut self) {
-        self.hurry = self.detour.take().map(|d| d.back_factor);
+        self.hurry = self.detour.take().map(|d| d.back_way);
         self.detours_made += 1;
         self.planner.reset();
         self.retargeted = true;
@@ -1021,7 +1032,7 @@ impl Controller {
         );
         self.explore_ms = began.elapsed().as_secs_f64() * 1e3;
         if let Some(p) = paths.first() {
-            self.way_factor = Some((detour::detour_factor(&p.points), [aim[0], aim[1]]));
+            self.way_factor = Some((p.points.clone(), [aim[0], aim[1]]));
         }
         events.extend(why);
         (paths, true)
@@ -1615,7 +1626,7 @@ impl Agent for Controller {
                 ),
             );
         }
-        if let (None, Some(_), None) = (&self.uncertain, self.hurry, self.parked) {
+        if let (None, Some(_), None) = (&self.uncertain, &self.hurry, self.parked) {
             return away(
                 0,
                 format!(

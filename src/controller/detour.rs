@@ -101,11 +101,12 @@ pub struct Detour {
     /// The forecast goal probability of the way to the goal without the detour (`None`
     /// when it was not forecast: the goal probability had stopped rising there).
     pub without: Option<f64>,
-    /// How much longer than the straight line the explorer's ways there and back are (≥ 1):
-    /// the horizon on the detour is the straight-line bound times this.
-    pub there_factor: f64,
-    /// As `there_factor`, for the way back.
-    pub back_factor: f64,
+    /// The explorer's way there (a polyline from where the detour began to its point): the
+    /// horizon on the detour is the straight-line bound times how much longer what is left
+    /// of it is ([`remaining_factor`]).
+    pub there_way: Vec<[f64; 2]>,
+    /// As `there_way`, for the way back (from the detour point to the goal).
+    pub back_way: Vec<[f64; 2]>,
 }
 
 /// Slack on the horizon of a detour's ways there and back (over the explorer's path at
@@ -117,17 +118,6 @@ pub const HORIZON_SLACK: f64 = 1.25;
 /// [`HORIZON_SLACK`]), shortened by one step per step from there on.
 fn trip_steps(n: usize) -> usize {
     ((n as f64 * super::agent::REACH_SLACK).ceil() * HORIZON_SLACK).ceil() as usize + 1
-}
-
-/// `length(points)` over the straight distance between its ends (1 for a straight path).
-pub(crate) fn detour_factor(points: &[[f64; 2]]) -> f64 {
-    let (a, b) = (points[0], points[points.len() - 1]);
-    let d = (b[0] - a[0]).hypot(b[1] - a[1]);
-    if d > 1e-9 {
-        (length(points) / d).max(1.0)
-    } else {
-        1.0
-    }
 }
 
 /// What a detour decision needs to know.
@@ -176,6 +166,48 @@ fn path(a: [f64; 2], b: [f64; 2], ellipses: &[Ellipse]) -> Option<Vec<[f64; 2]>>
     }
     let (paths, _) = candidate_paths(a, b, ellipses, 1);
     paths.into_iter().next().map(|p| p.points)
+}
+
+/// How much longer than the straight line from `x` to the way's end what is left of
+/// `way` is (≥ 1): from `x` to its nearest point on the way (on the later leg of two as
+/// near), then along the way to its end.
+///
+/// The whole way's factor (its length over the straight line between its ends) applied
+/// to what is left of it
+/// overstates the rest once the robot has gone round what the way bends about: on the
+/// straight last stretch of `walls-s2-001`'s way back round a wall (factor 1.6) every
+/// replan asked for 60 % more steps than the straight line takes, the committed horizon
+/// was never in reach and restarted, and the last 1.2 m took 9 steps instead of 2.
+pub(crate) fn remaining_factor(way: &[[f64; 2]], x: [f64; 2]) -> f64 {
+    let Some(&end) = way.last() else {
+        return 1.0;
+    };
+    let straight = (end[0] - x[0]).hypot(end[1] - x[1]);
+    if straight <= 1e-9 {
+        return 1.0;
+    }
+    // The nearest point of each segment, and what is left of the way from it.
+    let mut left = length(way);
+    let mut best = (f64::INFINITY, straight);
+    for w in way.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+        let l2 = dx * dx + dy * dy;
+        let seg = l2.sqrt();
+        let t = if l2 > 0.0 {
+            (((x[0] - a[0]) * dx + (x[1] - a[1]) * dy) / l2).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        let (px, py) = (a[0] + t * dx, a[1] + t * dy);
+        let off = (x[0] - px).hypot(x[1] - py);
+        // Of two legs as near, the later one (round a corner, the leg ahead).
+        if off <= best.0 {
+            best = (off, off + left - t * seg);
+        }
+        left -= seg;
+    }
+    (best.1 / straight).max(1.0)
 }
 
 /// Length (m) of a polyline.
@@ -355,8 +387,8 @@ pub fn plan(inp: &Inputs<'_>) -> Result<Detour, NoDetour> {
                 back_steps: n_back,
                 forecast: mass,
                 without,
-                there_factor: detour_factor(&there),
-                back_factor: detour_factor(&back),
+                there_way: there.clone(),
+                back_way: back.clone(),
             },
         ));
     }
@@ -558,5 +590,30 @@ mod tests {
             n += 1;
         }
         assert_eq!(n, d.going_limit);
+    }
+
+    #[test]
+    fn what_is_left_of_a_way_is_measured_from_the_nearest_point_on_it() {
+        // An L: 3 m east, then 4 m north; straight from start to end 5 m.
+        let way = [[0.0, 0.0], [3.0, 0.0], [3.0, 4.0]];
+        let f = |x: [f64; 2]| remaining_factor(&way, x);
+        // From its start: the whole way's factor.
+        assert!((f([0.0, 0.0]) - 7.0 / 5.0).abs() < 1e-12);
+        // Half-way along the first leg: 1.5 + 4 m left over √(1.5² + 4²).
+        assert!((f([1.5, 0.0]) - 5.5 / 1.5f64.hypot(4.0)).abs() < 1e-12);
+        // Round the corner only the straight last leg is left: 1, not the way's 1.4.
+        assert!((f([3.0, 1.0]) - 1.0).abs() < 1e-12);
+        // Off the way, the distance to it counts too; of two legs as near, the later one:
+        // from (2, 1), 1 m to (3, 1) on the second leg, then 3 m north.
+        assert!((f([2.0, 1.0]) - 4.0 / 1.0f64.hypot(3.0)).abs() < 1e-12);
+        // Nearer the first leg: 0.5 m to (1, 0), then 2 + 4 m.
+        assert!((f([1.0, 0.5]) - 6.5 / 2.0f64.hypot(3.5)).abs() < 1e-12);
+        // Never below 1, and 1 at the end or for an empty way.
+        assert_eq!(f([3.0, 4.0]), 1.0);
+        assert_eq!(remaining_factor(&[], [1.0, 1.0]), 1.0);
+        for i in 0..50 {
+            let x = [-1.0 + 0.11 * i as f64, 0.5 - 0.07 * i as f64];
+            assert!(f(x) >= 1.0, "{x:?}: {}", f(x));
+        }
     }
 }

@@ -80,7 +80,12 @@ pub fn candidate_paths_until(
         classes: classes.max(1),
         ..Default::default()
     };
-    match super::homotopy::explore_until(start, goal, ellipses, &settings, deadline) {
+    // A start inside explorer ellipses (the estimate may be clear of every barrier
+    // ellipse while inside the wider explorer ones of a body with several balls) is pushed
+    // out of them first; the paths then begin at the start itself.
+    let exit = exit_point(start, ellipses);
+    let from = exit.unwrap_or(start);
+    match super::homotopy::explore_until(from, goal, ellipses, &settings, deadline) {
         Ok((paths, cut)) => {
             let why = cut.then(|| {
                 format!(
@@ -91,15 +96,54 @@ pub fn candidate_paths_until(
             });
             let paths = paths
                 .into_iter()
-                .map(|p| InitialPath {
-                    points: p.points,
-                    signature: Some(p.signature),
+                .map(|p| {
+                    let mut points = p.points;
+                    if exit.is_some_and(|e| e != start) {
+                        points.insert(0, start);
+                    }
+                    InitialPath {
+                        points,
+                        signature: Some(p.signature),
+                    }
                 })
                 .collect();
             (paths, why)
         }
         Err(e) => (vec![], Some(format!("homotopy explorer: {e}"))),
     }
+}
+
+/// Level set the explorer's start is pushed out to ([`exit_point`]).
+const EXIT_LEVEL: f64 = 1.05;
+
+/// `start` moved out of every ellipse that holds it (`r(start) ≤ 1`): along the ray from
+/// each holding ellipse's centre to its [`EXIT_LEVEL`] level set, repeated while another
+/// ellipse holds the point (a few rounds). `Some(start)` when no ellipse holds it, `None`
+/// when the rounds do not find a point outside all of them (the explorer then says why).
+///
+/// The ray from the centre is not the nearest way out, but it is one that leaves the
+/// ellipse where the start already lies towards its edge, and the planner (with the
+/// barrier ellipses, not the explorer's) decides the actual trajectory from there.
+fn exit_point(start: [f64; 2], ellipses: &[crate::geometry::Ellipse]) -> Option<[f64; 2]> {
+    const ROUNDS: usize = 8;
+    let mut x = nalgebra::Vector2::new(start[0], start[1]);
+    for _ in 0..ROUNDS {
+        let Some(e) = ellipses.iter().find(|e| e.value(&x) <= 1.0) else {
+            return Some([x[0], x[1]]);
+        };
+        let d = x - e.center;
+        let r = e.value(&x);
+        // At the centre there is no ray: leave along the minor axis (the nearest edge).
+        x = if r > 1e-12 {
+            e.center + d * (EXIT_LEVEL / r).sqrt()
+        } else {
+            e.center + (e.axes().xi[0] - e.center) * EXIT_LEVEL.sqrt()
+        };
+    }
+    ellipses
+        .iter()
+        .all(|e| e.value(&x) > 1.0)
+        .then_some([x[0], x[1]])
 }
 
 /// One optimised candidate.
@@ -292,5 +336,87 @@ mod tests {
             select(&[far, cands[1].clone()], &[left, right], 0.9, 1e-6),
             Some(1)
         );
+    }
+
+    fn disc(c: [f64; 2], r: f64) -> crate::geometry::Ellipse {
+        crate::geometry::Ellipse::new(
+            nalgebra::Vector2::new(c[0], c[1]),
+            nalgebra::Matrix2::identity() / (r * r),
+        )
+    }
+
+    #[test]
+    fn a_start_inside_explorer_ellipses_is_pushed_out_and_the_paths_begin_there() {
+        let ellipses = [disc([0.0, 0.0], 1.0), disc([2.5, 0.3], 0.5)];
+        let start = [-0.3, 0.1];
+        let goal = [5.0, 0.0];
+        // The explorer alone refuses such a start.
+        let settings = crate::planner::homotopy::HomotopySettings::default();
+        assert!(crate::planner::homotopy::explore(start, goal, &ellipses, &settings).is_err());
+        let (paths, why) = candidate_paths(start, goal, &ellipses, 2);
+        assert!(why.is_none(), "{why:?}");
+        // The explorer's own paths from the exit point, with the start in front.
+        let exit = paths[0].points[1];
+        let own = crate::planner::homotopy::explore(exit, goal, &ellipses, &settings).unwrap();
+        assert_eq!(paths.len(), own.len().min(2));
+        for (p, o) in paths.iter().zip(&own) {
+            assert_eq!(p.points[1..], o.points[..]);
+        }
+        for p in &paths {
+            assert_eq!(p.points[0], start);
+            let exit = nalgebra::Vector2::new(p.points[1][0], p.points[1][1]);
+            for e in &ellipses {
+                assert!(e.value(&exit) > 1.0, "{exit:?} inside");
+            }
+            assert_eq!(*p.points.last().unwrap(), goal);
+        }
+        // Along the ray from the first disc's centre to its 1.05 level set: at 1.05^½ m.
+        let exit = paths[0].points[1];
+        assert!(
+            (exit[0].hypot(exit[1]) - 1.05f64.sqrt()).abs() < 1e-12,
+            "{exit:?}"
+        );
+        assert!((exit[1] / exit[0] + 0.1 / 0.3).abs() < 1e-12);
+        // Outside every ellipse the paths are the explorer's own.
+        let outside = [-2.0, 0.0];
+        let (paths, _) = candidate_paths(outside, goal, &ellipses, 2);
+        let own = crate::planner::homotopy::explore(outside, goal, &ellipses, &settings).unwrap();
+        assert_eq!(paths[0].points, own[0].points);
+    }
+
+    proptest::proptest! {
+        /// The exit point is outside every ellipse, or there is none; a point outside them
+        /// all is its own exit.
+        #[test]
+        fn the_exit_point_is_outside_every_ellipse(
+            cx in -2.0f64..2.0, cy in -2.0f64..2.0, r1 in 0.2f64..2.0,
+            a in 0.1f64..1.5, b in 0.1f64..1.5, th in 0.0f64..3.2,
+            dx in -1.0f64..1.0, dy in -1.0f64..1.0, sx in -3.0f64..3.0, sy in -3.0f64..3.0,
+        ) {
+            let (c, s) = (th.cos(), th.sin());
+            let rot = nalgebra::Matrix2::new(c, -s, s, c);
+            let p = rot * nalgebra::Matrix2::new(1.0 / (a * a), 0.0, 0.0, 1.0 / (b * b)) * rot.transpose();
+            let ellipses = [
+                disc([cx, cy], r1),
+                crate::geometry::Ellipse::new(nalgebra::Vector2::new(cx + dx, cy + dy), p),
+            ];
+            let start = [sx, sy];
+            match exit_point(start, &ellipses) {
+                Some(x) => {
+                    let v = nalgebra::Vector2::new(x[0], x[1]);
+                    for e in &ellipses {
+                        proptest::prop_assert!(e.value(&v) > 1.0);
+                    }
+                    let sv = nalgebra::Vector2::new(sx, sy);
+                    if ellipses.iter().all(|e| e.value(&sv) > 1.0) {
+                        proptest::prop_assert_eq!(x, start);
+                    }
+                }
+                None => {
+                    let sv = nalgebra::Vector2::new(sx, sy);
+                    proptest::prop_assert!(ellipses.iter().any(|e| e.value(&sv) <= 1.0));
+                }
+            }
+        }
     }
 }
