@@ -41,6 +41,10 @@ pub const GOAL_PROGRESS: f64 = 0.01;
 /// The estimate counts as parked at the goal within this many goal radii of it.
 pub const PARKED_RADII: f64 = 2.0;
 
+/// On the way to the goal, a localisation detour is considered again every this many
+/// steps ([`detour`]: along the current plan from the belief then).
+pub const EN_ROUTE_EVERY: usize = 10;
+
 /// Steps parked at the goal without progress before the goal is reported uncertain
 /// ([`Status::Uncertain`]): this many times `planner.max_held_steps`.
 pub const PARKED_PATIENCE: usize = 2;
@@ -65,6 +69,9 @@ struct Parked {
 enum DetourCheck<'a> {
     /// After the first usable plan: the goal is forecast along its positions.
     FirstPlan(&'a [[f64; 2]]),
+    /// On the way, every [`EN_ROUTE_EVERY`] steps: the goal is forecast along the current
+    /// plan's positions from the belief now.
+    EnRoute(&'a [[f64; 2]]),
     /// Parked at the goal for a while: the goal is forecast staying there.
     Parked,
     /// Parked at the goal, the goal probability stopped rising.
@@ -608,7 +615,7 @@ impl Controller {
     ) -> std::result::Result<String, NoDetour> {
         let here = [[x_hat[0], x_hat[1]]];
         let way = match check {
-            DetourCheck::FirstPlan(way) => Some(way),
+            DetourCheck::FirstPlan(way) | DetourCheck::EnRoute(way) => Some(way),
             DetourCheck::Parked => Some(&here[..]),
             DetourCheck::Stagnated => None,
         };
@@ -663,6 +670,16 @@ impl Controller {
             steps_left: sc.max_steps.saturating_sub(self.steps),
         })?;
         let thr = sc.goal.probability;
+        // On the way the belief still narrows as the robot nears the goal, and a forecast
+        // near the threshold is within the forecast's own error: a detour is made only for a
+        // plan forecast to miss the goal at least twice as often as allowed
+        // (`p_plan < 2p − 1`). Without this rule, plans forecast at 0.898 < 0.9 and 0.845 <
+        // 0.85 sent robots on detours 135 and 75 steps back, which then fell short.
+        if let (DetourCheck::EnRoute(_), Some(w)) = (check, d.without) {
+            if w >= 2.0 * thr - 1.0 {
+                return Err(NoDetour::Certified(w));
+            }
+        }
         let why = match check {
             DetourCheck::Stagnated => {
                 format!("the goal probability stopped rising at {p:.3} < {thr} parked at the goal")
@@ -674,6 +691,10 @@ impl Controller {
             DetourCheck::FirstPlan(_) => {
                 format!("the first plan is forecast below the goal probability {thr}")
             }
+            DetourCheck::EnRoute(_) => format!(
+                "on the way, the plan from the belief now is forecast to reach {:.3} < {thr}",
+                d.without.unwrap_or(p)
+            ),
         };
         let event = format!(
             "localisation detour {} of {}: {why}; to landmark {} (detour point ({:.2}, {:.2}), forecast goal probability {:.3}, {} steps back)",
@@ -1473,15 +1494,37 @@ impl Agent for Controller {
         // After the first usable plan (a plan that is not collision-free says nothing about
         // the way): when the goal cannot be certified along it, the robot goes through a
         // landmark first (`detour`), from the next step on.
-        if !self.first_plan_checked && self.may_detour() {
+        //
+        // The information term weakens as the belief narrows, and a replan does not keep
+        // the first plan's bend past a landmark: on the way the check is repeated every
+        // EN_ROUTE_EVERY steps along the current plan from the belief then, until a first
+        // detour (not on the way back from one), silently unless a detour starts
+        // (`two-mode-s2-007`: certified at 1.000 along the first plan, the
+        // replans went straight and the robot parked at 0.84 < 0.95 with no time left for a
+        // round trip).
+        let en_route = self.first_plan_checked
+            && self.parked.is_none()
+            && self.hurry.is_none()
+            && self.detour.is_none()
+            && self.uncertain.is_none()
+            && self.steps > 0
+            && self.steps % EN_ROUTE_EVERY == 0;
+        if (!self.first_plan_checked || en_route) && self.may_detour() {
             if let Some(p) = decision.summary.as_ref().filter(|p| p.status.is_usable()) {
-                self.first_plan_checked = true;
                 let way: Vec<[f64; 2]> = p.trajectory.iter().map(|x| [x[0], x[1]]).collect();
-                match self.start_detour(&x_hat, DetourCheck::FirstPlan(&way)) {
+                let first = !self.first_plan_checked;
+                self.first_plan_checked = true;
+                let check = if first {
+                    DetourCheck::FirstPlan(&way)
+                } else {
+                    DetourCheck::EnRoute(&way)
+                };
+                match self.start_detour(&x_hat, check) {
                     Ok(event) => decision.events.push(event),
-                    Err(why) => decision.events.push(format!(
+                    Err(why) if first => decision.events.push(format!(
                         "no localisation detour after the first plan: {why}"
                     )),
+                    Err(_) => {}
                 }
             }
         }

@@ -115,8 +115,9 @@ fn a_goal_far_from_the_landmarks_is_certified_after_a_localisation_detour() {
 /// detour counts down by what is left of it (`d20`), this scenario passes after its first
 /// detour (49 steps) and never settles below the threshold, so the forecast is shown on
 /// `convex-s2-003` (`parked-below-reach.toml`: goal radius 0.1 m at 0.95, the nearest
-/// landmark 1.9 m away), where the settled belief is forecast to reach 0.84 at best and the
-/// detour starts on that forecast.
+/// landmark 1.9 m away), where the settled belief is forecast to reach 0.84 at best and a
+/// detour starts on that forecast (the second one since the check on the way, `d20`, makes
+/// the first).
 #[test]
 fn settled_at_the_goal_below_the_threshold_the_belief_is_forecast_and_a_detour_starts() {
     let r = run("parked-forecast.toml");
@@ -129,7 +130,7 @@ fn settled_at_the_goal_below_the_threshold_the_belief_is_forecast_and_a_detour_s
     assert!(
         any_event(
             &r,
-            "localisation detour 1 of 2: parked at the goal, the belief is forecast to reach at best"
+            " of 2: parked at the goal, the belief is forecast to reach at best"
         ),
         "{:?}",
         r.summary
@@ -504,4 +505,26 @@ fn the_way_back_from_a_detour_counts_down_by_what_is_left_of_it() {
         "back in {} steps",
         r.steps.len() - localised
     );
+}
+
+/// "Parks below the goal probability": `two-mode-s2-007` (two prior modes 1.6 m apart, one
+/// landmark 4.6 m from the goal, goal radius 0.15 m at 0.95). The first plan bent past the
+/// landmark and was forecast to certify the goal (1.000), so no detour was made; the replans,
+/// from a narrower belief, went straight, and the robot parked at the goal at 0.84 with no
+/// time left for a round trip (`goal_uncertain` at `max_steps`, 170). The check is now
+/// repeated on the way, every 10 steps along the current plan from the belief then: at step
+/// 10 that plan is forecast to reach 0.80, the detour starts, and the goal test passes.
+#[test]
+fn a_plan_that_no_longer_passes_the_landmark_is_caught_on_the_way() {
+    let r = run("en-route-forecast.toml");
+    let s = &r.summary;
+    assert!(
+        any_event(
+            &r,
+            "localisation detour 1 of 2: on the way, the plan from the belief now is forecast"
+        ),
+        "{s:?}"
+    );
+    assert!(s.success, "{s:?}");
+    assert!(s.steps < 120, "{} steps", s.steps);
 }
