@@ -172,12 +172,12 @@ fn path(a: [f64; 2], b: [f64; 2], ellipses: &[Ellipse]) -> Option<Vec<[f64; 2]>>
 /// `way` is (≥ 1): from `x` to its nearest point on the way (on the later leg of two as
 /// near), then along the way to its end.
 ///
-/// The whole way's factor (its length over the straight line between its ends) applied
-/// to what is left of it
-/// overstates the rest once the robot has gone round what the way bends about: on the
-/// straight last stretch of `walls-s2-001`'s way back round a wall (factor 1.6) every
-/// replan asked for 60 % more steps than the straight line takes, the committed horizon
-/// was never in reach and restarted, and the last 1.2 m took 9 steps instead of 2.
+/// The whole way's factor (its length over the straight line between its ends), applied
+/// to what is left of it, overstates the rest once the robot has gone round what the way
+/// bends about: on the straight last stretch of `walls-s2-001`'s way back round a wall
+/// (factor 1.6) every replan asked for 60 % more steps than the straight line takes, the
+/// committed horizon was never in reach and restarted, and the last 1.2 m took 9 steps
+/// instead of 2.
 pub(crate) fn remaining_factor(way: &[[f64; 2]], x: [f64; 2]) -> f64 {
     let Some(&end) = way.last() else {
         return 1.0;

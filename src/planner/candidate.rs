@@ -50,10 +50,11 @@ pub struct InitialPath {
 
 /// Initial paths in up to `classes` distinct homotopy classes from `start` to `goal` around
 /// `ellipses` (SPEC §3), shortest first. With no ellipses, none (the planner's straight
-/// line is the only guess there is). When the
-/// explorer cannot run (the start or goal lies inside an ellipse, or no path exists) the
-/// result is empty and the reason is returned, so the caller falls back to its warm start
-/// or the straight line and records why.
+/// line is the only guess there is). A start inside ellipses is pushed out of them first
+/// (`exit_point`) and the paths begin at the start itself. When the explorer cannot run
+/// (the goal lies inside an ellipse, the start inside ellipses it cannot be pushed out of,
+/// or no path exists) the result is empty and the reason is returned, so the caller falls
+/// back to its warm start or the straight line and records why.
 pub fn candidate_paths(
     start: [f64; 2],
     goal: [f64; 2],
