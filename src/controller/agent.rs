@@ -375,7 +375,8 @@ impl Controller {
     /// The reach is the straight line's at the model's top speed, except after a plan that
     /// found no collision-free way: then it is the explorer's shortest way towards the aim
     /// at the speed the model has in every direction ([`MotionModel::sure_planar_speed`]),
-    /// and stays so while that horizon is committed. A horizon that covers only the straight
+    /// and stays so while that horizon is committed; on a detour's ways, what is left of
+    /// the detour's way, at that speed after a failed plan too. A horizon that covers only the straight
     /// line cannot go around long walls or ellipses: the initial guess along the way does
     /// not fit under saturation and every plan enters an obstacle (`walls-s1-000`, stuck).
     fn horizon(&mut self, t: usize, x_hat: &[f64], events: &mut Vec<String>) -> usize {
@@ -407,10 +408,20 @@ impl Controller {
         // go around: the initial guess along the way would not fit under saturation).
         let model = self.model.as_ref();
         let prior = self.committed.take().filter(|c| c.at == here);
-        let around = self.hurry.is_none() && (self.last_failed || prior.is_some_and(|c| c.around));
+        let failed = self.last_failed || prior.is_some_and(|c| c.around);
+        let around = self.hurry.is_none() && failed;
         let x = [x_hat[0], x_hat[1]];
         let (f, speed) = match &self.hurry {
-            Some(way) => (detour::remaining_factor(way, x), model.max_planar_speed()),
+            // On a detour's way the way is the detour's; after a failed plan, at the speed
+            // the model has in every direction, as off a detour.
+            Some(way) => (
+                detour::remaining_factor(way, x),
+                if failed {
+                    model.sure_planar_speed()
+                } else {
+                    model.max_planar_speed()
+                },
+            ),
             None if around => (
                 self.way_factor
                     .as_ref()
@@ -436,7 +447,7 @@ impl Controller {
             Some(Committed {
                 horizon,
                 at: here,
-                around,
+                around: failed,
             })
         };
         // A horizon extended earlier stays committed while it is longer than the schedule's.

@@ -13,13 +13,22 @@ fn run(file: &str) -> RunRecord {
 
 /// As [`run`], with the scenario changed by `edit` first.
 fn run_with(file: &str, edit: impl FnOnce(&mut slap::scenario::Scenario)) -> RunRecord {
+    run_seeded(file, 1, edit)
+}
+
+/// As [`run_with`], with run seed `seed` (`slap run --seed`).
+fn run_seeded(
+    file: &str,
+    seed: u64,
+    edit: impl FnOnce(&mut slap::scenario::Scenario),
+) -> RunRecord {
     let path = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("tests/data/robustness")
         .join(file);
     let mut sc = slap::scenario::load(&path).unwrap();
     edit(&mut sc);
     slap::scenario::check_free_path(&sc).unwrap();
-    slap::sim::run(&sc, 1).unwrap()
+    slap::sim::run(&sc, seed).unwrap()
 }
 
 /// The longest run of consecutive steps in contact with an obstacle.
@@ -527,4 +536,19 @@ fn a_plan_that_no_longer_passes_the_landmark_is_caught_on_the_way() {
     );
     assert!(s.success, "{s:?}");
     assert!(s.steps < 120, "{} steps", s.steps);
+}
+
+/// "Parks below the goal probability" after a detour given up: `near-obstacles-s1-001` on
+/// run seed 3 (mecanum base). Its detour's way had no collision-free plan for 3 steps and
+/// was given up (the horizon covered the way at the base's top speed, which it has only
+/// turning; off a detour a failed plan already switched to the speed it has in every
+/// direction), and the run ended `goal_uncertain`. After a failed plan a detour's way now
+/// gets that speed too: the detour is made and the goal test passes.
+#[test]
+fn a_detour_way_whose_plan_failed_is_given_the_sure_speed() {
+    let r = run_seeded("detour-way-sure-speed.toml", 3, |_| {});
+    let s = &r.summary;
+    assert!(any_event(&r, "localisation detour 1 of 2"), "{s:?}");
+    assert!(!any_event(&r, "localisation detour given up"), "{s:?}");
+    assert!(s.success, "{s:?}");
 }
