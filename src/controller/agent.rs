@@ -206,7 +206,7 @@ pub struct Controller {
     committed: Option<Committed>,
     /// The shortest path of the last exploration and the point it led to
     /// ([`Self::horizon`]: how much longer than the straight line what is left of it is).
-    way_factor: Option<(Vec<[f64; 2]>, [f64; 2])>,
+    explored_way: Option<(Vec<[f64; 2]>, [f64; 2])>,
     /// Whether the first usable plan was checked for a localisation detour.
     first_plan_checked: bool,
     injected: Injected,
@@ -284,7 +284,7 @@ impl Controller {
             last_blocked: false,
             overdue: false,
             committed: None,
-            way_factor: None,
+            explored_way: None,
             first_plan_checked: false,
             injected: Injected::default(),
         })
@@ -423,7 +423,7 @@ impl Controller {
                 },
             ),
             None if around => (
-                self.way_factor
+                self.explored_way
                     .as_ref()
                     .filter(|(_, at)| *at == here)
                     .map_or(1.0, |(way, _)| detour::remaining_factor(way, x)),
@@ -432,14 +432,14 @@ impl Controller {
             None => (1.0, model.max_planar_speed()),
         };
         let need = needed_horizon(speed, x_hat, &aim, sc.dt, f);
-        let tight = tight_horizon(speed, x_hat, &aim, sc.dt);
-        let tight = ((tight as f64 * f).ceil() as usize).max(MIN_OVERDUE_HORIZON);
+        let straight_steps = tight_horizon(speed, x_hat, &aim, sc.dt);
+        let tight = ((straight_steps as f64 * f).ceil() as usize).max(MIN_OVERDUE_HORIZON);
         // After a plan that reached the aim without collision, what is left of it needs
         // only the straight line's reach: the committed arrival counts down to 1. Asking
         // for the way's reach instead restarted the countdown short of the goal, and the
         // replans from there, each with slack, crept in (a tenth of the top speed for the
         // last 0.7 m on `walls-s2-001`'s way back from a detour).
-        let reach = tight_horizon(speed, x_hat, &aim, sc.dt).max(1);
+        let reach = straight_steps.max(1);
         let kept = prior
             .map(|c| c.horizon.saturating_sub(1))
             .filter(|&h| h >= tight || (!self.last_failed && h >= reach));
@@ -1064,7 +1064,7 @@ impl Controller {
         );
         self.explore_ms = began.elapsed().as_secs_f64() * 1e3;
         if let Some(p) = paths.first() {
-            self.way_factor = Some((p.points.clone(), [aim[0], aim[1]]));
+            self.explored_way = Some((p.points.clone(), [aim[0], aim[1]]));
         }
         events.extend(why);
         (paths, true)

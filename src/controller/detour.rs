@@ -387,8 +387,8 @@ pub fn plan(inp: &Inputs<'_>) -> Result<Detour, NoDetour> {
                 back_steps: n_back,
                 forecast: mass,
                 without,
-                there_way: there.clone(),
-                back_way: back.clone(),
+                there_way: there,
+                back_way: back,
             },
         ));
     }
