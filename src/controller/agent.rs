@@ -1299,78 +1299,13 @@ impl Controller {
     ) -> (Vec<f64>, Option<Hold>) {
         if plan.status != PlanStatus::NoCollisionFreePlan {
             self.held_no_plan = 0;
-            let mut control = plan.first_control().to_vec();
-            if let Belief::Particles { particles, .. } = &self.belief {
-                let sc = &self.scenario;
-                let model = self.model.as_ref();
-                let modes = find_modes(particles, model, sc.belief.mode_radius);
-                if modes.modes.len() < 2 {
-                    self.mode_guard_off = false;
-                    self.mode_held = 0;
-                } else if !self.mode_guard_off {
-                    // The estimate's own mode (and clusters next to it) the plan guards.
-                    let apart = MODE_SAFETY_APART * sc.belief.mode_radius;
-                    let others: Vec<_> = modes
-                        .modes
-                        .iter()
-                        .filter(|m| (m.mean[0] - x_hat[0]).hypot(m.mean[1] - x_hat[1]) > apart)
-                        .cloned()
-                        .collect();
-                    let (share, why) = mode_safe_share(
-                        model,
-                        &others,
-                        &control,
-                        sc.dt,
-                        &sc.robot.balls,
-                        obstacles,
-                        owner,
-                        &sc.world,
-                    );
-                    // Held as long as a plan may be missing, the modes did not resolve
-                    // where the robot stands, and holding longer only lets the process
-                    // noise move it: the estimate's plan is followed again.
-                    self.mode_guard_off = guard_step(
-                        &mut self.mode_held,
-                        share,
-                        &why,
-                        sc.planner.max_held_steps,
-                        ("mode", ": the belief's modes did not resolve here"),
-                        &mut control,
-                        events,
-                    );
-                }
-                if let Some(limit) = sc
-                    .planner
-                    .cloud_guard
-                    .filter(|_| control.iter().any(|c| *c != 0.0))
-                {
-                    let (share, why) = cloud_safe_share(
-                        model,
-                        particles,
-                        limit,
-                        &control,
-                        sc.dt,
-                        &sc.robot.balls,
-                        obstacles,
-                        owner,
-                        &sc.world,
-                    );
-                    if share == 1.0 {
-                        self.cloud_guard_off = false;
-                        self.cloud_held = 0;
-                    } else if !self.cloud_guard_off {
-                        self.cloud_guard_off = guard_step(
-                            &mut self.cloud_held,
-                            share,
-                            &why,
-                            sc.planner.max_held_steps,
-                            ("cloud", ""),
-                            &mut control,
-                            events,
-                        );
-                    }
-                }
-            }
+            let control = self.guarded(
+                plan.first_control().to_vec(),
+                x_hat,
+                obstacles,
+                owner,
+                events,
+            );
             return (control, None);
         }
         self.planner.reset();
@@ -1412,6 +1347,129 @@ impl Controller {
                 }
             },
         }
+    }
+
+    /// The plan's first control through the guards of the whole belief, on a particle
+    /// belief: the mode guard ([`mode_safe_share`], with its sidestep [`mode_sidestep`]) and,
+    /// when `planner.cloud_guard` is set, the cloud guard ([`cloud_safe_share`],
+    /// [`cloud_sidestep`]).
+    fn guarded(
+        &mut self,
+        mut control: Vec<f64>,
+        x_hat: &[f64],
+        obstacles: &[Vec<Vec<BarrierEllipse>>],
+        owner: &[usize],
+        events: &mut Vec<String>,
+    ) -> Vec<f64> {
+        if let Belief::Particles { particles, .. } = &self.belief {
+            let sc = &self.scenario;
+            let model = self.model.as_ref();
+            let modes = find_modes(particles, model, sc.belief.mode_radius);
+            if modes.modes.len() < 2 {
+                self.mode_guard_off = false;
+                self.mode_held = 0;
+            } else if !self.mode_guard_off {
+                // The estimate's own mode (and clusters next to it) the plan guards.
+                let apart = MODE_SAFETY_APART * sc.belief.mode_radius;
+                let others: Vec<_> = modes
+                    .modes
+                    .iter()
+                    .filter(|m| (m.mean[0] - x_hat[0]).hypot(m.mean[1] - x_hat[1]) > apart)
+                    .cloned()
+                    .collect();
+                let (share, why) = mode_safe_share(
+                    model,
+                    &others,
+                    &control,
+                    sc.dt,
+                    &sc.robot.balls,
+                    obstacles,
+                    owner,
+                    &sc.world,
+                );
+                // Held as long as a plan may be missing, the modes did not resolve
+                // where the robot stands, and holding longer only lets the process
+                // noise move it: the estimate's plan is followed again.
+                let planned = control.clone();
+                self.mode_guard_off = guard_step(
+                    &mut self.mode_held,
+                    share,
+                    &why,
+                    sc.planner.max_held_steps,
+                    ("mode", ": the belief's modes did not resolve here"),
+                    &mut control,
+                    events,
+                );
+                // Held: a step that is safe for every guarded mode and the estimate
+                // and goes the plan's way, when there is one, instead of waiting.
+                if share == 0.0 && !self.mode_guard_off {
+                    if let Some((side, turn)) = mode_sidestep(
+                        model,
+                        &others,
+                        x_hat,
+                        &planned,
+                        sc.dt,
+                        &sc.robot.balls,
+                        obstacles,
+                    ) {
+                        control = side;
+                        events.push(format!(
+                            "mode safety: sidestep {turn:.0}° off the plan's direction, clear for every mode"
+                        ));
+                    }
+                }
+            }
+            if let Some(limit) = sc
+                .planner
+                .cloud_guard
+                .filter(|_| control.iter().any(|c| *c != 0.0))
+            {
+                let (share, why) = cloud_safe_share(
+                    model,
+                    particles,
+                    limit,
+                    &control,
+                    sc.dt,
+                    &sc.robot.balls,
+                    obstacles,
+                    owner,
+                    &sc.world,
+                );
+                if share == 1.0 {
+                    self.cloud_guard_off = false;
+                    self.cloud_held = 0;
+                } else if !self.cloud_guard_off {
+                    let planned = control.clone();
+                    self.cloud_guard_off = guard_step(
+                        &mut self.cloud_held,
+                        share,
+                        &why,
+                        sc.planner.max_held_steps,
+                        ("cloud", ""),
+                        &mut control,
+                        events,
+                    );
+                    if share == 0.0 && !self.cloud_guard_off {
+                        if let Some((side, turn)) = cloud_sidestep(
+                            model,
+                            particles,
+                            limit,
+                            x_hat,
+                            &planned,
+                            sc.dt,
+                            &sc.robot.balls,
+                            obstacles,
+                        ) {
+                            control = side;
+                            events.push(format!(
+                                "cloud safety: sidestep {turn:.0}° off the plan's direction, clear for all but {limit} of the particles' weight"
+                            ));
+                        }
+                    }
+                }
+            }
+        }
+        control
     }
 }
 
@@ -1841,6 +1899,31 @@ fn mode_safe_share(
     (share, why)
 }
 
+/// When [`mode_safe_share`] holds the robot (no share of the plan's first control is safe
+/// for every guarded mode), holding still does not resolve the modes where no landmark
+/// tells them apart, and [`guard_step`] lets the plan go after `planner.max_held_steps`
+/// (`near-obstacles-s3-006`: the true robot on the lighter mode then drove into a wall).
+/// The sidestep ([`StepCheck::sidestep`]) moves the robot instead, clear for every guarded
+/// mode of weight ≥ [`MODE_SAFETY_WEIGHT`] and for the estimate. Returns the control and
+/// its angle off the plan's step (degrees).
+fn mode_sidestep(
+    model: &dyn MotionModel,
+    modes: &[crate::planner::Mode],
+    x_hat: &[f64],
+    planned: &[f64],
+    dt: f64,
+    balls: &[crate::planner::BodyBall],
+    obstacles: &[Vec<Vec<BarrierEllipse>>],
+) -> Option<(Vec<f64>, f64)> {
+    let mut check = StepCheck::new(model, dt, balls, obstacles);
+    let bodies: Vec<Body> = modes
+        .iter()
+        .filter(|m| m.weight >= MODE_SAFETY_WEIGHT)
+        .map(|m| (&m.mean[..], m.weight, check.now(&m.mean)))
+        .collect();
+    check.sidestep(&bodies, 0.0, x_hat, planned)
+}
+
 /// Particles the cloud guard moves: every `⌈N / 256⌉`-th of the cloud.
 const CLOUD_SAFETY_PARTICLES: usize = 256;
 
@@ -1865,6 +1948,25 @@ fn cloud_safe_share(
     world: &crate::world::World,
 ) -> (f64, String) {
     let mut check = StepCheck::new(model, dt, balls, obstacles);
+    let Some((bodies, total)) = cloud_bodies(&check, particles) else {
+        return (1.0, String::new());
+    };
+    let (share, hit) = check.largest_share(&bodies, limit * total, u);
+    let why = hit.map_or_else(String::new, |(_, j)| {
+        let name = obstacle_name(owner, world, j).unwrap_or_else(|| format!("ellipse {j}"));
+        format!(
+            "with it more than {limit} of the particles' weight would enter or go deeper into barrier ellipses (first {name})"
+        )
+    });
+    (share, why)
+}
+
+/// The strided subsample of [`CLOUD_SAFETY_PARTICLES`] particles the cloud guard moves, as
+/// bodies, and their total weight; `None` when that weight is not positive.
+fn cloud_bodies<'x>(
+    check: &StepCheck,
+    particles: &'x crate::belief::Particles,
+) -> Option<(Vec<Body<'x>>, f64)> {
     let stride = particles.len().div_ceil(CLOUD_SAFETY_PARTICLES).max(1);
     let bodies: Vec<Body> = (0..particles.len())
         .step_by(stride)
@@ -1874,17 +1976,25 @@ fn cloud_safe_share(
         })
         .collect();
     let total: f64 = bodies.iter().map(|(_, w, _)| w).sum();
-    if total.is_nan() || total <= 0.0 {
-        return (1.0, String::new());
-    }
-    let (share, hit) = check.largest_share(&bodies, limit * total, u);
-    let why = hit.map_or_else(String::new, |(_, j)| {
-        let name = obstacle_name(owner, world, j).unwrap_or_else(|| format!("ellipse {j}"));
-        format!(
-            "with it more than {limit} of the particles' weight would enter or go deeper into barrier ellipses (first {name})"
-        )
-    });
-    (share, why)
+    (total > 0.0).then_some((bodies, total))
+}
+
+/// The cloud guard's sidestep for a robot it holds ([`StepCheck::sidestep`]): at most
+/// `limit` of the particles' weight and none of the estimate's body driven into an ellipse.
+#[allow(clippy::too_many_arguments)] // the models, the control and the world
+fn cloud_sidestep(
+    model: &dyn MotionModel,
+    particles: &crate::belief::Particles,
+    limit: f64,
+    x_hat: &[f64],
+    planned: &[f64],
+    dt: f64,
+    balls: &[crate::planner::BodyBall],
+    obstacles: &[Vec<Vec<BarrierEllipse>>],
+) -> Option<(Vec<f64>, f64)> {
+    let mut check = StepCheck::new(model, dt, balls, obstacles);
+    let (bodies, total) = cloud_bodies(&check, particles)?;
+    check.sidestep(&bodies, limit * total, x_hat, planned)
 }
 
 /// A body the guards move: its state, its weight and its ellipse values now
@@ -1981,6 +2091,60 @@ impl<'a> StepCheck<'a> {
             bound = bound.or(first);
         }
         (least.1, bound)
+    }
+
+    /// The guards' sidestep, for a robot they hold: of [`DODGE_DIRECTIONS`] one-step moves
+    /// ([`step_along`], no longer than the plan's first step `planned` moves the estimate
+    /// `x_hat`), the one closest in direction to that step — within 90° of it — with which
+    /// the weight of the `bodies` driven into an ellipse ([`Self::first_hit`]) is at most
+    /// `limit` and the estimate's own body is driven into none. Returns the control and its
+    /// angle off the plan's step (degrees); `None` when the plan does not move the estimate
+    /// or no such direction exists.
+    fn sidestep(
+        &mut self,
+        bodies: &[Body],
+        limit: f64,
+        x_hat: &[f64],
+        planned: &[f64],
+    ) -> Option<(Vec<f64>, f64)> {
+        let model = self.model;
+        let mut next = vec![0.0; x_hat.len()];
+        model.step(x_hat, planned, self.dt, &mut next);
+        let (dx, dy) = (next[0] - x_hat[0], next[1] - x_hat[1]);
+        let length = dx.hypot(dy);
+        if length.is_nan() || length <= 1e-9 {
+            return None;
+        }
+        let own = self.now(x_hat);
+        let reach = model.max_planar_speed().map_or(0.1, |v| v * self.dt);
+        let scale = (length / reach).min(1.0);
+        let mut best: Option<(f64, Vec<f64>)> = None;
+        for k in 0..DODGE_DIRECTIONS {
+            let a = 2.0 * std::f64::consts::PI * k as f64 / DODGE_DIRECTIONS as f64;
+            let (c, s) = (a.cos(), a.sin());
+            let cos = (c * dx + s * dy) / length;
+            if cos <= 1e-9 || best.as_ref().is_some_and(|(b, _)| cos <= *b) {
+                continue;
+            }
+            let mut control = step_along(model, x_hat, [c, s], self.dt);
+            control.iter_mut().for_each(|u| *u *= scale);
+            if self.first_hit(x_hat, &own, &control).is_some() {
+                continue;
+            }
+            let mut hit = 0.0;
+            for (x, w, now) in bodies {
+                if self.first_hit(x, now, &control).is_some() {
+                    hit += w;
+                    if hit > limit {
+                        break;
+                    }
+                }
+            }
+            if hit <= limit {
+                best = Some((cos, control));
+            }
+        }
+        best.map(|(cos, control)| (control, cos.clamp(-1.0, 1.0).acos().to_degrees()))
     }
 
     /// The first ellipse the body at `x` (values `now`) enters or moves deeper into under
@@ -2256,7 +2420,10 @@ pub fn check_finite(quantity: &str, step: usize, values: &[f64]) -> Result<()> {
 
 #[cfg(test)]
 mod tests {
-    use super::{cloud_safe_share, dodge, mode_safe_share, position_spread, DODGE_STEPS};
+    use super::{
+        cloud_safe_share, dodge, mode_safe_share, mode_sidestep, position_spread, StepCheck,
+        DODGE_STEPS,
+    };
     use crate::geometry::Ellipse;
     use crate::model::Holonomic2d;
     use crate::planner::{BarrierEllipse, BodyBall, Mode};
@@ -2344,6 +2511,45 @@ mod tests {
         );
         assert_eq!(a, 1.0, "{why}");
         assert!(why.contains("(0.00, -0.50)"), "{why}");
+    }
+
+    #[test]
+    fn a_held_robot_sidesteps_along_the_wall_clear_for_every_mode() {
+        // The wall of the mode guard's test; the estimate 1 m north of it, the plan going
+        // north-west at full speed (0.4 m a step), another mode right south of the wall,
+        // which any share of that control drives into it.
+        let (model, frames, balls, _) = wall_world();
+        let x_hat = [0.0, 1.0];
+        let planned = [-2.0f64.sqrt(), 2.0f64.sqrt()];
+        let mode = |y: f64| Mode {
+            weight: 0.4,
+            mean: vec![0.0, y],
+        };
+        let modes = [mode(-0.21)];
+        let (u, turn) = mode_sidestep(&model, &modes, &x_hat, &planned, 0.2, &balls, &frames)
+            .expect("a direction along the wall is clear");
+        // The closest clear direction to north-west within 90° is west (along the wall,
+        // 45° off): every northward share is refused, as are the south-west ones.
+        assert!((turn - 45.0).abs() < 1e-9, "{turn}");
+        assert!((u[0] + 2.0).abs() < 1e-9 && u[1].abs() < 1e-9, "{u:?}");
+        // The control it returns is clear for the mode and the estimate.
+        let mut check = StepCheck::new(&model, 0.2, &balls, &frames);
+        for x in [&modes[0].mean[..], &x_hat[..]] {
+            let now = check.now(x);
+            assert_eq!(check.first_hit(x, &now, &u), None, "{x:?}");
+        }
+        // A mode already inside, that every move but one south drives deeper, and a plan
+        // going north: no direction within 90° of it is clear.
+        let deep = [mode(-0.1)];
+        assert_eq!(
+            mode_sidestep(&model, &deep, &x_hat, &[0.0, 2.0], 0.2, &balls, &frames),
+            None
+        );
+        // A plan that does not move the estimate gives no direction to step along.
+        assert_eq!(
+            mode_sidestep(&model, &modes, &x_hat, &[0.0, 0.0], 0.2, &balls, &frames),
+            None
+        );
     }
 
     #[test]

@@ -229,12 +229,22 @@ fn the_belief_margin_keeps_the_true_robot_off_a_polygon_it_grazed() {
 /// true robot on the other, across a wall; the plan drives the true robot into the wall,
 /// the estimate then lands inside the wall's ellipse, and every later step was "no
 /// collision-free plan → zero control": 24 steps in contact, then `stuck`. Now the robot
-/// escapes out of the ellipse and goes on. (Since the mode guard the run has no contact at
-/// all — the next test — but the estimate still jumps into the wall's ellipse when the
-/// readings resolve the modes, and escapes.)
+/// escapes out of the ellipse and goes on. Since the mode guard and its sidestep (the next
+/// tests) the scenario as generated has no contact and no escape at all, so the true
+/// robot's mode is made light here (weight 0.05 < `MODE_SAFETY_WEIGHT`, which the guard
+/// leaves to the plan): it meets the wall, the estimate jumps into the wall's ellipse
+/// when the readings resolve the modes, and escapes.
 #[test]
 fn an_estimate_inside_an_ellipse_escapes_instead_of_holding_in_contact() {
-    let r = run("wrong-mode-contact.toml");
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data/robustness/wrong-mode-contact.toml");
+    let text = std::fs::read_to_string(&path).unwrap();
+    assert!(text.contains("weight = 0.65\n") && text.contains("weight = 0.35\n"));
+    let light = text
+        .replace("weight = 0.65\n", "weight = 0.95\n")
+        .replace("weight = 0.35\n", "weight = 0.05\n");
+    let sc = slap::scenario::from_toml(&light, &path).unwrap();
+    let r = slap::sim::run(&sc, 1).unwrap();
     let s = &r.summary;
     assert!(any_event(&r, "escape manoeuvre"), "{s:?}");
     assert!(
@@ -244,7 +254,7 @@ fn an_estimate_inside_an_ellipse_escapes_instead_of_holding_in_contact() {
     );
     let longest = longest_contact(&r);
     assert!(
-        longest <= 8,
+        longest <= 3,
         "{longest} consecutive steps in contact (24 before)"
     );
     assert!(s.reached_goal, "{} m from the goal", s.distance_to_goal);
@@ -255,8 +265,8 @@ fn an_estimate_inside_an_ellipse_escapes_instead_of_holding_in_contact() {
 /// heavier mode north of the wall; the true robot starts on the other, and the plan's first
 /// steps north drove it into the wall for 5 steps. The mode guard moves every mode of the
 /// belief with the plan's control and scales the control until none enters an obstacle's
-/// ellipse: the robot slows and holds at the wall while the readings tell the modes apart,
-/// then goes on, collision-free.
+/// ellipse: the robot slows (or, where no share is clear, sidesteps) at the wall while the
+/// readings tell the modes apart, then goes on, collision-free.
 #[test]
 fn a_control_that_drives_another_prior_mode_into_a_wall_is_scaled_down() {
     let r = run("wrong-mode-contact.toml");
@@ -268,6 +278,28 @@ fn a_control_that_drives_another_prior_mode_into_a_wall_is_scaled_down() {
     assert_eq!(s.collisions, 0, "{s:?}");
     assert_eq!(s.stop_reason, StopReason::GoalProbabilityReached, "{s:?}");
     assert!(s.success, "{s:?}");
+}
+
+/// "Wrong prior mode", held until let go: `near-obstacles-s3-006`, the true robot on the
+/// lighter mode (weight 0.35) 0.07 m from a polygon's ellipse, the estimate on the other
+/// mode 1.2 m away, no landmark in range of either. Every share of the plan's first control
+/// drove the lighter mode into the ellipse, so the mode guard held the robot; holding did
+/// not tell the modes apart, after 20 steps the guard let go, and the true robot drove
+/// into the polygon for 6 steps (every run seed). Held, the robot now sidesteps: the move
+/// closest to the plan's direction that is clear for every mode and the estimate.
+#[test]
+fn a_robot_the_mode_guard_holds_sidesteps_instead_of_waiting_to_be_let_go() {
+    for seed in [1, 3] {
+        let r = run_seeded("wrong-mode-beside-a-wall.toml", seed, |_| {});
+        let s = &r.summary;
+        assert!(any_event(&r, "mode safety: sidestep"), "seed {seed}: {s:?}");
+        assert!(
+            !any_event(&r, "mode safety: released"),
+            "seed {seed}: {s:?}"
+        );
+        assert_eq!(s.collisions, 0, "seed {seed}: {s:?}");
+        assert!(s.success, "seed {seed}: {s:?}");
+    }
 }
 
 /// "Held without a collision-free plan" in a world with moving obstacles: `dynamic-s1-006`,
