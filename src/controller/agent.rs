@@ -2097,9 +2097,13 @@ impl<'a> StepCheck<'a> {
     /// ([`step_along`], no longer than the plan's first step `planned` moves the estimate
     /// `x_hat`), the one closest in direction to that step — within 90° of it — with which
     /// the weight of the `bodies` driven into an ellipse ([`Self::first_hit`]) is at most
-    /// `limit` and the estimate's own body is driven into none. Returns the control and its
-    /// angle off the plan's step (degrees); `None` when the plan does not move the estimate
-    /// or no such direction exists.
+    /// `limit` and the estimate's own body is driven into none. When more than `limit` of
+    /// the bodies' weight (or the estimate's body) is inside an ellipse already, holding
+    /// keeps a robot that may be in contact in contact: then the move is their escape, at
+    /// one step's full reach, the clear direction closest to the weighted sum of their
+    /// unit outward normals (as [`escape`] for the estimate), whatever its angle to the
+    /// plan. Returns the control and its angle off the plan's step (degrees); `None` when
+    /// the plan does not move the estimate or no such direction exists.
     fn sidestep(
         &mut self,
         bodies: &[Body],
@@ -2116,14 +2120,39 @@ impl<'a> StepCheck<'a> {
             return None;
         }
         let own = self.now(x_hat);
+        let within = |now: &[(usize, f64)]| now.iter().any(|&(_, v)| v <= 1.0);
+        let inside: f64 = bodies
+            .iter()
+            .filter(|(_, _, now)| within(now))
+            .map(|(_, w, _)| w)
+            .sum();
         let reach = model.max_planar_speed().map_or(0.1, |v| v * self.dt);
-        let scale = (length / reach).min(1.0);
+        let mut out = nalgebra::Vector2::zeros();
+        if inside > limit || within(&own) {
+            out += self.outward(x_hat);
+            for (x, w, now) in bodies {
+                if within(now) {
+                    out += *w * self.outward(x);
+                }
+            }
+        }
+        // The direction moves are measured against, the least cosine allowed, the share of
+        // one step's reach.
+        let (aim, floor, scale) = if out.norm() > 1e-12 {
+            (out.normalize(), -2.0, 1.0)
+        } else {
+            (
+                nalgebra::Vector2::new(dx, dy) / length,
+                1e-9,
+                (length / reach).min(1.0),
+            )
+        };
         let mut best: Option<(f64, Vec<f64>)> = None;
         for k in 0..DODGE_DIRECTIONS {
             let a = 2.0 * std::f64::consts::PI * k as f64 / DODGE_DIRECTIONS as f64;
             let (c, s) = (a.cos(), a.sin());
-            let cos = (c * dx + s * dy) / length;
-            if cos <= 1e-9 || best.as_ref().is_some_and(|(b, _)| cos <= *b) {
+            let cos = c * aim[0] + s * aim[1];
+            if cos <= floor || best.as_ref().is_some_and(|(b, _)| cos <= *b) {
                 continue;
             }
             let mut control = step_along(model, x_hat, [c, s], self.dt);
@@ -2144,7 +2173,35 @@ impl<'a> StepCheck<'a> {
                 best = Some((cos, control));
             }
         }
-        best.map(|(cos, control)| (control, cos.clamp(-1.0, 1.0).acos().to_degrees()))
+        best.map(|(_, control)| {
+            model.step(x_hat, &control, self.dt, &mut next);
+            let (ex, ey) = (next[0] - x_hat[0], next[1] - x_hat[1]);
+            let cos = (ex * dx + ey * dy) / (ex.hypot(ey) * length);
+            let turn = if cos.is_finite() {
+                cos.clamp(-1.0, 1.0).acos().to_degrees()
+            } else {
+                0.0
+            };
+            (control, turn)
+        })
+    }
+
+    /// The sum of the unit outward normals `P(c_ball − c)` of every ellipse of frame 0 that
+    /// holds a body ball of the robot at `x` (zero when none does).
+    fn outward(&self, x: &[f64]) -> nalgebra::Vector2<f64> {
+        let mut dir = nalgebra::Vector2::zeros();
+        for (ball, frames) in self.balls.iter().zip(self.obstacles) {
+            let c = ball_centre_at(self.model, x, ball);
+            for e in frames.first().into_iter().flatten() {
+                if e.ellipse.value(&c) <= 1.0 {
+                    let n = e.ellipse.p * (c - e.ellipse.center);
+                    if n.norm() > 1e-12 {
+                        dir += n.normalize();
+                    }
+                }
+            }
+        }
+        dir
     }
 
     /// The first ellipse the body at `x` (values `now`) enters or moves deeper into under
@@ -2538,11 +2595,20 @@ mod tests {
             let now = check.now(x);
             assert_eq!(check.first_hit(x, &now, &u), None, "{x:?}");
         }
-        // A mode already inside, that every move but one south drives deeper, and a plan
-        // going north: no direction within 90° of it is clear.
+        // A mode already inside, 0.1 m south of the centre line, and a plan going north:
+        // every direction within 90° of it drives the mode deeper, and holding would keep
+        // it in contact, so the mode escapes at one step's full reach: due south (180°
+        // off), the only one of the 16 directions along which its value never falls (its
+        // neighbours 22.5° either side pass nearer the centre on the way out).
         let deep = [mode(-0.1)];
+        let (u, turn) =
+            mode_sidestep(&model, &deep, &x_hat, &[0.0, 0.2], 0.2, &balls, &frames).unwrap();
+        assert!((turn - 180.0).abs() < 1e-9, "{turn}");
+        assert!(u[0].abs() < 1e-9 && (u[1] + 2.0).abs() < 1e-9, "{u:?}");
+        // Outside the ellipse with every way within 90° blocked (a mode right south of
+        // it and a plan going due north): no sidestep, the guard holds.
         assert_eq!(
-            mode_sidestep(&model, &deep, &x_hat, &[0.0, 2.0], 0.2, &balls, &frames),
+            mode_sidestep(&model, &modes, &x_hat, &[0.0, 2.0], 0.2, &balls, &frames),
             None
         );
         // A plan that does not move the estimate gives no direction to step along.
