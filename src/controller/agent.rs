@@ -434,6 +434,7 @@ impl Controller {
         let need = needed_horizon(speed, x_hat, &aim, sc.dt, f);
         let straight_steps = tight_horizon(speed, x_hat, &aim, sc.dt);
         let tight = ((straight_steps as f64 * f).ceil() as usize).max(MIN_OVERDUE_HORIZON);
+
         // After a plan that reached the aim without collision, what is left of it needs
         // only the straight line's reach: the committed arrival counts down to 1. Asking
         // for the way's reach instead restarted the countdown short of the goal, and the
@@ -793,10 +794,19 @@ impl Controller {
             goal_probability: p,
             best_goal_probability: best,
             steps,
-            reason: format!(
-                "parked at the goal {} steps, {steps} without the goal probability rising: {p:.3} now, at best {best:.3} < {} ({landmark}{detours}); the belief cannot get narrow enough here",
-                parked.steps, g.probability
-            ),
+            reason: if best > g.probability {
+                // Above the threshold only in jumps the settled goal test waits a step on
+                // (`Goal::passed`), never certified: "at best … < threshold" would be false.
+                format!(
+                    "parked at the goal {} steps, {steps} without the goal probability rising: {p:.3} now, at best {best:.3}, above {} only after rises of more than goal.settle_rise, not yet confirmed by a next step (the settled goal test; {landmark}{detours})",
+                    parked.steps, g.probability
+                )
+            } else {
+                format!(
+                    "parked at the goal {} steps, {steps} without the goal probability rising: {p:.3} now, at best {best:.3} < {} ({landmark}{detours}); the belief cannot get narrow enough here",
+                    parked.steps, g.probability
+                )
+            },
         })
     }
 

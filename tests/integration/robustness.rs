@@ -279,6 +279,38 @@ fn a_control_that_drives_another_prior_mode_into_a_wall_is_scaled_down() {
     assert!(s.success, "{s:?}");
 }
 
+/// The verdict at `max_steps` names a goal probability that has just jumped past the
+/// threshold as such: `stops-at-the-goal-edge.toml` jumps 0.605 → 0.977 (threshold 0.85) at
+/// step 35 and the settled goal test certifies it at step 36. Cut to 35 steps, the run ends
+/// `goal_uncertain`, and its reason said "at best 0.977 < 0.85 … the belief cannot get
+/// narrow enough here", which was false.
+#[test]
+fn a_goal_probability_that_jumped_past_the_threshold_at_the_last_step_is_named_so() {
+    let r = run_with("stops-at-the-goal-edge.toml", |sc| sc.max_steps = 35);
+    let s = &r.summary;
+    let StopReason::GoalUncertain {
+        best_goal_probability,
+        reason,
+        ..
+    } = &s.stop_reason
+    else {
+        panic!("{:?}", s.stop_reason)
+    };
+    assert!(*best_goal_probability > 0.85, "{best_goal_probability}");
+    assert!(
+        reason.contains("above 0.85 only after rises of more than goal.settle_rise"),
+        "{reason}"
+    );
+    assert!(!reason.contains("cannot get narrow enough"), "{reason}");
+    // Uncut, the next step confirms it.
+    let whole = run("stops-at-the-goal-edge.toml");
+    assert_eq!(
+        whole.summary.stop_reason,
+        StopReason::GoalProbabilityReached
+    );
+    assert_eq!(whole.summary.steps, 36);
+}
+
 /// "Wrong prior mode", held until let go: `near-obstacles-s3-006`, the true robot on the
 /// lighter mode (weight 0.35) 0.07 m from a polygon's ellipse, the estimate on the other
 /// mode 1.2 m away, no landmark in range of either. Every share of the plan's first control
