@@ -332,6 +332,9 @@ impl LandmarkSensor {
                 }
                 total
             }
+            // No landmark, no information to gain: 0, as the sum over none (the softmin of
+            // no costs is +∞; see `RangeBearing::info_cost`).
+            InfoAggregation::Softmin { .. } if nl == 0 => 0.0,
             InfoAggregation::Softmin { temperature: tau } => {
                 // softmin(c) = c_min − τ ln Σ exp(−(c_j − c_min)/τ), weights π_j ∝ exp(−c_j/τ):
                 // ∇ = Σ π_j ∇c_j, ∇² = Σ π_j (∇²c_j − ∇c_j ∇c_jᵀ/τ) + ∇ ∇ᵀ/τ.
@@ -1050,6 +1053,25 @@ mod tests {
     fn moment(n: usize) -> DMatrix<f64> {
         let full = [0.13, -0.07, 0.01, -0.07, 0.08, 0.02, 0.01, 0.02, 0.05];
         DMatrix::from_fn(n, n, |r, c| full[r * 3 + c])
+    }
+
+    #[test]
+    fn with_no_landmark_the_information_term_is_zero_in_either_aggregation() {
+        for agg in [
+            InfoAggregation::Sum,
+            InfoAggregation::Softmin { temperature: 0.05 },
+        ] {
+            let mut s = sensor(all_readings()[0], None, Association::Labelled);
+            s.aggregation = agg;
+            s.landmarks.clear();
+            let (x, m) = ([0.3, 0.4], moment(2));
+            let mut grad = [0.0; 2];
+            assert_eq!(s.info_cost(&x, &m, Some(&mut grad)), 0.0, "{agg:?}");
+            assert_eq!(grad, [0.0; 2], "{agg:?}");
+            let mut hess = [0.0; 4];
+            s.info_hessian(&x, &m, &mut hess);
+            assert_eq!(hess, [0.0; 4], "{agg:?}");
+        }
     }
 
     #[test]

@@ -298,6 +298,10 @@ impl Sensor for RangeBearing {
                 }
                 total
             }
+            // No landmark, no information to gain: the term is 0, as the sum over none is
+            // (the softmin of no costs is +∞, and the planner stopped on the non-finite cost
+            // at every step: `walls-s1-002` of the generated suite).
+            InfoAggregation::Softmin { .. } if self.landmarks.is_empty() => 0.0,
             InfoAggregation::Softmin { temperature: tau } => {
                 // softmin(c) = c_min − τ ln Σ exp(−(c_j − c_min)/τ); ∇ = Σ softmax_j ∇c_j.
                 let nl = self.landmarks.len();
@@ -545,6 +549,25 @@ mod tests {
         let d = 2.0 * m.trace() * 2.0;
         assert!((h[0] - d).abs() < 1e-14 && (h[3] - d).abs() < 1e-14);
         assert!(h[1].abs() < 1e-15 && h[2].abs() < 1e-15);
+    }
+
+    #[test]
+    fn with_no_landmark_the_information_term_is_zero_in_either_aggregation() {
+        let m = DMatrix::from_row_slice(2, 2, &[0.1, 0.0, 0.0, 0.1]);
+        let x = [2.5, 0.2];
+        for aggregation in [
+            InfoAggregation::Sum,
+            InfoAggregation::Softmin { temperature: 0.5 },
+        ] {
+            let mut s = sensor(None, aggregation);
+            s.landmarks.clear();
+            let mut grad = [0.0; 2];
+            assert_eq!(s.info_cost(&x, &m, Some(&mut grad)), 0.0, "{aggregation:?}");
+            assert_eq!(grad, [0.0; 2], "{aggregation:?}");
+            let mut hess = [0.0; 4];
+            s.info_hessian(&x, &m, &mut hess);
+            assert_eq!(hess, [0.0; 4], "{aggregation:?}");
+        }
     }
 
     #[test]

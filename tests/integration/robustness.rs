@@ -279,6 +279,24 @@ fn a_control_that_drives_another_prior_mode_into_a_wall_is_scaled_down() {
     assert!(s.success, "{s:?}");
 }
 
+/// "Planner error" on a scenario without landmarks: `walls-s1-002` asks for the softmin
+/// aggregation of the information term, whose value over no landmark was +∞, so every plan
+/// stopped on a non-finite cost (zero control for 5 steps, then `planner_error`). With no
+/// landmark the term is 0, as the sum's: the run plans, parks and ends with the named
+/// verdict (the scenario is unsolvable: no landmark, a two-mode prior).
+#[test]
+fn a_sensor_without_landmarks_plans_with_either_aggregation() {
+    let r = run("no-landmark-softmin.toml");
+    let s = &r.summary;
+    assert!(!any_event(&r, "planner failed"), "{s:?}");
+    assert!(
+        matches!(s.stop_reason, StopReason::GoalUncertain { .. }),
+        "{:?}",
+        s.stop_reason
+    );
+    assert_eq!(s.collisions, 0, "{s:?}");
+}
+
 /// The verdict at `max_steps` names a goal probability that has just jumped past the
 /// threshold as such: `stops-at-the-goal-edge.toml` jumps 0.605 → 0.977 (threshold 0.85) at
 /// step 35 and the settled goal test certifies it at step 36. Cut to 35 steps, the run ends
