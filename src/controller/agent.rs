@@ -434,7 +434,6 @@ impl Controller {
         let need = needed_horizon(speed, x_hat, &aim, sc.dt, f);
         let straight_steps = tight_horizon(speed, x_hat, &aim, sc.dt);
         let tight = ((straight_steps as f64 * f).ceil() as usize).max(MIN_OVERDUE_HORIZON);
-
         // After a plan that reached the aim without collision, what is left of it needs
         // only the straight line's reach: the committed arrival counts down to 1. Asking
         // for the way's reach instead restarted the countdown short of the goal, and the
