@@ -1398,8 +1398,9 @@ impl Controller {
                 );
                 // Held as long as a plan may be missing, the modes did not resolve
                 // where the robot stands, and holding longer only lets the process
-                // noise move it: the estimate's plan is followed again.
-                let planned = control.clone();
+                // noise move it: the estimate's plan is followed again. Held, a step
+                // that is safe for every guarded mode and the estimate and goes the
+                // plan's way, when there is one, instead of waiting.
                 self.mode_guard_off = guard_step(
                     &mut self.mode_held,
                     share,
@@ -1408,25 +1409,22 @@ impl Controller {
                     ("mode", ": the belief's modes did not resolve here"),
                     &mut control,
                     events,
+                    |planned| {
+                        let (side, turn) = mode_sidestep(
+                            model,
+                            &others,
+                            x_hat,
+                            planned,
+                            sc.dt,
+                            &sc.robot.balls,
+                            obstacles,
+                        )?;
+                        Some((
+                            side,
+                            format!("sidestep {turn:.0}° off the plan's direction, clear for every mode"),
+                        ))
+                    },
                 );
-                // Held: a step that is safe for every guarded mode and the estimate
-                // and goes the plan's way, when there is one, instead of waiting.
-                if share == 0.0 && !self.mode_guard_off {
-                    if let Some((side, turn)) = mode_sidestep(
-                        model,
-                        &others,
-                        x_hat,
-                        &planned,
-                        sc.dt,
-                        &sc.robot.balls,
-                        obstacles,
-                    ) {
-                        control = side;
-                        events.push(format!(
-                            "mode safety: sidestep {turn:.0}° off the plan's direction, clear for every mode"
-                        ));
-                    }
-                }
             }
             if let Some(limit) = sc
                 .planner
@@ -1448,7 +1446,6 @@ impl Controller {
                     self.cloud_guard_off = false;
                     self.cloud_held = 0;
                 } else if !self.cloud_guard_off {
-                    let planned = control.clone();
                     self.cloud_guard_off = guard_step(
                         &mut self.cloud_held,
                         share,
@@ -1457,24 +1454,23 @@ impl Controller {
                         ("cloud", ""),
                         &mut control,
                         events,
+                        |planned| {
+                            let (side, turn) = cloud_sidestep(
+                                model,
+                                particles,
+                                limit,
+                                x_hat,
+                                planned,
+                                sc.dt,
+                                &sc.robot.balls,
+                                obstacles,
+                            )?;
+                            Some((
+                                side,
+                                format!("sidestep {turn:.0}° off the plan's direction, clear for all but {limit} of the particles' weight"),
+                            ))
+                        },
                     );
-                    if share == 0.0 && !self.cloud_guard_off {
-                        if let Some((side, turn)) = cloud_sidestep(
-                            model,
-                            particles,
-                            limit,
-                            x_hat,
-                            &planned,
-                            sc.dt,
-                            &sc.robot.balls,
-                            obstacles,
-                        ) {
-                            control = side;
-                            events.push(format!(
-                                "cloud safety: sidestep {turn:.0}° off the plan's direction, clear for all but {limit} of the particles' weight"
-                            ));
-                        }
-                    }
                 }
             }
         }
@@ -1823,15 +1819,19 @@ fn position_spread(s0: &DMatrix<f64>) -> f64 {
 /// of consecutive steps held (share 0) goes on or restarts; past `max_held` held steps the
 /// guard lets go (returns `true`: off) and says so, else a share below 1 scales `control`,
 /// with an event naming `why`. `(name, reason)`: the guard's name in its events and the
-/// reason appended to its release.
+/// reason appended to its release. Held (share 0), `sidestep` is asked for a move instead,
+/// given the plan's first control: the control and the event's words for it (a sidestep
+/// counts as a held step towards the release).
+#[allow(clippy::too_many_arguments)] // the guard's state, its verdict and the step's outputs
 fn guard_step(
     held: &mut usize,
     share: f64,
     why: &str,
     max_held: usize,
     (name, reason): (&str, &str),
-    control: &mut [f64],
+    control: &mut Vec<f64>,
     events: &mut Vec<String>,
+    sidestep: impl FnOnce(&[f64]) -> Option<(Vec<f64>, String)>,
 ) -> bool {
     *held = if share > 0.0 { 0 } else { *held + 1 };
     if *held > max_held {
@@ -1842,10 +1842,17 @@ fn guard_step(
         return true;
     }
     if share < 1.0 {
+        let planned = control.clone();
         control.iter_mut().for_each(|c| *c *= share);
         events.push(format!(
             "{name} safety: the plan's first control scaled by {share}: {why}"
         ));
+        if share == 0.0 {
+            if let Some((side, what)) = sidestep(&planned) {
+                *control = side;
+                events.push(format!("{name} safety: {what}"));
+            }
+        }
     }
     false
 }
