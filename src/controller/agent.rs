@@ -1894,14 +1894,7 @@ fn mode_safe_share(
     world: &crate::world::World,
 ) -> (f64, String) {
     let mut check = StepCheck::new(model, dt, balls, obstacles);
-    let guarded: Vec<_> = modes
-        .iter()
-        .filter(|m| m.weight >= MODE_SAFETY_WEIGHT)
-        .collect();
-    let bodies: Vec<Body> = guarded
-        .iter()
-        .map(|m| (&m.mean[..], m.weight, check.now(&m.mean)))
-        .collect();
+    let (guarded, bodies) = guarded_bodies(&check, modes);
     // Every guarded mode weighs ≥ MODE_SAFETY_WEIGHT > 0: a limit of 0 lets none in.
     let (share, hit) = check.largest_share(&bodies, 0.0, u);
     let why = hit.map_or_else(String::new, |(b, j)| {
@@ -1932,12 +1925,25 @@ fn mode_sidestep(
     obstacles: &[Vec<Vec<BarrierEllipse>>],
 ) -> Option<(Vec<f64>, f64)> {
     let mut check = StepCheck::new(model, dt, balls, obstacles);
-    let bodies: Vec<Body> = modes
+    let (_, bodies) = guarded_bodies(&check, modes);
+    check.sidestep(&bodies, 0.0, x_hat, planned)
+}
+
+/// The modes the mode guard guards (weight ≥ [`MODE_SAFETY_WEIGHT`]) and, for each, the body
+/// at its mean that [`StepCheck`] moves.
+fn guarded_bodies<'m>(
+    check: &StepCheck,
+    modes: &'m [crate::planner::Mode],
+) -> (Vec<&'m crate::planner::Mode>, Vec<Body<'m>>) {
+    let guarded: Vec<_> = modes
         .iter()
         .filter(|m| m.weight >= MODE_SAFETY_WEIGHT)
+        .collect();
+    let bodies = guarded
+        .iter()
         .map(|m| (&m.mean[..], m.weight, check.now(&m.mean)))
         .collect();
-    check.sidestep(&bodies, 0.0, x_hat, planned)
+    (guarded, bodies)
 }
 
 /// Particles the cloud guard moves: every `⌈N / 256⌉`-th of the cloud.
@@ -2142,13 +2148,17 @@ impl<'a> StepCheck<'a> {
             .filter(|(_, _, now)| within(now))
             .map(|(_, w, _)| w)
             .sum();
-        let reach = model.max_planar_speed().map_or(0.1, |v| v * self.dt);
+        let reach = step_reach(model, self.dt);
+        let outward = |x: &[f64]| {
+            holding_normals(model, x, self.balls, self.obstacles)
+                .map_or_else(nalgebra::Vector2::zeros, |(d, _)| d)
+        };
         let mut out = nalgebra::Vector2::zeros();
         if inside > limit || within(&own) {
-            out += self.outward(x_hat);
+            out += outward(x_hat);
             for (x, w, now) in bodies {
                 if within(now) {
-                    out += *w * self.outward(x);
+                    out += *w * outward(x);
                 }
             }
         }
@@ -2202,24 +2212,6 @@ impl<'a> StepCheck<'a> {
         })
     }
 
-    /// The sum of the unit outward normals `P(c_ball − c)` of every ellipse of frame 0 that
-    /// holds a body ball of the robot at `x` (zero when none does).
-    fn outward(&self, x: &[f64]) -> nalgebra::Vector2<f64> {
-        let mut dir = nalgebra::Vector2::zeros();
-        for (ball, frames) in self.balls.iter().zip(self.obstacles) {
-            let c = ball_centre_at(self.model, x, ball);
-            for e in frames.first().into_iter().flatten() {
-                if e.ellipse.value(&c) <= 1.0 {
-                    let n = e.ellipse.p * (c - e.ellipse.center);
-                    if n.norm() > 1e-12 {
-                        dir += n.normalize();
-                    }
-                }
-            }
-        }
-        dir
-    }
-
     /// The first ellipse the body at `x` (values `now`) enters or moves deeper into under
     /// the control `u`, or `None`.
     fn first_hit(&mut self, x: &[f64], now: &[(usize, f64)], u: &[f64]) -> Option<usize> {
@@ -2270,32 +2262,15 @@ fn escape(
     owner: &[usize],
     world: &crate::world::World,
 ) -> Option<(Vec<f64>, String)> {
-    let mut dir = nalgebra::Vector2::zeros();
+    let (dir, holding) = holding_normals(model, x_hat, balls, obstacles)?;
     let mut names: Vec<String> = Vec::new();
-    let mut inside = false;
-    for (ball, frames) in balls.iter().zip(obstacles) {
-        let c = ball_centre_at(model, x_hat, ball);
-        for (i, e) in frames.first().into_iter().flatten().enumerate() {
-            if e.ellipse.value(&c) > 1.0 {
-                continue;
-            }
-            let n = e.ellipse.p * (c - e.ellipse.center);
-            let away = if n.norm() > 1e-12 {
-                n.normalize()
-            } else {
-                nalgebra::Vector2::new(1.0, 0.0)
-            };
-            dir += away;
-            inside = true;
-            if let Some(name) = obstacle_name(owner, world, i) {
-                if !names.contains(&name) {
-                    names.push(name);
-                }
-            }
+    for name in holding
+        .into_iter()
+        .filter_map(|i| obstacle_name(owner, world, i))
+    {
+        if !names.contains(&name) {
+            names.push(name);
         }
-    }
-    if !inside {
-        return None;
     }
     let dir = if dir.norm() > 1e-12 {
         dir.normalize()
@@ -2308,11 +2283,46 @@ fn escape(
     ))
 }
 
+/// The sum of the unit outward normals `P(c_ball − c)` (`(1, 0)` for a ball at an ellipse's
+/// centre) of every ellipse of the first frame that holds a body ball of the robot at `x`,
+/// with those ellipses' indices (ball by ball, in the frame's order); `None` when none holds
+/// one. The direction of [`escape`] and of the guards' sidestep out of ellipses.
+fn holding_normals(
+    model: &dyn MotionModel,
+    x: &[f64],
+    balls: &[crate::planner::BodyBall],
+    obstacles: &[Vec<Vec<BarrierEllipse>>],
+) -> Option<(nalgebra::Vector2<f64>, Vec<usize>)> {
+    let mut dir = nalgebra::Vector2::zeros();
+    let mut holding = Vec::new();
+    for (ball, frames) in balls.iter().zip(obstacles) {
+        let c = ball_centre_at(model, x, ball);
+        for (i, e) in frames.first().into_iter().flatten().enumerate() {
+            if e.ellipse.value(&c) > 1.0 {
+                continue;
+            }
+            let n = e.ellipse.p * (c - e.ellipse.center);
+            dir += if n.norm() > 1e-12 {
+                n.normalize()
+            } else {
+                nalgebra::Vector2::new(1.0, 0.0)
+            };
+            holding.push(i);
+        }
+    }
+    (!holding.is_empty()).then_some((dir, holding))
+}
+
+/// One step's reach (m): `v_max·dt`, 0.1 m for a model without a planar speed limit.
+fn step_reach(model: &dyn MotionModel, dt: f64) -> f64 {
+    model.max_planar_speed().map_or(0.1, |v| v * dt)
+}
+
 /// The control that moves the position of `x_hat` one step's reach (`v_max·dt`, 0.1 m for a
 /// model without a planar speed limit) along the unit direction `dir`, the other components
 /// kept, saturated like every control: the step of [`escape`] and of [`dodge`].
 fn step_along(model: &dyn MotionModel, x_hat: &[f64], dir: [f64; 2], dt: f64) -> Vec<f64> {
-    let reach = model.max_planar_speed().map_or(0.1, |v| v * dt);
+    let reach = step_reach(model, dt);
     let mut target = x_hat.to_vec();
     target[0] += reach * dir[0];
     target[1] += reach * dir[1];

@@ -25,7 +25,7 @@
 //! back, `σ² = n q / 2` and the isotropic mass `1 − exp(−r²/(2σ²))`.
 
 use crate::belief::{step_variance, variance_for, Forecast, FORECAST_PARK_STEPS};
-use crate::geometry::Ellipse;
+use crate::geometry::{nearest_on_segment, Ellipse};
 use crate::model::{MotionModel, Sensor};
 use crate::planner::candidate_paths;
 use nalgebra::{DMatrix, Vector2};
@@ -192,13 +192,8 @@ pub(crate) fn remaining_factor(way: &[[f64; 2]], x: [f64; 2]) -> f64 {
     for w in way.windows(2) {
         let (a, b) = (w[0], w[1]);
         let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
-        let l2 = dx * dx + dy * dy;
-        let seg = l2.sqrt();
-        let t = if l2 > 0.0 {
-            (((x[0] - a[0]) * dx + (x[1] - a[1]) * dy) / l2).clamp(0.0, 1.0)
-        } else {
-            0.0
-        };
+        let seg = (dx * dx + dy * dy).sqrt();
+        let t = nearest_on_segment(x, a, b);
         let (px, py) = (a[0] + t * dx, a[1] + t * dy);
         let off = (x[0] - px).hypot(x[1] - py);
         // Of two legs as near, the later one (round a corner, the leg ahead).

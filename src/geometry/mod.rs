@@ -26,6 +26,7 @@ pub use grid::{GridObstacles, OccupancyGrid};
 pub use hull::convex_hull;
 pub use inflate::{inflate, DEFAULT_INFLATE_K, MIN_INFLATE_K};
 pub use mvee::{mvee, obstacle_ellipse, MveeResult, DEFAULT_MVEE_TOL, MVEE_MAX_ITERATIONS};
+pub(crate) use polygon::nearest_on_segment;
 pub use polygon::Polygon;
 
 /// Degenerate or invalid obstacle geometry; every variant names the obstacle.

@@ -317,13 +317,20 @@ pub(crate) fn segments_intersect(a: [f64; 2], b: [f64; 2], p: [f64; 2], q: [f64;
 /// Distance (m) from `p` to the closed segment `a → b`.
 fn point_segment_distance(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
     let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+    let s = nearest_on_segment(p, a, b);
+    (p[0] - a[0] - s * dx).hypot(p[1] - a[1] - s * dy)
+}
+
+/// Where on the closed segment `a → b` the point nearest `p` lies: `s ∈ [0, 1]`, the
+/// nearest point being `a + s (b − a)` (0 for a segment of no length).
+pub(crate) fn nearest_on_segment(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
+    let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
     let len2 = dx * dx + dy * dy;
-    let s = if len2 > 0.0 {
+    if len2 > 0.0 {
         (((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / len2).clamp(0.0, 1.0)
     } else {
         0.0
-    };
-    (p[0] - a[0] - s * dx).hypot(p[1] - a[1] - s * dy)
+    }
 }
 
 #[cfg(test)]
