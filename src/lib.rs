@@ -178,7 +178,9 @@
 //!   [`Pose`](world::Pose), [`true_polygons`](world::true_polygons),
 //!   [`Measurement`](world::Measurement), [`Prediction`](world::Prediction),
 //!   [`Track`](world::Track), [`Tracker`](world::Tracker),
-//!   [`TrackerSettings`](world::TrackerSettings),
+//!   [`TrackerSettings`](world::TrackerSettings), [`TrackerModel`](world::TrackerModel),
+//!   [`TurnFilter`](world::TurnFilter), [`coordinated_turn`](world::coordinated_turn),
+//!   [`INITIAL_TURN_PROBABILITY`](world::INITIAL_TURN_PROBABILITY),
 //!   [`INITIAL_RATE_STD`](world::INITIAL_RATE_STD), [`World`](world::World),
 //!   [`WorldEllipses`](world::WorldEllipses), [`COLLISION_SUBSTEPS`](world::COLLISION_SUBSTEPS)
 //! - [`import`](mod@crate::import) — [`read_gazebo`](crate::import::read_gazebo),

@@ -4,7 +4,7 @@
 //! ```text
 //! u_t     ← act(t)                       π(b_t, obstacle estimates, K, x_g): the first control
 //! b_{t+1} ← observe(u_t, z_{t+1})        τ(b_t, u_t, z_{t+1})
-//! tracks  ← observe_obstacles(t, d_t)    constant-velocity Kalman filter per obstacle
+//! tracks  ← observe_obstacles(t, d_t)    IMM (constant velocity, coordinated turn) per obstacle
 //! ```
 //!
 //! A controller is built from a scenario's robot model, sensor model, prior, goal, planner

@@ -473,6 +473,16 @@ pub struct TrackerSpec {
     /// White angular-acceleration standard deviation (rad/s²). Default 0.5.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub angle_process_noise: Option<f64>,
+    /// `"imm"` (default: constant velocity and a coordinated turn) or
+    /// `"constant_velocity"`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub model: Option<crate::world::TrackerModel>,
+    /// IMM: white change of the turn rate (rad/s²). Default 0.3.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub turn_rate_noise: Option<f64>,
+    /// IMM: model switching probability per measurement. Default 0.05.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub switch_probability: Option<f64>,
 }
 
 /// `[planner]`.

@@ -1328,5 +1328,15 @@ fn tracker(c: &Check, spec: Option<&TrackerSpec>) -> Result<TrackerSettings> {
             "tracker.angle_process_noise",
             ts.angle_process_noise.unwrap_or(td.angle_process_noise),
         )?,
+        model: ts.model.unwrap_or(td.model),
+        turn_rate_noise: c.non_negative(
+            "tracker.turn_rate_noise",
+            ts.turn_rate_noise.unwrap_or(td.turn_rate_noise),
+        )?,
+        switch_probability: {
+            let key = "tracker.switch_probability";
+            let p = c.positive(key, ts.switch_probability.unwrap_or(td.switch_probability))?;
+            c.fraction_below_one(key, p)?
+        },
     })
 }

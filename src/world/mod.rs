@@ -8,7 +8,8 @@ mod tracker;
 
 pub use motion::{Motion, Obstacle, Pose};
 pub use tracker::{
-    true_polygons, Measurement, Prediction, Track, Tracker, TrackerSettings, INITIAL_RATE_STD,
+    coordinated_turn, true_polygons, Measurement, Prediction, Track, Tracker, TrackerModel,
+    TrackerSettings, TurnFilter, INITIAL_RATE_STD, INITIAL_TURN_PROBABILITY,
 };
 
 use crate::geometry::{cover, Cover, CoverQuality, CoverSettings, Ellipse, GeometryError, Polygon};

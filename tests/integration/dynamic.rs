@@ -11,7 +11,7 @@ use slap::planner::{
     evaluate, BarrierEllipse, BarrierSettings, BodyBall, PlanRequest, PlannerSettings, Workspace,
 };
 use slap::sim::StopReason;
-use slap::world::{Motion, Obstacle, Tracker, TrackerSettings};
+use slap::world::{Motion, Obstacle, Tracker, TrackerModel, TrackerSettings};
 use std::path::Path;
 
 fn square(c: [f64; 2], h: f64) -> Polygon {
@@ -65,6 +65,7 @@ fn cv_tracker_converges_to_the_least_squares_bound() {
     let settings = TrackerSettings {
         position_noise: sigma,
         process_noise: 1e-9,
+        model: TrackerModel::ConstantVelocity,
         ..TrackerSettings::default()
     };
     let (mut nees_p, mut nees_v, mut count) = (0.0, 0.0, 0.0);
@@ -406,4 +407,43 @@ fn default_segment_length_regulariser_keeps_dynamic_replans_short() {
         4 * default <= 3 * old,
         "{default} vs {old} Newton iterations"
     );
+}
+
+/// The tracker's model keys are validated by name: a switching probability must lie in
+/// (0, 1), the turn-rate noise be finite and ≥ 0, the model one of the two names; both
+/// models load.
+#[test]
+fn the_tracker_model_keys_are_validated_by_name() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios");
+    let base = std::fs::read_to_string(dir.join("dynamic.toml")).unwrap();
+    for (extra, key) in [
+        ("switch_probability = 0.0", "tracker.switch_probability"),
+        ("switch_probability = 1.0", "tracker.switch_probability"),
+        ("turn_rate_noise = -0.1", "tracker.turn_rate_noise"),
+        ("turn_rate_noise = nan", "tracker.turn_rate_noise"),
+    ] {
+        let text = base.replacen("[tracker]\n", &format!("[tracker]\n{extra}\n"), 1);
+        match slap::scenario::from_toml(&text, Path::new("f.toml")) {
+            Err(slap::Error::Scenario { key: k, .. }) => assert_eq!(k, key, "{extra}"),
+            other => panic!("{extra}: {other:?}"),
+        }
+    }
+    let text = base.replacen("[tracker]\n", "[tracker]\nmodel = \"kalman\"\n", 1);
+    let err = slap::scenario::from_toml(&text, Path::new("f.toml")).unwrap_err();
+    let msg = err.to_string();
+    assert!(msg.contains("model") && msg.contains("imm"), "{msg}");
+    for (name, model) in [
+        ("imm", TrackerModel::Imm),
+        ("constant_velocity", TrackerModel::ConstantVelocity),
+    ] {
+        let text = base.replacen(
+            "[tracker]\n",
+            &format!("[tracker]\nmodel = \"{name}\"\n"),
+            1,
+        );
+        let sc = slap::scenario::from_toml(&text, Path::new("f.toml")).unwrap();
+        assert_eq!(sc.tracker.model, model);
+    }
+    let sc = slap::scenario::from_toml(&base, Path::new("f.toml")).unwrap();
+    assert_eq!(sc.tracker.model, TrackerModel::Imm, "the default");
 }

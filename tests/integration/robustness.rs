@@ -351,6 +351,22 @@ fn a_robot_the_mode_guard_holds_sidesteps_instead_of_waiting_to_be_let_go() {
     }
 }
 
+/// A mover that turns: `dynamic-s2-003`, a spiral at 1.14 m/s (the robot's top speed is
+/// 0.5 m/s) circling the way to the goal. The constant-velocity tracker's straight-line
+/// predictions lost it on every run seed and it hit the robot (3–4 collision steps); the
+/// IMM tracker predicts it along its arc, and the run is collision-free.
+#[test]
+fn a_turning_mover_is_predicted_along_its_arc_and_not_hit() {
+    use slap::world::TrackerModel;
+    let r = run_seeded("turning-mover.toml", 1, |_| {});
+    assert_eq!(r.summary.collisions, 0, "{:?}", r.summary);
+    assert!(r.summary.success, "{:?}", r.summary);
+    let cv = run_seeded("turning-mover.toml", 1, |sc| {
+        sc.tracker.model = TrackerModel::ConstantVelocity
+    });
+    assert!(cv.summary.collisions > 0, "{:?}", cv.summary);
+}
+
 /// "Held without a collision-free plan" in a world with moving obstacles: `dynamic-s1-006`,
 /// two static polygons and one mover; the straight line to the goal crosses a static
 /// polygon. The homotopy explorer used to be off as soon as anything moved, so the only
@@ -558,13 +574,21 @@ fn a_goal_probability_that_jumps_across_the_threshold_is_certified_one_step_late
 /// a mover whose predicted ellipse reached the held body drove into it (2 steps in contact
 /// on run seed 1, 7 on seed 2). Holding is not safe there: the robot dodges one step's reach
 /// in the direction that keeps it clear of the predictions longest, and the run succeeds.
+/// The hold came with the constant-velocity tracker (the scenario's set-up when it failed);
+/// the IMM tracker's predictions hold the robot only where no dodge is needed, and its run
+/// succeeds too.
 #[test]
 fn a_held_robot_dodges_a_mover_instead_of_waiting_to_be_hit() {
-    let r = run("mover-meets-held-robot.toml");
+    let r = run_with("mover-meets-held-robot.toml", |sc| {
+        sc.tracker.model = slap::world::TrackerModel::ConstantVelocity
+    });
     let s = &r.summary;
     assert!(any_event(&r, "dodge"), "{s:?}");
     assert_eq!(s.collisions, 0, "{s:?}");
     assert!(s.success, "{s:?}");
+    let imm = run("mover-meets-held-robot.toml");
+    assert_eq!(imm.summary.collisions, 0, "{:?}", imm.summary);
+    assert!(imm.summary.success, "{:?}", imm.summary);
 }
 
 /// "Parks below the goal probability" after a localisation detour whose way back goes round
