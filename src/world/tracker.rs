@@ -28,7 +28,7 @@
 
 use super::motion::Obstacle;
 use crate::planner::BarrierEllipse;
-use nalgebra::{Matrix2, Matrix4, Matrix5, Vector2, Vector4, Vector5};
+use nalgebra::{Matrix2, Matrix4, Matrix5, SMatrix, SVector, Vector2, Vector4, Vector5};
 use rand::Rng;
 use rand_distr::{Distribution, StandardNormal};
 
@@ -185,13 +185,39 @@ fn acceleration_noise(sigma: f64, h: f64) -> (f64, f64, f64) {
     (q * (h.powi(4) / 4.0), q * (h.powi(3) / 2.0), q * (h * h))
 }
 
-/// `log N(y; 0, S)` of a 2-D residual, or `None` when `S` is not positive definite.
-fn log_likelihood(y: &Vector2<f64>, s: &Matrix2<f64>) -> Option<f64> {
+/// `log N(y; 0, S)` of a 2-D residual (`s_inv = S⁻¹`), or `None` when `S` is not positive
+/// definite.
+fn log_likelihood(y: &Vector2<f64>, s: &Matrix2<f64>, s_inv: &Matrix2<f64>) -> Option<f64> {
     let det = s.determinant();
-    let inv = s.try_inverse()?;
     (det > 0.0 && det.is_finite()).then(|| {
-        -0.5 * (y.dot(&(inv * y)) + det.ln()) - std::f64::consts::LN_2 - std::f64::consts::PI.ln()
+        -0.5 * (y.dot(&(s_inv * y)) + det.ln()) - std::f64::consts::LN_2 - std::f64::consts::PI.ln()
     })
+}
+
+/// Kalman update of a state whose first two components are the position with the centroid
+/// measurement `centre` of variance `r` per axis: `H = [I 0]`, Joseph form (it keeps `P`
+/// symmetric positive definite). Skipped when `S = H P Hᵀ + r I` is singular (`r > 0` is
+/// validated). Returns the residual's log-likelihood `log N(y; 0, S)`, `None` when `S` is
+/// not positive definite.
+fn position_update<const N: usize>(
+    x: &mut SVector<f64, N>,
+    p: &mut SMatrix<f64, N, N>,
+    centre: [f64; 2],
+    r: f64,
+) -> Option<f64> {
+    let p0 = *p;
+    let s_mat = p0.fixed_view::<2, 2>(0, 0).into_owned() + Matrix2::identity() * r;
+    let s_inv = s_mat.try_inverse()?;
+    let k = p0.fixed_view::<N, 2>(0, 0) * s_inv;
+    let y = Vector2::new(centre[0] - x[0], centre[1] - x[1]);
+    let ll = log_likelihood(&y, &s_mat, &s_inv);
+    *x += k * y;
+    let mut h = SMatrix::<f64, 2, N>::zeros();
+    h[(0, 0)] = 1.0;
+    h[(1, 1)] = 1.0;
+    let ikh = SMatrix::<f64, N, N>::identity() - k * h;
+    *p = ikh * p0 * ikh.transpose() + k * k.transpose() * r;
+    ll
 }
 
 impl TurnFilter {
@@ -220,20 +246,9 @@ impl TurnFilter {
         self.covariance = f * self.covariance * f.transpose() + q;
     }
 
-    /// Position update (`H = [I 0]`, Joseph form); the log-likelihood of the residual.
+    /// Position update ([`position_update`]); the log-likelihood of the residual.
     fn update(&mut self, z: &Measurement, r: f64) -> Option<f64> {
-        let p = self.covariance;
-        let s_mat = p.fixed_view::<2, 2>(0, 0).into_owned() + Matrix2::identity() * r;
-        let y = Vector2::new(z.centre[0] - self.state[0], z.centre[1] - self.state[1]);
-        let ll = log_likelihood(&y, &s_mat)?;
-        let k = p.fixed_view::<5, 2>(0, 0) * s_mat.try_inverse()?;
-        self.state += k * y;
-        let mut h = nalgebra::Matrix2x5::zeros();
-        h[(0, 0)] = 1.0;
-        h[(1, 1)] = 1.0;
-        let ikh = Matrix5::identity() - k * h;
-        self.covariance = ikh * p * ikh.transpose() + k * k.transpose() * r;
-        Some(ll)
+        position_update(&mut self.state, &mut self.covariance, z.centre, r)
     }
 }
 
@@ -259,23 +274,49 @@ impl Track {
         }
     }
 
-    /// One IMM cycle to time `t` with `z` (Bar-Shalom et al. §11.6.6), the constant-velocity
-    /// filter `0` and the coordinated-turn filter `1`, switching matrix `π_ij` (`1 − p_s` on
-    /// the diagonal):
+    /// One tracker step to time `t` with `z`: the constant-velocity (and orientation)
+    /// filter's predict and update, and with the IMM first the mixing ([`Track::mix`]),
+    /// then the coordinated-turn filter's predict and update and the new mode
+    /// probabilities `μ_j ∝ Λ_j c_j`, `Λ_j` each filter's likelihood of its residual
+    /// (Bar-Shalom et al. §11.6.6).
+    fn step(&mut self, t: f64, z: &Measurement, s: &TrackerSettings) {
+        let dt = t - self.time;
+        let c = self.mix(s);
+        self.predict_to(t, s);
+        let ll_cv = self.update(z, s);
+        let (Some(c), Some(ct)) = (c, self.turning.as_mut()) else {
+            return;
+        };
+        if dt > 0.0 {
+            ct.predict(dt, s);
+        }
+        let ll_ct = ct.update(z, s.position_noise.powi(2));
+        if let (Some(l0), Some(l1)) = (ll_cv, ll_ct) {
+            // In logarithms: the likelihoods of a far residual underflow.
+            let (a0, a1) = (l0 + c[0].ln(), l1 + c[1].ln());
+            let m = a0.max(a1);
+            let (w0, w1) = ((a0 - m).exp(), (a1 - m).exp());
+            let p1 = w1 / (w0 + w1);
+            if p1.is_finite() {
+                ct.probability = p1;
+            }
+        }
+    }
+
+    /// The IMM's mixing of the constant-velocity filter `0` and the coordinated-turn filter
+    /// `1` with the switching matrix `π_ij` (`1 − p_s` on the diagonal); returns the
+    /// predicted mode probabilities `c` (`None` without the IMM):
     ///
     /// ```text
     /// c_j = Σ_i π_ij μ_i,   μ_{i|j} = π_ij μ_i / c_j
     /// x̄_j = Σ_i μ_{i|j} x_i,   P̄_j = Σ_i μ_{i|j} (P_i + (x_i − x̄_j)(x_i − x̄_j)ᵀ)
-    /// predict and update each filter from (x̄_j, P̄_j);   μ_j ∝ Λ_j c_j
     /// ```
     ///
     /// The constant-velocity state has no `ω_v`: mixed into the turn filter it takes that
     /// filter's own `ω_v` and variance (no cross-covariance), and the turn filter enters the
     /// constant-velocity one by its `[p, v]` block.
-    fn imm_step(&mut self, dt: f64, z: &Measurement, s: &TrackerSettings) {
-        let Some(ct) = self.turning.as_mut() else {
-            return;
-        };
+    fn mix(&mut self, s: &TrackerSettings) -> Option<[f64; 2]> {
+        let ct = self.turning.as_mut()?;
         let ps = s.switch_probability;
         let mu = [1.0 - ct.probability, ct.probability];
         let c = [
@@ -305,26 +346,7 @@ impl Track {
         ct.covariance = p_ct;
         self.state = x_cv;
         self.covariance = p_cv;
-        let r = s.position_noise.powi(2);
-        // The CV filter's likelihood, from its predicted residual.
-        let (f, q) = cv_transition(dt, s);
-        let pred_p = f * self.covariance * f.transpose() + q;
-        let pred_x = f * self.state;
-        let s_cv = pred_p.fixed_view::<2, 2>(0, 0).into_owned() + Matrix2::identity() * r;
-        let y_cv = Vector2::new(z.centre[0] - pred_x[0], z.centre[1] - pred_x[1]);
-        let ll_cv = log_likelihood(&y_cv, &s_cv);
-        ct.predict(dt, s);
-        let ll_ct = ct.update(z, r);
-        if let (Some(l0), Some(l1)) = (ll_cv, ll_ct) {
-            // μ_j ∝ Λ_j c_j, in logarithms (the likelihoods of a far residual underflow).
-            let (a0, a1) = (l0 + c[0].ln(), l1 + c[1].ln());
-            let m = a0.max(a1);
-            let (w0, w1) = ((a0 - m).exp(), (a1 - m).exp());
-            let p1 = w1 / (w0 + w1);
-            if p1.is_finite() {
-                ct.probability = p1;
-            }
-        }
+        Some(c)
     }
 
     /// Kalman predict to `t`: `x ← F x`, `P ← F P Fᵀ + Q` with
@@ -345,23 +367,12 @@ impl Track {
         self.time = t;
     }
 
-    /// Kalman update with `z`: `H = [I 0]` (position) and `H = [1 0]` (angle, residual
-    /// wrapped to (−π, π]); Joseph form keeps `P` symmetric positive definite.
-    fn update(&mut self, z: &Measurement, s: &TrackerSettings) {
+    /// Kalman update with `z`: the position ([`position_update`], `H = [I 0]`) and the angle
+    /// (`H = [1 0]`, residual wrapped to (−π, π]), Joseph form. Returns the position
+    /// residual's log-likelihood.
+    fn update(&mut self, z: &Measurement, s: &TrackerSettings) -> Option<f64> {
         let r = s.position_noise.powi(2);
-        let p = self.covariance;
-        let s_mat = p.fixed_view::<2, 2>(0, 0).into_owned() + Matrix2::identity() * r;
-        // s_mat ≻ 0 (r > 0 is validated); fall back to skipping the update otherwise.
-        if let Some(s_inv) = s_mat.try_inverse() {
-            let k = p.fixed_view::<4, 2>(0, 0) * s_inv;
-            let y = Vector2::new(z.centre[0] - self.state[0], z.centre[1] - self.state[1]);
-            self.state += k * y;
-            let mut h = nalgebra::Matrix2x4::zeros();
-            h[(0, 0)] = 1.0;
-            h[(1, 1)] = 1.0;
-            let ikh = Matrix4::identity() - k * h;
-            self.covariance = ikh * p * ikh.transpose() + k * k.transpose() * r;
-        }
+        let ll = position_update(&mut self.state, &mut self.covariance, z.centre, r);
         let ra = s.angle_noise.powi(2);
         let pa = self.turn_covariance;
         let sa = pa[(0, 0)] + ra;
@@ -372,6 +383,7 @@ impl Track {
             let ikh = Matrix2::identity() - k * nalgebra::RowVector2::new(1.0, 0.0);
             self.turn_covariance = ikh * pa * ikh.transpose() + k * k.transpose() * ra;
         }
+        ll
     }
 
     /// The predicted pose at time `t ≥ time` (s): `p + v (t − time)`, `α + ω (t − time)`;
@@ -467,12 +479,7 @@ impl Tracker {
         for (i, (track, z)) in self.tracks.iter_mut().zip(measurements).enumerate() {
             let Some(z) = z else { continue };
             match track {
-                Some(tr) => {
-                    // The IMM mixes the CV filter before its own predict and update.
-                    tr.imm_step(t - tr.time, z, &self.settings);
-                    tr.predict_to(t, &self.settings);
-                    tr.update(z, &self.settings);
-                }
+                Some(tr) => tr.step(t, z, &self.settings),
                 None => {
                     *track = Some(Track::new(t, z, &self.settings));
                     new.push(i);
