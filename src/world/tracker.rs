@@ -20,11 +20,11 @@
 //! planner never sees the true motion.
 //!
 //! The coordinated-turn model and the IMM recursion are those of Bar-Shalom, Li and
-//! Kirubarajan (§11.7.1 and §11.6.6): per measurement the two filters are mixed with the
-//! mode probabilities and the switching matrix, predicted, updated, and the mode
-//! probabilities reweighted by each filter's measurement likelihood. The predicted poses of
-//! a track over the horizon follow the more probable model (`docs/dynamic.md`, "Turning
-//! movers").
+//! Kirubarajan (ch. 11, maneuvering targets): per measurement the two filters are mixed
+//! with the mode probabilities and the switching matrix, predicted, updated, and the mode
+//! probabilities reweighted by each filter's measurement likelihood. The predicted poses
+//! of a track over the horizon follow the more probable model (`docs/dynamic.md`,
+//! "Turning movers").
 
 use super::motion::Obstacle;
 use crate::planner::BarrierEllipse;
@@ -126,7 +126,7 @@ pub struct TurnFilter {
 }
 
 /// The coordinated-turn motion over `h` s and its Jacobian in the state
-/// (Bar-Shalom et al. §11.7.1):
+/// (Bar-Shalom et al., ch. 11):
 ///
 /// ```text
 /// p' = p + a(ω) v + b(ω) J v,   v' = Rot(ω h) v,   ω' = ω,
@@ -278,7 +278,7 @@ impl Track {
     /// filter's predict and update, and with the IMM first the mixing ([`Track::mix`]),
     /// then the coordinated-turn filter's predict and update and the new mode
     /// probabilities `μ_j ∝ Λ_j c_j`, `Λ_j` each filter's likelihood of its residual
-    /// (Bar-Shalom et al. §11.6.6).
+    /// (Bar-Shalom et al., ch. 11).
     fn step(&mut self, t: f64, z: &Measurement, s: &TrackerSettings) {
         let dt = t - self.time;
         let c = self.mix(s);
