@@ -159,6 +159,9 @@ pub struct Controller {
     steps: usize,
     last_failed: bool,
     appeared: bool,
+    /// Per obstacle: whether its track was predicted along an arc after the last update
+    /// (the IMM's turn model; for the events that say when that changes).
+    turning: Vec<bool>,
     /// Wall time of the last homotopy exploration (ms), to keep scheduled explorations that
     /// do not fit out of a plan budget.
     explore_ms: f64,
@@ -247,6 +250,7 @@ impl Controller {
             shortest: (variant.policy == PolicyKind::ShortestPath)
                 .then(ShortestPathController::default),
             tracker: Tracker::new(scenario.tracker, scenario.world.obstacles.len()),
+            turning: vec![false; scenario.world.obstacles.len()],
             rest: (0..=scenario.margin_layers.len())
                 .map(|level| {
                     scenario
@@ -1690,6 +1694,27 @@ impl Agent for Controller {
                 step: step_index(now, sc.dt).unwrap_or(self.steps),
                 value,
             });
+        }
+        // The predictions' model, when it changes: along an arc, or a line again.
+        for (i, (track, was)) in self
+            .tracker
+            .tracks
+            .iter()
+            .zip(&mut self.turning)
+            .enumerate()
+        {
+            let rate = track.as_ref().and_then(|t| t.predicted_turn_rate());
+            let name = sc.world.obstacles[i].polygon.name();
+            match (*was, rate) {
+                (false, Some(w)) => events.push(format!(
+                    "obstacle `{name}` turns ({w:.2} rad/s): predicted along its arc"
+                )),
+                (true, None) => events.push(format!(
+                    "obstacle `{name}` goes straight: predicted along a line"
+                )),
+                _ => {}
+            }
+            *was = rate.is_some();
         }
         Ok(events)
     }

@@ -386,17 +386,29 @@ impl Track {
         ll
     }
 
+    /// The coordinated-turn filter when the horizon's predictions follow it: the IMM's more
+    /// probable model (`μ_CT > 0.5`).
+    fn turning_model(&self) -> Option<&TurnFilter> {
+        self.turning.as_ref().filter(|ct| ct.probability > 0.5)
+    }
+
+    /// The turn rate `ω_v` (rad/s) the predictions of [`Track::predict`] follow, or `None`
+    /// when they follow a straight line.
+    pub fn predicted_turn_rate(&self) -> Option<f64> {
+        self.turning_model().map(|ct| ct.state[4])
+    }
+
     /// The predicted pose at time `t ≥ time` (s): `p + v (t − time)`, `α + ω (t − time)`;
     /// an IMM track whose coordinated-turn model is the more probable one moves its centroid
     /// along that model's arc ([`coordinated_turn`]) instead.
     pub fn predict(&self, t: f64) -> Prediction {
         let h = (t - self.time).max(0.0);
-        let centre = match &self.turning {
-            Some(ct) if ct.probability > 0.5 => {
+        let centre = match self.turning_model() {
+            Some(ct) => {
                 let (x, _) = coordinated_turn(&ct.state, h);
                 [x[0], x[1]]
             }
-            _ => [
+            None => [
                 self.state[0] + self.state[2] * h,
                 self.state[1] + self.state[3] * h,
             ],
@@ -721,11 +733,14 @@ mod tests {
                 e_imm < 0.3 && e_cv > 0.9 && e_imm < e_cv / 3.0,
                 "seed {seed}: {e_imm} vs {e_cv}"
             );
-            assert!(cv.turning.is_none());
+            assert!(cv.turning.is_none() && cv.predicted_turn_rate().is_none());
+            let w = imm.predicted_turn_rate().expect("the arc is predicted");
+            assert!((w - 0.8).abs() < 0.1, "seed {seed}: {w}");
             let (imm, e_imm) = tracked(straight.clone(), TrackerModel::Imm, seed);
             let (_, e_cv) = tracked(straight.clone(), TrackerModel::ConstantVelocity, seed);
             let mu = imm.turning.as_ref().unwrap().probability;
             assert!(mu < 0.5, "seed {seed}: μ_CT {mu} on a straight mover");
+            assert!(imm.predicted_turn_rate().is_none(), "seed {seed}");
             assert!((e_imm - e_cv).abs() < 0.01, "seed {seed}: {e_imm}, {e_cv}");
         }
     }

@@ -361,10 +361,15 @@ fn a_turning_mover_is_predicted_along_its_arc_and_not_hit() {
     let r = run_seeded("turning-mover.toml", 1, |_| {});
     assert_eq!(r.summary.collisions, 0, "{:?}", r.summary);
     assert!(r.summary.success, "{:?}", r.summary);
+    assert!(
+        any_event(&r, "obstacle `obstacle_1` turns ("),
+        "the spiral is predicted along its arc"
+    );
     let cv = run_seeded("turning-mover.toml", 1, |sc| {
         sc.tracker.model = TrackerModel::ConstantVelocity
     });
     assert!(cv.summary.collisions > 0, "{:?}", cv.summary);
+    assert!(!any_event(&cv, "turns ("));
 }
 
 /// "Held without a collision-free plan" in a world with moving obstacles: `dynamic-s1-006`,
