@@ -233,14 +233,10 @@ impl TurnFilter {
     /// EKF predict over `h` s: `x ← f(x)`, `P ← F P Fᵀ + Q`.
     fn predict(&mut self, h: f64, s: &TrackerSettings) {
         let (next, f) = coordinated_turn(&self.state, h);
-        let (a, b, c) = acceleration_noise(s.process_noise, h);
+        // The constant-velocity model's noise on `[p, v]`, and the turn rate's.
         let mut q = Matrix5::zeros();
-        for i in 0..2 {
-            q[(i, i)] = a;
-            q[(i, i + 2)] = b;
-            q[(i + 2, i)] = b;
-            q[(i + 2, i + 2)] = c;
-        }
+        q.fixed_view_mut::<4, 4>(0, 0)
+            .copy_from(&cv_transition(h, s).1);
         q[(4, 4)] = (s.turn_rate_noise * h).powi(2);
         self.state = next;
         self.covariance = f * self.covariance * f.transpose() + q;
@@ -357,11 +353,11 @@ impl Track {
             return;
         }
         let (f, q) = cv_transition(dt, s);
-        let (a, b, c) = (dt.powi(4) / 4.0, dt.powi(3) / 2.0, dt * dt);
         self.state = f * self.state;
         self.covariance = f * self.covariance * f.transpose() + q;
         let f2 = Matrix2::new(1.0, dt, 0.0, 1.0);
-        let q2 = s.angle_process_noise.powi(2) * Matrix2::new(a, b, b, c);
+        let (a, b, c) = acceleration_noise(s.angle_process_noise, dt);
+        let q2 = Matrix2::new(a, b, b, c);
         self.turn = f2 * self.turn;
         self.turn_covariance = f2 * self.turn_covariance * f2.transpose() + q2;
         self.time = t;
