@@ -24,8 +24,8 @@ use slap::eval::Provenance;
 use slap::output::plot::{write_figure, Drawable};
 use slap::planner::derivatives::{stage_derivatives, StageDerivatives};
 use slap::planner::{
-    controls_along_path, evaluate, solver_for, CostBreakdown, InitialPath, ObstacleIndex,
-    PlanRequest, Planner, Problem, Start, Workspace,
+    candidate_paths, controls_along_path, evaluate, solver_for, CostBreakdown, InitialPath,
+    ObstacleIndex, PlanRequest, Planner, Problem, Start, Workspace,
 };
 use slap::scenario::{self, Scenario};
 use slap::sim::{sense, Simulation, TimeStats};
@@ -449,6 +449,40 @@ fn closed_loop_row(name: &str, sc: &Scenario, steps: usize, budget: Budget) -> R
     })
 }
 
+/// Where `youbot` (with `[planner.margin] sigmas = 1`) explores at step 20 of seed 1: the
+/// estimate between its obstacles, on the way to the goal.
+const YOUBOT_EXPLORE_FROM: [f64; 2] = [-0.3732, 1.9295];
+
+/// Times the homotopy explorer on `youbot` from [`YOUBOT_EXPLORE_FROM`] to the goal (the
+/// scenario's classes): around its ellipses, and around those of the largest belief margin
+/// (`[planner.margin]`, `docs/barrier.md`), where the ellipses merge, fewer classes exist
+/// than are asked for and Yen's enumeration runs to its cap (`docs/homotopy.md`).
+fn explore_rows(budget: Budget) -> Result<Vec<BenchRow>> {
+    let sc = shipped(
+        &format!("{YOUBOT}\n[planner.margin]\nsigmas = 1.0\n"),
+        "youbot",
+    )?;
+    let to = [sc.goal.state[0], sc.goal.state[1]];
+    let top = sc.margin_layers.len();
+    Ok([("youbot/explore", 0), ("youbot/explore_margin", top)]
+        .into_iter()
+        .map(|(name, level)| {
+            let ellipses = sc.layer(level).homotopy_ellipses;
+            let classes = sc.planner.homotopy_classes;
+            measure(
+                name,
+                budget,
+                || (),
+                |()| {
+                    candidate_paths(YOUBOT_EXPLORE_FROM, to, ellipses, classes)
+                        .0
+                        .len()
+                },
+            )
+        })
+        .collect())
+}
+
 /// Runs the fixed suite. `quick` repeats every row twice only (for tests): its numbers are
 /// not measurements.
 ///
@@ -521,6 +555,7 @@ pub fn run_suite(quick: bool) -> Result<BenchReport> {
     for n in SUITE_PARTICLES {
         rows.push(map_row(&format!("map/n{n}"), &youbot, n, budget)?);
     }
+    rows.extend(explore_rows(budget)?);
     Ok(BenchReport {
         provenance: BenchProvenance::now(quick),
         results: rows,

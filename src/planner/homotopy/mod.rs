@@ -30,12 +30,12 @@ mod resample;
 mod signature;
 mod sparse;
 mod visibility;
+mod yen;
 
 use std::f64::consts::TAU;
 
 use nalgebra::Vector2;
 use ordered_float::OrderedFloat;
-use pathfinding::directed::yen::yen;
 
 use crate::geometry::Ellipse;
 use std::time::Instant;
@@ -437,7 +437,8 @@ fn penalised_search(
 /// Yen with a growing number of paths (`4k, 8k, …` up to the cap) until `k` classes are
 /// found or the graph is exhausted. Empty when the graph does not connect start and goal.
 /// With a `deadline`, the classes found so far (`true`: stopped) once the next round, about
-/// twice the last one's time, would end after it.
+/// twice the last one's time, would end after it. The rounds share one resumable
+/// enumeration ([`yen::Yen`]): each finds only the paths the last did not have.
 fn search(
     graph: &VisibilityGraph,
     centres: &[[f64; 2]],
@@ -446,19 +447,11 @@ fn search(
 ) -> (Vec<HomotopyPath>, bool) {
     let k = settings.classes;
     let mut budget = k.saturating_mul(4).min(settings.max_yen_paths);
+    // One enumeration for every round: a round continues the last one's paths.
+    let mut paths = yen::Yen::new(graph);
     loop {
         let began = Instant::now();
-        let found = yen(
-            &VisibilityGraph::START,
-            |&n| {
-                graph
-                    .neighbours(n)
-                    .iter()
-                    .map(|&(m, c)| (m, OrderedFloat(c)))
-            },
-            |&n| n == VisibilityGraph::GOAL,
-            budget,
-        );
+        let found = paths.shortest(budget);
         let exhausted = found.len() < budget;
         let classes = distinct_classes(graph, centres, &found, settings);
         if classes.len() >= k || exhausted || budget >= settings.max_yen_paths {
