@@ -12,9 +12,9 @@
 //! leaves the root (the path up to the spur node) by an edge no earlier path with that root
 //! took and visits no root node again (Dijkstra, `pathfinding::directed::dijkstra`); new
 //! candidates go into a min-heap by cost, then node count. The cheapest candidate becomes
-//! the next path, and with it every other candidate of exactly the same cost. The crate stops
-//! taking those ties at its `k`-th path and stops; here every tie is taken, so the paths of
-//! a run asked for `k` are the first `k` of the one sequence every budget shares, and
+//! the next path, and with it every other candidate of exactly the same cost. The crate takes
+//! those ties only up to its `k`-th path, where it ends; here every tie is taken, so the
+//! paths of a run asked for `k` are the first `k` of the one sequence every budget shares, and
 //! [`Yen::shortest`] sorts them as the crate does (`sort_unstable` by cost, then node count).
 
 use std::cmp::{Ordering, Reverse};
@@ -348,6 +348,8 @@ mod tests {
             0.15,
             VisibilityEdges::Tangent,
         );
-        assert_eq!(Yen::new(&g).shortest(12), crate_yen(&g, 12));
+        let paths = Yen::new(&g).shortest(12);
+        assert!(paths.is_empty(), "{paths:?}");
+        assert_eq!(paths, crate_yen(&g, 12));
     }
 }
