@@ -1265,7 +1265,16 @@ impl Controller {
             obstacles,
             paths: &paths,
         };
-        let mut plan = self.planner.plan_until(&req, deadline)?;
+        // At a margin above zero the solve gets fewer Newton iterations
+        // (`planner.margin.newton_iterations`): a level that fails is given up sooner.
+        let full = self.planner.settings.solver.max_newton_iterations;
+        if level > 0 {
+            self.planner.settings.solver.max_newton_iterations =
+                sc.planner.margin.newton_iterations.min(full);
+        }
+        let plan = self.planner.plan_until(&req, deadline);
+        self.planner.settings.solver.max_newton_iterations = full;
+        let mut plan = plan?;
         plan.plan_time_ms = began.elapsed().as_secs_f64() * 1e3;
         plan.time_budget_ms =
             deadline.map(|d| d.saturating_duration_since(began).as_secs_f64() * 1e3);

@@ -114,6 +114,12 @@ pub struct MarginSettings {
     pub max: f64,
     /// `L`, the number of margin levels above zero (≥ 1). Default 3.
     pub levels: usize,
+    /// Newton iterations at most of a plan at a margin above zero (at no margin the solver's
+    /// own cap, `SolverSettings::max_newton_iterations`, holds). A level whose plan finds no
+    /// collision-free trajectory within them is given up sooner, and the step is planned
+    /// again one level lower: most such plans ran to the full 100 iterations and failed
+    /// anyway (`docs/barrier.md`, "Belief margin"). Default 30.
+    pub newton_iterations: usize,
 }
 
 impl Default for MarginSettings {
@@ -122,6 +128,7 @@ impl Default for MarginSettings {
             sigmas: 0.0,
             max: 0.15,
             levels: 3,
+            newton_iterations: 30,
         }
     }
 }
@@ -277,8 +284,7 @@ mod tests {
     fn the_margin_level_is_the_smallest_that_covers_z_sigma() {
         let m = MarginSettings {
             sigmas: 2.0,
-            max: 0.15,
-            levels: 3,
+            ..MarginSettings::default()
         };
         assert!(m.is_on());
         for (sigma, level) in [

@@ -557,6 +557,9 @@ pub struct MarginSpec {
     /// Margin levels above zero. Default 3.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub levels: Option<usize>,
+    /// Newton iterations at most of a plan at a margin above zero. Default 30.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub newton_iterations: Option<usize>,
 }
 
 /// `[planner.barrier]`.

@@ -46,6 +46,8 @@ pub const MAX_LBFGS_MEMORY: usize = 100;
 /// Largest `planner.margin.levels` accepted: every level is a cover of every obstacle,
 /// computed when the scenario is loaded.
 pub const MAX_MARGIN_LEVELS: usize = 16;
+/// Largest `planner.margin.newton_iterations` accepted.
+pub const MAX_MARGIN_NEWTON_ITERATIONS: usize = 10_000;
 /// Largest `planner.margin.max` accepted (m).
 pub const MAX_MARGIN: f64 = 10.0;
 
@@ -1162,6 +1164,12 @@ fn margin(c: &Check, ms: &super::spec::MarginSpec) -> Result<crate::planner::Mar
             ms.levels.unwrap_or(d.levels),
             1,
             (MAX_MARGIN_LEVELS, "MAX_MARGIN_LEVELS"),
+        )?,
+        newton_iterations: c.count(
+            "planner.margin.newton_iterations",
+            ms.newton_iterations.unwrap_or(d.newton_iterations),
+            1,
+            (MAX_MARGIN_NEWTON_ITERATIONS, "MAX_MARGIN_NEWTON_ITERATIONS"),
         )?,
     })
 }

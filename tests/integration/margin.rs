@@ -179,3 +179,31 @@ fn a_level_whose_ellipses_hold_the_goal_is_marked_at_load_and_never_used() {
         .unwrap();
     assert!(level > 0 && !held[level - 1], "level {level}: {held:?}");
 }
+
+#[test]
+fn a_plan_at_a_margin_gets_the_margins_newton_iterations_and_no_more() {
+    // The largest free level is above zero (the test above); its first plan, cold, takes
+    // more than 3 Newton iterations with the solver's own cap and 3 at most with the
+    // margin's, every candidate.
+    let iterations = |cap: usize| {
+        let sc = walled(&format!(
+            "[planner.margin]\nsigmas = 1000.0\nmax = 1.0\nlevels = 5\nnewton_iterations = {cap}"
+        ));
+        let mut ctl = Controller::new(&sc, 1).unwrap();
+        let plan = ctl.act(0.0).unwrap().plan.expect("a plan");
+        plan.candidates
+            .iter()
+            .map(|c| c.solve.inner_iterations)
+            .collect::<Vec<_>>()
+    };
+    let capped = iterations(3);
+    assert!(capped.iter().all(|&n| n <= 3), "{capped:?}");
+    let full = iterations(100);
+    assert!(full.iter().any(|&n| n > 3), "{full:?}");
+    // The key is validated by name.
+    let text = CONVEX.to_string() + "\n[planner.margin]\nsigmas = 1.0\nnewton_iterations = 0\n";
+    let err = from_toml(&text, Path::new("m.toml"))
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("planner.margin.newton_iterations"), "{err}");
+}
