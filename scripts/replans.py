@@ -55,7 +55,9 @@ def without_budget(path, tmp, value="inf"):
         out.append(line)
         if line.strip() == "[planner]":
             out.append(f"time_budget_ms = {value}")
-    copy = os.path.join(tmp, os.path.basename(path))
+    # A directory of its own: two scenarios of one name (from different directories) must not
+    # overwrite each other's copy; the copy keeps the name the table reports.
+    copy = os.path.join(tempfile.mkdtemp(dir=tmp), os.path.basename(path))
     with open(copy, "w") as f:
         f.write("\n".join(out))
     return copy
