@@ -110,6 +110,7 @@ impl<'g> Yen<'g> {
         }
         let nodes = self.graph.nodes().len();
         let (mut on_root, mut taken) = (vec![false; nodes], vec![false; nodes]);
+        let mut marked = Vec::new();
         while self.routes.len() < n && self.next_spur < self.routes.len() {
             let previous = self.routes[self.next_spur].nodes.clone();
             self.next_spur += 1;
@@ -118,19 +119,21 @@ impl<'g> Yen<'g> {
                 // The root's nodes are not visited again, and the spur node is not left by
                 // an edge an earlier path with this root took.
                 root.iter().for_each(|&r| on_root[r] = true);
-                let with_root = |r: &&Route| {
-                    r.nodes.len() > i + 1 && &r.nodes[..i] == root && r.nodes[i] == spur
-                };
-                for r in self.routes.iter().filter(with_root) {
-                    taken[r.nodes[i + 1]] = true;
-                }
+                marked.clear();
+                marked.extend(
+                    self.routes
+                        .iter()
+                        .filter(|r| {
+                            r.nodes.len() > i + 1 && &r.nodes[..i] == root && r.nodes[i] == spur
+                        })
+                        .map(|r| r.nodes[i + 1]),
+                );
+                marked.iter().for_each(|&m| taken[m] = true);
                 let found = self.search.run(self.graph, spur, |from, to| {
                     !(on_root[to] || (from == spur && taken[to]))
                 });
                 root.iter().for_each(|&r| on_root[r] = false);
-                for r in self.routes.iter().filter(with_root) {
-                    taken[r.nodes[i + 1]] = false;
-                }
+                marked.iter().for_each(|&m| taken[m] = false);
                 if let Some((tail, _)) = found {
                     let nodes: Vec<usize> = root.iter().copied().chain(tail).collect();
                     if !self.seen.contains(&nodes) {
