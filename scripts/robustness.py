@@ -536,8 +536,10 @@ def report(dirs, labels, out):
     w("one scenario with different seeds are not independent, so they are optimistic).")
     w("*Solvable* scenarios are those the generator's test (`solvable.rs`: a path for the body")
     w("on the true polygons from the start and every prior mode, within `max_steps`, something")
-    w("to localise with, a goal not held by a mover) accepts; the test is a sufficient")
-    w("condition, so a failure on a solvable scenario is a failure of the loop.")
+    w("to localise with, a goal probability within an optimistic bound of the sensor's reach,")
+    w("a goal not held by a mover) accepts; its path conditions are sufficient and its")
+    w("information conditions optimistic, so a failure on a solvable scenario is counted as a")
+    w("failure of the loop (the test can overstate the loop's failures, never hide one).")
     w("")
     for (recs, meta), label in zip(data, labels):
         w(f"**{label}**: {describe(meta, recs)}")

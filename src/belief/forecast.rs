@@ -245,12 +245,15 @@ impl<'a> Forecast<'a> {
 }
 
 /// An optimistic bound on the goal probability any controller can certify (the generator's
-/// solvability test): the best over `sources` — beliefs given by a position and
-/// a second moment: each prior component as if the robot knew it was in that one, and a
-/// point at every landmark (the best a localisation there can give) — forecast along the
-/// straight line to the goal at full speed (the shortest way) and then parked there (the
-/// best step of the rest of `max_steps`, at most [`FORECAST_PARK_STEPS`] of them). A goal
-/// probability above the bound is out of reach of the linear-Gaussian models.
+/// solvability test): the best over `sources` — beliefs given by a position, a second
+/// moment and the steps before the robot can hold them: each prior component as if the
+/// robot knew it was in that one (from step 0), and a point at every landmark (the best a
+/// localisation there can give; not before the straight line from the start at full speed
+/// reaches it) — forecast along the straight line to the goal at full speed (the shortest
+/// way) and then parked there (the best step of the rest of `max_steps`, at most
+/// [`FORECAST_PARK_STEPS`] of them). A source whose way to the goal does not fit in
+/// `max_steps` counts for nothing. A goal probability above the bound is out of reach of
+/// the linear-Gaussian models.
 #[allow(clippy::too_many_arguments)] // the models, the goal region and the places
 pub fn certainty_bound(
     model: &dyn MotionModel,
@@ -258,18 +261,18 @@ pub fn certainty_bound(
     dt: f64,
     goal: &[f64],
     radius: f64,
-    sources: &[([f64; 2], DMatrix<f64>)],
+    sources: &[([f64; 2], DMatrix<f64>, usize)],
     max_steps: usize,
 ) -> f64 {
     let g = [goal[0], goal[1]];
     sources
         .iter()
-        .map(|(s, s0)| {
+        .filter_map(|(s, s0, before)| {
             let s = *s;
             let mut f = Forecast::new(model, sensor, dt, goal, s, s0.clone());
-            let used = f.along(&[s, g]);
-            let left = max_steps.saturating_sub(used);
-            f.park_best(g, left.min(FORECAST_PARK_STEPS), radius)
+            let used = before + f.along(&[s, g]);
+            let left = max_steps.checked_sub(used)?;
+            Some(f.park_best(g, left.min(FORECAST_PARK_STEPS), radius))
         })
         .fold(0.0, f64::max)
 }
@@ -439,7 +442,7 @@ mod tests {
     #[test]
     fn the_certainty_bound_tells_a_reachable_goal_from_one_the_noise_forbids() {
         let zero = DMatrix::zeros(2, 2);
-        let sources = [([0.0, 2.5], zero.clone()), ([3.0, 3.0], zero)];
+        let sources = [([0.0, 2.5], zero.clone(), 0), ([3.0, 3.0], zero, 0)];
         let bound = |noise: f64| {
             certainty_bound(
                 &robot(noise),
@@ -458,5 +461,27 @@ mod tests {
         assert!(bound(0.3) < 0.5, "{}", bound(0.3));
         // The bound is monotone in the noise.
         assert!(bound(0.05) <= bound(0.01) && bound(0.01) <= bound(0.005));
+    }
+
+    #[test]
+    fn a_landmark_too_far_to_visit_in_time_does_not_count_for_the_bound() {
+        let zero = DMatrix::zeros(2, 2);
+        // The way from the landmark to the goal: 2.5 m at 0.1 m per step, 25 steps.
+        let bound = |before: usize| {
+            certainty_bound(
+                &robot(0.005),
+                &sensor(&[[0.0, 2.5]]),
+                0.1,
+                &[0.0, 0.0],
+                0.1,
+                &[([0.0, 2.5], zero.clone(), before)],
+                300,
+            )
+        };
+        assert!(bound(0) > 0.99, "{}", bound(0));
+        // Reached at step 275, back at the goal at step 300: it still counts.
+        assert!(bound(275) > 0.99, "{}", bound(275));
+        // Reached at step 276: the way back does not fit in the 300 steps.
+        assert_eq!(bound(276), 0.0);
     }
 }

@@ -205,6 +205,41 @@ fn a_goal_out_of_the_sensors_reach_is_unsolvable_and_named() {
     }
 }
 
+/// A goal whose landmarks are too far to visit in time: `convex-far-landmarks-s2-006`
+/// (`max_steps` 35 at dt = 0.2 s, the goal 2.2 m from the start, its landmarks 4.6 and 6 m
+/// from the goal). The certainty bound assumed a belief localised at a landmark at no cost
+/// of time (1.000 > 0.85) and called it solvable; every run parked at the goal and stopped
+/// `goal_uncertain` with the round trips 58 and 68 steps long. Counting each landmark only
+/// when the straight lines to it and on to the goal fit in `max_steps`, the bound is the
+/// prior's own, below 0.85: unsolvable, and the loop names it so.
+#[test]
+fn a_landmark_too_far_to_visit_in_time_makes_the_goal_unsolvable() {
+    let g = generate::generate(Family::ConvexFarLandmarks, 2, 6).unwrap();
+    assert_eq!(g.spec.name, "convex-far-landmarks-s2-006");
+    let solv = &g.entry.solvability;
+    let bound = solv.goal_certainty_bound.unwrap();
+    assert!(bound < 0.85, "{bound}");
+    assert!(!solv.solvable, "{solv:?}");
+    assert!(
+        solv.reasons.iter().any(|r| r.contains("out of reach")),
+        "{:?}",
+        solv.reasons
+    );
+    let sc = g.spec.validate().unwrap();
+    let r = slap::sim::run(&sc, 1).unwrap();
+    match &r.summary.stop_reason {
+        StopReason::GoalUncertain {
+            best_goal_probability,
+            reason,
+            ..
+        } => {
+            assert!(*best_goal_probability < 0.85);
+            assert!(reason.contains("round trip takes"), "{reason}");
+        }
+        other => panic!("{other:?}"),
+    }
+}
+
 /// "Grazing collision from estimate error": `clutter-s3-002`, 20 polygons; with the paper's
 /// barrier around the estimate alone the true robot, a few centimetres off the estimate,
 /// clipped a polygon for 2 steps (`docs/robustness.md`, `48382ba`). With the belief margin

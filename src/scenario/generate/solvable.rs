@@ -1,8 +1,13 @@
 //! Whether a generated scenario can be solved at all, judged on the true polygons (never on
 //! the planner's ellipses), so the robustness table can tell "unsolvable" from "failed".
 //!
-//! The test is a *sufficient* condition, so a failure on a scenario marked solvable is a
-//! real failure of the loop:
+//! The path conditions (1, 2, 5) are *sufficient*: a path they find exists (a gap narrower
+//! than the grid's clearance `r + h` they call closed). The information conditions (3, 4)
+//! are *optimistic* bounds: a scenario they reject cannot pass the goal test but by chance;
+//! one they accept may still be out of any controller's reach (the way to a landmark may be
+//! longer than the straight line, the belief there wider than a point). A failure on a
+//! scenario marked solvable is counted as a failure of the loop, so the tests can only
+//! overstate the loop's failures, never hide one in the unsolvable column.
 //!
 //! 1. **A path for the body.** On a grid of cell size `h` (2.5 cm) over the scenario's
 //!    extent, a cell is free when its centre keeps clearance `r + h` from every static
@@ -21,9 +26,12 @@
 //!    linear-Gaussian models at all: an optimistic bound
 //!    ([`crate::belief::certainty_bound`] — a belief that is one prior component
 //!    alone, or a point at a landmark, moved straight to the goal at full speed and parked
-//!    there) must pass it. Process noise too strong for the sensor near the goal (the goal
-//!    radius and probability asking for a spread the readings there cannot hold) fails
-//!    it: no controller could pass the goal test but by chance.
+//!    there; a landmark counts only when the straight lines from the true start to it and
+//!    from it to the goal, at full speed, fit in `max_steps`) must pass it. Process noise
+//!    too strong for the sensor near the goal (the goal radius and probability asking for
+//!    a spread the readings there cannot hold) fails it, and so does a goal whose only
+//!    landmarks are too far to visit in time: no controller could pass the goal test but
+//!    by chance.
 //! 5. **Movers.** When obstacles move, the goal is clear of every moving polygon (by `r`)
 //!    for at least 1 s of the window between the earliest arrival and `max_steps`.
 //!
@@ -171,12 +179,14 @@ pub fn solvability(spec: &ScenarioSpec, sc: &Scenario) -> Solvability {
     };
     let goal_certainty_bound = (!landmarks.is_empty()).then(|| {
         let n = sc.robot.model.state_dim();
-        let mut places = component_moments(spec, n);
-        places.extend(
-            landmarks
-                .iter()
-                .map(|&l| (l, nalgebra::DMatrix::zeros(n, n))),
-        );
+        let mut places: Vec<_> = component_moments(spec, n)
+            .into_iter()
+            .map(|(c, m)| (c, m, 0))
+            .collect();
+        places.extend(landmarks.iter().map(|&l| {
+            let before = (dist(start, l) / (speed * spec.dt) - 1e-9).ceil().max(0.0) as usize;
+            (l, nalgebra::DMatrix::zeros(n, n), before)
+        }));
         crate::belief::certainty_bound(
             sc.robot.model.as_ref(),
             sc.sensor.as_ref(),
