@@ -12,7 +12,7 @@ use crate::geometry::Ellipse;
 use crate::model::{MotionModel, Sensor};
 use crate::planner::{
     ball_centre_at, body_in_ellipses, candidate_paths, candidate_paths_until,
-    disambiguation_waypoints, find_modes, BarrierEllipse, InitialPath, ModeAware, Plan,
+    disambiguation_waypoints, find_modes, BarrierEllipse, InitialPath, ModeAware, Obstacles, Plan,
     PlanRequest, PlanStatus, Planner,
 };
 use crate::scenario::Scenario;
@@ -1139,11 +1139,21 @@ impl Controller {
                 {
                     break;
                 }
-                let lower = tried - 1;
+                // The highest lower level whose ellipses one of the failed plan's
+                // candidates already clears is planned next, from that candidate; without
+                // one, the next level down from the same warm start.
+                let seed = self.seed_below(plan, tried, now, k);
+                let lower = seed.map_or(tried - 1, |(level, _)| level);
+                let seeded = seed.map(|(_, c)| plan.candidates[c].clone());
                 events.push(format!(
-                    "no collision-free plan with the belief margin {:.3} m: planned again with {:.3} m",
+                    "no collision-free plan with the belief margin {:.3} m: planned again with {:.3} m{}",
                     sc.layer(tried).margin,
-                    sc.layer(lower).margin
+                    sc.layer(lower).margin,
+                    if seeded.is_some() {
+                        ", from the failed plan's iterate that clears it"
+                    } else {
+                        ""
+                    }
                 ));
                 for f in &plan.failures {
                     events.push(format!(
@@ -1154,6 +1164,9 @@ impl Controller {
                 // The time of every attempt so far (each attempt's time includes the earlier).
                 let spent = plan.plan_time_ms;
                 self.planner.restore(checkpoint.clone());
+                if let Some(c) = &seeded {
+                    self.planner.seed(c);
+                }
                 self.margin_cap = lower;
                 self.margin_level = lower;
                 result = self
@@ -1201,6 +1214,54 @@ impl Controller {
             &mut events,
         );
         Ok(decision(plan, k, control, hold, injected_failure, events))
+    }
+
+    /// The highest belief-margin level below `tried` whose ellipses (at their frames of this
+    /// step, `now`, horizon `k`) one of `plan`'s optimised candidates clears along its whole
+    /// trajectory (the dense check), with that candidate's index (the cheaper on a tie);
+    /// `None` when none clears even level 0.
+    fn seed_below(&self, plan: &Plan, tried: usize, now: f64, k: usize) -> Option<(usize, usize)> {
+        let sc = &self.scenario;
+        let model = self.model.as_ref();
+        let nx = model.state_dim();
+        let flat: Vec<Vec<f64>> = plan
+            .candidates
+            .iter()
+            .map(|c| c.trajectory.concat())
+            .collect();
+        for level in (0..tried).rev() {
+            let layer = sc.layer(level);
+            let frames_then;
+            let frames: &[Vec<Vec<BarrierEllipse>>] = if sc.world.is_dynamic() {
+                frames_then = self.tracker.barrier_frames(
+                    &sc.world.obstacles,
+                    layer.ellipse_owner,
+                    &self.rest[level],
+                    now,
+                    k,
+                    sc.dt,
+                );
+                &frames_then
+            } else {
+                layer.barrier_frames
+            };
+            let obstacles = Obstacles::new(frames);
+            let mut best: Option<usize> = None;
+            for (i, xs) in flat.iter().enumerate() {
+                let cheaper = best
+                    .is_none_or(|b| plan.candidates[i].cost.total < plan.candidates[b].cost.total);
+                let clear = xs.len() % nx.max(1) == 0
+                    && xs.iter().all(|v| v.is_finite())
+                    && !obstacles.trajectory_enters(model, xs, &sc.robot.balls);
+                if cheaper && clear {
+                    best = Some(i);
+                }
+            }
+            if let Some(b) = best {
+                return Some((level, b));
+            }
+        }
+        None
     }
 
     /// One plan of the step at belief-margin level `level`: the obstacles at their predicted

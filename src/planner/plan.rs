@@ -181,6 +181,9 @@ struct PreviousPlan {
     controls: Vec<f64>,
     multipliers: Vec<f64>,
     signature: Option<Vec<f64>>,
+    /// Shift the controls by one step before use (a plan of the previous step); `false`
+    /// for a guess of this step's own ([`Planner::seed`]).
+    shift: bool,
 }
 
 /// A planner's warm start, saved by [`Planner::checkpoint`].
@@ -380,6 +383,19 @@ impl Planner {
         self.since_straight = checkpoint.since_straight;
     }
 
+    /// Makes `candidate` — an optimised candidate of a plan of *this* step — the next plan's
+    /// warm start, its controls as they are (not shifted by a step). The closed loop plans a
+    /// step again with a smaller belief margin from the last iterate of a margin that
+    /// failed, where that iterate already clears the smaller margin's ellipses.
+    pub fn seed(&mut self, candidate: &Candidate) {
+        self.warm = Some(PreviousPlan {
+            controls: candidate.controls.concat(),
+            multipliers: candidate.solve.multipliers.clone(),
+            signature: candidate.signature.clone(),
+            shift: false,
+        });
+    }
+
     /// Plans from `req`: optimises the warm start (the previous plan shifted by one step) if
     /// there is one, and every initial path (or the straight line — next to a warm start only
     /// when the warm start's plan is not acceptable or every `homotopy_every` plans), and
@@ -515,6 +531,7 @@ impl Planner {
             controls: win.controls.concat(),
             multipliers: win.solve.multipliers.clone(),
             signature: win.signature.clone(),
+            shift: true,
         });
         let finished = Instant::now();
         Ok(Plan {
@@ -593,9 +610,11 @@ impl Planner {
         let mut guesses = Vec::new();
         if let Some(w) = self.warm.take() {
             let mut u = vec![0.0; k * nu];
-            // Shift by one step; the tail is filled with zeros (slow down toward the goal).
-            let avail = (w.controls.len() / nu).saturating_sub(1).min(k);
-            u[..avail * nu].copy_from_slice(&w.controls[nu..(avail + 1) * nu]);
+            // Shift by one step (a plan of the previous step); the tail is filled with zeros
+            // (slow down toward the goal).
+            let skip = usize::from(w.shift);
+            let avail = (w.controls.len() / nu).saturating_sub(skip).min(k);
+            u[..avail * nu].copy_from_slice(&w.controls[skip * nu..(avail + skip) * nu]);
             let multipliers = if w.multipliers.len() == n1 {
                 w.multipliers
             } else {
@@ -1369,6 +1388,28 @@ mod tests {
             );
         }
         assert!(step(&mut planner, &mut x, &[]).contains(&CandidateLabel::Straight));
+    }
+
+    #[test]
+    fn a_seeded_candidate_is_the_next_warm_start_unshifted_and_a_restore_shifts_again() {
+        let fx = ToGoal::new();
+        let mut planner = Planner::new(PlannerSettings::new(2));
+        let req = fx.request(&[0.0, 0.0], 40, &[], &[]);
+        let p1 = planner.plan(&req).unwrap();
+        let checkpoint = planner.checkpoint();
+        let seed = p1.best().clone();
+        // Seeded, the same step's plan starts from the candidate's own controls.
+        planner.seed(&seed);
+        let p2 = planner.plan(&req).unwrap();
+        assert_eq!(p2.candidates[0].label, CandidateLabel::WarmStart);
+        assert_eq!(p2.candidates[0].initial_controls, seed.controls);
+        // Restored, the warm start is the previous plan shifted by one step, zero-padded.
+        planner.restore(checkpoint);
+        let p3 = planner.plan(&req).unwrap();
+        let mut shifted = seed.controls[1..].to_vec();
+        shifted.push(vec![0.0; 2]);
+        assert_eq!(p3.candidates[0].initial_controls, shifted);
+        assert_ne!(shifted, seed.controls);
     }
 
     #[test]
