@@ -169,56 +169,14 @@ fn a_chosen_arrival_does_not_dawdle() {
     );
 }
 
-/// A goal the sensor cannot certify at all: `convex-s1-000` (process noise 0.03 m/√s at
-/// dt = 0.2 s, goal radius 0.1 m at probability 0.97, the nearest landmark 1.2 m away). The
-/// generator's solvability test calls it unsolvable (the optimistic certainty bound is below
-/// 0.97), and the loop stops with the named verdict, saying why no detour can pay (it used
-/// to be counted a failure of the loop).
-#[test]
-fn a_goal_out_of_the_sensors_reach_is_unsolvable_and_named() {
-    use slap::scenario::generate::{generate, Family};
-    let g = generate(Family::Convex, 1, 0).unwrap();
+/// Asserts that the generated scenario `index` of `family`, generator seed `gen_seed`, is
+/// unsolvable because its certainty bound is below the goal probability `p`, and that its
+/// run stops with the named verdict below `p`, giving a reason that contains `why`.
+fn assert_out_of_reach_and_named(family: Family, gen_seed: u64, index: usize, p: f64, why: &str) {
+    let g = generate::generate(family, gen_seed, index).unwrap();
     let solv = &g.entry.solvability;
     let bound = solv.goal_certainty_bound.unwrap();
-    assert!(bound < 0.97, "{bound}");
-    assert!(!solv.solvable);
-    assert!(
-        solv.reasons.iter().any(|r| r.contains("out of reach")),
-        "{:?}",
-        solv.reasons
-    );
-    let sc = g.spec.validate().unwrap();
-    let r = slap::sim::run(&sc, 1).unwrap();
-    match &r.summary.stop_reason {
-        StopReason::GoalUncertain {
-            best_goal_probability,
-            reason,
-            ..
-        } => {
-            assert!(*best_goal_probability < 0.97);
-            assert!(
-                reason.contains("no localisation detour can pay"),
-                "{reason}"
-            );
-        }
-        other => panic!("{other:?}"),
-    }
-}
-
-/// A goal whose landmarks are too far to visit in time: `convex-far-landmarks-s2-006`
-/// (`max_steps` 35 at dt = 0.2 s, the goal 2.2 m from the start, its landmarks 4.6 and 6 m
-/// from the goal). The certainty bound assumed a belief localised at a landmark at no cost
-/// of time (1.000 > 0.85) and called it solvable; every run parked at the goal and stopped
-/// `goal_uncertain` with the round trips 58 and 68 steps long. Counting each landmark only
-/// when the straight lines to it and on to the goal fit in `max_steps`, the bound is the
-/// prior's own, below 0.85: unsolvable, and the loop names it so.
-#[test]
-fn a_landmark_too_far_to_visit_in_time_makes_the_goal_unsolvable() {
-    let g = generate::generate(Family::ConvexFarLandmarks, 2, 6).unwrap();
-    assert_eq!(g.spec.name, "convex-far-landmarks-s2-006");
-    let solv = &g.entry.solvability;
-    let bound = solv.goal_certainty_bound.unwrap();
-    assert!(bound < 0.85, "{bound}");
+    assert!(bound < p, "{bound}");
     assert!(!solv.solvable, "{solv:?}");
     assert!(
         solv.reasons.iter().any(|r| r.contains("out of reach")),
@@ -233,11 +191,33 @@ fn a_landmark_too_far_to_visit_in_time_makes_the_goal_unsolvable() {
             reason,
             ..
         } => {
-            assert!(*best_goal_probability < 0.85);
-            assert!(reason.contains("round trip takes"), "{reason}");
+            assert!(*best_goal_probability < p);
+            assert!(reason.contains(why), "{reason}");
         }
         other => panic!("{other:?}"),
     }
+}
+
+/// A goal the sensor cannot certify at all: `convex-s1-000` (process noise 0.03 m/√s at
+/// dt = 0.2 s, goal radius 0.1 m at probability 0.97, the nearest landmark 1.2 m away). The
+/// generator's solvability test calls it unsolvable (the optimistic certainty bound is below
+/// 0.97), and the loop stops with the named verdict, saying why no detour can pay (it used
+/// to be counted a failure of the loop).
+#[test]
+fn a_goal_out_of_the_sensors_reach_is_unsolvable_and_named() {
+    assert_out_of_reach_and_named(Family::Convex, 1, 0, 0.97, "no localisation detour can pay");
+}
+
+/// A goal whose landmarks are too far to visit in time: `convex-far-landmarks-s2-006`
+/// (`max_steps` 35 at dt = 0.2 s, the goal 2.2 m from the start, its landmarks 4.6 and 6 m
+/// from the goal). The certainty bound assumed a belief localised at a landmark at no cost
+/// of time (1.000 > 0.85) and called it solvable; every run parked at the goal and stopped
+/// `goal_uncertain` with the round trips 58 and 68 steps long. Counting each landmark only
+/// when the straight lines to it and on to the goal fit in `max_steps`, the bound is the
+/// prior's own, below 0.85: unsolvable, and the loop names it so.
+#[test]
+fn a_landmark_too_far_to_visit_in_time_makes_the_goal_unsolvable() {
+    assert_out_of_reach_and_named(Family::ConvexFarLandmarks, 2, 6, 0.85, "round trip takes");
 }
 
 /// "Grazing collision from estimate error": `clutter-s3-002`, 20 polygons; with the paper's
