@@ -20,6 +20,7 @@ use crate::world::{Measurement, Tracker};
 use crate::{Error, Result};
 use nalgebra::DMatrix;
 use rand_chacha::ChaCha8Rng;
+use std::borrow::Cow;
 use std::sync::{Arc, OnceLock};
 
 /// Disambiguation waypoints offered as candidates per plan ([`PolicyKind::ModeAware`]).
@@ -950,22 +951,8 @@ impl Controller {
         // estimate's body at `now` is stepped down.
         while level > 0 {
             if !sc.margin_layers[level - 1].holds_goal {
-                let layer = sc.layer(level);
-                let frames_now;
-                let at_now: &[Vec<Vec<BarrierEllipse>>] = if sc.world.is_dynamic() {
-                    frames_now = self.tracker.barrier_frames(
-                        &sc.world.obstacles,
-                        layer.ellipse_owner,
-                        &self.rest[level],
-                        now,
-                        1,
-                        sc.dt,
-                    );
-                    &frames_now
-                } else {
-                    layer.barrier_frames
-                };
-                if !body_in_ellipses(model, x_hat, &sc.robot.balls, at_now, |_| true) {
+                let at_now = self.level_frames(level, now, 1);
+                if !body_in_ellipses(model, x_hat, &sc.robot.balls, &at_now, |_| true) {
                     break;
                 }
             }
@@ -1216,6 +1203,31 @@ impl Controller {
         Ok(decision(plan, k, control, hold, injected_failure, events))
     }
 
+    /// The barrier ellipses of margin level `level` over a horizon of `horizon` steps from
+    /// `now`: the movers at their predicted frames in a dynamic world, else the level's
+    /// static frames.
+    fn level_frames(
+        &self,
+        level: usize,
+        now: f64,
+        horizon: usize,
+    ) -> Cow<'_, [Vec<Vec<BarrierEllipse>>]> {
+        let sc = &self.scenario;
+        let layer = sc.layer(level);
+        if sc.world.is_dynamic() {
+            Cow::Owned(self.tracker.barrier_frames(
+                &sc.world.obstacles,
+                layer.ellipse_owner,
+                &self.rest[level],
+                now,
+                horizon,
+                sc.dt,
+            ))
+        } else {
+            Cow::Borrowed(layer.barrier_frames)
+        }
+    }
+
     /// The highest belief-margin level below `tried` whose ellipses (at their frames of this
     /// step, `now`, horizon `k`) one of `plan`'s optimised candidates clears along its whole
     /// trajectory (the dense check), with that candidate's index (the cheaper on a tie);
@@ -1230,22 +1242,8 @@ impl Controller {
             .map(|c| c.trajectory.concat())
             .collect();
         for level in (0..tried).rev() {
-            let layer = sc.layer(level);
-            let frames_then;
-            let frames: &[Vec<Vec<BarrierEllipse>>] = if sc.world.is_dynamic() {
-                frames_then = self.tracker.barrier_frames(
-                    &sc.world.obstacles,
-                    layer.ellipse_owner,
-                    &self.rest[level],
-                    now,
-                    k,
-                    sc.dt,
-                );
-                &frames_then
-            } else {
-                layer.barrier_frames
-            };
-            let obstacles = Obstacles::new(frames);
+            let frames = self.level_frames(level, now, k);
+            let obstacles = Obstacles::new(&frames);
             let mut best: Option<usize> = None;
             for (i, xs) in flat.iter().enumerate() {
                 let cheaper = best
