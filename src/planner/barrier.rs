@@ -259,6 +259,7 @@ pub(crate) fn phi<'e>(
     s: &BarrierSettings,
     grad: Option<&mut Vector2<f64>>,
 ) -> f64 {
+    let want_grad = grad.is_some();
     let mut val = 0.0;
     let mut g = Vector2::zeros();
     for be in ellipses {
@@ -273,20 +274,26 @@ pub(crate) fn phi<'e>(
             let ex = (-rq).exp();
             val += ex;
             // d/dx exp(−r^q) = −exp(−r^q)·q·r^{q−1}·2Pd
-            if r > 0.0 {
+            if want_grad && r > 0.0 {
                 g -= pd * (2.0 * ex * s.q * rq / r);
             }
         }
         if skip_axis {
             continue;
         }
-        let [v, gx, gy] = match s.reach {
-            None => axis_terms(x, &be.lines, s.axis_weight),
-            Some(r) => axis_terms_windowed(x, &be.lines, s.axis_weight, 1.0 / (r * r)),
-        };
-        val += v;
-        g[0] += gx;
-        g[1] += gy;
+        // The value alone where no gradient is asked for (the line search's evaluations):
+        // the same sums in the same order, so the same bits.
+        if want_grad || s.reach.is_some() {
+            let [v, gx, gy] = match s.reach {
+                None => axis_terms(x, &be.lines, s.axis_weight),
+                Some(r) => axis_terms_windowed(x, &be.lines, s.axis_weight, 1.0 / (r * r)),
+            };
+            val += v;
+            g[0] += gx;
+            g[1] += gy;
+        } else {
+            val += axis_value(x, &be.lines, s.axis_weight);
+        }
     }
     if let Some(out) = grad {
         *out += g * s.weight;
@@ -344,6 +351,23 @@ pub(crate) fn axis_terms(x: &Vector2<f64>, lines: &[AxisLine], w: f64) -> [f64; 
         out[0] += w * s0;
         out[1] += gx;
         out[2] += gy;
+    }
+    out
+}
+
+/// The value of [`axis_terms`] alone, `Σ_k w ‖x − a_k‖⁻²`: the same sums in the same
+/// lanes and order, so the same bits.
+#[inline]
+pub(crate) fn axis_value(x: &Vector2<f64>, lines: &[AxisLine], w: f64) -> f64 {
+    let mut out = 0.0;
+    for line in lines {
+        let (t, d) = line.coords(x);
+        let d2 = d * d;
+        let [s0] = lane_sums(&line.offsets, |c| {
+            let u = t - c;
+            [1.0 / (u * u + d2)]
+        });
+        out += w * s0;
     }
     out
 }
@@ -956,6 +980,15 @@ mod tests {
                     // line search compares values of either).
                     proptest::prop_assert_eq!(got3[k].to_bits(), got6[k].to_bits());
                 }
+            }
+            if reach.is_none() {
+                // The value alone, as the line search asks for it: the same bits again, and
+                // `Φ` with and without its gradient.
+                proptest::prop_assert_eq!(axis_value(&x, &be.lines, w).to_bits(), got3[0].to_bits());
+                let s = BarrierSettings::default();
+                let mut g = Vector2::zeros();
+                let with = phi(&x, [&be], &s, Some(&mut g));
+                proptest::prop_assert_eq!(phi(&x, [&be], &s, None).to_bits(), with.to_bits());
             }
         }
     }

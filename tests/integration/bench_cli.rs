@@ -55,6 +55,8 @@ fn quick_suite_json_has_provenance_and_named_rows() {
         "comparison/solve_candidate0",
         "comparison/plan_one_candidate",
         "comparison/plan_all_candidates",
+        "youbot/solve_candidate0",
+        "youbot/plan_all_candidates",
         "barrier/cost_gradient_reach1m",
         "barrier/cost_gradient_reach1m_500_far",
         "dynamic/closed_loop_step",

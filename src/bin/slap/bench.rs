@@ -491,7 +491,11 @@ fn explore_rows(budget: Budget) -> Result<Vec<BenchRow>> {
 pub fn run_suite(quick: bool) -> Result<BenchReport> {
     let budget = Budget::new(quick);
     let mut rows = Vec::new();
-    for (name, text) in [("convex", CONVEX), ("comparison", COMPARISON)] {
+    for (name, text) in [
+        ("convex", CONVEX),
+        ("comparison", COMPARISON),
+        ("youbot", YOUBOT),
+    ] {
         let sc = shipped(text, name)?;
         let input = FirstPlanInput::new(&sc, sc.seed)?;
         let req = input.request(&sc);
