@@ -678,6 +678,7 @@ impl Controller {
             goal: &sc.goal.state,
             radius: sc.goal.radius,
             probability: sc.goal.probability,
+            margin: sc.planner.localise_margin,
             landmarks: &sc.landmarks,
             skip: &self.unreachable_landmarks,
             ellipses: &ellipses,

@@ -143,6 +143,9 @@ pub struct Inputs<'a> {
     pub radius: f64,
     /// Goal probability to pass.
     pub probability: f64,
+    /// How far above `probability` the way must be forecast to need no detour
+    /// (`planner.localise_margin`).
+    pub margin: f64,
     /// The sensor's landmarks.
     pub landmarks: &'a [[f64; 2]],
     /// Landmarks not to visit (their detour point could not be reached).
@@ -314,7 +317,7 @@ pub fn plan(inp: &Inputs<'_>) -> Result<Detour, NoDetour> {
         let mut f = forecast_now(inp);
         let n = f.through(way);
         let straight = f.park_best(goal, park(n), inp.radius);
-        if straight >= inp.probability {
+        if straight >= inp.probability + inp.margin {
             return Err(NoDetour::Certified(straight));
         }
         without = Some(straight);
@@ -485,6 +488,7 @@ mod tests {
                 goal: &[0.0, 0.0],
                 radius: 0.1,
                 probability: 0.95,
+                margin: 0.0,
                 landmarks: &self.landmarks,
                 skip: &[],
                 ellipses,
@@ -492,6 +496,29 @@ mod tests {
                 standoff: 0.3,
                 steps_left,
             }
+        }
+    }
+
+    #[test]
+    fn a_way_forecast_within_the_margin_of_the_goal_probability_is_not_certified() {
+        let case = Case::new(0.05, &[[0.0, 1.0]], 0.05);
+        let way = [[0.0, 0.0]];
+        let mut inp = case.inputs(&[], 300);
+        inp.way = Some(&way);
+        inp.probability = 0.3;
+        let Err(NoDetour::Certified(f)) = plan(&inp) else {
+            panic!("staying should pass 0.3")
+        };
+        assert!(f > 0.35 && f < 0.95, "{f}");
+        // Without a margin a way forecast 0.01 above the goal probability needs no detour;
+        // with one of 0.03 it is not enough, and the landmark's detour is weighed.
+        inp.probability = f - 0.01;
+        assert!(matches!(plan(&inp), Err(NoDetour::Certified(g)) if g == f));
+        inp.margin = 0.03;
+        match plan(&inp) {
+            Ok(d) => assert_eq!(d.without, Some(f)),
+            Err(NoDetour::NonePays(why)) => assert!(why.contains("landmark 0"), "{why}"),
+            Err(other) => panic!("{other:?}"),
         }
     }
 

@@ -222,9 +222,19 @@ pub struct PlannerSettings {
     /// parked at the goal stops getting narrower below the goal probability (0: none, the
     /// run then stops `goal_uncertain`; `docs/deviations.md`, "Localisation detours").
     pub localise_detours: usize,
+    /// How far above the goal probability a way to the goal must be forecast for the robot
+    /// to go without a localisation detour (the first plan's, and the belief's parked at
+    /// the goal): the linear-Gaussian forecast is optimistic by a few hundredths
+    /// (`docs/deviations.md`, "Localisation detours"). With a goal probability of `1 − δ`
+    /// or more no way passes, and a detour forecast to pass is made whenever one exists.
+    pub localise_margin: f64,
     /// The closed loop's belief margin on the body (off by default).
     pub margin: MarginSettings,
 }
+
+/// Default of [`PlannerSettings::localise_margin`]: measured on the generated suite, run
+/// seeds 1–3 (`docs/robustness.md`), 478 → 486 of 552 solvable runs against 0.
+pub const LOCALISE_MARGIN: f64 = 0.03;
 
 /// Recommended plan budget as a fraction of the control period `dt` (`scripts/replans.py
 /// --budget-fraction`); not applied by default.
@@ -251,6 +261,7 @@ impl PlannerSettings {
             cloud_guard: None,
             max_held_steps: 20,
             localise_detours: 2,
+            localise_margin: LOCALISE_MARGIN,
             margin: MarginSettings::default(),
         }
     }

@@ -247,6 +247,7 @@ impl PlannerSpec {
             hysteresis: None,
             max_held_steps: None,
             localise_detours: None,
+            localise_margin: None,
             arrival_slack: None,
             cloud_guard: None,
             goal_tolerance: None,

@@ -516,6 +516,10 @@ pub struct PlannerSpec {
     /// cannot pass the goal probability (0: none). Default 2.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub localise_detours: Option<usize>,
+    /// How far above the goal probability a way must be forecast to go without a
+    /// localisation detour. Default 0.03.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub localise_margin: Option<f64>,
     /// Terminal tolerance.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub goal_tolerance: Option<f64>,

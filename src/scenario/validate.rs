@@ -1100,6 +1100,9 @@ fn planner(c: &Check, p: &PlannerSpec, nu: usize) -> Result<PlannerSettings> {
         planner.localise_detours =
             c.count("planner.localise_detours", n, 0, (MAX_STEPS, "MAX_STEPS"))?;
     }
+    if let Some(m) = p.localise_margin {
+        planner.localise_margin = c.fraction_below_one("planner.localise_margin", m)?;
+    }
     if let Some(t) = p.goal_tolerance {
         planner.goal_tolerance = c.positive("planner.goal_tolerance", t)?;
     }

@@ -220,6 +220,38 @@ fn a_landmark_too_far_to_visit_in_time_makes_the_goal_unsolvable() {
     assert_out_of_reach_and_named(Family::ConvexFarLandmarks, 2, 6, 0.85, "round trip takes");
 }
 
+/// "Grazing collision from estimate error", cured by localising first: `clutter-s3-002`
+/// (20 polygons, goal probability 0.97). Its first plan is forecast to pass the goal
+/// probability by less than `planner.localise_margin` (0.03), so the robot weighs a
+/// localisation detour before driving through the clutter, makes it, and reaches the goal
+/// without touching a polygon; with the margin at 0 it goes at once on the optimistic
+/// forecast, and the true robot, off its estimate, clips a polygon (`docs/robustness.md`).
+#[test]
+fn a_forecast_just_above_the_goal_probability_localises_before_the_clutter() {
+    let g = generate::generate(Family::Clutter, 3, 2).unwrap();
+    let mut sc = g.spec.validate().unwrap();
+    assert_eq!(sc.planner.localise_margin, 0.03);
+    let run = slap::sim::run(&sc, 1).unwrap();
+    assert!(
+        any_event(&run, "localisation detour 1 of"),
+        "{:?}",
+        run.summary
+    );
+    assert!(
+        run.summary.success && run.summary.collisions == 0,
+        "{:?}",
+        run.summary
+    );
+    sc.planner.localise_margin = 0.0;
+    let run = slap::sim::run(&sc, 1).unwrap();
+    assert!(
+        !any_event(&run, "localisation detour 1 of"),
+        "{:?}",
+        run.summary
+    );
+    assert!(run.summary.collisions > 0, "{:?}", run.summary);
+}
+
 /// "Grazing collision from estimate error": `clutter-s3-002`, 20 polygons; with the paper's
 /// barrier around the estimate alone the true robot, a few centimetres off the estimate,
 /// clipped a polygon for 2 steps (`docs/robustness.md`, `48382ba`). With the belief margin

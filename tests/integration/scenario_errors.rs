@@ -991,6 +991,12 @@ fn non_finite(c: &mut Cases) {
             "goal_tolerance = inf",
             "planner.goal_tolerance",
         ),
+        (
+            "planner.localise_margin nan",
+            PLANNER,
+            "localise_margin = nan",
+            "planner.localise_margin",
+        ),
     ];
     for (label, sec, line, dotted) in adds {
         c.push(label, add(CONVEX, sec, line), dotted, f);
@@ -1566,6 +1572,14 @@ fn bad_values(c: &mut Cases) {
             add(CONVEX, PLANNER, &format!("hysteresis = {v}")),
             "planner.hysteresis",
             "",
+        );
+    }
+    for (v, why) in [("1.0", "[0, 1)"), ("-0.1", "≥ 0")] {
+        c.push(
+            &format!("localise_margin {v}"),
+            add(CONVEX, PLANNER, &format!("localise_margin = {v}")),
+            "planner.localise_margin",
+            why,
         );
     }
     c.push(
