@@ -641,21 +641,8 @@ impl Controller {
         let p = self.goal_probability();
         let model = self.model.as_ref();
         let s0 = self.belief.second_moment_about(x_hat, model);
-        let layer = sc.layer(0);
-        let frames_now;
-        let frames: &[Vec<Vec<BarrierEllipse>>] = if sc.world.is_dynamic() {
-            frames_now = self.tracker.barrier_frames(
-                &sc.world.obstacles,
-                layer.ellipse_owner,
-                &self.rest[0],
-                now,
-                1,
-                sc.dt,
-            );
-            &frames_now
-        } else {
-            layer.barrier_frames
-        };
+        let frames = self.level_frames(0, now, 1);
+        let frames: &[Vec<Vec<BarrierEllipse>>] = &frames;
         let free = |at: [f64; 2]| {
             let mut x = sc.goal.state.clone();
             x[0] = at[0];
@@ -1294,14 +1281,7 @@ impl Controller {
         });
         let layer = sc.layer(level);
         let frames_now = if sc.world.is_dynamic() {
-            self.tracker.barrier_frames(
-                &sc.world.obstacles,
-                layer.ellipse_owner,
-                &self.rest[level],
-                a.now,
-                a.k,
-                sc.dt,
-            )
+            self.level_frames(level, a.now, a.k).into_owned()
         } else {
             Vec::new()
         };
