@@ -16,6 +16,7 @@
 use super::index::EXP_CUT;
 use crate::geometry::Ellipse;
 use nalgebra::{Matrix2, Vector2};
+use wide::f64x2;
 
 /// Barrier constants (SPEC §3). Units: `M` in cost units per metre of path, the rest are
 /// dimensionless except `eps` (m).
@@ -302,14 +303,38 @@ pub(crate) fn phi<'e>(
 }
 
 /// Lanes of the axis-point sums: independent partial sums, so the loop is bound by the
-/// divider's throughput instead of the adders' latency (one SSE2 register per sum).
-/// [`axis_terms_hessian`] writes the same two lanes out by hand.
+/// divider's throughput instead of the adders' latency, one [`f64x2`] register per sum (SSE2
+/// on x86-64, NEON on aarch64, plain arrays elsewhere; the same IEEE operations, lane by
+/// lane, as the scalar loop they replace, so the same bits).
 const LANES: usize = 2;
 
 /// `Σ_k term(c_k)` over a line's offsets, in [`LANES`] interleaved partial sums (point `k`
-/// goes to lane `k mod LANES`), then the lanes in order.
+/// goes to lane `k mod LANES`), then the lanes in order. `term` sees two offsets at a time;
+/// an odd last offset is evaluated in both lanes and taken from lane 0.
 #[inline(always)]
-fn lane_sums<const M: usize>(offsets: &[f64], term: impl Fn(f64) -> [f64; M]) -> [f64; M] {
+fn lane_sums<const M: usize>(offsets: &[f64], term: impl Fn(f64x2) -> [f64x2; M]) -> [f64; M] {
+    let mut acc = [f64x2::splat(0.0); M];
+    let chunks = offsets.chunks_exact(LANES);
+    let rest = chunks.remainder();
+    for c in chunks {
+        for (a, v) in acc.iter_mut().zip(term(f64x2::new([c[0], c[1]]))) {
+            *a += v;
+        }
+    }
+    let mut lanes = acc.map(|a| a.to_array());
+    for c in rest {
+        for (l, v) in lanes.iter_mut().zip(term(f64x2::splat(*c))) {
+            l[0] += v.to_array()[0];
+        }
+    }
+    lanes.map(|l| l[0] + l[1])
+}
+
+/// [`lane_sums`] one point at a time, for the windowed terms: there most points lie beyond
+/// the reach and a branch per point skips them, which a pair of lanes cannot (measured on
+/// `maps/depot.toml`: 2.72 → 2.76–2.85 ms per solve with pairs). The same lanes and order.
+#[inline(always)]
+fn scalar_lane_sums<const M: usize>(offsets: &[f64], term: impl Fn(f64) -> [f64; M]) -> [f64; M] {
     let mut acc = [[0.0; LANES]; M];
     let mut add = |l: usize, c: f64| {
         for (lanes, v) in acc.iter_mut().zip(term(c)) {
@@ -341,9 +366,10 @@ pub(crate) fn axis_terms(x: &Vector2<f64>, lines: &[AxisLine], w: f64) -> [f64; 
     for line in lines {
         let (t, d) = line.coords(x);
         let d2 = d * d;
+        let (tv, d2v, one) = (f64x2::splat(t), f64x2::splat(d2), f64x2::splat(1.0));
         let [s0, s1, s2] = lane_sums(&line.offsets, |c| {
-            let u = t - c;
-            let inv = 1.0 / (u * u + d2);
+            let u = tv - c;
+            let inv = one / (u * u + d2v);
             let i2 = inv * inv;
             [inv, u * i2, i2]
         });
@@ -363,9 +389,10 @@ pub(crate) fn axis_value(x: &Vector2<f64>, lines: &[AxisLine], w: f64) -> f64 {
     for line in lines {
         let (t, d) = line.coords(x);
         let d2 = d * d;
+        let (tv, d2v, one) = (f64x2::splat(t), f64x2::splat(d2), f64x2::splat(1.0));
         let [s0] = lane_sums(&line.offsets, |c| {
-            let u = t - c;
-            [1.0 / (u * u + d2)]
+            let u = tv - c;
+            [one / (u * u + d2v)]
         });
         out += w * s0;
     }
@@ -380,45 +407,23 @@ pub(crate) fn axis_value(x: &Vector2<f64>, lines: &[AxisLine], w: f64) -> f64 {
 /// H_dd = 8w d² Σ 1/s_k³ − 2w Σ 1/s_k²,   H_td = 8w d Σ u_k/s_k³
 /// ```
 ///
-/// Five sums, in two lanes written out (point `k` to lane `k mod 2`, as [`lane_sums`]): ten
-/// accumulators stay in registers, where the generic six-sum form spilled to the stack
-/// (1.45× slower per segment). The value and gradient are the same to the last bit as
-/// [`axis_terms`]'s.
+/// Five sums in [`lane_sums`]'s two lanes (five registers; as scalar pairs, six sums
+/// spilled to the stack, 1.45× slower per segment). The value and gradient are the same to
+/// the last bit as [`axis_terms`]'s.
 #[inline]
 pub(crate) fn axis_terms_hessian(x: &Vector2<f64>, lines: &[AxisLine], w: f64) -> [f64; 6] {
     let mut out = [0.0; 6];
     for line in lines {
         let (t, d) = line.coords(x);
         let d2 = d * d;
-        let mut a = [[0.0f64; 2]; 5];
-        let pairs = line.offsets.chunks_exact(2);
-        let rest = pairs.remainder();
-        for c in pairs {
-            let u = [t - c[0], t - c[1]];
-            let i = [1.0 / (u[0] * u[0] + d2), 1.0 / (u[1] * u[1] + d2)];
-            let i2 = [i[0] * i[0], i[1] * i[1]];
-            let i3 = [i2[0] * i[0], i2[1] * i[1]];
-            for l in 0..2 {
-                a[0][l] += i[l];
-                a[1][l] += i2[l];
-                a[2][l] += i3[l];
-                a[3][l] += u[l] * i2[l];
-                a[4][l] += u[l] * i3[l];
-            }
-        }
-        for c in rest {
-            let u = t - c;
-            let i = 1.0 / (u * u + d2);
+        let (tv, d2v, one) = (f64x2::splat(t), f64x2::splat(d2), f64x2::splat(1.0));
+        let [s0, s2, s3, s1, s4] = lane_sums(&line.offsets, |c| {
+            let u = tv - c;
+            let i = one / (u * u + d2v);
             let i2 = i * i;
             let i3 = i2 * i;
-            a[0][0] += i;
-            a[1][0] += i2;
-            a[2][0] += i3;
-            a[3][0] += u * i2;
-            a[4][0] += u * i3;
-        }
-        let (s0, s2, s3) = (a[0][0] + a[0][1], a[1][0] + a[1][1], a[2][0] + a[2][1]);
-        let (s1, s4) = (a[3][0] + a[3][1], a[4][0] + a[4][1]);
+            [i, i2, i3, u * i2, u * i3]
+        });
         let (w2, w8) = (2.0 * w, 8.0 * w);
         let [gx, gy] = line.grad_to_world(-w2 * s1, -w2 * d * s2);
         let [hxx, hyy, hxy] = line.hessian_to_world(
@@ -448,7 +453,7 @@ pub(crate) fn axis_terms_windowed(
     for line in lines {
         let (t, d) = line.coords(x);
         let d2 = d * d;
-        let [v, g1, g1u] = lane_sums(&line.offsets, |c| {
+        let [v, g1, g1u] = scalar_lane_sums(&line.offsets, |c| {
             let u = t - c;
             let s = u * u + d2;
             let y = s * inv_r2;
@@ -482,7 +487,7 @@ pub(crate) fn axis_terms_windowed_hessian(
     for line in lines {
         let (t, d) = line.coords(x);
         let d2 = d * d;
-        let [v, g1, g1u, g2, g2u, g2uu] = lane_sums(&line.offsets, |c| {
+        let [v, g1, g1u, g2, g2u, g2uu] = scalar_lane_sums(&line.offsets, |c| {
             let u = t - c;
             let s = u * u + d2;
             let y = s * inv_r2;
@@ -989,6 +994,45 @@ mod tests {
                 let mut g = Vector2::zeros();
                 let with = phi(&x, [&be], &s, Some(&mut g));
                 proptest::prop_assert_eq!(phi(&x, [&be], &s, None).to_bits(), with.to_bits());
+            }
+        }
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::test_runner::Config {
+            rng_seed: proptest::test_runner::RngSeed::Fixed(0x1a4e),
+            cases: 512,
+            ..Default::default()
+        })]
+
+        /// The pair-lane sums are the scalar loop's sums (the same lanes, point `k` to lane
+        /// `k mod 2`, the odd last point to lane 0) to the last bit, for every sum the dense
+        /// axis terms take: a change of lanes or order would change the closed loop's runs.
+        #[test]
+        fn the_pair_lane_sums_are_the_scalar_sums_to_the_bit(
+            offsets in proptest::collection::vec(-4.0..4.0f64, 0..24),
+            t in -6.0..6.0f64,
+            d in -3.0..3.0f64,
+        ) {
+            let d2 = d * d;
+            proptest::prop_assume!(offsets.iter().all(|c| (t - c).abs() + d.abs() > 1e-6));
+            let (tv, d2v, one) = (f64x2::splat(t), f64x2::splat(d2), f64x2::splat(1.0));
+            let pairs = lane_sums(&offsets, |c| {
+                let u = tv - c;
+                let i = one / (u * u + d2v);
+                let i2 = i * i;
+                let i3 = i2 * i;
+                [i, i2, i3, u * i2, u * i3]
+            });
+            let scalar = scalar_lane_sums(&offsets, |c| {
+                let u = t - c;
+                let i = 1.0 / (u * u + d2);
+                let i2 = i * i;
+                let i3 = i2 * i;
+                [i, i2, i3, u * i2, u * i3]
+            });
+            for (p, q) in pairs.iter().zip(&scalar) {
+                proptest::prop_assert_eq!(p.to_bits(), q.to_bits());
             }
         }
     }
