@@ -102,19 +102,85 @@ pub(crate) struct Riccati {
     ff: Vec<f64>,
     du: Vec<f64>,
     dx: Vec<f64>,
+    /// The backward pass's stage blocks for the sizes without a compile-time instance (the
+    /// instances keep them on the stack, in registers where the compiler can).
+    blocks: StageBuffers,
+    /// The Newton step `δu` (flat, `K n_u`).
+    pub step: Vec<f64>,
+    /// The terminal multipliers `ν` of the step.
+    pub nu_new: Vec<f64>,
+}
+
+/// Capacity of a stage block on the stack (`n_x², n_u n_x, n_u² ≤ 16`: `n_x, n_u ≤ 4`).
+const STACK_BLOCK: usize = 16;
+/// Capacity of the right-hand sides' vectors on the stack (`(1 + n_goal) max(n_x, n_u)` with
+/// `n_x, n_u ≤ 4` and `n_goal ≤ 8`, the bound of [`Riccati::combine`]).
+const STACK_RHS: usize = 36;
+
+/// Owned storage of one stage's blocks of the backward pass (see [`Stage`]).
+#[derive(Debug, Clone, Default)]
+struct StageBuffers {
     pm: Vec<f64>,
-    pm_new: Vec<f64>,
     pv: Vec<f64>,
-    pv_new: Vec<f64>,
+    pv_col: Vec<f64>,
     w: Vec<f64>,
     qxx: Vec<f64>,
     qux: Vec<f64>,
     quu: Vec<f64>,
     qu: Vec<f64>,
-    /// The Newton step `δu` (flat, `K n_u`).
-    pub step: Vec<f64>,
-    /// The terminal multipliers `ν` of the step.
-    pub nu_new: Vec<f64>,
+    pb: Vec<f64>,
+    gain: Vec<f64>,
+}
+
+impl StageBuffers {
+    fn new(nx: usize, nu: usize, r: usize) -> Self {
+        Self {
+            pm: vec![0.0; nx * nx],
+            pv: vec![0.0; r * nx],
+            pv_col: vec![0.0; nx],
+            w: vec![0.0; nx * nx],
+            qxx: vec![0.0; nx * nx],
+            qux: vec![0.0; nu * nx],
+            quu: vec![0.0; nu * nu],
+            qu: vec![0.0; r * nu],
+            pb: vec![0.0; nx * nu],
+            gain: vec![0.0; nu * nx],
+        }
+    }
+
+    fn stage(&mut self) -> Stage<'_> {
+        Stage {
+            pm: &mut self.pm,
+            pv: &mut self.pv,
+            pv_col: &mut self.pv_col,
+            w: &mut self.w,
+            qxx: &mut self.qxx,
+            qux: &mut self.qux,
+            quu: &mut self.quu,
+            qu: &mut self.qu,
+            pb: &mut self.pb,
+            gain: &mut self.gain,
+        }
+    }
+}
+
+/// One stage's blocks of the backward pass, row-major: the value function `P` and `p^r`
+/// (`r = 0..1 + n_goal`) of stage `t + 1`, updated in place to stage `t`'s; `W`, `Q_xx`,
+/// `Q_ux`, `Q_uu` (then its Cholesky factor), `q_u^r`, `P_{t+1} B_t` and the gain `K_t`.
+/// Borrowed from [`StageBuffers`] or from arrays on the stack: in the compile-time instances
+/// the blocks are local, so the compiler keeps them in registers instead of storing and
+/// reloading them through the heap at every stage (the same operations in the same order).
+struct Stage<'a> {
+    pm: &'a mut [f64],
+    pv: &'a mut [f64],
+    pv_col: &'a mut [f64],
+    w: &'a mut [f64],
+    qxx: &'a mut [f64],
+    qux: &'a mut [f64],
+    quu: &'a mut [f64],
+    qu: &'a mut [f64],
+    pb: &'a mut [f64],
+    gain: &'a mut [f64],
 }
 
 impl Riccati {
@@ -130,15 +196,7 @@ impl Riccati {
             ff: vec![0.0; r * k * nu],
             du: vec![0.0; r * k * nu],
             dx: vec![0.0; r * (k + 1) * nx],
-            pm: vec![0.0; nx * nx],
-            pm_new: vec![0.0; nx * nx],
-            pv: vec![0.0; r * nx],
-            pv_new: vec![0.0; r * nx],
-            w: vec![0.0; nx * nx],
-            qxx: vec![0.0; nx * nx],
-            qux: vec![0.0; nu * nx],
-            quu: vec![0.0; nu * nu],
-            qu: vec![0.0; r * nu],
+            blocks: StageBuffers::new(nx, nu, r),
             step: vec![0.0; k * nu],
             nu_new: vec![0.0; n1],
         }
@@ -148,17 +206,51 @@ impl Riccati {
     /// when a stage `Q_uu` is not positive definite (regularise) or the terminal system is
     /// singular.
     pub(crate) fn solve(&mut self, qp: &StageQp) -> bool {
+        let stack = (1 + self.n1) * self.nx.max(self.nu) <= STACK_RHS;
         match (self.nx, self.nu) {
-            (2, 2) => self.solve_sized::<2, 2>(qp),
-            (3, 4) => self.solve_sized::<3, 4>(qp),
+            (2, 2) if stack => self.solve_sized::<2, 2>(qp),
+            (3, 4) if stack => self.solve_sized::<3, 4>(qp),
             _ => self.solve_sized::<0, 0>(qp),
         }
     }
 
-    /// [`Self::solve`] for `n_x = NX`, `n_u = NU` (`0, 0`: the sizes of `self`, at run time).
+    /// [`Self::solve`] for `n_x = NX`, `n_u = NU` (`0, 0`: the sizes of `self`, at run time,
+    /// and the stage blocks on the heap).
     #[inline(always)]
     fn solve_sized<const NX: usize, const NU: usize>(&mut self, qp: &StageQp) -> bool {
-        if !self.backward::<NX, NU>(qp) {
+        let ok = if NX == 0 {
+            // Taken out for the pass (empty vectors: no allocation) and put back.
+            let mut blocks = std::mem::take(&mut self.blocks);
+            let ok = self.backward::<NX, NU>(qp, &mut blocks.stage());
+            self.blocks = blocks;
+            ok
+        } else {
+            let (nx, nu, r) = (NX, NU, 1 + self.n1);
+            let mut pm = [0.0; STACK_BLOCK];
+            let mut pv = [0.0; STACK_RHS];
+            let mut pv_col = [0.0; STACK_BLOCK];
+            let mut w = [0.0; STACK_BLOCK];
+            let mut qxx = [0.0; STACK_BLOCK];
+            let mut qux = [0.0; STACK_BLOCK];
+            let mut quu = [0.0; STACK_BLOCK];
+            let mut qu = [0.0; STACK_RHS];
+            let mut pb = [0.0; STACK_BLOCK];
+            let mut gain = [0.0; STACK_BLOCK];
+            let mut stage = Stage {
+                pm: &mut pm[..nx * nx],
+                pv: &mut pv[..r * nx],
+                pv_col: &mut pv_col[..nx],
+                w: &mut w[..nx * nx],
+                qxx: &mut qxx[..nx * nx],
+                qux: &mut qux[..nu * nx],
+                quu: &mut quu[..nu * nu],
+                qu: &mut qu[..r * nu],
+                pb: &mut pb[..nx * nu],
+                gain: &mut gain[..nu * nx],
+            };
+            self.backward::<NX, NU>(qp, &mut stage)
+        };
+        if !ok {
             return false;
         }
         self.forward::<NX, NU>(qp);
@@ -176,212 +268,67 @@ impl Riccati {
 
     /// The backward pass: gains `K_t`, `k_t^r` for every stage.
     #[inline(always)]
-    fn backward<const NX: usize, const NU: usize>(&mut self, qp: &StageQp) -> bool {
+    fn backward<const NX: usize, const NU: usize>(&mut self, qp: &StageQp, s: &mut Stage) -> bool {
         let (nx, nu) = self.sizes::<NX, NU>();
         let (k, n1) = (self.horizon, self.n1);
         let sd = qp.sd;
         // Terminal value function.
-        self.pm
-            .copy_from_slice(&sd.hxx[k * nx * nx..(k + 1) * nx * nx]);
-        self.pv.iter_mut().for_each(|v| *v = 0.0);
-        self.pv[..nx].copy_from_slice(&sd.gx[k * nx..(k + 1) * nx]);
+        s.pm.copy_from_slice(&sd.hxx[k * nx * nx..(k + 1) * nx * nx]);
+        s.pv.iter_mut().for_each(|v| *v = 0.0);
+        s.pv[..nx].copy_from_slice(&sd.gx[k * nx..(k + 1) * nx]);
         for i in 0..n1 {
-            self.pv[(1 + i) * nx + i] = 1.0;
+            s.pv[(1 + i) * nx + i] = 1.0;
         }
         // Exact penalty on the linearised terminal constraint, `σ/2 ‖C δx_K + F1‖²`: zero on
         // the constraint, so the step and `ν` are unchanged, but the stage Cholesky now
         // succeeds whenever the Hessian is positive definite on the constraint's null space
         // (Finsler's lemma) instead of on the whole space.
         for i in 0..n1 {
-            self.pm[i * nx + i] += TERMINAL_PENALTY;
-            self.pv[i] += TERMINAL_PENALTY * qp.resid[i];
+            s.pm[i * nx + i] += TERMINAL_PENALTY;
+            s.pv[i] += TERMINAL_PENALTY * qp.resid[i];
         }
         // The shift on the states as on the controls (IPOPT's δ_w on every primal variable).
         for i in 0..nx {
-            self.pm[i * nx + i] += qp.reg;
+            s.pm[i * nx + i] += qp.reg;
         }
         for t in (0..k).rev() {
-            self.stage_q::<NX, NU>(qp, t);
-            if !cholesky(&mut self.quu, nu) {
+            stage_q(qp, t, (nx, nu, 1 + n1), s);
+            if !cholesky(s.quu, nu) {
                 return false;
             }
-            self.gains::<NX, NU>(t);
+            self.gains::<NX, NU>(t, s);
             if t == 0 {
                 break;
             }
-            self.value_update::<NX, NU>(qp, t);
+            value_update(qp, t, (nx, nu, 1 + n1), (k, &self.ff), s);
         }
         true
     }
 
-    /// `W`, `Q_xx`, `Q_ux`, `Q_uu` (with the effort, the saturation barrier and the shift)
-    /// and `q_u` for every right-hand side at stage `t`.
+    /// Gains `K_t = −Q_uu⁻¹ Q_ux` (column by column; into `s.gain` and the stored gains) and
+    /// `k_t = −Q_uu⁻¹ q_u`, `Q_uu` factorised.
     #[inline(always)]
-    fn stage_q<const NX: usize, const NU: usize>(&mut self, qp: &StageQp, t: usize) {
-        let (nx, nu) = self.sizes::<NX, NU>();
-        let r = 1 + self.n1;
-        let mc = qp.set.per_step(nu);
-        let a = qp.ws.jacobian_a(t);
-        let b = qp.ws.jacobian_b(t);
-        let hc = &qp.sd.hcross[t * nx * nx..(t + 1) * nx * nx];
-        // W = P A + Hcᵀ.
-        for i in 0..nx {
-            for j in 0..nx {
-                let mut s = hc[j * nx + i];
-                for l in 0..nx {
-                    s += self.pm[i * nx + l] * a[(l, j)];
-                }
-                self.w[i * nx + j] = s;
-            }
-        }
-        // Q_xx = h_xx (+ λᵀf_xx) + Aᵀ W + Hc A.
-        let hx = &qp.sd.hxx[t * nx * nx..(t + 1) * nx * nx];
-        let cxx = qp.curvature.map(|c| &c.xx[t * nx * nx..(t + 1) * nx * nx]);
-        for i in 0..nx {
-            for j in 0..nx {
-                let mut s = hx[i * nx + j];
-                if let Some(c) = cxx {
-                    s += c[i * nx + j];
-                }
-                for l in 0..nx {
-                    s += a[(l, i)] * self.w[l * nx + j] + hc[i * nx + l] * a[(l, j)];
-                }
-                self.qxx[i * nx + j] = s;
-            }
-        }
-        // The shift on the states (`δx_0 = 0` is fixed: nothing to shift at t = 0).
-        if t > 0 {
-            for i in 0..nx {
-                self.qxx[i * nx + i] += qp.reg;
-            }
-        }
-        // Q_ux = Bᵀ W,  Q_uu = R + Bᵀ P B.
-        for i in 0..nu {
-            for j in 0..nx {
-                let mut s = 0.0;
-                for l in 0..nx {
-                    s += b[(l, i)] * self.w[l * nx + j];
-                }
-                self.qux[i * nx + j] = s;
-            }
-            for j in 0..nu {
-                let mut s = 0.0;
-                for l in 0..nx {
-                    let mut pb = 0.0;
-                    for m in 0..nx {
-                        pb += self.pm[l * nx + m] * b[(m, j)];
-                    }
-                    s += b[(l, i)] * pb;
-                }
-                self.quu[i * nu + j] = s;
-            }
-        }
-        // + λᵀf_ux, λᵀf_uu.
-        if let Some(c) = qp.curvature {
-            let (cux, cuu) = (
-                &c.ux[t * nu * nx..(t + 1) * nu * nx],
-                &c.uu[t * nu * nu..(t + 1) * nu * nu],
-            );
-            for (q, v) in self.qux.iter_mut().zip(cux) {
-                *q += v;
-            }
-            for (q, v) in self.quu.iter_mut().zip(cuu) {
-                *q += v;
-            }
-        }
-        let ut = &qp.u[t * nu..(t + 1) * nu];
-        for j in 0..nu {
-            self.quu[j * nu + j] += 2.0 * qp.effort[j] + qp.reg;
-        }
-        // q_u for each right-hand side; the free response carries the stage gradient.
-        self.qu.iter_mut().for_each(|v| *v = 0.0);
-        for j in 0..nu {
-            self.qu[j] = 2.0 * qp.effort[j] * ut[j];
-        }
-        qp.set.add_barrier_terms(
-            ut,
-            &qp.z[t * mc..(t + 1) * mc],
-            &qp.slack[t * mc..(t + 1) * mc],
-            qp.mu,
-            Some(&mut self.quu),
-            &mut self.qu[..nu],
-        );
-        for rr in 0..r {
-            for j in 0..nu {
-                let mut s = 0.0;
-                for l in 0..nx {
-                    s += b[(l, j)] * self.pv[rr * nx + l];
-                }
-                self.qu[rr * nu + j] += s;
-            }
-        }
-    }
-
-    /// Gains `K_t = −Q_uu⁻¹ Q_ux` (column by column) and `k_t = −Q_uu⁻¹ q_u`, `Q_uu`
-    /// factorised.
-    #[inline(always)]
-    fn gains<const NX: usize, const NU: usize>(&mut self, t: usize) {
+    fn gains<const NX: usize, const NU: usize>(&mut self, t: usize, s: &mut Stage) {
         let (nx, nu) = self.sizes::<NX, NU>();
         let (k, r) = (self.horizon, 1 + self.n1);
-        let gain = &mut self.gain[t * nu * nx..(t + 1) * nu * nx];
         let mut col = [0.0; 16];
         for j in 0..nx {
             for i in 0..nu {
-                col[i] = -self.qux[i * nx + j];
+                col[i] = -s.qux[i * nx + j];
             }
-            cholesky_solve(&self.quu, nu, &mut col[..nu]);
+            cholesky_solve(s.quu, nu, &mut col[..nu]);
             for i in 0..nu {
-                gain[i * nx + j] = col[i];
+                s.gain[i * nx + j] = col[i];
             }
         }
+        self.gain[t * nu * nx..(t + 1) * nu * nx].copy_from_slice(s.gain);
         for rr in 0..r {
             let ff = &mut self.ff[(rr * k + t) * nu..(rr * k + t + 1) * nu];
             for i in 0..nu {
-                ff[i] = -self.qu[rr * nu + i];
+                ff[i] = -s.qu[rr * nu + i];
             }
-            cholesky_solve(&self.quu, nu, ff);
+            cholesky_solve(s.quu, nu, ff);
         }
-    }
-
-    /// `P_t = Q_xx + Q_uxᵀ K_t` (symmetrised), `p_t = q_x + Q_uxᵀ k_t` with
-    /// `q_x = [r = 0] g_x + Aᵀ p`.
-    #[inline(always)]
-    fn value_update<const NX: usize, const NU: usize>(&mut self, qp: &StageQp, t: usize) {
-        let (nx, nu) = self.sizes::<NX, NU>();
-        let (k, r) = (self.horizon, 1 + self.n1);
-        let a = qp.ws.jacobian_a(t);
-        let gain = &self.gain[t * nu * nx..(t + 1) * nu * nx];
-        for i in 0..nx {
-            for j in 0..nx {
-                let mut s = self.qxx[i * nx + j];
-                for l in 0..nu {
-                    s += self.qux[l * nx + i] * gain[l * nx + j];
-                }
-                self.pm_new[i * nx + j] = s;
-            }
-        }
-        for i in 0..nx {
-            for j in 0..i {
-                let m = 0.5 * (self.pm_new[i * nx + j] + self.pm_new[j * nx + i]);
-                self.pm_new[i * nx + j] = m;
-                self.pm_new[j * nx + i] = m;
-            }
-        }
-        for rr in 0..r {
-            let ff = &self.ff[(rr * k + t) * nu..(rr * k + t + 1) * nu];
-            for i in 0..nx {
-                let mut s = if rr == 0 { qp.sd.gx[t * nx + i] } else { 0.0 };
-                for l in 0..nx {
-                    s += a[(l, i)] * self.pv[rr * nx + l];
-                }
-                for l in 0..nu {
-                    s += self.qux[l * nx + i] * ff[l];
-                }
-                self.pv_new[rr * nx + i] = s;
-            }
-        }
-        std::mem::swap(&mut self.pm, &mut self.pm_new);
-        std::mem::swap(&mut self.pv, &mut self.pv_new);
     }
 
     /// Forward sweeps, one per right-hand side, interleaved stage by stage (independent
@@ -396,8 +343,8 @@ impl Riccati {
                 .for_each(|v| *v = 0.0);
         }
         for t in 0..k {
-            let a = qp.ws.jacobian_a(t);
-            let b = qp.ws.jacobian_b(t);
+            let a = jacobian(qp.ws.jacobian_a(t), nx, nx);
+            let b = jacobian(qp.ws.jacobian_b(t), nx, nu);
             let gain = &self.gain[t * nu * nx..(t + 1) * nu * nx];
             for rr in 0..r {
                 let dx = &mut self.dx[rr * (k + 1) * nx..(rr + 1) * (k + 1) * nx];
@@ -405,6 +352,7 @@ impl Riccati {
                 let ff = &self.ff[(rr * k + t) * nu..(rr * k + t + 1) * nu];
                 let (head, tail) = dx.split_at_mut((t + 1) * nx);
                 let x = &head[t * nx..];
+                let tail = &mut tail[..nx];
                 for i in 0..nu {
                     let mut s = ff[i];
                     for j in 0..nx {
@@ -415,10 +363,10 @@ impl Riccati {
                 for i in 0..nx {
                     let mut s = 0.0;
                     for j in 0..nx {
-                        s += a[(i, j)] * x[j];
+                        s += a[j * nx + i] * x[j];
                     }
                     for j in 0..nu {
-                        s += b[(i, j)] * du[j];
+                        s += b[j * nx + i] * du[j];
                     }
                     tail[i] = s;
                 }
@@ -449,6 +397,169 @@ impl Riccati {
             self.step[i] = s;
         }
         self.step.iter().all(|v| v.is_finite())
+    }
+}
+
+/// The column-major entries of a Jacobian `rows × cols` (`(l, j)` at `l + j·rows`), as a
+/// slice of known length: one bounds check per stage instead of one per entry.
+#[inline(always)]
+fn jacobian(m: &nalgebra::DMatrix<f64>, rows: usize, cols: usize) -> &[f64] {
+    debug_assert_eq!(m.shape(), (rows, cols));
+    &m.as_slice()[..rows * cols]
+}
+
+/// `W`, `Q_xx`, `Q_ux`, `Q_uu` (with the effort, the saturation barrier and the shift)
+/// and `q_u` for every right-hand side at stage `t`, from `P_{t+1}`, `p_{t+1}` in `s`;
+/// `dims` is `(n_x, n_u, 1 + n_goal)`.
+#[inline(always)]
+fn stage_q(qp: &StageQp, t: usize, (nx, nu, r): (usize, usize, usize), s: &mut Stage) {
+    let mc = qp.set.per_step(nu);
+    let a = jacobian(qp.ws.jacobian_a(t), nx, nx);
+    let b = jacobian(qp.ws.jacobian_b(t), nx, nu);
+    let hc = &qp.sd.hcross[t * nx * nx..(t + 1) * nx * nx];
+    // W = P A + Hcᵀ.
+    for i in 0..nx {
+        for j in 0..nx {
+            let mut v = hc[j * nx + i];
+            for l in 0..nx {
+                v += s.pm[i * nx + l] * a[j * nx + l];
+            }
+            s.w[i * nx + j] = v;
+        }
+    }
+    // Q_xx = h_xx (+ λᵀf_xx) + Aᵀ W + Hc A.
+    let hx = &qp.sd.hxx[t * nx * nx..(t + 1) * nx * nx];
+    let cxx = qp.curvature.map(|c| &c.xx[t * nx * nx..(t + 1) * nx * nx]);
+    for i in 0..nx {
+        for j in 0..nx {
+            let mut v = hx[i * nx + j];
+            if let Some(c) = cxx {
+                v += c[i * nx + j];
+            }
+            for l in 0..nx {
+                v += a[i * nx + l] * s.w[l * nx + j] + hc[i * nx + l] * a[j * nx + l];
+            }
+            s.qxx[i * nx + j] = v;
+        }
+    }
+    // The shift on the states (`δx_0 = 0` is fixed: nothing to shift at t = 0).
+    if t > 0 {
+        for i in 0..nx {
+            s.qxx[i * nx + i] += qp.reg;
+        }
+    }
+    // P B, once per stage (the same sums for every row of Bᵀ P B).
+    for l in 0..nx {
+        for j in 0..nu {
+            let mut v = 0.0;
+            for m in 0..nx {
+                v += s.pm[l * nx + m] * b[j * nx + m];
+            }
+            s.pb[l * nu + j] = v;
+        }
+    }
+    // Q_ux = Bᵀ W,  Q_uu = R + Bᵀ (P B).
+    for i in 0..nu {
+        for j in 0..nx {
+            let mut v = 0.0;
+            for l in 0..nx {
+                v += b[i * nx + l] * s.w[l * nx + j];
+            }
+            s.qux[i * nx + j] = v;
+        }
+        for j in 0..nu {
+            let mut v = 0.0;
+            for l in 0..nx {
+                v += b[i * nx + l] * s.pb[l * nu + j];
+            }
+            s.quu[i * nu + j] = v;
+        }
+    }
+    // + λᵀf_ux, λᵀf_uu.
+    if let Some(c) = qp.curvature {
+        let (cux, cuu) = (
+            &c.ux[t * nu * nx..(t + 1) * nu * nx],
+            &c.uu[t * nu * nu..(t + 1) * nu * nu],
+        );
+        for (q, v) in s.qux.iter_mut().zip(cux) {
+            *q += v;
+        }
+        for (q, v) in s.quu.iter_mut().zip(cuu) {
+            *q += v;
+        }
+    }
+    let ut = &qp.u[t * nu..(t + 1) * nu];
+    for j in 0..nu {
+        s.quu[j * nu + j] += 2.0 * qp.effort[j] + qp.reg;
+    }
+    // q_u for each right-hand side; the free response carries the stage gradient.
+    s.qu.iter_mut().for_each(|v| *v = 0.0);
+    for j in 0..nu {
+        s.qu[j] = 2.0 * qp.effort[j] * ut[j];
+    }
+    qp.set.add_barrier_terms(
+        ut,
+        &qp.z[t * mc..(t + 1) * mc],
+        &qp.slack[t * mc..(t + 1) * mc],
+        qp.mu,
+        Some(s.quu),
+        &mut s.qu[..nu],
+    );
+    for rr in 0..r {
+        let pv = &s.pv[rr * nx..(rr + 1) * nx];
+        for j in 0..nu {
+            let mut v = 0.0;
+            for l in 0..nx {
+                v += b[j * nx + l] * pv[l];
+            }
+            s.qu[rr * nu + j] += v;
+        }
+    }
+}
+
+/// `P_t = Q_xx + Q_uxᵀ K_t` (symmetrised), `p_t = q_x + Q_uxᵀ k_t` with
+/// `q_x = [r = 0] g_x + Aᵀ p`, in place of `P_{t+1}`, `p_{t+1}` in `s` (`P_{t+1}` is no
+/// longer read; each `p^r` goes through `s.pv_col`); `dims` is `(n_x, n_u, 1 + n_goal)`, then
+/// `K` and the feed-forward terms `k^r` of all stages.
+#[inline(always)]
+fn value_update(
+    qp: &StageQp,
+    t: usize,
+    (nx, nu, r): (usize, usize, usize),
+    (k, ff_all): (usize, &[f64]),
+    s: &mut Stage,
+) {
+    let a = jacobian(qp.ws.jacobian_a(t), nx, nx);
+    for i in 0..nx {
+        for j in 0..nx {
+            let mut v = s.qxx[i * nx + j];
+            for l in 0..nu {
+                v += s.qux[l * nx + i] * s.gain[l * nx + j];
+            }
+            s.pm[i * nx + j] = v;
+        }
+    }
+    for i in 0..nx {
+        for j in 0..i {
+            let m = 0.5 * (s.pm[i * nx + j] + s.pm[j * nx + i]);
+            s.pm[i * nx + j] = m;
+            s.pm[j * nx + i] = m;
+        }
+    }
+    for rr in 0..r {
+        let ff = &ff_all[(rr * k + t) * nu..(rr * k + t + 1) * nu];
+        let pv = &mut s.pv[rr * nx..(rr + 1) * nx];
+        for i in 0..nx {
+            let mut v = if rr == 0 { qp.sd.gx[t * nx + i] } else { 0.0 };
+            for l in 0..nx {
+                v += a[i * nx + l] * pv[l];
+            }
+            for l in 0..nu {
+                v += s.qux[l * nx + i] * ff[l];
+            }
+            s.pv_col[i] = v;
+        }
+        pv.copy_from_slice(s.pv_col);
     }
 }
 
