@@ -87,8 +87,29 @@ impl RangeBearing {
     }
 
     /// Information cost of one landmark `c_j = g_rᵀ S g_r + g_bᵀ S g_b` and its gradient.
+    ///
+    /// For the shipped sizes (the point robot, `n = 2` without a heading; `n = 3` with the
+    /// heading at index 2) the loops are instantiated with the sizes as compile-time
+    /// constants, unrolled by the compiler (the same operations in the same order).
     fn landmark_cost(&self, x: &[f64], s: &DMatrix<f64>, j: usize, grad: &mut [f64]) -> f64 {
-        let n = x.len();
+        match (x.len(), self.heading_index) {
+            (2, None) => self.landmark_cost_in::<2, NO_HEADING>(x, s, j, grad),
+            (3, Some(2)) => self.landmark_cost_in::<3, 2>(x, s, j, grad),
+            _ => self.landmark_cost_in::<0, NO_HEADING>(x, s, j, grad),
+        }
+    }
+
+    /// [`Self::landmark_cost`] for `n = N` and the heading at `H` ([`NO_HEADING`]: none;
+    /// `N = 0`: `n` and the heading at run time).
+    #[inline(always)]
+    fn landmark_cost_in<const N: usize, const H: usize>(
+        &self,
+        x: &[f64],
+        s: &DMatrix<f64>,
+        j: usize,
+        grad: &mut [f64],
+    ) -> f64 {
+        let (n, heading) = sizes::<N, H>(x.len(), self.heading_index);
         let (dx, dy, d) = self.offset(x, j);
         // g_r = (p − L, 0), g_b = (dy, −dx, −d²) with dx = L_x − p_x, dy = L_y − p_y.
         let mut gr = [0.0; 8];
@@ -97,7 +118,7 @@ impl RangeBearing {
         gr[1] = -dy;
         gb[0] = dy;
         gb[1] = -dx;
-        if let Some(h) = self.heading_index {
+        if let Some(h) = heading {
             gb[h] = -d * d;
         }
         let mut sgr = [0.0; 8];
@@ -113,7 +134,7 @@ impl RangeBearing {
         // ∂g_r/∂p = I; ∂g_b/∂p_x = (0, 1, 2dx), ∂g_b/∂p_y = (−1, 0, 2dy).
         grad[0] += 2.0 * (sgr[0] + sgb[1]);
         grad[1] += 2.0 * (sgr[1] - sgb[0]);
-        if let Some(h) = self.heading_index {
+        if let Some(h) = heading {
             grad[0] += 2.0 * 2.0 * dx * sgb[h];
             grad[1] += 2.0 * 2.0 * dy * sgb[h];
         }
@@ -129,9 +150,26 @@ impl RangeBearing {
     /// ```
     ///
     /// `I_pos` is the identity on the position block; `θ` enters no `g`, so its rows and
-    /// columns are zero.
+    /// columns are zero. Instantiated for the shipped sizes as [`Self::landmark_cost`] is.
     fn landmark_hessian(&self, x: &[f64], s: &DMatrix<f64>, j: usize, hess: &mut [f64]) {
-        let n = x.len();
+        match (x.len(), self.heading_index) {
+            (2, None) => self.landmark_hessian_in::<2, NO_HEADING>(x, s, j, hess),
+            (3, Some(2)) => self.landmark_hessian_in::<3, 2>(x, s, j, hess),
+            _ => self.landmark_hessian_in::<0, NO_HEADING>(x, s, j, hess),
+        }
+    }
+
+    /// [`Self::landmark_hessian`] for `n = N` and the heading at `H` ([`NO_HEADING`]: none;
+    /// `N = 0`: `n` and the heading at run time).
+    #[inline(always)]
+    fn landmark_hessian_in<const N: usize, const H: usize>(
+        &self,
+        x: &[f64],
+        s: &DMatrix<f64>,
+        j: usize,
+        hess: &mut [f64],
+    ) {
+        let (n, heading) = sizes::<N, H>(x.len(), self.heading_index);
         let (dx, dy, d) = self.offset(x, j);
         // Columns 0 and 1 of J_r and J_b (the θ column is zero).
         let mut jr = [[0.0; 8]; 2];
@@ -141,7 +179,7 @@ impl RangeBearing {
         jb[0][1] = 1.0;
         jb[1][0] = -1.0;
         let mut sgb_h = 0.0;
-        if let Some(h) = self.heading_index {
+        if let Some(h) = heading {
             jb[0][h] = 2.0 * dx;
             jb[1][h] = 2.0 * dy;
             // (S g_b)_θ with g_b = (dy, −dx, −d²).
@@ -163,6 +201,22 @@ impl RangeBearing {
             }
             hess[a * n + a] -= 4.0 * sgb_h;
         }
+    }
+}
+
+/// `H` of the compile-time instances of the landmark kernels for "no heading".
+const NO_HEADING: usize = usize::MAX;
+
+/// `n` and the heading index of a landmark kernel's instance `N`, `H` (`N = 0`: as given).
+#[inline(always)]
+fn sizes<const N: usize, const H: usize>(
+    n: usize,
+    heading: Option<usize>,
+) -> (usize, Option<usize>) {
+    if N == 0 {
+        (n, heading)
+    } else {
+        (N, (H != NO_HEADING).then_some(H))
     }
 }
 
