@@ -111,6 +111,8 @@ pub(crate) struct Riccati {
     pub nu_new: Vec<f64>,
 }
 
+/// Capacity of a state vector on the stack (`n_x ≤ 4`).
+const STACK_STATE: usize = 4;
 /// Capacity of a stage block on the stack (`n_x², n_u n_x, n_u² ≤ 16`: `n_x, n_u ≤ 4`).
 const STACK_BLOCK: usize = 16;
 /// Capacity of the right-hand sides' vectors on the stack (`(1 + n_goal) max(n_x, n_u)` with
@@ -616,7 +618,9 @@ impl Adjoint {
         }
     }
 
-    /// [`Self::run`] for `n_x = NX`, `n_u = NU` (`0, 0`: at run time).
+    /// [`Self::run`] for `n_x = NX`, `n_u = NU` (`0, 0`: at run time, the costates on the
+    /// heap). The instances keep `λ_{t+1}` on the stack (in registers where the compiler
+    /// can) instead of storing and reloading it through the heap at every stage.
     #[inline(always)]
     fn run_sized<const NX: usize, const NU: usize>(
         &mut self,
@@ -626,6 +630,34 @@ impl Adjoint {
         sd: &StageDerivatives,
         nu_mult: &[f64],
     ) {
+        if NX == 0 {
+            let (mut lam, mut lam_next) = (
+                std::mem::take(&mut self.lam),
+                std::mem::take(&mut self.lam_next),
+            );
+            self.pass::<NX, NU>(u, effort, ws, sd, nu_mult, &mut lam, &mut lam_next);
+            (self.lam, self.lam_next) = (lam, lam_next);
+        } else {
+            let (mut lam, mut lam_next) = ([0.0; 2 * STACK_STATE], [0.0; 2 * STACK_STATE]);
+            let (lam, lam_next) = (&mut lam[..2 * NX], &mut lam_next[..2 * NX]);
+            self.pass::<NX, NU>(u, effort, ws, sd, nu_mult, lam, lam_next);
+        }
+    }
+
+    /// The adjoint pass of [`Self::run_sized`] with the costate buffers `lam` (`λ_{t+1}`:
+    /// `[..n_x]` the cost's, `[n_x..]` the terminal constraint's) and `lam_next` (`λ_t`).
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn pass<const NX: usize, const NU: usize>(
+        &mut self,
+        u: &[f64],
+        effort: &[f64],
+        ws: &Workspace,
+        sd: &StageDerivatives,
+        nu_mult: &[f64],
+        lam: &mut [f64],
+        lam_next: &mut [f64],
+    ) {
         let (nx, nu) = if NX == 0 {
             (self.nx, self.nu)
         } else {
@@ -633,34 +665,41 @@ impl Adjoint {
         };
         let k = self.horizon;
         // lam[..nx]: cost adjoint, lam[nx..]: terminal adjoint.
-        self.lam[..nx].copy_from_slice(&sd.gx[k * nx..(k + 1) * nx]);
-        self.lam[nx..].iter_mut().for_each(|v| *v = 0.0);
-        self.lam[nx..nx + nu_mult.len()].copy_from_slice(nu_mult);
+        lam[..nx].copy_from_slice(&sd.gx[k * nx..(k + 1) * nx]);
+        lam[nx..].iter_mut().for_each(|v| *v = 0.0);
+        lam[nx..nx + nu_mult.len()].copy_from_slice(nu_mult);
         for t in (0..k).rev() {
-            let a = ws.jacobian_a(t);
-            let b = ws.jacobian_b(t);
+            let a = jacobian(ws.jacobian_a(t), nx, nx);
+            let b = jacobian(ws.jacobian_b(t), nx, nu);
+            let costate = &mut self.costate[t * nx..(t + 1) * nx];
             for i in 0..nx {
-                self.costate[t * nx + i] = self.lam[i] + self.lam[nx + i];
+                costate[i] = lam[i] + lam[nx + i];
             }
+            let (ut, grad, vjp) = (
+                &u[t * nu..(t + 1) * nu],
+                &mut self.grad[t * nu..(t + 1) * nu],
+                &mut self.vjp[t * nu..(t + 1) * nu],
+            );
             for j in 0..nu {
-                let (mut g, mut v) = (2.0 * effort[j] * u[t * nu + j], 0.0);
+                let (mut g, mut v) = (2.0 * effort[j] * ut[j], 0.0);
                 for i in 0..nx {
-                    g += b[(i, j)] * self.lam[i];
-                    v += b[(i, j)] * self.lam[nx + i];
+                    g += b[j * nx + i] * lam[i];
+                    v += b[j * nx + i] * lam[nx + i];
                 }
-                self.grad[t * nu + j] = g;
-                self.vjp[t * nu + j] = v;
+                grad[j] = g;
+                vjp[j] = v;
             }
+            let gx = &sd.gx[t * nx..(t + 1) * nx];
             for j in 0..nx {
-                let (mut g, mut v) = (sd.gx[t * nx + j], 0.0);
+                let (mut g, mut v) = (gx[j], 0.0);
                 for i in 0..nx {
-                    g += a[(i, j)] * self.lam[i];
-                    v += a[(i, j)] * self.lam[nx + i];
+                    g += a[j * nx + i] * lam[i];
+                    v += a[j * nx + i] * lam[nx + i];
                 }
-                self.lam_next[j] = g;
-                self.lam_next[nx + j] = v;
+                lam_next[j] = g;
+                lam_next[nx + j] = v;
             }
-            std::mem::swap(&mut self.lam, &mut self.lam_next);
+            lam.copy_from_slice(lam_next);
         }
     }
 }
