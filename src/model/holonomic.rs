@@ -37,10 +37,10 @@ impl MotionModel for Holonomic2d {
         a: &mut DMatrix<f64>,
         b: &mut DMatrix<f64>,
     ) {
-        a.fill_with_identity();
-        b.fill(0.0);
-        b[(0, 0)] = dt;
-        b[(1, 1)] = dt;
+        // A = I, B = dt I, written whole (column-major 2 × 2): the generic fill and indexed
+        // writes cost as much as the rest of the rollout's step.
+        a.as_mut_slice().copy_from_slice(&[1.0, 0.0, 0.0, 1.0]);
+        b.as_mut_slice().copy_from_slice(&[dt, 0.0, 0.0, dt]);
     }
     fn add_curvature(
         &self,
