@@ -407,9 +407,9 @@ pub(crate) fn axis_value(x: &Vector2<f64>, lines: &[AxisLine], w: f64) -> f64 {
 /// H_dd = 8w d² Σ 1/s_k³ − 2w Σ 1/s_k²,   H_td = 8w d Σ u_k/s_k³
 /// ```
 ///
-/// Five sums in [`lane_sums`]'s two lanes (five registers; as scalar pairs, six sums
-/// spilled to the stack, 1.45× slower per segment). The value and gradient are the same to
-/// the last bit as [`axis_terms`]'s.
+/// Five sums in [`lane_sums`]'s two lanes, one register each (a scalar form with six sums
+/// once spilled to the stack, 1.45× slower per segment). The value and gradient are the same
+/// to the last bit as [`axis_terms`]'s.
 #[inline]
 pub(crate) fn axis_terms_hessian(x: &Vector2<f64>, lines: &[AxisLine], w: f64) -> [f64; 6] {
     let mut out = [0.0; 6];
