@@ -230,7 +230,7 @@ impl Riccati {
             let (nx, nu, r) = (NX, NU, 1 + self.n1);
             let mut pm = [0.0; STACK_BLOCK];
             let mut pv = [0.0; STACK_RHS];
-            let mut pv_col = [0.0; STACK_BLOCK];
+            let mut pv_col = [0.0; STACK_STATE];
             let mut w = [0.0; STACK_BLOCK];
             let mut qxx = [0.0; STACK_BLOCK];
             let mut qux = [0.0; STACK_BLOCK];
