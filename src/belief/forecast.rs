@@ -211,6 +211,55 @@ impl<'a> Forecast<'a> {
         steps
     }
 
+    /// Along the polyline `points` by arc length at full planar speed: `n = ⌈L/(v·dt)⌉`
+    /// steps for its length `L`, the `i`-th ending at arc length `iL/n` (corners are not
+    /// stopped at, unlike [`Self::along`], which it is for two points).
+    /// Returns `n`.
+    pub fn along_path(&mut self, points: &[[f64; 2]]) -> usize {
+        let lengths: Vec<f64> = points
+            .windows(2)
+            .map(|w| (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]))
+            .collect();
+        let total: f64 = lengths.iter().sum();
+        let reach = self
+            .model
+            .max_planar_speed()
+            .filter(|v| *v > 0.0)
+            .map_or(f64::INFINITY, |v| v * self.dt);
+        if points.len() <= 2 {
+            return self.along(points);
+        }
+        if total <= 0.0 {
+            return 0;
+        }
+        if !reach.is_finite() {
+            self.step(points[points.len() - 1]);
+            return 1;
+        }
+        let n = (total / reach).ceil() as usize;
+        let (mut seg, mut before) = (0, 0.0);
+        for i in 1..=n {
+            let s = total * i as f64 / n as f64;
+            while seg + 1 < lengths.len() && before + lengths[seg] < s {
+                before += lengths[seg];
+                seg += 1;
+            }
+            let f = if lengths[seg] > 0.0 {
+                ((s - before) / lengths[seg]).clamp(0.0, 1.0)
+            } else {
+                1.0
+            };
+            let (a, b) = (points[seg], points[seg + 1]);
+            let p = if i == n {
+                points[points.len() - 1]
+            } else {
+                [a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1])]
+            };
+            self.step(p);
+        }
+        n
+    }
+
     /// One step to each of `points` after the first (a plan's positions); the steps taken.
     pub fn through(&mut self, points: &[[f64; 2]]) -> usize {
         for p in points.iter().skip(1) {
@@ -250,10 +299,10 @@ impl<'a> Forecast<'a> {
 /// robot knew it was in that one (from step 0), and a point at every landmark (the best a
 /// localisation there can give; not before the straight line from the start at full speed
 /// reaches it) — forecast along the straight line to the goal at full speed (the shortest
-/// way) and then parked there (the best step of the rest of `max_steps`, at most
-/// [`FORECAST_PARK_STEPS`] of them). A source whose way to the goal does not fit in
+/// way without obstacles) and then parked there (the best step of the rest of `max_steps`,
+/// at most [`FORECAST_PARK_STEPS`] of them). A source whose way to the goal does not fit in
 /// `max_steps` counts for nothing. A goal probability above the bound is out of reach of
-/// the linear-Gaussian models.
+/// the linear-Gaussian models. [`certainty_bound_along`] takes the ways instead.
 #[allow(clippy::too_many_arguments)] // the models, the goal region and the places
 pub fn certainty_bound(
     model: &dyn MotionModel,
@@ -265,12 +314,52 @@ pub fn certainty_bound(
     max_steps: usize,
 ) -> f64 {
     let g = [goal[0], goal[1]];
+    let sources: Vec<BoundSource> = sources
+        .iter()
+        .map(|(s, s0, before)| BoundSource {
+            way: vec![*s, g],
+            s0: s0.clone(),
+            before: *before,
+        })
+        .collect();
+    certainty_bound_along(model, sensor, dt, goal, radius, &sources, max_steps)
+}
+
+/// One belief of [`certainty_bound_along`]: held at `way[0]` with second moment `s0` from
+/// step `before` on, then moved along `way` (ending at the goal) at full speed.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BoundSource {
+    /// The way from where the belief is held to the goal (a polyline, at least one point).
+    pub way: Vec<[f64; 2]>,
+    /// The belief's second moment there (`n_x × n_x`).
+    pub s0: DMatrix<f64>,
+    /// Steps before the robot can hold it (the way there at full speed).
+    pub before: usize,
+}
+
+/// [`certainty_bound`] along given ways: each source's belief moved along its `way` by arc
+/// length at full speed ([`Forecast::along_path`]) and then parked at the goal for the best
+/// of the steps left of `max_steps` (at most [`FORECAST_PARK_STEPS`]); the best over the
+/// sources whose way fits in `max_steps`, 0 if none does. With the shortest ways the body
+/// can take (around the obstacles) it is as optimistic as the straight-line bound about the
+/// belief (a point at a landmark) and exact about the time the ways take.
+#[allow(clippy::too_many_arguments)] // the models, the goal region and the sources
+pub fn certainty_bound_along(
+    model: &dyn MotionModel,
+    sensor: &dyn Sensor,
+    dt: f64,
+    goal: &[f64],
+    radius: f64,
+    sources: &[BoundSource],
+    max_steps: usize,
+) -> f64 {
+    let g = [goal[0], goal[1]];
     sources
         .iter()
-        .filter_map(|(s, s0, before)| {
-            let s = *s;
-            let mut f = Forecast::new(model, sensor, dt, goal, s, s0.clone());
-            let used = before + f.along(&[s, g]);
+        .filter_map(|src| {
+            let at = *src.way.first()?;
+            let mut f = Forecast::new(model, sensor, dt, goal, at, src.s0.clone());
+            let used = src.before + f.along_path(&src.way);
             let left = max_steps.checked_sub(used)?;
             Some(f.park_best(g, left.min(FORECAST_PARK_STEPS), radius))
         })
@@ -400,6 +489,20 @@ mod tests {
         // Moving along a path takes one step per v·dt: 2.5 m at 0.1 m per step.
         let mut g = Forecast::new(&model, &sensor, 0.1, &[0.0, 0.0], p, s0.clone());
         assert_eq!(g.along(&[[0.0, 0.0], [1.5, 0.0], [1.5, 1.0]]), 25);
+        // By arc length the corner is not stopped at: 0.3 m at 0.1 m per step is 3 steps
+        // (along stops at the corner: 2 + 2), ending where the way ends; for two points the
+        // two are the same forecast.
+        let corner = [[0.0, 0.0], [0.15, 0.0], [0.15, 0.15]];
+        let mut a = Forecast::new(&model, &sensor, 0.1, &[0.0, 0.0], p, s0.clone());
+        assert_eq!(a.along(&corner), 4);
+        let mut b = Forecast::new(&model, &sensor, 0.1, &[0.0, 0.0], p, s0.clone());
+        assert_eq!(b.along_path(&corner), 3);
+        assert_eq!(b.x, vec![0.15, 0.15]);
+        let line = [[0.0, 0.0], [0.73, 0.2]];
+        let mut c = Forecast::new(&model, &sensor, 0.1, &[0.0, 0.0], p, s0.clone());
+        let mut d = Forecast::new(&model, &sensor, 0.1, &[0.0, 0.0], p, s0.clone());
+        assert_eq!(c.along(&line), d.along_path(&line));
+        assert_eq!(c.sigma, d.sigma);
     }
 
     #[test]

@@ -33,8 +33,8 @@ pub use filter::{
     COLLAPSE_ESS_FRACTION, INCONSISTENCY_TAIL,
 };
 pub use forecast::{
-    certainty_bound, goal_mass, isotropic_mass, step_variance, variance_for, Forecast,
-    FORECAST_PARK_STEPS,
+    certainty_bound, certainty_bound_along, goal_mass, isotropic_mass, step_variance, variance_for,
+    BoundSource, Forecast, FORECAST_PARK_STEPS,
 };
 pub use initial::{Component, ComponentKind, InitialBelief};
 pub use kde::{kde_map_index, map_estimate, silverman_bandwidth, KdeEvaluation};

@@ -4,8 +4,8 @@
 //! The path conditions (1, 2, 5) are *sufficient*: a path they find exists (a gap narrower
 //! than the grid's clearance `r + h` they call closed). The information conditions (3, 4)
 //! are *optimistic* bounds: a scenario they reject cannot pass the goal test but by chance;
-//! one they accept may still be out of any controller's reach (the way to a landmark may be
-//! longer than the straight line, the belief there wider than a point). A failure on a
+//! one they accept may still be out of any controller's reach (the belief at a landmark
+//! wider than a point). A failure on a
 //! scenario marked solvable is counted as a failure of the loop, so the tests can only
 //! overstate the loop's failures, never hide one in the unsolvable column.
 //!
@@ -24,10 +24,12 @@
 //!    goal probability (estimated with 4000 portable samples).
 //! 4. **Certainty.** With landmarks, the goal probability must be within reach of the
 //!    linear-Gaussian models at all: an optimistic bound
-//!    ([`crate::belief::certainty_bound`] — a belief that is one prior component
-//!    alone, or a point at a landmark, moved straight to the goal at full speed and parked
-//!    there; a landmark counts only when the straight lines from the true start to it and
-//!    from it to the goal, at full speed, fit in `max_steps`) must pass it. Process noise
+//!    ([`crate::belief::certainty_bound_along`] — a belief that is one prior component
+//!    alone, or a point at a landmark, moved to the goal at full speed along the body's
+//!    shortest way (the straight line when it keeps clearance, else the grid's way pulled
+//!    taut) and parked there; a landmark the body cannot reach is read from the nearest
+//!    place it can, and counts only when the ways from the true start to it and from it to
+//!    the goal, at full speed, fit in `max_steps`) must pass it. Process noise
 //!    too strong for the sensor near the goal (the goal radius and probability asking for
 //!    a spread the readings there cannot hold) fails it, and so does a goal whose only
 //!    landmarks are too far to visit in time: no controller could pass the goal test but
@@ -40,6 +42,7 @@
 
 use super::draw::Draw;
 use super::plane::{dist, point_polygon, segment_polygon, P2};
+use crate::belief::BoundSource;
 use crate::scenario::spec::{ComponentKindSpec, ModelKind, Scalar, ScenarioSpec};
 use crate::scenario::Scenario;
 use serde::Serialize;
@@ -179,21 +182,33 @@ pub fn solvability(spec: &ScenarioSpec, sc: &Scenario) -> Solvability {
     };
     let goal_certainty_bound = (!landmarks.is_empty()).then(|| {
         let n = sc.robot.model.state_dim();
-        let mut places: Vec<_> = component_moments(spec, n)
+        let from_start = grid.distances_from(start);
+        let steps_for = |l: f64| (l / (speed * spec.dt) - 1e-9).ceil().max(0.0) as usize;
+        let mut sources: Vec<BoundSource> = component_moments(spec, n)
             .into_iter()
-            .map(|(c, m)| (c, m, 0))
+            .filter_map(|(c, m)| {
+                Some(BoundSource {
+                    way: grid.way(&reached, c, goal)?,
+                    s0: m,
+                    before: 0,
+                })
+            })
             .collect();
-        places.extend(landmarks.iter().map(|&l| {
-            let before = (dist(start, l) / (speed * spec.dt) - 1e-9).ceil().max(0.0) as usize;
-            (l, nalgebra::DMatrix::zeros(n, n), before)
+        sources.extend(landmarks.iter().filter_map(|&l| {
+            let at = grid.nearest_reached(&reached, l)?;
+            Some(BoundSource {
+                way: grid.way(&reached, at, goal)?,
+                s0: nalgebra::DMatrix::zeros(n, n),
+                before: steps_for(grid.length(&from_start, at, start)?),
+            })
         }));
-        crate::belief::certainty_bound(
+        crate::belief::certainty_bound_along(
             sc.robot.model.as_ref(),
             sc.sensor.as_ref(),
             sc.dt,
             &sc.goal.state,
             sc.goal.radius,
-            &places,
+            &sources,
             sc.max_steps,
         )
     });
@@ -542,6 +557,78 @@ impl Grid {
         }
     }
 
+    /// The shortest way for the body from `p` to `goal`, where `reached` was computed from:
+    /// the straight segment when it keeps clearance, else down the grid distances from the
+    /// cell `p` joins best to a cell the goal joins, pulled taut (each point joined to the
+    /// farthest of the next ones in a row it sees with clearance). `None` without a way.
+    fn way(&self, reached: &[f64], p: P2, goal: P2) -> Option<Vec<P2>> {
+        if self.segment_clear(p, p) && self.segment_clear(goal, goal) && self.segment_clear(p, goal)
+        {
+            return Some(vec![p, goal]);
+        }
+        let (mut k, _) = self
+            .joins(p)
+            .into_iter()
+            .filter(|(k, _)| reached[*k].is_finite())
+            .min_by(|a, b| (reached[a.0] + a.1).total_cmp(&(reached[b.0] + b.1)))?;
+        let mut cells = vec![p, self.centre(k)];
+        // A shortest-path distance falls to a neighbour at every cell but the goal's joins.
+        while let Some(n) = self
+            .neighbours(k)
+            .filter(|&n| reached[n] < reached[k])
+            .min_by(|&a, &b| reached[a].total_cmp(&reached[b]))
+        {
+            k = n;
+            cells.push(self.centre(k));
+        }
+        cells.push(goal);
+        let mut out = vec![p];
+        let mut i = 0;
+        while i + 1 < cells.len() {
+            let mut j = i + 1;
+            while j + 1 < cells.len() && self.segment_clear(cells[i], cells[j + 1]) {
+                j += 1;
+            }
+            out.push(cells[j]);
+            i = j;
+        }
+        Some(out)
+    }
+
+    /// The place nearest to `l` where the body can be on a way to where `reached` was
+    /// computed from: `l` itself when the body fits there, else the nearest reached cell.
+    fn nearest_reached(&self, reached: &[f64], l: P2) -> Option<P2> {
+        if self.joins(l).iter().any(|(k, _)| reached[*k].is_finite()) {
+            return Some(l);
+        }
+        (0..reached.len())
+            .filter(|&k| reached[k].is_finite())
+            .map(|k| self.centre(k))
+            .min_by(|a, b| dist(*a, l).total_cmp(&dist(*b, l)))
+    }
+
+    /// The free neighbours of cell `k` (8-connected).
+    fn neighbours(&self, k: usize) -> impl Iterator<Item = usize> + '_ {
+        let (i, j) = ((k % self.nx) as i64, (k / self.nx) as i64);
+        [
+            (1, 0),
+            (-1, 0),
+            (0, 1),
+            (0, -1),
+            (1, 1),
+            (1, -1),
+            (-1, 1),
+            (-1, -1),
+        ]
+        .into_iter()
+        .filter_map(move |(di, dj)| {
+            let (a, b) = (i + di, j + dj);
+            (a >= 0 && b >= 0 && a < self.nx as i64 && b < self.ny as i64)
+                .then(|| b as usize * self.nx + a as usize)
+        })
+        .filter(|&n| self.free[n])
+    }
+
     /// Some reached cell lies within `range` of some landmark.
     fn reaches_within(&self, reached: &[f64], landmarks: &[P2], range: f64) -> bool {
         (0..reached.len()).any(|k| {
@@ -620,6 +707,47 @@ mod tests {
         assert!((3.99..4.3).contains(&l), "{l}");
         let wide_body = judge(&boxed(Some(0.6), 0.32));
         assert!(!wide_body.path_exists, "{wide_body:?}");
+    }
+
+    /// A landmark 0.6 m above a 6 m wall whose far side holds the goal: the straight line
+    /// from the landmark crosses the wall, the body's way goes round an end of it (about
+    /// 7 m instead of 1.2). The certainty bound counts the way's steps, and a goal
+    /// probability between the two bounds is out of reach.
+    #[test]
+    fn the_certainty_bound_follows_the_way_round_a_wall_not_the_straight_line() {
+        let mut s = ScenarioSpec::point_robot("wall", [0.0, -1.0], [4.0, 0.4]);
+        s.robot.radius = Some(0.1);
+        s.robot.process_noise = Scalar::One(0.05);
+        s.max_steps = 400;
+        s.landmarks.push(LandmarkSpec {
+            position: [4.0, 1.6],
+        });
+        s.obstacles = vec![bar([1.0, 0.95], [7.0, 1.05])];
+        s.goal.radius = 0.1;
+        let sc = s.validate().unwrap();
+        let n = sc.robot.model.state_dim();
+        let straight = crate::belief::certainty_bound(
+            sc.robot.model.as_ref(),
+            sc.sensor.as_ref(),
+            sc.dt,
+            &sc.goal.state,
+            sc.goal.radius,
+            &[([4.0, 1.6], nalgebra::DMatrix::zeros(n, n), 0)],
+            sc.max_steps,
+        );
+        let walled = judge(&s).goal_certainty_bound.unwrap();
+        assert!(
+            walled < straight - 0.1,
+            "round the wall {walled}, straight {straight}"
+        );
+        s.goal.probability = 0.5 * (walled + straight);
+        let j = judge(&s);
+        assert!(!j.solvable, "{j:?}");
+        assert!(j.reasons[0].contains("out of reach"), "{:?}", j.reasons);
+        // Without the wall the landmark's straight line is the way: the same bound.
+        s.obstacles.clear();
+        let open = judge(&s).goal_certainty_bound.unwrap();
+        assert!(open >= straight - 1e-12, "{open} vs {straight}");
     }
 
     #[test]
