@@ -179,6 +179,8 @@ struct InitialGuess {
 #[derive(Clone)]
 struct PreviousPlan {
     controls: Vec<f64>,
+    /// The plan's states `x_0 … x_K`, flat (for [`track_previous`]).
+    states: Vec<f64>,
     multipliers: Vec<f64>,
     signature: Option<Vec<f64>>,
     /// Shift the controls by one step before use (a plan of the previous step); `false`
@@ -341,6 +343,69 @@ impl Lane {
     }
 }
 
+/// The shifted warm start `u` (its first `avail` controls the previous plan's from step
+/// `skip` on) repaired when, rolled out from this step's estimate, it enters an obstacle
+/// that the previous plan's own states `states` cleared: the estimate moved off that plan
+/// (a point estimate of a wide belief jumps by a tenth of a metre from one step to the
+/// next), and the same controls carry the offset — and, with a heading, its rotation —
+/// along the whole horizon, into a wall the plan passed close by. The repair tracks the
+/// previous plan instead: each control moves the state towards the previous plan's state
+/// at that step in one step ([`MotionModel::control_toward`], then saturated), for the
+/// first `avail` steps. It replaces `u` only if its own rollout is collision-free; the
+/// solve then starts collision-free, with the homotopy guard on (`docs/solver.md`),
+/// instead of from inside an ellipse. Nothing changes when the shifted controls are clear.
+fn track_previous(req: &PlanRequest, states: &[f64], skip: usize, avail: usize, u: &mut [f64]) {
+    let model = req.model;
+    let (nx, nu, k) = (model.state_dim(), model.control_dim(), req.horizon);
+    if req.obstacles.is_empty()
+        || avail == 0
+        || req.x_hat.len() != nx
+        || states.len() < (avail + skip + 1) * nx
+    {
+        return;
+    }
+    let obstacles = Obstacles::new(req.obstacles);
+    let mut xs = vec![0.0; (k + 1) * nx];
+    let roll = |u: &[f64], xs: &mut [f64]| {
+        xs[..nx].copy_from_slice(req.x_hat);
+        for t in 0..k {
+            let (head, tail) = xs.split_at_mut((t + 1) * nx);
+            model.step(
+                &head[t * nx..],
+                &u[t * nu..(t + 1) * nu],
+                req.dt,
+                &mut tail[..nx],
+            );
+        }
+    };
+    roll(u, &mut xs);
+    if !obstacles.trajectory_enters(model, &xs, req.balls) {
+        return;
+    }
+    // The previous plan's states from this step on, `x̄_{skip} … x̄_{skip + avail}`.
+    let previous = &states[skip * nx..(skip + avail + 1) * nx];
+    if obstacles.trajectory_enters(model, previous, req.balls) {
+        return;
+    }
+    let sat = model.saturation();
+    let mut tracked = u.to_vec();
+    xs[..nx].copy_from_slice(req.x_hat);
+    for t in 0..k {
+        let (head, tail) = xs.split_at_mut((t + 1) * nx);
+        let x = &head[t * nx..];
+        let ut = &mut tracked[t * nu..(t + 1) * nu];
+        if t < avail {
+            model.control_toward(x, &previous[(t + 1) * nx..(t + 2) * nx], req.dt, ut);
+            sat.project(ut);
+        }
+        model.step(x, ut, req.dt, &mut tail[..nx]);
+    }
+    if tracked.iter().all(|v| v.is_finite()) && !obstacles.trajectory_enters(model, &xs, req.balls)
+    {
+        u.copy_from_slice(&tracked);
+    }
+}
+
 fn rows(flat: &[f64], width: usize) -> Vec<Vec<f64>> {
     flat.chunks(width).map(|c| c.to_vec()).collect()
 }
@@ -390,6 +455,7 @@ impl Planner {
     pub fn seed(&mut self, candidate: &Candidate) {
         self.warm = Some(PreviousPlan {
             controls: candidate.controls.concat(),
+            states: candidate.trajectory.concat(),
             multipliers: candidate.solve.multipliers.clone(),
             signature: candidate.signature.clone(),
             shift: false,
@@ -529,6 +595,7 @@ impl Planner {
         let win = &done.candidates[chosen];
         self.warm = Some(PreviousPlan {
             controls: win.controls.concat(),
+            states: win.trajectory.concat(),
             multipliers: win.solve.multipliers.clone(),
             signature: win.signature.clone(),
             shift: true,
@@ -615,6 +682,7 @@ impl Planner {
             let skip = usize::from(w.shift);
             let avail = (w.controls.len() / nu).saturating_sub(skip).min(k);
             u[..avail * nu].copy_from_slice(&w.controls[skip * nu..(avail + skip) * nu]);
+            track_previous(req, &w.states, skip, avail, &mut u);
             let multipliers = if w.multipliers.len() == n1 {
                 w.multipliers
             } else {
@@ -1182,6 +1250,70 @@ mod tests {
         assert_eq!(p.best().controls, shifted);
         assert!(!p.best().enters_obstacle);
         assert_eq!(p.first_control(), &first.best().controls[1][..]);
+    }
+
+    /// A warm start shifted to an estimate that jumped 0.2 m towards a disc: the previous
+    /// plan's controls carry the jump along the whole horizon into the disc, which the
+    /// previous plan's own states passed 0.05 m below. The repair tracks the previous
+    /// states instead (back onto them within the speed bound, 0.1 m per step): clear of the
+    /// disc, ending where the previous plan ended. Without the jump, or when the previous
+    /// plan itself entered the disc, the controls stay as shifted.
+    #[test]
+    fn a_warm_start_carried_into_an_obstacle_by_a_jump_of_the_estimate_tracks_the_previous_plan() {
+        use crate::geometry::Ellipse;
+        use nalgebra::{Matrix2, Vector2};
+        let fx = ToGoal::new();
+        let disc = Ellipse::new(Vector2::new(1.0, 0.35), Matrix2::identity() / 0.09);
+        let obstacles = [vec![vec![BarrierEllipse::new(disc, 10)]]];
+        let k = 19;
+        // The previous plan: 20 steps of 0.09 m along y = 0 from the origin; this step's
+        // warm start is its controls from step 1 on.
+        let states: Vec<f64> = (0..=20).flat_map(|t| [0.09 * t as f64, 0.0]).collect();
+        let shifted: Vec<f64> = (0..k).flat_map(|_| [0.9, 0.0]).collect();
+        let rollout = |x0: &[f64], u: &[f64]| {
+            let mut xs = x0.to_vec();
+            for t in 0..k {
+                let mut next = [0.0; 2];
+                fx.model
+                    .step(&xs[2 * t..2 * t + 2], &u[2 * t..2 * t + 2], 0.1, &mut next);
+                xs.extend(next);
+            }
+            xs
+        };
+        let check = Obstacles::new(&obstacles);
+        let jumped = [0.09, 0.2];
+        let req = fx.request(&jumped, k, &obstacles, &[]);
+        assert!(check.trajectory_enters(&fx.model, &rollout(&jumped, &shifted), &fx.balls));
+        let mut u = shifted.clone();
+        track_previous(&req, &states, 1, k, &mut u);
+        assert_ne!(u, shifted);
+        let xs = rollout(&jumped, &u);
+        assert!(!check.trajectory_enters(&fx.model, &xs, &fx.balls));
+        assert!(
+            u.chunks(2).all(|c| c[0].hypot(c[1]) <= 1.0 + 1e-12),
+            "{u:?}"
+        );
+        let end = &xs[2 * k..];
+        assert!(
+            (end[0] - 1.8).abs() < 1e-9 && end[1].abs() < 1e-9,
+            "{end:?}"
+        );
+        // On the previous plan: nothing to repair.
+        let on = [0.09, 0.0];
+        let mut same = shifted.clone();
+        track_previous(
+            &fx.request(&on, k, &obstacles, &[]),
+            &states,
+            1,
+            k,
+            &mut same,
+        );
+        assert_eq!(same, shifted);
+        // A previous plan that entered the disc itself is not tracked.
+        let through: Vec<f64> = (0..=20).flat_map(|t| [0.09 * t as f64, 0.2]).collect();
+        let mut kept = shifted.clone();
+        track_previous(&req, &through, 1, k, &mut kept);
+        assert_eq!(kept, shifted);
     }
 
     /// On an exploration step the explored path in the class of the warm start's converged
