@@ -510,26 +510,8 @@ impl Grid {
             if dk > d[k] {
                 continue;
             }
-            let (i, j) = ((k % self.nx) as i64, (k / self.nx) as i64);
-            for (di, dj) in [
-                (1, 0),
-                (-1, 0),
-                (0, 1),
-                (0, -1),
-                (1, 1),
-                (1, -1),
-                (-1, 1),
-                (-1, -1),
-            ] {
-                let (a, b) = (i + di, j + dj);
-                if a < 0 || b < 0 || a >= self.nx as i64 || b >= self.ny as i64 {
-                    continue;
-                }
-                let n = b as usize * self.nx + a as usize;
-                if !self.free[n] {
-                    continue;
-                }
-                let step = if di != 0 && dj != 0 { diagonal } else { self.h };
+            for (n, diagonally) in self.neighbours(k) {
+                let step = if diagonally { diagonal } else { self.h };
                 if dk + step < d[n] {
                     d[n] = dk + step;
                     heap.push(Reverse((Key(d[n]), n)));
@@ -575,6 +557,7 @@ impl Grid {
         // A shortest-path distance falls to a neighbour at every cell but the goal's joins.
         while let Some(n) = self
             .neighbours(k)
+            .map(|(n, _)| n)
             .filter(|&n| reached[n] < reached[k])
             .min_by(|&a, &b| reached[a].total_cmp(&reached[b]))
         {
@@ -607,8 +590,8 @@ impl Grid {
             .min_by(|a, b| dist(*a, l).total_cmp(&dist(*b, l)))
     }
 
-    /// The free neighbours of cell `k` (8-connected).
-    fn neighbours(&self, k: usize) -> impl Iterator<Item = usize> + '_ {
+    /// The free neighbours of cell `k` (8-connected), each with whether it is a diagonal one.
+    fn neighbours(&self, k: usize) -> impl Iterator<Item = (usize, bool)> + '_ {
         let (i, j) = ((k % self.nx) as i64, (k / self.nx) as i64);
         [
             (1, 0),
@@ -624,9 +607,9 @@ impl Grid {
         .filter_map(move |(di, dj)| {
             let (a, b) = (i + di, j + dj);
             (a >= 0 && b >= 0 && a < self.nx as i64 && b < self.ny as i64)
-                .then(|| b as usize * self.nx + a as usize)
+                .then(|| (b as usize * self.nx + a as usize, di != 0 && dj != 0))
         })
-        .filter(|&n| self.free[n])
+        .filter(|&(n, _)| self.free[n])
     }
 
     /// Some reached cell lies within `range` of some landmark.
