@@ -212,8 +212,8 @@ impl<'a> Forecast<'a> {
     }
 
     /// Along the polyline `points` by arc length at full planar speed: `n = ⌈L/(v·dt)⌉`
-    /// steps for its length `L`, the `i`-th ending at arc length `iL/n` (corners are not
-    /// stopped at, unlike [`Self::along`], which it is for two points).
+    /// steps for its length `L`, the `i`-th ending at arc length `iL/n`: unlike
+    /// [`Self::along`] it does not stop at the corners (for two points it is `along`).
     /// Returns `n`.
     pub fn along_path(&mut self, points: &[[f64; 2]]) -> usize {
         let lengths: Vec<f64> = points
