@@ -186,13 +186,18 @@ impl<'a> Forecast<'a> {
         self.sigma = 0.5 * (&self.sigma + self.sigma.transpose());
     }
 
-    /// Along `points` at full planar speed (one step per `v·dt`); returns the steps taken.
-    pub fn along(&mut self, points: &[[f64; 2]]) -> usize {
-        let reach = self
-            .model
+    /// The distance (m) one step covers at full planar speed, `v·dt` (infinite when the
+    /// model bounds no speed).
+    fn step_reach(&self) -> f64 {
+        self.model
             .max_planar_speed()
             .filter(|v| *v > 0.0)
-            .map_or(f64::INFINITY, |v| v * self.dt);
+            .map_or(f64::INFINITY, |v| v * self.dt)
+    }
+
+    /// Along `points` at full planar speed (one step per `v·dt`); returns the steps taken.
+    pub fn along(&mut self, points: &[[f64; 2]]) -> usize {
+        let reach = self.step_reach();
         let mut steps = 0;
         for w in points.windows(2) {
             let (a, b) = (w[0], w[1]);
@@ -216,19 +221,15 @@ impl<'a> Forecast<'a> {
     /// [`Self::along`] it does not stop at the corners (for two points it is `along`).
     /// Returns `n`.
     pub fn along_path(&mut self, points: &[[f64; 2]]) -> usize {
+        if points.len() <= 2 {
+            return self.along(points);
+        }
         let lengths: Vec<f64> = points
             .windows(2)
             .map(|w| (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]))
             .collect();
         let total: f64 = lengths.iter().sum();
-        let reach = self
-            .model
-            .max_planar_speed()
-            .filter(|v| *v > 0.0)
-            .map_or(f64::INFINITY, |v| v * self.dt);
-        if points.len() <= 2 {
-            return self.along(points);
-        }
+        let reach = self.step_reach();
         if total <= 0.0 {
             return 0;
         }
