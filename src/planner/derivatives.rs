@@ -2,7 +2,7 @@
 //! step (`docs/solver.md`): gradients and Hessians of the information and obstacle terms in
 //! the states, with the cross blocks of the segment integrals.
 
-use super::barrier::segment_hessian;
+use super::barrier::{segment_cost, segment_hessian};
 use super::problem::{ball_centre, rollout, CostBreakdown, Problem, Workspace};
 use nalgebra::Vector2;
 
@@ -24,6 +24,9 @@ pub struct StageDerivatives {
     pub(crate) hxx: Vec<f64>,
     /// `∂²ℓ/∂x_t ∂x_{t+1}`, `t = 0..K−1`, each `n_x × n_x` row-major (rows: `x_t`).
     pub(crate) hcross: Vec<f64>,
+    /// The obstacle terms' part of `hxx` (the rest is the information term's), kept apart
+    /// so that [`stage_derivatives_with`] can carry it to the next iterate.
+    pub(crate) ohxx: Vec<f64>,
     gp: Vec<f64>,
     hp: Vec<f64>,
 }
@@ -37,6 +40,7 @@ impl StageDerivatives {
             gx: vec![0.0; (horizon + 1) * nx],
             hxx: vec![0.0; (horizon + 1) * nx * nx],
             hcross: vec![0.0; horizon * nx * nx],
+            ohxx: vec![0.0; (horizon + 1) * nx * nx],
             gp: vec![0.0; nx],
             hp: vec![0.0; nx * nx],
         }
@@ -64,11 +68,37 @@ pub fn stage_derivatives(
     ws: &mut Workspace,
     d: &mut StageDerivatives,
 ) -> CostBreakdown {
+    stage_derivatives_with(p, u, ws, d, None)
+}
+
+/// [`stage_derivatives`]; with `stale`, the obstacle terms' value and gradient at `u` but
+/// their Hessian blocks (`ohxx`, `hcross`) copied from `stale`, the stage derivatives of an
+/// earlier iterate: the Newton solver's chord step in the barrier's curvature
+/// ([`crate::planner::SolverSettings::stale_hessian_step`]). The barrier's value and gradient
+/// then come from [`segment_cost`] (the axis sums without second derivatives, about 40 % of
+/// [`segment_hessian`]'s work per segment); the value is the same to the last bit
+/// (the same sums in the same order), the information term's Hessian is new.
+pub(crate) fn stage_derivatives_with(
+    p: &Problem,
+    u: &[f64],
+    ws: &mut Workspace,
+    d: &mut StageDerivatives,
+    stale: Option<&StageDerivatives>,
+) -> CostBreakdown {
     let (nx, nu, k) = (p.nx(), p.nu(), p.horizon);
     rollout(p, u, ws, true);
     d.gx.iter_mut().for_each(|v| *v = 0.0);
     d.hxx.iter_mut().for_each(|v| *v = 0.0);
-    d.hcross.iter_mut().for_each(|v| *v = 0.0);
+    match stale {
+        Some(old) => {
+            d.hcross.copy_from_slice(&old.hcross);
+            d.ohxx.copy_from_slice(&old.ohxx);
+        }
+        None => {
+            d.hcross.iter_mut().for_each(|v| *v = 0.0);
+            d.ohxx.iter_mut().for_each(|v| *v = 0.0);
+        }
+    }
     let mut c = CostBreakdown::default();
     for t in 0..k {
         for j in 0..nu {
@@ -104,6 +134,19 @@ pub fn stage_derivatives(
             let (ca, dca) = ball_centre(p, xa, ball);
             let (cb, dcb) = ball_centre(p, xb, ball);
             let near = p.obstacles.near(bi, t - 1, &ca, &cb, &mut ws.near);
+            if stale.is_some() {
+                let (mut ga, mut gb) = (Vector2::zeros(), Vector2::zeros());
+                c.obstacle += segment_cost(&ca, &cb, near, &p.barrier, Some((&mut ga, &mut gb)));
+                for (tt, g, dc) in [(t - 1, &ga, &dca), (t, &gb, &dcb)] {
+                    let gx = &mut d.gx[tt * nx..(tt + 1) * nx];
+                    gx[0] += g[0];
+                    gx[1] += g[1];
+                    if let Some(h) = heading {
+                        gx[h] += g.dot(dc);
+                    }
+                }
+                continue;
+            }
             let (val, sd) = segment_hessian(&ca, &cb, near, &p.barrier);
             c.obstacle += val;
             // Jacobian of a ball centre in x: columns 0, 1 the identity, column h = dc.
@@ -135,7 +178,7 @@ pub fn stage_derivatives(
                 if let Some(h) = heading {
                     gx[h] += g.dot(dc);
                 }
-                let hx = &mut d.hxx[tt * nx * nx..(tt + 1) * nx * nx];
+                let hx = &mut d.ohxx[tt * nx * nx..(tt + 1) * nx * nx];
                 for i in 0..nx {
                     for j in 0..nx {
                         let mut s = 0.0;
@@ -167,6 +210,7 @@ pub fn stage_derivatives(
             }
         }
     }
+    d.hxx.iter_mut().zip(&d.ohxx).for_each(|(a, b)| *a += b);
     c.total = c.info + c.effort + c.obstacle;
     c
 }

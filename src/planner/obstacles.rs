@@ -262,7 +262,9 @@ mod tests {
     use crate::model::{
         Holonomic2d, InfoAggregation, Landmark, Mecanum, MecanumGeometry, NoiseGrowth, RangeBearing,
     };
-    use crate::planner::derivatives::{stage_derivatives, StageDerivatives};
+    use crate::planner::derivatives::{
+        stage_derivatives, stage_derivatives_with, StageDerivatives,
+    };
     use crate::planner::{
         evaluate, BarrierSettings, ObstacleIndex, PlanRequest, PlannerSettings, Workspace,
     };
@@ -320,6 +322,99 @@ mod tests {
 
     fn rel(a: f64, b: f64) -> f64 {
         (a - b).abs() / a.abs().max(b.abs()).max(1e-300)
+    }
+
+    /// Stage derivatives with a stale obstacle Hessian (the Newton solver's chord step): the
+    /// value to the last bit and the gradient of a fresh evaluation at the new controls, the
+    /// obstacle Hessian blocks of the old ones exactly, and the information term's Hessian of
+    /// the new ones; on random instances of the point robot and the two-ball mecanum base.
+    #[test]
+    fn stale_stage_derivatives_keep_the_old_obstacle_hessian_and_nothing_else() {
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let holo = Holonomic2d {
+            process_noise: [0.0; 2],
+            u_max: 1.0,
+        };
+        let mec = Mecanum {
+            geometry: MecanumGeometry::YOUBOT,
+            process_noise: [0.0; 3],
+            omega_max: 12.0,
+        };
+        let (s2, s3) = (sensor(None), sensor(Some(2)));
+        for case in 0..4 {
+            let mecanum = case % 2 == 1;
+            let (model, sens): (&dyn MotionModel, &dyn crate::model::Sensor) =
+                if mecanum { (&mec, &s3) } else { (&holo, &s2) };
+            let (nx, nu, k) = (model.state_dim(), model.control_dim(), 20);
+            let balls = if mecanum {
+                vec![
+                    BodyBall {
+                        offset: 0.14,
+                        radius: 0.2,
+                    },
+                    BodyBall {
+                        offset: -0.14,
+                        radius: 0.2,
+                    },
+                ]
+            } else {
+                vec![BodyBall {
+                    offset: 0.0,
+                    radius: 0.0,
+                }]
+            };
+            let one = field(&mut rng, 30, -1.0, 6.0, 1);
+            let frames: Vec<Vec<Vec<BarrierEllipse>>> = balls.iter().map(|_| one.clone()).collect();
+            let (x0, goal, s0) = (vec![0.0; nx], [4.0, 3.5], DMatrix::identity(nx, nx) * 0.01);
+            let scale = if mecanum { 5.0 } else { 0.6 };
+            let u0: Vec<f64> = (0..k * nu)
+                .map(|i| scale * (0.6 + 0.4 * ((i as f64) * 0.37 + case as f64).sin()))
+                .collect();
+            let u1: Vec<f64> = u0
+                .iter()
+                .map(|v| v + 0.05 * scale * rng.random_range(-1.0..1.0))
+                .collect();
+            let settings = PlannerSettings::new(nu);
+            let req = PlanRequest {
+                model,
+                sensor: sens,
+                dt: 0.5,
+                horizon: k,
+                x_hat: &x0,
+                s0: &s0,
+                goal: &goal,
+                balls: &balls,
+                obstacles: &frames,
+                paths: &[],
+            };
+            let p = req.problem(&settings, None, &u0).expect("valid");
+            let mut ws = Workspace::new(nx, nu, k);
+            let [mut old, mut new, mut stale] = [0; 3].map(|_| StageDerivatives::new(nx, k));
+            stage_derivatives(&p, &u0, &mut ws, &mut old);
+            let fresh = stage_derivatives(&p, &u1, &mut ws, &mut new);
+            let kept = stage_derivatives_with(&p, &u1, &mut ws, &mut stale, Some(&old));
+            assert!(fresh.obstacle > 0.0, "case {case}: the barrier must act");
+            assert_eq!(fresh.total.to_bits(), kept.total.to_bits(), "case {case}");
+            let gmax = new.gx.iter().fold(0.0_f64, |a, g| a.max(g.abs()));
+            for (a, b) in new.gx.iter().zip(&stale.gx) {
+                assert!((a - b).abs() <= 1e-12 * gmax, "case {case}: {a} vs {b}");
+            }
+            assert_eq!(stale.ohxx, old.ohxx, "case {case}");
+            assert_eq!(stale.hcross, old.hcross, "case {case}");
+            assert_ne!(
+                new.ohxx, old.ohxx,
+                "case {case}: the step must move the Hessian"
+            );
+            let hmax = new.hxx.iter().fold(0.0_f64, |a, h| a.max(h.abs()));
+            for i in 0..new.hxx.len() {
+                let info_new = new.hxx[i] - new.ohxx[i];
+                let info_stale = stale.hxx[i] - stale.ohxx[i];
+                assert!(
+                    (info_new - info_stale).abs() <= 1e-12 * hmax,
+                    "case {case} {i}: {info_new} vs {info_stale}"
+                );
+            }
+        }
     }
 
     /// Culled (through the index) and full barrier agree to 1e-9 relative in the cost, the

@@ -27,6 +27,14 @@ pub struct SolverSettings {
     /// ([`crate::model::MotionModel::add_curvature`]; exact Newton) instead of dropping it
     /// (Gauss–Newton). No effect for affine models (the point robot).
     pub exact_hessian: bool,
+    /// Obstacle Hessians kept across small Newton steps (a chord step in the barrier's
+    /// curvature): after a full, unshifted Newton step whose largest control change is at
+    /// most this fraction of the saturation bound, the next iterate's stage derivatives take
+    /// the barrier's value and gradient exactly but keep its Hessian blocks from the iterate
+    /// before, which skips the axis sums' second derivatives (`docs/solver.md`, "Barrier
+    /// Hessians kept across small steps"). The gradient, the stopping test and the line
+    /// search are exact, so the solution is the same to the tolerance. 0 turns it off.
+    pub stale_hessian_step: f64,
     /// Inner (PANOC) tolerance on the fixed-point residual.
     pub tolerance: f64,
     /// Tolerance on the terminal constraint in the ALM, `‖F1(u)‖` (state units).
@@ -66,6 +74,7 @@ impl Default for SolverSettings {
             max_newton_iterations: 100,
             barrier_initial: 0.1,
             exact_hessian: true,
+            stale_hessian_step: 0.05,
             tolerance: 1e-8,
             constraint_tolerance: 1e-9,
             max_outer_iterations: 60,

@@ -539,3 +539,69 @@ fn comparison_seed_4_class_0_converges_to_the_ipopt_optimum_with_the_state_shift
         c.cost.total
     );
 }
+
+/// Barrier Hessians kept across small steps (`docs/solver.md`, "Barrier Hessians kept
+/// across small steps"): on the first plans of the shipped scenarios with obstacles, every
+/// candidate ends with the status of the solve that evaluates the Hessians afresh at every
+/// iterate and, when both converge, at its cost to 1e-8 relative; the iterations in total
+/// grow by at most 5 % (measured: 234 → 237). The gradient and the stopping test are exact
+/// either way, so only the path to the optimum may differ.
+#[test]
+fn kept_barrier_hessians_reach_the_optima_of_fresh_ones() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios");
+    let (mut kept_total, mut fresh_total) = (0, 0);
+    for name in [
+        "appear.toml",
+        "comparison.toml",
+        "comparison_no_info.toml",
+        "dynamic.toml",
+        "mirror_beacons.toml",
+        "spiral.toml",
+        "twin_corridor.toml",
+        "youbot.toml",
+    ] {
+        let mut sc = slap::scenario::load(&dir.join(name)).expect(name);
+        sc.planner.time_budget_ms = None;
+        let input = slap::controller::FirstPlanInput::new(&sc, sc.seed).expect("prior");
+        let mut plans = Vec::new();
+        for step in [SolverSettings::default().stale_hessian_step, 0.0] {
+            let mut settings = sc.planner.clone();
+            settings.solver.stale_hessian_step = step;
+            plans.push(
+                slap::planner::Planner::new(settings)
+                    .plan(&input.request(&sc))
+                    .expect("plan"),
+            );
+        }
+        assert!(SolverSettings::default().stale_hessian_step > 0.0);
+        assert_eq!(
+            plans[0].candidates.len(),
+            plans[1].candidates.len(),
+            "{name}"
+        );
+        for (k, f) in plans[0].candidates.iter().zip(&plans[1].candidates) {
+            eprintln!(
+                "{name} {}: kept {} it ({:?}, cost {}), fresh {} it ({:?}, cost {})",
+                k.label,
+                k.solve.inner_iterations,
+                k.solve.status,
+                k.cost.total,
+                f.solve.inner_iterations,
+                f.solve.status,
+                f.cost.total
+            );
+            assert_eq!(k.solve.status, f.solve.status, "{name} {}", k.label);
+            if k.solve.status == PlanStatus::Converged {
+                let rel = (k.cost.total - f.cost.total).abs() / f.cost.total.abs();
+                assert!(rel <= 1e-8, "{name} {}: {rel:e}", k.label);
+            }
+            kept_total += k.solve.inner_iterations;
+            fresh_total += f.solve.inner_iterations;
+        }
+    }
+    eprintln!("iterations: kept {kept_total}, fresh {fresh_total}");
+    assert!(
+        kept_total as f64 <= 1.05 * fresh_total as f64,
+        "kept {kept_total} vs fresh {fresh_total}"
+    );
+}

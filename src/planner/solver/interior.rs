@@ -36,6 +36,14 @@ impl InteriorSet {
         }
     }
 
+    /// The bound: `u_max` of the ball, `ω_max` of the box.
+    pub(crate) fn bound(&self) -> f64 {
+        match self.sat {
+            Saturation::Ball { radius } => radius,
+            Saturation::Box { limit } => limit,
+        }
+    }
+
     /// Moves one control strictly inside the set, to at most `1 − BOUND_PUSH` of the bound.
     pub(crate) fn push_inside(&self, ut: &mut [f64]) {
         match self.sat {

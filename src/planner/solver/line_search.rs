@@ -10,7 +10,7 @@
 //! trial whose trajectory enters an ellipse is accepted.
 
 use super::newton::NewtonWorkspace;
-use crate::planner::derivatives::stage_derivatives;
+use crate::planner::derivatives::stage_derivatives_with;
 use crate::planner::problem::{evaluate, terminal_from_last_rollout, Problem, Workspace};
 use std::time::Instant;
 
@@ -410,7 +410,14 @@ fn keep_derivatives(
     evaluations: &mut usize,
 ) {
     if !derivatives {
-        nw.j_trial = stage_derivatives(p, &nw.trial, ws, &mut nw.sd_trial).total;
+        nw.j_trial = stage_derivatives_with(
+            p,
+            &nw.trial,
+            ws,
+            &mut nw.sd_trial,
+            nw.stale_hessian.then_some(&nw.sd),
+        )
+        .total;
         *evaluations += 1;
     }
 }
@@ -445,7 +452,14 @@ pub(super) fn merit_at_trial(
         }
     }
     let j = if derivatives {
-        stage_derivatives(p, &nw.trial, ws, &mut nw.sd_trial).total
+        stage_derivatives_with(
+            p,
+            &nw.trial,
+            ws,
+            &mut nw.sd_trial,
+            nw.stale_hessian.then_some(&nw.sd),
+        )
+        .total
     } else {
         evaluate(p, &nw.trial, ws, None).total
     };

@@ -80,6 +80,11 @@ const LM_SHORT_STEP: f64 = 0.125;
 const LM_LONG_STEP: f64 = 0.5;
 const LM_GROWTH: f64 = 4.0;
 const LM_OFF: f64 = 1e-6;
+/// Iterates an obstacle Hessian serves at most before it is evaluated afresh
+/// ([`SolverSettings::stale_hessian_step`]): the iterate it was computed at and the next
+/// [`STALE_MAX_AGE`]. On the first plans of the shipped scenarios, 2 cost the fewest
+/// instructions of 1, 2, 3 and no limit (`docs/solver.md`).
+const STALE_MAX_AGE: usize = 2;
 /// Largest `max |F1(u)|` (state units) at which a Newton iterate that stopped at its
 /// iteration limit or stalled is kept instead of restarting PANOC; the terminal polish
 /// (Gauss–Newton, quadratic from there) then tightens it, and the selection rules the plan out
@@ -142,6 +147,9 @@ pub(crate) struct NewtonWorkspace {
     pub(super) c_soc: Vec<f64>,
     /// The dynamics' curvature at the iterate (models that are not affine).
     curvature: Option<Curvature>,
+    /// Whether trial points keep the current iterate's obstacle Hessian blocks
+    /// ([`SolverSettings::stale_hessian_step`]).
+    pub(super) stale_hessian: bool,
 }
 
 impl NewtonWorkspace {
@@ -175,6 +183,7 @@ impl NewtonWorkspace {
             dz_kept: vec![0.0; k * mc],
             c_soc: vec![0.0; n1],
             curvature: (!p.model.is_affine()).then(|| Curvature::new(nx, nu, k)),
+            stale_hessian: false,
         }
     }
 
@@ -200,6 +209,10 @@ fn non_finite(what: &str, value: f64) -> Error {
 /// The state of one Newton solve between iterations.
 struct Progress {
     mu: f64,
+    /// [`SolverSettings::stale_hessian_step`].
+    stale_step: f64,
+    /// Iterates since the obstacle Hessian blocks were last evaluated.
+    stale_age: usize,
     multipliers: Vec<f64>,
     rho: f64,
     reg_last: f64,
@@ -305,6 +318,8 @@ fn initialise(
     terminal_residual(p, u, ws, &mut nw.resid);
     Ok(Progress {
         mu,
+        stale_step: settings.stale_hessian_step,
+        stale_age: 0,
         multipliers,
         rho: 1.0,
         reg_last: 0.0,
@@ -348,6 +363,7 @@ pub(crate) fn solve_newton(
         terminal_infeasibility: f64::INFINITY,
         guarded: false,
     };
+    nw.stale_hessian = false;
     let mut st = initialise(p, u, y0, settings, nw, ws)?;
     out.guarded = st.guard;
     let mut longest = Duration::ZERO;
@@ -518,6 +534,7 @@ fn step(
                     0
                 };
                 accept(u, nw, st, alpha, alpha_z);
+                keep_hessian_after(nw, st, alpha, reg);
                 st.reg_last = reg;
                 if alpha <= LM_SHORT_STEP {
                     st.lm = (LM_GROWTH * reg.max(st.lm)).max(REG_FIRST);
@@ -543,6 +560,23 @@ fn step(
         reg = next_reg(reg, st.reg_last);
     }
     Stepped::NoAcceptableStep
+}
+
+/// Whether the next trial keeps the obstacle Hessian blocks of the new iterate
+/// ([`SolverSettings::stale_hessian_step`]): after a full, unshifted step whose largest
+/// control change is at most that fraction of the saturation bound, and only while the
+/// blocks are younger than [`STALE_MAX_AGE`] iterates.
+fn keep_hessian_after(nw: &mut NewtonWorkspace, st: &mut Progress, alpha: f64, reg: f64) {
+    st.stale_age = if nw.stale_hessian {
+        st.stale_age + 1
+    } else {
+        0
+    };
+    let longest = nw.riccati.step.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
+    nw.stale_hessian = alpha >= 1.0
+        && reg == 0.0
+        && longest <= st.stale_step * nw.set.bound()
+        && st.stale_age < STALE_MAX_AGE;
 }
 
 /// Moves to the accepted trial: controls, stage derivatives, residual, cost and slacks from
