@@ -19,7 +19,9 @@
 //!
 //! where `H` is the Gauss–Newton Hessian of `J` (exact stage Hessians of the information
 //! and obstacle terms and of the effort; second derivatives of `f` dropped, exact for the
-//! point robot). In the states it is a discrete-time LQ problem solved by
+//! point robot; after a full, short step the obstacle blocks may be an earlier iterate's,
+//! see [`SolverSettings::stale_hessian_step`]). In the states it is a discrete-time LQ
+//! problem solved by
 //! [`super::riccati`]; a failed stage Cholesky means the reduced Hessian is not positive
 //! definite and triggers Levenberg–Marquardt regularisation `δ_w`.
 //!
@@ -82,8 +84,10 @@ const LM_GROWTH: f64 = 4.0;
 const LM_OFF: f64 = 1e-6;
 /// Iterates an obstacle Hessian serves at most before it is evaluated afresh
 /// ([`SolverSettings::stale_hessian_step`]): the iterate it was computed at and the next
-/// [`STALE_MAX_AGE`]. On the first plans of the shipped scenarios, 2 cost the fewest
-/// instructions of 1, 2, 3 and no limit (`docs/solver.md`).
+/// [`STALE_MAX_AGE`]. Of the limits 1, 2 and none, measured on the first plans of the
+/// shipped scenarios (`docs/solver.md`), 2 saved instructions on every one, and more than 1
+/// on three of the five where both were measured; no limit cost iterations where the barrier
+/// dominates.
 const STALE_MAX_AGE: usize = 2;
 /// Largest `max |F1(u)|` (state units) at which a Newton iterate that stopped at its
 /// iteration limit or stalled is kept instead of restarting PANOC; the terminal polish
