@@ -320,6 +320,42 @@ mod tests {
             .collect()
     }
 
+    /// The point robot and the youBot's mecanum base, noise-free.
+    fn models() -> (Holonomic2d, Mecanum) {
+        (
+            Holonomic2d {
+                process_noise: [0.0; 2],
+                u_max: 1.0,
+            },
+            Mecanum {
+                geometry: MecanumGeometry::YOUBOT,
+                process_noise: [0.0; 3],
+                omega_max: 12.0,
+            },
+        )
+    }
+
+    /// The body: two offset balls on the mecanum base, a point on the point robot.
+    fn body(mecanum: bool) -> Vec<BodyBall> {
+        if mecanum {
+            vec![
+                BodyBall {
+                    offset: 0.14,
+                    radius: 0.2,
+                },
+                BodyBall {
+                    offset: -0.14,
+                    radius: 0.2,
+                },
+            ]
+        } else {
+            vec![BodyBall {
+                offset: 0.0,
+                radius: 0.0,
+            }]
+        }
+    }
+
     fn rel(a: f64, b: f64) -> f64 {
         (a - b).abs() / a.abs().max(b.abs()).max(1e-300)
     }
@@ -331,38 +367,14 @@ mod tests {
     #[test]
     fn stale_stage_derivatives_keep_the_old_obstacle_hessian_and_nothing_else() {
         let mut rng = ChaCha8Rng::seed_from_u64(5);
-        let holo = Holonomic2d {
-            process_noise: [0.0; 2],
-            u_max: 1.0,
-        };
-        let mec = Mecanum {
-            geometry: MecanumGeometry::YOUBOT,
-            process_noise: [0.0; 3],
-            omega_max: 12.0,
-        };
+        let (holo, mec) = models();
         let (s2, s3) = (sensor(None), sensor(Some(2)));
         for case in 0..4 {
             let mecanum = case % 2 == 1;
             let (model, sens): (&dyn MotionModel, &dyn crate::model::Sensor) =
                 if mecanum { (&mec, &s3) } else { (&holo, &s2) };
             let (nx, nu, k) = (model.state_dim(), model.control_dim(), 20);
-            let balls = if mecanum {
-                vec![
-                    BodyBall {
-                        offset: 0.14,
-                        radius: 0.2,
-                    },
-                    BodyBall {
-                        offset: -0.14,
-                        radius: 0.2,
-                    },
-                ]
-            } else {
-                vec![BodyBall {
-                    offset: 0.0,
-                    radius: 0.0,
-                }]
-            };
+            let balls = body(mecanum);
             let one = field(&mut rng, 30, -1.0, 6.0, 1);
             let frames: Vec<Vec<Vec<BarrierEllipse>>> = balls.iter().map(|_| one.clone()).collect();
             let (x0, goal, s0) = (vec![0.0; nx], [4.0, 3.5], DMatrix::identity(nx, nx) * 0.01);
@@ -424,15 +436,7 @@ mod tests {
     #[test]
     fn culled_and_full_barrier_agree_on_random_instances() {
         let mut rng = ChaCha8Rng::seed_from_u64(21);
-        let holo = Holonomic2d {
-            process_noise: [0.0; 2],
-            u_max: 1.0,
-        };
-        let mec = Mecanum {
-            geometry: MecanumGeometry::YOUBOT,
-            process_noise: [0.0; 3],
-            omega_max: 12.0,
-        };
+        let (holo, mec) = models();
         let (s2, s3) = (sensor(None), sensor(Some(2)));
         let mut culled_somewhere = false;
         for case in 0..12 {
@@ -442,23 +446,7 @@ mod tests {
             let (nx, nu, k) = (model.state_dim(), model.control_dim(), 25);
             let frames_per_ball = if case % 2 == 0 { 1 } else { k };
             let n = [5, 40, 200][case % 3];
-            let balls = if mecanum {
-                vec![
-                    BodyBall {
-                        offset: 0.14,
-                        radius: 0.2,
-                    },
-                    BodyBall {
-                        offset: -0.14,
-                        radius: 0.2,
-                    },
-                ]
-            } else {
-                vec![BodyBall {
-                    offset: 0.0,
-                    radius: 0.0,
-                }]
-            };
+            let balls = body(mecanum);
             let one = field(&mut rng, n, -1.0, 6.0, frames_per_ball);
             let frames: Vec<Vec<Vec<BarrierEllipse>>> = balls.iter().map(|_| one.clone()).collect();
             let x0 = vec![0.0; nx];
