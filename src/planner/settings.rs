@@ -30,10 +30,11 @@ pub struct SolverSettings {
     /// Obstacle Hessians kept across small Newton steps (a chord step in the barrier's
     /// curvature): after a full, unshifted Newton step whose largest control change is at
     /// most this fraction of the saturation bound, the next iterate's stage derivatives take
-    /// the barrier's value and gradient exactly but keep its Hessian blocks from the iterate
-    /// before, which skips the axis sums' second derivatives (`docs/solver.md`, "Barrier
-    /// Hessians kept across small steps"). The gradient, the stopping test and the line
-    /// search are exact, so the solution is the same to the tolerance. 0 turns it off.
+    /// the barrier's value and gradient exactly but keep its Hessian blocks from an earlier
+    /// iterate (at most two back), which skips the axis sums' second derivatives
+    /// (`docs/solver.md`, "Barrier Hessians kept across small steps"). The gradient, the
+    /// stopping test and the line search are exact, so the solution is the same to the
+    /// tolerance. 0 turns it off.
     pub stale_hessian_step: f64,
     /// Inner (PANOC) tolerance on the fixed-point residual.
     pub tolerance: f64,
