@@ -67,7 +67,7 @@ put("scaling", f"Measured: slap `{s['git_revision'][:12]}`, {s['cpu']}, {s['date
 
 rows = ["| instance | K | N | slap cost | IPOPT cost (CasADi) | IPOPT cost (slap's cost fn) | (slap − IPOPT)/IPOPT | model check (max rel. diff) | slap solve, median [ms] | IPOPT t_wall, median [ms] | IPOPT iterations | speed-up |",
         "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
-cpu = ["| instance | IPOPT set-up | build [s] | IPOPT iterations | IPOPT CPU (t_proc), median [ms] | IPOPT t_wall, median [ms] | slap CPU per solve [ms] | CPU ratio IPOPT / slap | (slap − IPOPT)/IPOPT |",
+cpu = ["| instance | IPOPT set-up | build [s] | IPOPT iterations | IPOPT CPU (t_proc), median [ms] | IPOPT t_wall, median [ms] | slap CPU per solve, median of the rounds [ms] | CPU ratio IPOPT / slap, median of the rounds (range) | (slap − IPOPT)/IPOPT |",
        "|---|---|---:|---:|---:|---:|---:|---:|---:|"]
 found = False
 for name in ("convex", "comparison"):
@@ -79,11 +79,13 @@ for name in ("convex", "comparison"):
     chk = max(c["max_rel_diff"] for c in r["model_checks"])
     rows.append(f"| {r['scenario']} ({r['candidate']}) | {r['horizon']} | {r['particles']} | {r['slap']['cost']:.10g} | {r['ipopt']['cost_casadi']:.10g} | {r['ipopt']['cost_slap']:.10g} | {r['cost_rel_diff']:.1e} | {chk:.1e} | {r['slap']['solve_median_ms']:.3f} | {r['ipopt']['t_wall_median_ms']:.2f} | {r['ipopt']['iterations']} | {r['speedup']:.1f}× |")
     for k, st in r["ipopt"]["setups"].items():
-        cpu.append(f"| {r['scenario']} ({r['candidate']}) | `{k}` | {st['build_s']:.1f} | {st['iterations']} | {st['t_proc_median_ms']:.2f} | {st['t_wall_median_ms']:.2f} | {r['slap']['solve_cpu_ms']:.3f} | {st['speedup_cpu']:.1f}× | {st['cost_rel_diff']:.1e} |")
+        cpu.append(f"| {r['scenario']} ({r['candidate']}) | `{k}` | {st['build_s']:.1f} | {st['iterations']} | {st['t_proc_median_ms']:.2f} | {st['t_wall_median_ms']:.2f} | {r['slap']['solve_cpu_ms']:.3f} | {st['speedup_cpu']:.1f}× ({min(st['speedup_cpu_rounds']):.1f}–{max(st['speedup_cpu_rounds']):.1f}×) | {st['cost_rel_diff']:.1e} |")
     ver = f"casadi {r['ipopt']['casadi']}, slap `{r['provenance']['git_revision'][:12]}`, {r['provenance']['cpu']}, {r['provenance']['date']}"
 if found:
     put("ipopt", f"Measured: {ver}. Wall clock, IPOPT set-up `{r['ipopt']['setup']}`:\n\n" + "\n".join(rows)
-        + "\n\nCPU time, every IPOPT set-up (build time apart; see `docs/realtime.md`):\n\n" + "\n".join(cpu) + "\n")
+        + "\n\nCPU time, every IPOPT set-up (build time apart; the ratio is the median over "
+        + f"{len(r['slap']['cpu_rounds'])} interleaved rounds of slap's marginal CPU time and one IPOPT solve "
+        + "per set-up, `bench/ipopt/compare.py --rounds`; see `docs/realtime.md`):\n\n" + "\n".join(cpu) + "\n")
 doc.write_text(text)
 print("updated", doc)
 PY

@@ -41,15 +41,21 @@
    --controls ...`), which re-evaluates them with slap's cost function, and times slap's
    solve of the same candidate (median of repeated solves, wall clock). slap's CPU time per
    solve is the marginal CPU time of the `slap bench --instance` child between two repeat
-   counts (`--slap-repeats` and 5× that): set-up cancels. The CPU-time ratio IPOPT
-   `t_proc_total` / slap CPU per solve is meant to hold on a loaded machine; on the 2-vCPU
-   build VM both CPU times still moved with other jobs' load (docs/realtime.md).
+   counts (`--slap-repeats`, or more so that the two runs are at least 0.5 s of CPU time
+   apart, and 5× that): set-up cancels. The CPU-time ratio IPOPT
+   `t_proc_total` / slap CPU per solve is taken in `--rounds` interleaved rounds (in each,
+   slap's marginal CPU time, then one IPOPT solve per set-up), and its median over the rounds
+   is reported: on the 2-vCPU build VM both CPU times move with the VM's speed from minute
+   to minute (the same slap binary measured 0.55–1.14 ms per solve within minutes,
+   docs/realtime.md), and a ratio of two measurements seconds apart holds better than one of
+   medians taken a minute apart.
 
 Prints Markdown table rows and writes DIR/ipopt_comparison.json and DIR/ipopt_controls_SETUP.json
 (the generated C is built in DIR/jit, removed at the end).
 """
 import argparse
 import json
+import math
 import os
 import resource
 import shutil
@@ -406,11 +412,15 @@ def check_mx(inst, cand, mx, opts, w0, rtol):
     return checks
 
 
+# Smallest marginal CPU time (ms) between the two `slap bench` runs of a round.
+MARGINAL_CPU_MS = 500.0
+
+
 def solve_setups(names, sx, mx, opts, jit, jit_dir, w0, K, repeats, out):
     """Builds every IPOPT set-up, then times them round-robin (one solve of each per round,
     `repeats` rounds), so a change of the machine's load hits all set-ups alike. Returns
-    {name: measurements}; the solvers (and the JIT-compiled libraries they hold) are
-    released when it returns."""
+    {name: measurements} and {name: (solver, bounds)} for the interleaved rounds (the
+    solvers hold the JIT-compiled libraries)."""
     def jitted(f):
         """f (an MX Function) again, JIT-compiled with the nlpsol's options."""
         return ca.Function(f.name(), f.mx_in(), f.call(f.mx_in()), f.name_in(), f.name_out(), jit)
@@ -457,7 +467,7 @@ def solve_setups(names, sx, mx, opts, jit, jit_dir, w0, K, repeats, out):
         print(f"IPOPT {name}: build {st['build_s']:.2f} s, wall {st['t_wall_median_ms']:.2f} ms, "
               f"cpu {st['t_proc_median_ms']:.2f} ms, {st['iterations']} iterations, "
               f"cost {st['cost_casadi']:.12g}, {st['status']}")
-    return setups
+    return setups, solvers
 
 
 def main():
@@ -467,6 +477,9 @@ def main():
     ap.add_argument("--out", required=True, help="output directory")
     ap.add_argument("--repeats", type=int, default=5, help="IPOPT solves timed per set-up (round-robin)")
     ap.add_argument("--slap-repeats", type=int, default=51, help="slap solves timed")
+    ap.add_argument("--rounds", type=int, default=5,
+                    help="interleaved rounds of slap's marginal CPU time and one IPOPT solve per set-up; "
+                         "the CPU ratio is the median of the rounds' ratios")
     ap.add_argument("--candidate", type=int, default=None,
                     help="candidate index of the first plan (as in plan.json); default: the chosen one")
     ap.add_argument("--validate-rtol", type=float, default=1e-9)
@@ -530,8 +543,7 @@ def main():
     if mx is not None:
         checks += check_mx(inst, cand, mx, opts, w0, a.validate_rtol)
 
-    setups = solve_setups(names, sx, mx, opts, jit, jit_dir, w0, K, a.repeats, out)
-    shutil.rmtree(jit_dir, ignore_errors=True)
+    setups, solvers = solve_setups(names, sx, mx, opts, jit, jit_dir, w0, K, a.repeats, out)
 
     # 3. slap re-evaluates each set-up's controls and times its own solve of the same candidate.
     def slap_bench(ctrl, repeats):
@@ -544,16 +556,47 @@ def main():
         cpu = (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime)
         return json.loads(r.stdout), cpu
     first = setups[names[0]]["controls_file"]
-    ours, cpu_short = slap_bench(first, a.slap_repeats)
-    _, cpu_long = slap_bench(first, 5 * a.slap_repeats)
-    slap_cpu_ms = (cpu_long - cpu_short) * 1e3 / (4 * a.slap_repeats)
+
+    # The marginal window is at least MARGINAL_CPU_MS of CPU time (more repeats for a fast
+    # instance), so that the clock's granularity and a process's start-up noise stay small
+    # against it: on `convex` (0.1 ms per solve) 51 → 255 solves are only 20 ms apart.
+    ours = slap_bench(first, a.slap_repeats)[0]
+    n = max(a.slap_repeats, math.ceil(MARGINAL_CPU_MS / (4 * ours["solve_median_ms"])))
+
+    def slap_marginal_cpu_ms():
+        """slap's marginal CPU time per solve: `n` and 5n solves."""
+        ours, cpu_short = slap_bench(first, n)
+        _, cpu_long = slap_bench(first, 5 * n)
+        return ours, (cpu_long - cpu_short) * 1e3 / (4 * n)
+
+    # Interleaved rounds: in each, slap's marginal CPU time and one IPOPT solve per set-up,
+    # seconds apart, so that both sides of a round's ratio see the same phase of a machine
+    # whose speed moves by the minute; the CPU ratio is the median of the rounds' ratios.
+    def one_round():
+        ours, slap_cpu = slap_marginal_cpu_ms()
+        row = {"slap_cpu_ms": slap_cpu, "ipopt_t_proc_ms": {}}
+        for name, (solver, (lbg, ubg, lbx, ubx)) in solvers.items():
+            solver(x0=w0, lbg=lbg, ubg=ubg, lbx=lbx, ubx=ubx)
+            row["ipopt_t_proc_ms"][name] = solver.stats()["t_proc_total"] * 1e3
+        return ours, row
+
+    rounds = []
+    for _ in range(max(a.rounds, 1)):
+        ours, row = one_round()
+        rounds.append(row)
+    # Release the solvers (and their JIT libraries) before their directory goes.
+    solvers.clear()
+    shutil.rmtree(jit_dir, ignore_errors=True)
+    slap_cpu_ms = statistics.median(r["slap_cpu_ms"] for r in rounds)
     for name, st in setups.items():
         ev = (ours if name == names[0] else slap_bench(st["controls_file"], 1)[0])["controls_evaluation"]
         st.update({"cost_slap": ev["cost"]["total"], "terminal_residual_slap": ev["terminal_residual"],
                    "max_saturation_violation": ev["max_saturation_violation"],
                    "enters_obstacle": ev["enters_obstacle"],
                    "cost_rel_diff": (ours["cost"]["total"] - ev["cost"]["total"]) / abs(ev["cost"]["total"]),
-                   "speedup_cpu": st["t_proc_median_ms"] / slap_cpu_ms,
+                   "speedup_cpu_rounds": [r["ipopt_t_proc_ms"][name] / r["slap_cpu_ms"] for r in rounds],
+                   "speedup_cpu": statistics.median(
+                       r["ipopt_t_proc_ms"][name] / r["slap_cpu_ms"] for r in rounds),
                    "speedup_wall": st["t_wall_median_ms"] / ours["solve_median_ms"]})
     # The top-level "ipopt" entry is the first set-up (`sx` by default), as before.
     ref = setups[names[0]]
@@ -567,7 +610,7 @@ def main():
         "model_checks": checks,
         "slap": {"cost": ours["cost"]["total"], "solve_median_ms": ours["solve_median_ms"],
                  "solve_p95_ms": ours["solve_p95_ms"], "repeats": ours["repeats"],
-                 "solve_cpu_ms": slap_cpu_ms,
+                 "solve_cpu_ms": slap_cpu_ms, "cpu_rounds": rounds,
                  "iterations": ours["iterations"], "status": ours["status"],
                  "terminal_residual": ours["terminal_residual"]},
         "ipopt": {"setup": names[0], "cost_casadi": ref["cost_casadi"], "cost_slap": ref["cost_slap"],
@@ -590,7 +633,10 @@ def main():
     print(f"| {label} | {K} | {result['particles']} | {s['cost']:.10g} | "
           f"{ip['cost_casadi']:.10g} / {ip['cost_slap']:.10g} | {result['cost_rel_diff']:.1e} | "
           f"{s['solve_median_ms']:.3f} | {ip['t_wall_median_ms']:.2f} | {ip['iterations']} | {result['speedup']:.1f}× |")
-    print(f"CPU time (slap: {slap_cpu_ms:.3f} ms per solve, marginal):")
+    print(f"CPU time (slap: {slap_cpu_ms:.3f} ms per solve, marginal, median of {len(rounds)} rounds; "
+          f"the ratio: median of the rounds' ratios, "
+          + ", ".join(f"{n} {min(st['speedup_cpu_rounds']):.1f}–{max(st['speedup_cpu_rounds']):.1f}×"
+                      for n, st in setups.items()) + "):")
     print("| scenario | set-up | build [s] | IPOPT iters | IPOPT CPU / wall [ms] | CPU ratio IPOPT / slap | IPOPT cost (CasADi / slap's cost) | (slap − IPOPT)/IPOPT |")
     for name, st in setups.items():
         print(f"| {label} | {name} | {st['build_s']:.1f} | {st['iterations']} | {st['t_proc_median_ms']:.2f} / "
