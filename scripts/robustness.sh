@@ -76,9 +76,18 @@ for f in $append $append_b; do
     [ -f "$f" ] || { echo "no TOML fragment $f" >&2; exit 2; }
 done
 
-# The git revision a binary was built from: the tree it sits in (…/target/release/slap).
+# The git revision of a binary: the one it reports itself (`slap bench --instance`'s
+# provenance: the HEAD of the source tree it was built from, read when it runs, `-dirty`
+# when that tree has changes), so a copied binary keeps its tree; else the tree it sits in
+# (…/target/release/slap). Either is the tree's revision now: rebuild after a checkout.
 revision() {
-    local tree
+    local tree own
+    own=$("$1" bench --instance scenarios/convex.toml --repeats 1 2>/dev/null \
+        | python3 -c 'import json, sys; print(json.load(sys.stdin)["git_revision"])' 2>/dev/null) || own=""
+    if [ -n "$own" ] && [ "$own" != unknown ]; then
+        echo "$own"
+        return
+    fi
     tree=$(cd "$(dirname "$1")/../.." && pwd)
     if git -C "$tree" rev-parse HEAD >/dev/null 2>&1; then
         local rev
