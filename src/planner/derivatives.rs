@@ -89,14 +89,19 @@ pub(crate) fn stage_derivatives_with(
     rollout(p, u, ws, true);
     d.gx.iter_mut().for_each(|v| *v = 0.0);
     d.hxx.iter_mut().for_each(|v| *v = 0.0);
+    // Without obstacles `ohxx` is neither cleared nor added (the buffers may have served a
+    // problem with obstacles before, so `hcross`, which the Riccati step reads, is cleared).
+    let obstacles = p.has_obstacles();
     match stale {
-        Some(old) => {
+        Some(old) if obstacles => {
             d.hcross.copy_from_slice(&old.hcross);
             d.ohxx.copy_from_slice(&old.ohxx);
         }
-        None => {
+        _ => {
             d.hcross.iter_mut().for_each(|v| *v = 0.0);
-            d.ohxx.iter_mut().for_each(|v| *v = 0.0);
+            if obstacles {
+                d.ohxx.iter_mut().for_each(|v| *v = 0.0);
+            }
         }
     }
     let mut c = CostBreakdown::default();
@@ -138,12 +143,7 @@ pub(crate) fn stage_derivatives_with(
                 let (mut ga, mut gb) = (Vector2::zeros(), Vector2::zeros());
                 c.obstacle += segment_cost(&ca, &cb, near, &p.barrier, Some((&mut ga, &mut gb)));
                 for (tt, g, dc) in [(t - 1, &ga, &dca), (t, &gb, &dcb)] {
-                    let gx = &mut d.gx[tt * nx..(tt + 1) * nx];
-                    gx[0] += g[0];
-                    gx[1] += g[1];
-                    if let Some(h) = heading {
-                        gx[h] += g.dot(dc);
-                    }
+                    add_centre_gradient(&mut d.gx[tt * nx..(tt + 1) * nx], g, dc, heading);
                 }
                 continue;
             }
@@ -172,12 +172,7 @@ pub(crate) fn stage_derivatives_with(
                 (t, &sd.gb, &sd.hbb, &dcb, &cb, xb),
             ];
             for (tt, g, hm, dc, cpt, x) in blocks {
-                let gx = &mut d.gx[tt * nx..(tt + 1) * nx];
-                gx[0] += g[0];
-                gx[1] += g[1];
-                if let Some(h) = heading {
-                    gx[h] += g.dot(dc);
-                }
+                add_centre_gradient(&mut d.gx[tt * nx..(tt + 1) * nx], g, dc, heading);
                 let hx = &mut d.ohxx[tt * nx * nx..(tt + 1) * nx * nx];
                 for i in 0..nx {
                     for j in 0..nx {
@@ -210,7 +205,24 @@ pub(crate) fn stage_derivatives_with(
             }
         }
     }
-    d.hxx.iter_mut().zip(&d.ohxx).for_each(|(a, b)| *a += b);
+    if obstacles {
+        d.hxx.iter_mut().zip(&d.ohxx).for_each(|(a, b)| *a += b);
+    }
     c.total = c.info + c.effort + c.obstacle;
     c
+}
+
+/// `∂C/∂x += J_cᵀ g` for a ball centre `c(x) = p + Rot(θ)o`: the position rows take `g`,
+/// the heading row (if the model has one) `g · ∂c/∂θ = g · dc`.
+fn add_centre_gradient(
+    gx: &mut [f64],
+    g: &Vector2<f64>,
+    dc: &Vector2<f64>,
+    heading: Option<usize>,
+) {
+    gx[0] += g[0];
+    gx[1] += g[1];
+    if let Some(h) = heading {
+        gx[h] += g.dot(dc);
+    }
 }

@@ -399,6 +399,13 @@ fn merit_along_step(
     )
 }
 
+/// The stage derivatives of `nw.trial` into `nw.sd_trial`, keeping the current iterate's
+/// obstacle Hessian blocks when `nw.stale_hessian` says so; returns the total cost.
+fn trial_derivatives(p: &Problem, ws: &mut Workspace, nw: &mut NewtonWorkspace) -> f64 {
+    let stale = nw.stale_hessian.then_some(&nw.sd);
+    stage_derivatives_with(p, &nw.trial, ws, &mut nw.sd_trial, stale).total
+}
+
 /// An accepted trial evaluated by value only gets its stage derivatives (the next iterate's):
 /// the same total to the last bit, since `evaluate` and `stage_derivatives` share their
 /// arithmetic (tested in `planner::obstacles`).
@@ -410,14 +417,7 @@ fn keep_derivatives(
     evaluations: &mut usize,
 ) {
     if !derivatives {
-        nw.j_trial = stage_derivatives_with(
-            p,
-            &nw.trial,
-            ws,
-            &mut nw.sd_trial,
-            nw.stale_hessian.then_some(&nw.sd),
-        )
-        .total;
+        nw.j_trial = trial_derivatives(p, ws, nw);
         *evaluations += 1;
     }
 }
@@ -452,14 +452,7 @@ pub(super) fn merit_at_trial(
         }
     }
     let j = if derivatives {
-        stage_derivatives_with(
-            p,
-            &nw.trial,
-            ws,
-            &mut nw.sd_trial,
-            nw.stale_hessian.then_some(&nw.sd),
-        )
-        .total
+        trial_derivatives(p, ws, nw)
     } else {
         evaluate(p, &nw.trial, ws, None).total
     };
