@@ -36,6 +36,15 @@ pub struct SolverSettings {
     /// stopping test and the line search are exact, so the solution is the same to the
     /// tolerance. 0 turns it off.
     pub stale_hessian_step: f64,
+    /// A trust-region step where the Hessian is indefinite and the homotopy guard is off (a
+    /// start inside an ellipse, or no obstacles): the Levenberg–Marquardt shift is then the
+    /// smallest one tried, between the largest that failed the factorisation and the
+    /// smallest that passed, whose step fits a trust radius that doubles after a full step
+    /// and shrinks to the accepted length after a cut one. Near the critical shift `−λ_min`
+    /// the step turns toward the direction of most negative curvature, which the inertia
+    /// shift alone damps away (`docs/solver.md`, "A trust-region step on an indefinite
+    /// Hessian"). `false`: the shift of the inertia test, as IPOPT.
+    pub trust_region: bool,
     /// Inner (PANOC) tolerance on the fixed-point residual.
     pub tolerance: f64,
     /// Tolerance on the terminal constraint in the ALM, `‖F1(u)‖` (state units).
@@ -76,6 +85,7 @@ impl Default for SolverSettings {
             barrier_initial: 0.1,
             exact_hessian: true,
             stale_hessian_step: 0.05,
+            trust_region: true,
             tolerance: 1e-8,
             constraint_tolerance: 1e-9,
             max_outer_iterations: 60,

@@ -605,3 +605,52 @@ fn kept_barrier_hessians_reach_the_optima_of_fresh_ones() {
         "kept {kept_total} vs fresh {fresh_total}"
     );
 }
+
+/// Newton iterations of the chosen candidates over every plan of `file`'s closed-loop runs
+/// for `seeds`, sorted, with the trust-region step on or off.
+fn closed_loop_iterations(
+    file: &str,
+    seeds: std::ops::RangeInclusive<u64>,
+    trust: bool,
+) -> Vec<usize> {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios");
+    let mut sc = slap::scenario::load(&dir.join(file)).expect(file);
+    sc.planner.time_budget_ms = None;
+    sc.planner.solver.trust_region = trust;
+    let mut its: Vec<usize> = seeds
+        .flat_map(|seed| {
+            let run = slap::sim::run(&sc, seed).expect("run");
+            run.steps
+                .into_iter()
+                .filter_map(|s| s.plan.map(|p| p.iterations))
+                .collect::<Vec<_>>()
+        })
+        .collect();
+    its.sort_unstable();
+    its
+}
+
+/// Where a moving obstacle has crossed the shifted warm start, the replan starts inside an
+/// ellipse (the homotopy guard off) and the soft barrier's Hessian there is indefinite by
+/// 10³–10⁶: the inertia shift alone turns Newton into short gradient steps at every
+/// iteration. The trust-region shift ([`SolverSettings::trust_region`]) lets the step
+/// lengthen along the negative curvature: on `dynamic.toml` and `faults_tracking.toml`,
+/// seeds 1–12, fewer iterations in all and at the 95th percentile (measured: 20 seeds,
+/// −8 % and −11 % in all, p95 51 → 38 and 56 → 37; `docs/solver.md`).
+#[test]
+fn the_trust_region_step_shortens_the_replans_that_start_inside_an_ellipse() {
+    assert!(SolverSettings::default().trust_region);
+    for file in ["dynamic.toml", "faults_tracking.toml"] {
+        let with = closed_loop_iterations(file, 1..=12, true);
+        let without = closed_loop_iterations(file, 1..=12, false);
+        let p95 = |v: &[usize]| v[(v.len() * 95).div_ceil(100) - 1];
+        let (sw, so) = (with.iter().sum::<usize>(), without.iter().sum::<usize>());
+        eprintln!(
+            "{file}: with {sw} (p95 {}), without {so} (p95 {})",
+            p95(&with),
+            p95(&without)
+        );
+        assert!((sw as f64) < 0.97 * so as f64, "{file}: {sw} vs {so}");
+        assert!(p95(&with) < p95(&without), "{file}");
+    }
+}

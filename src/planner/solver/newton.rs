@@ -82,6 +82,13 @@ const LM_SHORT_STEP: f64 = 0.125;
 const LM_LONG_STEP: f64 = 0.5;
 const LM_GROWTH: f64 = 4.0;
 const LM_OFF: f64 = 1e-6;
+/// The trust region of a step on an indefinite Hessian ([`SolverSettings::trust_region`]):
+/// the radius's growth after a full step, and the most extra Riccati factorisations spent
+/// bisecting the shift between a failed and a passed one (each a fraction of an iteration's
+/// stage derivatives). Chosen on the 20-seed replans of the shipped scenarios
+/// (`docs/solver.md`): growth 1.5, 3 and 4 and 1, 2 and 5 bisections were no better.
+const TR_GROWTH: f64 = 2.0;
+const TR_BISECTIONS: usize = 3;
 /// Iterates an obstacle Hessian serves at most before it is evaluated afresh
 /// ([`SolverSettings::stale_hessian_step`]): the iterate it was computed at and the next
 /// [`STALE_MAX_AGE`]. Of the limits 1, 2 and none, measured on the first plans of the
@@ -222,6 +229,11 @@ struct Progress {
     reg_last: f64,
     /// The shift the next Newton step starts from (step-length-driven damping).
     lm: f64,
+    /// Trust radius `Δ` on `‖δu‖₂` of the steps on an indefinite Hessian
+    /// ([`SolverSettings::trust_region`]); infinite until the first such step is accepted.
+    radius: f64,
+    /// [`SolverSettings::trust_region`].
+    trust_region: bool,
     acceptable_run: usize,
     stall_run: usize,
     j_cost: f64,
@@ -328,6 +340,8 @@ fn initialise(
         rho: 1.0,
         reg_last: 0.0,
         lm: 0.0,
+        radius: f64::INFINITY,
+        trust_region: settings.trust_region,
         acceptable_run: 0,
         stall_run: 0,
         j_cost,
@@ -480,27 +494,32 @@ fn step(
     let mu = st.mu;
     let tau = TAU_MIN.max(1.0 - mu);
     let mut reg = st.lm;
+    // The largest shift whose factorisation failed before the first line search of this
+    // step (the Hessian is indefinite), and whether the trust radius then picks the shift.
+    let mut failed: Option<f64> = None;
+    let mut searched = false;
+    let trust = st.trust_region && !st.guard;
     while reg <= REG_MAX {
         if deadline.is_some_and(|d| Instant::now() > d) {
             return Stepped::OutOfTime;
         }
-        let qp = StageQp {
-            u,
-            ws,
-            sd: &nw.sd,
-            effort: p.effort_weight,
-            set: nw.set,
-            z: &nw.z,
-            slack: &nw.slack,
-            mu,
-            reg,
-            resid: &nw.resid,
-            curvature: nw.curvature.as_ref().filter(|_| st.exact_hessian),
-        };
-        if !nw.riccati.solve(&qp) {
+        if !riccati_at(p, u, nw, ws, st, reg) {
+            if !searched {
+                failed = Some(reg);
+            }
             reg = next_reg(reg, st.reg_last);
             continue;
         }
+        if let (Some(lo), false, true) = (failed, searched, trust) {
+            match shift_by_radius(p, u, nw, ws, st, (lo, reg), deadline) {
+                Some(shift) => reg = shift,
+                None => {
+                    reg = next_reg(reg, st.reg_last);
+                    continue;
+                }
+            }
+        }
+        searched = true;
         let found = search(
             p,
             u,
@@ -537,6 +556,14 @@ fn step(
                 } else {
                     0
                 };
+                if trust && failed.is_some() {
+                    let length = norm2(&nw.riccati.step);
+                    st.radius = if alpha >= 1.0 {
+                        TR_GROWTH * length
+                    } else {
+                        alpha * length
+                    };
+                }
                 accept(u, nw, st, alpha, alpha_z);
                 keep_hessian_after(nw, st, alpha, reg);
                 st.reg_last = reg;
@@ -564,6 +591,91 @@ fn step(
         reg = next_reg(reg, st.reg_last);
     }
     Stepped::NoAcceptableStep
+}
+
+/// `‖v‖₂`.
+fn norm2(v: &[f64]) -> f64 {
+    v.iter().map(|x| x * x).sum::<f64>().sqrt()
+}
+
+/// The Riccati step at the shift `reg` into `nw.riccati`; `false` when a pivot `Q_uu` is not
+/// positive definite or the terminal system is singular.
+fn riccati_at(
+    p: &Problem,
+    u: &[f64],
+    nw: &mut NewtonWorkspace,
+    ws: &Workspace,
+    st: &Progress,
+    reg: f64,
+) -> bool {
+    let qp = StageQp {
+        u,
+        ws,
+        sd: &nw.sd,
+        effort: p.effort_weight,
+        set: nw.set,
+        z: &nw.z,
+        slack: &nw.slack,
+        mu: st.mu,
+        reg,
+        resid: &nw.resid,
+        curvature: nw.curvature.as_ref().filter(|_| st.exact_hessian),
+    };
+    nw.riccati.solve(&qp)
+}
+
+/// The shift of a trust-region step on an indefinite Hessian
+/// ([`SolverSettings::trust_region`]). The step `δu(δ_w) = −(H + δ_w I)⁻¹ ∇φ` (on the
+/// terminal constraint's null space) is defined for `δ_w` above the critical shift
+/// `−λ_min(H)`, and lengthens toward the eigenvector of `λ_min` as `δ_w` falls to it: the
+/// trust-region step of radius `Δ` is `δu(δ_w)` with `‖δu(δ_w)‖₂ = Δ` (Moré & Sorensen
+/// 1983, the easy case). Between `lo`, the largest shift whose factorisation failed, and
+/// `hi`, the smallest that passed (its step in `nw.riccati`), this bisects `ln δ_w` at most
+/// [`TR_BISECTIONS`] times for the smallest shift tried whose step fits `Δ`, and leaves that
+/// step in `nw.riccati`. `None` if its factorisation fails on the second try (it passed on
+/// the first, from the same data).
+fn shift_by_radius(
+    p: &Problem,
+    u: &[f64],
+    nw: &mut NewtonWorkspace,
+    ws: &Workspace,
+    st: &Progress,
+    (lo, hi): (f64, f64),
+    deadline: Option<Instant>,
+) -> Option<f64> {
+    if !st.radius.is_finite() || norm2(&nw.riccati.step) >= st.radius {
+        return Some(hi);
+    }
+    // A failed shift of 0 bounds nothing on the log scale: start two growth factors down.
+    let (mut lo, mut hi) = (
+        if lo > 0.0 {
+            lo
+        } else {
+            hi / (REG_GROWTH * REG_GROWTH)
+        },
+        hi,
+    );
+    let mut in_buffers = hi;
+    for _ in 0..TR_BISECTIONS {
+        if deadline.is_some_and(|d| Instant::now() > d) {
+            break;
+        }
+        let mid = (lo * hi).sqrt();
+        if riccati_at(p, u, nw, ws, st, mid) {
+            in_buffers = mid;
+            if norm2(&nw.riccati.step) <= st.radius {
+                hi = mid;
+            } else {
+                lo = mid;
+            }
+        } else {
+            lo = mid;
+        }
+    }
+    if in_buffers != hi && !riccati_at(p, u, nw, ws, st, hi) {
+        return None;
+    }
+    Some(hi)
 }
 
 /// Whether the next trial keeps the obstacle Hessian blocks of the new iterate
