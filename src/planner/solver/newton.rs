@@ -23,7 +23,10 @@
 //! see [`SolverSettings::stale_hessian_step`]). In the states it is a discrete-time LQ
 //! problem solved by
 //! [`super::riccati`]; a failed stage Cholesky means the reduced Hessian is not positive
-//! definite and triggers Levenberg–Marquardt regularisation `δ_w`.
+//! definite and triggers Levenberg–Marquardt regularisation `δ_w`. Without the homotopy
+//! guard, `δ_w` is then the trust-region multiplier of a radius on the step
+//! ([`SolverSettings::trust_region`]), so the step follows the negative curvature instead
+//! of the inertia correction damping it away.
 //!
 //! Globalisation ([`super::line_search`]): fraction-to-boundary rule on `s` and `z`, Armijo
 //! backtracking on the exact-penalty merit `φ_μ(u) + ρ‖F1(u)‖₁`, monotone (Fiacco–McCormick)
