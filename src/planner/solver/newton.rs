@@ -88,8 +88,8 @@ const LM_OFF: f64 = 1e-6;
 /// The trust region of a step on an indefinite Hessian ([`SolverSettings::trust_region`]):
 /// the radius's growth after a full step, and the most extra Riccati factorisations spent
 /// bisecting the shift between a failed and a passed one (each a fraction of an iteration's
-/// stage derivatives). Chosen on the 20-seed replans of the shipped scenarios
-/// (`docs/solver.md`): growth 1.5, 3 and 4 and 1, 2 and 5 bisections were no better.
+/// stage derivatives). Chosen on the 20-seed replans of the shipped scenarios: growth 1.5,
+/// 3 and 4, and 1, 2 and 5 bisections, were no better over all twelve (`docs/solver.md`).
 const TR_GROWTH: f64 = 2.0;
 const TR_BISECTIONS: usize = 3;
 /// Iterates an obstacle Hessian serves at most before it is evaluated afresh
