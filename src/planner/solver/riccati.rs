@@ -23,7 +23,10 @@
 //!
 //! The kernels are loops over `n_x`, `n_u ≤ 4`; for the shipped models' sizes they are
 //! instantiated with the sizes as compile-time constants, which lets the compiler unroll
-//! them (the same operations in the same order: bit-identical results, 2–3× faster).
+//! them (the same operations in the same order: bit-identical results, 2–3× faster), and,
+//! for the goals they have (`(x, y)`, and `(x, y, θ)` for the mecanum base), with the number
+//! of right-hand sides `1 + n_goal` as one too (`convex`'s solve 1.99 → 1.87 million
+//! instructions, `comparison` class 1 9.04 → 8.89 million).
 
 // Small dense kernels (n_x, n_u ≤ 4) index several arrays in one loop.
 #![allow(clippy::needless_range_loop)]
@@ -210,24 +213,30 @@ impl Riccati {
     pub(crate) fn solve(&mut self, qp: &StageQp) -> bool {
         let stack = (1 + self.n1) * self.nx.max(self.nu) <= STACK_RHS;
         match (self.nx, self.nu) {
-            (2, 2) if stack => self.solve_sized::<2, 2>(qp),
-            (3, 4) if stack => self.solve_sized::<3, 4>(qp),
-            _ => self.solve_sized::<0, 0>(qp),
+            (2, 2) if stack && self.n1 == 2 => self.solve_sized::<2, 2, 3>(qp),
+            (2, 2) if stack => self.solve_sized::<2, 2, 0>(qp),
+            (3, 4) if stack && self.n1 == 2 => self.solve_sized::<3, 4, 3>(qp),
+            (3, 4) if stack && self.n1 == 3 => self.solve_sized::<3, 4, 4>(qp),
+            (3, 4) if stack => self.solve_sized::<3, 4, 0>(qp),
+            _ => self.solve_sized::<0, 0, 0>(qp),
         }
     }
 
     /// [`Self::solve`] for `n_x = NX`, `n_u = NU` (`0, 0`: the sizes of `self`, at run time,
     /// and the stage blocks on the heap).
     #[inline(always)]
-    fn solve_sized<const NX: usize, const NU: usize>(&mut self, qp: &StageQp) -> bool {
+    fn solve_sized<const NX: usize, const NU: usize, const R: usize>(
+        &mut self,
+        qp: &StageQp,
+    ) -> bool {
         let ok = if NX == 0 {
             // Taken out for the pass (empty vectors: no allocation) and put back.
             let mut blocks = std::mem::take(&mut self.blocks);
-            let ok = self.backward::<NX, NU>(qp, &mut blocks.stage());
+            let ok = self.backward::<NX, NU, R>(qp, &mut blocks.stage());
             self.blocks = blocks;
             ok
         } else {
-            let (nx, nu, r) = (NX, NU, 1 + self.n1);
+            let (nx, nu, r) = (NX, NU, self.rhs::<R>());
             let mut pm = [0.0; STACK_BLOCK];
             let mut pv = [0.0; STACK_RHS];
             let mut pv_col = [0.0; STACK_STATE];
@@ -250,12 +259,12 @@ impl Riccati {
                 pb: &mut pb[..nx * nu],
                 gain: &mut gain[..nu * nx],
             };
-            self.backward::<NX, NU>(qp, &mut stage)
+            self.backward::<NX, NU, R>(qp, &mut stage)
         };
         if !ok {
             return false;
         }
-        self.forward::<NX, NU>(qp);
+        self.forward::<NX, NU, R>(qp);
         self.combine(qp.resid)
     }
 
@@ -268,11 +277,25 @@ impl Riccati {
         }
     }
 
+    /// The number of right-hand sides, `1 + n_goal` (`R`, or at run time for `R = 0`).
+    #[inline(always)]
+    fn rhs<const R: usize>(&self) -> usize {
+        if R == 0 {
+            1 + self.n1
+        } else {
+            R
+        }
+    }
+
     /// The backward pass: gains `K_t`, `k_t^r` for every stage.
     #[inline(always)]
-    fn backward<const NX: usize, const NU: usize>(&mut self, qp: &StageQp, s: &mut Stage) -> bool {
+    fn backward<const NX: usize, const NU: usize, const R: usize>(
+        &mut self,
+        qp: &StageQp,
+        s: &mut Stage,
+    ) -> bool {
         let (nx, nu) = self.sizes::<NX, NU>();
-        let (k, n1) = (self.horizon, self.n1);
+        let (k, n1, r) = (self.horizon, self.n1, self.rhs::<R>());
         let sd = qp.sd;
         // Terminal value function.
         s.pm.copy_from_slice(&sd.hxx[k * nx * nx..(k + 1) * nx * nx]);
@@ -294,15 +317,15 @@ impl Riccati {
             s.pm[i * nx + i] += qp.reg;
         }
         for t in (0..k).rev() {
-            stage_q(qp, t, (nx, nu, 1 + n1), s);
+            stage_q(qp, t, (nx, nu, r), s);
             if !cholesky(s.quu, nu) {
                 return false;
             }
-            self.gains::<NX, NU>(t, s);
+            self.gains::<NX, NU, R>(t, s);
             if t == 0 {
                 break;
             }
-            value_update(qp, t, (nx, nu, 1 + n1), (k, &self.ff), s);
+            value_update(qp, t, (nx, nu, r), (k, &self.ff), s);
         }
         true
     }
@@ -310,9 +333,9 @@ impl Riccati {
     /// Gains `K_t = −Q_uu⁻¹ Q_ux` (column by column; into `s.gain` and the stored gains) and
     /// `k_t = −Q_uu⁻¹ q_u`, `Q_uu` factorised.
     #[inline(always)]
-    fn gains<const NX: usize, const NU: usize>(&mut self, t: usize, s: &mut Stage) {
+    fn gains<const NX: usize, const NU: usize, const R: usize>(&mut self, t: usize, s: &mut Stage) {
         let (nx, nu) = self.sizes::<NX, NU>();
-        let (k, r) = (self.horizon, 1 + self.n1);
+        let (k, r) = (self.horizon, self.rhs::<R>());
         let mut col = [0.0; 16];
         for j in 0..nx {
             for i in 0..nu {
@@ -336,9 +359,9 @@ impl Riccati {
     /// Forward sweeps, one per right-hand side, interleaved stage by stage (independent
     /// recurrences: the interleaving only overlaps their latencies).
     #[inline(always)]
-    fn forward<const NX: usize, const NU: usize>(&mut self, qp: &StageQp) {
+    fn forward<const NX: usize, const NU: usize, const R: usize>(&mut self, qp: &StageQp) {
         let (nx, nu) = self.sizes::<NX, NU>();
-        let (k, r) = (self.horizon, 1 + self.n1);
+        let (k, r) = (self.horizon, self.rhs::<R>());
         for rr in 0..r {
             self.dx[rr * (k + 1) * nx..rr * (k + 1) * nx + nx]
                 .iter_mut()
@@ -787,6 +810,132 @@ fn small_solve(m: &mut [f64], n: usize, b: &mut [f64]) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::geometry::Ellipse;
+    use crate::model::{
+        Holonomic2d, InfoAggregation, Landmark, Mecanum, MecanumGeometry, MotionModel, NoiseGrowth,
+        RangeBearing, Sensor,
+    };
+    use crate::planner::derivatives::stage_derivatives;
+    use crate::planner::{BarrierEllipse, BodyBall, PlanRequest, PlannerSettings};
+    use nalgebra::{DMatrix, Matrix2, Vector2};
+
+    /// The step and multipliers of one instance of the recursion, as bits.
+    fn bits(r: &Riccati) -> (Vec<u64>, Vec<u64>) {
+        (
+            r.step.iter().map(|v| v.to_bits()).collect(),
+            r.nu_new.iter().map(|v| v.to_bits()).collect(),
+        )
+    }
+
+    /// Every compile-time instance (sizes and number of right-hand sides as constants, or
+    /// only the sizes) gives the run-time instance's step and multipliers to the last bit:
+    /// the point robot with a goal in `(x, y)`, the youBot with and without a goal heading,
+    /// each beside an ellipse (cross blocks), with the saturation barrier and a shift.
+    #[test]
+    fn every_instance_gives_the_run_time_step_to_the_last_bit() {
+        let noise = NoiseGrowth {
+            sigma0: 0.01,
+            kappa: 0.05,
+        };
+        let sensor = |heading| RangeBearing {
+            landmarks: vec![Landmark {
+                position: [1.0, 0.5],
+            }],
+            range: noise,
+            bearing: noise,
+            max_range: None,
+            heading_index: heading,
+            aggregation: InfoAggregation::Sum,
+        };
+        let holo = Holonomic2d {
+            process_noise: [0.0; 2],
+            u_max: 1.0,
+        };
+        let mec = Mecanum {
+            geometry: MecanumGeometry::YOUBOT,
+            process_noise: [0.0; 3],
+            omega_max: 12.0,
+        };
+        let (s2, s3) = (sensor(None), sensor(Some(2)));
+        let cases: [(&dyn MotionModel, &dyn Sensor, &[f64]); 3] = [
+            (&holo, &s2, &[2.0, 1.5]),
+            (&mec, &s3, &[2.0, 1.5]),
+            (&mec, &s3, &[2.0, 1.5, 0.3]),
+        ];
+        for (case, (model, sens, goal)) in cases.into_iter().enumerate() {
+            let (nx, nu, k) = (model.state_dim(), model.control_dim(), 12);
+            let ball = [BodyBall {
+                offset: 0.0,
+                radius: 0.1,
+            }];
+            let e = Ellipse::new(Vector2::new(1.0, 1.2), Matrix2::new(16.0, 0.0, 0.0, 9.0));
+            let frames = vec![vec![vec![BarrierEllipse::new(e, 10)]]];
+            let (x0, s0) = (vec![0.0; nx], DMatrix::identity(nx, nx) * 0.01);
+            let scale = if nx == 3 { 3.0 } else { 0.3 };
+            let u: Vec<f64> = (0..k * nu)
+                .map(|i| scale * (0.5 + 0.4 * (i as f64 * 0.7).sin()))
+                .collect();
+            let settings = PlannerSettings::new(nu);
+            let req = PlanRequest {
+                model,
+                sensor: sens,
+                dt: 0.5,
+                horizon: k,
+                x_hat: &x0,
+                s0: &s0,
+                goal,
+                balls: &ball,
+                obstacles: &frames,
+                paths: &[],
+            };
+            let p = req.problem(&settings, None, &u).expect("valid");
+            let mut ws = Workspace::new(nx, nu, k);
+            let mut sd = StageDerivatives::new(nx, k);
+            stage_derivatives(&p, &u, &mut ws, &mut sd);
+            assert!(
+                sd.hcross.iter().any(|v| *v != 0.0),
+                "case {case}: no cross blocks"
+            );
+            let set = InteriorSet::new(model.saturation());
+            let mc = set.per_step(nu);
+            let mut slack = vec![0.0; k * mc];
+            for t in 0..k {
+                set.slacks(&u[t * nu..(t + 1) * nu], &mut slack[t * mc..(t + 1) * mc]);
+            }
+            let mu = 0.1;
+            let z: Vec<f64> = slack.iter().map(|s| mu / s).collect();
+            let resid: Vec<f64> = (0..goal.len()).map(|i| 0.1 * (i as f64 + 1.0)).collect();
+            let effort = vec![1.0; nu];
+            let qp = StageQp {
+                u: &u,
+                ws: &ws,
+                sd: &sd,
+                effort: &effort,
+                set,
+                z: &z,
+                slack: &slack,
+                mu,
+                reg: 1e3,
+                resid: &resid,
+                curvature: None,
+            };
+            let n1 = goal.len();
+            let mut run_time = Riccati::new(nx, nu, k, n1);
+            assert!(run_time.solve_sized::<0, 0, 0>(&qp), "case {case}");
+            let want = bits(&run_time);
+            assert!(want.0.iter().any(|b| *b != 0), "case {case}: a zero step");
+            let mut r = Riccati::new(nx, nu, k, n1);
+            let ok = match (nx, n1) {
+                (2, _) => r.solve_sized::<2, 2, 0>(&qp),
+                (_, _) => r.solve_sized::<3, 4, 0>(&qp),
+            };
+            assert!(ok, "case {case}");
+            assert_eq!(bits(&r), want, "case {case}: sizes only");
+            let mut r = Riccati::new(nx, nu, k, n1);
+            assert!(r.solve(&qp), "case {case}");
+            assert_eq!(bits(&r), want, "case {case}: the dispatched instance");
+        }
+    }
 
     #[test]
     fn cholesky_solves_and_detects_indefiniteness() {
