@@ -24,7 +24,7 @@
 //! The kernels are loops over `n_x`, `n_u ≤ 4`; for the shipped models' sizes they are
 //! instantiated with the sizes as compile-time constants, which lets the compiler unroll
 //! them (the same operations in the same order: bit-identical results, 2–3× faster), and,
-//! for the goals they have (`(x, y)`, and `(x, y, θ)` for the mecanum base), with the number
+//! for the goals they have (`(x, y)` for both, `(x, y, θ)` for the mecanum base), with the number
 //! of right-hand sides `1 + n_goal` as one too (`convex`'s solve 1.99 → 1.87 million
 //! instructions, `comparison` class 1 9.04 → 8.89 million).
 
@@ -222,8 +222,9 @@ impl Riccati {
         }
     }
 
-    /// [`Self::solve`] for `n_x = NX`, `n_u = NU` (`0, 0`: the sizes of `self`, at run time,
-    /// and the stage blocks on the heap).
+    /// [`Self::solve`] for `n_x = NX`, `n_u = NU` and `R = 1 + n_goal` right-hand sides
+    /// (`R = 0`: the count of `self`, at run time; `NX = NU = 0`: the sizes of `self`, at run
+    /// time, and the stage blocks on the heap).
     #[inline(always)]
     fn solve_sized<const NX: usize, const NU: usize, const R: usize>(
         &mut self,
