@@ -20,6 +20,8 @@
 mod barrier;
 mod body;
 mod candidate;
+#[cfg(test)]
+pub(crate) mod fixtures;
 // Public for the binary's `slap bench` timing suite (it times the stage derivatives and
 // replays control files), hidden from the documentation and not part of the API.
 #[doc(hidden)]

@@ -259,35 +259,16 @@ pub(crate) fn body_in_ellipses(
 mod tests {
     use super::*;
     use crate::geometry::Ellipse;
-    use crate::model::{
-        Holonomic2d, InfoAggregation, Landmark, Mecanum, MecanumGeometry, NoiseGrowth, RangeBearing,
-    };
     use crate::planner::derivatives::{
         stage_derivatives, stage_derivatives_with, StageDerivatives,
     };
+    use crate::planner::fixtures::{models, sensor};
     use crate::planner::{
         evaluate, BarrierSettings, ObstacleIndex, PlanRequest, PlannerSettings, Workspace,
     };
     use nalgebra::{DMatrix, Matrix2};
     use rand::{RngExt, SeedableRng};
     use rand_chacha::ChaCha8Rng;
-
-    fn sensor(heading: Option<usize>) -> RangeBearing {
-        let noise = NoiseGrowth {
-            sigma0: 0.01,
-            kappa: 0.05,
-        };
-        RangeBearing {
-            landmarks: vec![Landmark {
-                position: [1.0, 0.5],
-            }],
-            range: noise,
-            bearing: noise,
-            max_range: None,
-            heading_index: heading,
-            aggregation: InfoAggregation::Sum,
-        }
-    }
 
     /// `n` random ellipses in `[lo, hi]²`, moving and turning over `frames` frames.
     fn field(
@@ -318,21 +299,6 @@ mod tests {
                     .collect()
             })
             .collect()
-    }
-
-    /// The point robot and the youBot's mecanum base, noise-free.
-    fn models() -> (Holonomic2d, Mecanum) {
-        (
-            Holonomic2d {
-                process_noise: [0.0; 2],
-                u_max: 1.0,
-            },
-            Mecanum {
-                geometry: MecanumGeometry::YOUBOT,
-                process_noise: [0.0; 3],
-                omega_max: 12.0,
-            },
-        )
     }
 
     /// The body: two offset balls on the mecanum base, a point on the point robot.
@@ -547,11 +513,7 @@ mod tests {
     #[test]
     fn culling_steps_by_their_disk_never_changes_the_check() {
         let mut rng = ChaCha8Rng::seed_from_u64(11);
-        let mec = Mecanum {
-            geometry: MecanumGeometry::YOUBOT,
-            process_noise: [0.0; 3],
-            omega_max: 12.0,
-        };
+        let (_, mec) = models();
         let balls = [
             BodyBall {
                 offset: 0.3,
@@ -624,10 +586,7 @@ mod tests {
     #[test]
     fn indexed_and_scanned_collision_checks_agree() {
         let mut rng = ChaCha8Rng::seed_from_u64(4);
-        let model = Holonomic2d {
-            process_noise: [0.0; 2],
-            u_max: 1.0,
-        };
+        let (model, _) = models();
         let frames = vec![field(&mut rng, 300, 0.0, 8.0, 1)];
         let index = ObstacleIndex::new(&frames, &BarrierSettings::default());
         let balls = [BodyBall {

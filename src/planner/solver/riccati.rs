@@ -812,11 +812,9 @@ fn small_solve(m: &mut [f64], n: usize, b: &mut [f64]) -> bool {
 mod tests {
     use super::*;
     use crate::geometry::Ellipse;
-    use crate::model::{
-        Holonomic2d, InfoAggregation, Landmark, Mecanum, MecanumGeometry, MotionModel, NoiseGrowth,
-        RangeBearing, Sensor,
-    };
+    use crate::model::{MotionModel, Sensor};
     use crate::planner::derivatives::stage_derivatives;
+    use crate::planner::fixtures::{models, sensor};
     use crate::planner::{BarrierEllipse, BodyBall, PlanRequest, PlannerSettings};
     use nalgebra::{DMatrix, Matrix2, Vector2};
 
@@ -834,29 +832,7 @@ mod tests {
     /// each beside an ellipse (cross blocks), with the saturation barrier and a shift.
     #[test]
     fn every_instance_gives_the_run_time_step_to_the_last_bit() {
-        let noise = NoiseGrowth {
-            sigma0: 0.01,
-            kappa: 0.05,
-        };
-        let sensor = |heading| RangeBearing {
-            landmarks: vec![Landmark {
-                position: [1.0, 0.5],
-            }],
-            range: noise,
-            bearing: noise,
-            max_range: None,
-            heading_index: heading,
-            aggregation: InfoAggregation::Sum,
-        };
-        let holo = Holonomic2d {
-            process_noise: [0.0; 2],
-            u_max: 1.0,
-        };
-        let mec = Mecanum {
-            geometry: MecanumGeometry::YOUBOT,
-            process_noise: [0.0; 3],
-            omega_max: 12.0,
-        };
+        let (holo, mec) = models();
         let (s2, s3) = (sensor(None), sensor(Some(2)));
         let cases: [(&dyn MotionModel, &dyn Sensor, &[f64]); 3] = [
             (&holo, &s2, &[2.0, 1.5]),
