@@ -18,6 +18,8 @@ use crate::geometry::Ellipse;
 use nalgebra::{Matrix2, Vector2};
 use wide::f64x2;
 
+mod pairs;
+
 /// Barrier constants (SPEC §3). Units: `M` in cost units per metre of path, the rest are
 /// dimensionless except `eps` (m).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
@@ -517,7 +519,30 @@ pub(crate) fn axis_terms_windowed_hessian(
 
 /// Segment cost `cost_obst(x_a, x_b)` by the midpoint rule; gradients in `x_a` and `x_b` are
 /// added into `ga`, `gb` when given.
+///
+/// With the paper's unbounded reach the samples are evaluated two at a time
+/// ([`pairs::segment_cost`], the same bits); a finite reach takes the one-sample form.
 pub(crate) fn segment_cost<'e, I>(
+    xa: &Vector2<f64>,
+    xb: &Vector2<f64>,
+    ellipses: I,
+    s: &BarrierSettings,
+    grads: Option<(&mut Vector2<f64>, &mut Vector2<f64>)>,
+) -> f64
+where
+    I: IntoIterator<Item = &'e BarrierEllipse> + Clone,
+{
+    if ellipses.clone().into_iter().next().is_none() {
+        return 0.0;
+    }
+    match s.reach {
+        None => pairs::segment_cost(xa, xb, ellipses, s, grads),
+        Some(_) => segment_cost_by_sample(xa, xb, ellipses, s, grads),
+    }
+}
+
+/// [`segment_cost`] one sample at a time, through [`phi`].
+fn segment_cost_by_sample<'e, I>(
     xa: &Vector2<f64>,
     xb: &Vector2<f64>,
     ellipses: I,
@@ -638,8 +663,28 @@ pub(crate) fn phi_hessian<'e>(
 /// ℓ' = (−δ/ℓ, δ/ℓ),   ∇²ℓ = [M, −M; −M, M],   M = (I − δδᵀ/ℓ²)/ℓ.
 /// ```
 ///
-/// Returns the value and `(g_a, g_b, H_aa, H_ab, H_bb)`.
+/// Returns the value and `(g_a, g_b, H_aa, H_ab, H_bb)`. With the paper's unbounded reach the
+/// samples are evaluated two at a time ([`pairs::segment_hessian`], the same bits).
 pub(crate) fn segment_hessian<'e, I>(
+    xa: &Vector2<f64>,
+    xb: &Vector2<f64>,
+    ellipses: I,
+    s: &BarrierSettings,
+) -> (f64, SegmentDerivatives)
+where
+    I: IntoIterator<Item = &'e BarrierEllipse> + Clone,
+{
+    if ellipses.clone().into_iter().next().is_none() {
+        return (0.0, SegmentDerivatives::default());
+    }
+    match s.reach {
+        None => pairs::segment_hessian(xa, xb, ellipses, s),
+        Some(_) => segment_hessian_by_sample(xa, xb, ellipses, s),
+    }
+}
+
+/// [`segment_hessian`] one sample at a time, through [`phi_hessian`].
+fn segment_hessian_by_sample<'e, I>(
     xa: &Vector2<f64>,
     xb: &Vector2<f64>,
     ellipses: I,
