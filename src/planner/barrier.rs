@@ -517,17 +517,49 @@ pub(crate) fn axis_terms_windowed_hessian(
     out
 }
 
+/// How many of a segment's midpoint samples the dense barrier evaluates at once, one per
+/// SIMD lane ([`with_widest_lanes`] says which the CPU runs fastest).
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum Lanes {
+    /// Two (SSE2 on x86-64, NEON on aarch64, two scalars elsewhere).
+    Two,
+    /// Four, in one AVX register of an x86-64 CPU with AVX2 (x86-64-v3); the value carries
+    /// the proof that the CPU has it.
+    #[cfg(target_arch = "x86_64")]
+    Four(pairs::Y4),
+}
+
+/// Runs `f` compiled for the widest vector instructions the CPU has, detected at run time
+/// (`pulp`: AVX2 on x86-64-v3, else the portable build), and gives it the sample group that
+/// fits them. The dense barrier's groups only use IEEE lane-wise `+ − × ÷` (Rust does not
+/// contract them into fused multiply–adds), so either instance computes the same bits; only
+/// the speed differs. `f` should inline what it calls (the segment functions are
+/// `#[inline(always)]`): code that stays out of line is the portable build's.
+#[inline(always)]
+pub(crate) fn with_widest_lanes<R>(f: impl FnOnce(Lanes) -> R) -> R {
+    #[cfg(target_arch = "x86_64")]
+    if let Some(v3) = pulp::x86::V3::try_new() {
+        return v3.vectorize(
+            #[inline(always)]
+            move || f(Lanes::Four(pairs::Y4::zeros(v3))),
+        );
+    }
+    f(Lanes::Two)
+}
+
 /// Segment cost `cost_obst(x_a, x_b)` by the midpoint rule; gradients in `x_a` and `x_b` are
 /// added into `ga`, `gb` when given.
 ///
-/// With the paper's unbounded reach the samples are evaluated two at a time
+/// With the paper's unbounded reach the samples are evaluated `lanes` at a time
 /// ([`pairs::segment_cost`], the same bits); a finite reach takes the one-sample form.
+#[inline(always)]
 pub(crate) fn segment_cost<'e, I>(
     xa: &Vector2<f64>,
     xb: &Vector2<f64>,
     ellipses: I,
     s: &BarrierSettings,
     grads: Option<(&mut Vector2<f64>, &mut Vector2<f64>)>,
+    lanes: Lanes,
 ) -> f64
 where
     I: IntoIterator<Item = &'e BarrierEllipse> + Clone,
@@ -535,9 +567,11 @@ where
     if ellipses.clone().into_iter().next().is_none() {
         return 0.0;
     }
-    match s.reach {
-        None => pairs::segment_cost(xa, xb, ellipses, s, grads),
-        Some(_) => segment_cost_by_sample(xa, xb, ellipses, s, grads),
+    match (s.reach, lanes) {
+        (None, Lanes::Two) => pairs::segment_cost(f64x2::ZERO, xa, xb, ellipses, s, grads),
+        #[cfg(target_arch = "x86_64")]
+        (None, Lanes::Four(z)) => pairs::segment_cost(z, xa, xb, ellipses, s, grads),
+        (Some(_), _) => segment_cost_by_sample(xa, xb, ellipses, s, grads),
     }
 }
 
@@ -664,12 +698,14 @@ pub(crate) fn phi_hessian<'e>(
 /// ```
 ///
 /// Returns the value and `(g_a, g_b, H_aa, H_ab, H_bb)`. With the paper's unbounded reach the
-/// samples are evaluated two at a time ([`pairs::segment_hessian`], the same bits).
+/// samples are evaluated `lanes` at a time ([`pairs::segment_hessian`], the same bits).
+#[inline(always)]
 pub(crate) fn segment_hessian<'e, I>(
     xa: &Vector2<f64>,
     xb: &Vector2<f64>,
     ellipses: I,
     s: &BarrierSettings,
+    lanes: Lanes,
 ) -> (f64, SegmentDerivatives)
 where
     I: IntoIterator<Item = &'e BarrierEllipse> + Clone,
@@ -677,9 +713,11 @@ where
     if ellipses.clone().into_iter().next().is_none() {
         return (0.0, SegmentDerivatives::default());
     }
-    match s.reach {
-        None => pairs::segment_hessian(xa, xb, ellipses, s),
-        Some(_) => segment_hessian_by_sample(xa, xb, ellipses, s),
+    match (s.reach, lanes) {
+        (None, Lanes::Two) => pairs::segment_hessian(f64x2::ZERO, xa, xb, ellipses, s),
+        #[cfg(target_arch = "x86_64")]
+        (None, Lanes::Four(z)) => pairs::segment_hessian(z, xa, xb, ellipses, s),
+        (Some(_), _) => segment_hessian_by_sample(xa, xb, ellipses, s),
     }
 }
 
@@ -746,6 +784,11 @@ pub(crate) struct SegmentDerivatives {
 mod tests {
     use super::*;
 
+    /// The widest group this CPU has, for the tests' calls outside [`with_widest_lanes`].
+    fn widest() -> Lanes {
+        with_widest_lanes(|l| l)
+    }
+
     fn ellipses() -> Vec<BarrierEllipse> {
         let e1 = Ellipse::new(Vector2::new(1.3, 2.6), Matrix2::new(2.3, 0.97, 0.97, 2.5));
         let e2 = Ellipse::new(Vector2::new(2.0, 2.0), Matrix2::new(2.1, 0.85, 0.85, 2.3));
@@ -807,7 +850,7 @@ mod tests {
         let xb = Vector2::new(1.1, 1.75);
         let mut ga = Vector2::zeros();
         let mut gb = Vector2::zeros();
-        segment_cost(&xa, &xb, es, s, Some((&mut ga, &mut gb)));
+        segment_cost(&xa, &xb, es, s, Some((&mut ga, &mut gb)), Lanes::Two);
         let h = 1e-7;
         for k in 0..4 {
             let (mut ap, mut am, mut bp, mut bm) = (xa, xa, xb, xb);
@@ -818,7 +861,8 @@ mod tests {
                 bp[k - 2] += h;
                 bm[k - 2] -= h;
             }
-            let num = (segment_cost(&ap, &bp, es, s, None) - segment_cost(&am, &bm, es, s, None))
+            let num = (segment_cost(&ap, &bp, es, s, None, widest())
+                - segment_cost(&am, &bm, es, s, None, widest()))
                 / (2.0 * h);
             let ana = if k < 2 { ga[k] } else { gb[k - 2] };
             assert!(
@@ -899,11 +943,11 @@ mod tests {
     fn segment_hessian_check(es: &[BarrierEllipse], s: &BarrierSettings) {
         let xa = Vector2::new(0.9, 1.5);
         let xb = Vector2::new(1.1, 1.75);
-        let (val, d) = segment_hessian(&xa, &xb, es, s);
-        assert!((val - segment_cost(&xa, &xb, es, s, None)).abs() <= 1e-12 * val);
+        let (val, d) = segment_hessian(&xa, &xb, es, s, Lanes::Two);
+        assert!((val - segment_cost(&xa, &xb, es, s, None, Lanes::Two)).abs() <= 1e-12 * val);
         let grad = |a: &Vector2<f64>, b: &Vector2<f64>| {
             let (mut ga, mut gb) = (Vector2::zeros(), Vector2::zeros());
-            segment_cost(a, b, es, s, Some((&mut ga, &mut gb)));
+            segment_cost(a, b, es, s, Some((&mut ga, &mut gb)), widest());
             [ga[0], ga[1], gb[0], gb[1]]
         };
         let g0 = grad(&xa, &xb);

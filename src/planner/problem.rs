@@ -11,7 +11,7 @@
 //! `Σ_i e^iᵀ W e^i = tr(W S_t)`, `S_t = Ã_t S_0 Ã_tᵀ`, `S_0 = Σ_i w^i (x^i − x̂)(x^i − x̂)ᵀ`:
 //! the particles enter once, in O(N n²).
 
-use super::barrier::{rot_and_derivative, segment_cost, BarrierSettings};
+use super::barrier::{rot_and_derivative, segment_cost, with_widest_lanes, BarrierSettings};
 pub use super::body::BodyBall;
 use super::obstacles::Obstacles;
 use crate::model::{MotionModel, Sensor};
@@ -332,32 +332,45 @@ pub fn evaluate(
         }
     }
     // Obstacles, segment (x̂_{t−1}, x̂_t) against the frame of time t−1.
-    for (bi, ball) in p.balls.iter().enumerate() {
-        for t in 1..=k {
-            let es = p.obstacles.frame(bi, t - 1);
-            if es.is_empty() {
-                continue;
-            }
-            let (ca, dca) = ball_centre(p, &ws.xs[(t - 1) * nx..t * nx], ball);
-            let (cb, dcb) = ball_centre(p, &ws.xs[t * nx..(t + 1) * nx], ball);
-            let near = p.obstacles.near(bi, t - 1, &ca, &cb, &mut ws.near);
-            if want_grad {
-                let mut ga = Vector2::zeros();
-                let mut gb = Vector2::zeros();
-                c.obstacle += segment_cost(&ca, &cb, near, &p.barrier, Some((&mut ga, &mut gb)));
-                for (tt, g, dc) in [(t - 1, ga, dca), (t, gb, dcb)] {
-                    let gx = &mut ws.gx[tt * nx..(tt + 1) * nx];
-                    gx[0] += g[0];
-                    gx[1] += g[1];
-                    if let Some(h) = p.model.heading_index() {
-                        gx[h] += g.dot(&dc);
+    // Compiled for the CPU's widest vector instructions (the barrier's sample groups).
+    with_widest_lanes(
+        #[inline(always)]
+        |lanes| {
+            for (bi, ball) in p.balls.iter().enumerate() {
+                for t in 1..=k {
+                    let es = p.obstacles.frame(bi, t - 1);
+                    if es.is_empty() {
+                        continue;
+                    }
+                    let (ca, dca) = ball_centre(p, &ws.xs[(t - 1) * nx..t * nx], ball);
+                    let (cb, dcb) = ball_centre(p, &ws.xs[t * nx..(t + 1) * nx], ball);
+                    let near = p.obstacles.near(bi, t - 1, &ca, &cb, &mut ws.near);
+                    if want_grad {
+                        let mut ga = Vector2::zeros();
+                        let mut gb = Vector2::zeros();
+                        c.obstacle += segment_cost(
+                            &ca,
+                            &cb,
+                            near,
+                            &p.barrier,
+                            Some((&mut ga, &mut gb)),
+                            lanes,
+                        );
+                        for (tt, g, dc) in [(t - 1, ga, dca), (t, gb, dcb)] {
+                            let gx = &mut ws.gx[tt * nx..(tt + 1) * nx];
+                            gx[0] += g[0];
+                            gx[1] += g[1];
+                            if let Some(h) = p.model.heading_index() {
+                                gx[h] += g.dot(&dc);
+                            }
+                        }
+                    } else {
+                        c.obstacle += segment_cost(&ca, &cb, near, &p.barrier, None, lanes);
                     }
                 }
-            } else {
-                c.obstacle += segment_cost(&ca, &cb, near, &p.barrier, None);
             }
-        }
-    }
+        },
+    );
     c.total = c.info + c.effort + c.obstacle;
     if let Some(grad) = grad {
         // Backward pass.
