@@ -575,6 +575,77 @@ where
     }
 }
 
+/// A segment `x_a → x_b` as the midpoint rule samples it: `δ = x_b − x_a`,
+/// `ℓ = sqrt(‖δ‖² + ε²)`, `n_s` samples at `τ_s = (s + ½)/n_s`.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Segment {
+    pub(crate) delta: Vector2<f64>,
+    pub(crate) ell: f64,
+    pub(crate) ns: usize,
+}
+
+impl Segment {
+    #[inline(always)]
+    pub(crate) fn new(xa: &Vector2<f64>, xb: &Vector2<f64>, s: &BarrierSettings) -> Self {
+        let delta = xb - xa;
+        Self {
+            delta,
+            ell: (delta.norm_squared() + s.eps * s.eps).sqrt(),
+            ns: s.line_samples.max(1),
+        }
+    }
+
+    /// `τ_s`.
+    #[inline(always)]
+    pub(crate) fn tau(&self, k: usize) -> f64 {
+        (k as f64 + 0.5) / self.ns as f64
+    }
+}
+
+/// The running sums of a segment's samples for its value and gradients, `Σ_s Φ(y_s)`,
+/// `Σ_s (1 − τ_s) ∇Φ(y_s)` and `Σ_s τ_s ∇Φ(y_s)`: both forms of [`segment_cost`] add
+/// their samples here in the same order.
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct GradientSums {
+    sum: f64,
+    sa: Vector2<f64>,
+    sb: Vector2<f64>,
+}
+
+impl GradientSums {
+    /// One sample's value alone.
+    #[inline(always)]
+    pub(crate) fn add_value(&mut self, v: f64) {
+        self.sum += v;
+    }
+
+    /// One sample's value and gradient.
+    #[inline(always)]
+    pub(crate) fn add(&mut self, tau: f64, v: f64, g: Vector2<f64>) {
+        self.sum += v;
+        self.sa += g * (1.0 - tau);
+        self.sb += g * tau;
+    }
+
+    /// `cost_obst = (ℓ/n_s) Σ_s Φ(y_s)`, and with `grads` its gradients added in:
+    /// `∂/∂x_a = (ℓ/n_s) Σ (1 − τ)∇Φ − (Δ/ℓ) Σ/n_s`, `∂/∂x_b = (ℓ/n_s) Σ τ∇Φ + (Δ/ℓ) Σ/n_s`.
+    #[inline(always)]
+    pub(crate) fn finish(
+        self,
+        seg: &Segment,
+        grads: Option<(&mut Vector2<f64>, &mut Vector2<f64>)>,
+    ) -> f64 {
+        let w = seg.ell / seg.ns as f64;
+        if let Some((ga, gb)) = grads {
+            // ∂ℓ/∂x_b = Δ/ℓ = −∂ℓ/∂x_a
+            let dl = seg.delta / seg.ell * (self.sum / seg.ns as f64);
+            *ga += self.sa * w - dl;
+            *gb += self.sb * w + dl;
+        }
+        w * self.sum
+    }
+}
+
 /// [`segment_cost`] one sample at a time, through [`phi`].
 fn segment_cost_by_sample<'e, I>(
     xa: &Vector2<f64>,
@@ -589,36 +660,20 @@ where
     if ellipses.clone().into_iter().next().is_none() {
         return 0.0;
     }
-    let delta = xb - xa;
-    let ell = (delta.norm_squared() + s.eps * s.eps).sqrt();
-    let ns = s.line_samples.max(1);
-    let w = ell / ns as f64;
-    let mut sum_phi = 0.0;
-    match grads {
-        None => {
-            for k in 0..ns {
-                let tau = (k as f64 + 0.5) / ns as f64;
-                sum_phi += phi(&(xa + delta * tau), ellipses.clone(), s, None);
-            }
-            w * sum_phi
-        }
-        Some((ga, gb)) => {
-            let mut sa = Vector2::zeros();
-            let mut sb = Vector2::zeros();
-            for k in 0..ns {
-                let tau = (k as f64 + 0.5) / ns as f64;
-                let mut gp = Vector2::zeros();
-                sum_phi += phi(&(xa + delta * tau), ellipses.clone(), s, Some(&mut gp));
-                sa += gp * (1.0 - tau);
-                sb += gp * tau;
-            }
-            // ∂ℓ/∂x_b = Δ/ℓ = −∂ℓ/∂x_a
-            let dl = delta / ell * (sum_phi / ns as f64);
-            *ga += sa * w - dl;
-            *gb += sb * w + dl;
-            w * sum_phi
+    let seg = Segment::new(xa, xb, s);
+    let mut sums = GradientSums::default();
+    for k in 0..seg.ns {
+        let tau = seg.tau(k);
+        let y = xa + seg.delta * tau;
+        if grads.is_some() {
+            let mut gp = Vector2::zeros();
+            let v = phi(&y, ellipses.clone(), s, Some(&mut gp));
+            sums.add(tau, v, gp);
+        } else {
+            sums.add_value(phi(&y, ellipses.clone(), s, None));
         }
     }
+    sums.finish(&seg, grads)
 }
 
 /// Rotation `Rot(θ)` and its derivative, for ball centres `p + Rot(θ)(offset, 0)`.
@@ -731,38 +786,71 @@ fn segment_hessian_by_sample<'e, I>(
 where
     I: IntoIterator<Item = &'e BarrierEllipse> + Clone,
 {
-    let mut out = SegmentDerivatives::default();
     if ellipses.clone().into_iter().next().is_none() {
-        return (0.0, out);
+        return (0.0, SegmentDerivatives::default());
     }
-    let delta = xb - xa;
-    let ell = (delta.norm_squared() + s.eps * s.eps).sqrt();
-    let ns = s.line_samples.max(1);
-    let nsf = ns as f64;
-    let mut sum = 0.0;
-    let (mut ga, mut gb) = (Vector2::zeros(), Vector2::zeros());
-    let (mut haa, mut hab, mut hbb) = (Matrix2::zeros(), Matrix2::zeros(), Matrix2::zeros());
-    for k in 0..ns {
-        let tau = (k as f64 + 0.5) / nsf;
+    let seg = Segment::new(xa, xb, s);
+    let mut sums = HessianSums::default();
+    for k in 0..seg.ns {
+        let tau = seg.tau(k);
         let mut g = Vector2::zeros();
         let mut h = Matrix2::zeros();
-        sum += phi_hessian(&(xa + delta * tau), ellipses.clone(), s, &mut g, &mut h);
-        ga += g * (1.0 - tau);
-        gb += g * tau;
-        haa += h * ((1.0 - tau) * (1.0 - tau));
-        hab += h * (tau * (1.0 - tau));
-        hbb += h * (tau * tau);
+        let v = phi_hessian(&(xa + seg.delta * tau), ellipses.clone(), s, &mut g, &mut h);
+        sums.add(tau, v, g, h);
     }
-    let dir = delta / ell;
-    let m = (Matrix2::identity() - dir * dir.transpose()) / ell;
-    let w = ell / nsf;
-    let sn = sum / nsf;
-    out.ga = ga * w - dir * sn;
-    out.gb = gb * w + dir * sn;
-    out.haa = (haa * ell - dir * ga.transpose() - ga * dir.transpose() + m * sum) / nsf;
-    out.hab = (hab * ell - dir * gb.transpose() + ga * dir.transpose() - m * sum) / nsf;
-    out.hbb = (hbb * ell + dir * gb.transpose() + gb * dir.transpose() + m * sum) / nsf;
-    (w * sum, out)
+    sums.finish(&seg)
+}
+
+/// The running sums of a segment's samples for its value, gradients and Hessian blocks
+/// ([`segment_hessian`]'s `Σ`, `∇Σ` and `∇²Σ`): both forms add their samples here in the
+/// same order.
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct HessianSums {
+    sum: f64,
+    ga: Vector2<f64>,
+    gb: Vector2<f64>,
+    haa: Matrix2<f64>,
+    hab: Matrix2<f64>,
+    hbb: Matrix2<f64>,
+}
+
+impl HessianSums {
+    /// One sample's value, gradient and Hessian.
+    #[inline(always)]
+    pub(crate) fn add(&mut self, tau: f64, v: f64, g: Vector2<f64>, h: Matrix2<f64>) {
+        self.sum += v;
+        self.ga += g * (1.0 - tau);
+        self.gb += g * tau;
+        self.haa += h * ((1.0 - tau) * (1.0 - tau));
+        self.hab += h * (tau * (1.0 - tau));
+        self.hbb += h * (tau * tau);
+    }
+
+    /// The value and derivative blocks of [`segment_hessian`] from the sums.
+    #[inline(always)]
+    pub(crate) fn finish(self, seg: &Segment) -> (f64, SegmentDerivatives) {
+        let Self {
+            sum,
+            ga,
+            gb,
+            haa,
+            hab,
+            hbb,
+        } = self;
+        let (ell, nsf) = (seg.ell, seg.ns as f64);
+        let dir = seg.delta / ell;
+        let m = (Matrix2::identity() - dir * dir.transpose()) / ell;
+        let w = ell / nsf;
+        let sn = sum / nsf;
+        let out = SegmentDerivatives {
+            ga: ga * w - dir * sn,
+            gb: gb * w + dir * sn,
+            haa: (haa * ell - dir * ga.transpose() - ga * dir.transpose() + m * sum) / nsf,
+            hab: (hab * ell - dir * gb.transpose() + ga * dir.transpose() - m * sum) / nsf,
+            hbb: (hbb * ell + dir * gb.transpose() + gb * dir.transpose() + m * sum) / nsf,
+        };
+        (w * sum, out)
+    }
 }
 
 /// Gradient and Hessian blocks of one segment cost in its end points.

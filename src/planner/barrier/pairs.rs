@@ -17,7 +17,10 @@
 //! skip most points with a branch per point and lane, which lanes of different samples
 //! cannot share.
 
-use super::{AxisLine, BarrierEllipse, BarrierSettings, SegmentDerivatives, EXP_ZERO};
+use super::{
+    AxisLine, BarrierEllipse, BarrierSettings, GradientSums, HessianSums, Segment,
+    SegmentDerivatives, EXP_ZERO,
+};
 use nalgebra::{Matrix2, Vector2};
 use std::ops::{Add, Div, Mul, Sub};
 use wide::f64x2;
@@ -401,18 +404,17 @@ fn phi_hessian_group<'e, L: Group>(
 #[inline(always)]
 fn sample_groups<L: Group>(
     z: L,
+    seg: Segment,
     xa: Vector2<f64>,
-    delta: Vector2<f64>,
-    ns: usize,
 ) -> impl Iterator<Item = ([f64; 4], L, L, usize)> {
-    let nsf = ns as f64;
+    let ns = seg.ns;
     (0..ns).step_by(L::N).map(move |k| {
         let valid = L::N.min(ns - k);
         let mut taus = [0.0; 4];
         for (j, tau) in taus.iter_mut().enumerate().take(L::N) {
-            *tau = ((k + j.min(valid - 1)) as f64 + 0.5) / nsf;
+            *tau = seg.tau(k + j.min(valid - 1));
         }
-        let at = |j: usize| xa + delta * taus[j];
+        let at = |j: usize| xa + seg.delta * taus[j];
         (
             taus,
             z.lanes_of(|j| at(j)[0]),
@@ -436,32 +438,25 @@ pub(super) fn segment_cost<'e, L: Group, I>(
 where
     I: IntoIterator<Item = &'e BarrierEllipse> + Clone,
 {
-    let delta = xb - xa;
-    let ell = (delta.norm_squared() + s.eps * s.eps).sqrt();
-    let ns = s.line_samples.max(1);
-    let w = ell / ns as f64;
+    let seg = Segment::new(xa, xb, s);
     let want_grad = grads.is_some();
-    let mut sum_phi = 0.0;
-    let (mut sa, mut sb) = (Vector2::zeros(), Vector2::zeros());
-    for (taus, px, py, valid) in sample_groups(z, *xa, delta, ns) {
+    let mut sums = GradientSums::default();
+    for (taus, px, py, valid) in sample_groups(z, seg, *xa) {
         let [v, gx, gy] = phi_group(px, py, ellipses.clone(), s, want_grad);
         for (j, &tau) in taus.iter().enumerate().take(valid) {
-            sum_phi += v.lane(j);
             if want_grad {
                 // `phi` adds its gradient into a zero vector.
-                let gp = Vector2::new(0.0 + gx.lane(j), 0.0 + gy.lane(j));
-                sa += gp * (1.0 - tau);
-                sb += gp * tau;
+                sums.add(
+                    tau,
+                    v.lane(j),
+                    Vector2::new(0.0 + gx.lane(j), 0.0 + gy.lane(j)),
+                );
+            } else {
+                sums.add_value(v.lane(j));
             }
         }
     }
-    if let Some((ga, gb)) = grads {
-        // ∂ℓ/∂x_b = Δ/ℓ = −∂ℓ/∂x_a
-        let dl = delta / ell * (sum_phi / ns as f64);
-        *ga += sa * w - dl;
-        *gb += sb * w + dl;
-    }
-    w * sum_phi
+    sums.finish(&seg, grads)
 }
 
 /// [`super::segment_hessian`] with the samples in groups of `L::N`; the same value and
@@ -477,39 +472,19 @@ pub(super) fn segment_hessian<'e, L: Group, I>(
 where
     I: IntoIterator<Item = &'e BarrierEllipse> + Clone,
 {
-    let delta = xb - xa;
-    let ell = (delta.norm_squared() + s.eps * s.eps).sqrt();
-    let ns = s.line_samples.max(1);
-    let nsf = ns as f64;
-    let mut sum = 0.0;
-    let (mut ga, mut gb) = (Vector2::zeros(), Vector2::zeros());
-    let (mut haa, mut hab, mut hbb) = (Matrix2::zeros(), Matrix2::zeros(), Matrix2::zeros());
-    for (taus, px, py, valid) in sample_groups(z, *xa, delta, ns) {
+    let seg = Segment::new(xa, xb, s);
+    let mut sums = HessianSums::default();
+    for (taus, px, py, valid) in sample_groups(z, seg, *xa) {
         let lanes = phi_hessian_group(px, py, ellipses.clone(), s);
         for (j, &tau) in taus.iter().enumerate().take(valid) {
             let [v, gx, gy, hxx, hxy, hyx, hyy] = lanes.map(|a| a.lane(j));
             // `phi_hessian` adds its gradient and Hessian into zeros.
             let g = Vector2::new(0.0 + gx, 0.0 + gy);
             let h = Matrix2::new(0.0 + hxx, 0.0 + hxy, 0.0 + hyx, 0.0 + hyy);
-            sum += v;
-            ga += g * (1.0 - tau);
-            gb += g * tau;
-            haa += h * ((1.0 - tau) * (1.0 - tau));
-            hab += h * (tau * (1.0 - tau));
-            hbb += h * (tau * tau);
+            sums.add(tau, v, g, h);
         }
     }
-    let mut out = SegmentDerivatives::default();
-    let dir = delta / ell;
-    let m = (Matrix2::identity() - dir * dir.transpose()) / ell;
-    let w = ell / nsf;
-    let sn = sum / nsf;
-    out.ga = ga * w - dir * sn;
-    out.gb = gb * w + dir * sn;
-    out.haa = (haa * ell - dir * ga.transpose() - ga * dir.transpose() + m * sum) / nsf;
-    out.hab = (hab * ell - dir * gb.transpose() + ga * dir.transpose() - m * sum) / nsf;
-    out.hbb = (hbb * ell + dir * gb.transpose() + gb * dir.transpose() + m * sum) / nsf;
-    (w * sum, out)
+    sums.finish(&seg)
 }
 
 #[cfg(test)]
