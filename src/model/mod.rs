@@ -332,6 +332,15 @@ pub trait Sensor: Send + Sync {
     /// `S` (`n_x × n_x`), and, when `grad` is given, its gradient in `x` added into `grad`.
     fn info_cost(&self, x: &[f64], s: &DMatrix<f64>, grad: Option<&mut [f64]>) -> f64;
 
+    /// Whether [`Sensor::info_hessian`] does not depend on `x` for states of dimension `n`
+    /// (only on `S`), so that a solver may evaluate it once per stage and plan instead of at
+    /// every iterate. Provided: `false`. [`RangeBearing`] without a heading state and with
+    /// the summed aggregation says `true`: its cost is quadratic in the robot's position.
+    fn info_hessian_is_constant(&self, n: usize) -> bool {
+        let _ = n;
+        false
+    }
+
     /// Hessian `∇²_x tr(W(x) S)` of [`Sensor::info_cost`], added into `hess` (`n_x × n_x`,
     /// row-major), for second-order (Newton / Riccati) planner steps.
     ///

@@ -381,6 +381,15 @@ impl Sensor for RangeBearing {
         }
     }
 
+    /// With no heading state, `g_r` and `g_b` are affine in the position with constant
+    /// Jacobians (`J_r = I`, `J_b = [[0, 1], [−1, 0]]` on the position block), so each
+    /// `∇²c_j = 2 J_rᵀ S J_r + 2 J_bᵀ S J_b` is constant, and so is their sum (not the
+    /// softmin, whose weights move with `x`).
+    fn info_hessian_is_constant(&self, n: usize) -> bool {
+        let _ = n;
+        self.heading_index.is_none() && matches!(self.aggregation, InfoAggregation::Sum)
+    }
+
     /// Analytic Hessian (see `landmark_hessian`). `Sum`: `Σ_j ∇²c_j`. `Softmin` with
     /// weights `π_j = exp(−c_j/τ)/Σ_k exp(−c_k/τ)` and `∇c = Σ_j π_j ∇c_j`:
     ///
@@ -543,6 +552,46 @@ mod tests {
                 let e3 = check_info_hessian(&sensor(Some(2), agg), &x, &m3);
                 assert!(e2 < 1e-6 && e3 < 1e-6, "{agg:?} at {x:?}: {e2:e}, {e3:e}");
             }
+        }
+    }
+
+    /// A sensor that says its information Hessian is constant gives the same bits at every
+    /// state (the planner evaluates it once per solve then); the others say no. A heading
+    /// state or the softmin makes it move, which the differences below show.
+    #[test]
+    fn the_information_hessian_is_constant_where_the_sensor_says_so() {
+        let m2 = DMatrix::from_row_slice(2, 2, &[0.13, -0.07, -0.07, 0.08]);
+        let m3 = DMatrix::from_row_slice(
+            3,
+            3,
+            &[0.13, -0.07, 0.01, -0.07, 0.08, 0.02, 0.01, 0.02, 0.05],
+        );
+        let states = [[0.3, 0.4, 1.0], [2.1, -0.3, -2.5], [-7.0, 11.0, 0.2]];
+        let hessians = |sn: &RangeBearing, m: &DMatrix<f64>, n: usize| -> Vec<Vec<u64>> {
+            states
+                .iter()
+                .map(|x| {
+                    let mut h = vec![0.0; n * n];
+                    sn.info_hessian(&x[..n], m, &mut h);
+                    h.iter().map(|v| v.to_bits()).collect()
+                })
+                .collect()
+        };
+        let constant = sensor(None, InfoAggregation::Sum);
+        assert!(constant.info_hessian_is_constant(2));
+        let h = hessians(&constant, &m2, 2);
+        assert!(h.iter().all(|b| *b == h[0]));
+        for (sn, m, n) in [
+            (sensor(Some(2), InfoAggregation::Sum), &m3, 3),
+            (
+                sensor(None, InfoAggregation::Softmin { temperature: 0.05 }),
+                &m2,
+                2,
+            ),
+        ] {
+            assert!(!sn.info_hessian_is_constant(n));
+            let h = hessians(&sn, m, n);
+            assert!(h.iter().any(|b| *b != h[0]), "{n}");
         }
     }
 

@@ -68,7 +68,7 @@ pub fn stage_derivatives(
     ws: &mut Workspace,
     d: &mut StageDerivatives,
 ) -> CostBreakdown {
-    stage_derivatives_with(p, u, ws, d, None)
+    stage_derivatives_with(p, u, ws, d, None, None)
 }
 
 /// [`stage_derivatives`]; with `stale`, the obstacle terms' value and gradient at `u` but
@@ -78,12 +78,17 @@ pub fn stage_derivatives(
 /// then come from [`segment_cost`] (the axis sums without second derivatives, about 40 % of
 /// [`segment_hessian`]'s work per segment); the value is the same to the last bit
 /// (the same sums in the same order), the information term's Hessian is new.
+///
+/// With `info_hessians` (from [`info_hessians`], for a sensor whose information Hessian does
+/// not depend on the state), the information term's Hessian blocks are read from there
+/// instead of evaluated: the same values, to the last bit.
 pub(crate) fn stage_derivatives_with(
     p: &Problem,
     u: &[f64],
     ws: &mut Workspace,
     d: &mut StageDerivatives,
     stale: Option<&StageDerivatives>,
+    info_hessians: Option<&[f64]>,
 ) -> CostBreakdown {
     let (nx, nu, k) = (p.nx(), p.nu(), p.horizon);
     rollout(p, u, ws, true);
@@ -111,22 +116,7 @@ pub(crate) fn stage_derivatives_with(
             c.effort += p.effort_weight[j] * v * v;
         }
     }
-    if p.info_weight > 0.0 {
-        let lam = p.info_weight;
-        for t in 1..=k {
-            let x = &ws.xs[t * nx..(t + 1) * nx];
-            let s = &p.moments[t - 1];
-            d.gp.iter_mut().for_each(|v| *v = 0.0);
-            c.info += lam * p.sensor.info_cost(x, s, Some(&mut d.gp));
-            for i in 0..nx {
-                d.gx[t * nx + i] += lam * d.gp[i];
-            }
-            let h = &mut d.hxx[t * nx * nx..(t + 1) * nx * nx];
-            d.hp.iter_mut().for_each(|v| *v = 0.0);
-            p.sensor.info_hessian(x, s, &mut d.hp);
-            h.iter_mut().zip(&d.hp).for_each(|(a, b)| *a += lam * b);
-        }
-    }
+    c.info = info_terms(p, ws, d, info_hessians);
     let heading = p.model.heading_index();
     // Compiled for the CPU's widest vector instructions (the barrier's sample groups).
     with_widest_lanes(
@@ -223,6 +213,60 @@ pub(crate) fn stage_derivatives_with(
     }
     c.total = c.info + c.effort + c.obstacle;
     c
+}
+
+/// The information term `λ Σ_t tr(W(x_t) S_t)`, its gradient and Hessian blocks added into
+/// `d` (the rollout in `ws`); the blocks from `info_hessians` when given.
+fn info_terms(
+    p: &Problem,
+    ws: &Workspace,
+    d: &mut StageDerivatives,
+    info_hessians: Option<&[f64]>,
+) -> f64 {
+    let (nx, k) = (p.nx(), p.horizon);
+    let mut info = 0.0;
+    if p.info_weight > 0.0 {
+        let lam = p.info_weight;
+        for t in 1..=k {
+            let x = &ws.xs[t * nx..(t + 1) * nx];
+            let s = &p.moments[t - 1];
+            d.gp.iter_mut().for_each(|v| *v = 0.0);
+            info += lam * p.sensor.info_cost(x, s, Some(&mut d.gp));
+            for i in 0..nx {
+                d.gx[t * nx + i] += lam * d.gp[i];
+            }
+            let h = &mut d.hxx[t * nx * nx..(t + 1) * nx * nx];
+            let hp = match info_hessians {
+                Some(c) => &c[(t - 1) * nx * nx..t * nx * nx],
+                None => {
+                    d.hp.iter_mut().for_each(|v| *v = 0.0);
+                    p.sensor.info_hessian(x, s, &mut d.hp);
+                    &d.hp
+                }
+            };
+            h.iter_mut().zip(hp).for_each(|(a, b)| *a += lam * b);
+        }
+    }
+    info
+}
+
+/// The information term's Hessian blocks `∇²_x tr(W S_t)`, `t = 1..K` (each `n_x × n_x`,
+/// without the weight `λ`), into `out`, when the sensor says they do not depend on the state
+/// ([`crate::model::Sensor::info_hessian_is_constant`]): `true` then, and `out` is what
+/// [`stage_derivatives_with`] would evaluate at every iterate. `false` (and `out` empty)
+/// otherwise, or without the information term.
+pub(crate) fn info_hessians(p: &Problem, out: &mut Vec<f64>) -> bool {
+    let nx = p.nx();
+    out.clear();
+    if p.info_weight <= 0.0 || !p.sensor.info_hessian_is_constant(nx) {
+        return false;
+    }
+    out.resize(p.horizon * nx * nx, 0.0);
+    for t in 1..=p.horizon {
+        let h = &mut out[(t - 1) * nx * nx..t * nx * nx];
+        p.sensor.info_hessian(p.x0, &p.moments[t - 1], h);
+    }
+    true
 }
 
 /// `∂C/∂x += J_cᵀ g` for a ball centre `c(x) = p + Rot(θ)o`: the position rows take `g`,

@@ -370,7 +370,7 @@ mod tests {
             let [mut old, mut new, mut stale] = [0; 3].map(|_| StageDerivatives::new(nx, k));
             stage_derivatives(&p, &u0, &mut ws, &mut old);
             let fresh = stage_derivatives(&p, &u1, &mut ws, &mut new);
-            let kept = stage_derivatives_with(&p, &u1, &mut ws, &mut stale, Some(&old));
+            let kept = stage_derivatives_with(&p, &u1, &mut ws, &mut stale, Some(&old), None);
             assert!(fresh.obstacle > 0.0, "case {case}: the barrier must act");
             assert_eq!(fresh.total.to_bits(), kept.total.to_bits(), "case {case}");
             let gmax = new.gx.iter().fold(0.0_f64, |a, g| a.max(g.abs()));

@@ -403,7 +403,10 @@ fn merit_along_step(
 /// obstacle Hessian blocks when `nw.stale_hessian` says so; returns the total cost.
 fn trial_derivatives(p: &Problem, ws: &mut Workspace, nw: &mut NewtonWorkspace) -> f64 {
     let stale = nw.stale_hessian.then_some(&nw.sd);
-    stage_derivatives_with(p, &nw.trial, ws, &mut nw.sd_trial, stale).total
+    let info = nw
+        .info_hessians_valid
+        .then_some(nw.info_hessians.as_slice());
+    stage_derivatives_with(p, &nw.trial, ws, &mut nw.sd_trial, stale, info).total
 }
 
 /// An accepted trial evaluated by value only gets its stage derivatives (the next iterate's):

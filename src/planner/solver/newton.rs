@@ -38,7 +38,7 @@ use super::line_search::{search, Search};
 use super::panoc::PanocSolver;
 use super::riccati::{Adjoint, Curvature, Riccati, StageQp};
 use super::{report, SolveReport, Solver, Start};
-use crate::planner::derivatives::{stage_derivatives, StageDerivatives};
+use crate::planner::derivatives::{info_hessians, stage_derivatives_with, StageDerivatives};
 use crate::planner::problem::{rollout, terminal_residual, Problem, Workspace};
 use crate::planner::settings::{SolverMethod, SolverSettings};
 use crate::planner::status::PlanStatus;
@@ -164,6 +164,10 @@ pub(crate) struct NewtonWorkspace {
     /// Whether trial points keep the current iterate's obstacle Hessian blocks
     /// ([`SolverSettings::stale_hessian_step`]).
     pub(super) stale_hessian: bool,
+    /// The information term's Hessian blocks of this solve's problem when they do not
+    /// depend on the state (`derivatives::info_hessians`), evaluated once per solve.
+    pub(super) info_hessians: Vec<f64>,
+    pub(super) info_hessians_valid: bool,
 }
 
 impl NewtonWorkspace {
@@ -198,6 +202,8 @@ impl NewtonWorkspace {
             c_soc: vec![0.0; n1],
             curvature: (!p.model.is_affine()).then(|| Curvature::new(nx, nu, k)),
             stale_hessian: false,
+            info_hessians: Vec::new(),
+            info_hessians_valid: false,
         }
     }
 
@@ -326,7 +332,11 @@ fn initialise(
     for (z, s) in nw.z.iter_mut().zip(&nw.slack) {
         *z = mu / s;
     }
-    let j_cost = stage_derivatives(p, u, ws, &mut nw.sd).total;
+    nw.info_hessians_valid = info_hessians(p, &mut nw.info_hessians);
+    let info = nw
+        .info_hessians_valid
+        .then_some(nw.info_hessians.as_slice());
+    let j_cost = stage_derivatives_with(p, u, ws, &mut nw.sd, None, info).total;
     if !j_cost.is_finite() {
         return Err(non_finite("cost", j_cost));
     }
