@@ -493,12 +493,14 @@ mod tests {
     use super::*;
     use crate::geometry::Ellipse;
 
-    /// An ellipse with centre `c`, semi-axes `a`, `b` and the major axis at `angle`.
-    fn ellipse(c: [f64; 2], a: f64, b: f64, angle: f64, m: usize) -> BarrierEllipse {
+    /// An ellipse with centre `c`, semi-axes `a`, `b` and the major axis at `angle`;
+    /// `m + 1` points per axis, or none (`bare`, as moving obstacles may be).
+    fn ellipse(c: [f64; 2], a: f64, b: f64, angle: f64, m: Option<usize>) -> BarrierEllipse {
         let (sn, cs) = angle.sin_cos();
         let r = Matrix2::new(cs, -sn, sn, cs);
         let p = r * Matrix2::new(1.0 / (a * a), 0.0, 0.0, 1.0 / (b * b)) * r.transpose();
-        BarrierEllipse::new(Ellipse::new(Vector2::new(c[0], c[1]), p), m)
+        let e = Ellipse::new(Vector2::new(c[0], c[1]), p);
+        m.map_or_else(|| BarrierEllipse::bare(e), |m| BarrierEllipse::new(e, m))
     }
 
     fn bits(v: &[f64]) -> Vec<u64> {
@@ -543,7 +545,7 @@ mod tests {
         #[test]
         fn the_sample_groups_give_the_one_sample_values_to_the_bit(
             shapes in proptest::collection::vec(
-                ((-3.0..3.0f64, -3.0..3.0f64), 0.05..2.0f64, 0.05..2.0f64, -3.2..3.2f64),
+                ((-3.0..3.0f64, -3.0..3.0f64), 0.05..2.0f64, 0.05..2.0f64, -3.2..3.2f64, 0..8u8),
                 1..5,
             ),
             m in 0usize..12,
@@ -555,7 +557,7 @@ mod tests {
         ) {
             let es: Vec<_> = shapes
                 .iter()
-                .map(|&((x, y), ra, rb, th)| ellipse([x, y], ra, rb, th, m))
+                .map(|&((x, y), ra, rb, th, kind)| ellipse([x, y], ra, rb, th, (kind > 0).then_some(m)))
                 .collect();
             let s = BarrierSettings { q, line_samples: ns, weight: 3.0, axis_weight: 0.01, ..BarrierSettings::default() };
             let mut xa = Vector2::new(a.0, a.1);
