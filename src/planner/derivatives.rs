@@ -2,7 +2,7 @@
 //! step (`docs/solver.md`): gradients and Hessians of the information and obstacle terms in
 //! the states, with the cross blocks of the segment integrals.
 
-use super::barrier::{segment_cost, segment_hessian, with_widest_lanes};
+use super::barrier::{segment_cost, segment_hessian, with_widest_lanes, Lanes};
 use super::problem::{ball_centre, rollout, CostBreakdown, Problem, Workspace};
 use nalgebra::Vector2;
 
@@ -90,7 +90,7 @@ pub(crate) fn stage_derivatives_with(
     stale: Option<&StageDerivatives>,
     info_hessians: Option<&[f64]>,
 ) -> CostBreakdown {
-    let (nx, nu, k) = (p.nx(), p.nu(), p.horizon);
+    let (nu, k) = (p.nu(), p.horizon);
     rollout(p, u, ws, true);
     d.gx.iter_mut().for_each(|v| *v = 0.0);
     d.hxx.iter_mut().for_each(|v| *v = 0.0);
@@ -117,102 +117,112 @@ pub(crate) fn stage_derivatives_with(
         }
     }
     c.info = info_terms(p, ws, d, info_hessians);
-    let heading = p.model.heading_index();
     // Compiled for the CPU's widest vector instructions (the barrier's sample groups).
-    with_widest_lanes(
+    c.obstacle = with_widest_lanes(
         #[inline(always)]
-        |lanes| {
-            for (bi, ball) in p.balls.iter().enumerate() {
-                for t in 1..=k {
-                    let es = p.obstacles.frame(bi, t - 1);
-                    if es.is_empty() {
-                        continue;
-                    }
-                    let xa = &ws.xs[(t - 1) * nx..t * nx];
-                    let xb = &ws.xs[t * nx..(t + 1) * nx];
-                    let (ca, dca) = ball_centre(p, xa, ball);
-                    let (cb, dcb) = ball_centre(p, xb, ball);
-                    let near = p.obstacles.near(bi, t - 1, &ca, &cb, &mut ws.near);
-                    if stale.is_some() {
-                        let (mut ga, mut gb) = (Vector2::zeros(), Vector2::zeros());
-                        c.obstacle += segment_cost(
-                            &ca,
-                            &cb,
-                            near,
-                            &p.barrier,
-                            Some((&mut ga, &mut gb)),
-                            lanes,
-                        );
-                        for (tt, g, dc) in [(t - 1, &ga, &dca), (t, &gb, &dcb)] {
-                            add_centre_gradient(&mut d.gx[tt * nx..(tt + 1) * nx], g, dc, heading);
-                        }
-                        continue;
-                    }
-                    let (val, sd) = segment_hessian(&ca, &cb, near, &p.barrier, lanes);
-                    c.obstacle += val;
-                    // Jacobian of a ball centre in x: columns 0, 1 the identity, column h = dc.
-                    let jac = |dc: &Vector2<f64>, row: usize, col: usize| -> f64 {
-                        if col < 2 {
-                            if row == col {
-                                1.0
-                            } else {
-                                0.0
-                            }
-                        } else if Some(col) == heading {
-                            dc[row]
-                        } else {
-                            0.0
-                        }
-                    };
-                    let offset_curv = |x: &[f64], cpt: &Vector2<f64>, g: &Vector2<f64>| -> f64 {
-                        // g · ∂²c/∂θ² = −g · (c − p)
-                        -(g[0] * (cpt[0] - x[0]) + g[1] * (cpt[1] - x[1]))
-                    };
-                    let blocks = [
-                        (t - 1, &sd.ga, &sd.haa, &dca, &ca, xa),
-                        (t, &sd.gb, &sd.hbb, &dcb, &cb, xb),
-                    ];
-                    for (tt, g, hm, dc, cpt, x) in blocks {
-                        add_centre_gradient(&mut d.gx[tt * nx..(tt + 1) * nx], g, dc, heading);
-                        let hx = &mut d.ohxx[tt * nx * nx..(tt + 1) * nx * nx];
-                        for i in 0..nx {
-                            for j in 0..nx {
-                                let mut s = 0.0;
-                                for a in 0..2 {
-                                    for b in 0..2 {
-                                        s += jac(dc, a, i) * hm[(a, b)] * jac(dc, b, j);
-                                    }
-                                }
-                                hx[i * nx + j] += s;
-                            }
-                        }
-                        if let Some(h) = heading {
-                            if ball.offset != 0.0 {
-                                hx[h * nx + h] += offset_curv(x, cpt, g);
-                            }
-                        }
-                    }
-                    let hc = &mut d.hcross[(t - 1) * nx * nx..t * nx * nx];
-                    for i in 0..nx {
-                        for j in 0..nx {
-                            let mut s = 0.0;
-                            for a in 0..2 {
-                                for b in 0..2 {
-                                    s += jac(&dca, a, i) * sd.hab[(a, b)] * jac(&dcb, b, j);
-                                }
-                            }
-                            hc[i * nx + j] += s;
-                        }
-                    }
-                }
-            }
-        },
+        |lanes| obstacle_terms(p, ws, d, stale, lanes),
     );
     if obstacles {
         d.hxx.iter_mut().zip(&d.ohxx).for_each(|(a, b)| *a += b);
     }
     c.total = c.info + c.effort + c.obstacle;
     c
+}
+
+/// The obstacle terms `Σ_balls Σ_t cost_obst(c_{t−1}, c_t)` over the rollout in `ws`, their
+/// gradient into `d.gx` and, unless `stale`, their Hessian blocks into `d.ohxx` and
+/// `d.hcross`. `#[inline(always)]`, so that [`with_widest_lanes`]'s AVX2 instance compiles
+/// the barrier's sample groups for it.
+#[inline(always)]
+fn obstacle_terms(
+    p: &Problem,
+    ws: &mut Workspace,
+    d: &mut StageDerivatives,
+    stale: Option<&StageDerivatives>,
+    lanes: Lanes,
+) -> f64 {
+    let (nx, k) = (p.nx(), p.horizon);
+    let heading = p.model.heading_index();
+    let mut obstacle = 0.0;
+    for (bi, ball) in p.balls.iter().enumerate() {
+        for t in 1..=k {
+            let es = p.obstacles.frame(bi, t - 1);
+            if es.is_empty() {
+                continue;
+            }
+            let xa = &ws.xs[(t - 1) * nx..t * nx];
+            let xb = &ws.xs[t * nx..(t + 1) * nx];
+            let (ca, dca) = ball_centre(p, xa, ball);
+            let (cb, dcb) = ball_centre(p, xb, ball);
+            let near = p.obstacles.near(bi, t - 1, &ca, &cb, &mut ws.near);
+            if stale.is_some() {
+                let (mut ga, mut gb) = (Vector2::zeros(), Vector2::zeros());
+                obstacle +=
+                    segment_cost(&ca, &cb, near, &p.barrier, Some((&mut ga, &mut gb)), lanes);
+                for (tt, g, dc) in [(t - 1, &ga, &dca), (t, &gb, &dcb)] {
+                    add_centre_gradient(&mut d.gx[tt * nx..(tt + 1) * nx], g, dc, heading);
+                }
+                continue;
+            }
+            let (val, sd) = segment_hessian(&ca, &cb, near, &p.barrier, lanes);
+            obstacle += val;
+            // Jacobian of a ball centre in x: columns 0, 1 the identity, column h = dc.
+            let jac = |dc: &Vector2<f64>, row: usize, col: usize| -> f64 {
+                if col < 2 {
+                    if row == col {
+                        1.0
+                    } else {
+                        0.0
+                    }
+                } else if Some(col) == heading {
+                    dc[row]
+                } else {
+                    0.0
+                }
+            };
+            let offset_curv = |x: &[f64], cpt: &Vector2<f64>, g: &Vector2<f64>| -> f64 {
+                // g · ∂²c/∂θ² = −g · (c − p)
+                -(g[0] * (cpt[0] - x[0]) + g[1] * (cpt[1] - x[1]))
+            };
+            let blocks = [
+                (t - 1, &sd.ga, &sd.haa, &dca, &ca, xa),
+                (t, &sd.gb, &sd.hbb, &dcb, &cb, xb),
+            ];
+            for (tt, g, hm, dc, cpt, x) in blocks {
+                add_centre_gradient(&mut d.gx[tt * nx..(tt + 1) * nx], g, dc, heading);
+                let hx = &mut d.ohxx[tt * nx * nx..(tt + 1) * nx * nx];
+                for i in 0..nx {
+                    for j in 0..nx {
+                        let mut s = 0.0;
+                        for a in 0..2 {
+                            for b in 0..2 {
+                                s += jac(dc, a, i) * hm[(a, b)] * jac(dc, b, j);
+                            }
+                        }
+                        hx[i * nx + j] += s;
+                    }
+                }
+                if let Some(h) = heading {
+                    if ball.offset != 0.0 {
+                        hx[h * nx + h] += offset_curv(x, cpt, g);
+                    }
+                }
+            }
+            let hc = &mut d.hcross[(t - 1) * nx * nx..t * nx * nx];
+            for i in 0..nx {
+                for j in 0..nx {
+                    let mut s = 0.0;
+                    for a in 0..2 {
+                        for b in 0..2 {
+                            s += jac(&dca, a, i) * sd.hab[(a, b)] * jac(&dcb, b, j);
+                        }
+                    }
+                    hc[i * nx + j] += s;
+                }
+            }
+        }
+    }
+    obstacle
 }
 
 /// The information term `λ Σ_t tr(W(x_t) S_t)`, its gradient and Hessian blocks added into
