@@ -255,7 +255,9 @@ fn skips(be: &BarrierEllipse, d: &Vector2<f64>, rq: f64, s: &BarrierSettings) ->
 const EXP_ZERO: f64 = 750.0;
 
 /// `Φ(x)` and, optionally, `∇Φ(x)` added into `grad`, over `ellipses` (a slice, or the
-/// ellipses a spatial index found near `x`).
+/// ellipses a spatial index found near `x`). The planner's segments call it with a finite
+/// reach; with the unbounded one they take the grouped form ([`pairs`]), which this
+/// one-sample form is the bit-for-bit reference of (tested there).
 pub(crate) fn phi<'e>(
     x: &Vector2<f64>,
     ellipses: impl IntoIterator<Item = &'e BarrierEllipse>,
@@ -683,7 +685,7 @@ pub(crate) fn rot_and_derivative(theta: f64) -> (Matrix2<f64>, Matrix2<f64>) {
 }
 
 /// `Φ(x)` with its gradient and Hessian added into `g`, `h` (same value as
-/// [`phi`]).
+/// [`phi`]); like [`phi`], the reference of the grouped form for the unbounded reach.
 ///
 /// ```text
 /// ∇² exp(−r^q) = φ''(r)·∇r∇rᵀ + φ'(r)·2P,  ∇r = 2P(x − c),

@@ -261,22 +261,23 @@ fn info_terms(
 }
 
 /// The information term's Hessian blocks `∇²_x tr(W S_t)`, `t = 1..K` (each `n_x × n_x`,
-/// without the weight `λ`), into `out`, when the sensor says they do not depend on the state
-/// ([`crate::model::Sensor::info_hessian_is_constant`]): `true` then, and `out` is what
-/// [`stage_derivatives_with`] would evaluate at every iterate. `false` (and `out` empty)
-/// otherwise, or without the information term.
-pub(crate) fn info_hessians(p: &Problem, out: &mut Vec<f64>) -> bool {
+/// without the weight `λ`), when the sensor says they do not depend on the state
+/// ([`crate::model::Sensor::info_hessian_is_constant`]): what [`stage_derivatives_with`]
+/// would evaluate at every iterate. `None` otherwise, or without the information term.
+/// `reuse` lends its allocation.
+pub(crate) fn info_hessians(p: &Problem, reuse: Option<Vec<f64>>) -> Option<Vec<f64>> {
     let nx = p.nx();
-    out.clear();
     if p.info_weight <= 0.0 || !p.sensor.info_hessian_is_constant(nx) {
-        return false;
+        return None;
     }
+    let mut out = reuse.unwrap_or_default();
+    out.clear();
     out.resize(p.horizon * nx * nx, 0.0);
     for t in 1..=p.horizon {
         let h = &mut out[(t - 1) * nx * nx..t * nx * nx];
         p.sensor.info_hessian(p.x0, &p.moments[t - 1], h);
     }
-    true
+    Some(out)
 }
 
 /// `∂C/∂x += J_cᵀ g` for a ball centre `c(x) = p + Rot(θ)o`: the position rows take `g`,

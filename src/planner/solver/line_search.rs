@@ -403,9 +403,7 @@ fn merit_along_step(
 /// obstacle Hessian blocks when `nw.stale_hessian` says so; returns the total cost.
 fn trial_derivatives(p: &Problem, ws: &mut Workspace, nw: &mut NewtonWorkspace) -> f64 {
     let stale = nw.stale_hessian.then_some(&nw.sd);
-    let info = nw
-        .info_hessians_valid
-        .then_some(nw.info_hessians.as_slice());
+    let info = nw.info_hessians.as_deref();
     stage_derivatives_with(p, &nw.trial, ws, &mut nw.sd_trial, stale, info).total
 }
 

@@ -166,8 +166,7 @@ pub(crate) struct NewtonWorkspace {
     pub(super) stale_hessian: bool,
     /// The information term's Hessian blocks of this solve's problem when they do not
     /// depend on the state (`derivatives::info_hessians`), evaluated once per solve.
-    pub(super) info_hessians: Vec<f64>,
-    pub(super) info_hessians_valid: bool,
+    pub(super) info_hessians: Option<Vec<f64>>,
 }
 
 impl NewtonWorkspace {
@@ -202,8 +201,7 @@ impl NewtonWorkspace {
             c_soc: vec![0.0; n1],
             curvature: (!p.model.is_affine()).then(|| Curvature::new(nx, nu, k)),
             stale_hessian: false,
-            info_hessians: Vec::new(),
-            info_hessians_valid: false,
+            info_hessians: None,
         }
     }
 
@@ -332,10 +330,8 @@ fn initialise(
     for (z, s) in nw.z.iter_mut().zip(&nw.slack) {
         *z = mu / s;
     }
-    nw.info_hessians_valid = info_hessians(p, &mut nw.info_hessians);
-    let info = nw
-        .info_hessians_valid
-        .then_some(nw.info_hessians.as_slice());
+    nw.info_hessians = info_hessians(p, nw.info_hessians.take());
+    let info = nw.info_hessians.as_deref();
     let j_cost = stage_derivatives_with(p, u, ws, &mut nw.sd, None, info).total;
     if !j_cost.is_finite() {
         return Err(non_finite("cost", j_cost));
