@@ -240,7 +240,7 @@ impl Controller {
     /// # Errors
     /// As [`Controller::new`].
     pub fn with_variant(scenario: &Scenario, seed: u64, variant: Variant) -> Result<Self> {
-        Ok(Self {
+        let mut ctl = Self {
             model: scenario.robot.model.clone(),
             sensor: scenario.sensor.clone(),
             scenario: Arc::new(scenario.clone()),
@@ -292,7 +292,22 @@ impl Controller {
             explored_way: None,
             first_plan_checked: false,
             injected: Injected::default(),
-        })
+        };
+        if scenario.planner.certainty_check {
+            // Before the first step: a goal no belief can certify is not driven to.
+            ctl.uncertain = crate::scenario::certify::out_of_reach(scenario).map(|(_, why)| {
+                let p = ctl.goal_probability();
+                Status::Uncertain {
+                    goal_probability: p,
+                    best_goal_probability: p,
+                    steps: 0,
+                    reason: format!(
+                        "before the first step: {why}; the robot is not sent (planner.certainty_check)"
+                    ),
+                }
+            });
+        }
+        Ok(ctl)
     }
 
     /// The scenario the controller was built from.

@@ -248,6 +248,11 @@ pub struct PlannerSettings {
     /// (`docs/deviations.md`, "Localisation detours"). With a goal probability of `1 − δ`
     /// or more no way passes, and a detour forecast to pass is made whenever one exists.
     pub localise_margin: f64,
+    /// Before the first step, whether the controller stops with the verdict `goal_uncertain`
+    /// when the goal probability is out of reach of an optimistic linear-Gaussian bound
+    /// (`crate::scenario::certify`; `docs/deviations.md`, "A goal out of reach, told
+    /// before the first step"). Default on; off: the robot is sent anyway.
+    pub certainty_check: bool,
     /// The closed loop's belief margin on the body (off by default).
     pub margin: MarginSettings,
 }
@@ -282,6 +287,7 @@ impl PlannerSettings {
             max_held_steps: 20,
             localise_detours: 2,
             localise_margin: LOCALISE_MARGIN,
+            certainty_check: true,
             margin: MarginSettings::default(),
         }
     }

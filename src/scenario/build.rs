@@ -248,6 +248,7 @@ impl PlannerSpec {
             max_held_steps: None,
             localise_detours: None,
             localise_margin: None,
+            certainty_check: None,
             arrival_slack: None,
             cloud_guard: None,
             goal_tolerance: None,

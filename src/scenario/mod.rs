@@ -7,6 +7,7 @@
 //! `docs/scenario-format.md`.
 
 mod build;
+pub mod certify;
 pub mod faults;
 mod free_path;
 pub mod generate;

@@ -520,6 +520,10 @@ pub struct PlannerSpec {
     /// localisation detour. Default 0.03.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub localise_margin: Option<f64>,
+    /// Whether the loop stops before the first step when the goal probability is out of
+    /// reach of the linear-Gaussian bound. Default true.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub certainty_check: Option<bool>,
     /// Terminal tolerance.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub goal_tolerance: Option<f64>,

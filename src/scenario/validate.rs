@@ -1103,6 +1103,9 @@ fn planner(c: &Check, p: &PlannerSpec, nu: usize) -> Result<PlannerSettings> {
     if let Some(m) = p.localise_margin {
         planner.localise_margin = c.fraction_below_one("planner.localise_margin", m)?;
     }
+    if let Some(b) = p.certainty_check {
+        planner.certainty_check = b;
+    }
     if let Some(t) = p.goal_tolerance {
         planner.goal_tolerance = c.positive("planner.goal_tolerance", t)?;
     }

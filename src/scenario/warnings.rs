@@ -92,6 +92,14 @@ pub fn warnings(sc: &Scenario) -> Vec<Warning> {
             );
         }
     }
+    if let Some((_, why)) = super::certify::out_of_reach(sc) {
+        let then = if sc.planner.certainty_check {
+            "a run stops `goal_uncertain` before its first step (`planner.certainty_check = false` sends the robot anyway)"
+        } else {
+            "the robot is sent anyway (`planner.certainty_check = false`)"
+        };
+        warn("goal.probability", format!("{why}; {then}"));
+    }
     if sc.max_steps < sc.planner.horizon {
         warn(
             "max_steps",

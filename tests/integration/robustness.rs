@@ -52,10 +52,14 @@ fn any_event(run: &RunRecord, text: &str) -> bool {
 /// near the landmarks), so the robot crept towards the goal and ended 0.38 m short of it at
 /// `max_steps`. Once arrival is overdue the horizon is cut to the shortest that reaches the
 /// goal: the robot arrives. It then parks there below the goal probability (goal radius
-/// 0.1 m, process noise 0.05): `max_steps` ends the run with a named verdict.
+/// 0.1 m, process noise 0.05): `max_steps` ends the run with a named verdict. That goal
+/// probability is out of reach of the certainty bound (0.717 < 0.9), so by default the robot
+/// is not sent at all (`scenario::certify`); the test sends it anyway.
 #[test]
 fn an_overdue_arrival_is_not_postponed_and_max_steps_at_the_goal_is_named() {
-    let r = run("never-arrives.toml");
+    let r = run_with("never-arrives.toml", |sc| {
+        sc.planner.certainty_check = false
+    });
     let s = &r.summary;
     assert!(any_event(&r, "arrival overdue"), "{s:?}");
     assert!(s.reached_goal, "{} m from the goal", s.distance_to_goal);
@@ -170,8 +174,10 @@ fn a_chosen_arrival_does_not_dawdle() {
 }
 
 /// Asserts that the generated scenario `index` of `family`, generator seed `gen_seed`, is
-/// unsolvable because its certainty bound is below the goal probability `p`, and that its
-/// run stops with the named verdict below `p`, giving a reason that contains `why`.
+/// unsolvable because its certainty bound is below the goal probability `p`, that its run
+/// stops before the first step with the named verdict (`scenario::certify`), and that the
+/// robot sent anyway (`planner.certainty_check = false`) stops with the named verdict below
+/// `p`, giving a reason that contains `why`.
 fn assert_out_of_reach_and_named(family: Family, gen_seed: u64, index: usize, p: f64, why: &str) {
     let g = generate::generate(family, gen_seed, index).unwrap();
     let solv = &g.entry.solvability;
@@ -183,7 +189,19 @@ fn assert_out_of_reach_and_named(family: Family, gen_seed: u64, index: usize, p:
         "{:?}",
         solv.reasons
     );
-    let sc = g.spec.validate().unwrap();
+    let mut sc = g.spec.validate().unwrap();
+    let r = slap::sim::run(&sc, 1).unwrap();
+    match &r.summary.stop_reason {
+        StopReason::GoalUncertain {
+            steps: 0, reason, ..
+        } => {
+            assert!(reason.starts_with("before the first step: "), "{reason}");
+            assert!(reason.contains("is out of reach"), "{reason}");
+        }
+        other => panic!("{other:?}"),
+    }
+    assert_eq!(r.summary.steps, 0);
+    sc.planner.certainty_check = false;
     let r = slap::sim::run(&sc, 1).unwrap();
     match &r.summary.stop_reason {
         StopReason::GoalUncertain {
@@ -196,6 +214,37 @@ fn assert_out_of_reach_and_named(family: Family, gen_seed: u64, index: usize, p:
         }
         other => panic!("{other:?}"),
     }
+    assert!(r.summary.steps > 0);
+}
+
+/// "Parked in contact with a wide belief": `lu-shapes-s1-007` has no landmark, process noise
+/// 0.05 m/√s at dt = 0.5 s and a goal radius of 0.25 m at probability 0.9 next to an
+/// L-shaped polygon. Sent there, the robot dead-reckons 6 m, parks at the goal on a belief
+/// 0.3–0.4 m off the truth and drifts into the polygon: in contact for more than 3 steps
+/// before the verdict. The prior moved straight to the goal reaches 0.227 at best, so by
+/// default it is not sent: stopped `goal_uncertain` before the first step, in no contact,
+/// and `slap check` warns about `goal.probability`.
+#[test]
+fn a_goal_no_belief_can_certify_is_not_driven_to() {
+    let g = generate::generate(Family::LuShapes, 1, 7).unwrap();
+    let mut sc = g.spec.validate().unwrap();
+    assert!(slap::scenario::warnings(&sc)
+        .iter()
+        .any(|w| w.key == "goal.probability" && w.message.contains("no landmark")));
+    let r = slap::sim::run(&sc, 1).unwrap();
+    assert_eq!(r.summary.steps, 0, "{:?}", r.summary);
+    assert_eq!(r.summary.collisions, 0);
+    assert!(matches!(
+        r.summary.stop_reason,
+        StopReason::GoalUncertain { steps: 0, .. }
+    ));
+    sc.planner.certainty_check = false;
+    let sent = slap::sim::run(&sc, 1).unwrap();
+    assert!(longest_contact(&sent) > 3, "{:?}", sent.summary);
+    assert!(matches!(
+        sent.summary.stop_reason,
+        StopReason::GoalUncertain { .. }
+    ));
 }
 
 /// A goal the sensor cannot certify at all: `convex-s1-000` (process noise 0.03 m/√s at

@@ -1,0 +1,185 @@
+//! Whether the goal can be certified at all, judged before the first step (issue 13).
+//!
+//! The loop stops when the goal probability `P(b_t, r, x_g)` passes `goal.probability`
+//! (SPEC §5). Some scenarios ask for more certainty than any belief can reach at the goal:
+//! no landmark is near enough for its readings, or the process noise spreads the belief
+//! faster than they narrow it. A robot sent there anyway drives to the goal, parks, and is
+//! stopped `goal_uncertain` many steps later — on a wide belief, which near a polygon is
+//! how a robot ends up in contact for many steps (`lu-shapes-s1-007`: no landmark, 14 steps
+//! in contact before the verdict).
+//!
+//! The test is the generator's certainty bound ([`crate::belief::certainty_bound`]), from
+//! what the controller knows — the prior, the models, the landmarks, the goal — never from
+//! the true state: the best, over
+//!
+//! - each prior component alone (as if the robot knew it was in that one), and
+//! - a point belief at every landmark (a localisation there at no cost, held from the step
+//!   the straight line from the nearest component's centre reaches it at full speed),
+//!
+//! of the linear-Gaussian forecast moved along the straight line to the goal at full speed
+//! and then parked there (its best step). Every choice is optimistic — no obstacle lengthens
+//! a way, no reading is missed, a point belief is better than any filter holds — so a goal
+//! probability above the bound is out of reach of every controller under the linearised
+//! models. The verdict needs the bound below `goal.probability − `[`CERTAINTY_MARGIN`]: the
+//! particle filter's goal probability is a sampled mass, and a uniform prior's component is
+//! forecast as the Gaussian of its variance.
+
+use crate::belief::{certainty_bound, ComponentKind};
+use crate::scenario::Scenario;
+use nalgebra::DMatrix;
+
+/// How far below `goal.probability` the certainty bound must be for the verdict before the
+/// first step (a probability).
+pub const CERTAINTY_MARGIN: f64 = 0.05;
+
+/// The certainty bound of `sc` (the module's doc), `None` when the model cannot bound its
+/// planar speed or the prior has no component.
+pub fn certainty_bound_of(sc: &Scenario) -> Option<f64> {
+    let model = sc.robot.model.as_ref();
+    let speed = model.max_planar_speed().filter(|s| *s > 0.0)?;
+    let n = model.state_dim();
+    let components: Vec<([f64; 2], DMatrix<f64>)> = sc
+        .belief
+        .initial
+        .components
+        .iter()
+        .map(|c| {
+            let (centre, var): ([f64; 2], Vec<f64>) = match &c.kind {
+                ComponentKind::Gaussian { mean, std } => {
+                    ([mean[0], mean[1]], std.iter().map(|s| s * s).collect())
+                }
+                ComponentKind::Uniform { low, high } => (
+                    [(low[0] + high[0]) / 2.0, (low[1] + high[1]) / 2.0],
+                    low.iter()
+                        .zip(high)
+                        .map(|(a, b)| (b - a) * (b - a) / 12.0)
+                        .collect(),
+                ),
+            };
+            let mut s = DMatrix::zeros(n, n);
+            for (i, v) in var.iter().take(n).enumerate() {
+                s[(i, i)] = *v;
+            }
+            (centre, s)
+        })
+        .collect();
+    if components.is_empty() {
+        return None;
+    }
+    let centres: Vec<[f64; 2]> = components.iter().map(|(c, _)| *c).collect();
+    let mut sources: Vec<([f64; 2], DMatrix<f64>, usize)> =
+        components.into_iter().map(|(c, s)| (c, s, 0)).collect();
+    for l in &sc.landmarks {
+        let nearest = centres
+            .iter()
+            .map(|c| (c[0] - l[0]).hypot(c[1] - l[1]))
+            .fold(f64::INFINITY, f64::min);
+        let before = (nearest / (speed * sc.dt) - 1e-9).ceil().max(0.0) as usize;
+        sources.push((*l, DMatrix::zeros(n, n), before));
+    }
+    Some(certainty_bound(
+        model,
+        sc.sensor.as_ref(),
+        sc.dt,
+        &sc.goal.state,
+        sc.goal.radius,
+        &sources,
+        sc.max_steps,
+    ))
+}
+
+/// Why the goal of `sc` cannot be certified (the bound and the reason in words), or `None`
+/// when the bound reaches within [`CERTAINTY_MARGIN`] of `goal.probability`, cannot be
+/// computed, or is 0 because no source's way fits in `max_steps` (a time limit shorter than
+/// the way is the user's to choose: the run stops at `max_steps`, as without the check).
+pub fn out_of_reach(sc: &Scenario) -> Option<(f64, String)> {
+    let bound = certainty_bound_of(sc).filter(|b| *b > 0.0)?;
+    let thr = sc.goal.probability;
+    (bound < thr - CERTAINTY_MARGIN).then(|| {
+        let what = if sc.landmarks.is_empty() {
+            "the sensor has no landmark, and the prior moved straight to the goal at full speed"
+        } else {
+            "a belief that is one prior component alone or a point at a landmark, moved straight to the goal at full speed and parked there,"
+        };
+        (
+            bound,
+            format!(
+                "the goal probability {thr} is out of reach: {what} reaches {bound:.3} at best \
+                 (linear-Gaussian forecast, an optimistic bound)"
+            ),
+        )
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenario::generate::{generate, Family};
+
+    /// The bound is optimistic against the generator's (which follows the body's ways round
+    /// the true polygons, and moves a landmark-less prior rigidly as a whole): below it by
+    /// less than half the margin where both exist (0.019 at most on these 72 scenarios:
+    /// `near-obstacles-s2-003`, a box prior), and a scenario it turns away the generator
+    /// calls unsolvable.
+    #[test]
+    fn the_bound_is_as_optimistic_as_the_generators_and_refuses_only_unsolvable_goals() {
+        let (mut refused, mut compared, mut worst) = (0, 0, 0.0_f64);
+        for family in Family::ALL {
+            for seed in [1, 2] {
+                for index in 0..4 {
+                    let g = generate(family, seed, index).unwrap();
+                    let sc = g.spec.validate().unwrap();
+                    let solv = &g.entry.solvability;
+                    let ours = certainty_bound_of(&sc).unwrap();
+                    let theirs = solv.goal_certainty_bound.or(solv.prior_goal_probability);
+                    if let Some(theirs) = theirs {
+                        compared += 1;
+                        if ours > 0.0 && ours < theirs {
+                            worst = worst.max(theirs - ours);
+                            eprintln!("{}: {ours} < the generator's {theirs}", sc.name);
+                        }
+                    }
+                    if out_of_reach(&sc).is_some() {
+                        refused += 1;
+                        assert!(!solv.solvable, "{} refused, solvable", sc.name);
+                    }
+                }
+            }
+        }
+        // Below it only by the forecast's approximations (a box prior as the Gaussian of its
+        // variance, the straight line's readings against the way's): well inside the margin.
+        assert!(worst < 0.5 * CERTAINTY_MARGIN, "{worst}");
+        assert!(compared >= 60, "{compared}");
+        assert!(refused >= 3, "{refused}");
+    }
+
+    /// Without landmarks nothing narrows the belief: a prior as wide as the goal region is
+    /// refused, one a tenth as wide is sent; within the margin below the goal probability,
+    /// the robot is sent.
+    #[test]
+    fn a_wide_prior_without_landmarks_is_refused_and_a_narrow_one_is_not() {
+        let with_std = |std: f64, p: f64| {
+            let mut spec =
+                crate::scenario::ScenarioSpec::point_robot("certify", [0.0, 0.0], [2.0, 0.0]);
+            spec.belief.initial[0].std = Some(vec![std, std]);
+            spec.landmarks.clear();
+            spec.goal.radius = 0.2;
+            spec.goal.probability = p;
+            spec.validate().unwrap()
+        };
+        let wide = with_std(0.2, 0.9);
+        let b = certainty_bound_of(&wide).unwrap();
+        assert!(b < 0.5, "{b}");
+        let (bound, why) = out_of_reach(&wide).unwrap();
+        assert_eq!(bound, b);
+        assert!(why.contains("no landmark"), "{why}");
+        let narrow = with_std(0.02, 0.9);
+        assert!(certainty_bound_of(&narrow).unwrap() > 0.9);
+        assert!(out_of_reach(&narrow).is_none());
+        // Asked for a probability just above the bound: within the margin, sent.
+        let near = with_std(0.2, b + 0.5 * CERTAINTY_MARGIN);
+        assert!(out_of_reach(&near).is_none());
+        let far = with_std(0.2, b + 1.5 * CERTAINTY_MARGIN);
+        assert!(out_of_reach(&far).is_some());
+    }
+}
