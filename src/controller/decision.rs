@@ -108,7 +108,11 @@ pub enum Status {
     },
     /// The estimate has stayed at the goal while the goal probability stopped rising below
     /// the threshold: the belief cannot get narrow enough there (the goal is too far from
-    /// what the sensor reads), so waiting longer cannot pass the goal test.
+    /// what the sensor reads), so waiting longer cannot pass the goal test. Also from
+    /// construction on, with `steps = 0`, when the goal probability is out of reach of the
+    /// optimistic bound of [`crate::scenario::certify`] (`planner.certainty_check`): the
+    /// simulator then stops before the first step, and a loop of your own should not send
+    /// the robot.
     Uncertain {
         /// `P(b, r, x_g)` now.
         goal_probability: f64,
