@@ -24,7 +24,7 @@
 //! particle filter's goal probability is a sampled mass, and a uniform prior's component is
 //! forecast as the Gaussian of its variance.
 
-use crate::belief::{certainty_bound, ComponentKind};
+use crate::belief::{certainty_bound, ComponentKind, InitialBelief};
 use crate::scenario::Scenario;
 use nalgebra::DMatrix;
 
@@ -38,31 +38,7 @@ pub fn certainty_bound_of(sc: &Scenario) -> Option<f64> {
     let model = sc.robot.model.as_ref();
     let speed = model.max_planar_speed().filter(|s| *s > 0.0)?;
     let n = model.state_dim();
-    let components: Vec<([f64; 2], DMatrix<f64>)> = sc
-        .belief
-        .initial
-        .components
-        .iter()
-        .map(|c| {
-            let (centre, var): ([f64; 2], Vec<f64>) = match &c.kind {
-                ComponentKind::Gaussian { mean, std } => {
-                    ([mean[0], mean[1]], std.iter().map(|s| s * s).collect())
-                }
-                ComponentKind::Uniform { low, high } => (
-                    [(low[0] + high[0]) / 2.0, (low[1] + high[1]) / 2.0],
-                    low.iter()
-                        .zip(high)
-                        .map(|(a, b)| (b - a) * (b - a) / 12.0)
-                        .collect(),
-                ),
-            };
-            let mut s = DMatrix::zeros(n, n);
-            for (i, v) in var.iter().take(n).enumerate() {
-                s[(i, i)] = *v;
-            }
-            (centre, s)
-        })
-        .collect();
+    let components = component_moments(&sc.belief.initial, n);
     if components.is_empty() {
         return None;
     }
@@ -86,6 +62,35 @@ pub fn certainty_bound_of(sc: &Scenario) -> Option<f64> {
         &sources,
         sc.max_steps,
     ))
+}
+
+/// Each prior component's planar centre and second moment about it (`n × n`): a Gaussian's
+/// `std²`, a box's `(high − low)²/12` on the diagonal, 0 for the components it does not
+/// give. The sources of the certainty bounds here and in the generator's solvability test.
+pub fn component_moments(initial: &InitialBelief, n: usize) -> Vec<([f64; 2], DMatrix<f64>)> {
+    initial
+        .components
+        .iter()
+        .map(|c| {
+            let (centre, var): ([f64; 2], Vec<f64>) = match &c.kind {
+                ComponentKind::Gaussian { mean, std } => {
+                    ([mean[0], mean[1]], std.iter().map(|s| s * s).collect())
+                }
+                ComponentKind::Uniform { low, high } => (
+                    [(low[0] + high[0]) / 2.0, (low[1] + high[1]) / 2.0],
+                    low.iter()
+                        .zip(high)
+                        .map(|(a, b)| (b - a) * (b - a) / 12.0)
+                        .collect(),
+                ),
+            };
+            let mut s = DMatrix::zeros(n, n);
+            for (i, v) in var.iter().take(n).enumerate() {
+                s[(i, i)] = *v;
+            }
+            (centre, s)
+        })
+        .collect()
 }
 
 /// Why the goal of `sc` cannot be certified (the bound and the reason in words), or `None`

@@ -184,16 +184,17 @@ pub fn solvability(spec: &ScenarioSpec, sc: &Scenario) -> Solvability {
         let n = sc.robot.model.state_dim();
         let from_start = grid.distances_from(start);
         let steps_for = |l: f64| (l / (speed * spec.dt) - 1e-9).ceil().max(0.0) as usize;
-        let mut sources: Vec<BoundSource> = component_moments(spec, n)
-            .into_iter()
-            .filter_map(|(c, m)| {
-                Some(BoundSource {
-                    way: grid.way(&reached, c, goal)?,
-                    s0: m,
-                    before: 0,
+        let mut sources: Vec<BoundSource> =
+            crate::scenario::certify::component_moments(&sc.belief.initial, n)
+                .into_iter()
+                .filter_map(|(c, m)| {
+                    Some(BoundSource {
+                        way: grid.way(&reached, c, goal)?,
+                        s0: m,
+                        before: 0,
+                    })
                 })
-            })
-            .collect();
+                .collect();
         sources.extend(landmarks.iter().filter_map(|&l| {
             let at = grid.nearest_reached(&reached, l)?;
             Some(BoundSource {
@@ -277,34 +278,6 @@ pub(super) fn component_centres(spec: &ScenarioSpec) -> Vec<P2> {
                 (Some(l), Some(h)) => Some([(l[0] + h[0]) / 2.0, (l[1] + h[1]) / 2.0]),
                 _ => None,
             },
-        })
-        .collect()
-}
-
-/// Each prior component's centre and second moment about it (`n × n`; a Gaussian's `std²`,
-/// a box's `(high − low)²/12` on the diagonal, the components it does not give 0).
-fn component_moments(spec: &ScenarioSpec, n: usize) -> Vec<(P2, nalgebra::DMatrix<f64>)> {
-    spec.belief
-        .initial
-        .iter()
-        .filter_map(|c| {
-            let (centre, var): (P2, Vec<f64>) = match c.kind {
-                ComponentKindSpec::Gaussian => {
-                    let m = c.mean.as_ref()?;
-                    let v = c.std.as_ref()?.iter().map(|s| s * s).collect();
-                    ([m[0], m[1]], v)
-                }
-                ComponentKindSpec::Uniform => {
-                    let (l, h) = (c.low.as_ref()?, c.high.as_ref()?);
-                    let v = l.iter().zip(h).map(|(a, b)| (b - a) * (b - a) / 12.0);
-                    ([(l[0] + h[0]) / 2.0, (l[1] + h[1]) / 2.0], v.collect())
-                }
-            };
-            let mut s = nalgebra::DMatrix::zeros(n, n);
-            for (i, v) in var.iter().take(n).enumerate() {
-                s[(i, i)] = *v;
-            }
-            Some((centre, s))
         })
         .collect()
 }
