@@ -128,7 +128,7 @@ mod tests {
     /// calls unsolvable.
     #[test]
     fn the_bound_is_as_optimistic_as_the_generators_and_refuses_only_unsolvable_goals() {
-        let (mut refused, mut compared, mut worst) = (0, 0, 0.0_f64);
+        let (mut refused, mut compared, mut worst) = (0, 0, (0.0_f64, String::new()));
         for family in Family::ALL {
             for seed in [1, 2] {
                 for index in 0..4 {
@@ -139,9 +139,8 @@ mod tests {
                     let theirs = solv.goal_certainty_bound.or(solv.prior_goal_probability);
                     if let Some(theirs) = theirs {
                         compared += 1;
-                        if ours > 0.0 && ours < theirs {
-                            worst = worst.max(theirs - ours);
-                            eprintln!("{}: {ours} < the generator's {theirs}", sc.name);
+                        if ours > 0.0 && theirs - ours > worst.0 {
+                            worst = (theirs - ours, sc.name.clone());
                         }
                     }
                     if out_of_reach(&sc).is_some() {
@@ -153,7 +152,7 @@ mod tests {
         }
         // Below it only by the forecast's approximations (a box prior as the Gaussian of its
         // variance, the straight line's readings against the way's): well inside the margin.
-        assert!(worst < 0.5 * CERTAINTY_MARGIN, "{worst}");
+        assert!(worst.0 < 0.5 * CERTAINTY_MARGIN, "{worst:?}");
         assert!(compared >= 60, "{compared}");
         assert!(refused >= 3, "{refused}");
     }
