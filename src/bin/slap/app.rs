@@ -898,6 +898,13 @@ pub fn check_command(file: &Path, deny_warnings: bool) -> Result<String> {
         sc.planner.horizon,
         count(sc.max_steps, "step")
     );
+    if let Some(b) = scenario::certify::certainty_bound_of(&sc).filter(|b| *b > 0.0) {
+        let _ = write!(
+            t,
+            "\n  goal probability {:.3} at best (goal.probability {}; an optimistic linear-Gaussian bound, docs/deviations.md)",
+            b, sc.goal.probability
+        );
+    }
     for w in scenario::warnings(&sc) {
         let _ = write!(t, "\n  warning: {w}");
     }
