@@ -109,6 +109,41 @@ pub struct Forecast<'a> {
     target: Vec<f64>,
 }
 
+/// The Kalman update of `Σ` by readings `H` with independent noise variances `var`, in the
+/// covariance form: `S = H Σ Hᵀ + R`, `K = Σ Hᵀ S⁻¹`, `Σ − K H Σ`, symmetrised. `None` when
+/// `S` is not positive definite.
+fn covariance_update(sigma: &DMatrix<f64>, h: &DMatrix<f64>, var: &[f64]) -> Option<DMatrix<f64>> {
+    let mut s = h * sigma * h.transpose();
+    for (i, v) in var.iter().enumerate() {
+        s[(i, i)] += v;
+    }
+    let chol = s.cholesky()?;
+    let sht = sigma * h.transpose();
+    let k = chol.solve(&sht.transpose()).transpose();
+    let next = sigma - &k * h * sigma;
+    Some(0.5 * (&next + next.transpose()))
+}
+
+/// The same update in the information form, `(I + Σ J)⁻¹ Σ` with `J = Hᵀ R⁻¹ H`: `O(m n² +
+/// n³)` for `m` readings instead of the innovation's `O(m³)`, and no inverse of `Σ` (a point
+/// belief, `Σ = 0`, is fine). `None` when `I + Σ J` is singular.
+fn information_update(sigma: &DMatrix<f64>, h: &DMatrix<f64>, var: &[f64]) -> Option<DMatrix<f64>> {
+    let mut hr = h.clone();
+    for (i, v) in var.iter().enumerate() {
+        hr.row_mut(i).scale_mut(1.0 / v.sqrt());
+    }
+    let j = hr.transpose() * &hr;
+    let n = sigma.nrows();
+    let next = (DMatrix::identity(n, n) + sigma * j).lu().solve(sigma)?;
+    Some(0.5 * (&next + next.transpose()))
+}
+
+/// More readings than this in one step take the information form of the update
+/// ([`Forecast::step`]): the covariance form's innovation costs `O(m³)` in the `m` readings.
+/// Up to it (8 range-bearing landmarks: every shipped and generated scenario, the maps and
+/// BARN) the covariance form runs, as it always did.
+pub const INFORMATION_FORM_ROWS: usize = 16;
+
 impl<'a> Forecast<'a> {
     /// From the second moment `s0` at the position `at`, the other state components (the
     /// heading) those of `template` (0 where it is shorter than the state).
@@ -172,18 +207,15 @@ impl<'a> Forecast<'a> {
             return;
         }
         let h = self.h.select_rows(rows.iter());
-        let mut s = &h * &self.sigma * h.transpose();
-        for (i, &k) in rows.iter().enumerate() {
-            s[(i, i)] += self.std[k] * self.std[k];
-        }
-        let Some(chol) = s.cholesky() else {
-            return;
+        let var: Vec<f64> = rows.iter().map(|&k| self.std[k] * self.std[k]).collect();
+        let next = if rows.len() > INFORMATION_FORM_ROWS {
+            information_update(&self.sigma, &h, &var)
+        } else {
+            covariance_update(&self.sigma, &h, &var)
         };
-        // K = Σ Hᵀ S⁻¹;  Σ ← Σ − K H Σ, symmetrised.
-        let sht = &self.sigma * h.transpose();
-        let k = chol.solve(&sht.transpose()).transpose();
-        self.sigma -= &k * &h * &self.sigma;
-        self.sigma = 0.5 * (&self.sigma + self.sigma.transpose());
+        if let Some(next) = next {
+            self.sigma = next;
+        }
     }
 
     /// The distance (m) one step covers at full planar speed, `v·dt` (infinite when the
@@ -404,6 +436,64 @@ pub(crate) mod fixtures {
 mod tests {
     use super::fixtures::{robot, sensor};
     use super::*;
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(200))]
+        /// The information form of the update is the covariance form's (Woodbury), to
+        /// rounding, for random beliefs (point beliefs and heading states included), Jacobians
+        /// and noise variances.
+        #[test]
+        fn the_information_form_is_the_covariance_forms_update(
+            n in 2usize..=3,
+            m in 1usize..=30,
+            point in proptest::bool::ANY,
+            entries in proptest::collection::vec(-1.0..1.0f64, 3 * 3 + 30 * 3),
+            vars in proptest::collection::vec(1e-4..1.0f64, 30),
+        ) {
+            let l = DMatrix::from_fn(n, n, |i, j| entries[i * n + j]);
+            let sigma = if point {
+                DMatrix::zeros(n, n)
+            } else {
+                &l * l.transpose() * 0.1 + DMatrix::identity(n, n) * 1e-4
+            };
+            let h = DMatrix::from_fn(m, n, |i, j| entries[9 + i * n + j] * 3.0);
+            let var = &vars[..m];
+            let a = covariance_update(&sigma, &h, var).unwrap();
+            let b = information_update(&sigma, &h, var).unwrap();
+            let scale = sigma.norm().max(1e-12);
+            proptest::prop_assert!((&a - &b).norm() <= 1e-9 * scale, "{a} {b}");
+        }
+    }
+
+    /// A step with more readings than [`INFORMATION_FORM_ROWS`] takes the information form:
+    /// 12 landmarks (24 readings) give the same covariance, to rounding, as the covariance
+    /// form applied by hand.
+    #[test]
+    fn a_step_with_many_readings_takes_the_information_form() {
+        let marks: Vec<[f64; 2]> = (0..12)
+            .map(|i| [i as f64 * 0.7 - 4.0, if i % 2 == 0 { 1.5 } else { -1.2 }])
+            .collect();
+        let (model, sensor) = (robot(0.05), sensor(&marks));
+        assert!(2 * marks.len() > INFORMATION_FORM_ROWS);
+        let s0 = DMatrix::from_diagonal_element(2, 2, 0.04);
+        let mut f = Forecast::new(&model, &sensor, 0.1, &[0.0, 0.0], [0.0, 0.0], s0.clone());
+        f.step([0.05, 0.0]);
+        // By hand: the motion, then the covariance form over every reading.
+        let mut a = DMatrix::zeros(2, 2);
+        let mut b = DMatrix::zeros(2, 2);
+        model.jacobians(&[0.0, 0.0], &[0.5, 0.0], 0.1, &mut a, &mut b);
+        let mut g = DMatrix::zeros(2, 2);
+        model.noise_gain(&[0.05, 0.0], &mut g);
+        let predicted = &a * &s0 * a.transpose() + &g * g.transpose() * 0.1;
+        let mut h = DMatrix::zeros(sensor.dim_z(), 2);
+        let mut std = vec![0.0; sensor.dim_z()];
+        sensor.jacobian(&[0.05, 0.0], &mut h);
+        sensor.noise_std(&[0.05, 0.0], &mut std);
+        let var: Vec<f64> = std.iter().map(|s| s * s).collect();
+        let want = covariance_update(&predicted, &h, &var).unwrap();
+        assert!((&f.sigma - &want).norm() <= 1e-12, "{} {}", f.sigma, want);
+        assert!(f.sigma.trace() < 0.5 * predicted.trace());
+    }
 
     #[test]
     fn the_isotropic_mass_and_the_variance_for_a_probability_are_inverse() {
