@@ -24,7 +24,7 @@
 //! particle filter's goal probability is a sampled mass, and a uniform prior's component is
 //! forecast as the Gaussian of its variance.
 
-use crate::belief::{certainty_bound, ComponentKind, InitialBelief};
+use crate::belief::{certainty_bound, ComponentKind, InitialBelief, FORECAST_PARK_STEPS};
 use crate::scenario::Scenario;
 use nalgebra::DMatrix;
 
@@ -32,8 +32,14 @@ use nalgebra::DMatrix;
 /// first step (a probability).
 pub const CERTAINTY_MARGIN: f64 = 0.05;
 
+/// Most forecast work the bound may take, in steps × readings summed over its sources
+/// (about 1 s on the machine of `docs/performance.md`, 45 ns each); a scenario that would
+/// take more is not judged (`None`: no verdict, the robot is sent).
+pub const MAX_BOUND_WORK: usize = 20_000_000;
+
 /// The certainty bound of `sc` (the module's doc), `None` when the model cannot bound its
-/// planar speed or the prior has no component.
+/// planar speed, the prior has no component, or the forecast would take more than
+/// [`MAX_BOUND_WORK`].
 pub fn certainty_bound_of(sc: &Scenario) -> Option<f64> {
     let model = sc.robot.model.as_ref();
     let speed = model.max_planar_speed().filter(|s| *s > 0.0)?;
@@ -52,6 +58,19 @@ pub fn certainty_bound_of(sc: &Scenario) -> Option<f64> {
             .fold(f64::INFINITY, f64::min);
         let before = (nearest / (speed * sc.dt) - 1e-9).ceil().max(0.0) as usize;
         sources.push((*l, DMatrix::zeros(n, n), before));
+    }
+    let goal = [sc.goal.state[0], sc.goal.state[1]];
+    let park = FORECAST_PARK_STEPS.min(sc.max_steps);
+    let work: usize = sources
+        .iter()
+        .map(|(at, _, _)| {
+            let d = (goal[0] - at[0]).hypot(goal[1] - at[1]);
+            let steps = (d / (speed * sc.dt)).ceil().min(sc.max_steps as f64) as usize;
+            (steps + park).saturating_mul(sc.sensor.dim_z().max(1))
+        })
+        .fold(0usize, usize::saturating_add);
+    if work > MAX_BOUND_WORK {
+        return None;
     }
     Some(certainty_bound(
         model,
@@ -155,6 +174,28 @@ mod tests {
         assert!(worst.0 < 0.5 * CERTAINTY_MARGIN, "{worst:?}");
         assert!(compared >= 60, "{compared}");
         assert!(refused >= 3, "{refused}");
+    }
+
+    /// A scenario whose forecast would take more than [`MAX_BOUND_WORK`] is not judged
+    /// (no verdict, at once) rather than held up: 600 landmarks along a 400 m way.
+    #[test]
+    fn a_bound_too_costly_to_forecast_is_not_judged() {
+        let mut spec =
+            crate::scenario::ScenarioSpec::point_robot("certify", [0.0, 0.0], [400.0, 0.0]);
+        spec.max_steps = 20_000;
+        spec.planner.horizon = 5_000;
+        spec.landmarks = (0..600)
+            .map(|i| crate::scenario::spec::LandmarkSpec {
+                position: [i as f64 * 0.66, if i % 2 == 0 { 2.0 } else { -2.0 }],
+            })
+            .collect();
+        let sc = spec.validate().unwrap();
+        assert_eq!(certainty_bound_of(&sc), None);
+        assert!(out_of_reach(&sc).is_none());
+        // A tenth of the way is judged.
+        spec.goal.state = vec![40.0, 0.0];
+        spec.landmarks.truncate(60);
+        assert!(certainty_bound_of(&spec.validate().unwrap()).is_some());
     }
 
     /// Without landmarks nothing narrows the belief: a prior as wide as the goal region is
