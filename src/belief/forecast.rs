@@ -465,11 +465,11 @@ mod tests {
         }
     }
 
-    /// A step with more readings than [`INFORMATION_FORM_ROWS`] takes the information form:
-    /// 12 landmarks (24 readings) give the same covariance, to rounding, as the covariance
-    /// form applied by hand.
+    /// A step with more readings than [`INFORMATION_FORM_ROWS`] (12 landmarks, 24 readings:
+    /// the information form's branch) is the Kalman update by all of them: the same
+    /// covariance, to rounding, as the motion and the covariance form applied by hand.
     #[test]
-    fn a_step_with_many_readings_takes_the_information_form() {
+    fn a_step_with_many_readings_is_the_kalman_update_by_all_of_them() {
         let marks: Vec<[f64; 2]> = (0..12)
             .map(|i| [i as f64 * 0.7 - 4.0, if i % 2 == 0 { 1.5 } else { -1.2 }])
             .collect();
