@@ -117,9 +117,13 @@ pub fn component_moments(initial: &InitialBelief, n: usize) -> Vec<([f64; 2], DM
 /// computed, or is 0 because no source's way fits in `max_steps` (a time limit shorter than
 /// the way is the user's to choose: the run stops at `max_steps`, as without the check).
 pub fn out_of_reach(sc: &Scenario) -> Option<(f64, String)> {
-    let bound = certainty_bound_of(sc).filter(|b| *b > 0.0)?;
+    out_of_reach_at(sc, certainty_bound_of(sc)?)
+}
+
+/// [`out_of_reach`] for the certainty bound `bound` of `sc` ([`certainty_bound_of`]).
+pub fn out_of_reach_at(sc: &Scenario, bound: f64) -> Option<(f64, String)> {
     let thr = sc.goal.probability;
-    (bound < thr - CERTAINTY_MARGIN).then(|| {
+    (bound > 0.0 && bound < thr - CERTAINTY_MARGIN).then(|| {
         let what = if sc.landmarks.is_empty() {
             "the sensor has no landmark, and the prior moved straight to the goal at full speed"
         } else {
@@ -133,6 +137,30 @@ pub fn out_of_reach(sc: &Scenario) -> Option<(f64, String)> {
             ),
         )
     })
+}
+
+/// A goal whose certainty bound leaves a miss chance `1 − B` of at least this share of the
+/// `1 − goal.probability` the goal test allows is *barely within reach*
+/// ([`barely_within_reach`]).
+///
+/// Measured on the project's generated suite (`docs/robustness.md`, session 31: 552 runs of
+/// its 184 solvable scenarios at `d75828f`): at a share of at least 0.3, 8 of 39 runs (13
+/// scenarios) succeeded; below 0.01, 415 of 435; in between, 64 of 78.
+pub const BARELY_WITHIN_REACH_SHARE: f64 = 0.3;
+
+/// The share `(1 − B) / (1 − goal.probability)` for the certainty bound `bound` of `sc`, when
+/// it is at least [`BARELY_WITHIN_REACH_SHARE`] and the goal is not out of reach
+/// ([`out_of_reach_at`]): the bound is optimistic (a point belief at a landmark, straight
+/// lines), so a goal it passes by little is one the loop mostly cannot certify either, and
+/// its runs end `goal_uncertain` after a detour or two. `None` for a bound of 0 (no way fits
+/// in `max_steps`) or a goal probability of 1 or more.
+pub fn barely_within_reach(sc: &Scenario, bound: f64) -> Option<f64> {
+    let thr = sc.goal.probability;
+    if bound <= 0.0 || thr >= 1.0 || out_of_reach_at(sc, bound).is_some() {
+        return None;
+    }
+    let share = (1.0 - bound) / (1.0 - thr);
+    (share >= BARELY_WITHIN_REACH_SHARE).then_some(share)
 }
 
 #[cfg(test)]
@@ -226,5 +254,45 @@ mod tests {
         assert!(out_of_reach(&near).is_none());
         let far = with_std(0.2, b + 1.5 * CERTAINTY_MARGIN);
         assert!(out_of_reach(&far).is_some());
+    }
+
+    /// A goal the bound passes by little is barely within reach: with the bound `B` of a
+    /// landmark-less prior fixed, `goal.probability` `p` is raised until the miss chance
+    /// `1 − B` is [`BARELY_WITHIN_REACH_SHARE`] of `1 − p` (flagged from there on, with the
+    /// share), up to where the goal is out of reach (then that verdict, not this one).
+    #[test]
+    fn a_goal_the_bound_passes_by_little_is_barely_within_reach() {
+        let with_p = |p: f64| {
+            let mut spec =
+                crate::scenario::ScenarioSpec::point_robot("certify", [0.0, 0.0], [2.0, 0.0]);
+            spec.belief.initial[0].std = Some(vec![0.1, 0.1]);
+            spec.landmarks.clear();
+            spec.goal.radius = 0.2;
+            spec.goal.probability = p;
+            spec.validate().unwrap()
+        };
+        let b = certainty_bound_of(&with_p(0.5)).unwrap();
+        assert!(b > 0.6 && b < 0.9, "{b}");
+        // The share is (1 − B)/(1 − p): p where it is exactly the threshold share.
+        let at = 1.0 - (1.0 - b) / BARELY_WITHIN_REACH_SHARE;
+        let sc = with_p(at - 0.01);
+        assert_eq!(certainty_bound_of(&sc), Some(b));
+        assert_eq!(barely_within_reach(&sc, b), None);
+        let sc = with_p(at + 0.01);
+        let share = barely_within_reach(&sc, b).unwrap();
+        assert!(
+            (share - (1.0 - b) / (1.0 - (at + 0.01))).abs() < 1e-12,
+            "{share}"
+        );
+        assert!(share > BARELY_WITHIN_REACH_SHARE, "{share}");
+        // Above the bound but within the margin: still barely within reach (share > 1).
+        let sc = with_p(b + 0.5 * CERTAINTY_MARGIN);
+        assert!(barely_within_reach(&sc, b).unwrap() > 1.0);
+        // Out of reach: that verdict instead.
+        let sc = with_p(b + 1.5 * CERTAINTY_MARGIN);
+        assert!(out_of_reach_at(&sc, b).is_some());
+        assert_eq!(barely_within_reach(&sc, b), None);
+        // A bound of 0 (no way fits in max_steps) says nothing.
+        assert_eq!(barely_within_reach(&with_p(0.9), 0.0), None);
     }
 }

@@ -92,13 +92,31 @@ pub fn warnings(sc: &Scenario) -> Vec<Warning> {
             );
         }
     }
-    if let Some((_, why)) = super::certify::out_of_reach(sc) {
+    let bound = super::certify::certainty_bound_of(sc);
+    if let Some((_, why)) = bound.and_then(|b| super::certify::out_of_reach_at(sc, b)) {
         let then = if sc.planner.certainty_check {
             "a run stops `goal_uncertain` before its first step (`planner.certainty_check = false` sends the robot anyway)"
         } else {
             "the robot is sent anyway (`planner.certainty_check = false`)"
         };
         warn("goal.probability", format!("{why}; {then}"));
+    }
+    if let Some((b, share)) =
+        bound.and_then(|b| super::certify::barely_within_reach(sc, b).map(|s| (b, s)))
+    {
+        warn(
+            "goal.probability",
+            format!(
+                "{} is barely within reach: an optimistic bound reaches {b:.3} at best, a \
+                 miss chance of {:.3}, {:.0} % of the {:.3} the goal test allows; expect runs \
+                 to end `goal_uncertain` (a larger goal.radius, a lower goal.probability or a \
+                 landmark nearer the goal gives room; docs/scenario-format.md)",
+                sc.goal.probability,
+                1.0 - b,
+                100.0 * share,
+                1.0 - sc.goal.probability
+            ),
+        );
     }
     if sc.max_steps < sc.planner.horizon {
         warn(

@@ -247,6 +247,48 @@ fn a_goal_no_belief_can_certify_is_not_driven_to() {
     ));
 }
 
+/// "Barely within reach": `walls-s3-002` asks for 0.8 within 0.1 m of a goal 3.1 m and a
+/// wall away from its only landmark. The optimistic bound reaches 0.926, a miss chance 37 %
+/// of the 0.2 allowed, and `slap check` warns; the robot localises at the landmark twice,
+/// arrives at 0.77–0.79 both times, and the run ends `goal_uncertain` below 0.8 (so did all
+/// three run seeds of the suite). Of the suite's 39 runs on solvable scenarios so warned,
+/// 8 succeeded (`scenario::certify::BARELY_WITHIN_REACH_SHARE`).
+#[test]
+fn a_goal_barely_within_reach_is_warned_about_and_ends_named() {
+    let g = generate::generate(Family::Walls, 3, 2).unwrap();
+    assert_eq!(g.spec.name, "walls-s3-002");
+    let sc = g.spec.validate().unwrap();
+    let w = slap::scenario::warnings(&sc);
+    assert!(
+        w.iter()
+            .any(|w| w.key == "goal.probability" && w.message.contains("barely within reach")),
+        "{w:?}"
+    );
+    let r = slap::sim::run(&sc, 1).unwrap();
+    match &r.summary.stop_reason {
+        StopReason::GoalUncertain {
+            best_goal_probability,
+            reason,
+            ..
+        } => {
+            assert!(*best_goal_probability < 0.8, "{best_goal_probability}");
+            assert!(reason.contains("localisation detour"), "{reason}");
+        }
+        other => panic!("{other:?}"),
+    }
+    // The shipped scenarios are not flagged.
+    for name in ["convex", "comparison", "youbot", "dynamic"] {
+        let sc =
+            slap::scenario::load(&crate::common::repo(&format!("scenarios/{name}.toml"))).unwrap();
+        assert!(
+            !slap::scenario::warnings(&sc)
+                .iter()
+                .any(|w| w.message.contains("barely within reach")),
+            "{name}"
+        );
+    }
+}
+
 /// A goal the sensor cannot certify at all: `convex-s1-000` (process noise 0.03 m/√s at
 /// dt = 0.2 s, goal radius 0.1 m at probability 0.97, the nearest landmark 1.2 m away). The
 /// generator's solvability test calls it unsolvable (the optimistic certainty bound is below
