@@ -203,18 +203,24 @@ fn assert_out_of_reach_and_named(family: Family, gen_seed: u64, index: usize, p:
     assert_eq!(r.summary.steps, 0);
     sc.planner.certainty_check = false;
     let r = slap::sim::run(&sc, 1).unwrap();
+    assert_named_below(&r, p, why);
+    assert!(r.summary.steps > 0);
+}
+
+/// Asserts that `r` stopped `goal_uncertain` with its best goal probability below `p` and a
+/// reason that contains `why`.
+fn assert_named_below(r: &RunRecord, p: f64, why: &str) {
     match &r.summary.stop_reason {
         StopReason::GoalUncertain {
             best_goal_probability,
             reason,
             ..
         } => {
-            assert!(*best_goal_probability < p);
+            assert!(*best_goal_probability < p, "{best_goal_probability}");
             assert!(reason.contains(why), "{reason}");
         }
         other => panic!("{other:?}"),
     }
-    assert!(r.summary.steps > 0);
 }
 
 /// "Parked in contact with a wide belief": `lu-shapes-s1-007` has no landmark, process noise
@@ -265,17 +271,7 @@ fn a_goal_barely_within_reach_is_warned_about_and_ends_named() {
         "{w:?}"
     );
     let r = slap::sim::run(&sc, 1).unwrap();
-    match &r.summary.stop_reason {
-        StopReason::GoalUncertain {
-            best_goal_probability,
-            reason,
-            ..
-        } => {
-            assert!(*best_goal_probability < 0.8, "{best_goal_probability}");
-            assert!(reason.contains("localisation detour"), "{reason}");
-        }
-        other => panic!("{other:?}"),
-    }
+    assert_named_below(&r, 0.8, "localisation detour");
     // The shipped scenarios are not flagged.
     for name in ["convex", "comparison", "youbot", "dynamic"] {
         let sc =
