@@ -37,5 +37,5 @@ profile="${SLAP_PYTHON_PROFILE:-dev}"
 MATURIN_PEP517_ARGS="--profile $profile" "$pip" install --disable-pip-version-check "$repo/python"
 # Run from outside the source tree, so `import slap` is the installed package.
 cd "$scratch"
-"$scratch/venv/bin/python" -m pytest -q -p no:cacheprovider "$repo/python/tests"
+"$scratch/venv/bin/python" -m pytest -q -p no:cacheprovider "$repo/python/tests" "$repo/scripts/tests"
 echo "scripts/python_test.sh: $(( $(date +%s) - start )) s"

@@ -18,7 +18,6 @@ import json
 import math
 import os
 import sys
-import tomllib
 
 # ---------------------------------------------------------------------------------------
 # Where run.json keeps things (docs/output-format.md). Field names of the summary may be
@@ -187,6 +186,8 @@ def component_centres(spec):
 
 
 def extract(run_dir, scenario_file, manifest_file, run_seed, wall, cpu, rc):
+    import tomllib  # Python 3.11; the report alone (and its tests) need none of it
+
     with open(scenario_file, "rb") as f:
         spec = tomllib.load(f)
     with open(manifest_file) as f:
@@ -515,6 +516,69 @@ def family_stats(recs):
     }
 
 
+def sign_test(won, lost):
+    """Two-sided exact sign test (McNemar's exact test) of `won` against `lost` discordant
+    pairs: the probability, with each discordant pair a fair coin, of a split at least as
+    uneven. 1 when there is none."""
+    n = won + lost
+    if n == 0:
+        return 1.0
+    k = min(won, lost)
+    tail = sum(math.comb(n, i) for i in range(k + 1)) / 2 ** n
+    return min(1.0, 2 * tail)
+
+
+def paired_stats(recs_a, recs_b):
+    """Per family and over all, the runs of solvable scenarios present in both labels
+    (matched by scenario and run seed): counts of both succeeding, both failing, won (only
+    the second succeeds) and lost (only the first), and the sign test of won against lost."""
+    b = {(r["scenario"], r["run_seed"]): r for r in recs_b}
+    out = {}
+    for r in recs_a:
+        other = b.get((r["scenario"], r["run_seed"]))
+        if other is None or not r["solvable"]:
+            continue
+        for key in (r["family"], "all"):
+            s = out.setdefault(key, {"runs": 0, "both": 0, "neither": 0, "won": 0, "lost": 0})
+            s["runs"] += 1
+            if r["success"] and other["success"]:
+                s["both"] += 1
+            elif r["success"]:
+                s["lost"] += 1
+            elif other["success"]:
+                s["won"] += 1
+            else:
+                s["neither"] += 1
+    for s in out.values():
+        s["p"] = sign_test(s["won"], s["lost"])
+    return out
+
+
+def paired(w, data, labels, fams):
+    """The paired table of two labels: which runs changed outcome, and whether the change is
+    more than the coin flips of runs that succeed on one seed of a scenario and fail on
+    another would give."""
+    (a, _), (b, _) = data
+    stats = paired_stats(a, b)
+    w(f"## Paired: {labels[0]} against {labels[1]}")
+    w("")
+    w(f"The runs of solvable scenarios in both, matched by scenario and run seed: *won* succeeds")
+    w(f"only with {labels[1]}, *lost* only with {labels[0]}. *p* is the two-sided exact sign test")
+    w("(McNemar) of won against lost, as if every changed run were an independent fair coin; runs")
+    w("of one scenario are not independent, so it overstates the evidence. A change of a few")
+    w("runs either way with p well above 0.05 is no evidence of an effect.")
+    w("")
+    w("| family | runs | both succeed | neither | won | lost | p |")
+    w("|---|---|---|---|---|---|---|")
+    for f in fams + ["all"]:
+        s = stats.get(f)
+        if s is None:
+            continue
+        name = f if f != "all" else "**all**"
+        w(f"| {name} | {s['runs']} | {s['both']} | {s['neither']} | {s['won']} | {s['lost']} | {s['p']:.2f} |")
+    w("")
+
+
 def ms(v):
     return "–" if v is None else (f"{v:.1f}" if v < 100 else f"{v:.0f}")
 
@@ -566,6 +630,8 @@ def report(dirs, labels, out):
                 row += f" {rate(s['success_solvable'], s['runs_solvable'])} | {rate(s['success'], s['runs'])} |"
         w(row)
     w("")
+    if len(data) == 2:
+        paired(w, data, labels, fams)
     for i, ((recs, meta), label) in enumerate(zip(data, labels)):
         detail(w, label, stats[i], totals[i], fams, recs)
     calibration(w, data, labels)
