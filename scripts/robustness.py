@@ -38,6 +38,7 @@ FIELDS = {
     "landmarks": [("world", "landmarks")],
     "goal": [("world", "goal")],
     "goal_radius": [("world", "goal_radius")],
+    "warnings": [("warnings",)],
 }
 STEP = {
     "collision": ("collision",),
@@ -53,6 +54,9 @@ STEP = {
 # Event texts (docs/output-format.md, steps[].events) the classification looks for.
 EVENT_NO_PLAN = "no collision-free plan"
 EVENT_PLANNER_FAILED = "planner failed"
+# The warning of `slap check` about a goal barely within reach (src/scenario/warnings.rs).
+WARN_BARELY_KEY = "goal.probability"
+WARN_BARELY_TEXT = "barely within reach"
 STOP_GOAL = "goal_probability_reached"
 STOP_MAX = "max_steps"
 
@@ -185,6 +189,13 @@ def component_centres(spec):
     return out
 
 
+def barely_within_reach(warnings):
+    """Whether a run's `warnings` (run.json) include the one about a goal barely within
+    reach."""
+    return any(w.get("key") == WARN_BARELY_KEY and WARN_BARELY_TEXT in w.get("message", "")
+               for w in warnings)
+
+
 def extract(run_dir, scenario_file, manifest_file, run_seed, wall, cpu, rc):
     import tomllib  # Python 3.11; the report alone (and its tests) need none of it
 
@@ -264,6 +275,7 @@ def extract(run_dir, scenario_file, manifest_file, run_seed, wall, cpu, rc):
             ratios.append(math.dist(t, e) ** 2 / v)
     rec.update({
         "record": True,
+        "barely_within_reach": barely_within_reach(get(doc, "warnings") or []),
         "stop": stop,
         "stop_message": get(doc, "stop_message"),
         "steps": get(doc, "steps"),
@@ -579,6 +591,44 @@ def paired(w, data, labels, fams):
     w("")
 
 
+def warned_stats(recs):
+    """Per family and over all, the runs of solvable scenarios whose record says whether
+    `slap check` warns that the goal is barely within reach: (runs, successes) not warned
+    and warned. Records made before the field was recorded are left out."""
+    out = {}
+    for r in recs:
+        if not r["solvable"] or "barely_within_reach" not in r:
+            continue
+        for key in (r["family"], "all"):
+            s = out.setdefault(key, [0, 0, 0, 0])
+            i = 2 if r["barely_within_reach"] else 0
+            s[i] += 1
+            s[i + 1] += bool(r["success"])
+    return out
+
+
+def warned(w, label, recs, fams):
+    """The table of `warned_stats` for one label (nothing when its records lack the field)."""
+    stats = warned_stats(recs)
+    if not stats:
+        return
+    w(f"### {label}: goals barely within reach")
+    w("")
+    w("Success on the runs of solvable scenarios that `slap check` does not warn about and on")
+    w("those it warns are barely within reach (`goal.probability`: the certainty bound of")
+    w("`src/scenario/certify.rs` leaves a miss chance of at least 30 % of the one allowed;")
+    w("`docs/scenario-format.md`).")
+    w("")
+    w("| family | not warned | warned |")
+    w("|---|---|---|")
+    for f in fams + ["all"]:
+        s = stats.get(f)
+        if s is None:
+            continue
+        w(f"| {f if f != 'all' else '**all**'} | {rate(s[1], s[0])} | {rate(s[3], s[2])} |")
+    w("")
+
+
 def ms(v):
     return "–" if v is None else (f"{v:.1f}" if v < 100 else f"{v:.0f}")
 
@@ -634,6 +684,7 @@ def report(dirs, labels, out):
         paired(w, data, labels, fams)
     for i, ((recs, meta), label) in enumerate(zip(data, labels)):
         detail(w, label, stats[i], totals[i], fams, recs)
+        warned(w, label, recs, fams)
     calibration(w, data, labels)
     suite = data[0][1].get("suite")
     if suite and os.path.isdir(suite):

@@ -49,3 +49,29 @@ def test_runs_are_paired_by_scenario_and_seed_and_unsolvable_ones_left_out():
     # The unsolvable run and the run only in the first label are not counted.
     assert s["all"]["runs"] == 5
     assert s["all"]["won"] == 1 and s["all"]["lost"] == 1
+
+
+def test_the_barely_within_reach_warning_is_read_from_the_runs_warnings():
+    warn = {"key": "goal.probability",
+            "message": "0.8 is barely within reach: an optimistic bound reaches 0.926 at best"}
+    other = {"key": "goal.probability", "message": "the goal probability 0.9 is out of reach"}
+    assert rb.barely_within_reach([other, warn])
+    assert not rb.barely_within_reach([other])
+    assert not rb.barely_within_reach([{"key": "dt", "message": "barely within reach"}])
+    assert not rb.barely_within_reach([])
+
+
+def test_warned_and_unwarned_runs_are_counted_apart():
+    recs = [dict(rec("w-0", 1, True), barely_within_reach=False),
+            dict(rec("w-0", 2, False), barely_within_reach=False),
+            dict(rec("w-1", 1, False), barely_within_reach=True),
+            dict(rec("w-1", 2, True), barely_within_reach=True),
+            dict(rec("c-0", 1, True, family="convex"), barely_within_reach=False),
+            dict(rec("u-0", 1, True, solvable=False), barely_within_reach=True),
+            rec("old", 1, True)]
+    s = rb.warned_stats(recs)
+    assert s["walls"] == [2, 1, 2, 1]
+    assert s["convex"] == [1, 1, 0, 0]
+    # Unsolvable runs and records without the field are left out.
+    assert s["all"] == [3, 2, 2, 1]
+    assert rb.warned_stats([rec("old", 1, True)]) == {}
