@@ -19,6 +19,8 @@ import math
 import os
 import sys
 
+from ambiguous_table import mcnemar as sign_test  # the exact two-sided McNemar test
+
 # ---------------------------------------------------------------------------------------
 # Where run.json keeps things (docs/output-format.md). Field names of the summary may be
 # renamed: this table is the one place to update, each entry a list of paths tried in order.
@@ -528,16 +530,12 @@ def family_stats(recs):
     }
 
 
-def sign_test(won, lost):
-    """Two-sided exact sign test (McNemar's exact test) of `won` against `lost` discordant
-    pairs: the probability, with each discordant pair a fair coin, of a split at least as
-    uneven. 1 when there is none."""
-    n = won + lost
-    if n == 0:
-        return 1.0
-    k = min(won, lost)
-    tail = sum(math.comb(n, i) for i in range(k + 1)) / 2 ** n
-    return min(1.0, 2 * tail)
+def family_rows(stats, fams):
+    """`(row name, stats)` for each family of `fams` that has stats, then the total ("all",
+    in bold)."""
+    for f in fams + ["all"]:
+        if stats.get(f) is not None:
+            yield (f if f != "all" else "**all**"), stats[f]
 
 
 def paired_stats(recs_a, recs_b):
@@ -582,11 +580,7 @@ def paired(w, data, labels, fams):
     w("")
     w("| family | runs | both succeed | neither | won | lost | p |")
     w("|---|---|---|---|---|---|---|")
-    for f in fams + ["all"]:
-        s = stats.get(f)
-        if s is None:
-            continue
-        name = f if f != "all" else "**all**"
+    for name, s in family_rows(stats, fams):
         w(f"| {name} | {s['runs']} | {s['both']} | {s['neither']} | {s['won']} | {s['lost']} | {s['p']:.2f} |")
     w("")
 
@@ -621,11 +615,8 @@ def warned(w, label, recs, fams):
     w("")
     w("| family | not warned | warned |")
     w("|---|---|---|")
-    for f in fams + ["all"]:
-        s = stats.get(f)
-        if s is None:
-            continue
-        w(f"| {f if f != 'all' else '**all**'} | {rate(s[1], s[0])} | {rate(s[3], s[2])} |")
+    for name, s in family_rows(stats, fams):
+        w(f"| {name} | {rate(s[1], s[0])} | {rate(s[3], s[2])} |")
     w("")
 
 

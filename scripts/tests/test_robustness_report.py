@@ -2,14 +2,13 @@
 docs/robustness.md): the exact sign test against hand-computed binomial tails, and the
 pairing of two labels' records by scenario and run seed."""
 
-import importlib.util
 import math
 import pathlib
+import sys
 
-_path = pathlib.Path(__file__).resolve().parents[1] / "robustness.py"
-_spec = importlib.util.spec_from_file_location("robustness_report", _path)
-rb = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(rb)
+# The scripts are run as `python3 scripts/robustness.py`, with their directory on the path.
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
+import robustness as rb  # noqa: E402
 
 
 def test_the_sign_test_is_the_two_sided_binomial_tail():
