@@ -172,7 +172,7 @@
 //!   [`HorizonMode`](planner::HorizonMode), [`PlannerSettings`](planner::PlannerSettings),
 //!   [`SolverMethod`](planner::SolverMethod), [`SolverSettings`](planner::SolverSettings),
 //!   [`TIME_BUDGET_FRACTION`](planner::TIME_BUDGET_FRACTION),
-//!   [`LOCALISE_MARGIN`](planner::LOCALISE_MARGIN),
+//!   [`LOCALISE_MARGIN`](planner::LOCALISE_MARGIN), [`CLOUD_GUARD`](planner::CLOUD_GUARD),
 //!   [`solver_for`](planner::solver_for), [`NewtonSolver`](planner::NewtonSolver),
 //!   [`PanocSolver`](planner::PanocSolver), [`SolveReport`](planner::SolveReport),
 //!   [`Solver`](planner::Solver), [`Start`](planner::Start),

@@ -55,6 +55,17 @@ pub const PARKED_PATIENCE: usize = 2;
 /// reported uncertain ([`detour`]).
 pub const DETOUR_PATIENCE_DIVISOR: usize = 4;
 
+/// The cloud guard's progress: the estimate must come this much (m) nearer the plan's aim
+/// (the goal, or a detour point) than it has been since the aim was set, or the steps the
+/// guard scaled or replaced the plan's control count towards the verdict that the belief is
+/// too wide to move on ([`Agent::watch_cloud_progress`]).
+pub const CLOUD_PROGRESS: f64 = 0.1;
+
+/// Steps the cloud guard may scale or replace the plan's control without progress
+/// ([`CLOUD_PROGRESS`]) before the robot is reported unable to go on: this many times
+/// `planner.max_held_steps` (the parked verdict's [`PARKED_PATIENCE`]).
+pub const CLOUD_PATIENCE: usize = 2;
+
 /// While the estimate is parked at the goal: the best goal probability and the steps since
 /// it last rose by [`GOAL_PROGRESS`].
 #[derive(Debug, Clone, Copy, Default)]
@@ -63,6 +74,16 @@ struct Parked {
     since_best: usize,
     /// Steps parked in all.
     steps: usize,
+}
+
+/// The cloud guard's progress towards the plan's aim ([`Agent::watch_cloud_progress`]):
+/// the aim, the nearest the estimate has come to it (by steps of [`CLOUD_PROGRESS`]), and
+/// the steps since then on which the guard scaled or replaced the plan's control.
+#[derive(Debug, Clone, Copy)]
+struct CloudProgress {
+    aim: [f64; 2],
+    nearest: f64,
+    turned: usize,
 }
 
 /// When a localisation detour is considered ([`detour::plan`]).
@@ -178,7 +199,10 @@ pub struct Controller {
     /// whole).
     cloud_held: usize,
     cloud_guard_off: bool,
-    stuck: Option<String>,
+    /// The cloud guard's progress ([`Agent::watch_cloud_progress`]).
+    cloud_progress: Option<CloudProgress>,
+    /// Why the robot cannot go on, and the steps in a row that showed it.
+    stuck: Option<(usize, String)>,
     /// The estimate parked at the goal (`None`: away from it), and the verdict once the goal
     /// probability stopped rising there.
     parked: Option<Parked>,
@@ -275,6 +299,7 @@ impl Controller {
             mode_guard_off: false,
             cloud_held: 0,
             cloud_guard_off: false,
+            cloud_progress: None,
             stuck: None,
             parked: None,
             uncertain: None,
@@ -529,14 +554,14 @@ impl Controller {
         let aim = self.aim();
         let (paths, why) = candidate_paths([x_hat[0], x_hat[1]], [aim[0], aim[1]], &ellipses, 1);
         let n = self.held_no_plan;
-        self.stuck = Some(match why {
+        self.stuck = Some((n, match why {
             Some(why) if paths.is_empty() => {
                 format!("no collision-free plan in {n} steps and no path in the free space from the estimate ({why})")
             }
             _ => format!(
                 "no collision-free plan in {n} steps although the free space has a path from the estimate"
             ),
-        });
+        }));
     }
 
     /// The plan's terminal state: the goal, or the detour point while on a localisation
@@ -1510,6 +1535,7 @@ impl Controller {
                     owner,
                     &sc.world,
                 );
+                let mut turned = false;
                 if share == 1.0 {
                     self.cloud_guard_off = false;
                     self.cloud_held = 0;
@@ -1539,10 +1565,56 @@ impl Controller {
                             ))
                         },
                     );
+                    turned = !self.cloud_guard_off;
                 }
+                self.watch_cloud_progress(x_hat, turned, limit);
             }
         }
         control
+    }
+
+    /// The cloud guard's verdict (issue 13, `docs/deviations.md`, "The cloud guard"): once
+    /// it has scaled or replaced the plan's control (`turned`) on [`CLOUD_PATIENCE`]` ×
+    /// planner.max_held_steps` steps while the estimate came no [`CLOUD_PROGRESS`] nearer the plan's aim, the robot
+    /// cannot go on (`Status::Unreachable`): the belief is too wide for a step that keeps
+    /// all but `limit` of the particles' weight out of the barrier ellipses, and dithering
+    /// on until `max_steps` (the guard's sidesteps and scaled steps each reset its hold)
+    /// only lets the process noise spread the belief.
+    fn watch_cloud_progress(&mut self, x_hat: &[f64], turned: bool, limit: f64) {
+        let aim = self.aim();
+        let aim = [aim[0], aim[1]];
+        let d = (x_hat[0] - aim[0]).hypot(x_hat[1] - aim[1]);
+        if self.cloud_progress.is_some_and(|p| p.aim != aim) {
+            self.cloud_progress = None;
+        }
+        let p = self.cloud_progress.get_or_insert(CloudProgress {
+            aim,
+            nearest: d,
+            turned: 0,
+        });
+        if d < p.nearest - CLOUD_PROGRESS {
+            p.nearest = d;
+            p.turned = 0;
+        }
+        p.turned += usize::from(turned);
+        let n = p.turned;
+        let patience = CLOUD_PATIENCE * self.scenario.planner.max_held_steps.max(1);
+        if self.stuck.is_some() || n < patience {
+            return;
+        }
+        let model = self.model.as_ref();
+        let sigma = position_spread(&self.belief.second_moment_about(x_hat, model));
+        let towards = if self.detour.is_some() {
+            "the detour point"
+        } else {
+            "the goal"
+        };
+        self.stuck = Some((
+            n,
+            format!(
+                "the cloud guard (planner.cloud_guard = {limit}) held back or turned the plan's control on {n} steps while the estimate came no {CLOUD_PROGRESS} m nearer {towards} ({d:.2} m away): the belief (σ = {sigma:.2} m) is too wide here for a step that keeps all but {limit} of the particles' weight out of the barrier ellipses"
+            ),
+        ));
     }
 }
 
@@ -1874,7 +1946,8 @@ impl Agent for Controller {
             return uncertain.clone();
         }
         match &self.stuck {
-            Some(reason) => Status::Unreachable {
+            Some((steps, reason)) => Status::Unreachable {
+                steps: *steps,
                 reason: reason.clone(),
             },
             None => Status::Running,

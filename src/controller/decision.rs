@@ -123,8 +123,15 @@ pub enum Status {
         /// What the controller found, in words.
         reason: String,
     },
-    /// No collision-free path to the goal exists from the estimate.
+    /// The robot cannot go on: no collision-free path to the goal exists from the estimate
+    /// (no collision-free plan for `planner.max_held_steps` steps in a row in a world that
+    /// cannot change), or the cloud guard (`planner.cloud_guard`) scaled or replaced the
+    /// plan's control on twice `planner.max_held_steps` steps without the estimate getting
+    /// nearer the goal: the belief is too wide to move on safely where the robot is.
     Unreachable {
+        /// The steps that showed it: held in a row without a plan, or held back by the cloud
+        /// guard without progress.
+        steps: usize,
         /// Why.
         reason: String,
     },

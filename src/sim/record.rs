@@ -77,10 +77,13 @@ pub enum StopReason {
         /// Name of the obstacle.
         obstacle: String,
     },
-    /// The robot was held still for `planner.max_held_steps` steps in a row with no
-    /// collision-free plan in a world where nothing moves: waiting cannot help.
+    /// The robot could not go on (`controller::Status::Unreachable`): held still for
+    /// `planner.max_held_steps` steps in a row with no collision-free plan in a world where
+    /// nothing moves (waiting cannot help), or held back by the cloud guard
+    /// (`planner.cloud_guard`) on twice `planner.max_held_steps` steps without getting
+    /// nearer the goal (the belief is too wide to move on safely there).
     Stuck {
-        /// Consecutive steps held still.
+        /// The steps that showed it: held still in a row, or held back by the cloud guard.
         steps: usize,
         /// What the controller found (e.g. no path in the free space from the estimate).
         reason: String,

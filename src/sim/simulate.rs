@@ -59,8 +59,6 @@ struct Tally {
     goal_blocked_steps: usize,
     no_plan_steps: usize,
     planner_failure_steps: usize,
-    /// Consecutive steps held still with no collision-free plan, up to now.
-    held_in_a_row: usize,
     plan_times: Vec<f64>,
     disambiguation_step: Option<usize>,
     budget: Option<BudgetCounts>,
@@ -184,8 +182,7 @@ impl<'a, A: Agent> Simulation<'a, A> {
             return (Some(rec), Some(StopReason::GoalProbabilityReached));
         }
         match self.agent.status(now) {
-            Status::Unreachable { reason } => {
-                let steps = self.tally.held_in_a_row;
+            Status::Unreachable { steps, reason } => {
                 return (Some(rec), Some(StopReason::Stuck { steps, reason }));
             }
             Status::Uncertain {
@@ -296,12 +293,8 @@ impl<'a, A: Agent> Simulation<'a, A> {
         match &d.hold {
             None => {
                 t.unconverged += usize::from(d.unconverged);
-                t.held_in_a_row = 0;
             }
-            Some(Hold::NoCollisionFreePlan) => {
-                t.no_plan_steps += 1;
-                t.held_in_a_row += 1;
-            }
+            Some(Hold::NoCollisionFreePlan) => t.no_plan_steps += 1,
             Some(Hold::PlannerFailed { .. }) => t.planner_failure_steps += 1,
             Some(Hold::GoalBlocked { .. }) => t.goal_blocked_steps += 1,
         }

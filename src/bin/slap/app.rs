@@ -151,7 +151,7 @@ fn stop_words(stop: &StopReason) -> String {
             format!("max_steps used up with the goal blocked by obstacle `{obstacle}`")
         }
         StopReason::Stuck { steps, reason } => {
-            format!("stuck: held still {steps} steps in a row; {reason}")
+            format!("stuck after {steps} steps held: {reason}")
         }
         StopReason::GoalUncertain { reason, .. } => format!("goal uncertain: {reason}"),
         StopReason::PlannerError { message } => format!("planner error: {message}"),
