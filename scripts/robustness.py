@@ -17,6 +17,7 @@ import heapq
 import json
 import math
 import os
+import re
 import sys
 
 from ambiguous_table import mcnemar as sign_test  # the exact two-sided McNemar test
@@ -33,6 +34,7 @@ FIELDS = {
     "final_goal_probability": [("summary", "final_goal_probability")],
     "final_error": [("summary", "estimation_error"), ("summary", "final_error")],
     "stop_message": [("summary", "stop_reason", "message")],
+    "stop_reason_text": [("summary", "stop_reason", "reason")],
     "dt": [("dt",)],
     "steps_list": [("steps",)],
     "ellipses": [("world", "barrier_ellipses")],
@@ -280,6 +282,7 @@ def extract(run_dir, scenario_file, manifest_file, run_seed, wall, cpu, rc):
         "barely_within_reach": barely_within_reach(get(doc, "warnings") or []),
         "stop": stop,
         "stop_message": get(doc, "stop_message"),
+        "stop_reason_text": get(doc, "stop_reason_text"),
         "steps": get(doc, "steps"),
         "success_reported": success_reported,
         "success": stop == STOP_GOAL and final_in_goal and collisions == 0,
@@ -336,6 +339,7 @@ def extract(run_dir, scenario_file, manifest_file, run_seed, wall, cpu, rc):
 CLASSES = [
     ("parks", "parks below the goal probability"),
     ("parks_named", "parks below the goal probability, named (`goal_uncertain`)"),
+    ("stuck_named", "cannot go on, named (`stuck`)"),
     ("wrong_mode", "wrong prior mode into an obstacle"),
     ("start_in_ellipse", "start inside a barrier ellipse"),
     ("grazing", "grazing collision from estimate error"),
@@ -367,7 +371,10 @@ step in contact):
    if the estimate is outside every ellipse; else **collision with the estimate inside an
    ellipse**.
 4. Without a collision: **parks below the goal probability, named** if the run stopped
-   with the verdict `goal_uncertain`; **parks below the goal probability** if the run ended at
+   with the verdict `goal_uncertain`; **cannot go on, named** if it stopped with the
+   verdict `stuck` (no collision-free plan for `planner.max_held_steps` steps in a world
+   that cannot change, or the cloud guard turned the robot back for twice as many steps
+   without progress: a belief too wide to move on safely); **parks below the goal probability** if the run ended at
    `max_steps` with the estimate within 2 goal radii of the goal for its last 10 steps;
    **ellipse swallows free space** if no grid path (5 cm) from the true start to the goal
    avoids the map barrier ellipses although the true polygons leave one, or it is more than
@@ -382,6 +389,18 @@ step in contact):
    elsewhere (with the steps a full-speed drive along the shortest way needs, and the steps
    without a collision-free plan); **planner error** if the planner returned an error; else **other**
    with the stop reason (no run record, the suite's CPU limit)."""
+
+
+def stuck_why(reason):
+    """The `stuck` verdict in a few words: the cloud guard's (the belief's spread and the
+    distance still to go, from its reason) or the reason's first clause."""
+    if reason.startswith("the cloud guard"):
+        sigma = re.search(r"σ = ([0-9.]+) m", reason)
+        away = re.search(r"\(([0-9.]+) m away\)", reason)
+        if sigma and away:
+            return f"the cloud guard: belief σ = {sigma[1]} m too wide to go on, {away[1]} m to go"
+        return "the cloud guard: belief too wide to go on"
+    return reason.split(":")[0][:100] or "stuck"
 
 
 def classify(r):
@@ -407,6 +426,8 @@ def classify(r):
     if r["stop"] == "goal_uncertain":
         return "parks_named", (f"goal probability {r['final_goal_probability']:.2f} < "
                                f"{r['goal_probability_threshold']}; goal {r['goal_landmark_distance'] or math.inf:.1f} m from a landmark")
+    if r["stop"] == "stuck":
+        return "stuck_named", stuck_why(r.get("stop_reason_text") or "")
     if r["stop"] == STOP_MAX and r["parked_at_goal"]:
         return "parks", (f"goal probability {r['final_goal_probability']:.2f} < "
                          f"{r['goal_probability_threshold']}; goal {r['goal_landmark_distance'] or math.inf:.1f} m from a landmark")

@@ -74,3 +74,31 @@ def test_warned_and_unwarned_runs_are_counted_apart():
     # Unsolvable runs and records without the field are left out.
     assert s["all"] == [3, 2, 2, 1]
     assert rb.warned_stats([rec("old", 1, True)]) == {}
+
+
+def failed(**fields):
+    r = {"success": False, "solvable": True, "record": True, "true_start_in_ellipse": False,
+         "estimate_start_in_ellipse": False, "collisions": 0, "stop": "stuck",
+         "parked_at_goal": False}
+    r.update(fields)
+    return r
+
+
+def test_a_stuck_verdict_is_its_own_class_with_the_cloud_guards_reason_in_short():
+    reason = ("the cloud guard (planner.cloud_guard = 0.1) held back or turned the plan's "
+              "control on 40 steps while the estimate came no 0.1 m nearer the goal (5.56 m "
+              "away): the belief (σ = 0.70 m) is too wide here for a step that keeps all but "
+              "0.1 of the particles' weight out of the barrier ellipses")
+    assert rb.classify(failed(stop_reason_text=reason)) == (
+        "stuck_named", "the cloud guard: belief σ = 0.70 m too wide to go on, 5.56 m to go")
+    no_plan = ("no collision-free plan in 20 steps and no path in the free space from the "
+               "estimate (walled in)")
+    assert rb.classify(failed(stop_reason_text=no_plan)) == (
+        "stuck_named", "no collision-free plan in 20 steps and no path in the free space from the estimate (walled in)"[:100])
+    # Records written before the field existed still classify.
+    assert rb.classify(failed())[0] == "stuck_named"
+    # A collision comes first: the class is the collision's.
+    r = failed(collisions=2, collided_with_mover=False, components=1, mode_separation=None,
+               estimate_in_ellipse_at_collision=False, error_at_collision=0.1)
+    assert rb.classify(r)[0] == "grazing"
+    assert "stuck_named" in dict(rb.CLASSES)

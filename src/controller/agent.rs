@@ -55,10 +55,11 @@ pub const PARKED_PATIENCE: usize = 2;
 /// reported uncertain ([`detour`]).
 pub const DETOUR_PATIENCE_DIVISOR: usize = 4;
 
-/// The cloud guard's progress: the estimate must come this much (m) nearer the plan's aim
-/// (the goal, or a detour point) than it has been since the aim was set, or the steps the
-/// guard scaled or replaced the plan's control count towards the verdict that the belief is
-/// too wide to move on ([`Agent::watch_cloud_progress`]).
+/// The cloud guard's progress (`planner.cloud_guard`): the estimate must come this much (m)
+/// nearer the plan's aim (the goal, or a detour point) than it has been since the aim was
+/// set, or the steps the guard scaled or replaced the plan's control count towards the
+/// verdict that the belief is too wide to move on ([`Status::Unreachable`] after
+/// [`CLOUD_PATIENCE`]` × planner.max_held_steps` of them).
 pub const CLOUD_PROGRESS: f64 = 0.1;
 
 /// Steps the cloud guard may scale or replace the plan's control without progress
@@ -76,7 +77,7 @@ struct Parked {
     steps: usize,
 }
 
-/// The cloud guard's progress towards the plan's aim ([`Agent::watch_cloud_progress`]):
+/// The cloud guard's progress towards the plan's aim ([`Controller::watch_cloud_progress`]):
 /// the aim, the nearest the estimate has come to it (by steps of [`CLOUD_PROGRESS`]), and
 /// the steps since then on which the guard scaled or replaced the plan's control.
 #[derive(Debug, Clone, Copy)]
@@ -199,7 +200,7 @@ pub struct Controller {
     /// whole).
     cloud_held: usize,
     cloud_guard_off: bool,
-    /// The cloud guard's progress ([`Agent::watch_cloud_progress`]).
+    /// The cloud guard's progress ([`Controller::watch_cloud_progress`]).
     cloud_progress: Option<CloudProgress>,
     /// Why the robot cannot go on, and the steps in a row that showed it.
     stuck: Option<(usize, String)>,
@@ -1575,11 +1576,11 @@ impl Controller {
 
     /// The cloud guard's verdict (issue 13, `docs/deviations.md`, "The cloud guard"): once
     /// it has scaled or replaced the plan's control (`turned`) on [`CLOUD_PATIENCE`]` ×
-    /// planner.max_held_steps` steps while the estimate came no [`CLOUD_PROGRESS`] nearer the plan's aim, the robot
-    /// cannot go on (`Status::Unreachable`): the belief is too wide for a step that keeps
-    /// all but `limit` of the particles' weight out of the barrier ellipses, and dithering
-    /// on until `max_steps` (the guard's sidesteps and scaled steps each reset its hold)
-    /// only lets the process noise spread the belief.
+    /// planner.max_held_steps` steps while the estimate came no [`CLOUD_PROGRESS`] nearer
+    /// the plan's aim, the robot cannot go on (`Status::Unreachable`): the belief is too
+    /// wide for a step that keeps all but `limit` of the particles' weight out of the
+    /// barrier ellipses, and dithering on until `max_steps` (the guard's scaled steps
+    /// restart its hold count) only lets the process noise spread the belief.
     fn watch_cloud_progress(&mut self, x_hat: &[f64], turned: bool, limit: f64) {
         let aim = self.aim();
         let aim = [aim[0], aim[1]];

@@ -51,8 +51,9 @@ mod shortest;
 pub mod streams;
 
 pub use agent::{
-    arrival_overdue, check_finite, Controller, PolicyKind, Variant, EXPLORE_BUDGET_SHARE,
-    GOAL_PROGRESS, MAX_CONSECUTIVE_PLANNER_FAILURES, MIN_OVERDUE_HORIZON, PARKED_PATIENCE,
+    arrival_overdue, check_finite, Controller, PolicyKind, Variant, CLOUD_PATIENCE, CLOUD_PROGRESS,
+    EXPLORE_BUDGET_SHARE, GOAL_PROGRESS, MAX_CONSECUTIVE_PLANNER_FAILURES, MIN_OVERDUE_HORIZON,
+    PARKED_PATIENCE,
 };
 pub use belief::{initial_particles, subsample, Belief, BeliefKind};
 pub use decision::{Decision, Hold, Observed, PlanSummary, Status};

@@ -232,8 +232,7 @@ pub struct PlannerSettings {
     /// In the closed loop on a particle belief, the cloud guard (issue 13): the plan's first
     /// control is scaled down (¾, ½, ¼, 0) while it would drive more than this share of the
     /// particles' weight into an obstacle's barrier ellipse, or deeper into one (a chance
-    /// constraint on the next step, `docs/deviations.md`). Default [`CLOUD_GUARD`]; `None`:
-    /// off.
+    /// constraint on the next step, `docs/deviations.md`). `None` (default): off.
     pub cloud_guard: Option<f64>,
     /// In the closed loop, after this many consecutive steps held still with no
     /// collision-free plan, in a world where nothing moves or is still to appear, the
@@ -262,11 +261,6 @@ pub struct PlannerSettings {
 /// seeds 1–3 (`docs/robustness.md`), 478 → 486 of 552 solvable runs against 0.
 pub const LOCALISE_MARGIN: f64 = 0.03;
 
-/// Default of [`PlannerSettings::cloud_guard`]: measured on the generated suite, run seeds
-/// 1–3 (`docs/robustness.md`, "Session 32"), runs with a collision 15 → 6 of 648 and runs in
-/// contact for more than 3 steps 3 → 0, with 488 of 552 solvable runs against 487 off.
-pub const CLOUD_GUARD: f64 = 0.1;
-
 /// Recommended plan budget as a fraction of the control period `dt` (`scripts/replans.py
 /// --budget-fraction`); not applied by default.
 pub const TIME_BUDGET_FRACTION: f64 = 0.25;
@@ -289,7 +283,7 @@ impl PlannerSettings {
             time_budget_ms: None,
             threads: None,
             arrival_slack: None,
-            cloud_guard: Some(CLOUD_GUARD),
+            cloud_guard: None,
             max_held_steps: 20,
             localise_detours: 2,
             localise_margin: LOCALISE_MARGIN,

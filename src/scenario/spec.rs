@@ -537,8 +537,8 @@ pub struct PlannerSpec {
     /// straight-line time at top speed (≥ 1). Default: none (the scheduled horizon).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub arrival_slack: Option<f64>,
-    /// The cloud guard: the largest share of the particles' weight (in [0, 1)) the first
-    /// control may drive into barrier ellipses; 0 turns it off. Default 0.1.
+    /// The cloud guard: the largest share of the particles' weight (in (0, 1)) the first
+    /// control may drive into barrier ellipses. Default: none (off).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub cloud_guard: Option<f64>,
     /// Barrier constants.

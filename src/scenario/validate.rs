@@ -1138,15 +1138,13 @@ fn planner(c: &Check, p: &PlannerSpec, nu: usize) -> Result<PlannerSettings> {
         planner.arrival_slack = Some(a);
     }
     if let Some(w) = p.cloud_guard {
-        if !(0.0..1.0).contains(&w) {
+        if !(w > 0.0 && w < 1.0) {
             return c.fail(
                 "planner.cloud_guard",
-                format!(
-                    "must lie in [0, 1) (a share of the particles' weight; 0 turns the guard off), got {w}"
-                ),
+                format!("must lie in (0, 1) (a share of the particles' weight), got {w}"),
             );
         }
-        planner.cloud_guard = (w > 0.0).then_some(w);
+        planner.cloud_guard = Some(w);
     }
     planner.barrier = barrier(c, &p.barrier.clone().unwrap_or_default())?;
     planner.solver = solver(c, &p.solver.clone().unwrap_or_default())?;

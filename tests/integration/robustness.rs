@@ -244,25 +244,24 @@ fn a_goal_no_belief_can_certify_is_not_driven_to() {
         r.summary.stop_reason,
         StopReason::GoalUncertain { steps: 0, .. }
     ));
-    // Sent anyway, the cloud guard (default) turns the robot back from the polygon until
-    // it reports that the belief is too wide to go on; without the guard it parks in
-    // contact.
     sc.planner.certainty_check = false;
     let sent = slap::sim::run(&sc, 1).unwrap();
-    assert_eq!(sent.summary.collisions, 0, "{:?}", sent.summary);
-    match &sent.summary.stop_reason {
+    assert!(longest_contact(&sent) > 3, "{:?}", sent.summary);
+    assert!(matches!(
+        sent.summary.stop_reason,
+        StopReason::GoalUncertain { .. }
+    ));
+    // With the cloud guard (opt-in) the robot sent anyway is turned back from the polygon
+    // until the guard reports that the belief is too wide to go on, without contact.
+    sc.planner.cloud_guard = Some(0.1);
+    let guarded = slap::sim::run(&sc, 1).unwrap();
+    assert_eq!(guarded.summary.collisions, 0, "{:?}", guarded.summary);
+    match &guarded.summary.stop_reason {
         StopReason::Stuck { reason, .. } => {
             assert!(reason.contains("the cloud guard"), "{reason}")
         }
         other => panic!("{other:?}"),
     }
-    sc.planner.cloud_guard = None;
-    let unguarded = slap::sim::run(&sc, 1).unwrap();
-    assert!(longest_contact(&unguarded) > 3, "{:?}", unguarded.summary);
-    assert!(matches!(
-        unguarded.summary.stop_reason,
-        StopReason::GoalUncertain { .. }
-    ));
 }
 
 /// "Barely within reach": `walls-s3-002` asks for 0.8 within 0.1 m of a goal 3.1 m and a
@@ -325,16 +324,11 @@ fn a_landmark_too_far_to_visit_in_time_makes_the_goal_unsolvable() {
 /// localisation detour before driving through the clutter, makes it, and reaches the goal
 /// without touching a polygon; with the margin at 0 it goes at once on the optimistic
 /// forecast, and the true robot, off its estimate, clips a polygon (`docs/robustness.md`).
-/// The cloud guard (`planner.cloud_guard`, default 0.1) is switched off to see the margin
-/// alone: with it this run seed grazes a polygon for one step near the goal, the truth
-/// 0.1 m off its estimate in the tenth of the cloud the guard lets go (a run the guard lost
-/// in the suite, `docs/robustness.md`, "Session 32").
 #[test]
 fn a_forecast_just_above_the_goal_probability_localises_before_the_clutter() {
     let g = generate::generate(Family::Clutter, 3, 2).unwrap();
     let mut sc = g.spec.validate().unwrap();
     assert_eq!(sc.planner.localise_margin, 0.03);
-    sc.planner.cloud_guard = None;
     let run = slap::sim::run(&sc, 1).unwrap();
     assert!(
         any_event(&run, "localisation detour 1 of"),
@@ -383,9 +377,8 @@ fn the_belief_margin_keeps_the_true_robot_off_a_polygon_it_grazed() {
 /// escapes out of the ellipse and goes on. The mode guard and its sidestep (the next
 /// tests) keep this scenario out of contact, so here they are switched off the way a
 /// one-mode belief switches them off: `belief.mode_radius = 10` m makes the whole cloud
-/// one mode. So is the cloud guard, which keeps it out of contact too (`planner.cloud_guard
-/// = 0`). The true robot meets the wall, the estimate jumps into the wall's ellipse when
-/// the readings resolve the modes, and escapes.
+/// one mode. The true robot meets the wall, the estimate jumps into the wall's ellipse
+/// when the readings resolve the modes, and escapes.
 #[test]
 fn an_estimate_inside_an_ellipse_escapes_instead_of_holding_in_contact() {
     let path =
@@ -394,14 +387,6 @@ fn an_estimate_inside_an_ellipse_escapes_instead_of_holding_in_contact() {
     let one_mode = text.replacen("[belief]\n", "[belief]\nmode_radius = 10.0\n", 1);
     assert_ne!(one_mode, text);
     let sc = slap::scenario::from_toml(&one_mode, &path).unwrap();
-    let guarded = slap::sim::run(&sc, 1).unwrap();
-    assert!(any_event(&guarded, "cloud safety"), "{:?}", guarded.summary);
-    assert!(guarded.summary.success, "{:?}", guarded.summary);
-    assert_eq!(guarded.summary.collisions, 0, "{:?}", guarded.summary);
-    let unguarded = one_mode.replacen("[planner]\n", "[planner]\ncloud_guard = 0\n", 1);
-    assert_ne!(unguarded, one_mode);
-    let sc = slap::scenario::from_toml(&unguarded, &path).unwrap();
-    assert_eq!(sc.planner.cloud_guard, None);
     let r = slap::sim::run(&sc, 1).unwrap();
     assert!(!any_event(&r, "mode safety"));
     let s = &r.summary;
@@ -683,19 +668,19 @@ fn without_landmarks_the_parked_verdict_does_not_wait_the_full_patience() {
 /// the goal 0.15 m from a polygon; the estimate, 0.26 m off, parked at the goal clear of
 /// every ellipse while the true robot, on the other side of the cloud, was in contact with
 /// the polygon for 6 steps (2 since the inertia correction shifts the states too). With
-/// the cloud guard (`planner.cloud_guard = 0.1`, the default since session 32) the plan's
-/// first control is scaled down while it would drive more than a tenth of the particles'
-/// weight into an obstacle's ellipse: fewer collision steps, at most one in a row, and the
-/// run ends with the named verdict.
+/// `planner.cloud_guard = 0.1` (opt-in) the plan's first
+/// control is scaled down while it would drive more than a tenth of the particles' weight
+/// into an obstacle's ellipse: fewer collision steps, none in a row (it was none at all
+/// before the state shift; now one, at the second-to-last step, while the guard holds the
+/// robot still at the polygon's edge and the process noise moves it), and the run ends with
+/// the named verdict.
 #[test]
 fn the_cloud_guard_keeps_the_particles_off_the_polygon_the_estimate_parked_beside() {
-    let without = run_with("cloud-grazing.toml", |sc| sc.planner.cloud_guard = None);
+    let without = run("cloud-grazing.toml");
     assert!(without.summary.collisions > 0, "{:?}", without.summary);
-    let path =
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/robustness/cloud-grazing.toml");
-    let sc = slap::scenario::load(&path).unwrap();
-    assert_eq!(sc.planner.cloud_guard, Some(slap::planner::CLOUD_GUARD));
-    let r = run("cloud-grazing.toml");
+    let r = run_with("cloud-grazing.toml", |sc| {
+        sc.planner.cloud_guard = Some(0.1)
+    });
     let s = &r.summary;
     assert!(
         any_event(&r, "cloud safety: the plan's first control scaled by"),
@@ -829,28 +814,28 @@ fn a_detour_way_whose_plan_failed_is_given_the_sure_speed() {
 
 /// "In contact for more than 3 steps", the last such runs of the suite (session 31): a wide
 /// belief among obstacles. `clutter-s3-006` starts on a uniform prior 0.7 × 0.4 m wide among
-/// polygons 0.5 m apart, its only landmark 2.9 m away behind the clutter: without the cloud
-/// guard the true robot, 0.3 m off its estimate, was driven along a polygon for 7 steps in a
-/// row on run seeds 1 and 3. With the guard (the default) no step drives more than a tenth
-/// of the particles' weight into an ellipse; the robot turns back and forth at the edge of
-/// the clutter, and once that has gone on for twice `planner.max_held_steps` steps without
-/// the estimate coming 0.1 m nearer the goal, it stops with the named verdict that the
-/// belief is too wide to go on, not touching a polygon (it used to run on to `max_steps`).
-/// `dynamic-s3-000` (run seed 1, the point robot held 3–5 cm from a polygon while it let a
-/// mover pass, 5 steps in contact) reaches the goal with no contact.
+/// polygons 0.5 m apart, its only landmark 2.9 m away behind the clutter: the true robot,
+/// 0.3 m off its estimate, is driven along a polygon for 7 steps in a row on run seeds 1
+/// and 3. With the cloud guard (`planner.cloud_guard = 0.1`, opt-in) no step drives more
+/// than a tenth of the particles' weight into an ellipse; the robot turns back and forth at
+/// the edge of the clutter, and once that has gone on for twice `planner.max_held_steps`
+/// steps without the estimate coming 0.1 m nearer the goal, it stops with the named verdict
+/// that the belief is too wide to go on, not touching a polygon (it used to run on to
+/// `max_steps`). `dynamic-s3-000` (run seed 1, the point robot held 3–5 cm from a polygon
+/// while it let a mover pass, 5 steps in contact) reaches the goal with no contact.
 #[test]
-fn a_belief_too_wide_for_the_clutter_is_stopped_by_name_not_driven_into_it() {
+fn a_belief_too_wide_for_the_clutter_is_stopped_by_name_by_the_cloud_guard() {
     let sc = generate::generate(Family::Clutter, 3, 6)
         .unwrap()
         .spec
         .validate()
         .unwrap();
+    let mut guarded = sc.clone();
+    guarded.planner.cloud_guard = Some(0.1);
     for seed in [1, 3] {
-        let mut unguarded = sc.clone();
-        unguarded.planner.cloud_guard = None;
-        let before = slap::sim::run(&unguarded, seed).unwrap();
+        let before = slap::sim::run(&sc, seed).unwrap();
         assert!(longest_contact(&before) > 3, "{:?}", before.summary);
-        let r = slap::sim::run(&sc, seed).unwrap();
+        let r = slap::sim::run(&guarded, seed).unwrap();
         let s = &r.summary;
         assert_eq!(s.collisions, 0, "seed {seed}: {s:?}");
         assert!(s.steps < sc.max_steps, "seed {seed}: {s:?}");
@@ -870,10 +855,10 @@ fn a_belief_too_wide_for_the_clutter_is_stopped_by_name_not_driven_into_it() {
         .spec
         .validate()
         .unwrap();
+    let before = slap::sim::run(&sc, 1).unwrap();
+    assert!(longest_contact(&before) > 3, "{:?}", before.summary);
+    sc.planner.cloud_guard = Some(0.1);
     let r = slap::sim::run(&sc, 1).unwrap();
     assert!(r.summary.success, "{:?}", r.summary);
     assert_eq!(r.summary.collisions, 0, "{:?}", r.summary);
-    sc.planner.cloud_guard = None;
-    let before = slap::sim::run(&sc, 1).unwrap();
-    assert!(longest_contact(&before) > 3, "{:?}", before.summary);
 }

@@ -1656,12 +1656,17 @@ fn bad_values(c: &mut Cases) {
             "must be a finite number ≥ 1",
         );
     }
-    for (label, value) in [("one", "1.0"), ("nan", "nan"), ("negative", "-0.1")] {
+    for (label, value) in [
+        ("zero", "0.0"),
+        ("one", "1.0"),
+        ("nan", "nan"),
+        ("negative", "-0.1"),
+    ] {
         c.push(
             &format!("cloud_guard {label}"),
             add(CONVEX, PLANNER, &format!("cloud_guard = {value}")),
             "planner.cloud_guard",
-            "must lie in [0, 1)",
+            "must lie in (0, 1)",
         );
     }
     for (key, value, message) in [
