@@ -374,8 +374,9 @@ step in contact):
    with the verdict `goal_uncertain`; **cannot go on, named** if it stopped with the
    verdict `stuck` (no collision-free plan for `planner.max_held_steps` steps in a world
    that cannot change, or the cloud guard turned the robot back for twice as many steps
-   without progress: a belief too wide to move on safely); **parks below the goal probability** if the run ended at
-   `max_steps` with the estimate within 2 goal radii of the goal for its last 10 steps;
+   without progress: a belief too wide to move on safely); **parks below the goal
+   probability** if the run ended at `max_steps` with the estimate within 2 goal radii of
+   the goal for its last 10 steps;
    **ellipse swallows free space** if no grid path (5 cm) from the true start to the goal
    avoids the map barrier ellipses although the true polygons leave one, or it is more than
    1.5 times the manifest's path length (`solvability.path_length`); **never arrives

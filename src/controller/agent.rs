@@ -202,7 +202,8 @@ pub struct Controller {
     cloud_guard_off: bool,
     /// The cloud guard's progress ([`Controller::watch_cloud_progress`]).
     cloud_progress: Option<CloudProgress>,
-    /// Why the robot cannot go on, and the steps in a row that showed it.
+    /// Why the robot cannot go on, and the steps that showed it (held in a row without a
+    /// plan, or turned back by the cloud guard without progress).
     stuck: Option<(usize, String)>,
     /// The estimate parked at the goal (`None`: away from it), and the verdict once the goal
     /// probability stopped rising there.
