@@ -35,7 +35,8 @@ pub use validate::{
     MAX_POLYGON_VERTICES, MAX_STEPS, PLUGIN_DERIVATIVE_TOLERANCE,
 };
 pub use warnings::{
-    warnings, Warning, WARN_BEARING_SIGMA0_ABOVE, WARN_DT_ABOVE, WARN_PARTICLES_BELOW,
+    warnings, warnings_given, Warning, WARN_BEARING_SIGMA0_ABOVE, WARN_DT_ABOVE,
+    WARN_PARTICLES_BELOW,
 };
 
 use crate::belief::{Estimator, FilterSettings, InitialBelief};

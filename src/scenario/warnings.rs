@@ -32,6 +32,13 @@ impl std::fmt::Display for Warning {
 
 /// The warnings of a validated scenario, in a fixed order.
 pub fn warnings(sc: &Scenario) -> Vec<Warning> {
+    warnings_given(sc, super::certify::certainty_bound_of(sc))
+}
+
+/// [`warnings`] with the certainty bound of `sc` already computed
+/// ([`certainty_bound_of`](super::certify::certainty_bound_of), which forecasts every source
+/// and may take up to a second): for a caller that shows the bound too.
+pub fn warnings_given(sc: &Scenario, bound: Option<f64>) -> Vec<Warning> {
     let mut out = Vec::new();
     let mut warn = |key: &str, message: String| {
         out.push(Warning {
@@ -92,7 +99,6 @@ pub fn warnings(sc: &Scenario) -> Vec<Warning> {
             );
         }
     }
-    let bound = super::certify::certainty_bound_of(sc);
     if let Some((_, why)) = bound.and_then(|b| super::certify::out_of_reach_at(sc, b)) {
         let then = if sc.planner.certainty_check {
             "a run stops `goal_uncertain` before its first step (`planner.certainty_check = false` sends the robot anyway)"

@@ -118,15 +118,21 @@ pub fn load(file: &Path, deny_warnings: bool) -> Result<Scenario> {
     let sc = scenario::load(file)?;
     scenario::check_free_path(&sc)?;
     if deny_warnings {
-        if let Some(w) = scenario::warnings(&sc).into_iter().next() {
-            return Err(Error::Scenario {
-                file: file.to_path_buf(),
-                key: w.key,
-                message: format!("{} (a warning, denied by --deny-warnings)", w.message),
-            });
-        }
+        deny(file, &scenario::warnings(&sc))?;
     }
     Ok(sc)
+}
+
+/// The first of `warnings` as the error of `--deny-warnings`, if there is one.
+fn deny(file: &Path, warnings: &[scenario::Warning]) -> Result<()> {
+    match warnings.first() {
+        Some(w) => Err(Error::Scenario {
+            file: file.to_path_buf(),
+            key: w.key.clone(),
+            message: format!("{} (a warning, denied by --deny-warnings)", w.message),
+        }),
+        None => Ok(()),
+    }
 }
 
 /// `"1 particle"`, `"2 particles"`.
@@ -887,7 +893,14 @@ pub fn gen_command(
 /// # Errors
 /// The scenario's first problem.
 pub fn check_command(file: &Path, deny_warnings: bool) -> Result<String> {
-    let sc = load(file, deny_warnings)?;
+    // The certainty bound forecasts every source (up to a second): computed once, for the
+    // line below and the warnings.
+    let sc = load(file, false)?;
+    let bound = scenario::certify::certainty_bound_of(&sc);
+    let warnings = scenario::warnings_given(&sc, bound);
+    if deny_warnings {
+        deny(file, &warnings)?;
+    }
     let mut t = format!(
         "{}: ok (model {}, {}, {}, {}, horizon {}, {} max)",
         file.display(),
@@ -898,14 +911,14 @@ pub fn check_command(file: &Path, deny_warnings: bool) -> Result<String> {
         sc.planner.horizon,
         count(sc.max_steps, "step")
     );
-    if let Some(b) = scenario::certify::certainty_bound_of(&sc).filter(|b| *b > 0.0) {
+    if let Some(b) = bound.filter(|b| *b > 0.0) {
         let _ = write!(
             t,
             "\n  goal probability {:.3} at best (goal.probability {}; an optimistic linear-Gaussian bound, docs/deviations.md)",
             b, sc.goal.probability
         );
     }
-    for w in scenario::warnings(&sc) {
+    for w in warnings {
         let _ = write!(t, "\n  warning: {w}");
     }
     Ok(t)
