@@ -240,6 +240,7 @@
 //!   [`check_finite`](controller::check_finite), [`Controller`](controller::Controller),
 //!   [`PolicyKind`](controller::PolicyKind), [`Variant`](controller::Variant),
 //!   [`EXPLORE_BUDGET_SHARE`](controller::EXPLORE_BUDGET_SHARE),
+//!   [`MARGIN_BUDGET_SHARE`](controller::MARGIN_BUDGET_SHARE),
 //!   [`GOAL_PROGRESS`](controller::GOAL_PROGRESS),
 //!   [`MAX_CONSECUTIVE_PLANNER_FAILURES`](controller::MAX_CONSECUTIVE_PLANNER_FAILURES),
 //!   [`MIN_OVERDUE_HORIZON`](controller::MIN_OVERDUE_HORIZON),

@@ -32,6 +32,12 @@ const WAYPOINT_CANDIDATES: usize = 2;
 /// of what is left of the budget (`docs/realtime.md`).
 pub const EXPLORE_BUDGET_SHARE: f64 = 0.5;
 
+/// With a plan budget, the share of it a plan at a belief-margin level above zero may use
+/// (`planner.margin`, `docs/barrier.md`): when that plan finds no collision-free trajectory,
+/// the step is planned again at once with no margin (the paper's barrier), in what is left
+/// of the budget, so the margin never takes the time the plan without it needs.
+pub const MARGIN_BUDGET_SHARE: f64 = 0.5;
+
 /// Consecutive steps whose plan failed numerically before the controller gives up.
 pub const MAX_CONSECUTIVE_PLANNER_FAILURES: usize = 5;
 
@@ -1139,62 +1145,49 @@ impl Controller {
         };
         let injected = self.injected.planner_failure.take();
         let injected_failure = injected.is_some();
+        // The step's plan budget, counted from here. A plan at a margin gets
+        // MARGIN_BUDGET_SHARE of it; the rest is kept for the plan without the margin.
+        let began = std::time::Instant::now();
+        let deadline = sc
+            .planner
+            .time_budget_ms
+            .map(|ms| began + std::time::Duration::from_secs_f64(ms.max(0.0) / 1e3));
+        let first_deadline = match deadline {
+            Some(d) if level > 0 => Some(began + (d - began).mul_f64(MARGIN_BUDGET_SHARE)),
+            d => d,
+        };
         let result = match injected {
             Some(e) => Err(e),
-            None => self.attempt(&attempt, level, false, None, &mut events),
+            None => self.attempt(&attempt, level, false, Some(first_deadline), &mut events),
         };
         // The margin must not make a step fail that would succeed without it: plan again one
         // level lower (from the same warm start, exploring the classes again) down to level
         // 0 while there is time, and keep the level that worked as the cap until the next
-        // exploration step.
-        let mut result = result.map(|(p, frames, deadline)| (p, frames, deadline, level));
-        if let Some(checkpoint) = checkpoint {
-            while let Ok((plan, _, deadline, tried)) = &result {
-                let failed = plan.status == PlanStatus::NoCollisionFreePlan;
-                let (tried, deadline) = (*tried, *deadline);
-                if !failed || tried == 0 || deadline.is_some_and(|d| std::time::Instant::now() >= d)
-                {
-                    break;
-                }
-                // The highest lower level whose ellipses one of the failed plan's
-                // candidates already clears is planned next, from that candidate; without
-                // one, the next level down from the same warm start.
-                let seed = self.seed_below(plan, tried, now, k);
-                let lower = seed.map_or(tried - 1, |(level, _)| level);
-                let seeded = seed.map(|(_, c)| plan.candidates[c].clone());
-                events.push(format!(
-                    "no collision-free plan with the belief margin {:.3} m: planned again with {:.3} m{}",
-                    sc.layer(tried).margin,
-                    sc.layer(lower).margin,
-                    if seeded.is_some() {
-                        ", from the failed plan's iterate that clears it"
-                    } else {
-                        ""
-                    }
-                ));
-                for f in &plan.failures {
-                    events.push(format!(
-                        "ruled out (margin {:.3} m): {f}",
-                        sc.layer(tried).margin
-                    ));
-                }
-                // The time of every attempt so far (each attempt's time includes the earlier).
-                let spent = plan.plan_time_ms;
-                self.planner.restore(checkpoint.clone());
-                if let Some(c) = &seeded {
-                    self.planner.seed(c);
-                }
-                self.margin_cap = lower;
-                self.margin_level = lower;
-                result = self
-                    .attempt(&attempt, lower, true, Some(deadline), &mut events)
-                    .map(|(mut p, frames, deadline)| {
-                        p.plan_time_ms += spent;
-                        (p, frames, deadline, lower)
-                    });
+        // exploration step. Under a plan budget the next plan is at level 0 at once: each
+        // plan on a large map (the exploration above all) can take a large share of the
+        // budget, and stepping down level by level spent it all on margins that did not fit
+        // (`scripts/barn.sh` with `sigmas = 2` the default and its 80 ms budget: 83 of 5 837
+        // plans cut short, 67 returned after the deadline, up to 44 ms late, and steps held
+        // with no plan at all).
+        let result = result.map(|(p, frames, _)| (p, frames, level));
+        let result = match checkpoint {
+            Some(checkpoint) => {
+                self.step_down(&attempt, result, &checkpoint, deadline, &mut events)
             }
-        }
-        let result = result.map(|(p, frames, _, level)| (p, frames, level));
+            None => result,
+        };
+        // The budget and the overrun the step's plan records are the step's, whatever
+        // share of it the last attempt had.
+        let result = result.map(|(mut p, frames, level)| {
+            if let Some(d) = deadline {
+                p.time_budget_ms = Some(d.saturating_duration_since(began).as_secs_f64() * 1e3);
+                p.budget_overrun_ms = std::time::Instant::now()
+                    .saturating_duration_since(d)
+                    .as_secs_f64()
+                    * 1e3;
+            }
+            (p, frames, level)
+        });
         let (plan, frames_now, level) = match result {
             Ok(p) => {
                 self.numerical_failures = 0;
@@ -1231,6 +1224,71 @@ impl Controller {
             &mut events,
         );
         Ok(decision(plan, k, control, hold, injected_failure, events))
+    }
+
+    /// The margin's step-down ([`Self::plan`], `docs/barrier.md`): while the plan of
+    /// `result` found no collision-free trajectory at a level above zero and the step's
+    /// `deadline` has not passed, the step is planned again lower, from the planner's state
+    /// before the first attempt (`checkpoint`): at the highest lower level one of the failed
+    /// plan's candidates clears, from that candidate, else one level lower — under a budget
+    /// at level 0 at once. The level that worked caps the margin until the next exploration.
+    #[allow(clippy::type_complexity)] // the plan, its frames and its level
+    fn step_down(
+        &mut self,
+        attempt: &Attempt<'_>,
+        mut result: Result<(Plan, Vec<Vec<Vec<BarrierEllipse>>>, usize)>,
+        checkpoint: &crate::planner::Checkpoint,
+        deadline: Option<std::time::Instant>,
+        events: &mut Vec<String>,
+    ) -> Result<(Plan, Vec<Vec<Vec<BarrierEllipse>>>, usize)> {
+        let sc = Arc::clone(&self.scenario);
+        let (now, k) = (attempt.now, attempt.k);
+        while let Ok((plan, _, tried)) = &result {
+            let failed = plan.status == PlanStatus::NoCollisionFreePlan;
+            let tried = *tried;
+            if !failed || tried == 0 || deadline.is_some_and(|d| std::time::Instant::now() >= d) {
+                break;
+            }
+            // The highest lower level whose ellipses one of the failed plan's
+            // candidates already clears is planned next, from that candidate; without
+            // one, the next level down from the same warm start. Under a budget only
+            // level 0 is tried (from a candidate that clears it, if one does).
+            let below = if deadline.is_some() { 1 } else { tried };
+            let seed = self.seed_below(plan, below, now, k);
+            let lower = seed.map_or(below - 1, |(level, _)| level);
+            let seeded = seed.map(|(_, c)| plan.candidates[c].clone());
+            events.push(format!(
+                "no collision-free plan with the belief margin {:.3} m: planned again with {:.3} m{}",
+                sc.layer(tried).margin,
+                sc.layer(lower).margin,
+                if seeded.is_some() {
+                    ", from the failed plan's iterate that clears it"
+                } else {
+                    ""
+                }
+            ));
+            for f in &plan.failures {
+                events.push(format!(
+                    "ruled out (margin {:.3} m): {f}",
+                    sc.layer(tried).margin
+                ));
+            }
+            // The time of every attempt so far (each attempt's time includes the earlier).
+            let spent = plan.plan_time_ms;
+            self.planner.restore(checkpoint.clone());
+            if let Some(c) = &seeded {
+                self.planner.seed(c);
+            }
+            self.margin_cap = lower;
+            self.margin_level = lower;
+            result = self
+                .attempt(attempt, lower, true, Some(deadline), events)
+                .map(|(mut p, frames, _)| {
+                    p.plan_time_ms += spent;
+                    (p, frames, lower)
+                });
+        }
+        result
     }
 
     /// The barrier ellipses of margin level `level` over a horizon of `horizon` steps from

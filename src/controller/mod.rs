@@ -52,8 +52,8 @@ pub mod streams;
 
 pub use agent::{
     arrival_overdue, check_finite, Controller, PolicyKind, Variant, CLOUD_PATIENCE, CLOUD_PROGRESS,
-    EXPLORE_BUDGET_SHARE, GOAL_PROGRESS, MAX_CONSECUTIVE_PLANNER_FAILURES, MIN_OVERDUE_HORIZON,
-    PARKED_PATIENCE,
+    EXPLORE_BUDGET_SHARE, GOAL_PROGRESS, MARGIN_BUDGET_SHARE, MAX_CONSECUTIVE_PLANNER_FAILURES,
+    MIN_OVERDUE_HORIZON, PARKED_PATIENCE,
 };
 pub use belief::{initial_particles, subsample, Belief, BeliefKind};
 pub use decision::{Decision, Hold, Observed, PlanSummary, Status};

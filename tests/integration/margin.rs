@@ -274,3 +274,55 @@ fn a_failed_margin_is_planned_again_from_its_iterate_at_the_highest_level_it_cle
         "no step planned again from a failed margin's iterate"
     );
 }
+
+/// Under a plan budget a failed margin is planned again at once with no margin
+/// (`controller::MARGIN_BUDGET_SHARE`, `docs/barrier.md`): stepping down level by level
+/// spent the budget on margins that did not fit, and on BARN steps ended past the deadline
+/// or with no plan. `dynamic.toml` at one standard deviation, seeds 1–3: without a budget
+/// some step goes from 0.10 m or 0.15 m to 0.05 m; with a budget (60 s, never reached, so
+/// the runs are reproducible) every step-down goes to 0, and every plan records the
+/// step's whole budget, whatever share of it the margin's plan had.
+#[test]
+fn under_a_plan_budget_a_failed_margin_is_planned_again_with_no_margin_at_once() {
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/scenarios/dynamic.toml"
+    ))
+    .unwrap()
+        + "\n[planner.margin]\nsigmas = 1.0\n";
+    assert!(text.contains("\n[planner]\n"));
+    let budgeted = text.replace("\n[planner]\n", "\n[planner]\ntime_budget_ms = 60000\n");
+    let free = from_toml(&text, Path::new("dynamic-margin.toml")).unwrap();
+    let budgeted = from_toml(&budgeted, Path::new("dynamic-margin-budget.toml")).unwrap();
+    let (mut between, mut to_zero) = (0, 0);
+    for seed in 1..=3 {
+        let run = slap::sim::run(&free, seed).unwrap();
+        between += run
+            .steps
+            .iter()
+            .flat_map(|s| step_downs(&s.events))
+            .filter(|&(_, next, _)| next > 0.0)
+            .count();
+        let run = slap::sim::run(&budgeted, seed).unwrap();
+        for step in &run.steps {
+            let downs = step_downs(&step.events);
+            assert!(
+                downs.len() <= 1 && downs.iter().all(|&(_, next, _)| next == 0.0),
+                "seed {seed}, step {}: {downs:?}",
+                step.step
+            );
+            to_zero += downs.len();
+            if let Some(p) = &step.plan {
+                let b = p
+                    .time_budget_ms
+                    .expect("a budgeted plan records its budget");
+                assert!((b - 60_000.0).abs() < 1.0, "step {}: {b}", step.step);
+            }
+        }
+    }
+    assert!(
+        between > 0,
+        "no step stepped down to a margin above zero without a budget"
+    );
+    assert!(to_zero > 0, "no failed margin under the budget");
+}
