@@ -1176,17 +1176,19 @@ impl Controller {
             }
             None => result,
         };
-        // The budget and the overrun the step's plan records are the step's, whatever
-        // share of it the last attempt had.
-        let result = result.map(|(mut p, frames, level)| {
-            if let Some(d) = deadline {
-                p.time_budget_ms = Some(d.saturating_duration_since(began).as_secs_f64() * 1e3);
-                p.budget_overrun_ms = std::time::Instant::now()
-                    .saturating_duration_since(d)
-                    .as_secs_f64()
-                    * 1e3;
+        // The budget and the overrun the step's plan records are the step's: a plan made at
+        // the margin it started with had MARGIN_BUDGET_SHARE of the budget and its overrun
+        // counts from that share's end (a plan planned again had the step's deadline).
+        let result = result.map(|(mut p, frames, planned)| {
+            if let (Some(d), Some(first)) = (deadline, first_deadline) {
+                let budget_ms = d.saturating_duration_since(began).as_secs_f64() * 1e3;
+                if planned == level {
+                    let slack_ms = d.saturating_duration_since(first).as_secs_f64() * 1e3;
+                    p.budget_overrun_ms = (p.budget_overrun_ms - slack_ms).max(0.0);
+                }
+                p.time_budget_ms = Some(budget_ms);
             }
-            (p, frames, level)
+            (p, frames, planned)
         });
         let (plan, frames_now, level) = match result {
             Ok(p) => {
