@@ -1158,18 +1158,16 @@ impl Controller {
         };
         let result = match injected {
             Some(e) => Err(e),
-            None => self.attempt(&attempt, level, false, Some(first_deadline), &mut events),
+            None => self.attempt(&attempt, level, false, first_deadline, &mut events),
         };
-        // The margin must not make a step fail that would succeed without it: plan again one
-        // level lower (from the same warm start, exploring the classes again) down to level
-        // 0 while there is time, and keep the level that worked as the cap until the next
-        // exploration step. Under a plan budget the next plan is at level 0 at once: each
-        // plan on a large map (the exploration above all) can take a large share of the
+        // The margin must not make a step fail that would succeed without it
+        // ([`Self::step_down`]). Under a plan budget the next plan is at level 0 at once: on
+        // a large map each plan (the exploration above all) can take a large share of the
         // budget, and stepping down level by level spent it all on margins that did not fit
         // (`scripts/barn.sh` with `sigmas = 2` the default and its 80 ms budget: 83 of 5 837
         // plans cut short, 67 returned after the deadline, up to 44 ms late, and steps held
         // with no plan at all).
-        let result = result.map(|(p, frames, _)| (p, frames, level));
+        let result = result.map(|(p, frames)| (p, frames, level));
         let result = match checkpoint {
             Some(checkpoint) => {
                 self.step_down(&attempt, result, &checkpoint, deadline, &mut events)
@@ -1284,8 +1282,8 @@ impl Controller {
             self.margin_cap = lower;
             self.margin_level = lower;
             result = self
-                .attempt(attempt, lower, true, Some(deadline), events)
-                .map(|(mut p, frames, _)| {
+                .attempt(attempt, lower, true, deadline, events)
+                .map(|(mut p, frames)| {
                     p.plan_time_ms += spent;
                     (p, frames, lower)
                 });
@@ -1354,33 +1352,24 @@ impl Controller {
 
     /// One plan of the step at belief-margin level `level`: the obstacles at their predicted
     /// frames, the homotopy candidates (explored now if `explore`, else on the schedule) and
-    /// the mode-aware waypoints, planned by `deadline` — `None`: by the plan budget counted
-    /// from this call, so that it covers the frames and the exploration too. Returns the plan
-    /// (its `plan_time_ms` and `time_budget_ms` counted from this call as well), in a world
-    /// that is dynamic the frames it was made against, and the deadline it had.
-    #[allow(clippy::type_complexity)] // the plan, its frames and its deadline
+    /// the mode-aware waypoints, planned by `deadline` (`None`: no budget; [`Self::plan`]
+    /// counts the step's budget from before the first attempt, so that it covers the frames
+    /// and the exploration too). Returns the plan (its `plan_time_ms` and `time_budget_ms`
+    /// counted from this call) and, in a world that is dynamic, the frames it was made
+    /// against.
     fn attempt(
         &mut self,
         a: &Attempt<'_>,
         level: usize,
         explore: bool,
-        deadline: Option<Option<std::time::Instant>>,
+        deadline: Option<std::time::Instant>,
         events: &mut Vec<String>,
-    ) -> Result<(
-        Plan,
-        Vec<Vec<Vec<BarrierEllipse>>>,
-        Option<std::time::Instant>,
-    )> {
+    ) -> Result<(Plan, Vec<Vec<Vec<BarrierEllipse>>>)> {
         let sc = Arc::clone(&self.scenario);
         let model = Arc::clone(&self.model);
-        // The plan budget counts from here, so it covers the predicted frames and the
-        // homotopy exploration as well as the optimisation; so does the recorded plan time.
+        // The recorded plan time covers the predicted frames and the homotopy exploration
+        // as well as the optimisation.
         let began = std::time::Instant::now();
-        let deadline = deadline.unwrap_or_else(|| {
-            sc.planner
-                .time_budget_ms
-                .map(|ms| began + std::time::Duration::from_secs_f64(ms.max(0.0) / 1e3))
-        });
         let layer = sc.layer(level);
         let frames_now = if sc.world.is_dynamic() {
             self.level_frames(level, a.now, a.k).into_owned()
@@ -1420,7 +1409,7 @@ impl Controller {
         plan.plan_time_ms = began.elapsed().as_secs_f64() * 1e3;
         plan.time_budget_ms =
             deadline.map(|d| d.saturating_duration_since(began).as_secs_f64() * 1e3);
-        Ok((plan, frames_now, deadline))
+        Ok((plan, frames_now))
     }
 
     /// The safe fallback after a numerical failure of every candidate: zero control, the
