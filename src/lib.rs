@@ -166,6 +166,8 @@
 //!   [`Obstacles`](planner::Obstacles), [`CHECK_SUBSTEPS`](planner::CHECK_SUBSTEPS),
 //!   [`Plan`](planner::Plan), [`PlanRequest`](planner::PlanRequest),
 //!   [`Checkpoint`](planner::Checkpoint), [`MarginSettings`](planner::MarginSettings),
+//!   [`ClearanceSettings`](planner::ClearanceSettings),
+//!   [`CLEARANCE_WEIGHT`](planner::CLEARANCE_WEIGHT),
 //!   [`Planner`](planner::Planner), [`evaluate`](planner::evaluate),
 //!   [`BodyBall`](planner::BodyBall), [`CostBreakdown`](planner::CostBreakdown),
 //!   [`Problem`](planner::Problem), [`Workspace`](planner::Workspace),

@@ -20,6 +20,7 @@
 mod barrier;
 mod body;
 mod candidate;
+mod clearance;
 #[cfg(test)]
 pub(crate) mod fixtures;
 // Public for the binary's `slap bench` timing suite (it times the stage derivatives and
@@ -41,6 +42,7 @@ pub use candidate::{
     candidate_paths, candidate_paths_until, controls_along_path, Candidate, CandidateLabel,
     InitialPath,
 };
+pub use clearance::{ClearanceSettings, CLEARANCE_WEIGHT};
 pub use index::ObstacleIndex;
 pub use modes::{
     disambiguation_waypoints, find_modes, Mode, ModeAware, Modes, MAX_MODES, MIN_MODE_WEIGHT,

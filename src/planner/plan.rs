@@ -79,6 +79,7 @@ impl<'a> PlanRequest<'a> {
                 None => Obstacles::new(self.obstacles),
             },
             barrier: settings.barrier,
+            clearance: settings.clearance.is_on().then_some(settings.clearance),
         };
         problem.validate()?;
         Ok(problem)

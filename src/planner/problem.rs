@@ -13,6 +13,7 @@
 
 use super::barrier::{rot_and_derivative, segment_cost, with_widest_lanes, BarrierSettings};
 pub use super::body::BodyBall;
+use super::clearance::{clearance, ClearanceSettings};
 use super::obstacles::Obstacles;
 use crate::model::{MotionModel, Sensor};
 use crate::{Error, Result};
@@ -59,6 +60,9 @@ pub struct Problem<'a> {
     pub obstacles: Obstacles<'a>,
     /// Barrier constants.
     pub barrier: BarrierSettings,
+    /// The belief clearance on the ball centres of `x̂_1..x̂_K`
+    /// ([`super::ClearanceSettings`], `docs/barrier.md`); `None`: the paper's cost.
+    pub clearance: Option<ClearanceSettings>,
 }
 
 impl<'a> Problem<'a> {
@@ -371,6 +375,7 @@ pub fn evaluate(
             }
         },
     );
+    c.obstacle += clearance_terms(p, ws, want_grad);
     c.total = c.info + c.effort + c.obstacle;
     if let Some(grad) = grad {
         // Backward pass.
@@ -396,6 +401,46 @@ pub fn evaluate(
         }
     }
     c
+}
+
+/// The belief clearance `w Σ_t Σ_balls Σ_e max(0, m − δ)²` over the states `x̂_1..x̂_K` of
+/// the rollout in `ws` (each against its frame `t`, the ellipses near it), with its
+/// gradient added into `ws.gx` when `want_grad`; 0 when the term is off.
+fn clearance_terms(p: &Problem, ws: &mut Workspace, want_grad: bool) -> f64 {
+    let Some(cs) = p.clearance.filter(ClearanceSettings::is_on) else {
+        return 0.0;
+    };
+    let (nx, k) = (p.nx(), p.horizon);
+    let heading = p.model.heading_index();
+    let mut total = 0.0;
+    for (bi, ball) in p.balls.iter().enumerate() {
+        for t in 1..=k {
+            if p.obstacles.frame(bi, t).is_empty() {
+                continue;
+            }
+            let s = position_block(&p.moments[t - 1]);
+            let (c, dc) = ball_centre(p, &ws.xs[t * nx..(t + 1) * nx], ball);
+            let near = p.obstacles.near(bi, t, &c, &c, &mut ws.near);
+            if want_grad {
+                let mut g = Vector2::zeros();
+                total += clearance(&c, near, &s, &cs, Some(&mut g));
+                let gx = &mut ws.gx[t * nx..(t + 1) * nx];
+                gx[0] += g[0];
+                gx[1] += g[1];
+                if let Some(hi) = heading {
+                    gx[hi] += g.dot(&dc);
+                }
+            } else {
+                total += clearance(&c, near, &s, &cs, None);
+            }
+        }
+    }
+    total
+}
+
+/// The position block of a state covariance.
+pub(crate) fn position_block(s: &DMatrix<f64>) -> nalgebra::Matrix2<f64> {
+    nalgebra::Matrix2::new(s[(0, 0)], s[(0, 1)], s[(1, 0)], s[(1, 1)])
 }
 
 /// Terminal residual `F1(u) = x̂_K[goal components] − x_g` (heading wrapped) into `out`.
@@ -544,12 +589,33 @@ mod tests {
             }],
             obstacles,
             barrier: BarrierSettings::default(),
+            clearance: None,
         };
         let u: Vec<f64> = (0..2 * k)
             .map(|i| 0.4 + 0.3 * ((i as f64) * 0.7).sin())
             .collect();
         let err = fd_check(&p, &u);
         assert!(err < 1e-5, "relative gradient error {err}");
+        with_clearance(p, &u);
+    }
+
+    /// `p` with the belief clearance on (its defaults): the clearance adds to the obstacle
+    /// term, the gradient still matches finite differences, and the stage derivatives give
+    /// the cost [`evaluate`] gives, to the last bit (the Newton line search compares them).
+    fn with_clearance(mut p: Problem, u: &[f64]) {
+        let mut ws = Workspace::new(p.nx(), p.nu(), p.horizon);
+        let paper = evaluate(&p, u, &mut ws, None);
+        p.clearance = Some(ClearanceSettings::default());
+        let c = evaluate(&p, u, &mut ws, None);
+        assert!(c.obstacle > paper.obstacle + 1.0, "{c:?} against {paper:?}");
+        let err = fd_check(&p, u);
+        assert!(
+            err < 1e-5,
+            "relative gradient error {err} with the clearance"
+        );
+        let mut d = crate::planner::derivatives::StageDerivatives::new(p.nx(), p.horizon);
+        let sd = crate::planner::derivatives::stage_derivatives(&p, u, &mut ws, &mut d);
+        assert_eq!(sd.total.to_bits(), c.total.to_bits());
     }
 
     #[test]
@@ -593,9 +659,11 @@ mod tests {
             ],
             obstacles,
             barrier: BarrierSettings::default(),
+            clearance: None,
         };
         let err = fd_check(&p, &nominal);
         assert!(err < 1e-5, "relative gradient error {err}");
+        with_clearance(p, &nominal);
     }
 
     #[test]
@@ -623,6 +691,7 @@ mod tests {
             }],
             obstacles: Obstacles::none(),
             barrier: BarrierSettings::default(),
+            clearance: None,
         };
         let u: Vec<f64> = (0..4 * k).map(|i| 2.0 * ((i as f64) * 0.9).sin()).collect();
         let mut ws = Workspace::new(3, 4, k);

@@ -1,6 +1,7 @@
 //! Planner settings: nested groups with defaults in one place.
 
 use super::barrier::BarrierSettings;
+use super::clearance::ClearanceSettings;
 
 /// Which optimiser [`super::solver_for`] builds.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
@@ -255,6 +256,9 @@ pub struct PlannerSettings {
     pub certainty_check: bool,
     /// The closed loop's belief margin on the body (off by default).
     pub margin: MarginSettings,
+    /// The belief clearance, a soft chance constraint in the plan's cost (on by default;
+    /// [`super::ClearanceSettings`]).
+    pub clearance: ClearanceSettings,
 }
 
 /// Default of [`PlannerSettings::localise_margin`]: measured on the generated suite, run
@@ -289,6 +293,7 @@ impl PlannerSettings {
             localise_margin: LOCALISE_MARGIN,
             certainty_check: true,
             margin: MarginSettings::default(),
+            clearance: ClearanceSettings::default(),
         }
     }
 

@@ -257,6 +257,7 @@ impl PlannerSpec {
             barrier: None,
             solver: None,
             margin: None,
+            clearance: None,
         }
     }
 }

@@ -550,6 +550,24 @@ pub struct PlannerSpec {
     /// The belief margin on the body.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub margin: Option<MarginSpec>,
+    /// The belief clearance in the plan's cost.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub clearance: Option<ClearanceSpec>,
+}
+
+/// `[planner.clearance]`: a soft chance constraint on the distance to every ellipse.
+#[derive(Debug, Clone, PartialEq, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ClearanceSpec {
+    /// `z` (standard deviations of the spread along the normal); 0 turns it off. Default 2.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sigmas: Option<f64>,
+    /// Weight of a squared shortfall (per m²). Default 3000.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub weight: Option<f64>,
+    /// Largest clearance asked for (m). Default 0.15.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max: Option<f64>,
 }
 
 /// `[planner.margin]`: the body grown by `z σ` of the belief's position spread.

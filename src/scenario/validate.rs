@@ -50,6 +50,11 @@ pub const MAX_MARGIN_LEVELS: usize = 16;
 pub const MAX_MARGIN_NEWTON_ITERATIONS: usize = 10_000;
 /// Largest `planner.margin.max` accepted (m).
 pub const MAX_MARGIN: f64 = 10.0;
+/// Largest `planner.clearance.sigmas` accepted.
+pub const MAX_CLEARANCE_SIGMAS: f64 = 100.0;
+/// Largest `planner.clearance.weight` accepted (a larger one dwarfs every other cost term
+/// and the Newton model's conditioning with it).
+pub const MAX_CLEARANCE_WEIGHT: f64 = 1e9;
 
 /// Largest vertex count of one obstacle polygon accepted (the convex hull and the MVEE
 /// run on it; inflation multiplies it by `inflate_k`).
@@ -1149,7 +1154,42 @@ fn planner(c: &Check, p: &PlannerSpec, nu: usize) -> Result<PlannerSettings> {
     planner.barrier = barrier(c, &p.barrier.clone().unwrap_or_default())?;
     planner.solver = solver(c, &p.solver.clone().unwrap_or_default())?;
     planner.margin = margin(c, &p.margin.clone().unwrap_or_default())?;
+    planner.clearance = clearance(c, &p.clearance.clone().unwrap_or_default())?;
     Ok(planner)
+}
+
+/// `[planner.clearance]`.
+fn clearance(
+    c: &Check,
+    cs: &super::spec::ClearanceSpec,
+) -> Result<crate::planner::ClearanceSettings> {
+    let d = crate::planner::ClearanceSettings::default();
+    let max = c.positive("planner.clearance.max", cs.max.unwrap_or(d.max))?;
+    if max > MAX_MARGIN {
+        return c.fail(
+            "planner.clearance.max",
+            format!("must not exceed {MAX_MARGIN} m, got {max}"),
+        );
+    }
+    let sigmas = c.non_negative("planner.clearance.sigmas", cs.sigmas.unwrap_or(d.sigmas))?;
+    if sigmas > MAX_CLEARANCE_SIGMAS {
+        return c.fail(
+            "planner.clearance.sigmas",
+            format!("must not exceed {MAX_CLEARANCE_SIGMAS}, got {sigmas}"),
+        );
+    }
+    let weight = c.non_negative("planner.clearance.weight", cs.weight.unwrap_or(d.weight))?;
+    if weight > MAX_CLEARANCE_WEIGHT {
+        return c.fail(
+            "planner.clearance.weight",
+            format!("must not exceed {MAX_CLEARANCE_WEIGHT}, got {weight}"),
+        );
+    }
+    Ok(crate::planner::ClearanceSettings {
+        sigmas,
+        weight,
+        max,
+    })
 }
 
 /// `[planner.margin]`.

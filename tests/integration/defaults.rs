@@ -178,6 +178,7 @@ fn section(heading: &str, index: usize, kind: Option<&str>) -> Option<(&'static 
         ("`[planner.barrier]`", 0) => ("planner.barrier", none),
         ("`[planner.solver]`", 0) => ("planner.solver", none),
         ("`[planner.margin]`", 0) => ("planner.margin", none),
+        ("`[planner.clearance]`", 0) => ("planner.clearance", none),
         ("`[modes]`", 0) => ("modes", none),
         ("`[output]`", 0) => ("output", none),
         _ => return None,

@@ -424,6 +424,8 @@ fn first_plan(file: &str, seed: Option<u64>) -> slap::planner::Plan {
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios");
     let mut sc = slap::scenario::load(&dir.join(file)).expect(file);
     sc.planner.time_budget_ms = None;
+    // The paper's cost, as the IPOPT model and the measurements below have it.
+    sc.planner.clearance.sigmas = 0.0;
     let input = slap::controller::FirstPlanInput::new(&sc, seed.unwrap_or(sc.seed)).expect("prior");
     slap::planner::Planner::new(sc.planner.clone())
         .plan(&input.request(&sc))
@@ -505,7 +507,9 @@ fn a_guard_held_crawl_on_a_barn_world_stops_as_stalled() {
     };
     let (spec, _) = import_scenario(&opts, &out).expect("import");
     write_scenario(&spec, &out, "world_0.world").expect("write");
-    let sc = slap::scenario::load(&out).expect("load");
+    let mut sc = slap::scenario::load(&out).expect("load");
+    // The paper's cost, as measured.
+    sc.planner.clearance.sigmas = 0.0;
     let input = slap::controller::FirstPlanInput::new(&sc, sc.seed).expect("prior");
     let plan = slap::planner::Planner::new(sc.planner.clone())
         .plan(&input.request(&sc))
@@ -617,6 +621,9 @@ fn closed_loop_iterations(
     let mut sc = slap::scenario::load(&dir.join(file)).expect(file);
     sc.planner.time_budget_ms = None;
     sc.planner.solver.trust_region = trust;
+    // The paper's cost, as measured (with the belief clearance the replans of `dynamic`
+    // reach the iteration limit at the 95th percentile either way: docs/barrier.md).
+    sc.planner.clearance.sigmas = 0.0;
     let mut its: Vec<usize> = seeds
         .flat_map(|seed| {
             let run = slap::sim::run(&sc, seed).expect("run");

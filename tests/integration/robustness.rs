@@ -360,7 +360,10 @@ fn the_belief_margin_keeps_the_true_robot_off_a_polygon_it_grazed() {
     let path =
         Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/robustness/grazing-clutter.toml");
     let text = std::fs::read_to_string(&path).unwrap();
-    let with_margin = format!("{text}\n[planner.margin]\nsigmas = 2.0\n");
+    // On the paper's cost (the belief clearance off), as measured: with both the clearance
+    // and the margin this run clips the polygon for 2 steps (docs/barrier.md).
+    let with_margin =
+        format!("{text}\n[planner.margin]\nsigmas = 2.0\n\n[planner.clearance]\nsigmas = 0.0\n");
     let sc = slap::scenario::from_toml(&with_margin, &path).unwrap();
     assert!(!sc.margin_layers.is_empty());
     let r = slap::sim::run(&sc, 1).unwrap();
@@ -676,9 +679,12 @@ fn without_landmarks_the_parked_verdict_does_not_wait_the_full_patience() {
 /// the named verdict.
 #[test]
 fn the_cloud_guard_keeps_the_particles_off_the_polygon_the_estimate_parked_beside() {
-    let without = run("cloud-grazing.toml");
+    // On the paper's cost (the belief clearance off), as measured; the clearance alone keeps
+    // this run off the polygon (the next test).
+    let without = run_with("cloud-grazing.toml", paper_cost);
     assert!(without.summary.collisions > 0, "{:?}", without.summary);
     let r = run_with("cloud-grazing.toml", |sc| {
+        paper_cost(sc);
         sc.planner.cloud_guard = Some(0.1)
     });
     let s = &r.summary;
@@ -693,6 +699,29 @@ fn the_cloud_guard_keeps_the_particles_off_the_polygon_the_estimate_parked_besid
         "{:?}",
         s.stop_reason
     );
+}
+
+/// The belief clearance off: the paper's cost (the tests of mechanisms measured on it).
+fn paper_cost(sc: &mut slap::scenario::Scenario) {
+    sc.planner.clearance.sigmas = 0.0;
+}
+
+/// "Grazing collisions from estimate error" with the belief clearance (`[planner.clearance]`,
+/// on by default, `docs/barrier.md`): on `near-obstacles-s3-007` the estimate parks at the
+/// goal 0.15 m from a polygon, 0.26 m off the truth, and with the paper's cost the true robot
+/// touches the polygon for 2 steps. The clearance asks every planned state to stay 2 σ of
+/// the belief's spread along the ellipse's normal off the ellipse (a soft, linearised chance
+/// constraint): the plan keeps the estimate farther off and the true robot does not touch it.
+#[test]
+fn the_belief_clearance_keeps_the_true_robot_off_the_polygon_the_estimate_parked_beside() {
+    let paper = run_with("cloud-grazing.toml", paper_cost);
+    assert!(paper.summary.collisions > 0, "{:?}", paper.summary);
+    let path =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/robustness/cloud-grazing.toml");
+    let sc = slap::scenario::load(&path).unwrap();
+    assert!(sc.planner.clearance.is_on(), "on by default");
+    let r = run("cloud-grazing.toml");
+    assert_eq!(r.summary.collisions, 0, "{:?}", r.summary);
 }
 
 /// "Stopped by the goal test outside the goal" (the largest class on solvable scenarios
@@ -825,11 +854,14 @@ fn a_detour_way_whose_plan_failed_is_given_the_sure_speed() {
 /// while it let a mover pass, 5 steps in contact) reaches the goal with no contact.
 #[test]
 fn a_belief_too_wide_for_the_clutter_is_stopped_by_name_by_the_cloud_guard() {
-    let sc = generate::generate(Family::Clutter, 3, 6)
+    let mut sc = generate::generate(Family::Clutter, 3, 6)
         .unwrap()
         .spec
         .validate()
         .unwrap();
+    // On the paper's cost, as measured (with the belief clearance and the guard the robot
+    // still stops by name, after touching a polygon on 2 steps).
+    paper_cost(&mut sc);
     let mut guarded = sc.clone();
     guarded.planner.cloud_guard = Some(0.1);
     for seed in [1, 3] {
@@ -855,6 +887,14 @@ fn a_belief_too_wide_for_the_clutter_is_stopped_by_name_by_the_cloud_guard() {
         .spec
         .validate()
         .unwrap();
+    // With the belief clearance (on by default) the contact is 2 steps in a row.
+    let with_clearance = slap::sim::run(&sc, 1).unwrap();
+    assert!(
+        longest_contact(&with_clearance) <= 3,
+        "{:?}",
+        with_clearance.summary
+    );
+    paper_cost(&mut sc);
     let before = slap::sim::run(&sc, 1).unwrap();
     assert!(longest_contact(&before) > 3, "{:?}", before.summary);
     sc.planner.cloud_guard = Some(0.1);

@@ -1703,6 +1703,21 @@ fn bad_values(c: &mut Cases) {
         );
     }
     for (key, value, message) in [
+        ("sigmas", "-1.0", "≥ 0"),
+        ("sigmas", "101", "must not exceed 100"),
+        ("weight", "inf", "finite"),
+        ("weight", "2e9", "must not exceed"),
+        ("max", "0.0", pos),
+        ("max", "20.0", "must not exceed 10 m"),
+    ] {
+        c.push(
+            &format!("planner.clearance.{key} = {value}"),
+            append(CONVEX, &format!("[planner.clearance]\n{key} = {value}")),
+            &format!("planner.clearance.{key}"),
+            message,
+        );
+    }
+    for (key, value, message) in [
         ("tolerance", "0.0", pos),
         ("constraint_tolerance", "-1e-9", pos),
         ("max_outer_iterations", "0", "at least 1"),
