@@ -3,8 +3,8 @@
 //! the states, with the cross blocks of the segment integrals.
 
 use super::barrier::{segment_cost, segment_hessian, with_widest_lanes, Lanes};
-use super::clearance::{clearance, clearance_hessian, ClearanceSettings};
-use super::problem::{ball_centre, position_block, rollout, CostBreakdown, Problem, Workspace};
+use super::clearance::{clearance, clearance_hessian};
+use super::problem::{ball_centre, clearance_states, rollout, CostBreakdown, Problem, Workspace};
 use nalgebra::Vector2;
 
 /// Second-order stage data of the state terms of `J` (information and obstacles) along a
@@ -227,48 +227,45 @@ fn obstacle_terms(
     obstacle
 }
 
-/// The belief clearance ([`super::clearance`]) over the rollout in `ws`, its gradient into
-/// `d.gx` and its Gauss–Newton Hessian blocks `J_cᵀ H J_c` into `d.hxx` (the ball centre's
-/// Jacobian `J_c`; the offset ball's curvature in the heading is left out, as Gauss–Newton
-/// leaves out the term's own); the value is [`super::evaluate`]'s to the last bit.
+/// The belief clearance (`src/planner/clearance.rs`) over the rollout in `ws`, its gradient
+/// into `d.gx` and its Hessian blocks into `d.hxx`: `J_cᵀ H J_c` with `H` the difference
+/// Hessian in the ball centre and `J_c` the centre's Jacobian, plus, for an offset ball, the
+/// centre's curvature in the heading `g · ∂²c/∂θ² = −g · (c − p)` (as the barrier's blocks);
+/// the value is [`super::evaluate`]'s to the last bit.
 fn clearance_terms(p: &Problem, ws: &mut Workspace, d: &mut StageDerivatives) -> f64 {
-    let Some(cs) = p.clearance.filter(ClearanceSettings::is_on) else {
+    let Some(cs) = p.clearance else {
         return 0.0;
     };
-    let (nx, k) = (p.nx(), p.horizon);
-    let heading = p.model.heading_index();
+    let (nx, heading) = (p.nx(), p.model.heading_index());
     let mut total = 0.0;
-    for (bi, ball) in p.balls.iter().enumerate() {
-        for t in 1..=k {
-            if p.obstacles.frame(bi, t).is_empty() {
-                continue;
+    let xs = &ws.xs;
+    clearance_states(p, xs, &mut ws.near, |t, ball, c, dc, s, near| {
+        let mut g = Vector2::zeros();
+        total += clearance(c, near.clone(), s, &cs, Some(&mut g));
+        let h = clearance_hessian(c, near, s, &cs);
+        add_centre_gradient(&mut d.gx[t * nx..(t + 1) * nx], &g, dc, heading);
+        // J_c: the position rows the identity, the heading column dc.
+        let col = |i: usize| -> Vector2<f64> {
+            if i < 2 {
+                Vector2::new(f64::from(u8::from(i == 0)), f64::from(u8::from(i == 1)))
+            } else if Some(i) == heading {
+                *dc
+            } else {
+                Vector2::zeros()
             }
-            let s = position_block(&p.moments[t - 1]);
-            let (c, dc) = ball_centre(p, &ws.xs[t * nx..(t + 1) * nx], ball);
-            let near = p.obstacles.near(bi, t, &c, &c, &mut ws.near);
-            let mut g = Vector2::zeros();
-            total += clearance(&c, near.clone(), &s, &cs, Some(&mut g));
-            let h = clearance_hessian(&c, near, &s, &cs);
-            add_centre_gradient(&mut d.gx[t * nx..(t + 1) * nx], &g, &dc, heading);
-            // J_c: the position rows the identity, the heading column dc.
-            let col = |i: usize| -> Vector2<f64> {
-                if i < 2 {
-                    Vector2::new(f64::from(u8::from(i == 0)), f64::from(u8::from(i == 1)))
-                } else if Some(i) == heading {
-                    dc
-                } else {
-                    Vector2::zeros()
-                }
-            };
-            let hx = &mut d.hxx[t * nx * nx..(t + 1) * nx * nx];
-            for i in 0..nx {
-                let hi = h * col(i);
-                for j in 0..nx {
-                    hx[i * nx + j] += col(j).dot(&hi);
-                }
+        };
+        let hx = &mut d.hxx[t * nx * nx..(t + 1) * nx * nx];
+        for i in 0..nx {
+            let hi = h * col(i);
+            for j in 0..nx {
+                hx[i * nx + j] += col(j).dot(&hi);
             }
         }
-    }
+        if let Some(hh) = heading.filter(|_| ball.offset != 0.0) {
+            let x = &xs[t * nx..(t + 1) * nx];
+            hx[hh * nx + hh] -= g[0] * (c[0] - x[0]) + g[1] * (c[1] - x[1]);
+        }
+    });
     total
 }
 

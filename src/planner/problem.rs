@@ -14,7 +14,7 @@
 use super::barrier::{rot_and_derivative, segment_cost, with_widest_lanes, BarrierSettings};
 pub use super::body::BodyBall;
 use super::clearance::{clearance, ClearanceSettings};
-use super::obstacles::Obstacles;
+use super::obstacles::{Near, Obstacles};
 use crate::model::{MotionModel, Sensor};
 use crate::{Error, Result};
 use nalgebra::{DMatrix, Vector2};
@@ -403,38 +403,69 @@ pub fn evaluate(
     c
 }
 
-/// The belief clearance `w Σ_t Σ_balls Σ_e max(0, m − δ)²` over the states `x̂_1..x̂_K` of
-/// the rollout in `ws` (each against its frame `t`, the ellipses near it), with its
-/// gradient added into `ws.gx` when `want_grad`; 0 when the term is off.
-fn clearance_terms(p: &Problem, ws: &mut Workspace, want_grad: bool) -> f64 {
-    let Some(cs) = p.clearance.filter(ClearanceSettings::is_on) else {
-        return 0.0;
-    };
-    let (nx, k) = (p.nx(), p.horizon);
-    let heading = p.model.heading_index();
-    let mut total = 0.0;
+/// The states the belief clearance (`src/planner/clearance.rs`) visits, in order: every
+/// body ball at `x̂_1..x̂_K` of the flat rollout `xs` whose frame `t` (the last frame for
+/// `t = K`) has ellipses. `visit(t, ball, c, ∂c/∂θ, S_t's position block, the ellipses near
+/// c)`; `scratch` holds the index's list. Nothing when the term is off.
+pub(crate) fn clearance_states(
+    p: &Problem,
+    xs: &[f64],
+    scratch: &mut Vec<u32>,
+    mut visit: impl FnMut(
+        usize,
+        &BodyBall,
+        &Vector2<f64>,
+        &Vector2<f64>,
+        &nalgebra::Matrix2<f64>,
+        Near<'_>,
+    ),
+) {
+    if !p.clearance.is_some_and(|cs| cs.is_on()) {
+        return;
+    }
+    let nx = p.nx();
     for (bi, ball) in p.balls.iter().enumerate() {
-        for t in 1..=k {
+        for t in 1..=p.horizon {
             if p.obstacles.frame(bi, t).is_empty() {
                 continue;
             }
             let s = position_block(&p.moments[t - 1]);
-            let (c, dc) = ball_centre(p, &ws.xs[t * nx..(t + 1) * nx], ball);
-            let near = p.obstacles.near(bi, t, &c, &c, &mut ws.near);
-            if want_grad {
-                let mut g = Vector2::zeros();
-                total += clearance(&c, near, &s, &cs, Some(&mut g));
-                let gx = &mut ws.gx[t * nx..(t + 1) * nx];
-                gx[0] += g[0];
-                gx[1] += g[1];
-                if let Some(hi) = heading {
-                    gx[hi] += g.dot(&dc);
-                }
-            } else {
-                total += clearance(&c, near, &s, &cs, None);
-            }
+            let (c, dc) = ball_centre(p, &xs[t * nx..(t + 1) * nx], ball);
+            visit(
+                t,
+                ball,
+                &c,
+                &dc,
+                &s,
+                p.obstacles.near(bi, t, &c, &c, scratch),
+            );
         }
     }
+}
+
+/// The belief clearance `w Σ_t Σ_balls Σ_e softplus(m − δ)²` over [`clearance_states`],
+/// with its gradient added into `ws.gx` when `want_grad`; 0 when the term is off.
+fn clearance_terms(p: &Problem, ws: &mut Workspace, want_grad: bool) -> f64 {
+    let Some(cs) = p.clearance else {
+        return 0.0;
+    };
+    let (nx, heading) = (p.nx(), p.model.heading_index());
+    let mut total = 0.0;
+    let gx = &mut ws.gx;
+    clearance_states(p, &ws.xs, &mut ws.near, |t, _, c, dc, s, near| {
+        if !want_grad {
+            total += clearance(c, near, s, &cs, None);
+            return;
+        }
+        let mut g = Vector2::zeros();
+        total += clearance(c, near, s, &cs, Some(&mut g));
+        let gx = &mut gx[t * nx..(t + 1) * nx];
+        gx[0] += g[0];
+        gx[1] += g[1];
+        if let Some(hi) = heading {
+            gx[hi] += g.dot(dc);
+        }
+    });
     total
 }
 
