@@ -5,7 +5,7 @@
 use super::barrier::{segment_cost, segment_hessian, with_widest_lanes, Lanes};
 use super::clearance::{clearance, clearance_hessian};
 use super::problem::{ball_centre, clearance_states, rollout, CostBreakdown, Problem, Workspace};
-use nalgebra::Vector2;
+use nalgebra::{Matrix2, Vector2};
 
 /// Second-order stage data of the state terms of `J` (information and obstacles) along a
 /// rollout, for Newton / Riccati steps (see `docs/solver.md`). The effort `Σ u_tᵀ V u_t` is
@@ -169,23 +169,6 @@ fn obstacle_terms(
             let (val, sd) = segment_hessian(&ca, &cb, near, &p.barrier, lanes);
             obstacle += val;
             // Jacobian of a ball centre in x: columns 0, 1 the identity, column h = dc.
-            let jac = |dc: &Vector2<f64>, row: usize, col: usize| -> f64 {
-                if col < 2 {
-                    if row == col {
-                        1.0
-                    } else {
-                        0.0
-                    }
-                } else if Some(col) == heading {
-                    dc[row]
-                } else {
-                    0.0
-                }
-            };
-            let offset_curv = |x: &[f64], cpt: &Vector2<f64>, g: &Vector2<f64>| -> f64 {
-                // g · ∂²c/∂θ² = −g · (c − p)
-                -(g[0] * (cpt[0] - x[0]) + g[1] * (cpt[1] - x[1]))
-            };
             let blocks = [
                 (t - 1, &sd.ga, &sd.haa, &dca, &ca, xa),
                 (t, &sd.gb, &sd.hbb, &dcb, &cb, xb),
@@ -193,35 +176,13 @@ fn obstacle_terms(
             for (tt, g, hm, dc, cpt, x) in blocks {
                 add_centre_gradient(&mut d.gx[tt * nx..(tt + 1) * nx], g, dc, heading);
                 let hx = &mut d.ohxx[tt * nx * nx..(tt + 1) * nx * nx];
-                for i in 0..nx {
-                    for j in 0..nx {
-                        let mut s = 0.0;
-                        for a in 0..2 {
-                            for b in 0..2 {
-                                s += jac(dc, a, i) * hm[(a, b)] * jac(dc, b, j);
-                            }
-                        }
-                        hx[i * nx + j] += s;
-                    }
-                }
-                if let Some(h) = heading {
-                    if ball.offset != 0.0 {
-                        hx[h * nx + h] += offset_curv(x, cpt, g);
-                    }
+                add_centre_block(hx, nx, hm, dc, dc, heading);
+                if ball.offset != 0.0 {
+                    add_offset_curvature(hx, nx, heading, x, cpt, g);
                 }
             }
             let hc = &mut d.hcross[(t - 1) * nx * nx..t * nx * nx];
-            for i in 0..nx {
-                for j in 0..nx {
-                    let mut s = 0.0;
-                    for a in 0..2 {
-                        for b in 0..2 {
-                            s += jac(&dca, a, i) * sd.hab[(a, b)] * jac(&dcb, b, j);
-                        }
-                    }
-                    hc[i * nx + j] += s;
-                }
-            }
+            add_centre_block(hc, nx, &sd.hab, &dca, &dcb, heading);
         }
     }
     obstacle
@@ -244,26 +205,10 @@ fn clearance_terms(p: &Problem, ws: &mut Workspace, d: &mut StageDerivatives) ->
         total += clearance(c, near.clone(), s, &cs, Some(&mut g));
         let h = clearance_hessian(c, near, s, &cs);
         add_centre_gradient(&mut d.gx[t * nx..(t + 1) * nx], &g, dc, heading);
-        // J_c: the position rows the identity, the heading column dc.
-        let col = |i: usize| -> Vector2<f64> {
-            if i < 2 {
-                Vector2::new(f64::from(u8::from(i == 0)), f64::from(u8::from(i == 1)))
-            } else if Some(i) == heading {
-                *dc
-            } else {
-                Vector2::zeros()
-            }
-        };
         let hx = &mut d.hxx[t * nx * nx..(t + 1) * nx * nx];
-        for i in 0..nx {
-            let hi = h * col(i);
-            for j in 0..nx {
-                hx[i * nx + j] += col(j).dot(&hi);
-            }
-        }
-        if let Some(hh) = heading.filter(|_| ball.offset != 0.0) {
-            let x = &xs[t * nx..(t + 1) * nx];
-            hx[hh * nx + hh] -= g[0] * (c[0] - x[0]) + g[1] * (c[1] - x[1]);
+        add_centre_block(hx, nx, &h, dc, dc, heading);
+        if ball.offset != 0.0 {
+            add_offset_curvature(hx, nx, heading, &xs[t * nx..(t + 1) * nx], c, &g);
         }
     });
     total
@@ -324,9 +269,66 @@ pub(crate) fn info_hessians(p: &Problem, reuse: Option<Vec<f64>>) -> Option<Vec<
     Some(out)
 }
 
+/// `∂c/∂x` at (`row`, `col`) for a ball centre `c(x) = p + Rot(θ)o`: the position rows the
+/// identity, the heading column `dc = ∂c/∂θ`.
+fn centre_jacobian(dc: &Vector2<f64>, heading: Option<usize>, row: usize, col: usize) -> f64 {
+    if col < 2 {
+        if row == col {
+            1.0
+        } else {
+            0.0
+        }
+    } else if Some(col) == heading {
+        dc[row]
+    } else {
+        0.0
+    }
+}
+
+/// `hx += J_aᵀ H J_b` (`n_x × n_x`, row-major) for a Hessian `H` in two ball centres with
+/// heading derivatives `dca`, `dcb` ([`centre_jacobian`]).
+fn add_centre_block(
+    hx: &mut [f64],
+    nx: usize,
+    h: &Matrix2<f64>,
+    dca: &Vector2<f64>,
+    dcb: &Vector2<f64>,
+    heading: Option<usize>,
+) {
+    for i in 0..nx {
+        for j in 0..nx {
+            let mut s = 0.0;
+            for a in 0..2 {
+                for b in 0..2 {
+                    s += centre_jacobian(dca, heading, a, i)
+                        * h[(a, b)]
+                        * centre_jacobian(dcb, heading, b, j);
+                }
+            }
+            hx[i * nx + j] += s;
+        }
+    }
+}
+
+/// The curvature of an offset ball's centre in the heading, `g · ∂²c/∂θ² = −g · (c − p)`,
+/// added to the heading's diagonal entry of `hx` (`g` the gradient in the centre `c` of the
+/// state `x`); nothing without a heading.
+fn add_offset_curvature(
+    hx: &mut [f64],
+    nx: usize,
+    heading: Option<usize>,
+    x: &[f64],
+    c: &Vector2<f64>,
+    g: &Vector2<f64>,
+) {
+    if let Some(h) = heading {
+        hx[h * nx + h] += -(g[0] * (c[0] - x[0]) + g[1] * (c[1] - x[1]));
+    }
+}
+
 /// `∂C/∂x += J_cᵀ g` for a ball centre `c(x) = p + Rot(θ)o`: the position rows take `g`,
 /// the heading row (if the model has one) `g · ∂c/∂θ = g · dc`.
-fn add_centre_gradient(
+pub(crate) fn add_centre_gradient(
     gx: &mut [f64],
     g: &Vector2<f64>,
     dc: &Vector2<f64>,

@@ -14,6 +14,7 @@
 use super::barrier::{rot_and_derivative, segment_cost, with_widest_lanes, BarrierSettings};
 pub use super::body::BodyBall;
 use super::clearance::{clearance, ClearanceSettings};
+use super::derivatives::add_centre_gradient;
 use super::obstacles::{Near, Obstacles};
 use crate::model::{MotionModel, Sensor};
 use crate::{Error, Result};
@@ -459,12 +460,7 @@ fn clearance_terms(p: &Problem, ws: &mut Workspace, want_grad: bool) -> f64 {
         }
         let mut g = Vector2::zeros();
         total += clearance(c, near, s, &cs, Some(&mut g));
-        let gx = &mut gx[t * nx..(t + 1) * nx];
-        gx[0] += g[0];
-        gx[1] += g[1];
-        if let Some(hi) = heading {
-            gx[hi] += g.dot(dc);
-        }
+        add_centre_gradient(&mut gx[t * nx..(t + 1) * nx], &g, dc, heading);
     });
     total
 }

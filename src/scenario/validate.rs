@@ -98,6 +98,14 @@ impl Check<'_> {
             self.fail(key, format!("must be positive, got {v}"))
         }
     }
+    /// `v` itself when it is at most `max` (`unit` follows `max` in the message, e.g. " m").
+    fn at_most(&self, key: &str, v: f64, max: f64, unit: &str) -> Result<f64> {
+        if v > max {
+            self.fail(key, format!("must not exceed {max}{unit}, got {v}"))
+        } else {
+            Ok(v)
+        }
+    }
     fn non_negative(&self, key: &str, v: f64) -> Result<f64> {
         self.finite(key, v)?;
         if v >= 0.0 {
@@ -1158,33 +1166,25 @@ fn planner(c: &Check, p: &PlannerSpec, nu: usize) -> Result<PlannerSettings> {
     Ok(planner)
 }
 
+/// A largest margin or clearance (m, `planner.margin.max`, `planner.clearance.max`): positive
+/// and at most [`MAX_MARGIN`].
+fn largest_margin(c: &Check, key: &str, v: f64) -> Result<f64> {
+    c.at_most(key, c.positive(key, v)?, MAX_MARGIN, " m")
+}
+
 /// `[planner.clearance]`.
 fn clearance(
     c: &Check,
     cs: &super::spec::ClearanceSpec,
 ) -> Result<crate::planner::ClearanceSettings> {
     let d = crate::planner::ClearanceSettings::default();
-    let max = c.positive("planner.clearance.max", cs.max.unwrap_or(d.max))?;
-    if max > MAX_MARGIN {
-        return c.fail(
-            "planner.clearance.max",
-            format!("must not exceed {MAX_MARGIN} m, got {max}"),
-        );
-    }
-    let sigmas = c.non_negative("planner.clearance.sigmas", cs.sigmas.unwrap_or(d.sigmas))?;
-    if sigmas > MAX_CLEARANCE_SIGMAS {
-        return c.fail(
-            "planner.clearance.sigmas",
-            format!("must not exceed {MAX_CLEARANCE_SIGMAS}, got {sigmas}"),
-        );
-    }
-    let weight = c.non_negative("planner.clearance.weight", cs.weight.unwrap_or(d.weight))?;
-    if weight > MAX_CLEARANCE_WEIGHT {
-        return c.fail(
-            "planner.clearance.weight",
-            format!("must not exceed {MAX_CLEARANCE_WEIGHT}, got {weight}"),
-        );
-    }
+    let max = largest_margin(c, "planner.clearance.max", cs.max.unwrap_or(d.max))?;
+    let key = "planner.clearance.sigmas";
+    let sigmas = c.non_negative(key, cs.sigmas.unwrap_or(d.sigmas))?;
+    let sigmas = c.at_most(key, sigmas, MAX_CLEARANCE_SIGMAS, "")?;
+    let key = "planner.clearance.weight";
+    let weight = c.non_negative(key, cs.weight.unwrap_or(d.weight))?;
+    let weight = c.at_most(key, weight, MAX_CLEARANCE_WEIGHT, "")?;
     Ok(crate::planner::ClearanceSettings {
         sigmas,
         weight,
@@ -1195,13 +1195,7 @@ fn clearance(
 /// `[planner.margin]`.
 fn margin(c: &Check, ms: &super::spec::MarginSpec) -> Result<crate::planner::MarginSettings> {
     let d = crate::planner::MarginSettings::default();
-    let max = c.positive("planner.margin.max", ms.max.unwrap_or(d.max))?;
-    if max > MAX_MARGIN {
-        return c.fail(
-            "planner.margin.max",
-            format!("must not exceed {MAX_MARGIN} m, got {max}"),
-        );
-    }
+    let max = largest_margin(c, "planner.margin.max", ms.max.unwrap_or(d.max))?;
     Ok(crate::planner::MarginSettings {
         sigmas: c.non_negative("planner.margin.sigmas", ms.sigmas.unwrap_or(d.sigmas))?,
         max,
