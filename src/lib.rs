@@ -175,6 +175,8 @@
 //!   [`SolverMethod`](planner::SolverMethod), [`SolverSettings`](planner::SolverSettings),
 //!   [`TIME_BUDGET_FRACTION`](planner::TIME_BUDGET_FRACTION),
 //!   [`LOCALISE_MARGIN`](planner::LOCALISE_MARGIN),
+//!   [`CLOUD_GUARD_SHARE`](planner::CLOUD_GUARD_SHARE),
+//!   [`CLOUD_GUARD_SPREAD`](planner::CLOUD_GUARD_SPREAD),
 //!   [`solver_for`](planner::solver_for), [`NewtonSolver`](planner::NewtonSolver),
 //!   [`PanocSolver`](planner::PanocSolver), [`SolveReport`](planner::SolveReport),
 //!   [`Solver`](planner::Solver), [`Start`](planner::Start),

@@ -1504,7 +1504,8 @@ impl Controller {
 
     /// The plan's first control through the guards of the whole belief, on a particle
     /// belief: the mode guard ([`mode_safe_share`], with its sidestep [`mode_sidestep`]) and,
-    /// when `planner.cloud_guard` is set, the cloud guard ([`cloud_safe_share`],
+    /// while the belief is wider than `planner.cloud_guard_spread` (by default; always when
+    /// `planner.cloud_guard` alone is set), the cloud guard ([`cloud_safe_share`],
     /// [`cloud_sidestep`]).
     fn guarded(
         &mut self,
@@ -1570,11 +1571,17 @@ impl Controller {
                     },
                 );
             }
-            if let Some(limit) = sc
-                .planner
-                .cloud_guard
-                .filter(|_| control.iter().any(|c| *c != 0.0))
-            {
+            let engaged = sc.planner.cloud_guard.filter(|_| {
+                let above = sc.planner.cloud_guard_spread;
+                above == 0.0
+                    || (above.is_finite()
+                        && position_spread(&particles.second_moment_about(x_hat, model)) > above)
+            });
+            if engaged.is_none() {
+                self.cloud_guard_off = false;
+                self.cloud_held = 0;
+            }
+            if let Some(limit) = engaged.filter(|_| control.iter().any(|c| *c != 0.0)) {
                 let (share, why) = cloud_safe_share(
                     model,
                     particles,
@@ -1660,10 +1667,16 @@ impl Controller {
         } else {
             "the goal"
         };
+        let above = self.scenario.planner.cloud_guard_spread;
+        let when = if above > 0.0 {
+            format!(", on while the belief's spread exceeds planner.cloud_guard_spread = {above} m")
+        } else {
+            String::new()
+        };
         self.stuck = Some((
             n,
             format!(
-                "the cloud guard (planner.cloud_guard = {limit}) held back or turned the plan's control on {n} steps while the estimate came no {CLOUD_PROGRESS} m nearer {towards} ({d:.2} m away): the belief (σ = {sigma:.2} m) is too wide here for a step that keeps all but {limit} of the particles' weight out of the barrier ellipses"
+                "the cloud guard (planner.cloud_guard = {limit}{when}) held back or turned the plan's control on {n} steps while the estimate came no {CLOUD_PROGRESS} m nearer {towards} ({d:.2} m away): the belief (σ = {sigma:.2} m) is too wide here for a step that keeps all but {limit} of the particles' weight out of the barrier ellipses"
             ),
         ));
     }

@@ -55,8 +55,8 @@ pub use plan::{Checkpoint, Plan, PlanRequest, Planner};
 pub use problem::terminal_from_last_rollout;
 pub use problem::{evaluate, BodyBall, CostBreakdown, Problem, Workspace};
 pub use settings::{
-    HorizonMode, MarginSettings, PlannerSettings, SolverMethod, SolverSettings, LOCALISE_MARGIN,
-    TIME_BUDGET_FRACTION,
+    HorizonMode, MarginSettings, PlannerSettings, SolverMethod, SolverSettings, CLOUD_GUARD_SHARE,
+    CLOUD_GUARD_SPREAD, LOCALISE_MARGIN, TIME_BUDGET_FRACTION,
 };
 pub use solver::{solver_for, NewtonSolver, PanocSolver, SolveReport, Solver, Start};
 pub use status::PlanStatus;

@@ -233,8 +233,16 @@ pub struct PlannerSettings {
     /// In the closed loop on a particle belief, the cloud guard (issue 13): the plan's first
     /// control is scaled down (¾, ½, ¼, 0) while it would drive more than this share of the
     /// particles' weight into an obstacle's barrier ellipse, or deeper into one (a chance
-    /// constraint on the next step, `docs/deviations.md`). `None` (default): off.
+    /// constraint on the next step, `docs/deviations.md`), as long as the belief is wider
+    /// than [`Self::cloud_guard_spread`]. Default: [`CLOUD_GUARD_SHARE`]; `None`: off.
     pub cloud_guard: Option<f64>,
+    /// The belief's spread (m, the square root of the larger eigenvalue of its position
+    /// covariance about the estimate) above which the cloud guard is on: 0 for always, `∞`
+    /// for never. Default [`CLOUD_GUARD_SPREAD`]: where the belief clearance's cap
+    /// ([`ClearanceSettings::max`]) no longer covers its two standard deviations by far, the
+    /// plan cannot keep the belief off the ellipses and the guard checks each step on the
+    /// particles themselves (`docs/deviations.md`, "The cloud guard").
+    pub cloud_guard_spread: f64,
     /// In the closed loop, after this many consecutive steps held still with no
     /// collision-free plan, in a world where nothing moves or is still to appear, the
     /// controller reports the goal unreachable and the run stops (waiting cannot help).
@@ -269,6 +277,14 @@ pub const LOCALISE_MARGIN: f64 = 0.03;
 /// --budget-fraction`); not applied by default.
 pub const TIME_BUDGET_FRACTION: f64 = 0.25;
 
+/// The cloud guard's default share ([`PlannerSettings::cloud_guard`]): at most a tenth of
+/// the particles' weight driven into barrier ellipses by one step.
+pub const CLOUD_GUARD_SHARE: f64 = 0.1;
+
+/// The belief's spread (m) above which the cloud guard is on by default
+/// ([`PlannerSettings::cloud_guard_spread`]).
+pub const CLOUD_GUARD_SPREAD: f64 = 0.15;
+
 impl PlannerSettings {
     /// Defaults for a model with `nu` controls.
     pub fn new(nu: usize) -> Self {
@@ -287,7 +303,8 @@ impl PlannerSettings {
             time_budget_ms: None,
             threads: None,
             arrival_slack: None,
-            cloud_guard: None,
+            cloud_guard: Some(CLOUD_GUARD_SHARE),
+            cloud_guard_spread: CLOUD_GUARD_SPREAD,
             max_held_steps: 20,
             localise_detours: 2,
             localise_margin: LOCALISE_MARGIN,

@@ -251,6 +251,7 @@ impl PlannerSpec {
             certainty_check: None,
             arrival_slack: None,
             cloud_guard: None,
+            cloud_guard_spread: None,
             goal_tolerance: None,
             time_budget_ms: None,
             threads: None,

@@ -538,9 +538,14 @@ pub struct PlannerSpec {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub arrival_slack: Option<f64>,
     /// The cloud guard: the largest share of the particles' weight (in (0, 1)) the first
-    /// control may drive into barrier ellipses. Default: none (off).
+    /// control may drive into barrier ellipses. Default: 0.1, on while the belief is wider
+    /// than `cloud_guard_spread`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub cloud_guard: Option<f64>,
+    /// The belief's spread (m) above which the cloud guard is on (0: always, `inf`: never).
+    /// Default: 0.15.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub cloud_guard_spread: Option<f64>,
     /// Barrier constants.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub barrier: Option<BarrierSpec>,

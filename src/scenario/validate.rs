@@ -1159,6 +1159,15 @@ fn planner(c: &Check, p: &PlannerSpec, nu: usize) -> Result<PlannerSettings> {
         }
         planner.cloud_guard = Some(w);
     }
+    if let Some(s) = p.cloud_guard_spread {
+        if s.is_nan() || s < 0.0 {
+            return c.fail(
+                "planner.cloud_guard_spread",
+                format!("must be ≥ 0 (m, the belief's spread above which the cloud guard is on; 0 for always, inf for never), got {s}"),
+            );
+        }
+        planner.cloud_guard_spread = s;
+    }
     planner.barrier = barrier(c, &p.barrier.clone().unwrap_or_default())?;
     planner.solver = solver(c, &p.solver.clone().unwrap_or_default())?;
     planner.margin = margin(c, &p.margin.clone().unwrap_or_default())?;

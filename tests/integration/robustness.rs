@@ -245,15 +245,18 @@ fn a_goal_no_belief_can_certify_is_not_driven_to() {
         StopReason::GoalUncertain { steps: 0, .. }
     ));
     sc.planner.certainty_check = false;
-    let sent = slap::sim::run(&sc, 1).unwrap();
+    let mut unguarded = sc.clone();
+    unguarded.planner.cloud_guard = None;
+    let sent = slap::sim::run(&unguarded, 1).unwrap();
     assert!(longest_contact(&sent) > 3, "{:?}", sent.summary);
     assert!(matches!(
         sent.summary.stop_reason,
         StopReason::GoalUncertain { .. }
     ));
-    // With the cloud guard (opt-in) the robot sent anyway is turned back from the polygon
-    // until the guard reports that the belief is too wide to go on, without contact.
-    sc.planner.cloud_guard = Some(0.1);
+    // With the cloud guard (on by default while the belief is wider than
+    // `planner.cloud_guard_spread`, as this prior is) the robot sent anyway is turned back
+    // from the polygon until the guard reports that the belief is too wide to go on,
+    // without contact.
     let guarded = slap::sim::run(&sc, 1).unwrap();
     assert_eq!(guarded.summary.collisions, 0, "{:?}", guarded.summary);
     match &guarded.summary.stop_reason {
@@ -389,9 +392,13 @@ fn an_estimate_inside_an_ellipse_escapes_instead_of_holding_in_contact() {
     let text = std::fs::read_to_string(&path).unwrap();
     let one_mode = text.replacen("[belief]\n", "[belief]\nmode_radius = 10.0\n", 1);
     assert_ne!(one_mode, text);
-    let sc = slap::scenario::from_toml(&one_mode, &path).unwrap();
+    let mut sc = slap::scenario::from_toml(&one_mode, &path).unwrap();
+    // The cloud guard too (on by default for a belief this wide): it keeps the true robot
+    // off the wall, and this test is of what happens when nothing does.
+    sc.planner.cloud_guard = None;
     let r = slap::sim::run(&sc, 1).unwrap();
     assert!(!any_event(&r, "mode safety"));
+    assert!(!any_event(&r, "cloud safety"));
     let s = &r.summary;
     assert!(any_event(&r, "escape manoeuvre"), "{s:?}");
     assert!(
@@ -681,11 +688,11 @@ fn without_landmarks_the_parked_verdict_does_not_wait_the_full_patience() {
 fn the_cloud_guard_keeps_the_particles_off_the_polygon_the_estimate_parked_beside() {
     // On the paper's cost (the belief clearance off), as measured; the clearance alone keeps
     // this run off the polygon (the next test).
-    let without = run_with("cloud-grazing.toml", paper_cost);
+    let without = run_with("cloud-grazing.toml", paper_loop);
     assert!(without.summary.collisions > 0, "{:?}", without.summary);
     let r = run_with("cloud-grazing.toml", |sc| {
-        paper_cost(sc);
-        sc.planner.cloud_guard = Some(0.1)
+        paper_loop(sc);
+        always_guarded(sc)
     });
     let s = &r.summary;
     assert!(
@@ -701,9 +708,19 @@ fn the_cloud_guard_keeps_the_particles_off_the_polygon_the_estimate_parked_besid
     );
 }
 
-/// The belief clearance off: the paper's cost (the tests of mechanisms measured on it).
-fn paper_cost(sc: &mut slap::scenario::Scenario) {
+/// The paper's loop for the obstacles: the belief clearance and the cloud guard, both on by
+/// default, off (the tests of mechanisms measured without them).
+fn paper_loop(sc: &mut slap::scenario::Scenario) {
     sc.planner.clearance.sigmas = 0.0;
+    sc.planner.cloud_guard = None;
+}
+
+/// The cloud guard at a tenth of the particles' weight on at every step, whatever the
+/// belief's spread (`planner.cloud_guard = 0.1` with `cloud_guard_spread = 0` in a file; the
+/// tests of the guard measured so before it was on by default above a spread).
+fn always_guarded(sc: &mut slap::scenario::Scenario) {
+    sc.planner.cloud_guard = Some(0.1);
+    sc.planner.cloud_guard_spread = 0.0;
 }
 
 /// "Grazing collisions from estimate error" with the belief clearance (`[planner.clearance]`,
@@ -714,14 +731,78 @@ fn paper_cost(sc: &mut slap::scenario::Scenario) {
 /// constraint): the plan keeps the estimate farther off and the true robot does not touch it.
 #[test]
 fn the_belief_clearance_keeps_the_true_robot_off_the_polygon_the_estimate_parked_beside() {
-    let paper = run_with("cloud-grazing.toml", paper_cost);
+    let paper = run_with("cloud-grazing.toml", paper_loop);
     assert!(paper.summary.collisions > 0, "{:?}", paper.summary);
     let path =
         Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/robustness/cloud-grazing.toml");
     let sc = slap::scenario::load(&path).unwrap();
     assert!(sc.planner.clearance.is_on(), "on by default");
+    // The clearance alone (the cloud guard, on by default for this wide belief, off), and
+    // the default loop.
+    let r = run_with("cloud-grazing.toml", |sc| sc.planner.cloud_guard = None);
+    assert_eq!(r.summary.collisions, 0, "{:?}", r.summary);
     let r = run("cloud-grazing.toml");
     assert_eq!(r.summary.collisions, 0, "{:?}", r.summary);
+}
+
+/// The cloud guard on by default where the plan cannot keep the belief off the obstacles
+/// (`planner.cloud_guard_spread`, 0.15 m: the belief clearance's cap on `2σ` exceeded twice
+/// over). On `parked-forecast.toml` the belief stays narrower than that (at most 0.135 m,
+/// the square root of the trace of its position covariance): the guard at every step would
+/// scale two controls there, by default it is off and the run is the run without it, step
+/// for step. On `clutter-s3-006` (a uniform prior 0.7 × 0.4 m among polygons 0.5 m apart)
+/// the true robot touches a polygon for more than 3 steps in a row on run seeds 1 and 3
+/// without the guard; by default the guard is on for that belief, turns the robot back and
+/// stops the run by name, in contact for fewer steps in a row.
+#[test]
+fn the_cloud_guard_is_on_by_default_only_for_a_belief_wider_than_its_spread() {
+    let true_path =
+        |r: &RunRecord| -> Vec<Vec<f64>> { r.steps.iter().map(|s| s.true_state.clone()).collect() };
+    let default = run("parked-forecast.toml");
+    let off = run_with("parked-forecast.toml", |sc| sc.planner.cloud_guard = None);
+    let always = run_with("parked-forecast.toml", always_guarded);
+    assert!(!any_event(&default, "cloud safety"));
+    assert_eq!(true_path(&default), true_path(&off));
+    assert_eq!(default.summary.steps, off.summary.steps);
+    assert!(
+        any_event(&always, "cloud safety: the plan's first control scaled by"),
+        "{:?}",
+        always.summary
+    );
+    let sc = generate::generate(Family::Clutter, 3, 6)
+        .unwrap()
+        .spec
+        .validate()
+        .unwrap();
+    assert_eq!(
+        sc.planner.cloud_guard,
+        Some(slap::planner::CLOUD_GUARD_SHARE)
+    );
+    assert_eq!(
+        sc.planner.cloud_guard_spread,
+        slap::planner::CLOUD_GUARD_SPREAD
+    );
+    let mut unguarded = sc.clone();
+    unguarded.planner.cloud_guard = None;
+    for seed in [1, 3] {
+        let before = slap::sim::run(&unguarded, seed).unwrap();
+        assert!(longest_contact(&before) > 3, "{:?}", before.summary);
+        let r = slap::sim::run(&sc, seed).unwrap();
+        assert!(
+            longest_contact(&r) < longest_contact(&before),
+            "seed {seed}: {} against {}",
+            longest_contact(&r),
+            longest_contact(&before)
+        );
+        match &r.summary.stop_reason {
+            StopReason::Stuck { reason, .. } => assert!(
+                reason.contains("planner.cloud_guard_spread = 0.15 m")
+                    && reason.contains("too wide"),
+                "{reason}"
+            ),
+            other => panic!("seed {seed}: {other:?}"),
+        }
+    }
 }
 
 /// "Stopped by the goal test outside the goal" (the largest class on solvable scenarios
@@ -861,9 +942,9 @@ fn a_belief_too_wide_for_the_clutter_is_stopped_by_name_by_the_cloud_guard() {
         .unwrap();
     // On the paper's cost, as measured (with the belief clearance and the guard the robot
     // still stops by name, after touching a polygon on 2 steps).
-    paper_cost(&mut sc);
+    paper_loop(&mut sc);
     let mut guarded = sc.clone();
-    guarded.planner.cloud_guard = Some(0.1);
+    always_guarded(&mut guarded);
     for seed in [1, 3] {
         let before = slap::sim::run(&sc, seed).unwrap();
         assert!(longest_contact(&before) > 3, "{:?}", before.summary);
@@ -894,10 +975,10 @@ fn a_belief_too_wide_for_the_clutter_is_stopped_by_name_by_the_cloud_guard() {
         "{:?}",
         with_clearance.summary
     );
-    paper_cost(&mut sc);
+    paper_loop(&mut sc);
     let before = slap::sim::run(&sc, 1).unwrap();
     assert!(longest_contact(&before) > 3, "{:?}", before.summary);
-    sc.planner.cloud_guard = Some(0.1);
+    always_guarded(&mut sc);
     let r = slap::sim::run(&sc, 1).unwrap();
     assert!(r.summary.success, "{:?}", r.summary);
     assert_eq!(r.summary.collisions, 0, "{:?}", r.summary);

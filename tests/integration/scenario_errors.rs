@@ -1669,6 +1669,14 @@ fn bad_values(c: &mut Cases) {
             "must lie in (0, 1)",
         );
     }
+    for (label, value) in [("negative", "-0.1"), ("nan", "nan"), ("-inf", "-inf")] {
+        c.push(
+            &format!("cloud_guard_spread {label}"),
+            add(CONVEX, PLANNER, &format!("cloud_guard_spread = {value}")),
+            "planner.cloud_guard_spread",
+            "must be ≥ 0",
+        );
+    }
     for (key, value, message) in [
         ("M", "-1.0", "≥ 0"),
         ("q", "0.5", "must lie in [1, 100], got 0.5"),
