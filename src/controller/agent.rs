@@ -1504,9 +1504,8 @@ impl Controller {
 
     /// The plan's first control through the guards of the whole belief, on a particle
     /// belief: the mode guard ([`mode_safe_share`], with its sidestep [`mode_sidestep`]) and,
-    /// while the belief is wider than `planner.cloud_guard_spread` (by default; always when
-    /// `planner.cloud_guard` alone is set), the cloud guard ([`cloud_safe_share`],
-    /// [`cloud_sidestep`]).
+    /// while the belief is wider than `planner.cloud_guard_spread` (at every step when that
+    /// is 0), the cloud guard ([`cloud_safe_share`], [`cloud_sidestep`]).
     fn guarded(
         &mut self,
         mut control: Vec<f64>,
