@@ -119,12 +119,57 @@ def segment_cost(xa, xb, ellipses, b):
     return ell / ns * total
 
 
+# The smoothing length κ (m) of the belief clearance's hinge and cap (src/planner/clearance.rs,
+# SMOOTH).
+CLEARANCE_SMOOTH = 0.005
+
+
+def clearance_cost(c, ellipses, s, cl):
+    """The belief clearance at ball centre c for S_t's position block s (src/planner/clearance.rs):
+    w Σ_e softplus_κ(softmin_κ(z σ_n, m_max) − δ)², g = (c − c_e)ᵀP(c − c_e) − 1, q = P(c − c_e),
+    δ = g / (2‖q‖) (inside an ellipse −m_max tanh(−δ/m_max)), σ_n² = qᵀ S q / ‖q‖². slap leaves out
+    the terms of ellipses farther than m_max + 20κ (each below (e^{−20} κ)² w), this model keeps
+    them."""
+    kappa = CLEARANCE_SMOOTH
+    z, w, m_max = cl["sigmas"], cl["weight"], cl["max"]
+    total = 0
+    for e in ellipses:
+        d0, d1 = c[0] - e["center"][0], c[1] - e["center"][1]
+        P = e["p"]
+        q0 = P[0][0] * d0 + P[0][1] * d1
+        q1 = P[1][0] * d0 + P[1][1] * d1
+        qn2 = q0 * q0 + q1 * q1
+        raw = (d0 * q0 + d1 * q1 - 1) / (2 * ca.sqrt(qn2))
+        delta = ca.if_else(raw < 0, -m_max * ca.tanh(-raw / m_max), raw)
+        qsq = q0 * (s[0][0] * q0 + s[0][1] * q1) + q1 * (s[1][0] * q0 + s[1][1] * q1)
+        sigma = ca.sqrt(ca.fmax(qsq, 0) / qn2)
+        m = -kappa * ca.log(ca.exp(-z * sigma / kappa) + ca.exp(-m_max / kappa))
+        h = kappa * ca.log(1 + ca.exp((m - delta) / kappa))
+        total = total + h * h
+    return w * total
+
+
+def clearance_on(inst):
+    """The instance's belief clearance settings when the term is on, else None (records written
+    before the field existed, or `[planner.clearance] sigmas = 0`: the paper's cost)."""
+    cl = inst.get("clearance")
+    if cl and cl["sigmas"] > 0 and cl["weight"] > 0 and cl["max"] > 0:
+        return cl
+    return None
+
+
+def position_block(m):
+    return [[m[0][0], m[0][1]], [m[1][0], m[1][1]]]
+
+
 def frame(frames, t):
     return frames[min(t, len(frames) - 1)]
 
 
 def stage_costs(X, U, inst):
-    """J split into (info, effort, obstacle), X a list of K+1 states, U a list of K controls."""
+    """J split into (info, effort, obstacle), X a list of K+1 states, U a list of K controls; the
+    obstacle term holds the barrier's line integral and the belief clearance at x_1 … x_K (the
+    ellipses of frame t, S_t's position block), as slap's `cost.obstacle` does."""
     K = inst["horizon"]
     V = inst["effort_weight"]
     lam = inst["info_weight"]
@@ -140,6 +185,11 @@ def stage_costs(X, U, inst):
         for t in range(1, K + 1):
             es = frame(frames, t - 1)
             obst = obst + segment_cost(X[t - 1], X[t], es, inst["barrier"])
+        cl = clearance_on(inst)
+        if cl:
+            for t in range(1, K + 1):
+                s = position_block(inst["moments"][t - 1])
+                obst = obst + clearance_cost(X[t], frame(frames, t), s, cl)
     return info, effort, obst
 
 
@@ -294,6 +344,14 @@ def build_nlp_mx(inst):
     obst = 0
     for es in stage_frames:
         obst = obst + segment_cost([xa[0], xa[1]], [xb[0], xb[1]], es, b)
+    cl = clearance_on(inst)
+    if cl:
+        # The clearance of x_{t+1} takes frame t + 1, the segment's barrier frame t: one layout
+        # for both needs frames that do not move.
+        if not static:
+            sys.exit("the belief clearance with moving obstacles is not supported by the MX model")
+        for es in stage_frames:
+            obst = obst + clearance_cost([xb[0], xb[1]], es, [[s[0], s[1]], [s[2], s[3]]], cl)
     stage = ca.Function("stage", ins, [ca.vertcat(info, effort, obst)])
     x, uu = ca.SX.sym("x", 2), ca.SX.sym("u", 2)
     dyn = ca.Function("dyn", [x, uu], [x + uu * dt])

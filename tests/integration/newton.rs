@@ -419,13 +419,20 @@ fn exact_newton_on_the_mecanum_base_matches_gauss_newton_in_fewer_iterations() {
 }
 
 /// The first plan of the shipped scenario `file` from the prior sampled with `seed` (the
-/// scenario's own without one), without a time budget (deterministic).
+/// scenario's own without one), without a time budget (deterministic), on the paper's cost
+/// (the belief clearance off), as the measurements below have it.
 fn first_plan(file: &str, seed: Option<u64>) -> slap::planner::Plan {
+    first_plan_on(file, seed, false)
+}
+
+/// As [`first_plan`], with the belief clearance as the scenario has it when `clearance`.
+fn first_plan_on(file: &str, seed: Option<u64>, clearance: bool) -> slap::planner::Plan {
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios");
     let mut sc = slap::scenario::load(&dir.join(file)).expect(file);
     sc.planner.time_budget_ms = None;
-    // The paper's cost, as the IPOPT model and the measurements below have it.
-    sc.planner.clearance.sigmas = 0.0;
+    if !clearance {
+        sc.planner.clearance.sigmas = 0.0;
+    }
     let input = slap::controller::FirstPlanInput::new(&sc, seed.unwrap_or(sc.seed)).expect("prior");
     slap::planner::Planner::new(sc.planner.clone())
         .plan(&input.request(&sc))
@@ -542,6 +549,28 @@ fn comparison_seed_4_class_0_converges_to_the_ipopt_optimum_with_the_state_shift
         "{} against IPOPT's {ipopt}",
         c.cost.total
     );
+}
+
+/// The default cost, with the belief clearance, against an independent model: CasADi +
+/// IPOPT with the clearance written out in `bench/ipopt/compare.py` (its cost equals slap's to
+/// 1e-15 relative at the initial guess and at slap's solution) converged on the first plan of
+/// `comparison.toml` (seed 1) to 220.937423205 for class 0 (67 iterations) and 117.324341369
+/// for class 1, the chosen one (15 iterations; `compare.py --candidate 0`, and without,
+/// measured). Class 0's optimum pays the clearance (220.524368 on the paper's cost), class
+/// 1's does not. slap converges to both.
+#[test]
+fn comparison_first_plan_with_the_belief_clearance_reaches_the_ipopt_optima() {
+    let plan = first_plan_on("comparison.toml", None, true);
+    assert_eq!(plan.chosen, 1);
+    for (c, ipopt) in plan.candidates.iter().zip([220.937423205, 117.324341369]) {
+        assert_eq!(c.solve.status, PlanStatus::Converged, "{}", c.label);
+        assert!(
+            (c.cost.total - ipopt).abs() <= 1e-8 * ipopt,
+            "{}: {} against IPOPT's {ipopt}",
+            c.label,
+            c.cost.total
+        );
+    }
 }
 
 /// Barrier Hessians kept across small steps (`docs/solver.md`, "Barrier Hessians kept

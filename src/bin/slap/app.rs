@@ -629,6 +629,8 @@ struct Instance<'a> {
     /// `None` for a sensor other than the shipped range-bearing one.
     sensor: Option<SensorRecord>,
     obstacles: Vec<Vec<Vec<BarrierEllipseRecord>>>,
+    /// The belief clearance's constants when the term is on (`None`: the paper's cost).
+    clearance: Option<slap::planner::ClearanceSettings>,
     solver: &'a slap::planner::SolverSettings,
 }
 
@@ -746,6 +748,7 @@ pub fn plan_command(
                         .collect()
                 })
                 .collect(),
+            clearance: sc.planner.clearance.is_on().then_some(sc.planner.clearance),
             solver: &sc.planner.solver,
         },
     };
