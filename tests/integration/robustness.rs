@@ -363,11 +363,13 @@ fn the_belief_margin_keeps_the_true_robot_off_a_polygon_it_grazed() {
     let path =
         Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/robustness/grazing-clutter.toml");
     let text = std::fs::read_to_string(&path).unwrap();
-    // On the paper's cost (the belief clearance off), as measured: with both the clearance
-    // and the margin this run clips the polygon for 2 steps (docs/barrier.md).
+    // On the paper's cost (the belief clearance off) and without the default cloud guard, as
+    // measured: with both the clearance and the margin this run clips the polygon for 2
+    // steps (docs/barrier.md).
     let with_margin =
         format!("{text}\n[planner.margin]\nsigmas = 2.0\n\n[planner.clearance]\nsigmas = 0.0\n");
-    let sc = slap::scenario::from_toml(&with_margin, &path).unwrap();
+    let mut sc = slap::scenario::from_toml(&with_margin, &path).unwrap();
+    sc.planner.cloud_guard = None;
     assert!(!sc.margin_layers.is_empty());
     let r = slap::sim::run(&sc, 1).unwrap();
     let s = &r.summary;
@@ -678,7 +680,7 @@ fn without_landmarks_the_parked_verdict_does_not_wait_the_full_patience() {
 /// the goal 0.15 m from a polygon; the estimate, 0.26 m off, parked at the goal clear of
 /// every ellipse while the true robot, on the other side of the cloud, was in contact with
 /// the polygon for 6 steps (2 since the inertia correction shifts the states too). With
-/// `planner.cloud_guard = 0.1` (opt-in) the plan's first
+/// the cloud guard at every step (`planner.cloud_guard = 0.1`, `cloud_guard_spread = 0`) the plan's first
 /// control is scaled down while it would drive more than a tenth of the particles' weight
 /// into an obstacle's ellipse: fewer collision steps, none in a row (it was none at all
 /// before the state shift; now one, at the second-to-last step, while the guard holds the
@@ -686,8 +688,8 @@ fn without_landmarks_the_parked_verdict_does_not_wait_the_full_patience() {
 /// the named verdict.
 #[test]
 fn the_cloud_guard_keeps_the_particles_off_the_polygon_the_estimate_parked_beside() {
-    // On the paper's cost (the belief clearance off), as measured; the clearance alone keeps
-    // this run off the polygon (the next test).
+    // On the paper's loop (the belief clearance and the default guard off), as measured; the
+    // clearance alone keeps this run off the polygon (the next test).
     let without = run_with("cloud-grazing.toml", paper_loop);
     assert!(without.summary.collisions > 0, "{:?}", without.summary);
     let r = run_with("cloud-grazing.toml", |sc| {
@@ -926,7 +928,8 @@ fn a_detour_way_whose_plan_failed_is_given_the_sure_speed() {
 /// belief among obstacles. `clutter-s3-006` starts on a uniform prior 0.7 × 0.4 m wide among
 /// polygons 0.5 m apart, its only landmark 2.9 m away behind the clutter: the true robot,
 /// 0.3 m off its estimate, is driven along a polygon for 7 steps in a row on run seeds 1
-/// and 3. With the cloud guard (`planner.cloud_guard = 0.1`, opt-in) no step drives more
+/// and 3. With the cloud guard at every step (`planner.cloud_guard = 0.1`,
+/// `cloud_guard_spread = 0`) no step drives more
 /// than a tenth of the particles' weight into an ellipse; the robot turns back and forth at
 /// the edge of the clutter, and once that has gone on for twice `planner.max_held_steps`
 /// steps without the estimate coming 0.1 m nearer the goal, it stops with the named verdict
@@ -940,8 +943,9 @@ fn a_belief_too_wide_for_the_clutter_is_stopped_by_name_by_the_cloud_guard() {
         .spec
         .validate()
         .unwrap();
-    // On the paper's cost, as measured (with the belief clearance and the guard the robot
-    // still stops by name, after touching a polygon on 2 steps).
+    // On the paper's loop (the clearance and the default guard off), as measured; the default
+    // loop's runs are in
+    // `the_cloud_guard_is_on_by_default_only_for_a_belief_wider_than_its_spread`.
     paper_loop(&mut sc);
     let mut guarded = sc.clone();
     always_guarded(&mut guarded);
@@ -968,7 +972,8 @@ fn a_belief_too_wide_for_the_clutter_is_stopped_by_name_by_the_cloud_guard() {
         .spec
         .validate()
         .unwrap();
-    // With the belief clearance (on by default) the contact is 2 steps in a row.
+    // With the default loop (the belief clearance; the cloud guard on while the belief is
+    // wide) the contact is at most 3 steps in a row.
     let with_clearance = slap::sim::run(&sc, 1).unwrap();
     assert!(
         longest_contact(&with_clearance) <= 3,
