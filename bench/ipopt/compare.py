@@ -125,7 +125,8 @@ CLEARANCE_SMOOTH = 0.005
 
 
 def clearance_cost(c, ellipses, s, cl):
-    """The belief clearance at ball centre c for S_t's position block s (src/planner/clearance.rs):
+    """The belief clearance at ball centre c for S_t = s, of which it reads the position block
+    (src/planner/clearance.rs):
     w Σ_e softplus_κ(softmin_κ(z σ_n, m_max) − δ)², g = (c − c_e)ᵀP(c − c_e) − 1, q = P(c − c_e),
     δ = g / (2‖q‖) (inside an ellipse −m_max tanh(−δ/m_max)), σ_n² = qᵀ S q / ‖q‖². slap leaves out
     the terms of ellipses farther than m_max + 20κ (each below (e^{−20} κ)² w), this model keeps
@@ -158,10 +159,6 @@ def clearance_on(inst):
     return None
 
 
-def position_block(m):
-    return [[m[0][0], m[0][1]], [m[1][0], m[1][1]]]
-
-
 def frame(frames, t):
     return frames[min(t, len(frames) - 1)]
 
@@ -188,8 +185,7 @@ def stage_costs(X, U, inst):
         cl = clearance_on(inst)
         if cl:
             for t in range(1, K + 1):
-                s = position_block(inst["moments"][t - 1])
-                obst = obst + clearance_cost(X[t], frame(frames, t), s, cl)
+                obst = obst + clearance_cost(X[t], frame(frames, t), inst["moments"][t - 1], cl)
     return info, effort, obst
 
 
