@@ -7,13 +7,13 @@ use super::detour::{self, Detour, Next, NoDetour};
 use super::shortest::ShortestPathController;
 use super::streams::{stream, STREAM_FILTER};
 use super::Agent;
-use crate::belief::{inconsistency_chi2, UpdateOptions};
+use crate::belief::{inconsistency_chi2, Particles, UpdateOptions};
 use crate::geometry::Ellipse;
 use crate::model::{MotionModel, Sensor};
 use crate::planner::{
     ball_centre_at, body_in_ellipses, candidate_paths, candidate_paths_until,
     disambiguation_waypoints, find_modes, BarrierEllipse, InitialPath, ModeAware, Obstacles, Plan,
-    PlanRequest, PlanStatus, Planner,
+    PlanRequest, PlanStatus, Planner, CLOUD_GUARD_SHARE,
 };
 use crate::scenario::Scenario;
 use crate::world::{Measurement, Tracker};
@@ -202,6 +202,9 @@ pub struct Controller {
     /// it has given up on the current multi-modal belief (re-armed once it is one mode).
     mode_held: usize,
     mode_guard_off: bool,
+    /// Whether the last step's control parked the cloud at the goal
+    /// ([`Controller::park_control`]; an event marks each start).
+    parking_cloud: bool,
     /// The same for the cloud guard ([`cloud_safe_share`]; re-armed once a control passes it
     /// whole).
     cloud_held: usize,
@@ -305,6 +308,7 @@ impl Controller {
             held_no_plan: 0,
             mode_held: 0,
             mode_guard_off: false,
+            parking_cloud: false,
             cloud_held: 0,
             cloud_guard_off: false,
             cloud_progress: None,
@@ -1452,13 +1456,18 @@ impl Controller {
     ) -> (Vec<f64>, Option<Hold>) {
         if plan.status != PlanStatus::NoCollisionFreePlan {
             self.held_no_plan = 0;
-            let control = self.guarded(
-                plan.first_control().to_vec(),
-                x_hat,
-                obstacles,
-                owner,
-                events,
-            );
+            let parked = self.park_control(x_hat, plan.first_control(), obstacles);
+            if parked.is_some() != self.parking_cloud {
+                self.parking_cloud = parked.is_some();
+                if self.parking_cloud {
+                    events.push(
+                        "at the goal: the step centres the particles' goal disc on the goal (planner.park_cloud)"
+                            .into(),
+                    );
+                }
+            }
+            let first = parked.unwrap_or_else(|| plan.first_control().to_vec());
+            let control = self.guarded(first, x_hat, obstacles, owner, events);
             return (control, None);
         }
         self.planner.reset();
@@ -1500,6 +1509,59 @@ impl Controller {
                 }
             },
         }
+    }
+
+    /// The cloud parked at the goal (`planner.park_cloud`, `docs/deviations.md`): on a
+    /// particle belief and not on a localisation detour, the control that moves the centre
+    /// `c` of the particles' densest goal-sized disc near the estimate ([`disc_mass_centre`])
+    /// onto the goal `g`, when one step reaches it (`‖g − c‖ ≤ v_sure·dt`), the estimate's
+    /// body moved by it stays clear of every ellipse of the next frames ([`clear_steps`]),
+    /// and it drives no more of the particles' weight into (or deeper into) barrier
+    /// ellipses ([`StepCheck::hit_weight`]) than the plan's first control `planned` does or
+    /// the cloud guard's share allows (`planner.cloud_guard`, [`CLOUD_GUARD_SHARE`] when the
+    /// guard is off); `None` otherwise, and the plan's first control is used.
+    ///
+    /// The goal test counts the weight in the goal disc, `P(‖x − g‖ ≤ r)`; the plan parks
+    /// the estimate, the particle of highest kernel density, which moves among the
+    /// particles from step to step, on `g`. Centred on `c`, the disc holds the largest
+    /// weight there is near the estimate, and `c` moves less than the estimate does.
+    fn park_control(
+        &self,
+        x_hat: &[f64],
+        planned: &[f64],
+        obstacles: &[Vec<Vec<BarrierEllipse>>],
+    ) -> Option<Vec<f64>> {
+        let sc = &self.scenario;
+        if !sc.planner.park_cloud || self.detour.is_some() {
+            return None;
+        }
+        let Belief::Particles { particles, .. } = &self.belief else {
+            return None;
+        };
+        let model = self.model.as_ref();
+        let g = &sc.goal.state;
+        let c = disc_mass_centre(particles, [x_hat[0], x_hat[1]], sc.goal.radius)?;
+        let shift = [g[0] - c[0], g[1] - c[1]];
+        let reach = model.sure_planar_speed().map_or(0.1, |v| v * sc.dt);
+        if shift[0].hypot(shift[1]) > reach {
+            return None;
+        }
+        let mut target = x_hat.to_vec();
+        target[0] += shift[0];
+        target[1] += shift[1];
+        let mut control = vec![0.0; model.control_dim()];
+        model.control_toward(x_hat, &target, sc.dt, &mut control);
+        super::scale_into(model.saturation(), &mut control);
+        let (clear, _, _) =
+            clear_steps(model, x_hat, &control, sc.dt, &sc.robot.balls, obstacles, 1);
+        if clear < 1 {
+            return None;
+        }
+        let mut check = StepCheck::new(model, sc.dt, &sc.robot.balls, obstacles);
+        let (bodies, total) = cloud_bodies(&check, particles)?;
+        let share = sc.planner.cloud_guard.unwrap_or(CLOUD_GUARD_SHARE);
+        let allowed = check.hit_weight(&bodies, planned).max(share * total);
+        (check.hit_weight(&bodies, &control) <= allowed).then_some(control)
     }
 
     /// The plan's first control through the guards of the whole belief, on a particle
@@ -2302,6 +2364,16 @@ impl<'a> StepCheck<'a> {
         now
     }
 
+    /// The weight of the `bodies` that the control `u` drives into an ellipse or deeper
+    /// into one ([`Self::first_hit`]).
+    fn hit_weight(&mut self, bodies: &[Body], u: &[f64]) -> f64 {
+        bodies
+            .iter()
+            .filter(|(x, _, now)| self.first_hit(x, now, u).is_some())
+            .map(|(_, w, _)| w)
+            .sum()
+    }
+
     /// The guards' search: the largest share `α` of [`MODE_SAFETY_SHARES`] with which the
     /// weight of the `bodies` that `α u` drives into an ellipse ([`Self::first_hit`]) is at
     /// most `limit`; when none passes, the largest of the shares that drive the least
@@ -2538,6 +2610,43 @@ fn holding_normals(
     (!holding.is_empty()).then_some((dir, holding))
 }
 
+/// Iterations of [`disc_mass_centre`]'s mean shift.
+const DISC_CENTRE_ITERATIONS: usize = 10;
+
+/// The centre of a disc of `radius` holding a local maximum of the particles' weight: the
+/// mean shift with a flat kernel from `from`, `c ← Σ_{‖x_i − c‖ ≤ r} w_i x_i / Σ w_i`
+/// until it moves less than a millimetre ([`DISC_CENTRE_ITERATIONS`] at most); `None` when
+/// the disc about `from` holds no particle.
+fn disc_mass_centre(particles: &Particles, from: [f64; 2], radius: f64) -> Option<[f64; 2]> {
+    let r2 = radius * radius;
+    let mut c = from;
+    for _ in 0..DISC_CENTRE_ITERATIONS {
+        let (mut sx, mut sy, mut sw) = (0.0, 0.0, 0.0);
+        for (x, w) in particles
+            .states()
+            .chunks_exact(particles.dim())
+            .zip(particles.weights())
+        {
+            let (dx, dy) = (x[0] - c[0], x[1] - c[1]);
+            if dx * dx + dy * dy <= r2 {
+                sx += w * x[0];
+                sy += w * x[1];
+                sw += w;
+            }
+        }
+        if sw <= 0.0 {
+            return None;
+        }
+        let next = [sx / sw, sy / sw];
+        let moved = (next[0] - c[0]).hypot(next[1] - c[1]);
+        c = next;
+        if moved < 1e-3 {
+            break;
+        }
+    }
+    Some(c)
+}
+
 /// One step's reach (m): `v_max·dt`, 0.1 m for a model without a planar speed limit.
 fn step_reach(model: &dyn MotionModel, dt: f64) -> f64 {
     model.max_planar_speed().map_or(0.1, |v| v * dt)
@@ -2729,9 +2838,10 @@ pub fn check_finite(quantity: &str, step: usize, values: &[f64]) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::{
-        cloud_safe_share, dodge, mode_safe_share, mode_sidestep, position_spread, StepCheck,
-        DODGE_STEPS,
+        cloud_safe_share, disc_mass_centre, dodge, mode_safe_share, mode_sidestep, position_spread,
+        StepCheck, DODGE_STEPS,
     };
+    use crate::belief::Particles;
     use crate::geometry::Ellipse;
     use crate::model::Holonomic2d;
     use crate::planner::{BarrierEllipse, BodyBall, Mode};
@@ -2920,6 +3030,46 @@ mod tests {
             &world,
         );
         assert_eq!(a, 1.0);
+    }
+
+    #[test]
+    fn the_disc_mass_centre_is_the_weighted_centre_of_the_cluster_near_the_estimate() {
+        // Two clusters 2 m apart, each the four corners of a 0.1 m square about its centre
+        // plus the centre (heading 0): cluster A about (1, 2) with weights 1, cluster B about
+        // (3, 2) with weights 5. From near A (0.05 m off) the disc of radius 0.2 m finds A's
+        // centre, not the global mean (2.67, 2) nor the heavier cluster.
+        let mut states = Vec::new();
+        let mut weights = Vec::new();
+        for (cx, w) in [(1.0, 1.0), (3.0, 5.0)] {
+            for (dx, dy) in [
+                (0.0, 0.0),
+                (0.1, 0.1),
+                (-0.1, 0.1),
+                (0.1, -0.1),
+                (-0.1, -0.1),
+            ] {
+                states.extend([cx + dx, 2.0 + dy, 0.0]);
+                weights.push(w);
+            }
+        }
+        let p = Particles::new(3, states, weights).unwrap();
+        let c = disc_mass_centre(&p, [1.05, 2.03], 0.2).unwrap();
+        assert!(
+            (c[0] - 1.0).abs() < 1e-12 && (c[1] - 2.0).abs() < 1e-12,
+            "{c:?}"
+        );
+        let c = disc_mass_centre(&p, [2.9, 1.95], 0.2).unwrap();
+        assert!(
+            (c[0] - 3.0).abs() < 1e-12 && (c[1] - 2.0).abs() < 1e-12,
+            "{c:?}"
+        );
+        // No particle within the radius of the start: nothing to centre.
+        assert_eq!(disc_mass_centre(&p, [2.0, 2.0], 0.2), None);
+        // Unequal weights inside one disc: the weighted mean of the particles the disc holds
+        // at the fixed point, (0.1·3 + 0)/4 along x for weights 3 at (0.1, 0), 1 at (0, 0).
+        let q = Particles::new(2, vec![0.1, 0.0, 0.0, 0.0, 5.0, 5.0], vec![3.0, 1.0, 2.0]).unwrap();
+        let c = disc_mass_centre(&q, [0.0, 0.0], 0.5).unwrap();
+        assert!((c[0] - 0.075).abs() < 1e-12 && c[1].abs() < 1e-12, "{c:?}");
     }
 
     #[test]

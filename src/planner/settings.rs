@@ -262,6 +262,13 @@ pub struct PlannerSettings {
     /// (`crate::scenario::certify`; `docs/deviations.md`, "A goal out of reach, told
     /// before the first step"). Default on; off: the robot is sent anyway.
     pub certainty_check: bool,
+    /// In the closed loop on a particle belief, the cloud parked at the goal (issue 13): once
+    /// one step can put the centre of the particles' densest goal-sized disc near the
+    /// estimate on the goal, the step does so instead of taking the plan's first control,
+    /// which parks the estimate (the highest-density particle) there. Default on; off: the
+    /// paper's loop, the plan's first control at every step (`docs/deviations.md`, "The
+    /// cloud parked at the goal").
+    pub park_cloud: bool,
     /// The closed loop's belief margin on the body (off by default).
     pub margin: MarginSettings,
     /// The belief clearance, a soft chance constraint in the plan's cost (on by default;
@@ -309,6 +316,7 @@ impl PlannerSettings {
             localise_detours: 2,
             localise_margin: LOCALISE_MARGIN,
             certainty_check: true,
+            park_cloud: true,
             margin: MarginSettings::default(),
             clearance: ClearanceSettings::default(),
         }

@@ -249,6 +249,7 @@ impl PlannerSpec {
             localise_detours: None,
             localise_margin: None,
             certainty_check: None,
+            park_cloud: None,
             arrival_slack: None,
             cloud_guard: None,
             cloud_guard_spread: None,

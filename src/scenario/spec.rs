@@ -524,6 +524,10 @@ pub struct PlannerSpec {
     /// reach of the linear-Gaussian bound. Default true.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub certainty_check: Option<bool>,
+    /// Whether the loop parks the particles' goal-disc centre, not the estimate, on the
+    /// goal. Default true.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub park_cloud: Option<bool>,
     /// Terminal tolerance.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub goal_tolerance: Option<f64>,

@@ -1119,6 +1119,9 @@ fn planner(c: &Check, p: &PlannerSpec, nu: usize) -> Result<PlannerSettings> {
     if let Some(b) = p.certainty_check {
         planner.certainty_check = b;
     }
+    if let Some(b) = p.park_cloud {
+        planner.park_cloud = b;
+    }
     if let Some(t) = p.goal_tolerance {
         planner.goal_tolerance = c.positive("planner.goal_tolerance", t)?;
     }
