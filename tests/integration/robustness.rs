@@ -744,6 +744,10 @@ fn always_guarded(sc: &mut slap::scenario::Scenario) {
 /// touches the polygon for 2 steps. The clearance asks every planned state to stay 2 σ of
 /// the belief's spread along the ellipse's normal off the ellipse (a soft, linearised chance
 /// constraint): the plan keeps the estimate farther off and the true robot does not touch it.
+/// Parked there, the step that centres the cloud on the goal (`planner.park_cloud`) drives
+/// no more of the particles' weight into the ellipses than the plan's step or the cloud
+/// guard's share allows: without that condition the run with the guard off (the second
+/// below) was in contact for 13 steps.
 #[test]
 fn the_belief_clearance_keeps_the_true_robot_off_the_polygon_the_estimate_parked_beside() {
     let paper = run_with("cloud-grazing.toml", paper_loop);
