@@ -2614,8 +2614,8 @@ fn holding_normals(
 const DISC_CENTRE_ITERATIONS: usize = 10;
 
 /// The centre of a disc of `radius` holding a local maximum of the particles' weight: the
-/// mean shift with a flat kernel from `from`, `c ← Σ_{‖x_i − c‖ ≤ r} w_i x_i / Σ w_i`
-/// until it moves less than a millimetre ([`DISC_CENTRE_ITERATIONS`] at most); `None` when
+/// mean shift with a flat kernel from `from`,
+/// `c ← Σ_{‖x_i − c‖ ≤ r} w_i x_i / Σ_{‖x_i − c‖ ≤ r} w_i`, until it moves less than a millimetre ([`DISC_CENTRE_ITERATIONS`] at most); `None` when
 /// the disc about `from` holds no particle.
 fn disc_mass_centre(particles: &Particles, from: [f64; 2], radius: f64) -> Option<[f64; 2]> {
     let r2 = radius * radius;
@@ -3034,9 +3034,9 @@ mod tests {
 
     #[test]
     fn the_disc_mass_centre_is_the_weighted_centre_of_the_cluster_near_the_estimate() {
-        // Two clusters 2 m apart, each the four corners of a 0.1 m square about its centre
+        // Two clusters 2 m apart, each the four corners of a 0.2 m square about its centre
         // plus the centre (heading 0): cluster A about (1, 2) with weights 1, cluster B about
-        // (3, 2) with weights 5. From near A (0.05 m off) the disc of radius 0.2 m finds A's
+        // (3, 2) with weights 5. From near A (0.06 m off) the disc of radius 0.2 m finds A's
         // centre, not the global mean (2.67, 2) nor the heavier cluster.
         let mut states = Vec::new();
         let mut weights = Vec::new();
