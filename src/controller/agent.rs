@@ -1546,12 +1546,7 @@ impl Controller {
         if shift[0].hypot(shift[1]) > reach {
             return None;
         }
-        let mut target = x_hat.to_vec();
-        target[0] += shift[0];
-        target[1] += shift[1];
-        let mut control = vec![0.0; model.control_dim()];
-        model.control_toward(x_hat, &target, sc.dt, &mut control);
-        super::scale_into(model.saturation(), &mut control);
+        let control = control_by(model, x_hat, shift, sc.dt);
         let (clear, _, _) =
             clear_steps(model, x_hat, &control, sc.dt, &sc.robot.balls, obstacles, 1);
         if clear < 1 {
@@ -2615,8 +2610,9 @@ const DISC_CENTRE_ITERATIONS: usize = 10;
 
 /// The centre of a disc of `radius` holding a local maximum of the particles' weight: the
 /// mean shift with a flat kernel from `from`,
-/// `c ← Σ_{‖x_i − c‖ ≤ r} w_i x_i / Σ_{‖x_i − c‖ ≤ r} w_i`, until it moves less than a millimetre ([`DISC_CENTRE_ITERATIONS`] at most); `None` when
-/// the disc about `from` holds no particle.
+/// `c ← Σ_{‖x_i − c‖ ≤ r} w_i x_i / Σ_{‖x_i − c‖ ≤ r} w_i`, until it moves less than a
+/// millimetre ([`DISC_CENTRE_ITERATIONS`] at most); `None` when the disc about `from` holds
+/// no particle.
 fn disc_mass_centre(particles: &Particles, from: [f64; 2], radius: f64) -> Option<[f64; 2]> {
     let r2 = radius * radius;
     let mut c = from;
@@ -2657,9 +2653,16 @@ fn step_reach(model: &dyn MotionModel, dt: f64) -> f64 {
 /// kept, saturated like every control: the step of [`escape`] and of [`dodge`].
 fn step_along(model: &dyn MotionModel, x_hat: &[f64], dir: [f64; 2], dt: f64) -> Vec<f64> {
     let reach = step_reach(model, dt);
+    control_by(model, x_hat, [reach * dir[0], reach * dir[1]], dt)
+}
+
+/// The control that moves the position of `x_hat` by `shift` (m) in one step, the other
+/// components kept, saturated like every control: [`step_along`]'s and the parking step's
+/// ([`Controller::park_control`]).
+fn control_by(model: &dyn MotionModel, x_hat: &[f64], shift: [f64; 2], dt: f64) -> Vec<f64> {
     let mut target = x_hat.to_vec();
-    target[0] += reach * dir[0];
-    target[1] += reach * dir[1];
+    target[0] += shift[0];
+    target[1] += shift[1];
     let mut control = vec![0.0; model.control_dim()];
     model.control_toward(x_hat, &target, dt, &mut control);
     super::scale_into(model.saturation(), &mut control);
