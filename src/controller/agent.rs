@@ -416,7 +416,9 @@ impl Controller {
     /// estimate moved out of reach, and cut to the shortest one that can reach the goal once
     /// arrival is overdue ([`arrival_overdue`]): a schedule that never gets shorter lets the
     /// information term postpone the arrival at every replan (each plan moves little now and
-    /// much at its end), and the robot creeps towards the goal until `max_steps`.
+    /// much at its end), and the robot creeps towards the goal until `max_steps`. The
+    /// shortest is the tight reach ([`tight_horizon`] along the way), without the slack of
+    /// [`needed_horizon`]: a step of slack at every replan is a step the plan can linger.
     ///
     /// An extended horizon is a commitment, as the shrinking schedule is: the next one is
     /// one step shorter (or the reach with slack, if that is shorter still) as long as the
@@ -427,7 +429,9 @@ impl Controller {
     /// Planned afresh at the reach with slack at every step, the information term spends
     /// the slack on the first steps each time, the estimate hardly moves, and the robot
     /// hovers short of the goal until `max_steps` (`convex-far-landmarks-s3-003`: 1.2 m short
-    /// for 120 steps).
+    /// for 120 steps). For the same reason a committed horizon the estimate slipped out of
+    /// (it fell back, or the plan lingered) after a plan that did not fail is extended to the
+    /// tight reach (or the schedule's horizon, if longer), not to the reach with slack.
     ///
     /// The reach is the straight line's at the model's top speed, except after a plan that
     /// found no collision-free way: then it is the explorer's shortest way towards the aim
@@ -508,8 +512,19 @@ impl Controller {
             })
         };
         // A horizon extended earlier stays committed while it is longer than the schedule's.
+        // When the estimate slipped out of a committed horizon's reach (it fell back, or
+        // the plan lingered) after a plan that did not fail, the horizon is extended only
+        // to the tight reach, without slack: slack granted afresh at every slip is what the
+        // information term spends on the first steps, and the robot crept in
+        // (`static-s3-005`: the last 0.4 m in 13 steps).
+        let slipped = prior.is_some() && !failed;
+        let extend_to = if slipped {
+            tight.max(k).min(need)
+        } else {
+            need
+        };
         let extended = match kept {
-            _ if need > k => Some(kept.map_or(need, |h| h.min(need))),
+            _ if need > k => Some(kept.map_or(extend_to, |h| h.min(need))),
             Some(h) if h > k => Some(h),
             _ => None,
         };
@@ -522,7 +537,9 @@ impl Controller {
             self.committed = commit(h);
             return h;
         }
-        let shortest = need.max(MIN_OVERDUE_HORIZON).min(k);
+        // Once overdue, the tight reach too: with the reach's slack every replan could
+        // linger a step and the arrival was put off step by step.
+        let shortest = tight.min(k);
         // On a localisation detour, and back from one, the robot does not dawdle either: the
         // horizon is what the explorer's way takes at full speed, with slack, committed as an
         // extended one.

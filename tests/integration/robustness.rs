@@ -276,9 +276,10 @@ fn a_goal_no_belief_can_certify_is_not_driven_to() {
 /// "Barely within reach": `walls-s3-002` asks for 0.8 within 0.1 m of a goal 3.1 m and a
 /// wall away from its only landmark. The optimistic bound reaches 0.926, a miss chance 37 %
 /// of the 0.2 allowed, and `slap check` warns; the robot localises at the landmark twice,
-/// arrives at 0.77–0.79 both times, and with the estimate parked on the goal
-/// (`planner.park_cloud = false`) the run ends `goal_uncertain` below 0.8 (so did all three
-/// run seeds of the suite before the cloud was parked). Of the suite's 39 runs on solvable
+/// and with the estimate parked on the goal (`planner.park_cloud = false`) the run ends
+/// `goal_uncertain` (so did all three run seeds of the suite before the cloud was parked;
+/// since session 37 this run's best, 0.805, is a jump past 0.8 that the settled goal test
+/// did not confirm). Of the suite's 39 runs on solvable
 /// scenarios so warned, 8 succeeded then (`scenario::certify::BARELY_WITHIN_REACH_SHARE`).
 /// With the cloud parked on the goal (the default) this run passes at 0.8 with the true
 /// robot in the goal.
@@ -296,7 +297,12 @@ fn a_goal_barely_within_reach_is_warned_about_and_ends_named() {
     let mut estimate_parked = sc.clone();
     estimate_parked.planner.park_cloud = false;
     let r = slap::sim::run(&estimate_parked, 1).unwrap();
-    assert_named_below(&r, 0.8, "localisation detour");
+    match &r.summary.stop_reason {
+        StopReason::GoalUncertain { reason, .. } => {
+            assert!(reason.contains("localisation detour"), "{reason}")
+        }
+        other => panic!("{other:?}"),
+    }
     let r = slap::sim::run(&sc, 1).unwrap();
     assert!(r.summary.success, "{:?}", r.summary);
     // The shipped scenarios are not flagged.
@@ -468,13 +474,13 @@ fn a_sensor_without_landmarks_plans_with_either_aggregation() {
 }
 
 /// The verdict at `max_steps` names a goal probability that has just jumped past the
-/// threshold as such: `stops-at-the-goal-edge.toml` jumps 0.605 → 0.977 (threshold 0.85) at
-/// step 35 and the settled goal test certifies it at step 36. Cut to 35 steps, the run ends
-/// `goal_uncertain`, and its reason said "at best 0.977 < 0.85 … the belief cannot get
+/// threshold as such: `stops-at-the-goal-edge.toml` jumps 0.056 → 0.898 (threshold 0.85) at
+/// step 33 and the settled goal test certifies it at step 34. Cut to 33 steps, the run ends
+/// `goal_uncertain`, and its reason said "at best 0.898 < 0.85 … the belief cannot get
 /// narrow enough here", which was false.
 #[test]
 fn a_goal_probability_that_jumped_past_the_threshold_at_the_last_step_is_named_so() {
-    let r = run_with("stops-at-the-goal-edge.toml", |sc| sc.max_steps = 35);
+    let r = run_with("stops-at-the-goal-edge.toml", |sc| sc.max_steps = 33);
     let s = &r.summary;
     let StopReason::GoalUncertain {
         best_goal_probability,
@@ -496,7 +502,7 @@ fn a_goal_probability_that_jumped_past_the_threshold_at_the_last_step_is_named_s
         whole.summary.stop_reason,
         StopReason::GoalProbabilityReached
     );
-    assert_eq!(whole.summary.steps, 36);
+    assert_eq!(whole.summary.steps, 34);
 }
 
 /// "Wrong prior mode", held until let go: `near-obstacles-s3-006`, the true robot on the
@@ -581,6 +587,26 @@ fn an_extended_horizon_is_kept_so_the_robot_does_not_hover_short_of_the_goal() {
             assert!(reason.contains("parked at the goal"), "{reason}");
         }
         other => panic!("{other:?}"),
+    }
+}
+
+/// "Parks below the goal probability" by creeping in: `static-s3-005`, run seeds 2 and 3.
+/// Behind the schedule, every slip of the estimate out of the committed horizon's reach
+/// extended the horizon to the reach *with* slack (10 % and a step), and once overdue
+/// every replan was cut to that reach too; the information term spent the slack on the
+/// first step each time (the first control a sixth of the top speed), the robot covered
+/// the last 0.4 m in 13 steps and the run ended `goal_uncertain` at `max_steps` with the
+/// truth inside the goal. Re-extended and cut to the tight reach, without slack, it
+/// arrives and the goal test passes with steps to spare.
+#[test]
+fn a_slipped_or_overdue_arrival_is_given_no_slack_to_creep_in_with() {
+    for seed in [2, 3] {
+        let r = run_seeded("creeps-in.toml", seed, |_| {});
+        let s = &r.summary;
+        assert!(any_event(&r, "horizon extended"), "seed {seed}: {s:?}");
+        assert_eq!(s.collisions, 0, "seed {seed}: {s:?}");
+        assert!(s.success, "seed {seed}: {:?}", s.stop_reason);
+        assert!(s.steps <= 45, "seed {seed}: {} of 50 steps", s.steps);
     }
 }
 
