@@ -110,8 +110,10 @@ pub struct Detour {
 }
 
 /// Slack on the horizon of a detour's ways there and back (over the explorer's path at
-/// full speed).
-pub const HORIZON_SLACK: f64 = 1.25;
+/// full speed). The process noise widens the belief at every step of the way back, so a
+/// step of slack is a step's spread more on arrival; 1.25 until session 37, when 1.1
+/// measured better on the generated suite over nine run seeds (`docs/deviations.md`).
+pub const HORIZON_SLACK: f64 = 1.1;
 
 /// The steps the closed loop takes for a way of `n` steps at full speed: the horizon it
 /// plans the way with (the reach with its slack, [`super::agent::REACH_SLACK`], and
