@@ -476,7 +476,7 @@ fn a_sensor_without_landmarks_plans_with_either_aggregation() {
 /// The verdict at `max_steps` names a goal probability that has just jumped past the
 /// threshold as such: `stops-at-the-goal-edge.toml` jumps 0.056 → 0.898 (threshold 0.85) at
 /// step 33 and the settled goal test certifies it at step 34. Cut to 33 steps, the run ends
-/// `goal_uncertain`, and its reason said "at best 0.898 < 0.85 … the belief cannot get
+/// `goal_uncertain`, and its reason used to say "at best … < 0.85 … the belief cannot get
 /// narrow enough here", which was false.
 #[test]
 fn a_goal_probability_that_jumped_past_the_threshold_at_the_last_step_is_named_so() {
