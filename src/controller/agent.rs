@@ -1572,8 +1572,8 @@ impl Controller {
         let mut check = StepCheck::new(model, sc.dt, &sc.robot.balls, obstacles);
         let (bodies, total) = cloud_bodies(&check, particles)?;
         let share = sc.planner.cloud_guard.unwrap_or(CLOUD_GUARD_SHARE);
-        let allowed = check.hit_weight(&bodies, planned).max(share * total);
-        (check.hit_weight(&bodies, &control) <= allowed).then_some(control)
+        let allowed = check.hit_weight(&bodies, planned).0.max(share * total);
+        (check.hit_weight(&bodies, &control).0 <= allowed).then_some(control)
     }
 
     /// The plan's first control through the guards of the whole belief, on a particle
@@ -2377,13 +2377,16 @@ impl<'a> StepCheck<'a> {
     }
 
     /// The weight of the `bodies` that the control `u` drives into an ellipse or deeper
-    /// into one ([`Self::first_hit`]).
-    fn hit_weight(&mut self, bodies: &[Body], u: &[f64]) -> f64 {
-        bodies
-            .iter()
-            .filter(|(x, _, now)| self.first_hit(x, now, u).is_some())
-            .map(|(_, w, _)| w)
-            .sum()
+    /// into one ([`Self::first_hit`]), and the first such body with its ellipse.
+    fn hit_weight(&mut self, bodies: &[Body], u: &[f64]) -> (f64, Option<(usize, usize)>) {
+        let (mut hit, mut first) = (0.0, None);
+        for (b, (x, w, now)) in bodies.iter().enumerate() {
+            if let Some(j) = self.first_hit(x, now, u) {
+                hit += w;
+                first.get_or_insert((b, j));
+            }
+        }
+        (hit, first)
     }
 
     /// The guards' search: the largest share `α` of [`MODE_SAFETY_SHARES`] with which the
@@ -2406,13 +2409,7 @@ impl<'a> StepCheck<'a> {
             for (s, v) in scaled.iter_mut().zip(u) {
                 *s = share * v;
             }
-            let (mut hit, mut first) = (0.0, None);
-            for (b, (x, w, now)) in bodies.iter().enumerate() {
-                if let Some(j) = self.first_hit(x, now, &scaled) {
-                    hit += w;
-                    first.get_or_insert((b, j));
-                }
-            }
+            let (hit, first) = self.hit_weight(bodies, &scaled);
             if hit <= limit {
                 return (share, bound);
             }
@@ -2495,16 +2492,7 @@ impl<'a> StepCheck<'a> {
             if self.first_hit(x_hat, &own, &control).is_some() {
                 continue;
             }
-            let mut hit = 0.0;
-            for (x, w, now) in bodies {
-                if self.first_hit(x, now, &control).is_some() {
-                    hit += w;
-                    if hit > limit {
-                        break;
-                    }
-                }
-            }
-            if hit <= limit {
+            if self.hit_weight(bodies, &control).0 <= limit {
                 best = Some((cos, control));
             }
         }
